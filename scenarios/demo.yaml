@@ -40,7 +40,8 @@ nodes:
       rate_per_min: 100.0
       count: 20
       seed: 1
-      start_delay_s: 3.0            # sim time: after tensioning, once the recorder matched
+      min_subscribers: 2            # trajectory_node and the recorder matched before the first pose
+      start_delay_s: 3.0            # sim time after that match: tensioning is done
     required: false                # it may finish; the graph goes on
 record:
   storage: mcap

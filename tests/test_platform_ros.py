@@ -94,12 +94,16 @@ def test_ros2_run_passes_parameters_and_exits_on_sigint(ros_context):
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
     poses: list[PoseStamped] = []
-    sub = node.create_subscription(PoseStamped, rc.PICK_POSES.name, poses.append, qos_for(rc.PICK_POSES))
     proc = _spawn([ros2, "run", "corhda_tools", "pick_pose_publisher", "--ros-args",
                    "-p", "seed:=7", "-p", "count:=3", "-p", "rate_per_min:=1200.0",
-                   "-p", "start_delay_s:=1.0", "-p", "frame_id:=test_frame"], domain)
+                   "-p", "start_delay_s:=0.2", "-p", "frame_id:=test_frame"], domain)
     try:
         spin = lambda: ex.spin_once(timeout_sec=0.02)  # noqa: E731
+        # Subscribe late on purpose: the publisher exists, and its whole schedule (0.2 s + 3 x 50 ms)
+        # would be over before we match if it did not wait for a matched subscriber (volatile topic).
+        assert wait_until(lambda: node.count_publishers(rc.PICK_POSES.name) > 0, 30.0, spin), "no publisher"
+        time.sleep(1.0)
+        sub = node.create_subscription(PoseStamped, rc.PICK_POSES.name, poses.append, qos_for(rc.PICK_POSES))
         assert wait_until(lambda: len(poses) >= 3, 30.0, spin), f"got {len(poses)} poses"
         time.sleep(0.3)
         spin()

@@ -1,8 +1,11 @@
 """Vision stand-in node: publishes geometry_msgs/PoseStamped pick poses of the pick point P.
 
 Poses come from a file (CSV/YAML) or are sampled in the bins, at `rate_per_min` paced by ROS
-time (so lockstep simulations with /clock are not flooded). The real vision node replaces it
-by publishing to the same topic. Counts accepted and rejected picks from the plan status.
+time (so lockstep simulations with /clock are not flooded). The schedule starts only once
+`min_subscribers` subscriptions have matched the pick-pose publisher (the topic is volatile:
+a pose sent before its reader matched is lost), then waits `start_delay_s`. The real vision
+node replaces it by publishing to the same topic. Counts accepted and rejected picks from the
+plan status.
 """
 
 from __future__ import annotations
@@ -38,8 +41,11 @@ class PickPosePublisher(Node):
             description="max tilt of the EE y' axis for sampled picks [rad]",
             floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1.2)]))
         self.declare_parameter("frame_id", rc.FIXED_FRAME, ParameterDescriptor(description="fixed frame id"))
+        self.declare_parameter("min_subscribers", 1, ParameterDescriptor(
+            description="matched pick-pose subscriptions needed before the schedule starts",
+            integer_range=[IntegerRange(from_value=0, to_value=1000)]))
         self.declare_parameter("start_delay_s", 0.5, ParameterDescriptor(
-            description="ROS-time delay before the first pose",
+            description="ROS-time delay before the first pose, counted from the subscribers' match",
             floating_point_range=[FloatingPointRange(from_value=0.0, to_value=3600.0)]))
 
         gp = self.get_parameter
@@ -63,6 +69,7 @@ class PickPosePublisher(Node):
                                                     qos_for(rc.PLAN_STATUS))
         self._period = 60.0 / float(gp("rate_per_min").value)
         self._start_delay = float(gp("start_delay_s").value)
+        self._min_subscribers = int(gp("min_subscribers").value)
         self._t_start = None
         self._timer = self.create_timer(min(self._period, 0.05), self._tick)
         self.get_logger().info(
@@ -72,6 +79,8 @@ class PickPosePublisher(Node):
     def _tick(self) -> None:
         now = self.get_clock().now().nanoseconds * 1e-9
         if self._t_start is None:
+            if self._pub.get_subscription_count() < self._min_subscribers:
+                return
             self._t_start = now + self._start_delay
         if self._next >= len(self._poses):
             return
