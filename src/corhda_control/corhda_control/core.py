@@ -15,6 +15,7 @@ caller serialises calls (a single-threaded executor or a lock in the node).
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -87,6 +88,10 @@ class ControllerCore:
         self.fe_act = np.zeros(self.m)
         self.ticks = 0
         self._zeros = np.zeros(self.m)
+        self.k_pos = float(robot.drive.position_gain_per_s)
+        self.ref_command: Reference | None = None
+        self._stamp: int | None = None
+        self._reset_histories(None)
 
     # ------------------------------------------------------------------ set-up
     def _vec(self, name: str, a, dtype=float) -> np.ndarray:
@@ -119,7 +124,8 @@ class ControllerCore:
         return offs
 
     STRUCTURAL = ("kind", "num_cables", "period_s", "use_friction", "elastic_correction", "fe_compensation",
-                  "feedback", "axial_stiffness_n", "torque_filter_s")
+                  "feedback", "axial_stiffness_n", "torque_filter_s", "velocity_feedforward", "inertia_feedforward",
+                  "fc_fe_feedforward", "lookahead_ticks")
 
     def update_params(self, new: ControllerParams) -> None:
         """Apply a validated parameter set (e.g. from a ROS parameter update).
@@ -210,14 +216,15 @@ class ControllerCore:
         self.bias = bias0.copy()
         self._frozen = None
         self.faults = []
+        self._reset_histories(hold)
         self.state = State.TENSIONING
 
     def disable(self) -> None:
         """Controlled stop, FC cables ramp to position control, then DISABLED."""
         if self.state is State.DISABLED:
             return
-        if self.state is State.TENSIONING and self.ref is not None:
-            self._frozen = self.ref
+        if self.state is State.TENSIONING and self.ref_command is not None:
+            self._frozen = self.ref_command
         self.executor.stop("disable requested")
         self.state = State.DISABLING
 
@@ -226,8 +233,8 @@ class ControllerCore:
             self.faults.append(reason)
         if self.state is State.DISABLED:
             return
-        if self.state is State.TENSIONING and self.ref is not None:
-            self._frozen = self.ref      # hold the partly ramped reference (and bias): no jump
+        if self.state is State.TENSIONING and self.ref_command is not None:
+            self._frozen = self.ref_command      # hold the partly ramped reference (and bias): no jump
         self.executor.stop(reason)
         self.state = State.FAULT
 
@@ -244,24 +251,35 @@ class ControllerCore:
     def tick(self, state: DriveState | None) -> DriveCommand | None:
         """One 1 ms cycle. ``state`` None = no drive state arrived this period (watchdog).
 
-        Returns the drive command, or None while disabled before any drive state was seen.
+        Returns the drive command for tick ``state.tick + lookahead_ticks`` (stamped in
+        ``DriveCommand.tick``), or None while disabled before any drive state was seen.
+
+        With lookahead d the executor runs d samples ahead of the drive state: the command
+        follows the reference of tick k + d (:attr:`ref_command`), the FE error, the tension
+        estimate and the limits compare the state of tick k with the reference of tick k
+        (:attr:`ref`, the command reference of d ticks ago). ``delay_compensation`` "smith"
+        adds to the FE error the FC corrections sent but not yet applied when the state was
+        measured (the set-points in flight), so the integrator does not wind up over the delay.
         """
         self.ticks += 1
         fresh = state is not None
+        p = self.params
         if fresh:
             was_tripped = self.watchdog.tripped            # already reported by the tick(None) path
             missed_before = self.watchdog.fresh(state.tick)
             self.last_state = state
-            if missed_before >= self.params.watchdog_ticks and not was_tripped:
+            if missed_before >= p.watchdog_ticks and not was_tripped:
                 self._fault(f"watchdog: {missed_before} drive states missing "
-                            f"(limit {self.params.watchdog_ticks})")
+                            f"(limit {p.watchdog_ticks})")
             bad = self._drive_faults(state)
             if bad:
                 self._fault(bad)
+            self._stamp = None if state.tick is None else int(state.tick) + p.lookahead_ticks
         else:
             self.watchdog.miss()
             if self.watchdog.tripped and self.state is not State.DISABLED:
-                self._fault(f"watchdog: no drive state for {self.params.watchdog_ticks} ticks")
+                self._fault(f"watchdog: no drive state for {p.watchdog_ticks} ticks")
+            self._stamp = None if self._stamp is None else self._stamp + 1
 
         if self.state is State.DISABLED:
             return self._disabled_command()
@@ -270,31 +288,40 @@ class ControllerCore:
             hold = self.executor.hold
             f_des, self.bias = self.tensioning.step()
             t = self.ff.compute(hold.lengths_m, self._zeros, self._zeros, f_des)
-            ref = Reference(t.theta_counts, t.fe_set_counts, t.ff_counts_per_s, t.torque_nm, t.est_offset_n,
-                            t.est_per_count_n, f_des,
-                            hold.lengths_m, self._zeros, self._zeros, hold.fc_mask, hold.pose, None, 0, False)
+            ref_cmd = Reference(t.theta_counts, t.fe_set_counts, t.ff_counts_per_s, t.torque_nm, t.est_offset_n,
+                                t.est_per_count_n, f_des,
+                                hold.lengths_m, self._zeros, self._zeros, hold.fc_mask, hold.pose, None, 0, False)
         elif self._frozen is not None and self.state in (State.FAULT, State.DISABLING):
-            ref = self._frozen
+            ref_cmd = self._frozen
         else:
-            ref = self.executor.tick(allow_start=self.state is State.ACTIVE)
-        self.ref = ref
+            ref_cmd = self.executor.tick(allow_start=self.state is State.ACTIVE)
+        self._refs.append(ref_cmd)
+        ref = self._refs[0]                  # the reference of the state's tick (d ticks ago)
+        self.ref, self.ref_command = ref, ref_cmd
 
-        error = None
+        error = control_error = None
         if fresh:
             self.fe_act = np.asarray(state.following_error_counts, dtype=float)
             if self.feedback is not None:
                 error = self.feedback(state, ref.fe_set_counts, ref.torque_nm, ref.tensions_n)
-        targets = ref.fc_mask if self.state is not State.DISABLING else np.zeros(self.m, dtype=bool)
-        cmd = self.law.step(ref.theta_counts, ref.fe_set_counts, error, targets, ref.moving, freeze=not fresh)
-        position = cmd + self.offset
-        if self.state is State.TENSIONING or ref is self._frozen:
+                control_error = error
+                if p.delay_compensation == "smith" and len(self._dev) > 1:
+                    in_flight = self._dev[-1] - self._dev[0]
+                    control_error = error + (p.delay_compensation_gain / self.fe_scale) * in_flight
+        targets = ref_cmd.fc_mask if self.state is not State.DISABLING else np.zeros(self.m, dtype=bool)
+        law_cmd = self.law.step(ref_cmd.theta_counts, ref_cmd.fe_set_counts, control_error, targets,
+                                ref_cmd.moving, freeze=not fresh)
+        base = ref_cmd.theta_counts - (ref_cmd.fe_set_counts if p.fe_compensation else 0.0)
+        self._dev.append(law_cmd - base)     # the FC correction of this command
+        position = law_cmd + self.offset
+        if self.state is State.TENSIONING or ref_cmd is self._frozen:
             position = position + self.bias
 
         if fresh:
-            self.tension_est = ref.est_offset_n + ref.est_per_count_n * self.fe_act   # = estimate_tension
+            self.tension_est = self._estimate(state, ref)
             if self.state in (State.ACTIVE, State.TENSIONING):
                 reasons = self.limits.check(self.fe_act, ref.fe_set_counts, self.tension_est,
-                                            arm_low=self.state is State.ACTIVE)
+                                            arm_low=self.state is State.ACTIVE and p.slack_stop)
                 if reasons:
                     for r in reasons:
                         self._fault(r)
@@ -313,15 +340,40 @@ class ControllerCore:
                 self.state = State.ACTIVE
         elif self.state is State.DISABLING and not self.executor.moving and self.law.ramp.settled:
             self.state = State.DISABLED
-        self.last_command = DriveCommand(position, ref.ff_counts_per_s, self.state is not State.DISABLED)
+        if p.velocity_feedforward == "command_rate" and self.last_command is not None \
+                and np.any(self.last_command.enable):
+            ff = (position - np.asarray(self.last_command.position_counts, dtype=float)) / p.period_s
+        else:
+            ff = ref_cmd.ff_counts_per_s
+        self._sent_ff.append(np.asarray(ff, dtype=float))
+        self.last_command = DriveCommand(position, ff, self.state is not State.DISABLED, self._stamp)
         return self.last_command
+
+    def _estimate(self, state: DriveState, ref: Reference) -> np.ndarray:
+        """Tension estimate from the drive state of the reference's tick (Eq. 3.8 + Eq. 3.1
+        inverted, affine in FE). "fe_velocity": FE corrected by the drive's velocity-loop term,
+        c'_f tau = FE + cpr (omega - omega_ff) / K_pos, with the measured omega and the
+        feed-forward applied during the period the state ends."""
+        fe = self.fe_act
+        if self.params.tension_estimate == "fe_velocity" and state.velocity_counts_per_s is not None:
+            fe = fe + (np.asarray(state.velocity_counts_per_s, dtype=float) - self._sent_ff[0]) / self.k_pos
+        return ref.est_offset_n + ref.est_per_count_n * fe
 
     def _disabled_command(self) -> DriveCommand | None:
         if self.last_command is not None:
-            return DriveCommand(self.last_command.position_counts, self._zeros, False)
+            return DriveCommand(self.last_command.position_counts, self._zeros, False, self._stamp)
         if self.last_state is not None:
-            return DriveCommand(self.last_state.drive_setpoint_counts, self._zeros, False)
+            return DriveCommand(self.last_state.drive_setpoint_counts, self._zeros, False, self._stamp)
         return None
+
+    def _reset_histories(self, ref: Reference | None) -> None:
+        """Lookahead histories (d + 1 ticks): references, FC corrections and feed-forwards sent."""
+        n = self.params.lookahead_ticks + 1
+        self._refs = deque([] if ref is None else [ref] * self.params.lookahead_ticks, maxlen=n)
+        self._dev = deque(maxlen=n)
+        ff0 = self._zeros if self.last_command is None else np.asarray(self.last_command.velocity_ff_counts_per_s,
+                                                                        dtype=float)
+        self._sent_ff = deque([ff0] * n, maxlen=n)
 
     # ------------------------------------------------------------------ status
     def status(self) -> ControllerStatus:
@@ -359,7 +411,7 @@ class ControllerCore:
             delta_theta_counts=np.where(h > 0.0, self.law.delta_theta, 0.0),
             command_counts=z.copy() if cmd is None else np.array(cmd.position_counts, dtype=float),
             velocity_ff_counts_per_s=(z.copy() if cmd is None
-                                      else np.array(cmd.velocity_counts_per_s, dtype=float)),
+                                      else np.array(cmd.velocity_ff_counts_per_s, dtype=float)),
             tension_des_n=z.copy() if ref is None else np.array(ref.tensions_n, dtype=float),
             tension_est_n=self.tension_est.copy(),
         )

@@ -7,7 +7,10 @@ pays out; FE = actual - commanded > 0 under tension; see corhda_kinematics.winch
   whose unstretched cable gives tension f_i at the geometric free length l_i (the whole free
   cable from the drum, i.e. IK length + drum_to_pulley_length_m, as in the plant);
 - desired torque (Eq. 3.1): tau_i = f_i r_D + tau_F(f_i, v_i) + tau_In(a_i), tau_In = -J_D a_i / r_D,
-  friction (Eq. 3.3) on the PLANNED f and v (L768, L775);
+  friction (Eq. 3.3) on the PLANNED f and v (L768, L775); a_i is the planned cable acceleration
+  (thesis) or, with ``inertia_feedforward`` "drum", the planned DRUM acceleration r_D theta_ddot
+  = l_ddot - s_ddot, s = f l / k the elastic stretch: while a tension changes fast the drum
+  must also wind the stretch, which at the benchmark's 3 ms jerk phases needs several N m;
 - desired following error (Eq. 3.8): FE_set_i = c'_f tau_i;
 - force-controlled (FC) cables: PID_HL (Eq. 3.10) on e_i = FE_set_i - FE_act_i, output Delta_theta_i;
   the integrator reels the cable in (Delta_theta decreases) when FE_act < FE_set (control.md 7.2);
@@ -15,7 +18,9 @@ pays out; FE = actual - commanded > 0 under tension; see corhda_kinematics.winch
 - blend while switching (control.md 3.7 proposal, issue S5):
       cmd_i = theta_i - (1 - h_i) FE_set_i + h_i Delta_theta_i,
   with Delta_theta_i := -FE_set_i when cable i starts activating (h = 0), so nothing jumps;
-- velocity feed-forward xi v_i [counts/s] on every command.
+- velocity feed-forward on every command (``velocity_feedforward``): xi v_i ("cable_rate"),
+  d(theta_model)/dt = xi (v_i - s_dot_i) ("model_rate"), or d(cmd)/dt of the commands sent, as
+  a CSP drive's own pre-control computes it ("command_rate", :class:`HybridWinchController`).
 
 The per-tick path only indexes precomputed plan rows (:class:`ModelFeedforward` is evaluated
 once per plan, batched over samples x cables) and runs :class:`HybridWinchController.step`.
@@ -59,10 +64,11 @@ class FeedforwardTerms:
 
     theta_counts: np.ndarray      # xi l0 (no homing offset); xi l for rigid IKC
     fe_set_counts: np.ndarray     # Eq. 3.8: c'_f tau
-    ff_counts_per_s: np.ndarray   # xi v
+    ff_counts_per_s: np.ndarray   # velocity feed-forward (see ModelFeedforward)
     torque_nm: np.ndarray         # Eq. 3.1
     # tension estimate from a measured FE (Eq. 3.8 + Eq. 3.1 inverted, affine in FE):
-    # f_est = est_offset_n + est_per_count_n * FE_act (see estimate_tension)
+    # f_est = est_offset_n + est_per_count_n * FE (see estimate_tension; FE as measured, or
+    # corrected by the velocity-loop term, see ControllerCore)
     est_offset_n: np.ndarray
     est_per_count_n: np.ndarray
 
@@ -104,18 +110,34 @@ class ModelFeedforward:
         else:
             l0 = l_free
         theta = length_to_counts(self.winch, l0)
-        tau = motor_torque(self.winch, self.friction, tensions, rates, accels)
+        p = self.params
+        along_plan = theta.ndim == 2 and theta.shape[0] >= 3
+        stretch_rate = stretch_accel = np.zeros_like(l_free)
+        if along_plan and p.elastic_correction:
+            stretch_rate, stretch_accel = sample_derivatives(l_free - l0, p.period_s)
+        drum_accels = accels - stretch_accel if p.inertia_feedforward == "drum" else accels
+        tau = motor_torque(self.winch, self.friction, tensions, rates, drum_accels)
         fe_set = following_error_counts(self.drive, tau)
-        if self.params.theta_rate_feedforward and theta.ndim == 2 and theta.shape[0] >= 2:
-            # the drive's velocity feed-forward: the rate of the commanded model angle along the
-            # plan (cable rate plus the rate of the elastic stretch), not only xi l_dot
-            ff = np.gradient(theta, self.params.period_s, axis=0)
-        else:
+        if p.velocity_feedforward == "model_rate":
+            # the rate of the commanded model angle: cable rate minus the rate of the stretch
+            ff = length_to_counts(self.winch, rates - stretch_rate)
+        else:   # cable_rate; command_rate is formed from the commands by the law
             ff = length_to_counts(self.winch, rates)
         # estimate_tension is affine in FE: precompute its value at FE = 0 and its slope
-        est0 = estimate_tension(self.robot, 0.0, rates, accels)
-        est1 = estimate_tension(self.robot, 1.0, rates, accels)
+        est0 = estimate_tension(self.robot, 0.0, rates, drum_accels)
+        est1 = estimate_tension(self.robot, 1.0, rates, drum_accels)
         return FeedforwardTerms(theta, fe_set, ff, tau, est0, est1 - est0)
+
+
+def sample_derivatives(x: np.ndarray, period_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """First and second derivative of (N, m) samples along axis 0: central differences, compact
+    3-point second difference; the end rows take their neighbour's value (plans start and end
+    at rest, where both are ~0)."""
+    d1 = np.gradient(x, period_s, axis=0)
+    d2 = np.empty_like(x)
+    d2[1:-1] = (x[2:] - 2.0 * x[1:-1] + x[:-2]) / (period_s * period_s)
+    d2[0], d2[-1] = d2[1], d2[-2]
+    return d1, d2
 
 
 def homing_offsets(robot: RobotDescription, params: ControllerParams, ik_lengths_m: np.ndarray,

@@ -9,7 +9,8 @@ reports the plan ACCEPTED (so a rejected pick never moves the robot); executed b
 the last pose is held with the hold FD when idle. Start-up: homing from the first drive
 state at the home pose, then the tensioning phase. Publishes ControllerStatus (decimated),
 PlanStatus EXECUTING/DONE/ABORTED and /diagnostics; offers an enable service (SetBool).
-Same node and topics for every controller kind: hc_e, hc_e_no_friction, ikc, ikc_rigid, hc_f, hc_tau.
+Same node and topics for every controller kind: hc_e, hc_e_thesis, hc_e_no_friction, ikc, ikc_rigid, hc_f,
+hc_tau.
 """
 
 from __future__ import annotations
@@ -34,7 +35,6 @@ from rclpy.node import Node
 from std_srvs.srv import SetBool
 
 from corhda_control.core import ControllerCore
-from corhda_control.executor import ForcePlan, TrajectoryPlan
 from corhda_control.interfaces import DriveState as CoreDriveState
 from corhda_control.params import (
     PARAMETER_SPECS,
@@ -42,11 +42,10 @@ from corhda_control.params import (
     controller_params,
     replace_params,
 )
+from corhda_control.plans import executable_plan, hold_reference, hold_tensions
 from corhda_control.safety import ControllerStateError
-from corhda_fd.force_distribution import hold_distribution
 from corhda_fd.pair_selection import PairSelector
 from corhda_kinematics import ros_contract as rc
-from corhda_kinematics.ik import inverse_kinematics
 from corhda_kinematics.msg_conv import (
     MessageError,
     drive_state_from_msg,
@@ -59,8 +58,8 @@ from corhda_kinematics.robot import load_robot
 from corhda_kinematics.ros_qos import qos_for, run_node
 
 # ROS parameter value of `controller` -> ControllerParams.kind
-KINDS = {"hc_e": "hce", "hc_e_no_friction": "hce_nofriction", "ikc": "ikc", "ikc_rigid": "ikc_rigid",
-         "hc_f": "hcf", "hc_tau": "hctau"}
+KINDS = {"hc_e": "hce", "hc_e_thesis": "hce_thesis", "hc_e_no_friction": "hce_nofriction", "ikc": "ikc",
+         "ikc_rigid": "ikc_rigid", "hc_f": "hcf", "hc_tau": "hctau"}
 _MODE = {"PC": ControllerStatus.MODE_POSITION, "FC": ControllerStatus.MODE_FORCE}
 _STATE = {"disabled": ControllerStatus.STATE_DISABLED, "tensioning": ControllerStatus.STATE_TENSIONING,
           "active": ControllerStatus.STATE_HOLD, "disabling": ControllerStatus.STATE_STOPPING,
@@ -121,10 +120,9 @@ class HybridControllerNode(Node):
             raise ValueError("home_pose must have 6 values")
         self.selector = PairSelector.from_robot(self.robot, use_index=False)
         self.core = ControllerCore(self.robot, self.params, hold_fd=self._hold_fd)
-        ik = inverse_kinematics(self.robot.geometry, self.home_pose)
-        self._hold_tensions = self._hold_fd(self.home_pose)
-        self._hold_mask = self._fc_mask(self.selector.select(self.home_pose)[0])
-        self.core.set_hold(self.home_pose, ik.lengths_m[0], self._hold_tensions, self._hold_mask)
+        hold = hold_reference(self.robot, self._ee, self.selector, self.home_pose)
+        self._hold_tensions = hold.tensions_n
+        self.core.set_hold(hold.pose, hold.lengths_m, hold.tensions_n, hold.fc_mask)
         self._homing_tensions = str(gp("homing_tensions").value)
         if self._homing_tensions not in ("hold", "zero"):
             raise ValueError("homing_tensions must be 'hold' or 'zero'")
@@ -161,17 +159,7 @@ class HybridControllerNode(Node):
 
     # -- model helpers -------------------------------------------------------------------
     def _hold_fd(self, pose) -> np.ndarray:
-        fd = hold_distribution(self.robot, self._ee, np.asarray(pose, dtype=float))
-        if not fd.all_feasible:
-            raise ValueError(f"hold pose not force-feasible: {fd.summary()}")
-        return fd.tensions_n[0]
-
-    def _fc_mask(self, fc_cables: np.ndarray) -> np.ndarray:
-        fc = np.asarray(fc_cables, dtype=int).reshape(-1, 2)
-        mask = np.zeros((fc.shape[0], self.robot.num_cables), dtype=bool)
-        rows = np.repeat(np.arange(fc.shape[0]), 2)
-        mask[rows, fc.reshape(-1) - 1] = True
-        return mask if np.ndim(fc_cables) > 1 else mask[0]
+        return hold_tensions(self.robot, self._ee, pose)
 
     # -- the 1 kHz cycle -----------------------------------------------------------------
     def _on_state(self, msg: DriveState) -> None:
@@ -182,8 +170,7 @@ class HybridControllerNode(Node):
                                     throttle_duration_sec=1.0)
             return
         self._last_state_wall = time.monotonic()
-        state = CoreDriveState(s.position_counts, s.following_error_counts, s.torque_nm,
-                               s.velocity_counts_per_s, s.status_word, self._load_cells, s.tick)
+        state = CoreDriveState.of(s, load_cells_n=self._load_cells)
         first = not self._homed
         if first:
             self._home(state)
@@ -192,7 +179,7 @@ class HybridControllerNode(Node):
             self._enable(True)   # after the first tick: the core has a fresh drive state
         if cmd is not None:
             out = fill_drive_command_msg(DriveCommand(), s.tick, cmd.enable, cmd.position_counts,
-                                         cmd.velocity_counts_per_s)
+                                         cmd.velocity_ff_counts_per_s)
             out.header.stamp = msg.header.stamp
             self._cmd_pub.publish(out)
         self.ticks += 1
@@ -260,9 +247,8 @@ class HybridControllerNode(Node):
             force = force_plan_from_msg(fmsg, m)
             if force.num_samples != traj.num_samples:
                 raise MessageError(f"force plan has {force.num_samples} samples, trajectory {traj.num_samples}")
-            tp = TrajectoryPlan.build(str(plan_id), traj.pose, traj.lengths_m, traj.rates_mps, traj.accels_mps2)
-            fp = ForcePlan.build(str(plan_id), force.tensions_n, force.sample_feasible,
-                                 self._fc_mask(force.fc_cables), force.reason)
+            tp, fp = executable_plan(str(plan_id), traj.pose, traj.lengths_m, traj.rates_mps, traj.accels_mps2,
+                                     force.tensions_n, force.sample_feasible, force.fc_cables, force.reason)
         except (MessageError, ValueError) as exc:
             self._plan_status(plan_id, PlanStatus.ABORTED, f"malformed plan: {exc}")
             return

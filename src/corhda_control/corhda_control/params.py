@@ -9,9 +9,18 @@ with ``ParameterDescriptor`` ranges from the same source.
 
 Controller kinds (thesis chapter 5 comparisons, same interface and same topics):
 
-``hce``            HC-e (Fig. 3.15/3.16): FE feedback on the force-controlled pair, friction
-                   model of Eq. 3.3, inertia term, elastic cable model, PC cables theta - FE_set.
-``hce_nofriction`` HC-e with tau_F = 0 (the primed rows of thesis Tables 5.12-5.13).
+``hce``            HC-e, the improved scheme (the default): the thesis's HC-e (Fig. 3.15/3.16:
+                   FE feedback on the force-controlled pair, friction model of Eq. 3.3,
+                   inertia term, elastic cable model, PC cables theta - FE_set) with the
+                   refinements that carry the fast cycles (docs/controller.md "The improved
+                   scheme"): explicit velocity feed-forward d(theta_model)/dt (the CSP velocity
+                   offset 0x60B1 on a real drive), FE_set fed forward on the FC pair, the drum's
+                   inertia on the planned DRUM acceleration (cable plus elastic stretch).
+``hce_thesis``     HC-e as written in the thesis: no FE_set feed-forward on the FC pair (the
+                   integrator carries the whole FC correction), inertia on the planned cable
+                   acceleration (Eq. 3.1 with a_i), and the velocity feed-forward a standard
+                   CSP drive pre-control computes from the set-points it receives, d(cmd)/dt.
+``hce_nofriction`` the improved HC-e with tau_F = 0 (the primed rows of thesis Tables 5.12-5.13).
 ``ikc``            pure inverse kinematics with the elastic cable model (the CORHDA IKC,
                    L1549): command theta_i = xi (l_i - f_i l_i / k), no FE compensation and no
                    force control.  The "f'_min = 50 N" IKC of thesis Table 5.17 is this kind
@@ -39,18 +48,39 @@ from typing import Any
 
 from corhda_kinematics.robot import RobotDescription
 
-KINDS = ("hce", "hce_nofriction", "ikc", "ikc_rigid", "hcf", "hctau")
+KINDS = ("hce", "hce_thesis", "hce_nofriction", "ikc", "ikc_rigid", "hcf", "hctau")
 FEEDBACKS = ("fe", "load_cell", "torque", "none")
+#: velocity feed-forward: xi l_dot | d(theta_model)/dt (theta_model incl. the elastic stretch) |
+#: d(cmd)/dt of the commands sent (what a CSP drive's own pre-control computes)
+VELOCITY_FEEDFORWARDS = ("cable_rate", "model_rate", "command_rate")
+#: inertia term of Eq. 3.1: J_D times the planned cable acceleration (thesis) or the planned
+#: drum acceleration, d^2(theta_model)/dt^2 (the cable's plus its elastic stretch's)
+INERTIA_FEEDFORWARDS = ("cable", "drum")
+#: tension estimate of the safety layer: FE = c'_f tau (Eq. 3.8) with the planned v and a, or the
+#: drive's full law FE = c'_f tau - cpr (omega - omega_ff) / K_pos with the measured omega
+TENSION_ESTIMATES = ("fe", "fe_velocity")
+DELAY_COMPENSATIONS = ("none", "smith")
 
+_IMPROVED = dict(velocity_feedforward="model_rate", fc_fe_feedforward=True, inertia_feedforward="drum")
 # Kind presets: structural switches of each controller variant.
 _PRESETS: dict[str, dict[str, Any]] = {
-    "hce": dict(use_friction=True, elastic_correction=True, fe_compensation=True, feedback="fe"),
-    "hce_nofriction": dict(use_friction=False, elastic_correction=True, fe_compensation=True, feedback="fe"),
-    "ikc": dict(use_friction=True, elastic_correction=True, fe_compensation=False, feedback="none"),
-    "ikc_rigid": dict(use_friction=True, elastic_correction=False, fe_compensation=False, feedback="none"),
-    "hcf": dict(use_friction=True, elastic_correction=True, fe_compensation=True, feedback="load_cell"),
-    "hctau": dict(use_friction=True, elastic_correction=True, fe_compensation=True, feedback="torque"),
+    "hce": dict(use_friction=True, elastic_correction=True, fe_compensation=True, feedback="fe", **_IMPROVED),
+    "hce_thesis": dict(use_friction=True, elastic_correction=True, fe_compensation=True, feedback="fe",
+                       velocity_feedforward="command_rate", fc_fe_feedforward=False, inertia_feedforward="cable"),
+    "hce_nofriction": dict(use_friction=False, elastic_correction=True, fe_compensation=True, feedback="fe",
+                           **_IMPROVED),
+    "ikc": dict(use_friction=True, elastic_correction=True, fe_compensation=False, feedback="none", **_IMPROVED),
+    "ikc_rigid": dict(use_friction=True, elastic_correction=False, fe_compensation=False, feedback="none",
+                      **_IMPROVED),
+    "hcf": dict(use_friction=True, elastic_correction=True, fe_compensation=True, feedback="load_cell",
+                **_IMPROVED),
+    "hctau": dict(use_friction=True, elastic_correction=True, fe_compensation=True, feedback="torque",
+                  **_IMPROVED),
 }
+#: the kinds whose slack stop is disarmed in comparisons (their slack cables are the point)
+POSITION_ONLY_KINDS = ("ikc", "ikc_rigid")
+#: lookahead the controller runs with unless told otherwise (bench/bench_lookahead.py, docs/controller.md)
+DEFAULT_LOOKAHEAD_TICKS = 0
 
 # HC-f / HC-tau integral gains, tuned in simulation on CORHDA (NOT thesis Table 3.7, which is
 # for the IPAnema). Units: HC-f counts/(N s), HC-tau counts/(N m s). Procedure and table:
@@ -76,8 +106,10 @@ class ControllerParams:
     elastic_correction: bool              # theta = xi (l - f l / k) instead of xi l
     fe_compensation: bool                 # subtract FE_set (Fig. 3.16); False for IKC
     feedback: str                         # "fe" | "load_cell" | "torque" | "none"
-    theta_rate_feedforward: bool          # velocity FF = d(theta_model)/dt (incl. stretch rate), not xi l_dot
+    velocity_feedforward: str             # VELOCITY_FEEDFORWARDS
     fc_fe_feedforward: bool               # FC cables: Delta_theta = -FE_set(k) + I (FE_set fed forward)
+    inertia_feedforward: str              # INERTIA_FEEDFORWARDS
+    tension_estimate: str                 # TENSION_ESTIMATES (safety layer and status)
     axial_stiffness_n: float              # k = EA of Eq. 2.55 (controller's model)
     # --- PID_HL of Eq. 3.10 (units of the feedback: counts, N or N m) ---
     k_hl: float                           # proportional gain K_HL (Table 3.8: 0)
@@ -99,6 +131,7 @@ class ControllerParams:
     tension_stop_max_n: float             # estimated tension above this -> stop
     limit_debounce_ticks: int             # a limit must hold this many consecutive ticks
     slack_debounce_ticks: int             # ... for the low-tension (slack/broken) stop
+    slack_stop: bool                      # low-tension stop armed (False: position-only comparisons)
     watchdog_ticks: int                   # drive states missing this many ticks -> fault + hold
     stop_time_s: float                    # controlled stop: deceleration time along the path
     status_fault_mask: int                # drive status-word bits that mean "drive fault"
@@ -110,6 +143,10 @@ class ControllerParams:
     # --- plans ---
     start_tolerance_m: float              # a plan must start within this of the held lengths
     force_plan_timeout_s: float           # wait this long for a missing force plan, then reject
+    # --- transport (issue R1): the command answering the state of tick k is for tick k + d ---
+    lookahead_ticks: int                  # d
+    delay_compensation: str               # DELAY_COMPENSATIONS: FE error corrected by the set-points in flight
+    delay_compensation_gain: float        # FE counts per count of correction in flight (1: counted in full)
 
     @property
     def delta_ki_rad(self) -> float:
@@ -153,6 +190,14 @@ PARAMETER_SPECS: dict[str, tuple[str, float | None, float | None]] = {
     "tension_timeout_s": ("tensioning time-out [s]", 0.01, 600.0),
     "start_tolerance_m": ("max |plan start - held lengths| to start a plan [m]", 0.0, 1.0),
     "force_plan_timeout_s": ("wait for a missing force plan before rejecting [s]", 0.0, 60.0),
+    "lookahead_ticks": ("the command answering the drive state of tick k is for tick k + lookahead_ticks", 0, 64),
+    "delay_compensation_gain": ("Smith predictor: FE counts per count of FC correction still in flight", 0.0, 2.0),
+}
+#: string-valued switches and the values each accepts
+CHOICES: dict[str, tuple[str, ...]] = {
+    "feedback": FEEDBACKS, "velocity_feedforward": VELOCITY_FEEDFORWARDS,
+    "inertia_feedforward": INERTIA_FEEDFORWARDS, "tension_estimate": TENSION_ESTIMATES,
+    "delay_compensation": DELAY_COMPENSATIONS,
 }
 
 
@@ -195,10 +240,13 @@ def controller_params(robot: RobotDescription, kind: str = "hce", ee: str | None
         # [ASSUMPTION] halfway between f_max (350 N) and the motor limit (455 N).
         tension_stop_max_n=0.5 * (robot.tension.f_max_n + f_motor_max),
         limit_debounce_ticks=20,
-        # The FE-based estimate is off by up to ~40 N while a cable accelerates hard (model
-        # inertia/friction vs truth; docs/validation.md): 50 ticks keeps a broken cable (which
-        # stays at 0) a stop and a 10-30 ms transient not.
-        slack_debounce_ticks=50,
+        # [ASSUMPTION] with the velocity-loop term in the estimate (tension_estimate
+        # "fe_velocity") the estimate follows the true tension through the fast cycles
+        # (docs/controller.md "Tension estimate"): a few ticks reject a single noisy sample; a
+        # broken cable (0 N from then on) is stopped within 5 ms, ~4 cm of travel at 8 m/s.
+        slack_debounce_ticks=5,
+        slack_stop=True,
+        tension_estimate="fe_velocity",
         watchdog_ticks=10,
         stop_time_s=0.1,
         status_fault_mask=0x0002,         # corhda_hw_sim STATUS_FAULT (bit 1); a bridge maps to it
@@ -208,13 +256,10 @@ def controller_params(robot: RobotDescription, kind: str = "hce", ee: str | None
         tension_timeout_s=10.0,
         start_tolerance_m=1e-3,
         force_plan_timeout_s=0.5,
+        lookahead_ticks=DEFAULT_LOOKAHEAD_TICKS,
+        delay_compensation="smith",
+        delay_compensation_gain=1.0,
     )
-    # [ASSUMPTION, found in simulation, docs/controller.md "Fast cycles"] two refinements of the
-    # thesis scheme that matter above ~100 m/s^2: the drive's velocity feed-forward is the rate
-    # of the commanded model angle (it includes the rate of the elastic stretch), and FE_set is
-    # fed forward on the force-controlled pair too (the integrator only corrects the residual);
-    # with both, the 0.6 s benchmark-like cycle keeps every cable taut (0 N -> 16 N minimum).
-    base.update(theta_rate_feedforward=True, fc_fe_feedforward=True)
     base.update(_PRESETS[kind])
     if kind == "hcf":
         base.update(k_hl=0.0, k_i_min=HCF_K_I, k_i_max=HCF_K_I, t_v_s=0.0, t_d_s=0.0)
@@ -247,8 +292,12 @@ def validate_params(p: ControllerParams) -> None:
     """Raise :class:`ControllerParamsError` naming the first bad field."""
     if p.kind not in _PRESETS:
         raise ControllerParamsError(f"kind: unknown controller kind {p.kind!r}")
-    if p.feedback not in FEEDBACKS:
-        raise ControllerParamsError(f"feedback: expected one of {FEEDBACKS}, got {p.feedback!r}")
+    for name, allowed in CHOICES.items():
+        if getattr(p, name) not in allowed:
+            raise ControllerParamsError(f"{name}: expected one of {allowed}, got {getattr(p, name)!r}")
+    for name in ("use_friction", "elastic_correction", "fe_compensation", "fc_fe_feedforward", "slack_stop"):
+        if not isinstance(getattr(p, name), bool):
+            raise ControllerParamsError(f"{name}: expected true or false, got {getattr(p, name)!r}")
     for name, (_, lo, hi) in PARAMETER_SPECS.items():
         v = getattr(p, name)
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
@@ -257,7 +306,8 @@ def validate_params(p: ControllerParams) -> None:
             raise ControllerParamsError(f"{name}: {v} below the allowed range (>= {lo})")
         if hi is not None and v > hi:
             raise ControllerParamsError(f"{name}: {v} above the allowed range (<= {hi})")
-    for name in ("limit_debounce_ticks", "watchdog_ticks", "tension_settle_ticks", "status_fault_mask"):
+    for name in ("limit_debounce_ticks", "slack_debounce_ticks", "watchdog_ticks", "tension_settle_ticks",
+                 "status_fault_mask", "lookahead_ticks"):
         if int(getattr(p, name)) != getattr(p, name):
             raise ControllerParamsError(f"{name}: expected an integer, got {getattr(p, name)!r}")
     if p.k_i_max < p.k_i_min:

@@ -20,9 +20,10 @@ down in docs/controller.md. States (:class:`State`):
 Fault sources: drive states missing for ``watchdog_ticks`` (integrators hold meanwhile and
 the last FE is not re-used, so nothing jumps when states come back), drive status-word fault
 bits, |FE_act - FE_set| > ``fe_error_limit_counts`` and estimated tension (Eq. 3.8 + Eq. 3.1
-inverted) outside [tension_stop_min_n, tension_stop_max_n], each for
-``limit_debounce_ticks`` consecutive ticks. The low-tension limit is not armed while
-tensioning (cables start slack).
+inverted, with the drive's velocity-loop term) above ``tension_stop_max_n``, each for
+``limit_debounce_ticks`` consecutive ticks, or below ``tension_stop_min_n`` (slack or broken
+cable) for ``slack_debounce_ticks``. The low-tension limit is not armed while tensioning
+(cables start slack), nor with ``slack_stop`` false (position-only comparisons).
 """
 
 from __future__ import annotations
@@ -81,6 +82,22 @@ class Watchdog:
     @property
     def tripped(self) -> bool:
         return self.missed >= self.limit
+
+
+def debounced_low_row(values: np.ndarray, threshold: float, debounce_ticks: int) -> tuple[int, int] | None:
+    """Offline form of the low-tension rule of :class:`LimitMonitor`: the first (row, column)
+    of (K, m) ``values`` where a column has stayed below ``threshold`` for ``debounce_ticks``
+    consecutive rows (the row at which the stop trips), or None."""
+    low = (np.asarray(values, dtype=float) < threshold).astype(np.int32)
+    n = int(debounce_ticks)
+    if n < 1 or low.shape[0] < n:
+        return None
+    c = np.cumsum(np.vstack([np.zeros((1, low.shape[1]), np.int32), low]), axis=0)
+    full = (c[n:] - c[:-n]) >= n          # row r: rows r .. r+n-1 all low
+    if not full.any():
+        return None
+    r, i = np.argwhere(full)[0]           # row-major: the earliest row first
+    return int(r + n - 1), int(i)
 
 
 class LimitMonitor:

@@ -5,17 +5,11 @@ the drive's torsional spring FE = c'_f tau and the friction of Eq. 3.3)."""
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from corhda_control.interfaces import DriveState
 from corhda_control.params import controller_params
-
-# test support modules (lockstep_support) importable under --import-mode=importlib
-sys.path.insert(0, str(Path(__file__).resolve().parent))
 from corhda_kinematics.robot import load_robot
 from corhda_kinematics.winch import friction_torque
 

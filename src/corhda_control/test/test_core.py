@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -98,11 +100,10 @@ def test_watchdog_hold_fault_and_no_jump_on_recovery(robot, clamped_plant):
 
 def _fake_state(plant, fe_offset_cable=None, counts=0.0, status=0):
     st = plant.state()
+    fe = np.asarray(st.following_error_counts, dtype=float).copy()
     if fe_offset_cable is not None:
-        st.following_error_counts = st.following_error_counts.copy()
-        st.following_error_counts[fe_offset_cable] += counts
-    st.status_word = np.full(8, status)
-    return st
+        fe[fe_offset_cable] += counts
+    return dataclasses.replace(st, following_error_counts=fe, status_word=np.full(8, status))
 
 
 def test_following_error_limit_is_debounced_and_names_the_cable(robot, clamped_plant):
@@ -121,7 +122,7 @@ def test_broken_cable_stops_with_reason(robot, clamped_plant):
     core, plant, _ = setup(robot, clamped_plant)
     tension_up(core, plant)
     plant.k = plant.k * np.where(np.arange(8) == 1, 1e-9, 1.0)
-    run(core, plant, core.params.slack_debounce_ticks - 5)
+    run(core, plant, core.params.slack_debounce_ticks - 2)
     assert core.state is State.ACTIVE          # a shorter dip than the slack debounce is no stop
     run(core, plant, 40)
     assert core.state is State.FAULT
@@ -199,7 +200,7 @@ def test_hcf_and_hctau_converge_on_the_clamped_plant(robot, clamped_plant):
 
 
 def test_drive_state_setpoint():
-    st = DriveState(np.array([100.0, 50.0]), np.array([30.0, -5.0]), np.zeros(2))
+    st = DriveState(0, np.array([100.0, 50.0]), np.array([30.0, -5.0]), np.zeros(2))
     np.testing.assert_allclose(st.drive_setpoint_counts, [70.0, 55.0])
 
 
@@ -224,12 +225,10 @@ def test_live_parameter_update_keeps_state(robot, clamped_plant):
 def test_watchdog_sees_tick_gaps(robot, clamped_plant):
     core, plant, _ = setup(robot, clamped_plant)
     tension_up(core, plant)
-    st = plant.state()
-    st.tick = core.watchdog.last_tick + core.params.watchdog_ticks    # n - 1 states lost upstream: tolerated
-    core.tick(st)
+    st = dataclasses.replace(plant.state(), tick=core.watchdog.last_tick + core.params.watchdog_ticks)
+    core.tick(st)                       # n - 1 states lost upstream: tolerated
     assert core.state is State.ACTIVE
-    st = plant.state()
-    st.tick = core.watchdog.last_tick + 2 * core.params.watchdog_ticks
+    st = dataclasses.replace(plant.state(), tick=core.watchdog.last_tick + 2 * core.params.watchdog_ticks)
     core.tick(st)
     assert core.state is State.FAULT and core.faults == [f"watchdog: {2 * core.params.watchdog_ticks - 1} "
                                                          f"drive states missing (limit {core.params.watchdog_ticks})"]

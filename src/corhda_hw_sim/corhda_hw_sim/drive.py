@@ -31,6 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from corhda_kinematics.drive_io import DriveCommand, DriveCommandError, DriveState  # noqa: F401 (re-exported)
 from corhda_kinematics.robot import FrictionModel, Winch
 from corhda_kinematics.winch import friction_torque
 
@@ -66,50 +67,9 @@ def decode_status(word: int) -> list[str]:
     return [name for name, bit in STATUS_BITS.items() if int(word) & bit]
 
 
-class DriveCommandError(ValueError):
-    """A drive command has the wrong shape, type or a non-finite value."""
-
-
-@dataclass(frozen=True)
-class DriveCommandArrays:
-    """One I/O period's command for m drives (what a fieldbus master sends)."""
-
-    position_counts: np.ndarray            # (m,) int64 absolute position set-point
-    velocity_ff_counts_per_s: np.ndarray   # (m,) float velocity feed-forward
-    enable: np.ndarray                     # (m,) bool
-
-    @staticmethod
-    def make(position_counts, velocity_ff_counts_per_s=None, enable=True, m: int | None = None
-             ) -> DriveCommandArrays:
-        """Build and validate a command (scalars broadcast; positions must be integers)."""
-        pos = np.asarray(position_counts)
-        if pos.ndim != 1 or (m is not None and pos.shape != (m,)):
-            raise DriveCommandError(f"position_counts: expected shape ({m if m else 'm'},), got {pos.shape}")
-        if pos.dtype.kind not in "iu":
-            raise DriveCommandError(f"position_counts: expected integer counts, got dtype {pos.dtype}")
-        n = pos.shape[0]
-        vel = np.zeros(n) if velocity_ff_counts_per_s is None else np.asarray(velocity_ff_counts_per_s, float)
-        try:
-            vel = np.broadcast_to(vel, (n,)).astype(float)
-            en = np.broadcast_to(np.asarray(enable, dtype=bool), (n,)).copy()
-        except ValueError as exc:
-            raise DriveCommandError(f"velocity_ff/enable: cannot broadcast to ({n},): {exc}") from None
-        if not np.all(np.isfinite(vel)):
-            raise DriveCommandError("velocity_ff_counts_per_s: not finite")
-        return DriveCommandArrays(pos.astype(np.int64), vel, en)
-
-
-@dataclass(frozen=True)
-class DriveStateArrays:
-    """One I/O period's drive feedback for m drives, sampled at the end of the period."""
-
-    tick: int                              # number of completed periods since reset
-    position_counts: np.ndarray            # (m,) int64 encoder position
-    following_error_counts: np.ndarray     # (m,) int64 FE = actual - interpolated set-point
-    torque_nm: np.ndarray                  # (m,) motor torque, tensioning sense (+ noise)
-    velocity_counts_per_s: np.ndarray      # (m,) encoder velocity
-    status_word: np.ndarray                # (m,) int64 bit field (STATUS_*)
-    dropped: bool = False                  # [sim] the fieldbus lost this state
+# The one drive-contract family (corhda_kinematics.drive_io); the names the plant used before.
+DriveCommandArrays = DriveCommand
+DriveStateArrays = DriveState
 
 
 # ----------------------------------------------------------------------------------------

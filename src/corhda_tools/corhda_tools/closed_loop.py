@@ -1,13 +1,19 @@
 """In-process lockstep closed loop: the corhda_hw_sim plant and the corhda_control core (no DDS).
 
-One tick is exactly what ``hw_sim`` + ``hybrid_controller`` do per 1 ms period in lockstep
-mode: the controller answers the plant's drive state with a command (rounded to integer
-counts), the plant advances one period and returns the next drive state. Nothing here is
+The ONE closed-loop harness of the project (validation, robustness, commissioning, tests and
+benches use it). One tick is what ``hw_sim`` + ``hybrid_controller`` do per 1 ms period: the
+controller answers the plant's drive state of tick k with a command stamped for tick k + d
+(lookahead ``d``), the command reaches the drive side after a round-trip latency drawn from a
+:class:`LatencyModel` (none by default), the drive side applies, each tick, the command
+stamped for that tick through :class:`corhda_hw_sim.setpoint_queue.SetpointQueue` (a late
+command is extrapolated / held / quick-stopped exactly as hw_sim does), the plant advances
+one period and returns the next drive state. With d = 0 and no latency this is the classic
+lockstep (the command answering state k drives the period k -> k + 1). Nothing here is
 a model of its own: the truth is :class:`corhda_hw_sim.plant.Plant` (a declared mismatch
 profile, never the controller's model), the controller is
-:class:`corhda_control.core.ControllerCore`, plans come from corhda_kinematics (planner,
-motion laws) and corhda_fd (``plan_distribution``, ``PairSelector``), the indices from
-:mod:`corhda_tools.metrics` (thesis Eqs. 5.1-5.5).
+:class:`corhda_control.core.ControllerCore`, plans come from
+:func:`corhda_control.plans.assemble_plan` (the nodes' chain: cable profiles, FD, pair
+selection), the indices from :mod:`corhda_tools.metrics` (thesis Eqs. 5.1-5.5).
 
     loop = LockstepLoop(LoopSpec(kind="hce", ee="ee2", profile="thesis_like"), start_pose=pose)
     loop.tension_up()                                  # start-up tensioning at the start pose
@@ -39,17 +45,14 @@ FE of the hold FD at the home pose, and the errors come from how the tensions an
 drive torques change between the home pose and along the path. False gives the
 slack-homed IKC.
 
-The slack stop of the safety layer (estimated tension < 5 N) is armed for the
-force-controlled kinds and disarmed for the IKC ones by default (``LoopSpec.slack_stop``),
-as in the controller's own baseline comparisons: the IKC's slack cables are the point.
-Disarmed means tension_stop_min_n = 0 and limit_debounce_ticks = 10000 (the estimate can be
-negative, so a 0 N limit alone still trips; this also disarms the FE and over-tension limits).
-:meth:`LoopRecord.estimate_stop_row` replays the armed rule on a recorded estimate.
+The slack stop of the safety layer is armed for the force-controlled kinds and disarmed
+for the IKC ones by default (``LoopSpec.slack_stop``, the controller parameter
+``slack_stop``), as in the controller's own baseline comparisons: the IKC's slack cables are
+the point. :meth:`LoopRecord.estimate_stop_row` replays the armed rule (threshold and
+debounce of the run's controller parameters) on a recorded estimate.
 
-The controller's fast-cycle refinements (velocity feed-forward d(theta)/dt, FE_set fed forward
-on the FC pair; docs/controller.md) can be switched off per run through
-``LoopSpec.controller_overrides`` (``theta_rate_feedforward``, ``fc_fe_feedforward``), which
-gives the scheme as written in the thesis for comparison.
+The thesis scheme as written is its own controller kind (``hce_thesis``), reported beside
+the improved ``hce`` (docs/controller.md).
 
 :class:`TwoWinchBench` couples two winch chains of :class:`corhda_hw_sim.rig.WinchRig` (truth
 drive, friction, noise and cable model of a plant profile) through one EE point mass, the
@@ -66,19 +69,27 @@ from typing import Any
 import numpy as np
 
 from corhda_control.core import ControllerCore
-from corhda_control.executor import ForcePlan, TrajectoryPlan, fc_mask_from_pairs
-from corhda_control.interfaces import DriveState
-from corhda_control.params import controller_params
-from corhda_control.safety import State
-from corhda_fd.force_distribution import FDResult, hold_distribution, plan_distribution
+from corhda_control.executor import ForcePlan, TrajectoryPlan
+from corhda_control.params import POSITION_ONLY_KINDS, ControllerParams, controller_params
+from corhda_control.plans import (
+    BuiltPlan,
+    PlanAssemblyError,
+    assemble_plan,
+    cable_motion,
+    executable_plan,
+    hold_reference,
+    hold_tensions,
+)
+from corhda_control.safety import State, debounced_low_row
 from corhda_fd.pair_selection import PairSelector
+from corhda_hw_sim import setpoint_queue as sq
 from corhda_hw_sim.cable import unstretched_for_tension
-from corhda_hw_sim.drive import DriveCommandArrays, DriveStateArrays
 from corhda_hw_sim.openloop import point_to_point, static_tensions
 from corhda_hw_sim.plant import Plant
 from corhda_hw_sim.profiles import PlantProfile, load_profile
 from corhda_hw_sim.rig import WinchRig
-from corhda_kinematics.ik import inverse_kinematics, length_accelerations, length_rates
+from corhda_kinematics.drive_io import DriveCommand, DriveState
+from corhda_kinematics.ik import inverse_kinematics
 from corhda_kinematics.motion_laws import MotionLaw
 from corhda_kinematics.robot import RobotDescription, load_robot
 from corhda_tools import metrics
@@ -88,7 +99,8 @@ PHASE_TENSIONING, PHASE_HOLD, PHASE_PLAN = 0, 1, 2
 #: controller states as integer codes (index into this tuple)
 STATE_CODES = tuple(s.value for s in State)
 HOMING_MODES = ("zero", "pretensioned")
-_IKC_KINDS = ("ikc", "ikc_rigid")
+#: per-row drive-side events (index into this tuple), corhda_hw_sim.setpoint_queue
+DRIVE_EVENTS = (sq.APPLIED, sq.IDLE, sq.EXTRAPOLATED, sq.HELD, sq.QUICK_STOP)
 
 
 class ClosedLoopError(RuntimeError):
@@ -178,33 +190,64 @@ class Trajectory:
                 "omega_radps": float(np.linalg.norm(tw[:, 3:], axis=1).max())}
 
 
+# ----------------------------------------------------------------------------------------
+# the transport between controller and drives
+
+
+#: PROVISIONAL round-trip latency (state -> controller -> command) until samples measured
+#: through ROS are committed: lognormal through the platform notes' 1 kHz ping-pong numbers
+#: between two rclpy processes (SingleThreadedExecutor), p50 0.80-1.07 ms and p99 3.5-4.7 ms;
+#: the mid-points 0.93 ms and 4.1 ms set the median and the spread.
+PROVISIONAL_RTT_P50_S = 0.93e-3
+PROVISIONAL_RTT_P99_S = 4.1e-3
+_Z99 = 2.3263478740408408          # standard normal 99th percentile
+
+
 @dataclass(frozen=True)
-class BuiltPlan:
-    """A trajectory turned into the two halves the controller executes, plus the FD result."""
+class LatencyModel:
+    """Round-trip latencies [s] from the drive state of tick k to its command reaching the
+    drive side, drawn i.i.d. from ``samples_s`` (measured round trips) with a seeded RNG."""
 
-    trajectory: TrajectoryPlan
-    force: ForcePlan
-    fd: FDResult
-    pair_index: np.ndarray        # (N,) index into the selector's pairs
+    samples_s: np.ndarray
+    source: str
+    seed: int = 0
 
+    def __post_init__(self) -> None:
+        a = np.asarray(self.samples_s, dtype=float).ravel()
+        if a.size == 0 or not np.all(np.isfinite(a)) or np.any(a < 0.0):
+            raise ValueError(f"latency samples ({self.source}): need >= 1 finite value >= 0 s")
+        object.__setattr__(self, "samples_s", a)
 
-def build_plan(robot: RobotDescription, traj: Trajectory, plan_id: str, ee: str | None,
-               selector: PairSelector, fd_f_min_n: float | None = None,
-               initial_pair: tuple[int, int] | None = None, payload_kg: float | None = None) -> BuiltPlan:
-    """IK lengths/rates/accelerations (corhda_kinematics.ik), FD along the trajectory
-    (corhda_fd.plan_distribution, lower limit ``fd_f_min_n`` or the robot's f'_min) and the FC
-    pair per sample (PairSelector, continuing from ``initial_pair``), as the trajectory and
-    force-distribution nodes produce them."""
-    poses, twist, accel = (np.asarray(a, dtype=float) for a in (traj.poses, traj.twist, traj.accel))
-    ik = inverse_kinematics(robot.geometry, poses)
-    fd = plan_distribution(robot, poses, twist, accel, ee=ee, payload_kg=payload_kg, f_min=fd_f_min_n)
-    idx = selector.select_index(poses, initial=initial_pair)
-    mask = fc_mask_from_pairs(idx, selector.pairs, robot.num_cables)
-    tp = TrajectoryPlan.build(plan_id, poses, ik.lengths_m, length_rates(ik, twist),
-                              length_accelerations(ik, robot.geometry, twist, accel))
-    tensions = np.where(np.isfinite(fd.tensions_n), fd.tensions_n, 0.0)
-    fp = ForcePlan.build(plan_id, tensions, fd.feasible, mask, reason="" if fd.all_feasible else fd.summary())
-    return BuiltPlan(tp, fp, fd, idx)
+    @classmethod
+    def provisional(cls, seed: int = 0, n: int = 20000) -> LatencyModel:
+        """The clearly provisional distribution of the platform notes (see the constants)."""
+        sigma = math.log(PROVISIONAL_RTT_P99_S / PROVISIONAL_RTT_P50_S) / _Z99
+        rng = np.random.default_rng(np.random.SeedSequence([12345, n]))
+        samples = PROVISIONAL_RTT_P50_S * np.exp(sigma * rng.standard_normal(n))
+        return cls(samples, "PROVISIONAL lognormal (platform notes: RTT p50 0.93 ms, p99 4.1 ms)", seed)
+
+    @classmethod
+    def from_file(cls, path, seed: int = 0) -> LatencyModel:
+        """Measured round trips in seconds: ``.npy`` or text (one value per line or comma separated)."""
+        from pathlib import Path
+
+        path = Path(path)
+        try:
+            if path.suffix == ".npy":
+                a = np.load(path)
+            else:
+                a = np.array([float(x) for x in path.read_text().replace(",", " ").split()])
+        except (OSError, ValueError) as exc:
+            raise ValueError(f"latency samples {path}: cannot read ({exc})") from exc
+        return cls(a, f"measured round trips from {path.name} ({np.size(a)} samples)", seed)
+
+    @classmethod
+    def zero(cls) -> LatencyModel:
+        return cls(np.zeros(1), "zero latency (lockstep)")
+
+    def percentiles_ms(self) -> dict[str, float]:
+        q = np.percentile(self.samples_s, [50, 99]) * 1e3
+        return {"p50_ms": float(q[0]), "p99_ms": float(q[1]), "max_ms": float(self.samples_s.max() * 1e3)}
 
 
 # ----------------------------------------------------------------------------------------
@@ -227,6 +270,9 @@ class LoopSpec:
     truth_every_ticks: int = 5               # ground-truth pose/motor sampling decimation
     backend: str = "auto"
     ikc_homed_tensioned: bool = True         # IKC kinds: homing offsets absorb FE_set of the hold FD at home
+    lookahead_ticks: int | None = None       # None: the controller's default (ControllerParams)
+    latency: LatencyModel | None = None      # None: zero latency
+    drive_queue: bool = True                 # drive side through SetpointQueue (False: command -> plant)
 
     def __post_init__(self) -> None:
         if self.homing not in HOMING_MODES:
@@ -235,6 +281,10 @@ class LoopSpec:
             raise ValueError("truth_every_ticks: must be >= 1")
         if self.fd_f_min_n is not None and not (math.isfinite(self.fd_f_min_n) and self.fd_f_min_n >= 0):
             raise ValueError(f"fd_f_min_n: {self.fd_f_min_n} must be a finite value >= 0")
+        if self.lookahead_ticks is not None and int(self.lookahead_ticks) < 0:
+            raise ValueError(f"lookahead_ticks: {self.lookahead_ticks} must be >= 0")
+        if self.latency is not None and not self.drive_queue and float(np.max(self.latency.samples_s)) > 0.0:
+            raise ValueError("latency needs the drive queue (drive_queue=True)")
 
     @property
     def profile_name(self) -> str:
@@ -254,6 +304,7 @@ class _Recorder:
         self.plan: list[int] = []
         self.sample: list[int] = []
         self.state: list[int] = []
+        self.drive_event: list[int] = []
         self.truth_tick: list[int] = []
         self.pose_true: list[np.ndarray] = []
         self.motor_speed: list[np.ndarray] = []
@@ -270,7 +321,11 @@ class LoopRecord:
     torque [N m], ``h`` blend (Eq. 3.9), ``fc`` FC targets of the reference, ``v_plan``/``a_plan``
     planned l_dot/l_ddot, ``pose_plan`` reference pose. Ground truth every
     ``truth_every_ticks``: ``truth_index`` (row of the per-tick arrays), ``pose_true``,
-    ``motor_speed_radps``, ``motor_torque_nm`` (noise-free).
+    ``motor_speed_radps``, ``motor_torque_nm`` (noise-free). ``drive_event`` what the drive
+    side did in the period the row's command starts (index into :data:`DRIVE_EVENTS`);
+    ``transport`` its counters (:class:`corhda_hw_sim.setpoint_queue.QueueCounters`), the
+    lookahead and the latency source. ``stop_threshold_n``/``stop_debounce_ticks`` are the
+    slack-stop rule of the run's controller parameters.
     """
 
     period_s: float
@@ -279,12 +334,16 @@ class LoopRecord:
     profile: str
     f_min_n: float
     f_max_n: float
+    stop_threshold_n: float
+    stop_debounce_ticks: int
+    transport: dict
     tick: np.ndarray
     phase: np.ndarray
     plan: np.ndarray             # index into plan_ids, -1 when no plan
     plan_ids: tuple[str, ...]
     sample: np.ndarray
     state: np.ndarray            # index into STATE_CODES
+    drive_event: np.ndarray      # index into DRIVE_EVENTS
     f_true: np.ndarray
     f_cell: np.ndarray
     f_des: np.ndarray
@@ -352,22 +411,21 @@ class LoopRecord:
     def first_fault(self) -> tuple[int, str] | None:
         return self.faults[0] if self.faults else None
 
-    def estimate_stop_row(self, threshold_n: float = 5.0, debounce_ticks: int = 50,
-                          mask: np.ndarray | None = None) -> tuple[int, int] | None:
-        """First (row, cable index) where the FE-based estimate stays below ``threshold_n`` for
-        ``debounce_ticks`` consecutive rows (what the armed slack stop would trip on), or None."""
+    def starved_ticks(self, mask: np.ndarray | None = None) -> int:
+        """Rows in ``mask`` whose period the drive side ran without its own command."""
         mask = np.ones(self.num_ticks, bool) if mask is None else np.asarray(mask, bool)
-        low = ((self.f_est < threshold_n) & mask[:, None]).astype(np.int32)
-        n = int(debounce_ticks)
-        if low.shape[0] < n:
-            return None
-        # length-n run sums per cable (cumulative sums over rows)
-        c = np.cumsum(np.vstack([np.zeros((1, low.shape[1]), np.int32), low]), axis=0)
-        full = (c[n:] - c[:-n]) >= n          # row r: rows r .. r+n-1 all low
-        if not full.any():
-            return None
-        r, i = np.argwhere(full)[0]           # row-major: the earliest row first
-        return int(r + n - 1), int(i)
+        starved = np.isin(self.drive_event, [DRIVE_EVENTS.index(e) for e in (sq.EXTRAPOLATED, sq.HELD,
+                                                                            sq.QUICK_STOP)])
+        return int(np.count_nonzero(starved & mask))
+
+    def estimate_stop_row(self, threshold_n: float | None = None, debounce_ticks: int | None = None,
+                          mask: np.ndarray | None = None) -> tuple[int, int] | None:
+        """First (row, cable index) where the FE-based estimate stays below the threshold for the
+        debounce (default: the run's slack-stop parameters), i.e. where the armed stop trips."""
+        mask = np.ones(self.num_ticks, bool) if mask is None else np.asarray(mask, bool)
+        thr = self.stop_threshold_n if threshold_n is None else threshold_n
+        n = self.stop_debounce_ticks if debounce_ticks is None else int(debounce_ticks)
+        return debounced_low_row(np.where(mask[:, None], self.f_est, np.inf), thr, n)
 
     def truth_rows(self, mask: np.ndarray | None = None) -> np.ndarray:
         """Indices into pose_true/motor_* whose row lies in ``mask``."""
@@ -381,11 +439,11 @@ class LoopRecord:
         return metrics.position_error_mm(self.pose_plan[self.truth_index[j], :3], self.pose_true[j, :3])
 
 
-def _drive_state(s: DriveStateArrays, cells: np.ndarray | None) -> DriveState | None:
+def _drive_state(s: DriveState, cells: np.ndarray | None) -> DriveState | None:
+    """What reaches the controller: nothing for a dropped state; load cells for HC-f only."""
     if s.dropped:
         return None
-    return DriveState(s.position_counts, s.following_error_counts, s.torque_nm, s.velocity_counts_per_s,
-                      s.status_word, cells, s.tick)
+    return DriveState.of(s, load_cells_n=cells)
 
 
 class _LoopBase:
@@ -393,8 +451,51 @@ class _LoopBase:
 
     robot: RobotDescription
     core: ControllerCore
+    params: ControllerParams
     m: int
     period: float
+
+    def _init_transport(self, latency: LatencyModel | None, drive_queue: bool) -> None:
+        """Drive side: SetpointQueue (as hw_sim) fed by commands arriving after their latency."""
+        self.latency = latency
+        self._rng_latency = np.random.default_rng(0 if latency is None else latency.seed)
+        self.queue = sq.SetpointQueue(self.m, self.period) if drive_queue else None
+        self._in_flight: list[tuple[float, int, DriveCommand]] = []
+        self._t = 0.0
+
+    def _reset_transport(self, state: DriveState, hold: DriveCommand) -> None:
+        """(Re)start the drive side at the plant's present tick with the drives holding."""
+        self._in_flight = []
+        self._t = float(state.tick) * self.period
+        if self.queue is not None:
+            self.queue.reset(int(state.tick), hold)
+
+    def _to_drive(self, cmd: DriveCommand, tick: int) -> tuple[DriveCommand, int]:
+        """Send the controller's command; return what the drive applies during ``tick``'s period."""
+        out = cmd.rounded(self.m)
+        if self.queue is None:
+            return out, 0
+        stamp = tick if out.tick is None else int(out.tick)
+        delay = 0.0 if self.latency is None else float(self._rng_latency.choice(self.latency.samples_s))
+        now = tick * self.period
+        self._in_flight.append((now + delay, stamp, out))
+        if len(self._in_flight) == 1 and delay == 0.0:          # lockstep fast path
+            _, st, c = self._in_flight.pop()
+            self.queue.push(st, c)
+        else:
+            arrived = [x for x in self._in_flight if x[0] <= now + 1e-12]
+            self._in_flight = [x for x in self._in_flight if x[0] > now + 1e-12]
+            for _, st, c in sorted(arrived, key=lambda x: x[0]):
+                self.queue.push(st, c)
+        applied, event = self.queue.take(tick)
+        return applied, DRIVE_EVENTS.index(event)
+
+    def transport_summary(self) -> dict:
+        out = {"lookahead_ticks": int(self.params.lookahead_ticks),
+               "latency": "zero" if self.latency is None else self.latency.source}
+        if self.queue is not None:
+            out.update(self.queue.counters.as_dict())
+        return out
 
     def _init_loop(self, kind: str, ee: str, profile: str, truth_every: int) -> None:
         self.kind, self.ee, self.profile_name = kind, ee, profile
@@ -411,7 +512,10 @@ class _LoopBase:
         self._need_cells = kind == "hcf"
 
     # plant hooks -------------------------------------------------------------------------
-    def _plant_step(self, cmd: DriveCommandArrays) -> DriveStateArrays:  # pragma: no cover - abstract
+    def _plant_step(self, cmd: DriveCommand) -> DriveState:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _plant_tick(self) -> int:  # pragma: no cover - abstract
         raise NotImplementedError
 
     def _plant_tensions(self) -> np.ndarray:  # pragma: no cover - abstract
@@ -424,7 +528,7 @@ class _LoopBase:
         raise NotImplementedError
 
     # the tick ----------------------------------------------------------------------------
-    def _capture(self, s: DriveStateArrays) -> None:
+    def _capture(self, s: DriveState) -> None:
         """Take the plant's drive state at the end of a period and the truth at that instant."""
         cells = self._plant_cells()
         self._state = _drive_state(s, cells if self._need_cells else None)
@@ -438,12 +542,13 @@ class _LoopBase:
         plant's truth at t_r (tensions, load cells, measured torque; pose and motors every
         ``truth_every_ticks``). The command of row r then drives the period t_r -> t_r+1.
         """
-        core, rec, m = self.core, self._rec, self.m
+        core, rec = self.core, self._rec
         rows = rec.rows
         for _ in range(int(n)):
             cmd = core.tick(self._state)
             if cmd is None:
                 raise ClosedLoopError("controller returned no command (no drive state seen)")
+            applied, event = self._to_drive(cmd, self._plant_tick())
             ref = core.ref
             st = core.state
             f_true, cells, tau_meas = self._meas
@@ -464,6 +569,7 @@ class _LoopBase:
                 rec.plan.append(self._plan_ids.index(pid))
             rec.sample.append(int(ref.sample))
             rec.state.append(STATE_CODES.index(st.value))
+            rec.drive_event.append(event)
             rows["f_true"].append(f_true)
             rows["f_cell"].append(cells)
             rows["f_des"].append(ref.tensions_n)
@@ -491,10 +597,7 @@ class _LoopBase:
                     if all(r != x for _, x in self._faults):
                         self._faults.append((self._row, r))
             self._row += 1
-            pos = np.rint(cmd.position_counts).astype(np.int64)
-            vel = np.asarray(cmd.velocity_counts_per_s, dtype=float)
-            dc = DriveCommandArrays(pos, vel, np.full(m, bool(cmd.enable)))
-            self._capture(self._plant_step(dc))
+            self._capture(self._plant_step(applied))
 
     def tension_up(self, timeout_s: float = 12.0, settle_s: float = 0.1) -> None:
         """enable() and tick until ACTIVE (the start-up tensioning of the safety layer), then hold
@@ -546,9 +649,12 @@ class _LoopBase:
         return LoopRecord(
             period_s=self.period, kind=self.kind, ee=self.ee, profile=self.profile_name,
             f_min_n=float(t.f_min_n), f_max_n=float(t.f_max_n),
+            stop_threshold_n=float(self.params.tension_stop_min_n),
+            stop_debounce_ticks=int(self.params.slack_debounce_ticks), transport=self.transport_summary(),
             tick=np.array(r.tick, dtype=np.int64), phase=np.array(r.phase, dtype=np.int8),
             plan=np.array(r.plan, dtype=np.int32), plan_ids=tuple(self._plan_ids),
             sample=np.array(r.sample, dtype=np.int64), state=np.array(r.state, dtype=np.int8),
+            drive_event=np.array(r.drive_event, dtype=np.int8),
             f_true=stack("f_true"), f_cell=stack("f_cell"), f_des=stack("f_des"), f_est=stack("f_est"),
             fe_set=stack("fe_set"), fe_act=stack("fe_act"), tau_des=stack("tau_des"), tau_meas=stack("tau_meas"),
             h=stack("h"), fc=stack("fc", bool), v_plan=stack("v_plan"), a_plan=stack("a_plan"),
@@ -561,16 +667,16 @@ class _LoopBase:
         )
 
 
-def _params(robot: RobotDescription, kind: str, ee: str | None, tension_ramp_s: float,
-            slack_stop: bool | None, overrides: Mapping[str, Any]):
+def loop_params(robot: RobotDescription, kind: str, ee: str | None, tension_ramp_s: float,
+                slack_stop: bool | None, lookahead_ticks: int | None,
+                overrides: Mapping[str, Any]) -> ControllerParams:
+    """The controller parameters of a run: the kind's, the harness's tensioning ramp, the slack
+    stop (None: armed unless position-only kind) and the lookahead, then ``overrides``."""
     over = dict(overrides)
     over.setdefault("tension_ramp_s", tension_ramp_s)
-    armed = kind not in _IKC_KINDS if slack_stop is None else bool(slack_stop)
-    if not armed:
-        # the estimate can go negative (FE-based, Eq. 3.8 + Eq. 3.1 inverted): a 0 N limit is
-        # not enough; the longest debounce (10 s) disarms the estimate and FE limits together
-        over.setdefault("tension_stop_min_n", 0.0)
-        over.setdefault("limit_debounce_ticks", 10000)
+    over.setdefault("slack_stop", kind not in POSITION_ONLY_KINDS if slack_stop is None else bool(slack_stop))
+    if lookahead_ticks is not None:
+        over.setdefault("lookahead_ticks", int(lookahead_ticks))
     return controller_params(robot, kind, ee=ee, **over)
 
 
@@ -588,11 +694,12 @@ class LockstepLoop(_LoopBase):
                                   f"robot {self.m}")
         self.plant = Plant(self.profile, ee=spec.ee, backend=spec.backend)
         self.selector = PairSelector.from_robot(robot, use_index=False)
-        self.params = _params(robot, spec.kind, spec.ee, spec.tension_ramp_s, spec.slack_stop,
-                              spec.controller_overrides)
+        self.params = loop_params(robot, spec.kind, spec.ee, spec.tension_ramp_s, spec.slack_stop,
+                                  spec.lookahead_ticks, spec.controller_overrides)
         ee = spec.ee
         self.core = ControllerCore(robot, self.params, hold_fd=self._hold_fd)
         self._init_loop(spec.kind, ee, self.profile.name, spec.truth_every_ticks)
+        self._init_transport(spec.latency, spec.drive_queue)
         self.last_pair: tuple[int, int] | None = None
         home = np.asarray(self.profile.encoder.home_pose, dtype=float)
         start = home if start_pose is None else np.asarray(start_pose, dtype=float).reshape(6)
@@ -625,24 +732,29 @@ class LockstepLoop(_LoopBase):
             # (else the drive spring eats ~2/3 of every tension, see the module docstring).
             self.core.set_homing(self.core.offset - fe_home)
         self._capture(s0)
+        self._reset_transport(s0, self.plant.hold_command())
         self.start_pose = start
 
     def _hold_fd(self, pose) -> np.ndarray:
-        fd = hold_distribution(self.robot, self.spec.ee, np.asarray(pose, dtype=float))
-        if not fd.all_feasible:
-            raise ClosedLoopError(f"hold pose not force-feasible: {fd.summary()}")
-        return fd.tensions_n[0]
+        try:
+            return hold_tensions(self.robot, self.spec.ee, pose)
+        except PlanAssemblyError as exc:
+            raise ClosedLoopError(str(exc)) from exc
 
     def _set_hold(self, pose) -> None:
-        ik = inverse_kinematics(self.robot.geometry, pose)
-        idx = self.selector.select_index(np.asarray(pose, dtype=float)[None], initial=self.last_pair)
-        self.last_pair = self.selector.pairs[int(idx[0])]
-        mask = fc_mask_from_pairs(idx, self.selector.pairs, self.m)[0]
-        self.core.set_hold(pose, ik.lengths_m[0], self._hold_fd(pose), mask)
+        try:
+            h = hold_reference(self.robot, self.spec.ee, self.selector, pose, initial_pair=self.last_pair)
+        except PlanAssemblyError as exc:
+            raise ClosedLoopError(str(exc)) from exc
+        self.last_pair = h.pair
+        self.core.set_hold(h.pose, h.lengths_m, h.tensions_n, h.fc_mask)
 
     # plant hooks
     def _plant_step(self, cmd):
         return self.plant.step(cmd)
+
+    def _plant_tick(self) -> int:
+        return int(self.plant.tick)
 
     def _plant_tensions(self):
         return self.plant.tensions_n
@@ -660,12 +772,14 @@ class LockstepLoop(_LoopBase):
         return np.asarray(self.core.executor.current.pose, dtype=float)
 
     def build(self, traj: Trajectory, plan_id: str | None = None, fd_f_min_n: float | None = None) -> BuiltPlan:
+        """The plan of ``traj`` as the nodes assemble it (corhda_control.plans.assemble_plan)."""
         pid = self._next_id(plan_id)
         f_min = self.spec.fd_f_min_n if fd_f_min_n is None else fd_f_min_n
-        built = build_plan(self.robot, traj, pid, self.spec.ee, self.selector, f_min, self.last_pair)
+        built = assemble_plan(self.robot, pid, traj.poses, traj.twist, traj.accel, ee=self.spec.ee,
+                              selector=self.selector, initial_pair=self.last_pair, f_min_n=f_min)
         if not built.fd.all_feasible:
             raise ClosedLoopError(f"plan {pid}: force distribution infeasible: {built.fd.summary()}")
-        self.last_pair = self.selector.pairs[int(built.pair_index[-1])]
+        self.last_pair = built.last_pair
         return built
 
     def submit(self, traj: Trajectory, plan_id: str | None = None, fd_f_min_n: float | None = None) -> BuiltPlan:
@@ -717,7 +831,7 @@ class TwoWinchBench(WinchRig):
         super().__init__(profile, [self.ee_mass_kg, self.ee_mass_kg], span_m=g.drum_to_pulley_length_m)
         self._init = None
 
-    def reset(self, y_m, tensions_n=None, enable: bool = True) -> DriveStateArrays:  # type: ignore[override]
+    def reset(self, y_m, tensions_n=None, enable: bool = True) -> DriveState:  # type: ignore[override]
         """EE at rest at height ``y_m`` with cable tensions ``tensions_n`` (default: the lower
         cable at 50 N, the upper one carrying the EE weight in addition)."""
         if self._init is not None:
@@ -739,9 +853,9 @@ class TwoWinchBench(WinchRig):
         self.tick = 0
         return self.drives.end_period(0, t_ref=0.0)
 
-    def step(self, command: DriveCommandArrays) -> DriveStateArrays:
-        if not isinstance(command, DriveCommandArrays) or command.position_counts.shape != (2,):
-            raise ClosedLoopError("command: expected DriveCommandArrays of 2 channels")
+    def step(self, command: DriveCommand) -> DriveState:
+        if not isinstance(command, DriveCommand) or command.position_counts.shape != (2,):
+            raise ClosedLoopError("command: expected a DriveCommand of 2 channels")
         d, c = self.drives, self.dconst
         d.begin_period(command)
         dt = c.dt_s
@@ -767,7 +881,9 @@ class BenchLoop(_LoopBase):
 
     def __init__(self, kind: str = "hce", ee: str = "loadcell", profile: str | PlantProfile = "thesis_like",
                  y_m: float = 0.8, f_lower_n: float = 50.0, robot: str = "bench2",
-                 tension_ramp_s: float = 0.4, truth_every_ticks: int = 1) -> None:
+                 tension_ramp_s: float = 0.4, truth_every_ticks: int = 1, lookahead_ticks: int | None = None,
+                 latency: LatencyModel | None = None, drive_queue: bool = True,
+                 controller_overrides: Mapping[str, Any] | None = None) -> None:
         self.robot = load_robot(robot)
         if self.robot.num_cables != 2:
             raise ClosedLoopError(f"bench robot {robot!r} must have 2 cables")
@@ -778,10 +894,12 @@ class BenchLoop(_LoopBase):
         self.g = float(np.linalg.norm(self.robot.gravity_mps2))
         f0 = np.array([f_lower_n + self.mass * self.g, f_lower_n])
         self.bench = TwoWinchBench(self.profile, self.robot, ee, y_m, f0)
-        self.params = _params(self.robot, kind, ee, tension_ramp_s, None, {})
+        self.params = loop_params(self.robot, kind, ee, tension_ramp_s, None, lookahead_ticks,
+                                  controller_overrides or {})
         self.fc = np.array([False, True])
         self.core = ControllerCore(self.robot, self.params, hold_fd=None)
         self._init_loop(kind, ee, self.profile.name, truth_every_ticks)
+        self._init_transport(latency, drive_queue)
         pose = np.array([0.0, y_m, 0.0, 0.0, 0.0, 0.0])
         ik = inverse_kinematics(self.robot.geometry, pose)
         self.core.set_hold(pose, ik.lengths_m[0], f0, self.fc)
@@ -790,10 +908,14 @@ class BenchLoop(_LoopBase):
         self.core.tick(st)
         self.core.home_from_state(st, f0)       # homing at a known, pretensioned position
         self._capture(s0)
+        self._reset_transport(s0, self.bench.hold_command())
         self.y0 = y_m
 
     def _plant_step(self, cmd):
         return self.bench.step(cmd)
+
+    def _plant_tick(self) -> int:
+        return int(self.bench.tick)
 
     def _plant_tensions(self):
         return self.bench.tension()[0]
@@ -816,13 +938,11 @@ class BenchLoop(_LoopBase):
         tw[:, 1] = y_dot
         ac = np.zeros((n, 6))
         ac[:, 1] = y_ddot
-        ik = inverse_kinematics(self.robot.geometry, poses)
+        prof = cable_motion(self.robot, poses, tw, ac)
         f_low = np.broadcast_to(np.asarray(f_lower_n, dtype=float), (n,))
         f = np.stack([f_low + self.mass * (self.g + y_ddot), f_low], axis=1)
-        tp = TrajectoryPlan.build(pid, poses, ik.lengths_m, length_rates(ik, tw),
-                                  length_accelerations(ik, self.robot.geometry, tw, ac))
-        fp = ForcePlan.build(pid, f, np.ones(n, bool), np.broadcast_to(self.fc, (n, 2)))
-        return tp, fp
+        return executable_plan(pid, poses, prof.lengths_m, prof.rates_mps, prof.accels_mps2, f, np.ones(n, bool),
+                               None, fc_mask=np.broadcast_to(self.fc, (n, 2)))
 
     def run_plan(self, y, y_dot, y_ddot, f_lower_n, plan_id: str | None = None,
                  extra_s: float = 1.0) -> tuple[str, str]:

@@ -65,6 +65,16 @@ def force_error_indices(f_act, f_des) -> tuple[np.ndarray, np.ndarray, np.ndarra
     return id1, id2, n
 
 
+def pooled_id2(f_act, f_des, mask) -> float:
+    """Eq. 5.2 pooled over the (sample, cable) entries of ``mask`` (e.g. every force-controlled
+    entry of a run) [%]: mean |f_act - f_des| / f_des * 100."""
+    fa, fd = _as_2d("f_act", f_act), _as_2d("f_des", f_des)
+    sel = np.asarray(mask, dtype=bool) & (fd > 0)
+    if fa.shape != fd.shape or sel.shape != fa.shape:
+        raise ValueError(f"f_act {fa.shape}, f_des {fd.shape} and mask {sel.shape} must have the same shape")
+    return float(np.mean(np.abs(fa[sel] - fd[sel]) / fd[sel]) * 100.0) if sel.any() else float("nan")
+
+
 def limit_indices(f_act, f_min: float, f_max: float):
     """Eqs. 5.3-5.5 over the measured tensions.
 

@@ -52,8 +52,9 @@ from corhda_kinematics.winch import tension_from_torque, torque_from_following_e
 from corhda_tools.closed_loop import BenchLoop, LockstepLoop, LoopRecord, LoopSpec, Trajectory
 from corhda_tools.vision import sample_pick_poses
 
-# HC-e as written in the thesis: the two fast-cycle refinements of corhda_control switched off
-AS_WRITTEN = {"theta_rate_feedforward": False, "fc_fe_feedforward": False}
+#: the improved HC-e with one of its refinements switched back to the thesis's term
+REFINEMENTS_OFF = {"model_ff": {"velocity_feedforward": "cable_rate"}, "fc_ff": {"fc_fe_feedforward": False},
+                   "drum_inertia": {"inertia_feedforward": "cable"}}
 
 SECTIONS = ("bench", "paths", "table_5_17", "max_dynamics", "benchmark", "limits", "demo", "accuracy",
             "sensitivity")
@@ -544,8 +545,7 @@ def run_limits(cfg: Mapping[str, Any], quick: bool, log: Log) -> dict[str, Any]:
     out["fixed"] = {}
     for T in times:
         trajs, phases = benchmark_trajectories(robot, float(T) / 0.6, cycles)
-        spec = LoopSpec(kind="hce", ee=cfg["ee"], profile=cfg["profile"], slack_stop=False,
-                        controller_overrides=AS_WRITTEN)
+        spec = LoopSpec(kind="hce_thesis", ee=cfg["ee"], profile=cfg["profile"], slack_stop=False)
         s, _ = run_cycles(trajs, phases, spec, trajs[0].poses[0], f"cycle {T:g} s fixed", log, "limits")
         out["fixed"][float(T)] = s
         log(f"limits: {T:g} s HC-e as written (no refinements): min f {s.min_true.min():.1f} N "
@@ -677,10 +677,10 @@ def run_demo(cfg: Mapping[str, Any], quick: bool, log: Log) -> dict[str, Any]:
         tr, ph = (trajs, phases) if T == 0.6 else demo_trajectories(robot, int(d["seed"]), picks, float(T),
                                                                     float(d["dwell_s"]), float(d["lift_m"]),
                                                                     int(d["publisher_count"]))
-        for name, kw in (("theta_ff", {"theta_rate_feedforward": False}), ("fc_ff", {"fc_fe_feedforward": False}),
-                         ("both", AS_WRITTEN)):
-            s, _ = run_cycles(tr, ph, LoopSpec(**base, slack_stop=False, controller_overrides=kw), home,
-                              f"demo {T:g} s {name}", log, "demo")
+        for name, kw in (*REFINEMENTS_OFF.items(), ("both", None)):
+            spec = (LoopSpec(**dict(base, kind="hce_thesis"), slack_stop=False) if kw is None
+                    else LoopSpec(**base, slack_stop=False, controller_overrides=kw))
+            s, _ = run_cycles(tr, ph, spec, home, f"demo {T:g} s {name}", log, "demo")
             out["whatif"][(float(T), name)] = s
             log(f"demo without {name} {T:g} s: min true {s.min_true.min():.1f} N, FC id2 "
                 f"{s.max_over(s.id2, s.fc):.1f} %, pose error max {s.extra['pose_err_max_mm']:.1f} mm")

@@ -1,6 +1,6 @@
 """Unit tests of the in-process lockstep runner (corhda_tools.closed_loop): trajectories, plan
-building, record alignment and indices, the armed-stop replay, the IKC homing assumption and
-the two-winch bench truth."""
+assembly, record alignment and indices, the armed-stop replay, the IKC homing assumption, the
+two-winch bench truth, and the transport (lookahead, latency, the drive-side SetpointQueue)."""
 
 from __future__ import annotations
 
@@ -10,21 +10,24 @@ import pytest
 pytest.importorskip("corhda_hw_sim.plant")
 pytest.importorskip("corhda_control.core")
 
+from corhda_control.plans import assemble_plan  # noqa: E402
 from corhda_fd.force_distribution import hold_distribution  # noqa: E402
 from corhda_fd.pair_selection import PairSelector  # noqa: E402
-from corhda_hw_sim.drive import DriveCommandArrays  # noqa: E402
+from corhda_hw_sim import setpoint_queue as sq  # noqa: E402
+from corhda_kinematics.drive_io import DriveCommand  # noqa: E402
 from corhda_kinematics.ik import inverse_kinematics  # noqa: E402
 from corhda_kinematics.motion_laws import DoubleS  # noqa: E402
 from corhda_kinematics.robot import load_robot  # noqa: E402
 from corhda_tools import metrics  # noqa: E402
 from corhda_tools.closed_loop import (  # noqa: E402
+    DRIVE_EVENTS,
     BenchLoop,
+    LatencyModel,
     LockstepLoop,
     LoopRecord,
     LoopSpec,
     Trajectory,
     TwoWinchBench,
-    build_plan,
 )
 
 A = np.array([0.50, 1.15, 0.90, 0.0, 0.0, 0.0])
@@ -57,19 +60,24 @@ def test_trajectory_waypoints_peaks_and_concatenation():
         Trajectory(tr.poses, tr.twist[:-1], tr.accel)
 
 
-def test_build_plan_switches_the_pair_across_the_split_plane(robot):
+def test_plan_assembly_switches_the_pair_across_the_split_plane(robot):
     tr = Trajectory.waypoints([A, B], 1.0)
     sel = PairSelector.from_robot(robot, use_index=False)
-    built = build_plan(robot, tr, "p", "ee2", sel)
+    built = assemble_plan(robot, "p", tr.poses, tr.twist, tr.accel, ee="ee2", selector=sel)
     assert built.fd.all_feasible
     np.testing.assert_allclose(built.trajectory.lengths_m, inverse_kinematics(robot.geometry, tr.poses).lengths_m)
     fc = built.force.fc_mask
     assert fc[0].tolist() == [False] * 4 + [True, True, False, False]       # 5,6 at x = 0.5
     assert fc[-1].tolist() == [False] * 6 + [True, True]                    # 7,8 at x = 0.7
-    switch = np.flatnonzero(np.diff(built.pair_index))[0]
+    switch = np.flatnonzero(np.diff(built.fc_cables[:, 0]))[0]
     assert tr.poses[switch + 1, 0] > robot.control.force_pairs.split_m + robot.control.force_pairs.hysteresis_m - 1e-3
+    assert built.last_pair == (7, 8)
+    # a plan starting in the hysteresis band keeps the pair it continues from
+    mid = Trajectory.waypoints([np.r_[0.605, A[1:]], B], 0.5)
+    keep = assemble_plan(robot, "k", mid.poses, mid.twist, mid.accel, ee="ee2", selector=sel, initial_pair=(5, 6))
+    assert keep.fc_cables[0].tolist() == [5, 6]
     # a higher FD lower limit raises the planned tensions to it
-    b50 = build_plan(robot, tr, "q", "ee2", sel, fd_f_min_n=50.0)
+    b50 = assemble_plan(robot, "q", tr.poses, tr.twist, tr.accel, ee="ee2", selector=sel, f_min_n=50.0)
     assert b50.force.tensions_n.min() >= 50.0 - 1e-6 > built.force.tensions_n.min()
 
 
@@ -125,8 +133,10 @@ def _synthetic_record(f_est: np.ndarray) -> LoopRecord:
     z = np.zeros((k, m))
     e = np.zeros((0, m))
     return LoopRecord(period_s=1e-3, kind="hce", ee="ee2", profile="x", f_min_n=20.0, f_max_n=350.0,
+                      stop_threshold_n=5.0, stop_debounce_ticks=50, transport={},
                       tick=np.arange(k), phase=np.full(k, 2, np.int8), plan=np.zeros(k, np.int32), plan_ids=("p",),
-                      sample=np.arange(k), state=np.zeros(k, np.int8), f_true=z, f_cell=z, f_des=z + 30.0,
+                      sample=np.arange(k), state=np.zeros(k, np.int8), drive_event=np.zeros(k, np.int8),
+                      f_true=z, f_cell=z, f_des=z + 30.0,
                       f_est=f_est, fe_set=z, fe_act=z, tau_des=z, tau_meas=z, h=z, fc=z > 0, v_plan=z, a_plan=z,
                       pose_plan=np.zeros((k, 6)), truth_index=np.zeros(0, np.int64), pose_true=np.zeros((0, 6)),
                       motor_speed_radps=e, motor_torque_nm=e, events=(), faults=())
@@ -151,7 +161,7 @@ def test_estimate_stop_row_is_the_debounced_low_limit():
     mask = np.arange(400) >= 230
     assert rec.estimate_stop_row(mask=mask, debounce_ticks=20) == (249, 2)
     assert rec.estimate_stop_row(threshold_n=-5.0, debounce_ticks=20) is None
-    # the default is the controller's slack debounce (50 ticks): the 60-tick run on cable 3 trips at 249
+    # the default is the run's slack-stop rule (here 5 N for 50 ticks): the 60-tick run on cable 3 trips at 249
     assert rec.estimate_stop_row() == (249, 2)
 
 
@@ -181,16 +191,16 @@ def test_ikc_homing_assumption_tensioned_vs_slack(robot):
 
 
 def test_fast_cycle_refinements_are_inactive_at_rest():
-    """The refinements act on a changing theta / FE_set only: at rest switching the theta-rate
-    feed-forward off changes nothing and the FC feed-forward ends on the same hold tensions."""
+    """The refinements act on a changing theta / FE_set only: at rest the model-rate and the
+    cable-rate feed-forward are the same, and the scheme as written ends on the same hold."""
     res = {}
-    for name, kw in (("base", {}), ("theta", {"theta_rate_feedforward": False}),
-                     ("fc", {"fc_fe_feedforward": False})):
-        loop = LockstepLoop(LoopSpec(kind="hce", controller_overrides=kw), start_pose=A)
+    for name, kind, kw in (("base", "hce", {}), ("cable_rate", "hce", {"velocity_feedforward": "cable_rate"}),
+                           ("thesis", "hce_thesis", {})):
+        loop = LockstepLoop(LoopSpec(kind=kind, controller_overrides=kw), start_pose=A)
         loop.tension_up(settle_s=0.3)
         res[name] = loop.record().f_true[-50:].mean(axis=0)
-    np.testing.assert_array_equal(res["base"], res["theta"])
-    np.testing.assert_allclose(res["fc"], res["base"], atol=1.5)
+    np.testing.assert_array_equal(res["base"], res["cable_rate"])
+    np.testing.assert_allclose(res["thesis"], res["base"], atol=1.5)
 
 
 def test_two_winch_bench_statics_and_hold():
@@ -203,7 +213,7 @@ def test_two_winch_bench_statics_and_hold():
     assert not slack.any()
     hold = rig.hold_command()
     for _ in range(300):
-        rig.step(DriveCommandArrays(hold.position_counts, hold.velocity_ff_counts_per_s, hold.enable))
+        rig.step(DriveCommand(hold.position_counts, hold.velocity_ff_counts_per_s, hold.enable))
     f, _ = rig.tension()
     assert abs(rig.y - 0.8) < 2e-4                      # held in place
     assert f[0] - f[1] == pytest.approx(m * 9.81, abs=0.5)   # static equilibrium of the EE
@@ -225,3 +235,67 @@ def test_bench_loop_tracks_a_constant_force():
     assert abs(rec.pose_true[rec.truth_rows(w)][-1, 1] - 1.8) < 5e-3
     ix = metrics.tension_indices(rec.f_true[w], rec.f_des[w], 20.0, 350.0)
     assert ix.id2_pct[1] < 5.0                     # the FC (lower) cable, thesis Table 5.12: <= 5.2 %
+
+
+# ----------------------------------------------------------------------------------------
+# transport: lookahead, latency, the drive-side queue
+
+
+def _move_record(**spec) -> LoopRecord:
+    loop = LockstepLoop(LoopSpec(kind="hce", truth_every_ticks=1, **spec), start_pose=A)
+    loop.tension_up(settle_s=0.05)
+    loop.run_trajectory(Trajectory.waypoints([A, B], 0.4), "move", extra_s=0.1)
+    loop.hold(0.05)
+    return loop.record()
+
+
+def test_zero_lookahead_and_latency_through_the_queue_is_the_classic_lockstep():
+    """d = 0 and zero latency: every command goes through SetpointQueue and is applied in the
+    tick it answers, bit for bit what the command -> plant lockstep gives."""
+    direct = _move_record(lookahead_ticks=0, drive_queue=False)
+    queued = _move_record(lookahead_ticks=0, drive_queue=True, latency=LatencyModel.zero())
+    for name in ("f_true", "f_est", "fe_act", "fe_set", "f_des", "pose_true", "motor_torque_nm"):
+        np.testing.assert_array_equal(getattr(queued, name), getattr(direct, name), err_msg=name)
+    assert set(queued.drive_event.tolist()) == {DRIVE_EVENTS.index(sq.APPLIED)}
+    assert queued.starved_ticks() == 0 and queued.transport["applied"] == queued.num_ticks
+
+
+def test_lookahead_runs_the_reference_ahead_and_records_it_aligned():
+    """With d ticks of lookahead the plan is commanded d ticks earlier; the record compares each
+    state with the reference of ITS tick, so the desired tensions of the plan rows are the same."""
+    d0 = _move_record(lookahead_ticks=0, drive_queue=False)
+    d3 = _move_record(lookahead_ticks=3)
+    w0, w3 = d0.window("move"), d3.window("move")
+    assert w0.sum() == w3.sum()
+    np.testing.assert_allclose(d3.f_des[w3], d0.f_des[w0])
+    assert d3.starved_ticks() == 0 and d3.transport["lookahead_ticks"] == 3
+    assert abs(d3.f_true[w3].min() - d0.f_true[w0].min()) < 3.0
+
+
+def test_late_commands_are_extrapolated_like_the_drive_side_does():
+    """Latencies longer than the lookahead starve the drive: the queue extrapolates (and counts)."""
+    sometimes_late = LatencyModel(np.r_[np.zeros(9), 2.5e-3], "0 ms, 1 in 10 at 2.5 ms")
+    rec = _move_record(lookahead_ticks=1, latency=sometimes_late)
+    assert rec.transport["late"] > 0 and rec.starved_ticks() == rec.transport["extrapolated"] > 0
+    assert rec.transport["quick_stops"] == 0           # isolated late commands never latch a stop
+    ok = _move_record(lookahead_ticks=3, latency=sometimes_late)
+    assert ok.starved_ticks() == 0 and ok.transport["late"] == 0
+
+
+def test_latency_model_provisional_and_from_file(tmp_path):
+    lat = LatencyModel.provisional()
+    q = lat.percentiles_ms()
+    assert 0.8 <= q["p50_ms"] <= 1.07 and 3.5 <= q["p99_ms"] <= 4.7          # the platform notes' ranges
+    assert "PROVISIONAL" in lat.source
+    f = tmp_path / "rtt.txt"
+    f.write_text("0.0008\n0.0011, 0.0042\n")
+    got = LatencyModel.from_file(f)
+    np.testing.assert_allclose(got.samples_s, [0.0008, 0.0011, 0.0042])
+    np.save(tmp_path / "rtt.npy", np.array([1e-3, 2e-3]))
+    assert LatencyModel.from_file(tmp_path / "rtt.npy").samples_s.size == 2
+    bad = tmp_path / "bad.txt"
+    bad.write_text("-1")
+    with pytest.raises(ValueError, match="finite value >= 0"):
+        LatencyModel.from_file(bad)
+    with pytest.raises(ValueError, match="cannot read"):
+        LatencyModel.from_file(tmp_path / "missing.txt")
