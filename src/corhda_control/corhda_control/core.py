@@ -125,7 +125,8 @@ class ControllerCore:
 
     STRUCTURAL = ("kind", "num_cables", "period_s", "use_friction", "elastic_correction", "fe_compensation",
                   "feedback", "axial_stiffness_n", "torque_filter_s", "velocity_feedforward", "inertia_feedforward",
-                  "fc_fe_feedforward", "lookahead_ticks")
+                  "fc_fe_feedforward", "stretch_smoothing_s", "pretension_margin_n", "pretension_accel_ref_mps2",
+                  "pretension_smoothing_s", "lookahead_ticks")
 
     def update_params(self, new: ControllerParams) -> None:
         """Apply a validated parameter set (e.g. from a ROS parameter update).

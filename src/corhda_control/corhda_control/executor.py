@@ -26,6 +26,7 @@ halves are present (batched over samples x cables); a tick only indexes rows.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections import deque
 from collections.abc import Callable, Sequence
@@ -34,6 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .hce import FeedforwardTerms, ModelFeedforward
+from .pretension import scheduled_tensions
 
 
 class PlanError(ValueError):
@@ -330,6 +332,11 @@ class PlanExecutor:
         self.queue.popleft()
         del self.trajectories[pid]
         del self.force_plans[pid]
+        p = self.ff.params
+        if p.pretension_margin_n > 0.0:
+            lifted = scheduled_tensions(self.ff.robot, tr.poses, tr.accels_mps2, fp.tensions_n, p.pretension_margin_n,
+                                        p.pretension_accel_ref_mps2, p.pretension_smoothing_s, self.period)
+            fp = dataclasses.replace(fp, tensions_n=lifted)
         terms = self.ff.compute(tr.lengths_m, tr.rates_mps, tr.accels_mps2, fp.tensions_n)
         self._active = _Bound(tr, fp, terms)
         self._k = 0

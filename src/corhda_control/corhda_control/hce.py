@@ -31,6 +31,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.ndimage import gaussian_filter1d
 
 from corhda_kinematics.robot import RobotDescription
 from corhda_kinematics.winch import (
@@ -105,16 +106,22 @@ class ModelFeedforward:
                 raise ValueError(f"{name}: contains non-finite values")
         lengths, rates, accels, tensions = arrays
         l_free = free_cable_length(self.robot, lengths)
-        if self.params.elastic_correction:
-            l0 = unstretched_length(l_free, tensions, self.params.axial_stiffness_n)
+        p = self.params
+        if p.elastic_correction:
+            l0 = unstretched_length(l_free, tensions, p.axial_stiffness_n)
         else:
             l0 = l_free
-        theta = length_to_counts(self.winch, l0)
-        p = self.params
-        along_plan = theta.ndim == 2 and theta.shape[0] >= 3
+        along_plan = l0.ndim == 2 and l0.shape[0] >= 3
         stretch_rate = stretch_accel = np.zeros_like(l_free)
         if along_plan and p.elastic_correction:
-            stretch_rate, stretch_accel = sample_derivatives(l_free - l0, p.period_s)
+            stretch = l_free - l0
+            if p.stretch_smoothing_s > 0.0:
+                # zero phase (the whole plan is known): the drum can wind a stretch whose rate
+                # changes within a few ms, not one whose rate jumps at every corner of the FD
+                stretch = gaussian_filter1d(stretch, p.stretch_smoothing_s / p.period_s, axis=0, mode="nearest")
+                l0 = l_free - stretch
+            stretch_rate, stretch_accel = sample_derivatives(stretch, p.period_s)
+        theta = length_to_counts(self.winch, l0)
         drum_accels = accels - stretch_accel if p.inertia_feedforward == "drum" else accels
         tau = motor_torque(self.winch, self.friction, tensions, rates, drum_accels)
         fe_set = following_error_counts(self.drive, tau)

@@ -60,15 +60,24 @@ INERTIA_FEEDFORWARDS = ("cable", "drum")
 #: drive's full law FE = c'_f tau - cpr (omega - omega_ff) / K_pos with the measured omega
 TENSION_ESTIMATES = ("fe", "fe_velocity")
 DELAY_COMPENSATIONS = ("none", "smith")
+#: [ASSUMPTION, docs/controller.md "The improved scheme"] sigma of the stretch smoothing
+STRETCH_SMOOTHING_S = 0.002
+#: [ASSUMPTION, docs/controller.md "Pretension scheduling"] the improved HC-e's extra floor at
+#: full dynamics: the dynamic tension errors measured at 228 m/s^2 are of this size
+PRETENSION_MARGIN_N = 15.0
 
-_IMPROVED = dict(velocity_feedforward="model_rate", fc_fe_feedforward=True, inertia_feedforward="drum")
+_IMPROVED = dict(velocity_feedforward="model_rate", fc_fe_feedforward=True, inertia_feedforward="drum",
+                 stretch_smoothing_s=STRETCH_SMOOTHING_S)
+_PRETENSION = dict(pretension_margin_n=PRETENSION_MARGIN_N)
 # Kind presets: structural switches of each controller variant.
 _PRESETS: dict[str, dict[str, Any]] = {
-    "hce": dict(use_friction=True, elastic_correction=True, fe_compensation=True, feedback="fe", **_IMPROVED),
+    "hce": dict(use_friction=True, elastic_correction=True, fe_compensation=True, feedback="fe", **_IMPROVED,
+                **_PRETENSION),
     "hce_thesis": dict(use_friction=True, elastic_correction=True, fe_compensation=True, feedback="fe",
-                       velocity_feedforward="command_rate", fc_fe_feedforward=False, inertia_feedforward="cable"),
+                       velocity_feedforward="command_rate", fc_fe_feedforward=False, inertia_feedforward="cable",
+                       stretch_smoothing_s=0.0),
     "hce_nofriction": dict(use_friction=False, elastic_correction=True, fe_compensation=True, feedback="fe",
-                           **_IMPROVED),
+                           **_IMPROVED, **_PRETENSION),
     "ikc": dict(use_friction=True, elastic_correction=True, fe_compensation=False, feedback="none", **_IMPROVED),
     "ikc_rigid": dict(use_friction=True, elastic_correction=False, fe_compensation=False, feedback="none",
                       **_IMPROVED),
@@ -109,6 +118,10 @@ class ControllerParams:
     velocity_feedforward: str             # VELOCITY_FEEDFORWARDS
     fc_fe_feedforward: bool               # FC cables: Delta_theta = -FE_set(k) + I (FE_set fed forward)
     inertia_feedforward: str              # INERTIA_FEEDFORWARDS
+    stretch_smoothing_s: float            # zero-phase smoothing of the planned elastic stretch (0: none)
+    pretension_margin_n: float            # pretension scheduling: extra floor at full dynamics (0: off)
+    pretension_accel_ref_mps2: float      # planned cable acceleration at which the full margin applies
+    pretension_smoothing_s: float         # time scale of the lift (hold + zero-phase smoothing)
     tension_estimate: str                 # TENSION_ESTIMATES (safety layer and status)
     axial_stiffness_n: float              # k = EA of Eq. 2.55 (controller's model)
     # --- PID_HL of Eq. 3.10 (units of the feedback: counts, N or N m) ---
@@ -190,6 +203,12 @@ PARAMETER_SPECS: dict[str, tuple[str, float | None, float | None]] = {
     "tension_timeout_s": ("tensioning time-out [s]", 0.01, 600.0),
     "start_tolerance_m": ("max |plan start - held lengths| to start a plan [m]", 0.0, 1.0),
     "force_plan_timeout_s": ("wait for a missing force plan before rejecting [s]", 0.0, 60.0),
+    "stretch_smoothing_s": ("sigma of the zero-phase Gaussian smoothing of the planned elastic stretch [s]",
+                            0.0, 0.1),
+    "pretension_margin_n": ("pretension scheduling: floor raised by this at full dynamics [N] (0: off)",
+                            0.0, 200.0),
+    "pretension_accel_ref_mps2": ("planned cable acceleration of the full pretension margin [m/s^2]", 1.0, 1e4),
+    "pretension_smoothing_s": ("time scale of the pretension lift (held and smoothed) [s]", 1e-3, 1.0),
     "lookahead_ticks": ("the command answering the drive state of tick k is for tick k + lookahead_ticks", 0, 64),
     "delay_compensation_gain": ("Smith predictor: FE counts per count of FC correction still in flight", 0.0, 2.0),
 }
@@ -256,6 +275,9 @@ def controller_params(robot: RobotDescription, kind: str = "hce", ee: str | None
         tension_timeout_s=10.0,
         start_tolerance_m=1e-3,
         force_plan_timeout_s=0.5,
+        pretension_margin_n=0.0,
+        pretension_accel_ref_mps2=100.0,
+        pretension_smoothing_s=0.02,
         lookahead_ticks=DEFAULT_LOOKAHEAD_TICKS,
         delay_compensation="smith",
         delay_compensation_gain=1.0,

@@ -295,7 +295,7 @@ class _Recorder:
     """Per-tick buffers (lists of (m,) rows, stacked once at the end)."""
 
     FIELDS = ("f_true", "f_cell", "f_des", "f_est", "fe_set", "fe_act", "tau_des", "tau_meas", "h", "fc",
-              "v_plan", "a_plan", "pose_plan")
+              "v_plan", "a_plan", "pose_plan", "cmd", "v_ff", "vel")
 
     def __init__(self) -> None:
         self.rows: dict[str, list[np.ndarray]] = {k: [] for k in self.FIELDS}
@@ -357,6 +357,9 @@ class LoopRecord:
     v_plan: np.ndarray
     a_plan: np.ndarray
     pose_plan: np.ndarray
+    cmd: np.ndarray              # the command the drive applied in the row's period [counts]
+    v_ff: np.ndarray             # its velocity feed-forward [counts/s]
+    vel: np.ndarray              # the measured motor velocity of the row's drive state [counts/s]
     truth_index: np.ndarray
     pose_true: np.ndarray
     motor_speed_radps: np.ndarray
@@ -532,6 +535,7 @@ class _LoopBase:
         """Take the plant's drive state at the end of a period and the truth at that instant."""
         cells = self._plant_cells()
         self._state = _drive_state(s, cells if self._need_cells else None)
+        self._vel = self._zeros if s.velocity_counts_per_s is None else np.asarray(s.velocity_counts_per_s, float)
         self._meas = (self._plant_tensions(), cells, np.asarray(s.torque_nm, dtype=float))
 
     def step(self, n: int = 1) -> None:
@@ -583,6 +587,9 @@ class _LoopBase:
             rows["v_plan"].append(ref.rates_mps)
             rows["a_plan"].append(ref.accels_mps2)
             rows["pose_plan"].append(ref.pose)
+            rows["cmd"].append(applied.position_counts)
+            rows["v_ff"].append(applied.velocity_ff_counts_per_s)
+            rows["vel"].append(self._vel)
             if self._row % self._truth_every == 0:
                 pose, speed, torque = self._plant_truth()
                 rec.truth_tick.append(self._row)
@@ -658,7 +665,7 @@ class _LoopBase:
             f_true=stack("f_true"), f_cell=stack("f_cell"), f_des=stack("f_des"), f_est=stack("f_est"),
             fe_set=stack("fe_set"), fe_act=stack("fe_act"), tau_des=stack("tau_des"), tau_meas=stack("tau_meas"),
             h=stack("h"), fc=stack("fc", bool), v_plan=stack("v_plan"), a_plan=stack("a_plan"),
-            pose_plan=stack("pose_plan"),
+            pose_plan=stack("pose_plan"), cmd=stack("cmd"), v_ff=stack("v_ff"), vel=stack("vel"),
             truth_index=np.array(r.truth_tick, dtype=np.int64),
             pose_true=np.array(r.pose_true).reshape(-1, 6),
             motor_speed_radps=np.array(r.motor_speed).reshape(-1, m),

@@ -1,0 +1,64 @@
+"""Pretension scheduling: more internal force while the robot moves fast (improved HC-e).
+
+The force distribution keeps the desired tensions near f'_min = 30 N (thesis L923), 10 N above
+the true slack limit f_min = 20 N. At the benchmark's 228 m/s^2 the dynamic tension errors of
+a sensorless controller are of that size (drive, drum and cable transients the FE loop cannot
+cancel within a few ms; docs/controller.md "Pretension scheduling"), so the margin is raised
+with the planned dynamics: the planned tensions are lifted along an all-positive null-space
+direction of the structure matrix (an internal force, no change of the wrench on the EE, so
+the EE motion is the planned one) until every cable is at least
+
+    floor = f'_min + margin * clip(a / a_ref, 0, 1),   a = max_i |l_ddot_i| (planned),
+
+the lift smoothed in time (zero phase, the plan is known) and tapered to 0 at the plan ends
+(the plan starts and ends on the hold FD), and capped so that no cable exceeds
+f_max - margin. Pure numpy; computed once per plan.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.ndimage import gaussian_filter1d, maximum_filter1d
+
+from corhda_kinematics.ik import inverse_kinematics
+from corhda_kinematics.robot import RobotDescription
+
+_ANGLES = np.linspace(0.0, np.pi, 181)[:-1]
+_DIRS = np.stack([np.cos(_ANGLES), np.sin(_ANGLES)])          # (2, 180); +-d both tried
+
+
+def positive_internal_force(structure: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per sample of (N, 6, m) structure matrices A (A f = wrench): the unit null-space tension
+    vector n (N, m) with the largest smallest entry, and that entry (N,) (> 0: the pose can be
+    pretensioned without a wrench)."""
+    _, _, vt = np.linalg.svd(structure)                        # (N, m, m)
+    null = np.swapaxes(vt[:, -2:, :], 1, 2)                    # (N, m, 2) orthonormal basis
+    cand = np.concatenate([null @ _DIRS, -(null @ _DIRS)], axis=2)     # (N, m, 360) unit vectors
+    worst = cand.min(axis=1)                                    # (N, 360)
+    best = np.argmax(worst, axis=1)
+    rows = np.arange(structure.shape[0])
+    return cand[rows, :, best], worst[rows, best]
+
+
+def scheduled_tensions(robot: RobotDescription, poses: np.ndarray, accels_mps2: np.ndarray,
+                       tensions_n: np.ndarray, margin_n: float, accel_ref_mps2: float, smoothing_s: float,
+                       period_s: float) -> np.ndarray:
+    """The plan's tensions (N, m) lifted by the internal force of the module docstring."""
+    f = np.asarray(tensions_n, dtype=float)
+    n = f.shape[0]
+    if margin_n <= 0.0 or n < 3:
+        return f
+    a = np.abs(np.asarray(accels_mps2, dtype=float)).max(axis=1)
+    floor = robot.tension.f_min_fd_n + margin_n * np.clip(a / accel_ref_mps2, 0.0, 1.0)
+    ik = inverse_kinematics(robot.geometry, np.asarray(poses, dtype=float))
+    direction, worst = positive_internal_force(ik.structure_matrix)
+    ok = worst > 1e-3
+    need = np.where(ok, np.max((floor[:, None] - f) / np.where(direction > 1e-9, direction, np.inf), axis=1), 0.0)
+    need = np.maximum(need, 0.0)
+    w = max(int(round(smoothing_s / period_s)), 1)
+    lift = gaussian_filter1d(maximum_filter1d(need, 2 * w + 1, mode="nearest"), w, mode="nearest")
+    taper = np.minimum(1.0, np.minimum(np.arange(n), np.arange(n)[::-1]) / w)
+    lift = lift * taper
+    room = np.min((robot.tension.f_max_n - margin_n - f) / np.where(direction > 1e-9, direction, np.inf), axis=1)
+    lift = np.clip(lift, 0.0, np.maximum(room, 0.0))
+    return f + lift[:, None] * direction
