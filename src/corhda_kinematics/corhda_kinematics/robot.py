@@ -7,6 +7,7 @@ nothing is half-loaded.
 
 from __future__ import annotations
 
+import copy
 import math
 import os
 from collections.abc import Mapping
@@ -464,7 +465,8 @@ def resolve_robot_path(name_or_path: str | os.PathLike[str]) -> Path:
 
 
 def load_robot(name_or_path: str | os.PathLike[str] = "corhda") -> RobotDescription:
-    """Load and validate a robot description (packaged name or file path)."""
+    """Load and validate a robot description (packaged name or file path), or an overlay of one
+    (a file with ``overlay_of``: see :func:`apply_overlay`)."""
     path = resolve_robot_path(name_or_path)
     try:
         text = path.read_text()
@@ -474,4 +476,48 @@ def load_robot(name_or_path: str | os.PathLike[str] = "corhda") -> RobotDescript
         raw = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         raise RobotDescriptionError(f"{path}: invalid YAML: {exc}") from exc
+    if isinstance(raw, Mapping) and "overlay_of" in raw:
+        raw = apply_overlay(raw, path)
     return parse_robot(raw, source=str(path))
+
+
+OVERLAY_KEYS = {"schema_version", "overlay_of", "overrides", "uncertainty", "identification", "description"}
+
+
+def apply_overlay(overlay: Mapping[str, Any], path: Path) -> dict[str, Any]:
+    """A robot-description overlay (e.g. ``corhda commission --out calibrated.yaml``): the base
+    description named by ``overlay_of`` (packaged name, or a path relative to the overlay) with
+    ``overrides`` deep-merged into it; every overridden key must exist in the base (same keys and
+    units). ``uncertainty`` and ``identification`` are documentation for the reader."""
+    unknown = set(overlay) - OVERLAY_KEYS
+    if unknown:
+        raise RobotDescriptionError(f"{path}: {sorted(unknown)[0]}: unknown overlay key; "
+                                    f"allowed: {sorted(OVERLAY_KEYS)}")
+    if overlay.get("schema_version") != 1:
+        raise RobotDescriptionError(f"{path}: schema_version: expected 1, got {overlay.get('schema_version')!r}")
+    base_name = str(overlay["overlay_of"])
+    base_path = resolve_robot_path(base_name)
+    if base_path != config_dir() / f"{base_name}.yaml" and not base_path.is_absolute():
+        base_path = path.parent / base_path
+    try:
+        base = yaml.safe_load(base_path.read_text())
+    except (OSError, yaml.YAMLError) as exc:
+        raise RobotDescriptionError(f"{path}: overlay_of {base_name!r}: cannot load {base_path}: {exc}") from exc
+    if isinstance(base, Mapping) and "overlay_of" in base:
+        raise RobotDescriptionError(f"{path}: overlay_of {base_name!r} is itself an overlay")
+    merged = copy.deepcopy(dict(base))
+
+    def merge(into: dict, over: Any, where: str) -> None:
+        if not isinstance(over, Mapping):
+            raise RobotDescriptionError(f"{path}: {where}: expected a mapping")
+        for key, value in over.items():
+            full = f"{where}.{key}"
+            if not isinstance(into, dict) or key not in into:
+                raise RobotDescriptionError(f"{path}: {full}: not a key of the robot description {base_name!r}")
+            if isinstance(value, Mapping):
+                merge(into[key], value, full)
+            else:
+                into[key] = copy.deepcopy(value)
+
+    merge(merged, overlay.get("overrides") or {}, "overrides")
+    return merged

@@ -19,6 +19,8 @@ SUBCOMMAND_MODULES = (
     "corhda_tools.bag_cli",    # bag, report
     "corhda_tools.demo",       # demo
     "corhda_tools.validation_cli",  # validate
+    "corhda_tools.commission",  # commission
+    "corhda_tools.robustness",  # robustness
 )
 
 
