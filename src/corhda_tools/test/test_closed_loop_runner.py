@@ -138,7 +138,8 @@ def _synthetic_record(f_est: np.ndarray) -> LoopRecord:
                       sample=np.arange(k), state=np.zeros(k, np.int8), drive_event=np.zeros(k, np.int8),
                       f_true=z, f_cell=z, f_des=z + 30.0,
                       f_est=f_est, fe_set=z, fe_act=z, tau_des=z, tau_meas=z, h=z, fc=z > 0, v_plan=z, a_plan=z,
-                      pose_plan=np.zeros((k, 6)), cmd=z, v_ff=z, vel=z, truth_index=np.zeros(0, np.int64), pose_true=np.zeros((0, 6)),
+                      pose_plan=np.zeros((k, 6)), cmd=z, v_ff=z, vel=z, truth_index=np.zeros(0, np.int64),
+                      pose_true=np.zeros((0, 6)),
                       motor_speed_radps=e, motor_torque_nm=e, events=(), faults=())
 
 
