@@ -22,8 +22,10 @@ Runs and what each identifies (:data:`PROTOCOL`):
                   Eq. 3.3 (Table 3.6 form)
 ``rig_spin``      the unloaded drum (cable coiled, L682) accelerated and braked:
                   J_D omega_dot = tau_F(0, v) - tau  ->  J_D
-``robot_hold``    the robot held by the (uncommissioned) controller at several poses: at rest
-                  sum of the cable forces = the EE weight  ->  EE mass
+``robot_moves``   the robot moved fast (~60 m/s^2) back and forth by the (uncommissioned)
+                  controller: sum_i f_i u_i = m (a - g), f_i from the drive torque with the
+                  identified drum inertia and friction  ->  EE mass (at rest the EE weight is
+                  6 N against ~400 N of internal force: a static balance cannot resolve it)
 ``robot_steps``   at the home pose, the controller's command frozen and stepped on one drive
                   at a time: the static FE changes of all drives against the stiffness of
                   cables in series with the drive springs, the EE free  ->  cable EA
@@ -58,9 +60,10 @@ from corhda_kinematics.winch import friction_torque
 RIG_MASSES_KG = (1.04, 2.66, 4.58, 7.58, 10.50, 12.5, 15.90)     # Table 3.4 (L676-678)
 RIG_SPEEDS_MPS = (0.05, 0.10, 0.20, 0.30, 0.50, 1.00, 2.00)       # Table 3.5 (L679-681), 0.4 left out
 SPIN_ACCELS_MPS2 = (20.0, 50.0, 100.0)                           # unloaded drum, cable-speed units
-HOLD_POSES_OFFSETS_M = ((0.0, 0.0, 0.0), (-0.15, 0.0, -0.2), (0.15, 0.05, 0.2), (0.0, -0.1, 0.0))
 STEP_COUNTS = 1500.0                                             # command step of robot_steps (~0.7 mm)
-PROTOCOL = ("rig_hold", "rig_speed", "rig_spin", "robot_hold", "robot_steps")
+PROTOCOL = ("rig_hold", "rig_speed", "rig_spin", "robot_moves", "robot_steps")
+MOVE_OFFSETS_M = ((0.2, 0.0, 0.0), (0.0, 0.0, 0.2), (0.0, 0.15, 0.0))  # back-and-forth strokes from home
+MOVE_PEAKS = (2.0, 60.0)                                                # m/s, m/s^2 of each stroke
 RUNS_FILE = "commissioning_runs.yaml"
 
 
@@ -169,23 +172,23 @@ def _speed_run(profile: PlantProfile, masses: np.ndarray, speeds: np.ndarray, wi
 
 
 def robot_runs(profile: PlantProfile, model: RobotDescription, ee: str) -> list[Run]:
-    """The robot protocols: holds at poses (controller holding) and frozen-command steps."""
+    """The robot protocols: fast moves (controller moving) and frozen-command steps at home."""
+    from corhda_kinematics.motion_laws import DoubleS
     from corhda_tools.closed_loop import LockstepLoop, LoopSpec, Trajectory
 
     home = np.asarray(model.home_pose, dtype=float)
-    loop = LockstepLoop(LoopSpec(kind="hce", ee=ee, profile=profile, truth_every_ticks=1000), start_pose=home)
+    loop = LockstepLoop(LoopSpec(kind="hce", ee=ee, profile=profile, robot=model, truth_every_ticks=1000),
+                        start_pose=home)
     loop.tension_up(settle_s=0.3)
-    poses = [home + np.r_[np.asarray(o), 0.0, 0.0, 0.0] for o in HOLD_POSES_OFFSETS_M]
     rec0 = loop.record().num_ticks
-    windows = []
-    for p in poses:
-        if np.max(np.abs(p - loop.held_pose)) > 1e-9:
-            loop.run_trajectory(Trajectory.waypoints([loop.held_pose, p], 0.6), extra_s=0.3)
-        t0 = loop.record().num_ticks
-        loop.hold(0.5)
-        windows.append((t0 + 250 - rec0, loop.record().num_ticks - rec0))
-    hold_run = _from_record(loop.record(), rec0, "robot_hold", {"poses": [p.tolist() for p in poses],
-                                                               "windows": windows, "ee": ee})
+    for off in MOVE_OFFSETS_M:
+        far = home + np.r_[np.asarray(off), 0.0, 0.0, 0.0]
+        law, dur = DoubleS.from_peaks(float(np.linalg.norm(off)), *MOVE_PEAKS)
+        traj = Trajectory.waypoints([home, far, home], dur, law=law, dwell_s=0.05)
+        loop.run_trajectory(traj, extra_s=0.2)
+        loop.hold(0.1)
+    rec = loop.record()
+    move_run = _from_record(rec, rec0, "robot_moves", {"ee": ee}, poses=True)
     # robot_steps: back home, then the controller's command frozen and stepped drive by drive
     loop.run_trajectory(Trajectory.waypoints([loop.held_pose, home], 0.6), extra_s=0.3)
     loop.hold(0.3)
@@ -209,15 +212,21 @@ def robot_runs(profile: PlantProfile, model: RobotDescription, ee: str) -> list[
             rec.add(cmd0, st)
     step_run = rec.run("robot_steps", "robot_steps", {"pose": home.tolist(), "step_counts": STEP_COUNTS,
                                                       "segments": segments, "ee": ee})
-    return [hold_run, step_run]
+    return [move_run, step_run]
 
 
-def _from_record(rec, start: int, name: str, params: dict) -> Run:
+def _from_record(rec, start: int, name: str, params: dict, poses: bool = False) -> Run:
+    """A run from the harness record (drive signals only; row k: the state at the end of the
+    period driven by the command of row k). The plan's poses and accelerations of O' ride
+    along in ``params`` (what was commanded, not what the EE did)."""
     s = slice(start, rec.num_ticks)
     ff_prev = np.vstack([rec.v_ff[start - 1:start] if start > 0 else rec.v_ff[:1], rec.v_ff[s][:-1]])
     cmd_prev = np.vstack([rec.cmd[start - 1:start] if start > 0 else rec.cmd[:1], rec.cmd[s][:-1]])
-    return Run(name, "robot_hold", params, cmd_prev, ff_prev, np.zeros_like(rec.fe_act[s]), rec.vel[s],
-               rec.fe_act[s], rec.tau_meas[s])
+    pos = cmd_prev + ff_prev * rec.period_s + rec.fe_act[s]          # encoder = set-point at the end + FE
+    if poses:
+        p = rec.pose_plan[s]
+        params = dict(params, poses=p.tolist(), moving=(rec.phase[s] == 2).tolist())
+    return Run(name, name, params, cmd_prev, ff_prev, pos, rec.vel[s], rec.fe_act[s], rec.tau_meas[s])
 
 
 # ----------------------------------------------------------------------------------------
@@ -367,23 +376,45 @@ def fit_inertia(runs: list[Run], robot: RobotDescription, cf: float, kpos: float
                       robot.winch.inertia_kgm2)
 
 
-def fit_ee_mass(run: Run, robot: RobotDescription, cf: float) -> Identified:
-    """EE mass from the holds: the vertical force of the cables at rest equals m g."""
+def _period_torque(run: Run, cf: float, kpos: float) -> np.ndarray:
+    """(K-1, n) mean drive torque of the periods between consecutive states (see fit_inertia)."""
+    tau_end = _torque(run, cf, kpos)[1:]
+    tau_start = ((run.pos[:-1] - run.cmd_pos[1:]) + (run.vel[:-1] - run.cmd_ff[1:]) / kpos) / cf
+    return 0.5 * (tau_start + tau_end)
+
+
+def fit_ee_mass(run: Run, robot: RobotDescription, cf: float, kpos: float, inertia: float, friction) -> Identified:
+    """EE mass from the fast moves: sum_i f_i u_i = m (a_G - g) over the moving rows, f_i from
+    the period-mean drive torque, the identified drum inertia and friction (Eq. 3.1 inverted)."""
     ee = run.params["ee"]
     g = np.asarray(robot.gravity_mps2, dtype=float)
-    masses = []
     rd = robot.winch.drum_radius_m
-    for pose, (a, b) in zip(run.params["poses"], run.params["windows"], strict=True):
-        tau = run.fe[a:b].mean(axis=0) / cf                      # at rest: FE = c'_f tau, tau = f r_D
-        f = tau / rd
-        ik = inverse_kinematics(robot.geometry, np.asarray(pose, dtype=float))
-        force = (ik.unit[0] * f[:, None]).sum(axis=0)            # cables pull along u (B -> A)
-        masses.append(float(-(force @ g) / (g @ g)))
-    payload = robot.ee(ee).payload_kg
-    mass = np.asarray(masses) - payload
-    return Identified(f"end_effectors.{ee}.mass_kg", float(mass.mean()),
-                      float(mass.std(ddof=1) / math.sqrt(mass.size)) if mass.size > 1 else float("nan"),
-                      f"static holds at {mass.size} poses: sum f_i u_i = -m g", robot.ee(ee).mass_kg)
+    cpr = robot.winch.counts_per_rad
+    dt = robot.control.period_s
+    poses = np.asarray(run.params["poses"], dtype=float)
+    moving = np.asarray(run.params["moving"], dtype=bool)
+    tau = _period_torque(run, cf, kpos)                       # periods k-1 -> k, k = 1..K-1
+    omega = run.vel / cpr
+    alpha = (omega[1:] - omega[:-1]) / dt
+    v = 0.5 * (omega[1:] + omega[:-1]) * rd
+    # Eq. 3.1 as a law of motion: J omega_dot = f r + tau_F(f, v) - tau, tau_F affine in f
+    t0 = friction_torque(friction, 0.0, v)
+    s1 = friction_torque(friction, 1.0, v) - t0
+    f = (tau + inertia * alpha - t0) / (rd + s1)
+    mid = 0.5 * (poses[1:] + poses[:-1])
+    acc = np.gradient(np.gradient(poses[:, :3], dt, axis=0), dt, axis=0)
+    acc_mid = 0.5 * (acc[1:] + acc[:-1])
+    sel = moving[1:] & moving[:-1]
+    ik = inverse_kinematics(robot.geometry, mid[sel])
+    force = np.einsum("nmk,nm->nk", ik.unit, f[sel])           # cables pull along u (B -> A)
+    target = acc_mid[sel] - g
+    m_total = float(np.sum(force * target) / np.sum(target * target))
+    resid = force - m_total * target
+    sigma = float(np.sqrt(np.sum(resid * resid) / max(resid.size - 1, 1) / np.sum(target * target)))
+    mass = m_total - robot.ee(ee).payload_kg
+    return Identified(f"end_effectors.{ee}.mass_kg", mass, sigma,
+                      f"fast back-and-forth moves ({MOVE_PEAKS[1]:g} m/s^2): sum f_i u_i = m (a - g)",
+                      robot.ee(ee).mass_kg)
 
 
 def step_response_model(robot: RobotDescription, pose: np.ndarray, ea: float, cf: float) -> np.ndarray:
@@ -442,10 +473,11 @@ def fit_all(runs: list[Run], model: RobotDescription, source: str) -> Commission
                                  "K_v = cpr / (c'_f K_pos)", model.drive.velocity_gain))
     fp, fn, fitted, _ = fit_winch_friction(runs, model, cf, kpos)
     out.values += [fp, fn]
-    out.values.append(fit_inertia(runs, model, cf, kpos, fitted))
+    inertia = fit_inertia(runs, model, cf, kpos, fitted)
+    out.values.append(inertia)
     for r in runs:
-        if r.protocol == "robot_hold":
-            out.values.append(fit_ee_mass(r, model, cf))
+        if r.protocol == "robot_moves":
+            out.values.append(fit_ee_mass(r, model, cf, kpos, inertia.value, fitted))
         elif r.protocol == "robot_steps":
             out.values.append(fit_cable_ea(r, model, cf))
     out.not_identified = {

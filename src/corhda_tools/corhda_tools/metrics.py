@@ -75,6 +75,18 @@ def pooled_id2(f_act, f_des, mask) -> float:
     return float(np.mean(np.abs(fa[sel] - fd[sel]) / fd[sel]) * 100.0) if sel.any() else float("nan")
 
 
+def masked_id2(f_act, f_des, mask) -> np.ndarray:
+    """Eq. 5.2 per cable over the samples where ``mask`` (N, m) is set (e.g. where that cable is
+    force-controlled) [%]; NaN for a cable with no such sample."""
+    fa, fd = _as_2d("f_act", f_act), _as_2d("f_des", f_des)
+    sel = np.asarray(mask, dtype=bool) & (fd > 0) & np.isfinite(fa) & np.isfinite(fd)
+    if fa.shape != fd.shape or sel.shape != fa.shape:
+        raise ValueError(f"f_act {fa.shape}, f_des {fd.shape} and mask {sel.shape} must have the same shape")
+    rel = np.zeros_like(fa)
+    np.divide(np.abs(fa - fd), fd, out=rel, where=sel)
+    return _mean(rel.sum(axis=0), sel.sum(axis=0), np.nan) * 100.0
+
+
 def limit_indices(f_act, f_min: float, f_max: float):
     """Eqs. 5.3-5.5 over the measured tensions.
 

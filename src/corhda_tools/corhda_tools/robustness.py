@@ -1,0 +1,663 @@
+"""Plant population sweep: does the controller survive the plants it does not know? (issue R3)
+
+``corhda robustness --plants N --seed S --scenarios benchmark,paths,max_dynamics [--commission]
+[--scheduler ADDRESS] --out DIR [--doc docs/robustness.md]`` samples N truth plants from the
+documented distribution of ``scenarios/validation/robustness.yaml``, runs every scenario per
+controller kind in the in-process lockstep harness (corhda_tools.closed_loop), and writes
+
+- ``DIR/plants/plant_NNNN.csv``: one row per plant x scenario x kind, written as each plant
+  finishes (a rerun with the same options skips the plants already there: resume);
+- ``DIR/results.csv``: all rows; ``DIR/summary.json``: pass rates and distributions;
+- ``DIR/*.png`` and the report (``DIR/robustness.md``, or ``--doc``): generated, nothing typed.
+
+It runs on Dask distributed: an embedded LocalCluster on the machine's cores by default,
+``--scheduler tcp://HOST:8786`` for an existing cluster (for SLURM: start one with
+dask-jobqueue, e.g. ``SLURMCluster(cores=1, memory="2GB").scale(jobs=50)``, and pass its
+``scheduler_address``), ``--workers 0`` for a serial loop in this process. The numba plant
+kernel is compiled and cached (``cache=True``) by the client before the workers start, so
+each worker loads it instead of recompiling.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import hashlib
+import json
+import math
+import os
+import sys
+import tempfile
+import time
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+SCENARIOS = ("benchmark", "paths", "max_dynamics")
+KINDS = ("hce_commissioned", "hce", "hce_thesis", "ikc")
+CONTROLLER_KIND = {"hce_commissioned": "hce", "hce": "hce", "hce_thesis": "hce_thesis", "ikc": "ikc"}
+PARAM_COLUMNS = ("cable_ea_factor", "cable_damping_s", "winch_inertia_kgm2", "friction_scale", "stiction_nm",
+                 "fe_gain_factor", "pulley_radius_offset_m", "frame_anchor_sigma_m", "ee_anchor_sigma_m",
+                 "ee_mass_factor", "torque_noise_nm", "fe_noise_counts", "current_time_constant_s")
+RESULT_COLUMNS = ("plant", "scenario", "kind", "status", "passed", "min_true_n", "fc_id2_pct", "fc_id2_any_pct",
+                  "pc_id2_pct",
+                  "below_fmin_ms", "armed_stop_would_trip", "starved_ticks", "wall_s")
+
+
+class RobustnessError(ValueError):
+    """Bad options or an output directory of another sweep (the message says why)."""
+
+
+def config_path() -> Path:
+    from corhda_tools.validation import default_scenario_dir
+
+    return default_scenario_dir() / "robustness.yaml"
+
+
+def load_config(path: Path | None = None) -> dict[str, Any]:
+    p = path or config_path()
+    try:
+        cfg = yaml.safe_load(Path(p).read_text())
+    except (OSError, yaml.YAMLError) as exc:
+        raise RobustnessError(f"cannot read the population file {p}: {exc}") from exc
+    if not isinstance(cfg, dict) or "population" not in cfg:
+        raise RobustnessError(f"{p}: no population")
+    return cfg
+
+
+# ----------------------------------------------------------------------------------------
+# the population
+
+
+def sample_population(cfg: Mapping[str, Any], n: int, seed: int) -> list[dict[str, Any]]:
+    """N plants: for each the sampled values (one per population entry, per-cable arrays where
+    the entry says so) and its own noise seed. Plant k depends only on (seed, k)."""
+    plants = []
+    for k in range(int(n)):
+        rng = np.random.default_rng(np.random.SeedSequence([int(seed), k]))
+        values: dict[str, Any] = {}
+        for name, spec in cfg["population"].items():
+            shape: Any = ()
+            if spec.get("per_cable") is True:
+                shape = (8,)
+            elif isinstance(spec.get("per_cable"), int):
+                shape = (8, int(spec["per_cable"]))
+            d = spec["dist"]
+            if d == "uniform":
+                v = rng.uniform(spec["low"], spec["high"], shape)
+            elif d == "loguniform":
+                v = np.exp(rng.uniform(math.log(spec["low"]), math.log(spec["high"]), shape))
+            elif d == "normal_sigma":
+                v = rng.normal(0.0, spec["value"], shape)
+            else:
+                raise RobustnessError(f"population.{name}.dist: unknown distribution {d!r}")
+            values[name] = np.asarray(v).tolist()
+        values["drive_split"] = float(rng.uniform(0.0, 1.0))      # share of K_pos in the c'_f factor
+        plants.append({"index": k, "seed": int(rng.integers(0, 2**31 - 1)), "values": values})
+    return plants
+
+
+def plant_changes(values: Mapping[str, Any], model) -> dict[str, Any]:
+    """The sampled values as changes of the base plant profile (corhda_tools.validation.derive_profile)."""
+    ch: dict[str, Any] = {
+        "robot_overrides.cable.axial_stiffness_n": float(values["cable_ea_factor"]) * model.cable.axial_stiffness_n,
+        "robot_overrides.cable.damping_time_s": float(values["cable_damping_s"]),
+        "robot_overrides.winch.inertia_kgm2": float(values["winch_inertia_kgm2"]),
+        "friction.scale": float(values["friction_scale"]),
+        "friction.stiction_nm": float(values["stiction_nm"]),
+        "robot_overrides.geometry.pulley_radius_m":
+            (np.asarray(model.geometry.pulley_radius_m) + np.asarray(values["pulley_radius_offset_m"])).tolist(),
+        "geometry_offsets_m.frame_anchors": np.clip(values["frame_anchor_sigma_m"], -0.05, 0.05).tolist(),
+        "geometry_offsets_m.ee_anchors": np.clip(values["ee_anchor_sigma_m"], -0.05, 0.05).tolist(),
+        "noise.torque_nm": float(values["torque_noise_nm"]),
+        "noise.fe_counts": float(values["fe_noise_counts"]),
+        "drive.current_time_constant_s": float(values["current_time_constant_s"]),
+    }
+    u = float(values["fe_gain_factor"])
+    a = float(values["drive_split"])
+    ch["drive.position_gain_per_s"] = model.drive.position_gain_per_s / u**a         # c'_f = cpr / (K_v K_pos)
+    ch["robot_overrides.drive.velocity_gain"] = model.drive.velocity_gain / u ** (1.0 - a)
+    for ee in model.end_effectors:
+        ch[f"robot_overrides.end_effectors.{ee}.mass_kg"] = model.ee(ee).mass_kg * float(values["ee_mass_factor"])
+    return ch
+
+
+def plant_profile(plant: Mapping[str, Any], cfg: Mapping[str, Any], model=None):
+    from corhda_kinematics.robot import load_robot
+    from corhda_tools.validation import derive_profile
+
+    model = model or load_robot("corhda")
+    ch = plant_changes(plant["values"], model)
+    ch.update({k: v for k, v in (cfg.get("fixed") or {}).items()})
+    ch["noise.seed"] = int(plant["seed"])
+    return derive_profile(cfg.get("base_profile", "nominal"), ch, f"population_{plant['index']:04d}")
+
+
+def flat_values(plant: Mapping[str, Any]) -> dict[str, float]:
+    """Scalar columns of a plant: arrays as their largest magnitude (radius) or RMS (anchors)."""
+    v = plant["values"]
+    out = {}
+    for name in PARAM_COLUMNS:
+        a = np.asarray(v[name], dtype=float)
+        if a.ndim == 0:
+            out[name] = float(a)
+        elif name == "pulley_radius_offset_m":
+            out[name] = float(a[np.argmax(np.abs(a))])
+        else:
+            out[name] = float(np.sqrt(np.mean(a * a)))
+    return out
+
+
+# ----------------------------------------------------------------------------------------
+# one plant
+
+
+def _scenario_runs(name: str, cfg: Mapping[str, Any]):
+    """(label, trajectories, ee) of a scenario."""
+    from corhda_kinematics.robot import load_robot
+    from corhda_tools.validation import (
+        benchmark_trajectories,
+        line_trajectory,
+        load_yaml,
+        path_test_trajectory,
+    )
+
+    sc = cfg["scenarios"][name]
+    if name == "benchmark":
+        trajs, _ = benchmark_trajectories(load_robot("corhda"), 1.0, int(sc["cycles"]))
+        return [("benchmark", trajs, sc["ee"])]
+    if name == "paths":
+        paths = load_yaml("paths")
+        thesis = load_yaml("thesis_tables")
+        tests = {t: pid for pid, p in paths["paths"].items() for t in p["tests"]}
+        out = []
+        for t in sc["tests"]:
+            leg = thesis["table_5_16"][t]
+            tr = path_test_trajectory(paths, tests[t], leg["v_max_mps"], leg["a_max_mps2"], int(sc["cycles"]))
+            out.append((f"test{t}", [tr], sc["ee"]))
+        return out
+    if name == "max_dynamics":
+        md = load_yaml("max_dynamics")
+        v, a = sc["run"]
+        tr = line_trajectory(md["start"], md["end"], float(v), float(a), int(sc["cycles"]), float(md["jerk_fraction"]))
+        return [(f"max_dynamics_{v:g}", [tr], sc["ee"])]
+    raise RobustnessError(f"scenario {name!r}: expected one of {SCENARIOS}")
+
+
+def run_metrics(rec, pass_cfg: Mapping[str, Any]) -> dict[str, Any]:
+    """Pass/fail and the indices of one run over its plan rows."""
+    from corhda_tools.metrics import masked_id2
+
+    w = rec.window("plan")
+    ft, fd, fc = rec.f_true[w], rec.f_des[w], rec.fc[w]
+    fc_id2 = masked_id2(ft, fd, fc)
+    pc_id2 = masked_id2(ft, fd, ~fc)
+    min_true = float(ft.min()) if ft.size else float("nan")
+    # the FC cables of the run: force-controlled for at least fc_min_share of its samples
+    share = fc.mean(axis=0) if fc.size else np.zeros(fc.shape[1])
+    counted = share >= float(pass_cfg["fc_min_share"])
+    fc_max = float(np.nanmax(fc_id2[counted])) if np.any(np.isfinite(fc_id2[counted])) else float("nan")
+    fc_all = float(np.nanmax(fc_id2)) if np.any(np.isfinite(fc_id2)) else float("nan")
+    below = float(((ft < float(pass_cfg["f_min_n"])).any(axis=1)).sum() * rec.period_s * 1e3)
+    return {"min_true_n": min_true, "fc_id2_pct": fc_max, "fc_id2_any_pct": fc_all,
+            "pc_id2_pct": float(np.nanmax(pc_id2)) if np.any(np.isfinite(pc_id2)) else float("nan"),
+            "below_fmin_ms": below, "armed_stop_would_trip": rec.estimate_stop_row(mask=w) is not None,
+            "starved_ticks": rec.starved_ticks(w),
+            "passed": bool(min_true >= float(pass_cfg["f_min_n"]) and fc_max <= float(pass_cfg["fc_id2_max_pct"]))}
+
+
+def run_plant(task: Mapping[str, Any]) -> dict[str, Any]:
+    """All scenarios x kinds of one plant (a Dask task: plain data in, plain data out)."""
+    from corhda_kinematics.robot import load_robot
+    from corhda_tools.closed_loop import ClosedLoopError, LockstepLoop, LoopSpec
+
+    t_plant = time.perf_counter()
+    cfg = task["cfg"]
+    plant = task["plant"]
+    model = load_robot("corhda")
+    prof = plant_profile(plant, cfg, model)
+    kinds = list(task["kinds"])
+    robots = {k: model for k in kinds}
+    comm: dict[str, Any] = {}
+    if "hce_commissioned" in kinds:
+        from corhda_tools.commission import commission_profile, overlay
+
+        t0 = time.perf_counter()
+        result, _ = commission_profile(prof, model, ee=cfg["scenarios"]["benchmark"]["ee"])
+        with tempfile.TemporaryDirectory() as tmp:
+            path = Path(tmp) / "calibrated.yaml"
+            path.write_text(yaml.safe_dump(overlay(result, "corhda"), sort_keys=False))
+            robots["hce_commissioned"] = load_robot(path)
+        truth = {"drive.fe_per_torque_counts_per_nm": prof.drive.fe_per_torque_counts_per_nm,
+                 "drive.position_gain_per_s": prof.drive.position_gain_per_s,
+                 "winch.inertia_kgm2": prof.robot.winch.inertia_kgm2,
+                 "cable.axial_stiffness_n": prof.robot.cable.axial_stiffness_n,
+                 f"end_effectors.{cfg['scenarios']['benchmark']['ee']}.mass_kg":
+                     prof.robot.ee(cfg["scenarios"]["benchmark"]["ee"]).mass_kg}
+        comm = {"wall_s": time.perf_counter() - t0,
+                "relative_error": {k: (result.get(k).value - v) / v for k, v in truth.items()}}
+    rows = []
+    for scenario in task["scenarios"]:
+        for label, trajs, ee in _scenario_runs(scenario, cfg):
+            for kind in kinds:
+                t0 = time.perf_counter()
+                spec = LoopSpec(kind=CONTROLLER_KIND[kind], ee=ee, profile=prof, robot=robots[kind], slack_stop=False,
+                                truth_every_ticks=100)
+                row = {"plant": plant["index"], "scenario": label, "kind": kind}
+                try:
+                    loop = LockstepLoop(spec, start_pose=trajs[0].poses[0])
+                    loop.tension_up()
+                    res = loop.run_sequence(trajs, prefix=label)
+                    loop.hold(0.05)
+                    row["status"] = ",".join(sorted({v[0] for v in res.values()}))
+                    row.update(run_metrics(loop.record(), cfg["pass"]))
+                    if row["status"] != "finished":
+                        row["passed"] = False
+                except (ClosedLoopError, RuntimeError, ValueError) as exc:
+                    row.update(status=f"error: {exc}"[:120], passed=False, min_true_n=float("nan"),
+                               fc_id2_pct=float("nan"), fc_id2_any_pct=float("nan"), pc_id2_pct=float("nan"),
+                               below_fmin_ms=float("nan"),
+                               armed_stop_would_trip=False, starved_ticks=0)
+                row["wall_s"] = time.perf_counter() - t0
+                row.update(flat_values(plant))
+                rows.append(row)
+    return {"index": plant["index"], "rows": rows, "commissioning": comm, "wall_s": time.perf_counter() - t_plant,
+            "pid": os.getpid()}
+
+
+# ----------------------------------------------------------------------------------------
+# the sweep
+
+
+def warm_kernels() -> None:
+    """Compile (and cache on disk) the numba plant kernel once, before any worker needs it."""
+    from corhda_hw_sim.plant import Plant
+
+    p = Plant("nominal")
+    p.step(p.hold_command())
+
+
+def _manifest(options: Mapping[str, Any], cfg: Mapping[str, Any]) -> dict[str, Any]:
+    digest = hashlib.sha256(json.dumps(cfg, sort_keys=True, default=str).encode()).hexdigest()[:16]
+    return {"plants": int(options["plants"]), "seed": int(options["seed"]),
+            "scenarios": list(options["scenarios"]), "kinds": list(options["kinds"]), "population_sha": digest}
+
+
+def _plant_file(out: Path, index: int) -> Path:
+    return out / "plants" / f"plant_{index:04d}.csv"
+
+
+def _write_plant(out: Path, result: Mapping[str, Any]) -> None:
+    path = _plant_file(out, result["index"])
+    tmp = path.with_suffix(".tmp")
+    cols = list(RESULT_COLUMNS) + list(PARAM_COLUMNS)
+    with tmp.open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=cols, extrasaction="ignore")
+        w.writeheader()
+        for r in result["rows"]:
+            w.writerow(r)
+    (out / "plants" / f"plant_{result['index']:04d}.json").write_text(json.dumps(
+        {"commissioning": result["commissioning"], "wall_s": result["wall_s"], "pid": result["pid"]}))
+    tmp.replace(path)                    # atomic: a plant file is complete or absent
+
+
+def read_results(out: Path) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+    rows, extra = [], []
+    for path in sorted((out / "plants").glob("plant_*.csv")):
+        with path.open() as fh:
+            for r in csv.DictReader(fh):
+                for k, v in r.items():
+                    if k in ("plant", "starved_ticks"):
+                        r[k] = int(v)
+                    elif k in ("passed", "armed_stop_would_trip"):
+                        r[k] = v == "True"
+                    elif k not in ("scenario", "kind", "status"):
+                        r[k] = float(v) if v not in ("", "nan") else float("nan")
+                rows.append(r)
+        side = path.with_suffix(".json")
+        if side.exists():
+            extra.append(json.loads(side.read_text()))
+    return rows, extra
+
+
+def _progress(done: int, total: int, t0: float, stream) -> None:
+    width = 30
+    el = time.perf_counter() - t0
+    rate = done / el * 60.0 if el > 0 else 0.0
+    eta = (total - done) / (rate / 60.0) if rate > 0 else float("nan")
+    bar = "#" * int(width * done / max(total, 1))
+    stream.write(f"\r[{bar:<{width}}] {done}/{total} plants  {rate:5.2f} plants/min  ETA {eta / 60.0:5.1f} min ")
+    stream.flush()
+
+
+def run_sweep(out: Path, plants: int, seed: int, scenarios: Sequence[str], kinds: Sequence[str],
+              workers: int = 2, scheduler: str | None = None, cfg: Mapping[str, Any] | None = None,
+              stream=sys.stderr, on_result: Callable[[dict], None] | None = None) -> dict[str, Any]:
+    """Run (or resume) a sweep into ``out``; returns timing of this invocation."""
+    cfg = dict(cfg or load_config())
+    for s in scenarios:
+        if s not in SCENARIOS:
+            raise RobustnessError(f"--scenarios: {s!r} is not one of {', '.join(SCENARIOS)}")
+    for k in kinds:
+        if k not in KINDS:
+            raise RobustnessError(f"kind {k!r} is not one of {', '.join(KINDS)}")
+    if plants < 1:
+        raise RobustnessError("--plants: must be >= 1")
+    out = Path(out)
+    man = _manifest({"plants": plants, "seed": seed, "scenarios": scenarios, "kinds": kinds}, cfg)
+    mpath = out / "manifest.json"
+    if mpath.exists():
+        old = json.loads(mpath.read_text())
+        if old != man:
+            raise RobustnessError(f"--out {out}: holds a sweep with other options ({old}); use another directory")
+    (out / "plants").mkdir(parents=True, exist_ok=True)
+    mpath.write_text(json.dumps(man, indent=1))
+    population = sample_population(cfg, plants, seed)
+    todo = [p for p in population if not _plant_file(out, p["index"]).exists()]
+    tasks = [{"plant": p, "cfg": cfg, "scenarios": list(scenarios), "kinds": list(kinds)} for p in todo]
+    t0 = time.perf_counter()
+    done = plants - len(todo)
+    if stream is not None:
+        stream.write(f"robustness: {plants} plants, {done} already done, {len(tasks)} to run "
+                     f"({'serial' if workers == 0 and scheduler is None else scheduler or f'{workers} workers'})\n")
+    warm_kernels()
+    walls = []
+
+    def finish(res: dict) -> None:
+        nonlocal done
+        _write_plant(out, res)
+        walls.append(res["wall_s"])
+        done += 1
+        if on_result is not None:
+            on_result(res)
+        if stream is not None:
+            _progress(done, plants, t0, stream)
+
+    if tasks and workers == 0 and scheduler is None:
+        for t in tasks:
+            finish(run_plant(t))
+    elif tasks:
+        from dask.distributed import Client, LocalCluster, as_completed
+
+        cluster = None
+        if scheduler is None:
+            cluster = LocalCluster(n_workers=int(workers), threads_per_worker=1, processes=True,
+                                   dashboard_address=None, silence_logs=40)
+            client = Client(cluster)
+        else:
+            client = Client(scheduler)
+        try:
+            futures = client.map(run_plant, tasks, pure=False)
+            for fut in as_completed(futures):
+                finish(fut.result())
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    if stream is not None:
+        stream.write("\n")
+    return {"wall_s": time.perf_counter() - t0, "plants_run": len(tasks), "plant_wall_s": walls}
+
+
+# ----------------------------------------------------------------------------------------
+# summary, plots, report
+
+
+def summarize(rows: Sequence[Mapping[str, Any]], cfg: Mapping[str, Any],
+              extra: Sequence[Mapping[str, Any]] = ()) -> dict[str, Any]:
+    out: dict[str, Any] = {"by": {}, "plants": len({r["plant"] for r in rows})}
+    groups: dict[tuple[str, str], list] = {}
+    for r in rows:
+        groups.setdefault((r["scenario"], r["kind"]), []).append(r)
+    for (sc, kind), rs in sorted(groups.items()):
+        mins = np.array([r["min_true_n"] for r in rs], dtype=float)
+        ids = np.array([r["fc_id2_pct"] for r in rs], dtype=float)
+        ids_any = np.array([r["fc_id2_any_pct"] for r in rs], dtype=float)
+        out["by"][f"{sc}/{kind}"] = {
+            "scenario": sc, "kind": kind, "runs": len(rs), "passed": int(sum(r["passed"] for r in rs)),
+            "pass_rate": float(np.mean([r["passed"] for r in rs])),
+            "min_true_p05_n": float(np.nanpercentile(mins, 5)), "min_true_p50_n": float(np.nanpercentile(mins, 50)),
+            "min_true_worst_n": float(np.nanmin(mins)),
+            "fc_id2_p50_pct": float(np.nanpercentile(ids, 50)), "fc_id2_p95_pct": float(np.nanpercentile(ids, 95)),
+            "fail_min_tension": int(np.sum(mins < float(cfg["pass"]["f_min_n"]))),
+            "fail_fc_id2": int(np.sum(ids > float(cfg["pass"]["fc_id2_max_pct"]))),
+            "fc_id2_any_p95_pct": float(np.nanpercentile(ids_any, 95)),
+            "pass_rate_any_fc": float(np.mean([r["min_true_n"] >= float(cfg["pass"]["f_min_n"])
+                                               and r["fc_id2_any_pct"] <= float(cfg["pass"]["fc_id2_max_pct"])
+                                               and r["status"] == "finished" for r in rs])),
+            "armed_stop_would_trip": int(sum(r["armed_stop_would_trip"] for r in rs)),
+            "errors": int(sum(str(r["status"]).startswith("error") for r in rs)),
+        }
+    tg = cfg["targets"]
+    key = f"{tg['scenario']}/{tg['kind']}"
+    if key in out["by"]:
+        rate = out["by"][key]["pass_rate"]
+        out["target"] = {"key": key, "pass_rate": rate, "required": float(tg["pass_rate_min"]),
+                         "met": bool(rate >= float(tg["pass_rate_min"])),
+                         "plants": out["by"][key]["runs"]}
+    errs = [e["commissioning"]["relative_error"] for e in extra if e.get("commissioning")]
+    if errs:
+        keys = sorted(errs[0])
+        out["commissioning"] = {k: {"p50_abs_pct": float(np.percentile([abs(e[k]) * 100 for e in errs], 50)),
+                                    "p95_abs_pct": float(np.percentile([abs(e[k]) * 100 for e in errs], 95)),
+                                    "max_abs_pct": float(np.max([abs(e[k]) * 100 for e in errs]))} for k in keys}
+        out["commissioning_wall_s_p50"] = float(np.median([e["commissioning"]["wall_s"] for e in extra
+                                                           if e.get("commissioning")]))
+    walls = [e["wall_s"] for e in extra]
+    if walls:
+        out["plant_wall_s_p50"] = float(np.median(walls))
+    # which sampled parameter separates the failures of the target kind (rank correlation with min tension)
+    tk = [r for r in rows if f"{r['scenario']}/{r['kind']}" == key]
+    if len(tk) >= 4:
+        mins = np.array([r["min_true_n"] for r in tk], dtype=float)
+        corr = {}
+        for p in PARAM_COLUMNS:
+            x = np.array([r[p] for r in tk], dtype=float)
+            ok = np.isfinite(x) & np.isfinite(mins)
+            if ok.sum() >= 4 and np.ptp(x[ok]) > 0:
+                rx, ry = np.argsort(np.argsort(x[ok])), np.argsort(np.argsort(mins[ok]))
+                corr[p] = float(np.corrcoef(rx, ry)[0, 1])
+        out["rank_correlation_min_tension"] = dict(sorted(corr.items(), key=lambda kv: -abs(kv[1])))
+    return out
+
+
+def plot(rows: Sequence[Mapping[str, Any]], cfg: Mapping[str, Any], out_dir: Path) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = []
+    tg = cfg["targets"]
+    kinds = [k for k in KINDS if any(r["kind"] == k for r in rows)]
+    scen = [s for s in dict.fromkeys(r["scenario"] for r in rows)]
+    # distributions of the minimum true tension and of FC id2, per kind, per scenario
+    fig, axes = plt.subplots(len(scen), 2, figsize=(11, 3.2 * len(scen)), squeeze=False)
+    for i, sc in enumerate(scen):
+        for j, (col, lim, unit) in enumerate((("min_true_n", cfg["pass"]["f_min_n"], "N"),
+                                              ("fc_id2_pct", cfg["pass"]["fc_id2_max_pct"], "%"))):
+            ax = axes[i, j]
+            for k in kinds:
+                v = np.array([r[col] for r in rows if r["scenario"] == sc and r["kind"] == k], dtype=float)
+                v = v[np.isfinite(v)]
+                if v.size:
+                    ax.hist(v, bins=20, histtype="step", label=k)
+            ax.axvline(float(lim), color="k", ls="--", lw=1)
+            ax.set_title(f"{sc}: {col} [{unit}]", fontsize=9)
+            ax.legend(fontsize=7)
+    fig.tight_layout()
+    p = out_dir / "distributions.png"
+    fig.savefig(p, dpi=80)
+    plt.close(fig)
+    paths.append(p)
+    # pass/fail of the target kind over each parameter axis
+    tk = [r for r in rows if r["scenario"] == tg["scenario"] and r["kind"] == tg["kind"]]
+    if tk:
+        n = len(PARAM_COLUMNS)
+        cols = 4
+        fig, axes = plt.subplots(math.ceil(n / cols), cols, figsize=(13, 2.6 * math.ceil(n / cols)), squeeze=False)
+        mins = np.array([r["min_true_n"] for r in tk], dtype=float)
+        ok = np.array([r["passed"] for r in tk])
+        for i, pcol in enumerate(PARAM_COLUMNS):
+            ax = axes[i // cols, i % cols]
+            x = np.array([r[pcol] for r in tk], dtype=float)
+            ax.scatter(x[ok], mins[ok], s=8, c="tab:green", label="pass")
+            ax.scatter(x[~ok], mins[~ok], s=10, c="tab:red", marker="x", label="fail")
+            ax.axhline(float(cfg["pass"]["f_min_n"]), color="k", ls="--", lw=1)
+            ax.set_xlabel(pcol, fontsize=8)
+            ax.set_ylabel("min true tension [N]", fontsize=7)
+            ax.tick_params(labelsize=7)
+        for j in range(n, axes.size):
+            axes.flat[j].axis("off")
+        axes[0, 0].legend(fontsize=7)
+        fig.suptitle(f"{tg['kind']} on {tg['scenario']}: pass / fail over the sampled parameters", fontsize=10)
+        fig.tight_layout()
+        p = out_dir / "parameter_axes.png"
+        fig.savefig(p, dpi=80)
+        plt.close(fig)
+        paths.append(p)
+    return paths
+
+
+def _pct(x: float) -> str:
+    return "-" if not np.isfinite(x) else f"{100.0 * x:.1f} %"
+
+
+def _f(x: float, nd: int = 1) -> str:
+    return "-" if x is None or not np.isfinite(x) else f"{x:.{nd}f}"
+
+
+def write_report(summary: Mapping[str, Any], cfg: Mapping[str, Any], plots: Sequence[Path], path: Path,
+                 timing: Mapping[str, Any] | None = None, command: str = "") -> Path:
+    """docs/robustness.md: every number from the sweep's results or the population file."""
+    rel = [os.path.relpath(p, path.parent) for p in plots]
+    L = ["# Robustness: the controller on plants it does not know", "",
+         f"Generated by `{command or 'corhda robustness'}` (corhda_tools/robustness.py) from the sweep's "
+         "results; do not edit by hand. The population, the scenarios, the pass rule and the target are "
+         "`scenarios/validation/robustness.yaml`.", ""]
+    L += ["## Population", "",
+          f"{summary['plants']} truth plants, each the base profile `{cfg.get('base_profile', 'nominal')}` "
+          "(truth = model) with these independent draws (the controller's model is `corhda.yaml` unless "
+          "commissioned):", "", "| parameter | distribution | profile key | why |", "|---|---|---|---|"]
+    for name, spec in cfg["population"].items():
+        d = spec["dist"]
+        if d in ("uniform", "loguniform"):
+            dist = f"{d} [{spec['low']:g}, {spec['high']:g}]"
+        else:
+            dist = f"normal, sigma {spec['value']:g}"
+        if spec.get("per_cable"):
+            dist += ", per cable"
+        L.append(f"| `{name}` | {dist} | `{spec['key']}` | {spec['reason']} |")
+    L += ["", "Fixed: " + ", ".join(f"`{k}` = {v}" for k, v in (cfg.get("fixed") or {}).items()) + ". "
+          "Each plant has its own noise seed.", ""]
+    L += ["## Pass rule and kinds", "",
+          f"A run passes when every true tension of its plan stays at or above {cfg['pass']['f_min_n']:g} N "
+          f"and the FC id2 (Eq. 5.2 per cable over the samples where that cable is force-controlled, the "
+          f"largest over the FC cables of the run, i.e. those force-controlled for at least "
+          f"{100 * cfg['pass']['fc_min_share']:g} % of its samples) is at most "
+          f"{cfg['pass']['fc_id2_max_pct']:g} %, and the plan finished. {cfg['pass']['fc_min_share_reason']} "
+          "The column \"pass rate, every FC cable\" counts instead every cable that was force-controlled at "
+          "any sample.", ""]
+    L += [f"- `{k}`: {v}" for k, v in cfg["kinds"].items()]
+    L += ["", "## Pass rates", "", "| scenario | kind | plants | pass rate | pass rate, every FC cable | "
+          "min tension p05 / p50 / worst [N] | FC id2 p50 / p95 [%] | fails on tension / on id2 | "
+          "armed stop would trip |", "|---|---|---|---|---|---|---|---|---|"]
+    for _, b in summary["by"].items():
+        L.append(f"| {b['scenario']} | `{b['kind']}` | {b['runs']} | {_pct(b['pass_rate'])} | "
+                 f"{_pct(b['pass_rate_any_fc'])} | "
+                 f"{_f(b['min_true_p05_n'])} / {_f(b['min_true_p50_n'])} / {_f(b['min_true_worst_n'])} | "
+                 f"{_f(b['fc_id2_p50_pct'])} / {_f(b['fc_id2_p95_pct'])} | {b['fail_min_tension']} / "
+                 f"{b['fail_fc_id2']} | {b['armed_stop_would_trip']} |")
+    tg = summary.get("target")
+    if tg:
+        L += ["", f"Target (issue R3): `{tg['key']}` passes at least {_pct(tg['required'])} of the population. "
+              f"Measured on {tg['plants']} plants: {_pct(tg['pass_rate'])}, target "
+              f"{'met' if tg['met'] else 'NOT met'}.", ""]
+    rc = summary.get("rank_correlation_min_tension")
+    if rc:
+        L += ["Spearman rank correlation of the target kind's minimum true tension with each sampled parameter "
+              "(the strongest first):", "", "| parameter | rank correlation |", "|---|---|"]
+        L += [f"| `{k}` | {v:+.2f} |" for k, v in rc.items()]
+        L.append("")
+    if summary.get("commissioning"):
+        L += ["## Commissioning accuracy over the population", "",
+              "Identified value against the plant's truth (read by the evaluation after the fact; the "
+              "commissioning sees only drive signals), |relative error|:", "",
+              "| parameter | p50 | p95 | max |", "|---|---|---|---|"]
+        for k, v in summary["commissioning"].items():
+            L.append(f"| `{k}` | {_f(v['p50_abs_pct'], 2)} % | {_f(v['p95_abs_pct'], 2)} % | "
+                     f"{_f(v['max_abs_pct'], 2)} % |")
+        L.append("")
+    L += ["## Plots", ""] + [f"![{Path(p).stem}]({p})" for p in rel] + [""]
+    L += ["## Run", ""]
+    if summary.get("plant_wall_s_p50") is not None:
+        L.append(f"- wall time per plant (median, one worker, all scenarios and kinds): "
+                 f"{_f(summary['plant_wall_s_p50'])} s"
+                 + (f", of which commissioning {_f(summary['commissioning_wall_s_p50'])} s"
+                    if summary.get("commissioning_wall_s_p50") is not None else ""))
+    if timing:
+        L.append(f"- this invocation: {timing['plants_run']} plants in {_f(timing['wall_s'] / 60.0)} min")
+    L.append("")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("\n".join(L))
+    return path
+
+
+def finalize(out: Path, cfg: Mapping[str, Any], doc: Path | None, timing=None, command: str = "") -> dict:
+    rows, extra = read_results(out)
+    if not rows:
+        raise RobustnessError(f"{out}: no results")
+    cols = list(RESULT_COLUMNS) + list(PARAM_COLUMNS)
+    with (out / "results.csv").open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=cols, extrasaction="ignore")
+        w.writeheader()
+        for r in sorted(rows, key=lambda r: (r["plant"], r["scenario"], r["kind"])):
+            w.writerow(r)
+    summary = summarize(rows, cfg, extra)
+    (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    report = doc or (out / "robustness.md")
+    plots_dir = report.parent / (report.stem if doc else "plots")
+    plots = plot(rows, cfg, plots_dir)
+    write_report(summary, cfg, plots, report, timing, command)
+    return summary
+
+
+def _cmd(args: argparse.Namespace) -> int:
+    try:
+        scen = [s.strip() for s in args.scenarios.split(",") if s.strip()]
+        kinds = [k.strip() for k in args.kinds.split(",") if k.strip()] if args.kinds else \
+            (list(KINDS) if args.commission else [k for k in KINDS if k != "hce_commissioned"])
+        if "hce_commissioned" in kinds and not args.commission:
+            raise RobustnessError("kind hce_commissioned needs --commission")
+        cfg = load_config(Path(args.population) if args.population else None)
+        timing = run_sweep(Path(args.out), args.plants, args.seed, scen, kinds, workers=args.workers,
+                           scheduler=args.scheduler, cfg=cfg)
+        cmd = "corhda robustness " + " ".join(sys.argv[2:]) if len(sys.argv) > 2 else "corhda robustness"
+        summary = finalize(Path(args.out), cfg, Path(args.doc) if args.doc else None, timing, cmd)
+    except (RobustnessError, OSError) as exc:
+        print(f"corhda robustness: {exc}", file=sys.stderr)
+        return 2
+    for key, b in summary["by"].items():
+        print(f"{key}: pass {b['passed']}/{b['runs']} ({_pct(b['pass_rate'])}), min tension p05 "
+              f"{_f(b['min_true_p05_n'])} N, FC id2 p95 {_f(b['fc_id2_p95_pct'])} %")
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("robustness", help="sweep a population of truth plants (Dask) and report pass rates")
+    p.add_argument("--plants", type=int, default=20, help="number of sampled truth plants")
+    p.add_argument("--seed", type=int, default=1, help="population seed")
+    p.add_argument("--scenarios", default="benchmark", help=f"comma-separated: {','.join(SCENARIOS)}")
+    p.add_argument("--kinds", default=None, help=f"comma-separated subset of {','.join(KINDS)}")
+    p.add_argument("--commission", action="store_true",
+                   help="commission every plant (corhda commission) and add the kind hce_commissioned")
+    p.add_argument("--workers", type=int, default=2, help="LocalCluster workers (0: serial, in this process)")
+    p.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler (tcp://HOST:8786)")
+    p.add_argument("--population", default=None, help="population YAML (default scenarios/validation/robustness.yaml)")
+    p.add_argument("--out", required=True, help="output directory (resumable)")
+    p.add_argument("--doc", default=None, help="write the report here too (e.g. docs/robustness.md)")
+    p.set_defaults(handler=_cmd)
