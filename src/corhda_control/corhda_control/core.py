@@ -217,7 +217,11 @@ class ControllerCore:
         self.bias = bias0.copy()
         self._frozen = None
         self.faults = []
-        self._reset_histories(hold)
+        # the states that answer the commands still to come before the first one applies are
+        # compared with the tensioning's starting reference (the tensions found at enable)
+        self._reset_histories(Reference(t0.theta_counts, t0.fe_set_counts, t0.ff_counts_per_s, t0.torque_nm,
+                                        t0.est_offset_n, t0.est_per_count_n, f_start, hold.lengths_m, self._zeros,
+                                        self._zeros, hold.fc_mask, hold.pose, None, 0, False))
         self.state = State.TENSIONING
 
     def disable(self) -> None:

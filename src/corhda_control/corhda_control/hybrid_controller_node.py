@@ -94,8 +94,10 @@ class HybridControllerNode(Node):
         if kind_name not in KINDS:
             raise ValueError(f"controller must be one of {sorted(KINDS)}, got {kind_name!r}")
         self.kind_name = kind_name
+        # lookahead_ticks 0 until the drive side queues stamped commands (issue R1): today's hw_sim
+        # applies a command when it arrives
         base = controller_params(self.robot, KINDS[kind_name], ee=self._ee,
-                                 status_fault_mask=int(DriveState.STATUS_FAULT))
+                                 status_fault_mask=int(DriveState.STATUS_FAULT), lookahead_ticks=0)
         for name, (desc, lo, hi) in PARAMETER_SPECS.items():
             val = getattr(base, name)
             desc_ = ParameterDescriptor(description=desc)

@@ -89,7 +89,7 @@ _PRESETS: dict[str, dict[str, Any]] = {
 #: the kinds whose slack stop is disarmed in comparisons (their slack cables are the point)
 POSITION_ONLY_KINDS = ("ikc", "ikc_rigid")
 #: lookahead the controller runs with unless told otherwise (bench/bench_lookahead.py, docs/controller.md)
-DEFAULT_LOOKAHEAD_TICKS = 0
+DEFAULT_LOOKAHEAD_TICKS = 5
 
 # HC-f / HC-tau integral gains, tuned in simulation on CORHDA (NOT thesis Table 3.7, which is
 # for the IPAnema). Units: HC-f counts/(N s), HC-tau counts/(N m s). Procedure and table:

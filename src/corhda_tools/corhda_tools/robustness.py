@@ -118,8 +118,10 @@ def plant_changes(values: Mapping[str, Any], model) -> dict[str, Any]:
     }
     u = float(values["fe_gain_factor"])
     a = float(values["drive_split"])
-    ch["drive.position_gain_per_s"] = model.drive.position_gain_per_s / u**a         # c'_f = cpr / (K_v K_pos)
-    ch["robot_overrides.drive.velocity_gain"] = model.drive.velocity_gain / u ** (1.0 - a)
+    kv = model.drive.velocity_gain / u ** (1.0 - a)
+    ch["robot_overrides.drive.velocity_gain"] = kv
+    # the plant's c'_f = cpr / (K_v K_pos) = u c'_f(model): K_pos takes the rest of the factor
+    ch["drive.position_gain_per_s"] = model.winch.counts_per_rad / (u * model.drive.fe_per_torque_counts_per_nm * kv)
     for ee in model.end_effectors:
         ch[f"robot_overrides.end_effectors.{ee}.mass_kg"] = model.ee(ee).mass_kg * float(values["ee_mass_factor"])
     return ch
@@ -323,6 +325,20 @@ def read_results(out: Path) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]
     return rows, extra
 
 
+def tree_rss_bytes() -> int:
+    """Resident memory of this process and all its descendants (the LocalCluster's workers)."""
+    import psutil
+
+    me = psutil.Process(os.getpid())
+    total = 0
+    for p in [me, *me.children(recursive=True)]:
+        try:
+            total += p.memory_info().rss
+        except psutil.Error:
+            pass
+    return total
+
+
 def _progress(done: int, total: int, t0: float, stream) -> None:
     width = 30
     el = time.perf_counter() - t0
@@ -365,11 +381,13 @@ def run_sweep(out: Path, plants: int, seed: int, scenarios: Sequence[str], kinds
                      f"({'serial' if workers == 0 and scheduler is None else scheduler or f'{workers} workers'})\n")
     warm_kernels()
     walls = []
+    peak = [tree_rss_bytes()]
 
     def finish(res: dict) -> None:
         nonlocal done
         _write_plant(out, res)
         walls.append(res["wall_s"])
+        peak[0] = max(peak[0], tree_rss_bytes())
         done += 1
         if on_result is not None:
             on_result(res)
@@ -391,15 +409,24 @@ def run_sweep(out: Path, plants: int, seed: int, scenarios: Sequence[str], kinds
             client = Client(scheduler)
         try:
             futures = client.map(run_plant, tasks, pure=False)
+            peak[0] = max(peak[0], tree_rss_bytes())
             for fut in as_completed(futures):
                 finish(fut.result())
+                del fut
         finally:
             client.close()
             if cluster is not None:
                 cluster.close()
     if stream is not None:
         stream.write("\n")
-    return {"wall_s": time.perf_counter() - t0, "plants_run": len(tasks), "plant_wall_s": walls}
+    timing = {"wall_s": time.perf_counter() - t0, "plants_run": len(tasks), "plant_wall_s": walls,
+              "peak_rss_bytes": int(peak[0]), "workers": "serial" if workers == 0 and scheduler is None
+              else (scheduler or int(workers))}
+    if tasks:
+        (out / "timing.json").write_text(json.dumps(timing))
+    elif (out / "timing.json").exists():
+        timing = json.loads((out / "timing.json").read_text())
+    return timing
 
 
 # ----------------------------------------------------------------------------------------
@@ -600,7 +627,9 @@ def write_report(summary: Mapping[str, Any], cfg: Mapping[str, Any], plots: Sequ
                  + (f", of which commissioning {_f(summary['commissioning_wall_s_p50'])} s"
                     if summary.get("commissioning_wall_s_p50") is not None else ""))
     if timing:
-        L.append(f"- this invocation: {timing['plants_run']} plants in {_f(timing['wall_s'] / 60.0)} min")
+        L.append(f"- sweep: {timing['plants_run']} plants in {_f(timing['wall_s'] / 60.0)} min on "
+                 f"{timing['workers']} {'worker(s) of a LocalCluster' if isinstance(timing['workers'], int) else ''}, "
+                 f"peak resident memory of the client and its workers {_f(timing['peak_rss_bytes'] / 2**30, 2)} GiB")
     L.append("")
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text("\n".join(L))

@@ -1,0 +1,173 @@
+#!/usr/bin/env python3
+"""Set-point lookahead d and delay compensation (issue R1 build item 1): force tracking vs d.
+
+Part 1, the two-winch bench probe (thesis 5.2, plant thesis_like, FE noise 20 counts, 1 m moves
+up and down at 50 N): FC id2 of the lower cable for K_i = 200 and 500, d = 0..6, without delay
+compensation and with the Smith-predictor form (the FC corrections still in flight counted in
+the FE error); then the largest stable K_i factor per d (stability margin).
+
+Part 2, CORHDA in the one lockstep harness with the drive-side SetpointQueue and round-trip
+latencies drawn from a distribution (default: the PROVISIONAL lognormal of the platform notes,
+``--latency FILE`` for measured round trips in seconds): the 100 picks/min benchmark cycle
+(EE-1) and a slow path (test 11, EE-2), d = 0..6, with and without compensation: FC id2, the
+minimum true tension, starved drive ticks. Prints tables; ``--markdown`` prints the section
+of docs/controller.md (checked against the document by a test).
+
+    . tools/env.sh && python bench/bench_lookahead.py [--quick] [--latency FILE] [--markdown]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from corhda_tools.closed_loop import BenchLoop, ClosedLoopError, LatencyModel, LockstepLoop, LoopSpec
+from corhda_tools.metrics import masked_id2
+
+DS = tuple(range(7))
+
+
+def bench_probe(k_i: float, d: int, comp: str, durations=(0.5, 1.0, 2.0)) -> dict:
+    """FC (lower cable) id2 over the Up and Dw moves of each duration; diverged when a cable slackens."""
+    from corhda_tools.validation import bench_motion
+
+    out = {"id2": [], "min_n": np.inf}
+    for T in durations:
+        y, yd, ydd, up, dw = bench_motion(0.8, 1.0, T, 0.3)
+        bl = BenchLoop(kind="hce", profile="thesis_like", y_m=0.8, f_lower_n=50.0, truth_every_ticks=100,
+                       lookahead_ticks=d, controller_overrides={"k_i_min": k_i, "k_i_max": k_i,
+                                                                "delay_compensation": comp, "slack_stop": False})
+        try:
+            bl.tension_up()
+        except RuntimeError:
+            out["id2"].append(100.0)
+            out["min_n"] = 0.0
+            continue
+        pid, status = bl.run_plan(y, yd, ydd, 50.0, plan_id=f"T{T:g}")
+        rec = bl.record()
+        w = rec.window(pid)
+        out["id2"].append(float(masked_id2(rec.f_true[w], rec.f_des[w], np.ones_like(rec.fc[w]))[1]))
+        out["min_n"] = min(out["min_n"], float(rec.f_true[w].min()))
+    out["id2_max"] = max(out["id2"])
+    out["diverged"] = bool(out["min_n"] < 5.0 or out["id2_max"] > 20.0)
+    return out
+
+
+def stable_factor(d: int, comp: str, base: float = 200.0, factors=(1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 6.0, 8.0)) -> float:
+    """The largest K_i / 200 of ``factors`` that keeps the bench probe (T = 0.5 s) from diverging."""
+    best = 0.0
+    for f in factors:
+        if bench_probe(base * f, d, comp, durations=(0.5,))["diverged"]:
+            break
+        best = f
+    return best
+
+
+def robot_case(scenario: str, d: int, comp: str, latency: LatencyModel) -> dict:
+    from corhda_kinematics.robot import load_robot
+    from corhda_tools.validation import benchmark_trajectories, load_yaml, path_test_trajectory
+
+    if scenario == "benchmark":
+        trajs, _ = benchmark_trajectories(load_robot("corhda"), 1.0, 2)
+        ee = "ee1"
+    else:
+        paths, thesis = load_yaml("paths"), load_yaml("thesis_tables")
+        leg = thesis["table_5_16"]["11"]
+        trajs = [path_test_trajectory(paths, "1", leg["v_max_mps"], leg["a_max_mps2"], 1)]
+        ee = "ee2"
+    spec = LoopSpec(kind="hce", ee=ee, profile="thesis_like", slack_stop=False, truth_every_ticks=100,
+                    lookahead_ticks=d, latency=latency, controller_overrides={"delay_compensation": comp})
+    loop = LockstepLoop(spec, start_pose=trajs[0].poses[0])
+    try:
+        loop.tension_up()
+    except ClosedLoopError as exc:          # e.g. d = 0 with any latency: every command is late
+        rec = loop.record()
+        return {"fc_id2": float("nan"), "min_n": float("nan"), "starved": rec.starved_ticks(), "ticks": rec.num_ticks,
+                "late": rec.transport.get("late", 0), "quick_stops": rec.transport.get("quick_stops", 0),
+                "failed": str(exc)}
+    loop.run_sequence(trajs, prefix=scenario)
+    loop.hold(0.05)
+    rec = loop.record()
+    w = rec.window("plan")
+    fc = rec.fc[w]
+    counted = fc.mean(axis=0) >= 0.1
+    fc_id2 = masked_id2(rec.f_true[w], rec.f_des[w], fc)
+    return {"fc_id2": float(np.nanmax(fc_id2[counted])), "min_n": float(rec.f_true[w].min()),
+            "starved": rec.starved_ticks(), "ticks": rec.num_ticks, "late": rec.transport.get("late", 0),
+            "quick_stops": rec.transport.get("quick_stops", 0), "failed": ""}
+
+
+def recommend(rows: dict, latency: LatencyModel, starved_max: float = 0.005) -> int:
+    """Smallest d whose benchmark run (with compensation) starves the drive on <= 0.5 % of the ticks."""
+    for d in DS:
+        r = rows.get(("benchmark", d, "smith"))
+        if r and not r["failed"] and r["starved"] <= starved_max * r["ticks"]:
+            return d
+    return DS[-1]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--quick", action="store_true", help="d = 0, 3, 6 only")
+    ap.add_argument("--latency", default=None, help="measured round-trip samples [s] (.npy or text)")
+    ap.add_argument("--markdown", action="store_true", help="print the docs/controller.md section")
+    args = ap.parse_args()
+    ds = (0, 3, 6) if args.quick else DS
+    latency = LatencyModel.from_file(args.latency) if args.latency else LatencyModel.provisional()
+    t0 = time.perf_counter()
+    probe = {}
+    for k_i in (200.0, 500.0):
+        for comp in ("none", "smith"):
+            for d in ds:
+                probe[(k_i, comp, d)] = bench_probe(k_i, d, comp)
+    margin = {(comp, d): stable_factor(d, comp) for comp in ("none", "smith") for d in ds}
+    rows = {}
+    for scenario in ("benchmark", "slow"):
+        for comp in ("none", "smith"):
+            for d in ds:
+                rows[(scenario, d, comp)] = robot_case(scenario, d, comp, latency)
+    d_rec = recommend(rows, latency)
+    wall = time.perf_counter() - t0
+    q = latency.percentiles_ms()
+    L = ["| K_i | compensation | " + " | ".join(f"d = {d}" for d in ds) + " |",
+         "|---|---|" + "---|" * len(ds)]
+    for k_i in (200.0, 500.0):
+        for comp in ("none", "smith"):
+            cells = []
+            for d in ds:
+                r = probe[(k_i, comp, d)]
+                cells.append(f"{r['id2_max']:.2f}" + (" (diverged)" if r["diverged"] else ""))
+            L.append(f"| {k_i:g} | {comp} | " + " | ".join(cells) + " |")
+    M = ["| compensation | " + " | ".join(f"d = {d}" for d in ds) + " |", "|---|" + "---|" * len(ds)]
+    for comp in ("none", "smith"):
+        M.append(f"| {comp} | " + " | ".join(f"{margin[(comp, d)]:g}" for d in ds) + " |")
+    R = ["| scenario | compensation | d | FC id2 [%] | min true tension [N] | starved ticks | late commands |",
+         "|---|---|---|---|---|---|---|"]
+    for (scenario, d, comp), r in rows.items():
+        if r["failed"]:
+            R.append(f"| {scenario} | {comp} | {d} | - | - | {r['starved']} of {r['ticks']} | {r['late']} "
+                     "(never tensioned: the drive side starved) |")
+            continue
+        R.append(f"| {scenario} | {comp} | {d} | {r['fc_id2']:.2f} | {r['min_n']:.1f} | {r['starved']} of "
+                 f"{r['ticks']} | {r['late']} |")
+    text = ["Two-winch bench probe (plant thesis_like, FE noise 20 counts, 1 m up and down at 50 N in 0.5, "
+            "1 and 2 s): the largest lower-cable FC id2 [%] over the moves; diverged = a cable below 5 N or "
+            "id2 above 20 %.", "", *L, "",
+            "Stability margin: the largest K_i / 200 (of 1, 1.5, 2, 2.5, 3, 4, 6, 8) at which the 0.5 s probe "
+            "does not diverge.", "", *M, "",
+            f"CORHDA, improved HC-e, plant thesis_like, round-trip latency {latency.source}: p50 "
+            f"{q['p50_ms']:.2f} ms, p99 {q['p99_ms']:.2f} ms, max {q['max_ms']:.2f} ms. Benchmark = two 0.6 s "
+            "cycles (EE-1); slow = test 11 (EE-2).", "", *R, "",
+            f"Recommended default: d = {d_rec} (the smallest d whose benchmark run with compensation starves "
+            "the drive on at most 0.5 % of the ticks under this latency distribution)."]
+    if args.markdown:
+        print("\n".join(text))
+    else:
+        print("\n".join(text))
+        print(f"\n(wall {wall:.0f} s)")
+
+
+if __name__ == "__main__":
+    main()

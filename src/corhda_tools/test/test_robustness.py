@@ -1,0 +1,83 @@
+"""The plant population sweep (corhda_tools.robustness): the sampled distribution, a 4-plant
+sweep on a 2-worker Dask LocalCluster, per-plant files and resume, the report."""
+
+from __future__ import annotations
+
+import copy
+import csv
+import json
+
+import numpy as np
+import pytest
+
+pytest.importorskip("dask.distributed")
+
+from corhda_kinematics.robot import load_robot  # noqa: E402
+from corhda_tools import robustness as rb  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def cfg():
+    c = copy.deepcopy(rb.load_config())
+    c["scenarios"]["benchmark"]["cycles"] = 1          # keep CI short: one 0.6 s cycle per run
+    return c
+
+
+def test_population_is_reproducible_and_inside_the_documented_ranges(cfg):
+    a = rb.sample_population(cfg, 50, 3)
+    b = rb.sample_population(cfg, 50, 3)
+    assert a == b and a[:10] == rb.sample_population(cfg, 10, 3)          # plant k depends on (seed, k) only
+    assert a != rb.sample_population(cfg, 50, 4)
+    for name, spec in cfg["population"].items():
+        v = np.array([p["values"][name] for p in a], dtype=float)
+        if spec["dist"] in ("uniform", "loguniform"):
+            assert v.min() >= spec["low"] and v.max() <= spec["high"], name
+            assert v.max() - v.min() > 0.5 * (spec["high"] - spec["low"]), name     # spread over the range
+        else:
+            assert abs(v.std() - spec["value"]) < 0.25 * spec["value"], name
+    model = load_robot("corhda")
+    prof = rb.plant_profile(a[0], cfg, model)
+    vals = a[0]["values"]
+    assert prof.robot.cable.axial_stiffness_n == pytest.approx(vals["cable_ea_factor"] * model.cable.axial_stiffness_n)
+    assert prof.robot.winch.inertia_kgm2 == pytest.approx(vals["winch_inertia_kgm2"])
+    assert prof.drive.fe_per_torque_counts_per_nm == pytest.approx(
+        vals["fe_gain_factor"] * model.drive.fe_per_torque_counts_per_nm, rel=1e-9)     # c'_f through the gains
+    assert prof.ee.mass_kg == pytest.approx(vals["ee_mass_factor"] * model.ee(prof.ee.name).mass_kg)
+
+
+def test_four_plant_sweep_on_a_two_worker_local_cluster_resumes_and_reports(cfg, tmp_path):
+    out = tmp_path / "sweep"
+    seen = []
+    timing = rb.run_sweep(out, 4, 7, ["benchmark"], ["hce", "ikc"], workers=2, cfg=cfg, stream=None,
+                          on_result=lambda r: seen.append(r["pid"]))
+    assert timing["plants_run"] == 4 and len(set(seen)) == 2          # two worker processes did the work
+    files = sorted((out / "plants").glob("plant_*.csv"))
+    assert [f.name for f in files] == [f"plant_{k:04d}.csv" for k in range(4)]
+    rows, _ = rb.read_results(out)
+    assert len(rows) == 8 and {r["kind"] for r in rows} == {"hce", "ikc"}
+    for r in rows:
+        assert r["status"] == "finished" and np.isfinite(r["min_true_n"])
+        assert r["passed"] == (r["min_true_n"] >= 20.0 and r["fc_id2_pct"] <= 10.0)
+    # resume: a plant file removed is the only one run again; the others are kept as they are
+    before = files[1].read_text()
+    files[2].unlink()
+    again = rb.run_sweep(out, 4, 7, ["benchmark"], ["hce", "ikc"], workers=0, cfg=cfg, stream=None)
+    assert again["plants_run"] == 1 and files[1].read_text() == before
+    with pytest.raises(rb.RobustnessError, match="other options"):
+        rb.run_sweep(out, 5, 7, ["benchmark"], ["hce", "ikc"], workers=0, cfg=cfg, stream=None)
+    summary = rb.finalize(out, cfg, tmp_path / "doc" / "robustness.md", again, "test")
+    assert summary["by"]["benchmark/hce"]["runs"] == 4
+    with (out / "results.csv").open() as fh:
+        assert len(list(csv.DictReader(fh))) == 8
+    doc = (tmp_path / "doc" / "robustness.md").read_text()
+    assert "| benchmark | `hce` | 4 |" in doc and "distributions.png" in doc
+    assert json.loads((out / "summary.json").read_text())["plants"] == 4
+
+
+def test_bad_options_are_named(cfg, tmp_path):
+    with pytest.raises(rb.RobustnessError, match="scenarios"):
+        rb.run_sweep(tmp_path / "a", 2, 1, ["nope"], ["hce"], workers=0, cfg=cfg, stream=None)
+    with pytest.raises(rb.RobustnessError, match="kind"):
+        rb.run_sweep(tmp_path / "b", 2, 1, ["benchmark"], ["hcx"], workers=0, cfg=cfg, stream=None)
+    from corhda_tools.cli import main
+    assert main(["robustness", "--kinds", "hce_commissioned", "--out", str(tmp_path / "c")]) == 2
