@@ -14,7 +14,7 @@ runs:                         # [v_max m/s, a_max m/s^2]; the middle run is an i
   - [6.8, 153.0]
   - [7.8, 204.0]
   - [8.8, 255.0]
-controllers: [hce, ikc]
+controllers: [hce, hce_thesis, ikc]
 quick:
   runs: [[8.8, 255.0]]
   cycles: 1

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import copy
 import math
+import os
 import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -56,12 +57,23 @@ from corhda_tools.vision import sample_pick_poses
 REFINEMENTS_OFF = {"model_ff": {"velocity_feedforward": "cable_rate"}, "fc_ff": {"fc_fe_feedforward": False},
                    "drum_inertia": {"inertia_feedforward": "cable"}}
 
-SECTIONS = ("bench", "paths", "table_5_17", "max_dynamics", "benchmark", "limits", "demo", "accuracy",
+SECTIONS = ("bench", "paths", "table_5_17", "max_dynamics", "benchmark", "limits", "plants", "demo", "accuracy",
             "sensitivity")
 #: controllers of the paths section (thesis: HC-e vs IKC; the others have no thesis column)
-DEFAULT_CONTROLLERS = ("hce", "ikc", "hce_nofriction", "hcf", "hctau")
-KIND_LABEL = {"hce": "HC-e", "hce_nofriction": "HC-e (tau_F = 0)", "ikc": "IKC", "ikc_rigid": "IKC (rigid)",
-              "hcf": "HC-f", "hctau": "HC-tau", "ikc50": "IKC f'_min = 50 N", "ikc_slack_homed": "IKC (slack-homed)"}
+DEFAULT_CONTROLLERS = ("hce", "ikc", "hce_thesis", "hce_nofriction", "hcf", "hctau")
+KIND_LABEL = {"hce": "HC-e", "hce_thesis": "HC-e (thesis scheme)", "hce_nofriction": "HC-e (tau_F = 0)", "ikc": "IKC",
+              "ikc_rigid": "IKC (rigid)", "hcf": "HC-f", "hctau": "HC-tau", "ikc50": "IKC f'_min = 50 N",
+              "ikc_slack_homed": "IKC (slack-homed)", "hce_before_r3": "HC-e before R3"}
+#: variants that are a kind with overrides: label -> (kind, overrides)
+VARIANTS = {"hce_before_r3": ("hce", {"inertia_feedforward": "cable", "stretch_smoothing_s": 0.0,
+                                      "pretension_margin_n": 0.0, "lookahead_ticks": 0, "tension_estimate": "fe"})}
+
+
+def variant_spec(label: str, **spec: Any) -> LoopSpec:
+    """A LoopSpec for a kind or a named variant (VARIANTS)."""
+    kind, over = VARIANTS.get(label, (label, {}))
+    merged = dict(over, **dict(spec.pop("controller_overrides", {}) or {}))
+    return LoopSpec(kind=kind, controller_overrides=merged, **spec)
 
 
 def repo_root() -> Path:
@@ -242,6 +254,8 @@ class SuiteResult:
     timings: list[tuple[str, str, float, float]]
     wall_s: float
     records: dict[str, Any] = field(default_factory=dict)    # kept for the plots
+    configs: dict[str, Any] = field(default_factory=dict)    # the scenario files read, by name
+    load_average: tuple[float, float, float] = (float("nan"),) * 3
 
 
 # ----------------------------------------------------------------------------------------
@@ -507,7 +521,7 @@ def run_cycles(trajs: Sequence[Trajectory], phases: Sequence[np.ndarray], spec: 
                    min_v_plan=float(rec.v_plan[row, cab]), min_fc=bool(rec.fc[row, cab]),
                    est_min=float(rec.min_tension(w, "estimate").min()),
                    pose_err_max_mm=float(rec.pose_error_mm(w).max()) if rec.truth_index.size else float("nan"),
-                   below5_s=rec.time_below(5.0, w).tolist())
+                   below5_s=rec.time_below(rec.stop_threshold_n, w).tolist())
     log.timing(section, f"{name} {spec.kind}", s.sim_s, wall)
     return s, rec
 
@@ -541,20 +555,30 @@ def run_limits(cfg: Mapping[str, Any], quick: bool, log: Log) -> dict[str, Any]:
             log(f"limits: {T:g} s ({60.0 / T:.0f}/min) {kind}: peaks {s.peaks['v_mps']:.1f} m/s "
                 f"{s.peaks['a_mps2']:.0f} m/s^2, min f {s.min_true.min():.1f} N (cable {s.extra['min_cable'] + 1}, "
                 f"{s.extra['min_phase']}), FC id2 {s.max_over(s.id2, s.fc):.1f} %")
-    # HC-e as written in the thesis (the two fast-cycle refinements off), for comparison
-    out["fixed"] = {}
-    for T in times:
-        trajs, phases = benchmark_trajectories(robot, float(T) / 0.6, cycles)
-        spec = LoopSpec(kind="hce_thesis", ee=cfg["ee"], profile=cfg["profile"], slack_stop=False)
-        s, _ = run_cycles(trajs, phases, spec, trajs[0].poses[0], f"cycle {T:g} s fixed", log, "limits")
-        out["fixed"][float(T)] = s
-        log(f"limits: {T:g} s HC-e as written (no refinements): min f {s.min_true.min():.1f} N "
-            f"(cable {s.extra['min_cable'] + 1}, {s.extra['min_phase']}), FC id2 {s.max_over(s.id2, s.fc):.1f} %")
+    out["fastest"] = {}
     for kind in lim["controllers"]:
         ok = [T for (T, k), s in out["runs"].items() if k == kind and s.min_true.min() >= out["f_limit_n"]]
-        out[f"fastest_{kind}"] = min(ok) if ok else None
-    ok = [T for T, s in out["fixed"].items() if s.min_true.min() >= out["f_limit_n"]]
-    out["fastest_hce_fixed"] = min(ok) if ok else None
+        out["fastest"][kind] = min(ok) if ok else None
+    return out
+
+
+def run_plants(cfg: Mapping[str, Any], quick: bool, log: Log) -> dict[str, Any]:
+    """The benchmark cycle on the exact plant and on plants with one truth parameter changed."""
+    robot = load_robot("corhda")
+    pl = cfg["plants"]
+    cycles = int(cfg["quick"]["cycles"] if quick else pl["cycles"])
+    names = list(pl["profiles"])[:2] if quick else list(pl["profiles"])
+    trajs, phases = benchmark_trajectories(robot, 1.0, cycles)
+    out: dict[str, Any] = {"runs": {}, "kinds": list(pl["kinds"]), "profiles": {n: pl["profiles"][n] for n in names},
+                           "mismatch": pl["mismatch"]}
+    for name in names:
+        p = pl["profiles"][name]
+        prof = derive_profile(p["base"], p.get("changes") or {}, name)
+        for kind in pl["kinds"]:
+            spec = variant_spec(kind, ee=cfg["ee"], profile=prof, slack_stop=False)
+            s, _ = run_cycles(trajs, phases, spec, trajs[0].poses[0], f"plant {name}", log, "plants")
+            out["runs"][(name, kind)] = s
+            log(f"plants: {name} {kind}: min f {s.min_true.min():.1f} N, FC id2 {s.max_over(s.id2, s.fc):.1f} %")
     return out
 
 
@@ -603,7 +627,10 @@ def run_demo(cfg: Mapping[str, Any], quick: bool, log: Log) -> dict[str, Any]:
     times = cfg["quick"]["demo_cycle_times_s"] if quick else d["cycle_times_s"]
     base = dict(kind="hce", ee=cfg["ee"], profile=cfg["profile"], homing=d["homing"],
                 tension_ramp_s=float(d["tension_ramp_s"]))
-    out: dict[str, Any] = {"sweep": {}, "whatif": {}}
+    from corhda_control.params import controller_params
+
+    slack_n = controller_params(robot, "hce").tension_stop_min_n     # the slack stop's threshold
+    out: dict[str, Any] = {"sweep": {}, "whatif": {}, "slack_n": slack_n}
     home = np.asarray(robot.home_pose, dtype=float)
     trajs, phases = demo_trajectories(robot, int(d["seed"]), picks, 0.6, float(d["dwell_s"]), float(d["lift_m"]),
                                       int(d["publisher_count"]))
@@ -660,9 +687,10 @@ def run_demo(cfg: Mapping[str, Any], quick: bool, log: Log) -> dict[str, Any]:
         if T == 0.6:
             w = rec.window("plan")
             s.extra["decomposition"] = estimate_decomposition(rec, robot, w)
-            s.extra["longest_est_low"] = _longest_runs(rec.f_est[w] < 5.0).tolist()
-            s.extra["longest_true_low"] = _longest_runs(rec.f_true[w] < 5.0).tolist()
-            s.extra["longest_est_low_true_ok"] = _longest_runs((rec.f_est[w] < 5.0) & (rec.f_true[w] >= 5.0)).tolist()
+            s.extra["longest_est_low"] = _longest_runs(rec.f_est[w] < slack_n).tolist()
+            s.extra["longest_true_low"] = _longest_runs(rec.f_true[w] < slack_n).tolist()
+            s.extra["longest_est_low_true_ok"] = _longest_runs((rec.f_est[w] < slack_n)
+                                                               & (rec.f_true[w] >= slack_n)).tolist()
             out["record_0.6"] = rec
         out["sweep"][float(T)] = s
         log(f"demo {T:g} s disarmed: peaks {s.peaks['v_mps']:.1f} m/s {s.peaks['a_mps2']:.0f} m/s^2, min true "
@@ -677,15 +705,16 @@ def run_demo(cfg: Mapping[str, Any], quick: bool, log: Log) -> dict[str, Any]:
         tr, ph = (trajs, phases) if T == 0.6 else demo_trajectories(robot, int(d["seed"]), picks, float(T),
                                                                     float(d["dwell_s"]), float(d["lift_m"]),
                                                                     int(d["publisher_count"]))
-        for name, kw in (*REFINEMENTS_OFF.items(), ("both", None)):
+        for name, kw in (*REFINEMENTS_OFF.items(), ("thesis", None)):
             spec = (LoopSpec(**dict(base, kind="hce_thesis"), slack_stop=False) if kw is None
                     else LoopSpec(**base, slack_stop=False, controller_overrides=kw))
             s, _ = run_cycles(tr, ph, spec, home, f"demo {T:g} s {name}", log, "demo")
             out["whatif"][(float(T), name)] = s
             log(f"demo without {name} {T:g} s: min true {s.min_true.min():.1f} N, FC id2 "
                 f"{s.max_over(s.id2, s.fc):.1f} %, pose error max {s.extra['pose_err_max_mm']:.1f} mm")
-    clean = [T for T, s in out["sweep"].items() if s.min_true.min() >= 20.0 and s.estimate_stop is None]
-    no_slack = [T for T, s in out["sweep"].items() if s.min_true.min() >= 5.0 and s.estimate_stop is None]
+    f_min = robot.tension.f_min_n
+    clean = [T for T, s in out["sweep"].items() if s.min_true.min() >= f_min and s.estimate_stop is None]
+    no_slack = [T for T, s in out["sweep"].items() if s.min_true.min() >= slack_n and s.estimate_stop is None]
     out["clean_from_s"] = min(clean) if clean else None
     out["no_slack_from_s"] = min(no_slack) if no_slack else None
     return out
@@ -870,30 +899,40 @@ def run_suite(options: SuiteOptions, log: Log | None = None) -> SuiteResult:
     sdir = options.scenario_dir or default_scenario_dir()
     thesis = load_yaml("thesis_tables", sdir)
     paths_cfg = load_yaml("paths", sdir)
+    configs: dict[str, Any] = {"paths": paths_cfg}
+    load = os.getloadavg()
     t0 = time.perf_counter()
     sec: dict[str, Any] = {}
     recs: dict[str, Any] = {}
     q = options.quick
     if "bench" in options.only:
-        sec["bench"] = run_bench(load_yaml("bench", sdir), q, log)
+        configs["bench"] = load_yaml("bench", sdir)
+        sec["bench"] = run_bench(configs["bench"], q, log)
     if "paths" in options.only:
         sec["paths"], recs["paths"] = run_paths(paths_cfg, thesis, options.controllers, q, log)
     if "table_5_17" in options.only:
         sec["table_5_17"] = run_table_5_17(paths_cfg, thesis, q, log)
     if "max_dynamics" in options.only:
-        sec["max_dynamics"] = run_max_dynamics(load_yaml("max_dynamics", sdir), q, log)
-    pnp = load_yaml("pick_and_place", sdir) if {"benchmark", "limits", "demo"} & set(options.only) else None
+        configs["max_dynamics"] = load_yaml("max_dynamics", sdir)
+        sec["max_dynamics"] = run_max_dynamics(configs["max_dynamics"], q, log)
+    pnp = load_yaml("pick_and_place", sdir) if {"benchmark", "limits", "plants", "demo"} & set(options.only) else None
+    if pnp is not None:
+        configs["pick_and_place"] = pnp
     if "benchmark" in options.only:
         sec["benchmark"] = run_benchmark(pnp, q, log)
     if "limits" in options.only:
         sec["limits"] = run_limits(pnp, q, log)
+    if "plants" in options.only:
+        sec["plants"] = run_plants(pnp, q, log)
     if "demo" in options.only:
         sec["demo"] = run_demo(pnp, q, log)
     if "accuracy" in options.only:
-        sec["accuracy"] = run_accuracy(load_yaml("accuracy_grid", sdir), q, log)
+        configs["accuracy_grid"] = load_yaml("accuracy_grid", sdir)
+        sec["accuracy"] = run_accuracy(configs["accuracy_grid"], q, log)
     if "sensitivity" in options.only:
-        sec["sensitivity"] = run_sensitivity(load_yaml("sensitivity", sdir), paths_cfg, thesis, q, log)
-    return SuiteResult(options, sec, thesis, log.timings, time.perf_counter() - t0, recs)
+        configs["sensitivity"] = load_yaml("sensitivity", sdir)
+        sec["sensitivity"] = run_sensitivity(configs["sensitivity"], paths_cfg, thesis, q, log)
+    return SuiteResult(options, sec, thesis, log.timings, time.perf_counter() - t0, recs, configs, load)
 
 
 # ----------------------------------------------------------------------------------------
@@ -1026,14 +1065,10 @@ def plot_limits(limits: Mapping[str, Any], demo: Mapping[str, Any] | None, path:
     plt = _plt()
     fig, ax = plt.subplots(figsize=(7, 3.3))
     runs = limits["runs"]
-    for kind, col in (("hce", "C0"), ("ikc", "C3")):
+    for j, kind in enumerate(sorted({k for _, k in runs})):
         ts = sorted(T for (T, k) in runs if k == kind)
-        ax.plot([60.0 / T for T in ts], [runs[(T, kind)].min_true.min() for T in ts], "o-", color=col,
+        ax.plot([60.0 / T for T in ts], [runs[(T, kind)].min_true.min() for T in ts], "o-", color=f"C{j}",
                 label=f"{KIND_LABEL[kind]}, benchmark path")
-    if limits.get("fixed"):
-        ts = sorted(limits["fixed"])
-        ax.plot([60.0 / T for T in ts], [limits["fixed"][T].min_true.min() for T in ts], "o:", color="C2",
-                label="HC-e as written in the thesis (refinements off)")
     if demo:
         ts = sorted(demo["sweep"])
         ax.plot([60.0 / T for T in ts], [demo["sweep"][T].min_true.min() for T in ts], "^--", color="C0",
@@ -1138,26 +1173,29 @@ def write_report(result: SuiteResult, out: Path, plots_dir: Path | None = None) 
     S = result.sections
     L: list[str] = []
     mode = "quick subset (--quick)" if result.options.quick else "full suite"
+    tl = load_robot("corhda").tension
     L += ["# Validation against the thesis (chapter 5)", "",
           f"Generated by `corhda validate` ({mode}) in {result.wall_s / 60:.1f} min of wall time on "
-          f"{time.strftime('%Y-%m-%d')}. Issue [S7]. Every number below comes from an in-process lockstep "
-          "run of the corhda_hw_sim plant and the corhda_control core (`corhda_tools/closed_loop.py`), "
-          "one 1 ms tick being exactly what `hw_sim` + `hybrid_controller` do per period. The thesis "
-          "numbers are copied in `scenarios/validation/thesis_tables.yaml` (cited per table); the "
-          "scenarios and every geometry assumption are in `scenarios/validation/*.yaml`.", "",
-          "Cells read **sim (thesis)**. Tensions are the plant's load cells (true tension + 0.5 N noise) "
-          "for the thesis indices, as the thesis measured with load cells, and the true tensions for "
-          "minima and slack. id1..id4 are Eqs. 5.1-5.4 (`corhda_tools.metrics`), f_min = 20 N, f_max = 350 N, "
-          "FD with f'_min = 30 N.", ""]
+          f"{time.strftime('%Y-%m-%d')}; do not edit by hand. Every number below comes from an in-process "
+          "lockstep run of the corhda_hw_sim plant and the corhda_control core (`corhda_tools/closed_loop.py`, "
+          "the harness that reproduces what `hw_sim` + `hybrid_controller` do per tick), or from "
+          "`scenarios/validation/thesis_tables.yaml` (the thesis's tables, cited per table); the scenarios and "
+          "every geometry assumption are in `scenarios/validation/*.yaml`. The generator types no number and no "
+          "verdict (`test_validation.py` checks its source).", "",
+          "Cells read **sim (thesis)**. Tensions are the plant's load cells (true tension + noise) for the "
+          "thesis indices, as the thesis measured with load cells, and the true tensions for minima and slack. "
+          f"id1..id4 are Eqs. 5.1-5.4 (`corhda_tools.metrics`), f_min = {tl.f_min_n:g} N, f_max = "
+          f"{tl.f_max_n:g} N, FD with f'_min = {tl.f_min_fd_n:g} N.", ""]
+    C = result.configs
     L += _summary(result)
-    L += _setup_section()
+    L += _setup_section(result)
     if "bench" in S:
-        L += _bench_section(S["bench"], th)
+        L += _bench_section(S["bench"], th, C["bench"])
         p = plot_bench(S["bench"], plots_dir / "bench.png")
         if p:
             L += [f"![bench]({rel / p.name})", ""]
     if "paths" in S:
-        L += _paths_section(S["paths"], th, result.options.controllers)
+        L += _paths_section(S["paths"], th, result.options.controllers, C["paths"])
         p = plot_paths_id2(S["paths"], th, plots_dir / "paths_id2.png")
         L += [f"![max FC id2 and id3 per test]({rel / p.name})", ""]
         recs = result.records.get("paths", {})
@@ -1168,28 +1206,28 @@ def write_report(result: SuiteResult, out: Path, plots_dir: Path | None = None) 
                 break
         L += _per_test_tables(S["paths"], th)
     if "table_5_17" in S:
-        L += _table_5_17_section(S["table_5_17"], S.get("paths", {}), th)
+        L += _table_5_17_section(S["table_5_17"], S.get("paths", {}), th, C["paths"])
     if "max_dynamics" in S:
-        L += _max_dynamics_section(S["max_dynamics"])
+        L += _max_dynamics_section(S["max_dynamics"], C["max_dynamics"])
         if "record" in S["max_dynamics"]:
             p = plot_max_dynamics(S["max_dynamics"]["record"], plots_dir / "max_dynamics.png")
             L += [f"![torques at the fastest run]({rel / p.name})", ""]
-    if "benchmark" in S or "limits" in S:
-        L += _pnp_section(S.get("benchmark"), S.get("limits"))
+    if "benchmark" in S or "limits" in S or "plants" in S:
+        L += _pnp_section(S.get("benchmark"), S.get("limits"), S.get("plants"))
         if "limits" in S:
             p = plot_limits(S["limits"], S.get("demo"), plots_dir / "limits.png")
             L += [f"![limits]({rel / p.name})", ""]
     if "demo" in S:
-        L += _demo_section(S["demo"])
+        L += _demo_section(S["demo"], C["pick_and_place"])
         if S["demo"].get("fault_trace") is not None:
             p = plot_demo_fault(S["demo"]["fault_trace"], S["demo"]["fault"]["cable"], plots_dir / "demo_fault.png")
             L += [f"![demo fault]({rel / p.name})", ""]
     if "accuracy" in S:
-        L += _accuracy_section(S["accuracy"], th)
+        L += _accuracy_section(S["accuracy"], th, C["accuracy_grid"])
         p = plot_accuracy(S["accuracy"], plots_dir / "accuracy.png")
         L += [f"![accuracy]({rel / p.name})", ""]
     if "sensitivity" in S:
-        L += _sensitivity_section(S["sensitivity"])
+        L += _sensitivity_section(S["sensitivity"], C["sensitivity"])
         p = plot_sensitivity(S["sensitivity"], plots_dir / "sensitivity.png")
         L += [f"![sensitivity]({rel / p.name})", ""]
     L += _differences_section(result)
@@ -1207,8 +1245,25 @@ def _fc_pc(s: RunSummary, tt: Mapping[str, Any]) -> tuple[float, float]:
     return s.max_over(s.id2, fc), s.max_over(s.id2, ~fc)
 
 
+def _thesis_bench_max_id2(th: Mapping[str, Any]) -> float:
+    vals = [v for tab in ("table_5_12", "table_5_13") for key in ("f_actUp", "f_actDw")
+            for v in th[tab]["rows"][key]["id2"]]
+    return float(max(vals))
+
+
+def _cmp(a: float, b: float, more: str, less: str, same: str = "equal to") -> str:
+    """A verdict computed from two numbers (never typed)."""
+    if not (math.isfinite(a) and math.isfinite(b)):
+        return "not comparable with"
+    return more if a > b else (less if a < b else same)
+
+
+def _kinds_line(kinds: Sequence[str]) -> str:
+    return ", ".join(f"{KIND_LABEL.get(k, k)} (`{k}`)" for k in kinds)
+
+
 def _summary(result: SuiteResult) -> list[str]:
-    S, th = result.sections, result.thesis
+    S, th, cfg = result.sections, result.thesis, result.configs
     L = ["## Key numbers", ""]
     if "bench" in S and S["bench"]["constant"]:
         c = S["bench"]["constant"]
@@ -1216,65 +1271,69 @@ def _summary(result: SuiteResult) -> list[str]:
         nof = [(r["up"]["bias_n"], r["dw"]["bias_n"]) for (f, k, T), r in c.items() if k == "hce_nofriction"]
         asym = all(u > d for u, d in nof)
         L.append(f"- **Bench (Tables 5.12-5.13):** HC-e max id2 {_f(max(hce))} % over all constant-force moves "
-                 f"(thesis: max 5.2 %). Without the friction model the Up force is "
+                 f"(thesis: max {_f(_thesis_bench_max_id2(th))} %). Without the friction model the Up force is "
                  f"{'always above' if asym else 'not always above'} the Dw force (thesis: f'_Up > f_Up, "
                  f"f'_Dw < f_Dw, L1446).")
     if "paths" in S:
         P = S["paths"]
         slow = [t for t in SLOW_TESTS if t in P and "hce" in P[t]]
-        if slow:
-            fcs = [_fc_pc(P[t]["hce"], th["corhda_tests"][t])[0] for t in slow]
+        f_min = float(cfg["pick_and_place"]["limits"]["f_limit_n"]) if "pick_and_place" in cfg else 20.0
+        for kind in [k for k in ("hce", "hce_thesis") if slow and all(k in P[t] for t in slow)]:
+            fcs = [_fc_pc(P[t][kind], th["corhda_tests"][t])[0] for t in slow]
             thf = [max(np.asarray(th["corhda_tests"][t]["id2_hc"])[_thesis_fc_mask(th["corhda_tests"][t])])
                    for t in slow]
-            taut = [t for t in slow if P[t]["hce"].min_true.min() >= 20.0]
+            taut = [t for t in slow if P[t][kind].min_true.min() >= f_min]
             th_taut = [t for t in slow if max(th["corhda_tests"][t]["id3_hc"]) == 0.0]
-            L.append(f"- **CORHDA slow tests ({', '.join(slow)}):** HC-e FC-cable id2 {_f(min(fcs))}-{_f(max(fcs))} % "
-                     f"(thesis {_f(min(thf))}-{_f(max(thf))} %); all cables >= 20 N in {len(taut)} of {len(slow)} "
-                     f"(thesis: id3 = 0 in {len(th_taut)} of these {len(slow)}).")
+            L.append(f"- **CORHDA slow tests ({', '.join(slow)}), {KIND_LABEL[kind]}:** FC-cable id2 "
+                     f"{_f(min(fcs))}-{_f(max(fcs))} % (thesis {_f(min(thf))}-{_f(max(thf))} %); all cables "
+                     f">= {f_min:g} N in {len(taut)} of {len(slow)} (thesis: no sample below f_min in {len(th_taut)} of "
+                     "these).")
         both = [t for t in P if "hce" in P[t] and "ikc" in P[t]]
         if both:
-            ik_slack = [t for t in both if P[t]["ikc"].min_true.min() < 20.0]
+            ik_slack = [t for t in both if P[t]["ikc"].min_true.min() < f_min]
             better = [t for t in both if np.nanmax(P[t]["ikc"].id2) < np.nanmax(P[t]["hce"].id2)]
-            L.append(f"- **HC-e vs IKC:** the IKC drops below 20 N in {len(ik_slack)} of {len(both)} tests, HC-e in "
-                     f"{sum(P[t]['hce'].min_true.min() < 20.0 for t in both)}; the IKC has the lower max id2 in "
-                     f"{len(better)} test(s){' (' + ', '.join(better) + ')' if better else ''} (thesis: in none).")
+            L.append(f"- **HC-e vs IKC:** the IKC drops below {f_min:g} N in {len(ik_slack)} of {len(both)} tests, "
+                     f"HC-e in {sum(P[t]['hce'].min_true.min() < f_min for t in both)}; the IKC has the lower max "
+                     f"id2 in {len(better)} test(s){' (' + ', '.join(better) + ')' if better else ''}.")
     if "max_dynamics" in S:
         md = S["max_dynamics"]
-        keys = sorted(k for k in md if isinstance(k, tuple) and k[2] == "hce")
-        if keys:
-            s = md[keys[-1]]
-            L.append(f"- **Max dynamics (5.3.3):** at {keys[-1][0]:g} m/s, {keys[-1][1]:g} m/s^2 (EE-1) HC-e's min "
-                     f"true tension is {_f(s.min_true.min())} N (thesis: 'cables always taut', judged from torques "
-                     f"only); FC torque tracking error {_f(s.extra['tau_err_fc_nm'], 3)} N m of "
-                     f"{_f(s.extra['tau_des_max_nm'], 2)} N m peak.")
+        for kind in ("hce", "hce_thesis"):
+            keys = sorted(k for k in md if isinstance(k, tuple) and k[2] == kind)
+            if keys:
+                s = md[keys[-1]]
+                L.append(f"- **Max dynamics (thesis 5.3.3), {KIND_LABEL[kind]}:** at {keys[-1][0]:g} m/s, {keys[-1][1]:g} "
+                         f"m/s^2 (EE-1) min true tension {_f(s.min_true.min())} N; FC torque tracking error "
+                         f"{_f(s.extra['tau_err_fc_nm'], 3)} N m of {_f(s.extra['tau_des_max_nm'], 2)} N m peak.")
     if "limits" in S:
         lim = S["limits"]
-        L.append(f"- **Limits:** fastest benchmark cycle with every cable >= 20 N: HC-e "
-                 f"{_cyc(lim.get('fastest_hce'))}, IKC {_cyc(lim.get('fastest_ikc'))}, HC-e as written in the "
-                 f"thesis (fast-cycle refinements off) {_cyc(lim.get('fastest_hce_fixed'))} (tested "
-                 f"{', '.join(f'{T:g}' for T in sorted({k[0] for k in lim['runs']}))} s).")
+        tested = ", ".join(f"{T:g}" for T in sorted({k[0] for k in lim["runs"]}))
+        L.append("- **Limits:** fastest benchmark cycle with every cable >= "
+                 f"{lim['f_limit_n']:g} N: " + ", ".join(f"{KIND_LABEL[k]} {_cyc(lim['fastest'].get(k))}"
+                                                         for k in lim["fastest"]) + f" (tested {tested} s).")
+    if "plants" in S:
+        pl = S["plants"]
+        for kind in pl["kinds"]:
+            nom, tl = pl["runs"].get(("nominal", kind)), pl["runs"].get((pl["mismatch"], kind))
+            if nom and tl:
+                L.append(f"- **Exact vs mismatched plant, {KIND_LABEL[kind]}:** benchmark min true tension "
+                         f"{_f(nom.min_true.min())} N with the plant equal to the model, {_f(tl.min_true.min())} N "
+                         f"with `{pl['mismatch']}` (section 5b).")
     if "demo" in S:
         d = S["demo"]
         f = d.get("fault")
         if f:
-            L.append(f"- **Live-demo fault:** reproduced in process: '{f['reason']}' "
-                     f"{f['t_into_first_plan_s'] * 1e3:.0f} ms into the first plan. The cable was really slack "
-                     f"(true tension {_f(f['f_true_min_before'])} N for {_f(f['slack_ms_before'], 0)} ms just before) "
-                     f"and the estimate read {_f(f['f_est_at_trip'])} N when the true tension was back at "
-                     f"{_f(f['f_true_at_trip'])} N. HC-e is clean (no stop, all cables >= 20 N) from "
-                     f"{_cyc(d.get('clean_from_s'))} on these picks; see section 6 for the cause and the fix.")
-            b = d["whatif"].get((0.6, "both"))
-            if b is not None:
-                L.append(f"- **The fix (section 6, now the controller's default):** velocity feed-forward d(theta)/dt "
-                         f"and FE_set fed forward on the FC pair: at 0.6 s the min true tension is "
-                         f"{_f(d['sweep'][0.6].min_true.min())} N with them and {_f(b.min_true.min())} N with the "
-                         "scheme as written.")
+            L.append(f"- **Live-demo replay, stops armed:** '{f['reason']}' {f['t_into_first_plan_s'] * 1e3:.0f} ms "
+                     f"into the first plan (section 6).")
+        else:
+            L.append("- **Live-demo replay, stops armed:** no stop on these picks (section 6).")
     if "accuracy" in S:
         a = S["accuracy"]
+        t = th["table_5_38"]["rows"]
         parts = [f"{KIND_LABEL[k]} mean {_f(a[k]['eps_mean_mm'][3], 2)} mm, repeatability "
                  f"{_f(a[k]['zeta_mean_mm'][3] * 1e3, 1)} um" for k in ("hce", "ikc") if k in a]
         L.append(f"- **Accuracy grid ({a['n_points']} points x {a['repetitions']}):** " + "; ".join(parts)
-                 + " (thesis HC-e: 5.05 mm mean, 0.36 mm repeatability, instrument-limited).")
+                 + f" (thesis HC-e: {_f(t['eps_mean_mm'][3], 2)} mm mean, {_f(t['zeta_mean_mm'][3], 2)} mm "
+                 "repeatability).")
     return L + [""]
 
 
@@ -1282,39 +1341,51 @@ def _cyc(T: float | None) -> str:
     return "none of the tested" if T is None else f"{T:g} s ({60.0 / T:.0f} picks/min)"
 
 
-def _setup_section() -> list[str]:
-    return [
-        "## Set-up", "",
-        "- **Truth:** plant profile `thesis_like` (corhda_hw_sim/config/plant_thesis_like.yaml): cable EA 8e4 N "
-        "(model 1e5), damping 1.5 ms (1 ms), pulley radius 21 mm (20), anchors off by sigma 1.5 mm (frame) and "
-        "0.3 mm (EE), J_D +5 %, friction 1.15 x Eq. 3.3 plus 0.02 N m smoothed stiction, torque/FE/load-cell "
-        "noise 0.03 N m / 20 counts / 0.5 N. The controller's model is corhda.yaml. Never identical.",
-        "- **Controllers:** `corhda_control` kinds as shipped (HC-e with its two fast-cycle refinements, "
-        "docs/controller.md): HC-e (`hce`, Table 3.8 gains: EE-2 K_i 100 -> 200, "
-        "EE-1 100 -> 500), IKC with the elastic model (`ikc`), HC-e with tau_F = 0, HC-f, HC-tau (gains tuned "
-        "in simulation, no thesis counterpart on CORHDA). The FD is corhda_fd's min-norm FD (f'_min = 30 N), "
-        "the FC pair comes from the split plane x = 0.6 m with 10 mm hysteresis (PairSelector).",
-        "- **Start of each run:** homing at the plant's home pose with straight, slack cables; the EE placed at "
-        "the first pose with straight slack cables; start-up tensioning (0.4 s ramp) and 0.1 s hold. "
-        "[ASSUMPTION] The IKC's homing offsets absorb the FE of the hold FD at the home pose (an IKC homed "
-        "with the robot tensioned; with slack-cable offsets the drive spring, 20 N/mm in series with "
-        "~36 N/mm of cable, keeps only 20-45 % of every tension and the lower cables stay below 20 N).",
-        "- **Safety stops:** disarmed for the comparisons (the thesis had none); whether HC-e's armed "
-        "estimate stop (5 N for 50 ticks) would have tripped is computed from the recorded estimate.",
-        "- **Alignment:** row k of a record holds the reference of plan sample k and the plant state at the "
-        "same instant (the state the controller reads that tick).",
-        "- **Run it:** `corhda validate` (this file; `--quick` for a one-minute subset, `--only paths demo`, "
-        "`--controllers hce,ikc`, `--save-results F` / `--from-results F` to re-render); timing: "
-        "`bench/bench_validation.py`. CI subset: `src/corhda_tools/test/test_validation.py`.", ""]
+def _setup_section(result: SuiteResult) -> list[str]:
+    from corhda_control.params import controller_params
+    from corhda_hw_sim.profiles import load_profile
+
+    cfg = result.configs
+    prof_names = sorted({c["profile"] for c in cfg.values() if isinstance(c, dict) and "profile" in c})
+    L = ["## Set-up", ""]
+    for name in prof_names:
+        prof = load_profile(name)
+        L.append(f"- **Truth `{name}`** (`corhda_hw_sim/config/plant_{name}.yaml`), every deviation from the "
+                 "model with the profile's reason:")
+        L += [f"  - `{k}`: {v}" for k, v in prof.assumptions.items()]
+    robot = load_robot("corhda")
+    p = controller_params(robot, "hce")
+    L += [f"- **Controllers** (`corhda_control` kinds, docs/controller.md): {_kinds_line(result.options.controllers)}. "
+          f"The improved HC-e runs with the lookahead of its parameters (`lookahead_ticks` = {p.lookahead_ticks}, "
+          f"compensation `{p.delay_compensation}`) and no transport latency (lockstep). Gains of Table 3.8 from "
+          "corhda.yaml; HC-f and HC-tau gains tuned in simulation (no thesis counterpart on CORHDA). FD: "
+          f"corhda_fd's min-norm FD with f'_min = {robot.tension.f_min_fd_n:g} N; FC pair from the split plane "
+          "with hysteresis (PairSelector).",
+          "- **Start of each run:** homing at the plant's home pose with straight, slack cables; the EE placed at "
+          "the first pose with straight slack cables; the start-up tensioning of the safety layer. "
+          "[ASSUMPTION] The IKC's homing offsets absorb the FE of the hold FD at the home pose (an IKC homed "
+          "with the robot tensioned; section 2 shows it slack-homed too).",
+          f"- **Safety stops:** disarmed for the comparisons (the thesis had none); whether HC-e's armed estimate "
+          f"stop ({p.tension_stop_min_n:g} N for {p.slack_debounce_ticks} ticks) would have tripped is computed "
+          "from the recorded estimate.",
+          "- **Alignment:** row k of a record holds the reference of the state's tick and the plant state at "
+          "the same instant (the state the controller reads that tick).",
+          "- **Run it:** `corhda validate` (this file; `--quick`, `--only SECTION ...`, `--controllers ...`); "
+          "timing: `bench/bench_validation.py`. CI subset: `src/corhda_tools/test/test_validation.py`.", ""]
+    return L
 
 
-def _bench_section(b: Mapping[str, Any], th: Mapping[str, Any]) -> list[str]:
+def _bench_section(b: Mapping[str, Any], th: Mapping[str, Any], cfg: Mapping[str, Any]) -> list[str]:
+    from corhda_control.params import controller_params
+
+    bench_robot = load_robot(cfg["robot"])
+    k_i = controller_params(bench_robot, "hce", ee="loadcell").k_i_max
     L = ["## 1. Two-winch bench (thesis 5.2, Tables 5.12-5.15, Fig. 5.17)", "",
-         "Lower cable force-controlled (HC-e, K_i = 200), 1 m moves with the bench double-S, EE 0.4 kg, plant "
-         "`thesis_like` winch truth. Index over the Up (against gravity) and the Dw move of the lower cable. "
-         "Cells: sim (thesis).", ""]
+         f"Lower cable force-controlled (HC-e, K_i = {k_i:g}), {cfg['stroke_m']:g} m moves with the bench double-S, "
+         f"EE {bench_robot.ee('loadcell').mass_kg:g} kg, plant `{cfg['profile']}` winch truth. Index over the Up "
+         "(against gravity) and the Dw move of the lower cable. Cells: sim (thesis).", ""]
     const = b["constant"]
-    for f, tab in ((50.0, "table_5_12"), (150.0, "table_5_13")):
+    for f, tab in ((float(x), t) for x, t in zip(cfg["constant_forces_n"], ("table_5_12", "table_5_13"), strict=False)):
         Ts = sorted({k[2] for k in const if k[0] == f})
         if not Ts:
             continue
@@ -1339,6 +1410,7 @@ def _bench_section(b: Mapping[str, Any], th: Mapping[str, Any]) -> list[str]:
                 f"T = {T:g} s: {_f(u)} / {_f(d)}" for T, u, d in bias) + ". The thesis: Up forces higher, Dw "
                 "lower (L1446).", ""]
     if b["ramp"]:
+        rp = cfg["ramp"]
         Ts = sorted(b["ramp"])
         tcols = th["table_5_14"]["columns"]
         rows = []
@@ -1350,9 +1422,10 @@ def _bench_section(b: Mapping[str, Any], th: Mapping[str, Any]) -> list[str]:
                     cells.append(_pair(b["ramp"][T][d][idx], th["table_5_14"]["rows"][f"f_act{dl}"][idx][j]
                                        if j is not None else None))
                 rows.append([f"f_act{dl}", idx] + cells)
-        L += ["**Table 5.14: f_des ramping 50 <-> 150 N at 25 N/s**", ""] + _table(
-            ["", ""] + [f"T = {T:g} s" for T in Ts], rows)
+        L += [f"**Table 5.14: f_des ramping {rp['low_n']:g} <-> {rp['high_n']:g} N at {rp['rate_nps']:g} N/s**",
+              ""] + _table(["", ""] + [f"T = {T:g} s" for T in Ts], rows)
     if b["fast_ramps"]:
+        fr = cfg["fast_ramps"]
         rates = sorted(b["fast_ramps"])
         rows = []
         for d, dl in (("up", "Up"), ("dw", "Dw")):
@@ -1360,26 +1433,28 @@ def _bench_section(b: Mapping[str, Any], th: Mapping[str, Any]) -> list[str]:
                 cells = [_pair(b["fast_ramps"][r][d][idx], th["table_5_15"]["rows"][f"f_act{dl}"][idx][j])
                          for j, r in enumerate(rates)]
                 rows.append([f"f_act{dl}", idx] + cells)
-        L += ["**Table 5.15: f_des 20 <-> 140 N at 120 and 300 N/s, T = 0.5 s**", ""] + _table(
+        L += [f"**Table 5.15: f_des {fr['low_n']:g} <-> {fr['high_n']:g} N at "
+              f"{' and '.join(f'{r:g}' for r in rates)} N/s, T = {fr['duration_s']:g} s**", ""] + _table(
             ["", ""] + [f"{r:g} N/s" for r in rates], rows)
     if b["fast_moves"]:
+        fm = cfg["fast_moves"]
         rows = []
         for T, r in sorted(b["fast_moves"].items()):
             for d in ("up", "dw"):
-                rows.append([f"1.5 m in {T:g} s", d.capitalize(), _f(r[d]["tau_err_nm"][1], 3),
+                rows.append([f"{fm['stroke_m']:g} m in {T:g} s", d.capitalize(), _f(r[d]["tau_err_nm"][1], 3),
                              _f(r[d]["tau_des_max_nm"][1], 2), _f(r[d]["tau_err_nm"][0], 3), _f(r[d]["min_n"])])
-        L += ["**Fig. 5.17: fast moves, dummy EE, 100 N** (thesis: torques only, 'actual follows desired except "
-              "for some oscillations')", ""] + _table(
-            ["move", "dir", "FC mean abs(tau - tau_des) [N m]", "FC max abs(tau_des) [N m]",
-             "PC mean abs(tau - tau_des) [N m]", "min true tension [N]"], rows)
+        L += [f"**Fig. 5.17: fast moves, {fm['ee']} EE, {fm['force_n']:g} N** (the thesis shows torques only)",
+              ""] + _table(["move", "dir", "FC mean abs(tau - tau_des) [N m]", "FC max abs(tau_des) [N m]",
+                            "PC mean abs(tau - tau_des) [N m]", "min true tension [N]"], rows)
     return L
 
 
-def _paths_section(P: Mapping[str, Any], th: Mapping[str, Any], controllers: Sequence[str]) -> list[str]:
+def _paths_section(P: Mapping[str, Any], th: Mapping[str, Any], controllers: Sequence[str],
+                   cfg: Mapping[str, Any]) -> list[str]:
     legend = th["table_5_16"]
     L = ["## 2. CORHDA force tracking (Table 5.16; Tables 5.18-5.37)", "",
-         "EE-2, 2 cycles per test, paths as assumed in `scenarios/validation/paths.yaml`. 'FC' = the cables "
-         "the thesis marks force-controlled (paths 3 and 4: 5-8), 'PC' the others. Max over cables. "
+         f"{cfg['ee']}, {cfg['cycles']} cycles per test, paths as assumed in `scenarios/validation/paths.yaml`. "
+         "'FC' = the cables the thesis marks force-controlled, 'PC' the others. Max over cables. "
          "Cells: sim (thesis).", ""]
     rows = []
     for t in P:
@@ -1401,7 +1476,7 @@ def _paths_section(P: Mapping[str, Any], th: Mapping[str, Any], controllers: Seq
         else:
             row += ["-"] * 4
         stop = h.estimate_stop if h is not None else None
-        row.append("-" if stop is None else f"{stop[0]:.2f} s, cable {stop[1] + 1}")
+        row.append("-" if stop is None else f"{stop[0]:.3f} s, cable {stop[1] + 1}")
         rows.append(row)
     L += _table(["test", "v / a", "HC-e FC id2 %", "HC-e PC id2 %", "HC-e id3 %", "HC-e id4 N", "HC-e min f N",
                  "IKC id2 %", "IKC id3 %", "IKC id4 N", "IKC min f N", "HC-e stop would trip"], rows)
@@ -1417,15 +1492,17 @@ def _paths_section(P: Mapping[str, Any], th: Mapping[str, Any], controllers: Seq
         rows = []
         for t in P:
             tt = th["corhda_tests"][t]
-            row = [t]
+            th_fc = max(np.asarray(tt["id2_hc"])[_thesis_fc_mask(tt)])
+            row = [t, _f(th_fc)]
             for k in ("hce",) + tuple(extra):
                 s = P[t].get(k)
                 row += ["-", "-"] if s is None else [_f(_fc_pc(s, tt)[0]), _f(s.min_true.min())]
             rows.append(row)
-        hdr = ["test"]
+        hdr = ["test", "thesis HC-e FC id2 %"]
         for k in ("hce",) + tuple(extra):
             hdr += [f"{KIND_LABEL[k]} FC id2 %", f"{KIND_LABEL[k]} min f N"]
-        L += ["Variants (no thesis counterpart on CORHDA except the tau_F = 0 rows of the bench):", ""]
+        L += ["Every kind side by side (the thesis scheme as written is `hce_thesis`; the others have no thesis "
+              "counterpart on CORHDA except the tau_F zero rows of the bench):", ""]
         L += _table(hdr, rows)
     return L
 
@@ -1438,7 +1515,7 @@ def _per_test_tables(P: Mapping[str, Any], th: Mapping[str, Any]) -> list[str]:
         h, i = P[t].get("hce"), P[t].get("ikc")
         fc = _thesis_fc_mask(tt)
         rows = []
-        for c in range(8):
+        for c in range(fc.size):
             row = [f"{c + 1}{' (FC)' if fc[c] else ''}"]
             for idx in ("id1", "id2", "id3", "id4"):
                 for s, key in ((i, f"{idx}_ik"), (h, f"{idx}_hc")):
@@ -1450,26 +1527,31 @@ def _per_test_tables(P: Mapping[str, Any], th: Mapping[str, Any]) -> list[str]:
     return L + ["</details>", ""]
 
 
-def _table_5_17_section(T: Mapping[str, Any], P: Mapping[str, Any], th: Mapping[str, Any]) -> list[str]:
-    L = ["## 3. IKC with f'_min = 50 N (Table 5.17)", "",
-         "Indices with f_min = 20 N; the FD's lower limit raised to 50 N. Cells: sim (thesis).", ""]
+def _table_5_17_section(T: Mapping[str, Any], P: Mapping[str, Any], th: Mapping[str, Any],
+                        cfg: Mapping[str, Any]) -> list[str]:
+    f50 = float(cfg["table_5_17"]["fd_f_min_n"])
+    f_fd = load_robot("corhda").tension.f_min_fd_n
+    L = [f"## 3. IKC with f'_min = {f50:g} N (Table 5.17)", "",
+         f"The FD's lower limit raised to {f50:g} N. Cells: sim (thesis).", ""]
     for t, s in T.items():
         tt = th["table_5_17"][t]
-        rows = [[c + 1] + [_pair(getattr(s, k)[c], tt[k][c]) for k in ("id1", "id2", "id3", "id4")] for c in range(8)]
+        rows = [[c + 1] + [_pair(getattr(s, k)[c], tt[k][c]) for k in ("id1", "id2", "id3", "id4")]
+                for c in range(len(tt["id1"]))]
         L += [f"**Test {t}** (max desired tension {_f(s.extra['f_des_max'], 0)} N, max true "
               f"{_f(s.extra['f_true_max'], 0)} N)", ""] + _table(["cable", "id1 N", "id2 %", "id3 %", "id4 N"], rows)
         base = P.get(t, {}).get("ikc")
         if base is not None:
-            L += [f"Against the IKC with f'_min = 30 N on the same test: max id2 {_f(np.nanmax(base.id2))} % -> "
+            L += [f"Against the IKC with f'_min = {f_fd:g} N on the same test: max id2 {_f(np.nanmax(base.id2))} % -> "
                   f"{_f(np.nanmax(s.id2))} %, max id3 {_f(np.nanmax(base.id3))} % -> {_f(np.nanmax(s.id3))} %, "
                   f"min true tension {_f(base.min_true.min())} -> {_f(s.min_true.min())} N.", ""]
     return L
 
 
-def _max_dynamics_section(md: Mapping[str, Any]) -> list[str]:
+def _max_dynamics_section(md: Mapping[str, Any], cfg: Mapping[str, Any]) -> list[str]:
+    f_min = load_robot("corhda").tension.f_min_n
     L = ["## 4. Maximum dynamics (thesis 5.3.3, Figs. 5.66-5.68)", "",
-         "EE-1, FC pair 7,8 on the symmetry plane, 2 cycles. The thesis shows only torques; the simulator also "
-         "knows the true tensions.", ""]
+         f"{cfg['ee']} on the symmetry plane (`max_dynamics.yaml`), {cfg['cycles']} cycles. The thesis shows only "
+         "torques; the simulator also knows the true tensions.", ""]
     rows = []
     for k in sorted(k for k in md if isinstance(k, tuple)):
         s = md[k]
@@ -1480,10 +1562,12 @@ def _max_dynamics_section(md: Mapping[str, Any]) -> list[str]:
                      _f(s.max_over(s.id2, s.fc)), _f(e["pose_err_max_mm"])])
     return L + _table(["EE v / a", "ctrl", "cable v max", "cable a max", "max abs(tau_des) N m",
                        "J_D a / r_D N m", "FC mean abs(tau - tau_des) N m", "PC same N m", "min true f N",
-                       "cables < 20 N", "FC id2 %", "pose err max mm"], rows)
+                       f"cables < {f_min:g} N", "FC id2 %", "pose err max mm"], rows)
 
 
-def _pnp_section(bm: Mapping[str, Any] | None, lim: Mapping[str, Any] | None) -> list[str]:
+def _pnp_section(bm: Mapping[str, Any] | None, lim: Mapping[str, Any] | None, pl: Mapping[str, Any] | None
+                 ) -> list[str]:
+    f_min = load_robot("corhda").tension.f_min_n
     L = ["## 5. The 100 picks/min cycle and the limits (thesis 4.1)", ""]
     if bm:
         rows = [[KIND_LABEL[k], _f(s.peaks["v_mps"]), _f(s.peaks["a_mps2"], 0), _f(s.min_true.min()),
@@ -1491,9 +1575,9 @@ def _pnp_section(bm: Mapping[str, Any] | None, lim: Mapping[str, Any] | None) ->
                  _f(max(s.below20_s) * 1e3, 0), _f(s.max_over(s.id2, s.fc)), _f(s.max_over(s.id2, ~s.fc)),
                  "-" if s.estimate_stop is None else f"{s.estimate_stop[0]:.3f} s, cable {s.estimate_stop[1] + 1}"]
                 for k, s in bm.items()]
-        L += ["Benchmark cycle (`planner.benchmark_cycle`, 0.6 s, EE-1, 8.6 m/s and 228 m/s^2 at the EE), back to "
-              "back:", ""] + _table(["ctrl", "v max", "a max", "min true f N", "worst cable (phase)",
-                                     "max time < 20 N ms", "FC id2 %", "PC id2 %", "armed stop would trip"], rows)
+        L += ["Benchmark cycle (`planner.benchmark_cycle`, EE-1), back to back; v and a are the EE peaks:", ""] + \
+            _table(["ctrl", "v max", "a max", "min true f N", "worst cable (phase)", f"max time < {f_min:g} N ms",
+                    "FC id2 %", "PC id2 %", "armed stop would trip"], rows)
     if lim:
         rows = []
         for (T, k), s in sorted(lim["runs"].items()):
@@ -1501,63 +1585,65 @@ def _pnp_section(bm: Mapping[str, Any] | None, lim: Mapping[str, Any] | None) ->
                          _f(s.min_true.min()), f"{s.extra['min_cable'] + 1} ({s.extra['min_phase']}, "
                          f"{'FC' if s.extra['min_fc'] else 'PC'}, a {s.extra['min_a_plan']:+.0f})",
                          _f(s.max_over(s.id2, s.fc)), "yes" if s.estimate_stop else "no"])
-        L += ["Benchmark cycle scaled in time (peaks ~ 1/T and 1/T^2):", ""] + _table(
+        L += ["Benchmark cycle scaled in time (`pick_and_place.yaml`, peaks ~ 1/T and 1/T^2):", ""] + _table(
             ["cycle s", "picks/min", "ctrl", "v max", "a max", "min true f N",
              "worst cable (phase, FC/PC, planned cable accel m/s^2)", "FC id2 %", "stop would trip"], rows)
-        if lim.get("fixed"):
-            rows = [[f"{T:g}", f"{60.0 / T:.0f}", _f(s.min_true.min()), _f(lim['runs'][(T, 'hce')].min_true.min())
-                     if (T, "hce") in lim["runs"] else "-", f"{s.extra['min_cable'] + 1} ({s.extra['min_phase']})",
-                     _f(s.max_over(s.id2, s.fc)), _f(s.max_over(s.id2, ~s.fc))]
-                    for T, s in sorted(lim["fixed"].items())]
-            L += ["HC-e as written in the thesis (the two refinements of section 6 off), 'default' = the table above:",
-                  ""] + _table(["cycle s", "picks/min", "min true f N", "default", "worst cable (phase)", "FC id2 %",
-                                "PC id2 %"], rows)
-        broken = [(T, s) for (T, k), s in sorted(lim["runs"].items()) if k == "hce" and s.min_true.min() < 20.0]
-        if broken:
-            pc = sum(not s.extra["min_fc"] for _, s in broken)
-            pay = sum(s.extra["min_v_plan"] > 0 or s.extra["min_a_plan"] > 0 for _, s in broken)
-            phases = sorted({s.extra["min_phase"] for _, s in broken})
-            L += [f"Where HC-e breaks first: in {pc} of the {len(broken)} cycle times below the limit the lowest "
-                  f"tension is on a position-controlled cable, in {pay} on a cable paying out (or accelerating "
-                  f"to), in the phase(s) {', '.join(phases)}: the start of a fast segment, the mechanism of "
-                  "section 6.", ""]
-        L += [f"Fastest cycle with every cable >= {lim['f_limit_n']:g} N: HC-e {_cyc(lim.get('fastest_hce'))}, "
-              f"IKC {_cyc(lim.get('fastest_ikc'))}; HC-e as written "
-              f"{_cyc(lim.get('fastest_hce_fixed'))}.", ""]
+        L += [f"Fastest cycle with every cable >= {lim['f_limit_n']:g} N: " + ", ".join(
+            f"{KIND_LABEL[k]} {_cyc(v)}" for k, v in lim["fastest"].items()) + ".", ""]
+    if pl:
+        L += ["### 5b. The same cycle on the exact plant and on mismatched ones", "",
+              "Benchmark cycle, one truth parameter of `nominal` (truth = model) changed at a time "
+              "(`pick_and_place.yaml`, `plants`); `hce_before_r3` is the improved HC-e with the terms this issue "
+              "added switched off (inertia on the cable acceleration, no stretch smoothing, no pretension, no "
+              "lookahead), i.e. the controller that showed the mismatched plant doing better than the exact "
+              "one.", ""]
+        names = list(pl["profiles"])
+        rows = []
+        for name in names:
+            row = [f"`{name}`", ", ".join(f"`{k}` = {v:g}" if isinstance(v, (int, float)) else f"`{k}`"
+                                          for k, v in pl["profiles"][name]["changes"].items()) or "-"]
+            for kind in pl["kinds"]:
+                s = pl["runs"].get((name, kind))
+                row.append("-" if s is None else f"{_f(s.min_true.min())} / {_f(s.max_over(s.id2, s.fc))}")
+            rows.append(row)
+        L += _table(["plant", "changes", *[f"{KIND_LABEL[k]}: min f N / FC id2 %" for k in pl["kinds"]]], rows)
+        for kind in pl["kinds"]:
+            nom, tl = pl["runs"].get(("nominal", kind)), pl["runs"].get((pl["mismatch"], kind))
+            if nom and tl:
+                L.append(f"- {KIND_LABEL[kind]}: the minimum true tension on `{pl['mismatch']}` is "
+                         f"{_cmp(tl.min_true.min(), nom.min_true.min(), 'higher than', 'lower than')} on the "
+                         "exact plant.")
+        L.append("")
     return L
 
 
-def _demo_section(d: Mapping[str, Any]) -> list[str]:
-    L = ["## 6. The live-demo fault: 'cable 6 slack or broken: estimated tension -15.7 N < 5 N'", "",
-         "In process, with what `scenarios/demo.yaml` runs: EE-1, HC-e, picks of `pick_pose_publisher` (seed 1), "
-         "`trajectory_node` cycles of 0.6 s with 0.1 s dwells (0.4 s of motion per cycle), hw_sim started "
-         "pretensioned (`static_tensions`) and the controller homed assuming the hold FD, safety layer armed.", ""]
+def _demo_section(d: Mapping[str, Any], cfg: Mapping[str, Any]) -> list[str]:
+    dm = cfg["demo"]
     f = d.get("fault")
+    title = f"'{f['reason']}'" if f else "no stop"
+    L = [f"## 6. The live demo's picks in process, stops armed: {title}", "",
+         f"In process, with what `scenarios/demo.yaml` runs: {cfg['ee']}, HC-e, picks of `pick_pose_publisher` "
+         f"(seed {dm['seed']}, {dm['publisher_count']} poses drawn, first {dm['picks']}), `trajectory_node` cycles "
+         f"with {dm['dwell_s']:g} s dwells, hw_sim started pretensioned (`static_tensions`) and the controller "
+         "homed assuming the hold FD, safety layer armed.", ""]
     if f:
-        L += [f"- **Reproduced:** '{f['reason']}' at {f['t_into_first_plan_s'] * 1e3:.0f} ms into the first plan "
+        L += [f"- **Stop:** '{f['reason']}' at {f['t_into_first_plan_s'] * 1e3:.0f} ms into the first plan "
               f"({f['phase']} phase, cable {f['cable'] + 1} {'FC' if f['fc_at_trip'] else 'PC'}, planned cable "
-              f"acceleration {f['a_plan_at_trip']:+.0f} m/s^2, paying out).",
-              f"- **Real slack first:** in the 40 ms before the stop the true tension of cable {f['cable'] + 1} was "
-              f"{_f(f['f_true_min_before'])} N for {_f(f['slack_ms_before'], 0)} ms (a real slack, desired "
-              f"{_f(f['f_des_at_trip'])} N).",
-              f"- **Then an estimate artefact:** at the trip the true tension was back at {_f(f['f_true_at_trip'])} N, "
-              f"the estimate read {_f(f['f_est_at_trip'])} N."]
-        fa = d.get("fault_alt")
-        if fa:
-            L.append(f"- The picks depend on how many poses the publisher draws (5 here: the live message's value "
-                     f"exactly); with demo.yaml's {fa['count']} the stop is the same: '{fa['reason']}' "
-                     f"{fa['t_into_first_plan_s'] * 1e3:.0f} ms into the first plan.")
-        L.append("")
-    s06 = d["sweep"].get(0.6)
+              f"acceleration {f['a_plan_at_trip']:+.0f} m/s^2).",
+              f"- **Truth before the stop:** the minimum true tension of cable {f['cable'] + 1} in the window before "
+              f"it was {_f(f['f_true_min_before'])} N, zero for {_f(f['slack_ms_before'], 0)} ms (desired "
+              f"{_f(f['f_des_at_trip'])} N); at the trip true {_f(f['f_true_at_trip'])} N, estimate "
+              f"{_f(f['f_est_at_trip'])} N.", ""]
+    fa = d.get("fault_alt")
+    L += [f"- With demo.yaml's pose count: {('stop ' + repr(fa['reason'])) if fa else 'no stop'}.", ""]
+    s06 = d["sweep"].get(min(d["sweep"])) if d["sweep"] else None
     if s06 is not None and "decomposition" in s06.extra:
         e = s06.extra["decomposition"]
-        L += [f"Estimate error at the 0.6 s cycles (rows with some |planned cable accel| >= {e['a_min']:g} m/s^2): "
-              f"mean abs(f_est - f_true) {_f(e['total_mean_abs_n'])} N, worst {_f(e['total_min_n'])} N. "
-              f"Split with the plant's true motor torque: "
-              f"FE-vs-torque part mean {_f(e['fe_mean_abs_n'])} N (abs(FE/c'_f - tau) = "
-              f"{_f(e['fe_vs_tau_nm_mean_abs'], 3)} N m: FE = c'_f tau only holds when the motor runs at the "
-              f"velocity feed-forward), Eq. 3.1 model part (J_D, friction, planned instead of actual v and a) "
-              f"mean {_f(e['model_mean_abs_n'])} N.", ""]
+        L += [f"Tension estimate error at the fastest demo cycles (rows with some |planned cable accel| >= "
+              f"{e['a_min']:g} m/s^2): mean abs(f_est - f_true) {_f(e['total_mean_abs_n'])} N, worst "
+              f"{_f(e['total_min_n'])} N; split with the plant's true motor torque: FE-vs-torque part mean "
+              f"{_f(e['fe_mean_abs_n'])} N (the drive's velocity-loop term), Eq. 3.1 model part mean "
+              f"{_f(e['model_mean_abs_n'])} N.", ""]
     rows = []
     for T, s in sorted(d["sweep"].items()):
         rows.append([f"{T:g}", f"{60.0 / T:.0f}", _f(s.peaks["v_mps"]), _f(s.peaks["a_mps2"], 0), _f(s.min_true.min()),
@@ -1565,11 +1651,14 @@ def _demo_section(d: Mapping[str, Any]) -> list[str]:
                      _f(s.extra["est_min"]), "-" if s.estimate_stop is None else
                      f"{s.estimate_stop[0]:.3f} s, cable {s.estimate_stop[1] + 1}",
                      _f(s.max_over(s.id2, s.fc)), _f(s.extra["pose_err_max_mm"])])
-    L += ["Same picks, stops disarmed, cycle time swept (5 picks):", ""] + _table(
-        ["cycle s", "picks/min", "v max", "a max", "min true f N", "slack cables (< 5 N)", "max time < 20 N ms",
-         "min estimate N", "armed stop would trip", "FC id2 %", "pose err max mm"], rows)
-    L += [f"HC-e is clean (no stop and every cable >= 20 N) from {_cyc(d.get('clean_from_s'))}; no cable below 5 N "
-          f"from {_cyc(d.get('no_slack_from_s'))}.", ""]
+    p = load_robot("corhda").tension
+    slack = d["slack_n"]
+    L += [f"Same picks, stops disarmed, cycle time swept ({dm['picks']} picks):", ""] + _table(
+        ["cycle s", "picks/min", "v max", "a max", "min true f N", f"slack cables (< {slack:g} N)",
+         f"max time < {p.f_min_n:g} N ms", "min estimate N", "armed stop would trip", "FC id2 %", "pose err max mm"],
+        rows)
+    L += [f"HC-e is clean (no stop and every cable >= {p.f_min_n:g} N) from {_cyc(d.get('clean_from_s'))}; no cable "
+          f"below {slack:g} N from {_cyc(d.get('no_slack_from_s'))}.", ""]
     if d["whatif"]:
         rows = []
         for (T, name), s in sorted(d["whatif"].items()):
@@ -1577,64 +1666,22 @@ def _demo_section(d: Mapping[str, Any]) -> list[str]:
             rows.append([f"{T:g}", name, _f(s.min_true.min()), _f(base.min_true.min()) if base else "-",
                          _f(s.max_over(s.id2, s.fc)), _f(base.max_over(base.id2, base.fc)) if base else "-",
                          _f(s.extra["pose_err_max_mm"]), _f(base.extra["pose_err_max_mm"]) if base else "-"])
-        L += ["The refinements switched off (`controller_overrides`): `theta_ff` = velocity feed-forward xi l_dot "
-              "instead of d(theta_model)/dt; `fc_ff` = FE_set not fed forward on the FC pair (Delta_theta moved by "
-              "PID_HL alone after activation); `both` = the scheme as written in the thesis. 'default' columns: "
-              "the sweep above.", ""] + _table(
+        L += ["One refinement of the improved HC-e switched back to the thesis's term at a time (`REFINEMENTS_OFF`: "
+              + "; ".join(f"`{k}` = {v}" for k, v in REFINEMENTS_OFF.items())
+              + "), and `thesis` = the kind `hce_thesis`. 'default' columns: the sweep above.", ""] + _table(
             ["cycle s", "switched off", "min true f N", "default", "FC id2 %", "default", "pose err max mm",
              "default"], rows)
-    L += _demo_findings(d)
     return L
 
 
-def _demo_findings(d: Mapping[str, Any]) -> list[str]:
-    s06 = d["sweep"].get(0.6)
-    nom = d.get("nominal_0.6")
-    both = d["whatif"].get((0.6, "both"))
-    th = d["whatif"].get((0.6, "theta_ff"))
-    fc = d["whatif"].get((0.6, "fc_ff"))
-    L = ["### What happened at 0.6 s and what was changed", ""]
-    if s06 is None:
-        return L
-    L.append("1. **With the scheme as written it is a real slack, made by the controller dynamics.** "
-             + (f"At 0.6 s cycles (up to {_f(s06.peaks['a_mps2'], 0)} m/s^2) the scheme as written drops to "
-                f"{_f(both.min_true.min())} N (cables {_cables(np.asarray(both.extra['below5_s']) > 0)} below 5 N) "
-                if both else "")
-             + "at the onset of a fast segment (jerk phase of the double-S, a few ms), on position-controlled "
-               "cables that pay out while the EE lags its plan; the plant's mismatch is not the cause (the same "
-               "happened with the plant equal to the model).")
-    L.append("2. **Cause 1, the velocity feed-forward.** xi l_dot misses the rate of the elastic stretch: the "
-             "commanded angle is theta = xi (l - f l / k), whose rate has the extra -xi d(f l / k)/dt (tensions "
-             "change by thousands of N/s here, up to ~0.1 m/s of cable). The drive's velocity loop is pure P "
-             "(K_v = 0.081 N m s/rad): each rad/s of feed-forward error is 0.081 N m, ~4 N of cable force, and the "
-             "FE the controller reads is FE/c'_f = tau - K_v (omega - omega_ff), not c'_f tau."
-             + (f" Without this refinement: min true {_f(th.min_true.min())} N at 0.6 s." if th else ""))
-    L.append("3. **Cause 2, the FC pair got the fast part of FE_set only through its integrator.** As written, "
-             "Delta_theta = -FE_set once, at activation, then only PID_HL (K_i 100 -> 500) moves it, so the "
-             "inertial torque J_D a / r_D (1-2 N m, 5000-10000 counts within ~10 ms) was missing on the FC cables."
-             + (f" Without this refinement: min true {_f(fc.min_true.min())} N at 0.6 s." if fc else ""))
-    L.append(f"4. **With both refinements (the controller's default now):** min true {_f(s06.min_true.min())} N at "
-             f"0.6 s, FC id2 {_f(s06.max_over(s06.id2, s06.fc))} %, pose error max "
-             f"{_f(s06.extra['pose_err_max_mm'])} mm"
-             + (f"; with the plant equal to the model (profile `nominal`) {_f(nom.min_true.min())} N." if nom else "."))
-    if "longest_est_low" in s06.extra:
-        dec = s06.extra.get("decomposition", {})
-        L.append(f"5. **The stop input.** The FE-based tension estimate is off by "
-                 f"{_f(dec.get('total_mean_abs_n'))} N on average (worst {_f(dec.get('total_min_n'))} N) "
-                 "while a cable accelerates hard, so the low-tension stop is debounced 50 ticks (a broken "
-                 "cable stays at 0 and is still stopped; the FE and over-tension limits keep 20 ticks).")
-    L += ["", "Code: `corhda_control/hce.py` (`ModelFeedforward.compute`, `HybridWinchController.step`), "
-          "`params.py` (`theta_rate_feedforward`, `fc_fe_feedforward`, `slack_debounce_ticks`); "
-          "docs/controller.md 'Fast cycles'.", ""]
-    return L
-
-def _accuracy_section(a: Mapping[str, Any], th: Mapping[str, Any]) -> list[str]:
+def _accuracy_section(a: Mapping[str, Any], th: Mapping[str, Any], cfg: Mapping[str, Any]) -> list[str]:
     t = th["table_5_38"]["rows"]
+    ap = cfg["approach"]
     L = ["## 7. Positioning accuracy and repeatability (thesis 5.3.2, Table 5.38)", "",
-         f"{a['n_points']} points x {a['repetitions']} approaches, EE-2, P commanded, true P measured (mean of the "
-         "last 0.1 s of a 0.4 s dwell). Plant: `thesis_like` with the frame anchors off by sigma 3 mm "
-         "(`accuracy_grid.yaml`), homed at the home pose. eps = error, zeta = repeatability (std of the "
-         "approaches). Cells: sim (thesis, HC-e).", ""]
+         f"{a['n_points']} points x {a['repetitions']} approaches, {cfg['ee']}, P commanded, true P measured (mean "
+         f"of the last {ap['average_s']:g} s of a {ap['dwell_s']:g} s dwell). Plant: `{cfg['profile']}` with the "
+         "frame anchors of `accuracy_grid.yaml`, homed at the home pose. eps = error, zeta = repeatability (std of "
+         "the approaches). Cells: sim (thesis, HC-e).", ""]
     for kind in ("hce", "ikc"):
         if a.get(kind, {}).get("n_failed"):
             L += [f"{KIND_LABEL[kind]}: {a[kind]['n_failed']} of {a['n_points']} points did not complete their "
@@ -1655,33 +1702,33 @@ def _accuracy_section(a: Mapping[str, Any], th: Mapping[str, Any]) -> list[str]:
     return L + _table(["ctrl", "", "x", "y", "z", "xyz"], rows)
 
 
-def _sensitivity_section(sens: Mapping[str, Any]) -> list[str]:
+def _sensitivity_section(sens: Mapping[str, Any], cfg: Mapping[str, Any]) -> list[str]:
     L = ["## 8. Sensitivity to the parameters the thesis does not give", "",
-         "One parameter of the `thesis_like` truth changed at a time (the controller's model stays corhda.yaml), "
-         f"tests {', '.join(sens['tests'])}, 1 cycle. Max FC id2 [%] / min true tension [N].", ""]
+         f"One parameter of the `{cfg['profile']}` truth changed at a time (the controller's model stays corhda.yaml), "
+         f"tests {', '.join(sens['tests'])}, {cfg['cycles']} cycle(s). Max FC id2 [%] / min true tension [N].", ""]
     for p in sens["parameters"]:
         rows = []
         for v in p["values"]:
             row = [f"{float(v):g}" + (" (model)" if float(v) == float(p["model"]) else "")
                    + (" (base)" if float(v) == float(p["base"]) else "")]
             for t in sens["tests"]:
-                for kind in ("hce", "ikc"):
+                for kind in cfg["controllers"]:
                     s = sens["runs"].get((p["kind"], float(v), t, kind))
                     row.append("-" if s is None else f"{_f(s.max_over(s.id2, s.fc))} / {_f(s.min_true.min())}")
             rows.append(row)
-        hdr = [p["name"]] + [f"{t} {KIND_LABEL[k]}" for t in sens["tests"] for k in ("hce", "ikc")]
+        hdr = [p["name"]] + [f"{t} {KIND_LABEL[k]}" for t in sens["tests"] for k in cfg["controllers"]]
         L += _table(hdr, rows)
     spans = []
     for p in sens["parameters"]:
         for t in sens["tests"]:
-            for kind in ("hce", "ikc"):
+            for kind in cfg["controllers"]:
                 runs = [sens["runs"][(p["kind"], float(v), t, kind)] for v in p["values"]
                         if (p["kind"], float(v), t, kind) in sens["runs"]]
                 if runs:
                     ids = [r.max_over(r.id2, r.fc) for r in runs]
                     mins = [r.min_true.min() for r in runs]
                     spans.append((kind, t, p["name"], max(ids) - min(ids), max(mins) - min(mins)))
-    for kind in ("hce", "ikc"):
+    for kind in cfg["controllers"]:
         for t in sens["tests"]:
             sub = [x for x in spans if x[0] == kind and x[1] == t]
             if sub:
@@ -1693,70 +1740,53 @@ def _sensitivity_section(sens: Mapping[str, Any]) -> list[str]:
 
 
 def _differences_section(result: SuiteResult) -> list[str]:
+    """Comparisons with the thesis, each computed from the runs and thesis_tables.yaml."""
     S, th = result.sections, result.thesis
-    P0 = S.get("paths", {})
-    fast_txt = ""
-    if "15" in P0 and "hce" in P0["15"]:
-        a, b = _fc_pc(P0["15"]["hce"], th["corhda_tests"]["15"])
-        fast_txt = (f"; at the fastest test (15: 6.4 m/s, 137 m/s^2) FC {_f(a)} % and PC {_f(b)} % against the "
-                    f"thesis's 16.3 % and 38.5 %")
-    L = ["## 9. Where the simulation differs from the thesis, and why", "",
-         "- **The plant is cleaner than CORHDA.** No EE-2 power cable (the thesis's main suspect for its fast-test "
-         "errors, L1581; the profile's random disturbance is off), no frame or pulley compliance, no cable creep "
-         "or hysteresis, noise of the assumed size. HC-e's slow-test errors are therefore lower than the thesis's "
-         f"(FC id2 roughly half); the growth with speed is reproduced{fast_txt}.",
-         "- **The IKC depends on how it was homed**, which the thesis does not say. With offsets taken tensioned "
-         "at the home pose (our default) its id2 is of the thesis's order (25-50 %)"
-         + ("; with slack-homed offsets (section 2) its max id2 is " + ", ".join(
-             f"{_f(np.nanmax(S['paths'][t]['ikc_slack_homed'].id2), 0)} % (test {t})" for t in S.get("paths", {})
-             if "ikc_slack_homed" in S["paths"][t]) + " and the lower cables stay below 20 N."
-            if any("ikc_slack_homed" in v for v in S.get("paths", {}).values()) else "."),
-         "- **Paths are assumptions.** The thesis draws them (Figs. 5.19-5.57). The FD, and so the desired "
-         "tensions id2 divides by and which cables sit at f'_min, depend on where a path lies; per-cable "
-         "comparisons are indicative only."]
+    L = ["## 9. Where the simulation differs from the thesis", "",
+         "Each line compares our runs with the thesis's table of the same test; the direction is computed.", ""]
     P = S.get("paths", {})
-    if "44" in P and "hce" in P["44"]:
-        a = _fc_pc(P["44"]["hce"], th["corhda_tests"]["44"])[0]
-        L.append(f"- **Pair switching (paths 3, 4)** is smooth here (the blend of corhda_control ramps each FC "
-                 f"command by at most delta x its correction per tick): the ellipse at 4.4 m/s gives FC id2 "
-                 f"{_f(a)} % against the thesis's 22.1 %, and no force jump at the 5,6 -> 7,8 switch (the thesis "
-                 f"saw one in test 41, L1609).")
+    for t in sorted(P):
+        if "hce" not in P[t]:
+            continue
+        tt = th["corhda_tests"][t]
+        a, b = _fc_pc(P[t]["hce"], tt)
+        fc = _thesis_fc_mask(tt)
+        ta, tb = max(np.asarray(tt["id2_hc"])[fc]), max(np.asarray(tt["id2_hc"])[~fc])
+        L.append(f"- test {t}: HC-e FC id2 {_f(a)} % is {_cmp(a, ta, 'above', 'below')} the thesis's {_f(ta)} %, "
+                 f"PC id2 {_f(b)} % {_cmp(b, tb, 'above', 'below')} its {_f(tb)} %"
+                 + (f"; IKC max id2 {_f(np.nanmax(P[t]['ikc'].id2))} % against {_f(max(tt['id2_ik']))} %"
+                    if "ikc" in P[t] else "") + ".")
     T517 = S.get("table_5_17", {})
-    if T517:
-        s = next(iter(T517.values()))
-        L.append(f"- **Table 5.17:** raising f'_min to 50 N makes our IKC's id2 worse, as in the thesis, but its "
-                 f"id3 better (max {_f(np.nanmax(s.id3))} %, thesis 21-45 %): our path 3 runs through the "
-                 f"centre (max desired tension {_f(s.extra['f_des_max'], 0)} N), the thesis's went close enough to "
-                 f"the border for forces above 350 N.")
-    if P:
-        fast = [t for t in ("14", "15", "24", "54") if t in P and "ikc" in P[t]]
-        if fast:
-            L.append(f"- **The IKC at high dynamics** is worse here than on CORHDA in depth below f_min (id4 "
-                     f"{_f(min(np.nanmax(P[t]['ikc'].id4) for t in fast))}-"
-                     f"{_f(max(np.nanmax(P[t]['ikc'].id4) for t in fast))} N against 4-9 N): the drive spring "
-                     f"carries the whole inertial torque, which the IKC never compensates.")
+    for t, s in T517.items():
+        tt = th["table_5_17"][t]
+        L.append(f"- Table 5.17 test {t}: IKC max id3 {_f(np.nanmax(s.id3))} % against the thesis's "
+                 f"{_f(max(tt['id3']))} %, max id2 {_f(np.nanmax(s.id2))} % against {_f(max(tt['id2']))} % "
+                 f"(max desired tension here {_f(s.extra['f_des_max'], 0)} N).")
     b = S.get("bench", {})
-    if b.get("fast_ramps"):
-        r300 = b["fast_ramps"].get(300.0)
-        if r300:
-            L.append(f"- **Bench, 300 N/s ramps:** our Up id2 is {_f(r300['up']['id2'])} % (thesis 5.1 %): the "
-                     "integral-only PID_HL lags a force set-point that changes this fast; at 120 N/s and for "
-                     "constant forces we are at or below the thesis.")
+    for rate, r in sorted(b.get("fast_ramps", {}).items()):
+        j = sorted(b["fast_ramps"]).index(rate)
+        tv = th["table_5_15"]["rows"]["f_actUp"]["id2"][j]
+        L.append(f"- Bench ramp at {rate:g} N/s: Up id2 {_f(r['up']['id2'])} % is "
+                 f"{_cmp(r['up']['id2'], tv, 'above', 'below')} the thesis's {_f(tv)} %.")
     acc = S.get("accuracy", {})
-    if "hce" in acc and "ikc" in acc:
-        h, i = acc["hce"]["eps_mean_mm"][3], acc["ikc"]["eps_mean_mm"][3]
-        cmp_ = (f"HC-e's mean error ({_f(h, 2)} mm) is {'above' if h > i else 'below'} the IKC's ({_f(i, 2)} mm)"
-                + (": its FC pair moves the EE to reach the forces." if h > i else "."))
-    else:
-        cmp_ = ""
-    L += ["- **Accuracy is set by the declared perturbation**, not by a measured geometry: the absolute error "
-          "scales with the assumed anchor errors (sigma 3 mm here); the repeatability of the simulation is "
-          "micrometres (noise of 20 counts, no backlash), far below the thesis's instrument-limited 0.25 mm. "
-          + cmp_,
-          "- **Max dynamics:** the thesis judged 'cables always taut' from torque tracking alone. Here the torques "
-          "track about as well as in its Figs. 5.67-5.68, and yet cables drop towards 0 N at 8.8 m/s, 255 m/s^2 "
-          "(section 4): good torque tracking does not prove tautness.", ""]
-    return L
+    if "hce" in acc:
+        t538 = th["table_5_38"]["rows"]
+        h = acc["hce"]["eps_mean_mm"][3]
+        z = acc["hce"]["zeta_mean_mm"][3]
+        L.append(f"- Accuracy: HC-e mean error {_f(h, 2)} mm is {_cmp(h, t538['eps_mean_mm'][3], 'above', 'below')} "
+                 f"the thesis's {_f(t538['eps_mean_mm'][3], 2)} mm (set by the declared anchor perturbation here, by "
+                 f"the uncalibrated geometry there); repeatability {_f(z * 1e3, 1)} um against "
+                 f"{_f(t538['zeta_mean_mm'][3] * 1e3, 0)} um.")
+    md = S.get("max_dynamics", {})
+    keys = sorted(k for k in md if isinstance(k, tuple) and k[2] == "hce")
+    if keys:
+        s = md[keys[-1]]
+        f_min = load_robot("corhda").tension.f_min_n
+        taut = s.min_true.min() >= f_min
+        L.append(f"- Max dynamics: the thesis judged 'cables always taut' from torque tracking alone; here, at "
+                 f"{keys[-1][0]:g} m/s, HC-e's minimum true tension is {_f(s.min_true.min())} N: every cable "
+                 f"{'stays' if taut else 'does not stay'} >= {f_min:g} N.")
+    return L + [""]
 
 
 def _runtime_section(result: SuiteResult) -> list[str]:
@@ -1773,7 +1803,10 @@ def _runtime_section(result: SuiteResult) -> list[str]:
     tot_wall = sum(v[1] for v in per.values())
     rows.append(["total", sum(v[2] for v in per.values()), _f(tot_sim, 1), _f(tot_wall, 1),
                  _f(tot_sim / tot_wall if tot_wall else float("nan"), 1)])
+    load = result.load_average
     return ["## 10. Runtime", "",
-            f"Whole suite {result.wall_s / 60:.1f} min wall on the shared 2-core machine (one process). Real-time "
-            "factor = simulated time (incl. homing, tensioning, holds) / wall time (incl. set-up and FD).", ""] + \
+            f"Whole suite {result.wall_s / 60:.1f} min wall in one process on {os.cpu_count()} cores, load average "
+            f"{load[0]:.1f} / {load[1]:.1f} (last minute / last five minutes) at the start. Real-time factor = "
+            "simulated time (incl. "
+            "homing, tensioning, holds) / wall time (incl. set-up and FD).", ""] + \
         _table(["section", "runs", "simulated s", "wall s", "RTF"], rows)

@@ -191,3 +191,34 @@ def test_cli_rejects_bad_input(capsys):
     assert "nonsense" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["validate", "--only", "everything"])
+
+
+def test_report_generator_types_no_number_or_verdict():
+    """docs/validation.md is honest by construction: the text of the report writer holds no number
+    (every value comes from a run, a scenario file or thesis_tables.yaml); references to the
+    thesis (Eq., Table, Fig., line numbers, sections) and identifiers are not numbers."""
+    import ast
+    import inspect
+    import re
+
+    allowed = re.compile(
+        r"Eqs?\. ?[\d.]+(-[\d.]+)?|Tables? [\d.]+(-[\d.]+)?|Figs?\. ?[\d.]+(-[\d.]+)?|\bL\d+(-\d+)?|"
+        r"(thesis|sections?) \d+(\.\d+)*|^#+ \d+[a-z]?\.|\bid\d(\.\.id\d)?|EE-\d|\b\d+ picks/min|`[^`]*`|"
+        r"chapter \d|\^\d|1/T\b|5b\b")
+    tree = ast.parse(inspect.getsource(V))
+    writers = [f for f in ast.walk(tree) if isinstance(f, ast.FunctionDef)
+               and (f.name.endswith("_section") or f.name in ("_summary", "write_report", "_cyc", "_cmp"))]
+    assert len(writers) >= 12
+    bad = []
+    for fn in writers:
+        for node in ast.walk(fn):
+            if isinstance(node, ast.Constant) and isinstance(node.value, str):
+                text = node.value
+                if re.fullmatch(r"[\w.+%:-]*", text):        # keys, format specs, identifiers
+                    continue
+                if re.search(r"\d", allowed.sub("", text)):
+                    bad.append(f"{fn.name}:{node.lineno}: {text[:80]!r}")
+    assert not bad, "\n".join(bad)
+    # and the thesis values it prints come from thesis_tables.yaml
+    src = inspect.getsource(V._differences_section) + inspect.getsource(V._summary)
+    assert "thesis_tables" not in src or "th[" in src

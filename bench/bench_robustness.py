@@ -1,0 +1,63 @@
+#!/usr/bin/env python3
+"""Plant-population sweep throughput: plants per minute of `corhda robustness` on a 2-worker Dask
+LocalCluster against a serial loop in this process, the same plants, scenarios and kinds in the
+same run (both through corhda_tools.robustness.run_sweep; the results must be identical), and
+the peak resident memory of the sweep (client + workers). Prints numbers; asserts nothing about
+speed. ``--memory-of DIR`` also prints the peak memory a finished sweep recorded (e.g. the
+200-plant sweep of docs/robustness.md).
+
+    . tools/env.sh && python bench/bench_robustness.py [--plants 8] [--memory-of DIR]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import tempfile
+import time
+from pathlib import Path
+
+from corhda_tools import robustness as rb
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--plants", type=int, default=8)
+    ap.add_argument("--kinds", default="hce,ikc")
+    ap.add_argument("--memory-of", default=None, help="a finished sweep directory: print its recorded peak memory")
+    args = ap.parse_args()
+    kinds = args.kinds.split(",")
+    cfg = rb.load_config()
+    load = os.getloadavg()
+    print(f"sweep throughput: {args.plants} plants, scenario benchmark, kinds {kinds}; machine load average "
+          f"{load[0]:.1f} / {load[1]:.1f} (1 / 5 min) on {os.cpu_count()} cores before the run")
+    rb.warm_kernels()
+    out = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, workers in (("serial loop", 0), ("LocalCluster, 2 workers", 2)):
+            d = Path(tmp) / name.split()[0]
+            t0 = time.perf_counter()
+            timing = rb.run_sweep(d, args.plants, 11, ["benchmark"], kinds, workers=workers, cfg=cfg, stream=None)
+            wall = time.perf_counter() - t0
+            if workers:
+                start = wall - sum(timing["plant_wall_s"]) / workers
+                print(f"  (cluster start + scheduling overhead about {max(start, 0.0):.1f} s of the wall time)")
+            rows, _ = rb.read_results(d)
+            key = sorted((r["plant"], r["kind"], round(r["min_true_n"], 9), round(r["fc_id2_pct"], 9)) for r in rows)
+            out[name] = (wall, timing["peak_rss_bytes"], key)
+            print(f"  {name:26s}: {wall:6.1f} s, {args.plants / wall * 60.0:6.2f} plants/min, "
+                  f"peak memory {timing['peak_rss_bytes'] / 2**30:.2f} GiB")
+    (ws, _, ks), (wp, _, kp) = out["serial loop"], out["LocalCluster, 2 workers"]
+    print(f"  speed-up (plants/min, cluster / serial): {ws / wp:.2f} x  (wall includes the cluster start)")
+    print(f"  same results on both: {ks == kp}")
+    if args.memory_of:
+        t = json.loads((Path(args.memory_of) / "timing.json").read_text())
+        print(f"  recorded sweep {args.memory_of}: {t['plants_run']} plants on {t['workers']} workers in "
+              f"{t['wall_s'] / 60.0:.1f} min, peak memory {t['peak_rss_bytes'] / 2**30:.2f} GiB")
+    if ks != kp:
+        raise SystemExit("the serial loop and the cluster computed different results")
+
+
+if __name__ == "__main__":
+    main()
