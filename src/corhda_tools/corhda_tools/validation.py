@@ -1286,8 +1286,8 @@ def _summary(result: SuiteResult) -> list[str]:
             th_taut = [t for t in slow if max(th["corhda_tests"][t]["id3_hc"]) == 0.0]
             L.append(f"- **CORHDA slow tests ({', '.join(slow)}), {KIND_LABEL[kind]}:** FC-cable id2 "
                      f"{_f(min(fcs))}-{_f(max(fcs))} % (thesis {_f(min(thf))}-{_f(max(thf))} %); all cables "
-                     f">= {f_min:g} N in {len(taut)} of {len(slow)} (thesis: no sample below f_min in {len(th_taut)} of "
-                     "these).")
+                     f">= {f_min:g} N in {len(taut)} of {len(slow)} (thesis: no sample below f_min in "
+                     f"{len(th_taut)} of these).")
         both = [t for t in P if "hce" in P[t] and "ikc" in P[t]]
         if both:
             ik_slack = [t for t in both if P[t]["ikc"].min_true.min() < f_min]
@@ -1301,8 +1301,8 @@ def _summary(result: SuiteResult) -> list[str]:
             keys = sorted(k for k in md if isinstance(k, tuple) and k[2] == kind)
             if keys:
                 s = md[keys[-1]]
-                L.append(f"- **Max dynamics (thesis 5.3.3), {KIND_LABEL[kind]}:** at {keys[-1][0]:g} m/s, {keys[-1][1]:g} "
-                         f"m/s^2 (EE-1) min true tension {_f(s.min_true.min())} N; FC torque tracking error "
+                L.append(f"- **Max dynamics (thesis 5.3.3), {KIND_LABEL[kind]}:** at {keys[-1][0]:g} m/s, "
+                         f"{keys[-1][1]:g} m/s^2 (EE-1) min true tension {_f(s.min_true.min())} N; FC torque tracking error "
                          f"{_f(s.extra['tau_err_fc_nm'], 3)} N m of {_f(s.extra['tau_des_max_nm'], 2)} N m peak.")
     if "limits" in S:
         lim = S["limits"]
