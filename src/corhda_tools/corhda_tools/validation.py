@@ -1303,7 +1303,8 @@ def _summary(result: SuiteResult) -> list[str]:
                 s = md[keys[-1]]
                 L.append(f"- **Max dynamics (thesis 5.3.3), {KIND_LABEL[kind]}:** at {keys[-1][0]:g} m/s, "
                          f"{keys[-1][1]:g} m/s^2 (EE-1) min true tension {_f(s.min_true.min())} N; FC torque "
-                         f"tracking error {_f(s.extra['tau_err_fc_nm'], 3)} N m of {_f(s.extra['tau_des_max_nm'], 2)} N m peak.")
+                         f"tracking error {_f(s.extra['tau_err_fc_nm'], 3)} N m of "
+                         f"{_f(s.extra['tau_des_max_nm'], 2)} N m peak.")
     if "limits" in S:
         lim = S["limits"]
         tested = ", ".join(f"{T:g}" for T in sorted({k[0] for k in lim["runs"]}))
