@@ -620,7 +620,15 @@ def write_report(summary: Mapping[str, Any], cfg: Mapping[str, Any], plots: Sequ
                      f"{_f(v['max_abs_pct'], 2)} % |")
         L.append("")
     L += ["## Plots", ""] + [f"![{Path(p).stem}]({p})" for p in rel] + [""]
-    L += ["## Run", ""]
+    L += ["## Run", "",
+          "`corhda robustness --plants N --seed S --scenarios benchmark,paths,max_dynamics --commission --out DIR "
+          "[--doc docs/robustness.md]` runs on an embedded Dask LocalCluster (`--workers`, one thread per worker "
+          "process; `--workers 0`: a serial loop). For an existing cluster pass `--scheduler tcp://HOST:8786`. On "
+          "SLURM start the workers with dask-jobqueue (`pip install dask-jobqueue`, not a dependency of the "
+          "project): `cluster = SLURMCluster(cores=1, processes=1, memory=...); cluster.scale(jobs=...)`, then "
+          "`--scheduler cluster.scheduler_address`; every worker needs this workspace (`. tools/env.sh`). Each "
+          "plant's rows are written to `DIR/plants/` when it finishes; rerunning the same command resumes. The "
+          "numba plant kernel is compiled once by the client and loaded from its cache by the workers.", ""]
     if summary.get("plant_wall_s_p50") is not None:
         L.append(f"- wall time per plant (median, one worker, all scenarios and kinds): "
                  f"{_f(summary['plant_wall_s_p50'])} s"
