@@ -57,7 +57,11 @@ def bench_probe(k_i: float, d: int, comp: str, durations=(0.5, 1.0, 2.0)) -> dic
     return out
 
 
-def stable_factor(d: int, comp: str, base: float = 200.0, factors=(1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 6.0, 8.0)) -> float:
+MARGIN_FACTORS = (1.0, 2.0, 3.0, 4.0, 6.0)
+MARGIN_DS = (0, 3, 6)
+
+
+def stable_factor(d: int, comp: str, base: float = 200.0, factors=MARGIN_FACTORS) -> float:
     """The largest K_i / 200 of ``factors`` that keeps the bench probe (T = 0.5 s) from diverging."""
     best = 0.0
     for f in factors:
@@ -125,7 +129,8 @@ def main() -> None:
         for comp in ("none", "smith"):
             for d in ds:
                 probe[(k_i, comp, d)] = bench_probe(k_i, d, comp)
-    margin = {(comp, d): stable_factor(d, comp) for comp in ("none", "smith") for d in ds}
+    mds = [d for d in MARGIN_DS if d in ds]
+    margin = {(comp, d): stable_factor(d, comp) for comp in ("none", "smith") for d in mds}
     rows = {}
     for scenario in ("benchmark", "slow"):
         for comp in ("none", "smith"):
@@ -143,9 +148,9 @@ def main() -> None:
                 r = probe[(k_i, comp, d)]
                 cells.append(f"{r['id2_max']:.2f}" + (" (diverged)" if r["diverged"] else ""))
             L.append(f"| {k_i:g} | {comp} | " + " | ".join(cells) + " |")
-    M = ["| compensation | " + " | ".join(f"d = {d}" for d in ds) + " |", "|---|" + "---|" * len(ds)]
+    M = ["| compensation | " + " | ".join(f"d = {d}" for d in mds) + " |", "|---|" + "---|" * len(mds)]
     for comp in ("none", "smith"):
-        M.append(f"| {comp} | " + " | ".join(f"{margin[(comp, d)]:g}" for d in ds) + " |")
+        M.append(f"| {comp} | " + " | ".join(f"{margin[(comp, d)]:g}" for d in mds) + " |")
     R = ["| scenario | compensation | d | FC id2 [%] | min true tension [N] | starved ticks | late commands |",
          "|---|---|---|---|---|---|---|"]
     for (scenario, d, comp), r in rows.items():
@@ -158,8 +163,8 @@ def main() -> None:
     text = ["Two-winch bench probe (plant thesis_like, FE noise 20 counts, 1 m up and down at 50 N in 0.5, "
             "1 and 2 s): the largest lower-cable FC id2 [%] over the moves; diverged = a cable below 5 N or "
             "id2 above 20 %.", "", *L, "",
-            "Stability margin: the largest K_i / 200 (of 1, 1.5, 2, 2.5, 3, 4, 6, 8) at which the 0.5 s probe "
-            "does not diverge.", "", *M, "",
+            "Stability margin: the largest K_i / 200 (of " + ", ".join(f"{f:g}" for f in MARGIN_FACTORS)
+            + ") at which the 0.5 s probe does not diverge.", "", *M, "",
             f"CORHDA, improved HC-e, plant thesis_like, round-trip latency {latency.source}: p50 "
             f"{q['p50_ms']:.2f} ms, p99 {q['p99_ms']:.2f} ms, max {q['max_ms']:.2f} ms. Benchmark = two 0.6 s "
             "cycles (EE-1); slow = test 11 (EE-2).", "", *R, "",
