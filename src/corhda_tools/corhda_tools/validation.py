@@ -1612,8 +1612,8 @@ def _pnp_section(bm: Mapping[str, Any] | None, lim: Mapping[str, Any] | None, pl
             nom, tl = pl["runs"].get(("nominal", kind)), pl["runs"].get((pl["mismatch"], kind))
             if nom and tl:
                 L.append(f"- {KIND_LABEL[kind]}: the minimum true tension on `{pl['mismatch']}` is "
-                         f"{_cmp(tl.min_true.min(), nom.min_true.min(), 'higher than', 'lower than')} on the "
-                         "exact plant.")
+                         f"{_cmp(tl.min_true.min(), nom.min_true.min(), 'higher than', 'lower than', 'the same as')}"
+                         " on the exact plant.")
         L.append("")
     return L
 
