@@ -389,6 +389,10 @@ def run_sweep(out: Path, plants: int, seed: int, scenarios: Sequence[str], kinds
         walls.append(res["wall_s"])
         peak[0] = max(peak[0], tree_rss_bytes())
         done += 1
+        (out / "timing.json").write_text(json.dumps(      # kept current: an interrupted sweep still has it
+            {"wall_s": time.perf_counter() - t0, "plants_run": len(walls), "plant_wall_s": walls,
+             "peak_rss_bytes": int(peak[0]), "workers": "serial" if workers == 0 and scheduler is None
+             else (scheduler or int(workers)), "interrupted": True}))
         if on_result is not None:
             on_result(res)
         if stream is not None:
@@ -423,6 +427,7 @@ def run_sweep(out: Path, plants: int, seed: int, scenarios: Sequence[str], kinds
               "peak_rss_bytes": int(peak[0]), "workers": "serial" if workers == 0 and scheduler is None
               else (scheduler or int(workers))}
     if tasks:
+        timing["interrupted"] = False
         (out / "timing.json").write_text(json.dumps(timing))
     elif (out / "timing.json").exists():
         timing = json.loads((out / "timing.json").read_text())
@@ -639,9 +644,12 @@ def write_report(summary: Mapping[str, Any], cfg: Mapping[str, Any], plots: Sequ
                  + (f", of which commissioning {_f(summary['commissioning_wall_s_p50'])} s"
                     if summary.get("commissioning_wall_s_p50") is not None else ""))
     if timing:
+        peak = timing.get("peak_rss_bytes")
         L.append(f"- sweep: {timing['plants_run']} plants in {_f(timing['wall_s'] / 60.0)} min on "
-                 f"{timing['workers']} {'worker(s) of a LocalCluster' if isinstance(timing['workers'], int) else ''}, "
-                 f"peak resident memory of the client and its workers {_f(timing['peak_rss_bytes'] / 2**30, 2)} GiB")
+                 f"{timing['workers']} {'worker(s) of a LocalCluster' if isinstance(timing['workers'], int) else ''}"
+                 + (f", peak resident memory of the client and its workers {_f(peak / 2**30, 2)} GiB" if peak
+                    else ", peak memory not recorded by this sweep (bench/bench_robustness.py measures it)")
+                 + (f"; {timing['note']}" if timing.get("note") else ""))
     L.append("")
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text("\n".join(L))
