@@ -23,7 +23,7 @@ from corhda_kinematics.robot import RobotDescription
 
 from .baselines import make_controller
 from .executor import ForcePlan, HoldFd, PlanEvent, PlanExecutor, Reference, TrajectoryPlan
-from .hce import estimate_tension, homing_offsets
+from .hce import FeedforwardTerms, estimate_tension, homing_offsets
 from .interfaces import DriveCommand, DriveState
 from .params import ControllerParams
 from .safety import ControllerStateError, LimitMonitor, State, TensioningPhase, Watchdog
@@ -80,6 +80,7 @@ class ControllerCore:
                                                                           homing_offset_counts)
         self.bias = np.zeros(self.m)
         self._frozen: Reference | None = None   # tensioning reference held after a fault while tensioning
+        self._tension_terms: FeedforwardTerms | None = None   # the tensioning ramp's model terms, batched
         self.last_state: DriveState | None = None
         self.last_command: DriveCommand | None = None
         self.ref: Reference | None = None
@@ -164,6 +165,7 @@ class ControllerCore:
         progress = (self.tensioning.k, self.tensioning.settled_ticks, self.tensioning.f_start,
                     self.tensioning.f_hold, self.tensioning.bias0, self.tensioning.progress)
         self.tensioning = TensioningPhase(new)
+        self._tension_terms = None
         (self.tensioning.k, self.tensioning.settled_ticks, self.tensioning.f_start, self.tensioning.f_hold,
          self.tensioning.bias0, self.tensioning.progress) = progress
 
@@ -207,10 +209,29 @@ class ControllerCore:
         self.law.reset()
         self.limits.reset()
         self.tensioning.start(f_start, hold.tensions_n, bias0)
+        self._tension_terms = None
+        self._tension_terms_at(0)     # the whole ramp now, while the drives are still disabled
         self.bias = bias0.copy()
         self._frozen = None
         self.faults = []
         self.state = State.TENSIONING
+
+    def _tension_terms_at(self, k: int) -> FeedforwardTerms:
+        """Model terms of tensioning tick k: the whole ramp is evaluated once, batched (a per-tick
+        evaluation of the friction model costs more than the 1 ms cycle can spare)."""
+        tp = self.tensioning
+        if self._tension_terms is None or self._tension_terms.theta_counts.shape[0] != tp.ramp_ticks + 1:
+            ks = np.arange(tp.ramp_ticks + 1, dtype=float)
+            s = np.sin(0.5 * np.pi * np.minimum(ks / tp.ramp_ticks, 1.0)) ** 2      # TensioningPhase.step's ramp
+            f = tp.f_start + s[:, None] * (tp.f_hold - tp.f_start)
+            lengths = np.broadcast_to(self.executor.hold.lengths_m, f.shape)
+            z = np.zeros_like(f)
+            self._tension_terms = self.ff.compute(lengths, z, z, f)
+        t = self._tension_terms
+        i = min(int(k), tp.ramp_ticks)
+        # the per-tick evaluation had one sample, hence no theta-rate feed-forward: keep xi l_dot = 0
+        return FeedforwardTerms(t.theta_counts[i], t.fe_set_counts[i], self._zeros, t.torque_nm[i],
+                                t.est_offset_n[i], t.est_per_count_n[i])
 
     def disable(self) -> None:
         """Controlled stop, FC cables ramp to position control, then DISABLED."""
@@ -269,7 +290,7 @@ class ControllerCore:
         if self.state is State.TENSIONING:
             hold = self.executor.hold
             f_des, self.bias = self.tensioning.step()
-            t = self.ff.compute(hold.lengths_m, self._zeros, self._zeros, f_des)
+            t = self._tension_terms_at(self.tensioning.k)
             ref = Reference(t.theta_counts, t.fe_set_counts, t.ff_counts_per_s, t.torque_nm, t.est_offset_n,
                             t.est_per_count_n, f_des,
                             hold.lengths_m, self._zeros, self._zeros, hold.fc_mask, hold.pose, None, 0, False)

@@ -3,12 +3,20 @@
 `ros2 run corhda_control hybrid_controller --ros-args -p controller:=hc_e`
 
 Executed once per DriveState (1 kHz, event-driven like a PLC cycle): converts the state,
-runs ControllerCore.tick (pure library), publishes the DriveCommand for the same tick.
+runs ControllerCore.tick (pure library) and publishes the DriveCommand for tick k + d
+(`lookahead_ticks` d; docs/realtime.md): the drive side queues it and applies it when tick k + d
+comes, so the DDS round trip has d ms instead of one period. Exactly one command per tick: the
+first state of a drive run (its epoch) primes ticks k..k+d; a duplicated or older state is
+ignored; a gap (states lost) is filled with watchdog ticks so no tick goes without a command.
+A state of another epoch (the drive restarted) or a drive-side quick stop faults the
+controller. Liveness: no new state for `state_timeout_s` (realtime) / `lockstep_liveness_s`
+(lockstep) is a fault.
 Plans: TrajectoryChunk + ForcePlanChunk by plan id, started only once the trajectory node
 reports the plan ACCEPTED (so a rejected pick never moves the robot); executed back to back;
 the last pose is held with the hold FD when idle. Start-up: homing from the first drive
-state at the home pose, then the tensioning phase. Publishes ControllerStatus (decimated),
-PlanStatus EXECUTING/DONE/ABORTED and /diagnostics; offers an enable service (SetBool).
+state at the home pose, then the tensioning phase. Publishes ControllerStatus (every tick,
+batched `status_batch_ticks` rows per message), PlanStatus EXECUTING/DONE/ABORTED and
+/diagnostics; offers an enable service (SetBool).
 Same node and topics for every controller kind: hc_e, hc_e_no_friction, ikc, ikc_rigid, hc_f, hc_tau.
 """
 
@@ -31,6 +39,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from std_srvs.srv import SetBool
 
 from corhda_control.core import ControllerCore
@@ -48,7 +57,10 @@ from corhda_fd.pair_selection import PairSelector
 from corhda_kinematics import ros_contract as rc
 from corhda_kinematics.ik import inverse_kinematics
 from corhda_kinematics.msg_conv import (
+    STATUS_CABLE_FIELDS,
+    STATUS_ROW_FIELDS,
     MessageError,
+    TickBatch,
     drive_state_from_msg,
     fill_drive_command_msg,
     force_plan_from_msg,
@@ -56,7 +68,7 @@ from corhda_kinematics.msg_conv import (
     trajectory_from_msg,
 )
 from corhda_kinematics.robot import load_robot
-from corhda_kinematics.ros_qos import qos_for, run_node
+from corhda_kinematics.ros_qos import apply_scheduling, optional_parameter, qos_for, run_node
 
 # ROS parameter value of `controller` -> ControllerParams.kind
 KINDS = {"hc_e": "hce", "hc_e_no_friction": "hce_nofriction", "ikc": "ikc", "ikc_rigid": "ikc_rigid",
@@ -86,8 +98,23 @@ class HybridControllerNode(Node):
         d("auto_enable", True, ParameterDescriptor(description="enable (start tensioning) after homing"))
         d("lockstep", True, ParameterDescriptor(
             description="the plant advances on our commands (no wall-clock watchdog ticks)"))
-        d("status_every_ticks", 10, ParameterDescriptor(
-            description="ControllerStatus decimation", integer_range=[IntegerRange(from_value=1, to_value=10000)]))
+        d("status_batch_ticks", 10, ParameterDescriptor(
+            description="ControllerStatus rows (one per tick) per message; flushed early on state changes",
+            integer_range=[IntegerRange(from_value=1, to_value=1000)], read_only=True))
+        d("lookahead_ticks", 2, ParameterDescriptor(
+            description="d: the command computed from the drive state of tick k is for tick k + d",
+            integer_range=[IntegerRange(from_value=0, to_value=20)], read_only=True))
+        d("state_timeout_s", 0.05, ParameterDescriptor(
+            description="realtime: newest drive state older than this -> fault (liveness)",
+            floating_point_range=[FloatingPointRange(from_value=0.002, to_value=10.0)]))
+        d("lockstep_liveness_s", 5.0, ParameterDescriptor(
+            description="lockstep: no new drive state for this long after our commands -> fault (plant gone)",
+            floating_point_range=[FloatingPointRange(from_value=0.1, to_value=600.0)]))
+        d("sched_priority", 0, ParameterDescriptor(
+            description="optional SCHED_FIFO priority of this process (1..98; 0: normal scheduling; needs root)",
+            integer_range=[IntegerRange(from_value=0, to_value=98)], read_only=True))
+        d("cpu_affinity", Parameter.Type.INTEGER_ARRAY, ParameterDescriptor(
+            description="optional CPUs to pin this process to (unset: all)", read_only=True))
         gp = self.get_parameter
         self.robot = load_robot(gp("robot").value)
         self._ee = gp("ee").value or None
@@ -96,7 +123,7 @@ class HybridControllerNode(Node):
             raise ValueError(f"controller must be one of {sorted(KINDS)}, got {kind_name!r}")
         self.kind_name = kind_name
         base = controller_params(self.robot, KINDS[kind_name], ee=self._ee,
-                                 status_fault_mask=int(DriveState.STATUS_FAULT))
+                                 status_fault_mask=int(DriveState.STATUS_FAULT | DriveState.STATUS_QUICK_STOP))
         for name, (desc, lo, hi) in PARAMETER_SPECS.items():
             val = getattr(base, name)
             desc_ = ParameterDescriptor(description=desc)
@@ -131,7 +158,23 @@ class HybridControllerNode(Node):
         self._homed = False
         self._auto_enable = bool(gp("auto_enable").value)
         self._lockstep = bool(gp("lockstep").value)
-        self._status_every = int(gp("status_every_ticks").value)
+        self.lookahead = int(gp("lookahead_ticks").value)
+        self._state_timeout_s = float(gp("state_timeout_s").value)
+        self._liveness_s = float(gp("lockstep_liveness_s").value)
+        m = self.robot.num_cables
+        self._status_rows = TickBatch(int(gp("status_batch_ticks").value),
+                                      {**{f: ((), dt) for f, dt in STATUS_ROW_FIELDS.items()},
+                                       **{f: ((m,), dt) for f, dt in STATUS_CABLE_FIELDS.items()}})
+        self._status_stamp = None
+        self._status_msg = ControllerStatus()
+        self._cmd_msg = DriveCommand()
+        self.epoch: int | None = None          # the drive run we control (DriveState.epoch)
+        self.last_tick: int | None = None      # newest drive state processed
+        self.duplicate_states = 0
+        self.foreign_states = 0
+        self.filled_ticks = 0
+        self._liveness_fault = False
+        self._last_check = (0.0, False)
 
         self._trajectories: dict[int, TrajectoryChunk] = {}
         self._force_plans: dict[int, ForcePlanChunk] = {}
@@ -140,6 +183,7 @@ class HybridControllerNode(Node):
         self._load_cells: np.ndarray | None = None
         self._last_state_wall = time.monotonic()
         self._last_state_name = ""
+        self._last_faults: tuple[str, ...] = ()
         self.ticks = 0
 
         self._cmd_pub = self.create_publisher(DriveCommand, rc.DRIVE_COMMAND.name, qos_for(rc.DRIVE_COMMAND))
@@ -181,54 +225,116 @@ class HybridControllerNode(Node):
             self.get_logger().error(f"malformed drive state (tick {msg.tick}) dropped: {exc}",
                                     throttle_duration_sec=1.0)
             return
+        if self.epoch is not None and s.epoch != self.epoch:
+            self._on_foreign_state(s)
+            return
+        if self.last_tick is not None and s.tick <= self.last_tick:
+            self.duplicate_states += 1       # a repeated or older state: its command went out already
+            return
         self._last_state_wall = time.monotonic()
         state = CoreDriveState(s.position_counts, s.following_error_counts, s.torque_nm,
                                s.velocity_counts_per_s, s.status_word, self._load_cells, s.tick)
         first = not self._homed
         if first:
+            self.epoch = s.epoch
             self._home(state)
+        elif s.tick > self.last_tick + 1:
+            # states lost on the way: one watchdog tick (frozen integrators) per missing state keeps
+            # exactly one command per drive tick and the plan time in step with the drive; the core
+            # faults once watchdog_ticks are missing in a row
+            gap = s.tick - self.last_tick - 1
+            if gap > 2 * self.params.watchdog_ticks:
+                self.core._fault(f"{gap} drive states lost (ticks {self.last_tick + 1}..{s.tick - 1})")
+            for k in range(max(self.last_tick + 1, s.tick - 2 * self.params.watchdog_ticks), s.tick):
+                self.filled_ticks += 1
+                self._send(self.core.tick(None), k, msg)
+        self.last_tick = s.tick
+        if self._liveness_fault:
+            self._liveness_fault = False
+            self.core._fault("drive states resumed after a liveness fault")   # stop, do not carry on
         cmd = self.core.tick(state)
-        if first and self._auto_enable:
-            self._enable(True)   # after the first tick: the core has a fresh drive state
-        if cmd is not None:
-            out = fill_drive_command_msg(DriveCommand(), s.tick, cmd.enable, cmd.position_counts,
-                                         cmd.velocity_counts_per_s)
-            out.header.stamp = msg.header.stamp
-            self._cmd_pub.publish(out)
+        if first:
+            # prime the drive's queue for ticks k .. k+d-1 with what it follows now (disabled)
+            for k in range(s.tick, s.tick + self.lookahead):
+                self._send(cmd, k - self.lookahead, msg)
+            if self._auto_enable:
+                self._enable(True)   # after the first tick: the core has a fresh drive state
+        self._send(cmd, s.tick, msg)
         self.ticks += 1
         self._after_tick(msg)
+
+    def _send(self, cmd, source_tick: int, state_msg: DriveState) -> None:
+        """Publish ``cmd`` (computed from the state of ``source_tick``) for tick source_tick + d."""
+        if cmd is None:
+            return
+        out = fill_drive_command_msg(self._cmd_msg, source_tick + self.lookahead, cmd.enable, cmd.position_counts,
+                                     cmd.velocity_counts_per_s, epoch=self.epoch or 0,
+                                     source_tick=max(source_tick, 0))
+        out.header.stamp = state_msg.header.stamp
+        self._cmd_pub.publish(out)
+
+    def _on_foreign_state(self, s) -> None:
+        """A state of another drive run: the drive restarted under us. Never carry on."""
+        self.foreign_states += 1
+        if self.foreign_states == 1 or self.foreign_states % 1000 == 0:
+            self.get_logger().error(
+                f"drive state of epoch {s.epoch:#x} (tick {s.tick}) while controlling epoch {self.epoch:#x}: "
+                "the drive side restarted; commands stop. Restart the controller to home from measured state.")
+        if self.core.state.value not in ("fault", "disabled"):
+            self.core._fault(f"drive restarted (epoch {self.epoch:#x} -> {s.epoch:#x}): reference discarded")
+            for ev in self.core.pop_events():
+                self._publish_plan_event(ev)
+            st = self.core.status()
+            self._flush_status()
+            self._publish_diagnostics(st, None)
 
     def _home(self, state: CoreDriveState) -> None:
         tensions = self._hold_tensions if self._homing_tensions == "hold" else 0.0
         offs = self.core.home_from_state(state, tensions_n=tensions)
         self._homed = True
-        self.get_logger().info(f"homed at tick {state.tick}: offsets {np.round(offs).astype(int).tolist()}")
+        self.get_logger().info(f"homed at tick {state.tick} of drive epoch {self.epoch:#x}: offsets "
+                               f"{np.round(offs).astype(int).tolist()}")
 
     def _after_tick(self, state_msg: DriveState) -> None:
         for ev in self.core.pop_events():
             self._publish_plan_event(ev)
         st = self.core.status()
-        if st.state != self._last_state_name:
+        changed = st.state != self._last_state_name or st.faults != self._last_faults
+        if changed and self._status_rows.n:
+            self._flush_status()
+        self._add_status_row(st, int(state_msg.tick) + self.lookahead, state_msg)
+        if changed:
             self.get_logger().info(f"state {self._last_state_name or '-'} -> {st.state}"
                                    + (f" ({'; '.join(st.faults)})" if st.faults else ""))
             self._last_state_name = st.state
-            self._publish_status(st, state_msg)
-        elif self.ticks % self._status_every == 0:
-            self._publish_status(st, state_msg)
+            self._last_faults = st.faults
+            self._flush_status()
         if self.ticks % 1000 == 0:
             self._publish_diagnostics(st, state_msg)
 
     def _wall_watchdog(self) -> None:
-        """Realtime mode: missing drive states tick the core with None (watchdog -> fault, hold)."""
-        if self._lockstep or not self._homed:
+        """Liveness: the newest drive state is too old (realtime), or the plant went silent (lockstep)."""
+        if not self._homed or self.ticks < 100:
+            return                      # armed once the drive states stream (start-up hiccups aside)
+        now = time.monotonic()
+        age = now - self._last_state_wall
+        limit = self._liveness_s if self._lockstep else self._state_timeout_s
+        # two checks in a row, 5+ ms apart, must both see the silence: a check that ran late because
+        # this process was busy (states still waiting in our own queue) does not count
+        prev, self._last_check = self._last_check, (now, age > limit)
+        if age <= limit or self._liveness_fault or not prev[1] or now - prev[0] < 0.005:
             return
-        missed = int((time.monotonic() - self._last_state_wall) / self.params.period_s)
-        if missed > self.params.watchdog_ticks:
-            for _ in range(min(missed, 2 * self.params.watchdog_ticks)):
-                self.core.tick(None)
-            self._last_state_wall = time.monotonic()
-            for ev in self.core.pop_events():
-                self._publish_plan_event(ev)
+        self._liveness_fault = True
+        reason = (f"liveness: no drive state for {age * 1e3:.0f} ms (limit {limit * 1e3:.0f} ms) after tick "
+                  f"{self.last_tick}")
+        self.get_logger().error(reason)
+        if self.core.state.value not in ("fault", "disabled"):
+            self.core._fault(reason)
+        for ev in self.core.pop_events():
+            self._publish_plan_event(ev)
+        st = self.core.status()
+        self._flush_status()
+        self._publish_diagnostics(st, None)
 
     # -- plans ---------------------------------------------------------------------------
     def _on_trajectory(self, msg: TrajectoryChunk) -> None:
@@ -297,38 +403,61 @@ class HybridControllerNode(Node):
             self.get_logger().warning(f"plan {plan_id} aborted: {reason}")
 
     # -- status --------------------------------------------------------------------------
-    def _publish_status(self, st, state_msg: DriveState) -> None:
-        m = self.robot.num_cables
-        msg = ControllerStatus()
-        msg.header.stamp = state_msg.header.stamp
-        msg.tick = int(state_msg.tick)
-        msg.controller = self.kind_name
-        msg.state = _STATE.get(st.state, ControllerStatus.STATE_FAULT)
+    def _add_status_row(self, st, command_tick: int, state_msg: DriveState) -> None:
+        """One ControllerStatus row per tick; a full batch is published."""
+        rows = self._status_rows
+        if not rows.follows(command_tick):
+            self._flush_status()
+        if rows.n == 0:
+            self._status_stamp = state_msg.header.stamp
+        state = _STATE.get(st.state, ControllerStatus.STATE_FAULT)
         if st.state == "active" and st.moving:
-            msg.state = ControllerStatus.STATE_EXECUTING
-        msg.active_plan_id = int(st.plan_id) if st.plan_id else 0
-        msg.plan_sample = int(st.sample)
-        msg.num_cables = m
-        msg.mode = to_seq(np.array([_MODE.get(x, ControllerStatus.MODE_BLENDING) for x in st.mode]), np.uint8)
-        msg.blend_h = to_seq(st.h, np.float64)
-        msg.fe_set_counts = to_seq(st.fe_set_counts, np.float64)
-        msg.fe_actual_counts = to_seq(np.rint(st.fe_act_counts), np.int32)
-        msg.integral_gain = to_seq(np.where(np.asarray(st.h) > 0, st.k_i, 0.0) * np.ones(m), np.float64)
-        msg.desired_tension_n = to_seq(st.tension_des_n, np.float64)
-        msg.estimated_tension_n = to_seq(st.tension_est_n, np.float64)
-        msg.delta_theta_counts = to_seq(st.delta_theta_counts, np.float64)
-        msg.faults = list(st.faults)
-        self._status_pub.publish(msg)
+            state = ControllerStatus.STATE_EXECUTING
+        h = np.asarray(st.h)
+        full = rows.append(
+            command_tick, row_state=state, plan_id=int(st.plan_id) if st.plan_id else 0, plan_sample=int(st.sample),
+            integral_gain=st.k_i if np.any(h > 0) else 0.0,
+            mode=[_MODE.get(x, ControllerStatus.MODE_BLENDING) for x in st.mode], blend_h=h,
+            fe_set_counts=st.fe_set_counts, fe_actual_counts=np.rint(st.fe_act_counts),
+            desired_tension_n=st.tension_des_n, estimated_tension_n=st.tension_est_n,
+            delta_theta_counts=st.delta_theta_counts)
+        self._status_faults = st.faults
+        if full:
+            self._flush_status()
 
-    def _publish_diagnostics(self, st, state_msg: DriveState) -> None:
+    def _flush_status(self) -> None:
+        rows = self._status_rows
+        if rows.n == 0:
+            return
+        msg = self._status_msg
+        msg.header.stamp = self._status_stamp
+        msg.controller = self.kind_name
+        msg.first_tick = int(rows.first_tick)
+        msg.num_ticks = int(rows.n)
+        msg.lookahead_ticks = self.lookahead
+        msg.num_cables = self.robot.num_cables
+        msg.state = int(rows["row_state"][-1])
+        msg.active_plan_id = int(rows["plan_id"][-1])
+        msg.faults = list(getattr(self, "_status_faults", ()))
+        for f, dt in {**STATUS_ROW_FIELDS, **STATUS_CABLE_FIELDS}.items():
+            setattr(msg, f, to_seq(rows[f], dt))
+        self._status_pub.publish(msg)
+        rows.clear()
+
+    def _publish_diagnostics(self, st, state_msg: DriveState | None) -> None:
         arr = DiagnosticArray()
-        arr.header.stamp = state_msg.header.stamp
+        arr.header.stamp = state_msg.header.stamp if state_msg is not None else self.get_clock().now().to_msg()
         ds = DiagnosticStatus()
         ds.name = f"{self.get_name()}: {self.kind_name}"
         ds.hardware_id = self.robot.name
         ds.level = DiagnosticStatus.ERROR if st.state == "fault" else DiagnosticStatus.OK
         ds.message = st.state + (": " + "; ".join(st.faults) if st.faults else "")
-        ds.values = [KeyValue(key="tick", value=str(state_msg.tick)),
+        ds.values = [KeyValue(key="tick", value=str(self.last_tick)),
+                     KeyValue(key="drive_epoch", value=f"{self.epoch or 0:#x}"),
+                     KeyValue(key="lookahead_ticks", value=str(self.lookahead)),
+                     KeyValue(key="duplicate_states", value=str(self.duplicate_states)),
+                     KeyValue(key="foreign_states", value=str(self.foreign_states)),
+                     KeyValue(key="filled_ticks", value=str(self.filled_ticks)),
                      KeyValue(key="plan_id", value=str(st.plan_id or 0)),
                      KeyValue(key="queued_plans", value=str(st.queued)),
                      KeyValue(key="watchdog_total_missed", value=str(st.watchdog_total_missed)),
@@ -372,6 +501,19 @@ class HybridControllerNode(Node):
             return SetParametersResult(successful=False, reason=str(exc))
         self.params = new
         return SetParametersResult(successful=True)
+
+
+    def configure_scheduling(self) -> None:
+        """Called by run_node once the executor exists (see ros_qos.apply_scheduling)."""
+        prio = int(self.get_parameter("sched_priority").value)
+        cpus = list(optional_parameter(self, "cpu_affinity", []))
+        if prio or cpus:
+            self.get_logger().info(f"scheduling: {apply_scheduling(prio, cpus)}")
+
+    def summary(self) -> str:
+        return (f"hybrid_controller: ticks={self.ticks} epoch={self.epoch or 0:#x} state={self.core.state.value} "
+                f"duplicate_states={self.duplicate_states} foreign_states={self.foreign_states} "
+                f"filled_ticks={self.filled_ticks}")
 
 
 def main(args: list[str] | None = None) -> int:

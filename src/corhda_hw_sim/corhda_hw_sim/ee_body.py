@@ -86,8 +86,9 @@ def gyro_torque(inertia: np.ndarray, w_b: np.ndarray) -> np.ndarray:
 
 
 def pose_of_origin(p_g: np.ndarray, rot: np.ndarray, com_m: np.ndarray) -> np.ndarray:
-    """Pose vector [p_O', eps] (R = Rx Ry Rz) of the EE frame origin from the CoM state."""
-    return np.concatenate([p_g - rot @ com_m, rotation_to_euler(rot)])
+    """Pose vector [p_O', eps] (R = Rx Ry Rz) of the EE frame origin from the CoM state
+    (also batched: p_g (..., 3), rot (..., 3, 3) -> (..., 6))."""
+    return np.concatenate([p_g - rot @ com_m, rotation_to_euler(rot)], axis=-1)
 
 
 def com_from_pose(pose: np.ndarray, com_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -100,10 +101,11 @@ def com_from_pose(pose: np.ndarray, com_m: np.ndarray) -> tuple[np.ndarray, np.n
 
 
 def twist_of_origin(v_g: np.ndarray, rot: np.ndarray, w_b: np.ndarray, com_m: np.ndarray) -> np.ndarray:
-    """Twist [p_dot_O', omega] (omega in the fixed frame) from the CoM state."""
-    w = rot @ w_b
+    """Twist [p_dot_O', omega] (omega in the fixed frame) from the CoM state (also batched over
+    leading axes)."""
+    w = np.einsum("...ij,...j->...i", rot, w_b)
     d = rot @ com_m
-    return np.concatenate([v_g - np.cross(w, d), w])
+    return np.concatenate([v_g - np.cross(w, d), w], axis=-1)
 
 
 def com_twist_from_origin(twist: np.ndarray, rot: np.ndarray, com_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -1,42 +1,80 @@
 """hw_sim: the plant behind the same topics a real servo bridge serves.
 
-Publishes /clock, DriveState (1 kHz), load cells and ground truth (evaluation only);
-subscribes DriveCommand. Modes:
-- lockstep: tick k+1 is simulated only once the command for tick k has arrived
-  (deterministic; as fast as the graph allows). Before the first command the tick-0 state
+Per 1 ms tick it publishes DriveState (the only 1 kHz flow up) and applies, from its set-point
+queue (corhda_hw_sim.setpoint_queue), the DriveCommand stamped for that tick (the only 1 kHz
+flow down); commands arrive `lookahead` ticks early. Everything else is batched: LoadCells and
+GroundTruth carry `truth_batch_ticks` ticks per message (every 1 ms sample is kept), /clock is
+published every `clock_every_ticks` ticks, /diagnostics once per second. Modes:
+
+- lockstep: the plant advances through every tick whose command is queued (deterministic, as
+  fast as the graph allows; with lookahead d the plant runs up to d ticks ahead of the
+  controller, so the round trip overlaps the physics). Before the first command the tick-0 state
   is re-sent every `startup_resend_s` (subscribers may not have matched yet).
-- realtime: paced by the wall clock; a command that has not arrived when its tick is due
-  is counted late and the previous one held, as a fieldbus does.
-Fault injection through /corhda/sim/inject_fault (corhda_msgs/InjectFault).
+- realtime: paced by the wall clock in one thread (executor spun between ticks, no second
+  thread fighting for the GIL), exactly as a bridge is paced by its fieldbus: a command that is
+  not there when its tick is due is not waited for; the queue extrapolates, holds, quick-stops.
+
+Each run has an epoch (random, new at every start) in DriveState; commands of another epoch are
+refused. Fault injection through the inject_fault service (corhda_msgs/InjectFault).
 """
 
 from __future__ import annotations
 
+import secrets
 import sys
-import threading
 import time
 
 import numpy as np
-import rclpy
 from builtin_interfaces.msg import Time
 from corhda_msgs.msg import DriveCommand, DriveState, GroundTruth, LoadCells
 from corhda_msgs.srv import InjectFault
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from corhda_hw_sim.drive import DriveCommandArrays, DriveCommandError
 from corhda_hw_sim.openloop import static_tensions
 from corhda_hw_sim.plant import Plant, PlantError
+from corhda_hw_sim.setpoint_queue import COMMAND_SOURCE, QUEUED, STATUS_BITS_OF_EVENT, SetpointQueue
 from corhda_kinematics import ros_contract as rc
-from corhda_kinematics.msg_conv import MessageError, drive_command_from_msg, fill_drive_state_msg, to_seq
-from corhda_kinematics.ros_qos import qos_for, run_node
+from corhda_kinematics.msg_conv import (
+    MessageError,
+    TickBatch,
+    drive_command_from_msg,
+    fill_drive_state_msg,
+    fill_ground_truth_msg,
+    fill_load_cells_msg,
+)
+from corhda_kinematics.ros_qos import apply_scheduling, optional_parameter, qos_for, run_node
+
+_RING = 4096      # ticks of publish times kept for the round-trip measurement
 
 
-def _stamp(tick: int, period_s: float, start_s: float) -> Time:
-    ns = int(round((start_s + tick * period_s) * 1e9))
+def _stamp(ns: int) -> Time:
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+class LatencyWindow:
+    """Round trips [us] of the applied commands, for the 1 Hz diagnostics (p50/p99/max)."""
+
+    def __init__(self, size: int = 2048) -> None:
+        self._v = np.zeros(size)
+        self._n = 0
+
+    def add(self, us: float) -> None:
+        self._v[self._n % self._v.size] = us
+        self._n += 1
+
+    def take(self) -> tuple[float, float, float, int]:
+        n = min(self._n, self._v.size)
+        if n == 0:
+            return (float("nan"),) * 3 + (0,)
+        v = self._v[:n]
+        self._n = 0
+        return float(np.percentile(v, 50)), float(np.percentile(v, 99)), float(v.max()), n
 
 
 class HwSimNode(Node):
@@ -53,17 +91,37 @@ class HwSimNode(Node):
         d("initial_tensions_n", [0.0] * 0, ParameterDescriptor(
             description="pretension per cable at start (empty: a static distribution holding the EE; "
                         "[0.0]: slack, straight cables)", read_only=True))
-        d("truth_every_ticks", 1, ParameterDescriptor(
-            description="publish load cells and ground truth every N ticks",
-            integer_range=[IntegerRange(from_value=1, to_value=1000)]))
+        d("truth_batch_ticks", 10, ParameterDescriptor(
+            description="ticks per LoadCells / GroundTruth message (every tick is published, batched)",
+            integer_range=[IntegerRange(from_value=1, to_value=1000)], read_only=True))
+        d("publish_clock", True, ParameterDescriptor(
+            description="publish /clock (sim time for nodes with use_sim_time; off on wall-clock graphs)",
+            read_only=True))
+        d("clock_every_ticks", 10, ParameterDescriptor(
+            description="/clock period in ticks (10: 100 Hz)",
+            integer_range=[IntegerRange(from_value=1, to_value=1000)], read_only=True))
+        d("extrapolate_ticks", 10, ParameterDescriptor(
+            description="starved drive: cycles extrapolated with the last velocity feed-forward",
+            integer_range=[IntegerRange(from_value=0, to_value=100)], read_only=True))
+        d("hold_ticks", 200, ParameterDescriptor(
+            description="starved drive: then cycles held at zero velocity before the brakes close",
+            integer_range=[IntegerRange(from_value=0, to_value=10000)], read_only=True))
+        d("queue_capacity_ticks", 32, ParameterDescriptor(
+            description="commands accepted at most this many ticks ahead",
+            integer_range=[IntegerRange(from_value=1, to_value=1000)], read_only=True))
         d("startup_resend_s", 0.2, ParameterDescriptor(
             description="lockstep: re-send the tick-0 state until the first command arrives",
             floating_point_range=[FloatingPointRange(from_value=0.01, to_value=10.0)]))
         d("start_time_s", 1.0, ParameterDescriptor(
-            description="sim time of tick 0 (time 0 means 'no clock yet' to ROS tools)",
+            description="lockstep: sim time of tick 0 (time 0 means 'no clock yet' to ROS tools)",
             floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1e6)], read_only=True))
         d("max_ticks", 0, ParameterDescriptor(description="stop simulating after N ticks (0: never)",
                                               integer_range=[IntegerRange(from_value=0, to_value=2**62)]))
+        d("sched_priority", 0, ParameterDescriptor(
+            description="optional SCHED_FIFO priority of this process (1..98; 0: normal scheduling; needs root)",
+            integer_range=[IntegerRange(from_value=0, to_value=98)], read_only=True))
+        d("cpu_affinity", Parameter.Type.INTEGER_ARRAY, ParameterDescriptor(
+            description="optional CPUs to pin this process to (unset: all)", read_only=True))
         gp = self.get_parameter
         self.mode = str(gp("mode").value)
         if self.mode not in ("lockstep", "realtime"):
@@ -82,126 +140,235 @@ class HwSimNode(Node):
             tensions = np.asarray(tens, dtype=float)
         else:
             raise ValueError(f"initial_tensions_n: expected 0, 1 or {self.m} values")
+        self.plant.reset(pose, tensions)
+        self.plant.step(self.plant.hold_command())     # loads/compiles the kernel now, not in tick 1
         self.state = self.plant.reset(pose, tensions)
-        self._held = self.plant.hold_command()
-        self._every = int(gp("truth_every_ticks").value)
+        self.epoch = secrets.randbits(63) | 1
+        self.queue = SetpointQueue(self.m, self.period_s, int(gp("extrapolate_ticks").value),
+                                   int(gp("hold_ticks").value), int(gp("queue_capacity_ticks").value))
+        self.queue.reset(self.state.tick, self.plant.hold_command())
         self._max_ticks = int(gp("max_ticks").value)
-        self._start_s = float(gp("start_time_s").value)
-        self._lock = threading.Lock()
-        self._pending: DriveCommandArrays | None = None
-        self._pending_tick = -1
+        self._publish_clock = bool(gp("publish_clock").value)
+        self._clock_every = int(gp("clock_every_ticks").value)
         self._got_first = False
-        self.late_commands = 0
-        self.stale_commands = 0
-        self.bad_commands = 0
+        self.rejected_commands = 0
+        self.dropped_states = 0
+        self.sim_overruns = 0
+        self._latency = LatencyWindow()
+        self._pub_wall = np.zeros(_RING)          # monotonic publish time of each state tick (ring)
+        self._arrival: dict[int, tuple[float, int]] = {}   # tick -> (arrival, round trip us)
+        self._applied = (0, 0, 0)                 # (source, round trip us, margin us) of the last cycle
+        self._t0_wall = time.monotonic()
+        self._k0 = self.state.tick
+        if self.mode == "lockstep":
+            self._stamp0_ns = int(round(float(gp("start_time_s").value) * 1e9))
+        else:
+            self._stamp0_ns = self.get_clock().now().nanoseconds
+        self._period_ns = int(round(self.period_s * 1e9))
+        batch = int(gp("truth_batch_ticks").value)
+        m = self.m
+        self._cells = TickBatch(batch, {"tension_n": ((m,), np.float64), "slack": ((m,), bool)})
+        self._truth = TickBatch(batch, {"p": ((3,), np.float64), "rot": ((3, 3), np.float64),
+                                        "v": ((3,), np.float64), "wb": ((3,), np.float64),
+                                        "true_tension_n": ((m,), np.float64)})
+        self._state_msg = DriveState()
+        self._cells_msg = LoadCells()
+        self._truth_msg = GroundTruth()
+        self._truth_msg.header.frame_id = rc.FIXED_FRAME
 
         self._clock_pub = self.create_publisher(ClockMsg, rc.CLOCK.name, qos_for(rc.CLOCK))
         self._state_pub = self.create_publisher(DriveState, rc.DRIVE_STATE.name, qos_for(rc.DRIVE_STATE))
         self._cells_pub = self.create_publisher(LoadCells, rc.LOAD_CELLS.name, qos_for(rc.LOAD_CELLS))
         self._truth_pub = self.create_publisher(GroundTruth, rc.GROUND_TRUTH.name, qos_for(rc.GROUND_TRUTH))
+        self._diag_pub = self.create_publisher(DiagnosticArray, rc.DIAGNOSTICS.name, qos_for(rc.DIAGNOSTICS))
         self.create_subscription(DriveCommand, rc.DRIVE_COMMAND.name, self._on_command, qos_for(rc.DRIVE_COMMAND))
         self.create_service(InjectFault, rc.FAULT_SERVICE, self._on_fault)
         wall = Clock(clock_type=ClockType.STEADY_TIME)
-        self._publish_all()
+        self.create_timer(1.0, self._publish_diagnostics, clock=wall)
+        self._record_truth()
         if self.mode == "lockstep":
+            self._publish_state()
             self._resend = self.create_timer(float(gp("startup_resend_s").value), self._startup_resend, clock=wall)
-        else:
-            self._stop = threading.Event()
-            self._thread = threading.Thread(target=self._realtime_loop, daemon=True)
-            self._thread.start()
         self.get_logger().info(
-            f"{self.mode} plant '{self.plant.profile.name}' ({self.plant.backend}), {self.m} cables, "
-            f"EE at {np.round(pose, 4).tolist()}, pretension {np.round(self.plant.tensions_n, 1).tolist()} N")
+            f"{self.mode} plant '{self.plant.profile.name}' ({self.plant.backend}), {self.m} cables, epoch "
+            f"{self.epoch:#x}, EE at {np.round(pose, 4).tolist()}, pretension "
+            f"{np.round(self.plant.tensions_n, 1).tolist()} N")
 
     # -- publishing ----------------------------------------------------------------------
-    def _publish_all(self) -> None:
+    def _stamp_of(self, tick: int) -> Time:
+        return _stamp(self._stamp0_ns + (tick - self._k0) * self._period_ns)
+
+    def _publish_state(self) -> None:
         st = self.state
-        stamp = _stamp(st.tick, self.period_s, self._start_s)
-        self._clock_pub.publish(ClockMsg(clock=stamp))
-        msg = fill_drive_state_msg(DriveState(), st, self.late_commands)
-        msg.header.stamp = stamp
+        q = self.queue
+        c = q.counters
+        source, rtt_us, margin_us = self._applied
+        msg = fill_drive_state_msg(self._state_msg, st, epoch=self.epoch, late_commands=c.late,
+                                   command_source=source, command_round_trip_us=rtt_us,
+                                   command_margin_us=margin_us, queue_depth=q.depth, starved_ticks=c.starved,
+                                   rejected_commands=self.rejected_commands + c.conflicts + c.too_early
+                                   + c.ignored_in_stop)
+        msg.header.stamp = self._stamp_of(st.tick)
+        self._pub_wall[st.tick % _RING] = time.monotonic()
         self._state_pub.publish(msg)
-        if st.tick % self._every == 0:
-            gt = self.plant.ground_truth()
-            cells = LoadCells()
-            cells.header.stamp = stamp
-            cells.tick = int(st.tick)
-            cells.num_cables = self.m
-            cells.tension_n = to_seq(self.plant.load_cells(), np.float64)
-            cells.slack = [bool(x) for x in gt.slack]
-            self._cells_pub.publish(cells)
-            truth = GroundTruth()
-            truth.header.stamp = stamp
-            truth.header.frame_id = rc.FIXED_FRAME
-            truth.tick = int(st.tick)
-            truth.pose = np.asarray(gt.pose, dtype=np.float64)
-            truth.twist = np.asarray(gt.twist, dtype=np.float64)
-            truth.true_tension_n = to_seq(gt.tensions_n, np.float64)
-            self._truth_pub.publish(truth)
+        if self._publish_clock and st.tick % self._clock_every == 0:
+            self._clock_pub.publish(ClockMsg(clock=msg.header.stamp))
+
+    def _record_truth(self) -> None:
+        """Add this tick's truth to the batches; publish a batch when it is full."""
+        tick = int(self.state.tick)
+        if not self._cells.follows(tick):
+            self._flush_truth()
+        p, rot, v, wb, tensions, slack = self.plant.truth_rows()     # raw rows; poses at flush, batched
+        full = self._cells.append(tick, tension_n=self.plant.load_cells(), slack=slack)
+        self._truth.append(tick, p=p, rot=rot, v=v, wb=wb, true_tension_n=tensions)
+        if full:
+            self._flush_truth()
+
+    def _flush_truth(self) -> None:
+        if self._cells.n == 0:
+            return
+        stamp = self._stamp_of(self._cells.first_tick)
+        cells = fill_load_cells_msg(self._cells_msg, self._cells.first_tick, self._cells["tension_n"],
+                                    self._cells["slack"])
+        cells.header.stamp = stamp
+        self._cells_pub.publish(cells)
+        tb = self._truth
+        pose, twist = self.plant.truth_pose_twist(tb["p"], tb["rot"], tb["v"], tb["wb"])
+        truth = fill_ground_truth_msg(self._truth_msg, tb.first_tick, pose, twist, tb["true_tension_n"])
+        truth.header.stamp = stamp
+        self._truth_pub.publish(truth)
+        self._cells.clear()
+        self._truth.clear()
 
     # -- stepping ------------------------------------------------------------------------
-    def _advance(self, cmd: DriveCommandArrays) -> None:
-        """Simulate one period under cmd; dropped states are skipped (the next tick follows at once)."""
+    def _simulate_cycle(self):
+        """Apply the queue's command for the current tick and simulate that cycle: the next state
+        (with the queue's status bits), not yet published; the truth of its tick is recorded."""
+        tick = int(self.state.tick)
+        cmd, event = self.queue.take(tick)
+        arrival = self._arrival.pop(tick, None)
+        margin_us = 0
+        if arrival is not None and self.mode == "realtime":
+            # cycle `tick` starts (and its command is taken) when the state of `tick` is due
+            margin_us = int((self._t0_wall + (tick - self._k0) * self.period_s - arrival[0]) * 1e6)
+        if arrival is not None:
+            self._latency.add(arrival[1])
         try:
-            self.state = self.plant.step(cmd)
-            while self.state.dropped:
-                self.late_commands += 1
-                self.state = self.plant.step(self._held)
+            state = self.plant.step(cmd)
         except PlantError as exc:
             self.get_logger().fatal(f"plant failed at tick {self.plant.tick}: {exc}")
             raise
-        self._publish_all()
+        bits = STATUS_BITS_OF_EVENT[event]
+        if bits:
+            state = _with_status(state, bits)
+        self.state = state
+        self._record_truth()
+        return state, (COMMAND_SOURCE[event], arrival[1] if arrival else 0, margin_us)
+
+    def _step(self) -> None:
+        """Lockstep: simulate one cycle and publish its state; a dropped state (fault injection) is
+        not published and the plant goes on to the next tick at once."""
+        state, applied = self._simulate_cycle()
+        while state.dropped:
+            self.dropped_states += 1
+            state, applied = self._simulate_cycle()
+        self._applied = applied
+        self._publish_state()
 
     def _to_arrays(self, msg: DriveCommand) -> DriveCommandArrays | None:
         try:
             c = drive_command_from_msg(msg, self.m)
+            if c.epoch != self.epoch:
+                raise MessageError(f"epoch {c.epoch:#x} is not this drive run's ({self.epoch:#x})")
             return DriveCommandArrays.make(c.position_counts, c.velocity_ff_counts_per_s, c.enable, m=self.m)
         except (MessageError, DriveCommandError) as exc:
-            self.bad_commands += 1
-            self.get_logger().error(f"malformed drive command (tick {msg.tick}) ignored: {exc}",
-                                    throttle_duration_sec=1.0)
+            self.rejected_commands += 1
+            self.get_logger().error(f"drive command for tick {msg.tick} refused: {exc}", throttle_duration_sec=1.0)
             return None
 
     def _on_command(self, msg: DriveCommand) -> None:
+        now = time.monotonic()
         cmd = self._to_arrays(msg)
         if cmd is None:
             return
-        if self.mode == "realtime":
-            with self._lock:
-                self._pending, self._pending_tick = cmd, int(msg.tick)
-            return
-        if int(msg.tick) != self.state.tick:
-            self.stale_commands += 1
-            return
-        if self._max_ticks and self.state.tick >= self._max_ticks:
-            return
-        self._got_first = True
-        self._held = cmd
-        self._advance(cmd)
+        tick = int(msg.tick)
+        if self.queue.push(tick, cmd) == QUEUED:
+            src = int(msg.source_tick)
+            rtt = (now - self._pub_wall[src % _RING]) * 1e6 if 0 <= tick - src < _RING else 0.0
+            self._arrival[tick] = (now, int(max(rtt, 0.0)))
+        if self.mode == "lockstep":
+            self._got_first = True
+            self._advance_queued()
+
+    def _advance_queued(self) -> None:
+        """Lockstep: simulate every tick whose command is already queued."""
+        while self.queue.has(int(self.state.tick)):
+            if self._max_ticks and self.state.tick >= self._max_ticks:
+                return
+            self._step()
 
     def _startup_resend(self) -> None:
         if self._got_first:
             self._resend.cancel()
             return
-        self._publish_all()
+        self._publish_state()
 
-    def _realtime_loop(self) -> None:
-        t0 = time.monotonic()
-        k0 = self.state.tick
-        while not self._stop.is_set() and rclpy.ok(context=self.context):
-            due = t0 + (self.state.tick - k0 + 1) * self.period_s
-            delay = due - time.monotonic()
-            if delay > 0.0:
-                time.sleep(delay)   # sleeping (not spinning) leaves the GIL to the command callback
-            with self._lock:
-                cmd, tick = self._pending, self._pending_tick
-            if cmd is not None and tick == self.state.tick:
-                self._held = cmd
+    def spin_realtime(self, executor, stop) -> None:
+        """Realtime mode, paced like a fieldbus cycle: at the start of cycle k (wall time t0 + k T) the
+        state of tick k is published and the command stamped k is taken; cycle k is then simulated
+        and its resulting state waits for the start of cycle k+1. Between cycles the executor runs
+        (commands arrive). So the controller has exactly d cycles from state k to command k + d."""
+        self._t0_wall = time.monotonic()
+        self._k0 = int(self.state.tick)
+        self._stamp0_ns = self.get_clock().now().nanoseconds
+        limit = 50 * self.period_s
+        self._publish_state()                 # tick k0, at t0
+        pending, self._applied = self._simulate_cycle()
+        while not stop():
+            due = self._t0_wall + (int(pending.tick) - self._k0) * self.period_s
+            now = time.monotonic()
+            if now < due:
+                executor.spin_once(timeout_sec=due - now)
+                continue
+            if self._max_ticks and pending.tick >= self._max_ticks:
+                executor.spin_once(timeout_sec=0.05)
+                continue
+            if now - due > limit:
+                # the simulator itself fell behind (a real drive never does): re-anchor, count it
+                self.sim_overruns += 1
+                self._t0_wall = now - (int(pending.tick) - self._k0) * self.period_s
+            if pending.dropped:
+                self.dropped_states += 1
             else:
-                self.late_commands += 1
-            if self._max_ticks and self.state.tick >= self._max_ticks:
-                return
-            self._advance(self._held)
+                self._publish_state()
+            pending, self._applied = self._simulate_cycle()
+
+    # -- diagnostics ---------------------------------------------------------------------
+    def _publish_diagnostics(self) -> None:
+        c = self.queue.counters
+        p50, p99, mx, n = self._latency.take()
+        ds = DiagnosticStatus()
+        ds.name = f"{self.get_name()}: drives"
+        ds.hardware_id = f"hw_sim/{self.plant.profile.name}"
+        stopped = self.queue.in_quick_stop
+        ds.level = DiagnosticStatus.ERROR if stopped else (DiagnosticStatus.WARN if c.starved else DiagnosticStatus.OK)
+        ds.message = ("quick stop latched (starved)" if stopped
+                      else f"{self.mode}, tick {self.state.tick}, {c.starved} starved ticks")
+        values = {"epoch": f"{self.epoch:#x}", "tick": str(self.state.tick), "mode": self.mode,
+                  "starved_ticks": str(c.starved), "extrapolated_ticks": str(c.extrapolated),
+                  "held_ticks": str(c.held), "quick_stop_ticks": str(c.quick_stop_ticks),
+                  "quick_stops": str(c.quick_stops), "late_commands": str(c.late),
+                  "rejected_commands": str(self.rejected_commands + c.conflicts + c.too_early + c.ignored_in_stop),
+                  "duplicate_commands": str(c.duplicates), "queue_depth": str(self.queue.depth),
+                  "round_trip_p50_us": f"{p50:.0f}", "round_trip_p99_us": f"{p99:.0f}",
+                  "round_trip_max_us": f"{mx:.0f}", "round_trip_samples": str(n),
+                  "sim_overruns": str(self.sim_overruns), "dropped_states": str(self.dropped_states)}
+        ds.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+        arr = DiagnosticArray()
+        arr.header.stamp = self._stamp_of(int(self.state.tick))
+        arr.status = [ds]
+        self._diag_pub.publish(arr)
 
     # -- faults --------------------------------------------------------------------------
     def _on_fault(self, req: InjectFault.Request, resp: InjectFault.Response) -> InjectFault.Response:
@@ -222,15 +389,37 @@ class HwSimNode(Node):
         self.get_logger().warning(resp.message + (f" (cable {req.cable})" if req.cable else ""))
         return resp
 
+    def configure_scheduling(self) -> None:
+        """Called by run_node once the executor exists (see ros_qos.apply_scheduling)."""
+        prio = int(self.get_parameter("sched_priority").value)
+        cpus = list(optional_parameter(self, "cpu_affinity", []))
+        if prio or cpus:
+            self.get_logger().info(f"scheduling: {apply_scheduling(prio, cpus)}")
+
     def summary(self) -> str:
-        return (f"hw_sim: ticks={self.state.tick} late_commands={self.late_commands} "
-                f"stale_commands={self.stale_commands} bad_commands={self.bad_commands}")
+        c = self.queue.counters
+        return (f"hw_sim: ticks={self.state.tick} epoch={self.epoch:#x} starved_ticks={c.starved} "
+                f"late_commands={c.late} rejected_commands={self.rejected_commands + c.conflicts + c.too_early} "
+                f"duplicate_commands={c.duplicates} quick_stops={c.quick_stops} sim_overruns={self.sim_overruns}")
+
+    @property
+    def spin_loop(self):
+        """The loop run_node / the composed runner use instead of plain spinning (realtime only)."""
+        return self.spin_realtime if self.mode == "realtime" else None
 
     def destroy_node(self) -> None:
-        if self.mode == "realtime":
-            self._stop.set()
-            self._thread.join(timeout=1.0)
+        try:
+            self._flush_truth()          # the last partial batch: every tick reaches the bag
+        except Exception:  # noqa: BLE001 - the context may already be shut down
+            pass
         super().destroy_node()
+
+
+def _with_status(state, bits: int):
+    """The same drive state with extra status bits (the queue's) set on every drive."""
+    from dataclasses import replace
+
+    return replace(state, status_word=np.asarray(state.status_word) | int(bits))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -362,6 +362,18 @@ class Plant:
             f = f + self._rng_cells.normal(0.0, sigma, self.m)
         return f
 
+    def truth_rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The raw CoM state and cable truth of this tick, cheap to take every tick (copies):
+        (p_G (3,), R (3, 3), v_G (3,), omega_body (3,), true tensions (m,), slack (m,)).
+        :func:`truth_pose_twist` turns batches of them into O' poses and twists."""
+        cs = self._truth_cache()
+        return self._p.copy(), self._R.copy(), self._v.copy(), self._wb.copy(), cs[6].copy(), cs[7].copy()
+
+    def truth_pose_twist(self, p_g, rot, v_g, w_b) -> tuple[np.ndarray, np.ndarray]:
+        """Batched O' pose (N, 6) and twist (N, 6) from rows of :meth:`truth_rows` (as in ground_truth)."""
+        com = self.body.com_m
+        return pose_of_origin(p_g, rot, com), twist_of_origin(v_g, rot, w_b, com)
+
     def ground_truth(self) -> GroundTruth:
         cs = self._truth_cache()
         com = self.body.com_m

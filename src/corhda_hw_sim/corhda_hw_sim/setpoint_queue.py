@@ -13,6 +13,9 @@ CSP behaviour (src/corhda_msgs/README.md, docs/realtime.md):
    This is the start of a quick stop and it latches.
 3. then quick stop with brakes: ``enable`` false (torque off, holding brakes closed).
 
+Starvation is counted only while the last applied command enables a drive: disabled drives
+(torque off, brakes closed) stay as they are, whatever arrives late.
+
 A latched quick stop ends only when the controller acknowledges it: a command with
 ``enable = False`` is applied (the controller disabled the drives; it must re-home from measured
 state before it enables them again). Until then every command is ignored (counted).
@@ -44,10 +47,18 @@ IGNORED_IN_STOP = "ignored_in_stop"
 
 # What take() applied this tick.
 APPLIED = "applied"            # the command stamped for this tick
-IDLE = "idle"                  # nothing applied yet since reset (start-up: drives as they are)
+IDLE = "idle"                  # no command and nothing enabled (start-up, or disabled): drives as they are
 EXTRAPOLATED = "extrapolated"  # starved: last set-point extrapolated with its feed-forward
 HELD = "held"                  # starved: holding at zero velocity (quick stop, torque on)
 QUICK_STOP = "quick_stop"      # latched quick stop, brakes closed
+
+# Drive status bits the queue sets (DriveState.msg bits 5 and 6) and the DriveState.command_source
+# code of each event (DriveState.COMMAND_*).
+STATUS_SETPOINT_EXTRAPOLATED = 1 << 5
+STATUS_QUICK_STOP = 1 << 6
+STATUS_BITS_OF_EVENT = {APPLIED: 0, IDLE: 0, EXTRAPOLATED: STATUS_SETPOINT_EXTRAPOLATED,
+                        HELD: STATUS_QUICK_STOP, QUICK_STOP: STATUS_QUICK_STOP}
+COMMAND_SOURCE = {IDLE: 0, APPLIED: 1, EXTRAPOLATED: 2, HELD: 3, QUICK_STOP: 4}
 
 
 class SetpointQueueError(ValueError):
@@ -190,8 +201,8 @@ class SetpointQueue:
             return self._starve(tick)
         if cmd is not None:
             return self._apply(tick, cmd)
-        if not self._started:
-            self.last_event = IDLE
+        if not self._started or not np.any(self._last.enable):
+            self.last_event = IDLE        # nothing enabled: nothing to keep fed
             return self._last, IDLE
         return self._starve(tick)
 

@@ -120,3 +120,15 @@ def test_bad_configuration_is_refused():
         SetpointQueue(M, T, extrapolate_ticks=-1)
     with pytest.raises(SetpointQueueError, match="period_s"):
         SetpointQueue(M, 0.0)
+
+
+def test_a_disabled_drive_is_never_starved():
+    q = make(extrapolate_ticks=1, hold_ticks=1)
+    q.push(0, cmd(5, enable=False))
+    q.take()
+    for _ in range(10):
+        c, ev = q.take()
+        assert ev == IDLE and not np.any(c.enable)
+    assert q.counters.starved == 0 and not q.in_quick_stop
+    q.push(11, cmd(6))
+    assert q.take()[1] == APPLIED

@@ -19,7 +19,8 @@ class MessageError(ValueError):
 
 
 _TYPECODES = {np.dtype(np.float64): "d", np.dtype(np.int64): "q", np.dtype(np.int32): "i",
-              np.dtype(np.uint16): "H", np.dtype(np.uint8): "B"}
+              np.dtype(np.uint64): "Q", np.dtype(np.uint32): "I", np.dtype(np.uint16): "H",
+              np.dtype(np.uint8): "B"}
 
 
 def to_seq(values: np.ndarray, dtype: type) -> array.array:
@@ -190,6 +191,13 @@ class DriveStateArrays:
     velocity_counts_per_s: np.ndarray  # (m,)
     status_word: np.ndarray            # (m,) uint16
     late_commands: int = 0
+    epoch: int = 0
+    command_source: int = 0
+    command_round_trip_us: int = 0
+    command_margin_us: int = 0
+    queue_depth: int = 0
+    starved_ticks: int = 0
+    rejected_commands: int = 0
 
 
 def drive_state_from_msg(msg: object, num_cables: int) -> DriveStateArrays:
@@ -204,13 +212,24 @@ def drive_state_from_msg(msg: object, num_cables: int) -> DriveStateArrays:
         velocity_counts_per_s=_arr(msg, "velocity_counts_per_s", np.float64, m),
         status_word=_arr(msg, "status_word", np.uint16, m),
         late_commands=int(msg.late_commands),
+        epoch=int(msg.epoch),
+        command_source=int(msg.command_source),
+        command_round_trip_us=int(msg.command_round_trip_us),
+        command_margin_us=int(msg.command_margin_us),
+        queue_depth=int(msg.queue_depth),
+        starved_ticks=int(msg.starved_ticks),
+        rejected_commands=int(msg.rejected_commands),
     )
 
 
-def fill_drive_state_msg(msg: object, state: object, late_commands: int = 0) -> object:
+def fill_drive_state_msg(msg: object, state: object, *, epoch: int = 0, late_commands: int = 0,
+                         command_source: int = 0, command_round_trip_us: int = 0, command_margin_us: int = 0,
+                         queue_depth: int = 0, starved_ticks: int = 0, rejected_commands: int = 0) -> object:
     """Fill a DriveState from any object with tick, position_counts, following_error_counts,
-    torque_nm, velocity_counts_per_s and status_word (the plant's or a bridge's arrays)."""
+    torque_nm, velocity_counts_per_s and status_word (the plant's or a bridge's arrays), plus the
+    drive-side queue figures (DriveState.msg)."""
     m = np.shape(state.position_counts)[0]
+    msg.epoch = int(epoch)
     msg.tick = int(state.tick)
     msg.num_cables = int(m)
     msg.position_counts = to_seq(state.position_counts, np.int64)
@@ -218,7 +237,13 @@ def fill_drive_state_msg(msg: object, state: object, late_commands: int = 0) -> 
     msg.torque_nm = to_seq(state.torque_nm, np.float64)
     msg.velocity_counts_per_s = to_seq(state.velocity_counts_per_s, np.float64)
     msg.status_word = to_seq(np.asarray(state.status_word) & 0xFFFF, np.uint16)
-    msg.late_commands = int(late_commands)
+    msg.command_source = int(command_source)
+    msg.command_round_trip_us = int(min(max(command_round_trip_us, 0), 2**32 - 1))
+    msg.command_margin_us = int(min(max(command_margin_us, -2**31), 2**31 - 1))
+    msg.queue_depth = int(min(max(queue_depth, 0), 2**16 - 1))
+    msg.starved_ticks = int(min(starved_ticks, 2**32 - 1))
+    msg.late_commands = int(min(late_commands, 2**32 - 1))
+    msg.rejected_commands = int(min(rejected_commands, 2**32 - 1))
     return msg
 
 
@@ -228,6 +253,8 @@ class DriveCommandArrays:
     enable: bool
     position_counts: np.ndarray            # (m,) int64
     velocity_ff_counts_per_s: np.ndarray   # (m,)
+    epoch: int = 0
+    source_tick: int = 0
 
 
 def drive_command_from_msg(msg: object, num_cables: int) -> DriveCommandArrays:
@@ -238,16 +265,168 @@ def drive_command_from_msg(msg: object, num_cables: int) -> DriveCommandArrays:
         tick=int(msg.tick), enable=bool(msg.enable),
         position_counts=_arr(msg, "position_counts", np.int64, m),
         velocity_ff_counts_per_s=_arr(msg, "velocity_ff_counts_per_s", np.float64, m),
+        epoch=int(msg.epoch), source_tick=int(msg.source_tick),
     )
 
 
 def fill_drive_command_msg(msg: object, tick: int, enable: bool, position_counts: np.ndarray,
-                           velocity_ff_counts_per_s: np.ndarray) -> object:
-    """Fill a DriveCommand; positions are rounded to integer counts."""
+                           velocity_ff_counts_per_s: np.ndarray, *, epoch: int = 0,
+                           source_tick: int | None = None) -> object:
+    """Fill a DriveCommand for drive cycle ``tick``; positions are rounded to integer counts."""
     m = np.shape(position_counts)[0]
+    msg.epoch = int(epoch)
     msg.tick = int(tick)
+    msg.source_tick = int(tick if source_tick is None else source_tick)
     msg.enable = bool(enable)
     msg.num_cables = int(m)
     msg.position_counts = to_seq(np.rint(position_counts), np.int64)
     msg.velocity_ff_counts_per_s = to_seq(velocity_ff_counts_per_s, np.float64)
     return msg
+
+
+# -- batched evaluation topics (N ticks per message, every 1 ms sample kept) --------------
+
+MAX_BATCH_TICKS = 10_000
+
+
+@dataclass(frozen=True)
+class LoadCellsBatch:
+    first_tick: int
+    tension_n: np.ndarray     # (N, m)
+    slack: np.ndarray         # (N, m) bool
+
+    @property
+    def ticks(self) -> np.ndarray:
+        return self.first_tick + np.arange(self.tension_n.shape[0], dtype=np.int64)
+
+
+def fill_load_cells_msg(msg: object, first_tick: int, tension_n: np.ndarray, slack: np.ndarray) -> object:
+    n, m = np.shape(tension_n)
+    msg.first_tick = int(first_tick)
+    msg.num_ticks = int(n)
+    msg.num_cables = int(m)
+    msg.tension_n = to_seq(tension_n, np.float64)
+    msg.slack = [bool(x) for x in np.asarray(slack, dtype=bool).ravel()]
+    return msg
+
+
+def load_cells_from_msg(msg: object, num_cables: int) -> LoadCellsBatch:
+    n = _count(msg, "num_ticks", 1, MAX_BATCH_TICKS)
+    m = _count(msg, "num_cables", 1, 64)
+    if m != num_cables:
+        raise MessageError(f"num_cables = {m}, this robot has {num_cables}")
+    slack = np.asarray(list(msg.slack), dtype=bool)
+    if slack.size != n * m:
+        raise MessageError(f"slack: {slack.size} values, expected {n * m}")
+    return LoadCellsBatch(int(msg.first_tick), _arr(msg, "tension_n", np.float64, n * m).reshape(n, m),
+                          slack.reshape(n, m))
+
+
+@dataclass(frozen=True)
+class GroundTruthBatch:
+    first_tick: int
+    pose: np.ndarray              # (N, 6)
+    twist: np.ndarray             # (N, 6)
+    true_tension_n: np.ndarray    # (N, m)
+
+    @property
+    def ticks(self) -> np.ndarray:
+        return self.first_tick + np.arange(self.pose.shape[0], dtype=np.int64)
+
+
+def fill_ground_truth_msg(msg: object, first_tick: int, pose: np.ndarray, twist: np.ndarray,
+                          true_tension_n: np.ndarray) -> object:
+    n, m = np.shape(true_tension_n)
+    msg.first_tick = int(first_tick)
+    msg.num_ticks = int(n)
+    msg.num_cables = int(m)
+    msg.pose = to_seq(pose, np.float64)
+    msg.twist = to_seq(twist, np.float64)
+    msg.true_tension_n = to_seq(true_tension_n, np.float64)
+    return msg
+
+
+def ground_truth_from_msg(msg: object, num_cables: int) -> GroundTruthBatch:
+    n = _count(msg, "num_ticks", 1, MAX_BATCH_TICKS)
+    m = _count(msg, "num_cables", 1, 64)
+    if m != num_cables:
+        raise MessageError(f"num_cables = {m}, this robot has {num_cables}")
+    return GroundTruthBatch(int(msg.first_tick), _arr(msg, "pose", np.float64, n * 6).reshape(n, 6),
+                            _arr(msg, "twist", np.float64, n * 6).reshape(n, 6),
+                            _arr(msg, "true_tension_n", np.float64, n * m).reshape(n, m))
+
+
+class TickBatch:
+    """Preallocated rows for N consecutive ticks, the buffer behind every batched topic.
+
+    ``fields`` maps a name to (per-row shape, dtype). :meth:`append` adds the row of one tick and
+    returns True when the batch is full; a tick that does not follow the previous row raises
+    (flush first: a batch always holds consecutive ticks). No allocation per row.
+    """
+
+    def __init__(self, capacity: int, fields: dict[str, tuple[tuple[int, ...], type]]) -> None:
+        if not 1 <= capacity <= MAX_BATCH_TICKS:
+            raise ValueError(f"batch capacity {capacity} outside [1, {MAX_BATCH_TICKS}]")
+        self.capacity = int(capacity)
+        self._data = {k: np.zeros((capacity, *shape), dtype=dt) for k, (shape, dt) in fields.items()}
+        self.first_tick = 0
+        self.n = 0
+
+    def follows(self, tick: int) -> bool:
+        return self.n == 0 or int(tick) == self.first_tick + self.n
+
+    def append(self, tick: int, **values: object) -> bool:
+        if not self.follows(tick):
+            raise ValueError(f"tick {tick} does not follow the batch ({self.first_tick} + {self.n})")
+        if self.n == 0:
+            self.first_tick = int(tick)
+        k = self.n
+        for name, arr in self._data.items():
+            arr[k] = values[name]
+        self.n += 1
+        return self.n >= self.capacity
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self._data[name][: self.n]
+
+    def clear(self) -> None:
+        self.n = 0
+
+
+# ControllerStatus rows: per-row scalars and per-row-per-cable arrays, in one place for the node
+# (filling) and the report/tests (reading).
+STATUS_ROW_FIELDS: dict[str, type] = {"row_state": np.uint8, "plan_id": np.uint64, "plan_sample": np.uint32,
+                                      "integral_gain": np.float64}
+STATUS_CABLE_FIELDS: dict[str, type] = {"mode": np.uint8, "blend_h": np.float64, "fe_set_counts": np.float64,
+                                        "fe_actual_counts": np.int32, "desired_tension_n": np.float64,
+                                        "estimated_tension_n": np.float64, "delta_theta_counts": np.float64}
+
+
+@dataclass(frozen=True)
+class ControllerStatusBatch:
+    controller: str
+    first_tick: int
+    lookahead_ticks: int
+    state: int
+    active_plan_id: int
+    faults: tuple[str, ...]
+    rows: dict[str, np.ndarray]      # STATUS_ROW_FIELDS -> (N,), STATUS_CABLE_FIELDS -> (N, m)
+
+    @property
+    def num_ticks(self) -> int:
+        return int(self.rows["row_state"].shape[0])
+
+    @property
+    def ticks(self) -> np.ndarray:
+        return self.first_tick + np.arange(self.num_ticks, dtype=np.int64)
+
+
+def controller_status_from_msg(msg: object, num_cables: int) -> ControllerStatusBatch:
+    n = _count(msg, "num_ticks", 1, MAX_BATCH_TICKS)
+    m = _count(msg, "num_cables", 1, 64)
+    if m != num_cables:
+        raise MessageError(f"num_cables = {m}, this robot has {num_cables}")
+    rows = {f: _arr(msg, f, dt, n) for f, dt in STATUS_ROW_FIELDS.items()}
+    rows.update({f: _arr(msg, f, dt, n * m).reshape(n, m) for f, dt in STATUS_CABLE_FIELDS.items()})
+    return ControllerStatusBatch(str(msg.controller), int(msg.first_tick), int(msg.lookahead_ticks), int(msg.state),
+                                 int(msg.active_plan_id), tuple(str(f) for f in msg.faults), rows)

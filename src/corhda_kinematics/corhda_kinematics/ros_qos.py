@@ -28,29 +28,86 @@ def make_executor():
         return SingleThreadedExecutor()
 
 
-def spin(executor) -> None:
-    """Spin until SIGINT/SIGTERM or shutdown, handling one event at a time.
+def spin(executor, loop=None) -> None:
+    """Spin until SIGINT/SIGTERM/SIGHUP or shutdown, handling one event at a time.
 
     EventsExecutor.spin() blocks Python signal handling in this rclpy, and rclpy's own SIGINT
     handler raises inside whatever callback is running; here a signal only sets a flag that
-    the loop checks between callbacks, so nodes stop cleanly.
+    the loop checks between callbacks, so nodes stop cleanly. ``loop(executor, stop)``, when
+    given (a node's ``spin_loop``, e.g. hw_sim in realtime mode), replaces the plain loop; it
+    must return once ``stop()`` is true.
     """
     import signal
     import threading
 
     import rclpy
 
-    stop = threading.Event()
+    flag = threading.Event()
     previous = {}
     if threading.current_thread() is threading.main_thread():
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            previous[sig] = signal.signal(sig, lambda *_: stop.set())
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+            previous[sig] = signal.signal(sig, lambda *_: flag.set())
+
+    def stop() -> bool:
+        return flag.is_set() or not rclpy.ok(context=executor.context)
+
     try:
-        while not stop.is_set() and rclpy.ok(context=executor.context):
-            executor.spin_once(timeout_sec=0.1)
+        if loop is not None:
+            loop(executor, stop)
+        else:
+            while not stop():
+                executor.spin_once(timeout_sec=0.1)
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
+
+
+def spin_loop_of(nodes) -> object | None:
+    """The one custom spin loop among ``nodes`` (None: plain spinning); two are refused."""
+    loops = [lp for lp in (getattr(n, "spin_loop", None) for n in nodes) if lp is not None]
+    if len(loops) > 1:
+        raise ValueError("two nodes in one process each need their own spin loop (two realtime drives)")
+    return loops[0] if loops else None
+
+
+def optional_parameter(node, name: str, default=None):
+    """Value of a parameter declared by type without a default (e.g. Parameter.Type.DOUBLE_ARRAY):
+    ``default`` while nobody set it. (Declaring an array parameter with ``[]`` as its default would
+    give it a type no array value can be set to.)"""
+    from rclpy.exceptions import ParameterUninitializedException
+
+    try:
+        value = node.get_parameter(name).value
+    except ParameterUninitializedException:
+        return default
+    return default if value is None else value
+
+
+def apply_scheduling(priority: int, cpus=()) -> str:
+    """Optional real-time scheduling of this whole process (every thread that exists now):
+    SCHED_FIFO at ``priority`` (1..98; 0 leaves the normal scheduler) and CPU affinity ``cpus``
+    (empty: unchanged). Needs CAP_SYS_NICE (root) and Linux; where refused it changes nothing
+    and says so. Returns a one-line description for the node's log."""
+    import os
+
+    done = []
+    if cpus:
+        try:
+            os.sched_setaffinity(0, set(int(c) for c in cpus))
+            for tid in os.listdir("/proc/self/task"):
+                os.sched_setaffinity(int(tid), set(int(c) for c in cpus))
+            done.append(f"CPUs {sorted(set(int(c) for c in cpus))}")
+        except (OSError, AttributeError, ValueError) as exc:
+            done.append(f"CPU affinity refused ({exc})")
+    if priority > 0:
+        try:
+            param = os.sched_param(int(priority))
+            for tid in os.listdir("/proc/self/task"):
+                os.sched_setscheduler(int(tid), os.SCHED_FIFO, param)
+            done.append(f"SCHED_FIFO priority {int(priority)}")
+        except (OSError, AttributeError) as exc:
+            done.append(f"SCHED_FIFO refused ({exc}); normal scheduling")
+    return ", ".join(done) if done else "normal scheduling"
 
 
 def run_node(factory, args: list[str] | None = None) -> int:
@@ -72,7 +129,10 @@ def run_node(factory, args: list[str] | None = None) -> int:
         node = factory()
         executor = make_executor()
         executor.add_node(node)
-        spin(executor)
+        configure = getattr(node, "configure_scheduling", None)
+        if callable(configure):
+            configure()          # after the executor exists: its threads get the policy too
+        spin(executor, spin_loop_of([node]))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ValueError as exc:

@@ -15,7 +15,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.parameter import Parameter
 
-from corhda_kinematics.ros_qos import make_executor, spin
+from corhda_kinematics.ros_qos import make_executor, spin, spin_loop_of
 
 
 def instantiate(entry: dict):
@@ -41,7 +41,7 @@ def main(argv: list[str] | None = None) -> int:
             nodes.append(node)
             ex.add_node(node)
         print(f"composed: {', '.join(n.get_name() for n in nodes)}", flush=True)
-        spin(ex)
+        spin(ex, spin_loop_of(nodes))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
