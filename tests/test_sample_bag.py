@@ -25,9 +25,13 @@ def test_sample_bag_info_and_report(tmp_path):
     counts = {t.name: t.count for t in bi.topics}
     assert bi.storage == "mcap" and bi.version == 9
     assert counts["/corhda/pick_poses"] == 1 and counts["/corhda/plan"] == 1
-    assert counts["/corhda/drive/state"] > 1000 and counts["/corhda/sim/load_cells"] > 1000
+    assert counts["/corhda/drive/state"] > 1000 and counts["/corhda/sim/load_cells"] > 100
     rep = write_report(SAMPLE, tmp_path / "report", plots=False)
     s = rep.summary
+    # batched load cells: every 1 ms sample of the recording is there (10 per message, the last one
+    # flushed partial when hw_sim stopped)
+    n_lc = counts["/corhda/sim/load_cells"]
+    assert 10 * (n_lc - 1) < s["tensions"]["windows"]["all"]["n_samples"] <= 10 * n_lc
     assert s["cycles"]["done"] == 1
     per_cable = s["tensions"]["windows"]["executing"]["per_cable"]
     assert min(c["min_tension_n"] for c in per_cable) >= s["tensions"]["f_min_n"]

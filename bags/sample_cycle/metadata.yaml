@@ -3,20 +3,20 @@ rosbag2_bagfile_information:
   compression_mode: ''
   custom_data: null
   duration:
-    nanoseconds: 4590518645
+    nanoseconds: 6483781141
   files:
   - duration:
-      nanoseconds: 4590518645
-    message_count: 12577
+      nanoseconds: 6483781141
+    message_count: 5566
     path: sample_cycle.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797156518265399167
-  message_count: 12577
+      nanoseconds_since_epoch: 1797465079819858624
+  message_count: 5566
   relative_file_paths:
   - sample_cycle.mcap
   ros_distro: rosbags
   starting_time:
-    nanoseconds_since_epoch: 1797156518265399167
+    nanoseconds_since_epoch: 1797465079819858624
   storage_identifier: mcap
   topics_with_message_count:
   - message_count: 1
@@ -111,7 +111,7 @@ rosbag2_bagfile_information:
       type: corhda_msgs/msg/PlanStatus
       type_description_hash: 
         RIHS01_f72546f97066f49f36c9dde0c6603503b071d270a7c9efe5b6597d0fbda20bf5
-  - message_count: 3066
+  - message_count: 2413
     topic_metadata:
       name: /corhda/drive/command
       offered_qos_profiles:
@@ -133,8 +133,8 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       type: corhda_msgs/msg/DriveCommand
       type_description_hash: 
-        RIHS01_0fa2bf5d0bfbcf596d48c9c5b6ea82edfc72850eddabb40a54d3f089587fc218
-  - message_count: 3067
+        RIHS01_560bae3cd41d7654946f24675da6797cf17f17fcca9a9f19b9275b5a7d4a1868
+  - message_count: 2412
     topic_metadata:
       name: /corhda/drive/state
       offered_qos_profiles:
@@ -156,8 +156,8 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       type: corhda_msgs/msg/DriveState
       type_description_hash: 
-        RIHS01_497f6b06584eb9c877e4a8d09cce6a22f569ba4963c56a122d0b8cc7db8589b3
-  - message_count: 306
+        RIHS01_8422341ee4c891e12c4629547b694e8cfc0b2d8a15e33554f94bcd40b29f443b
+  - message_count: 243
     topic_metadata:
       name: /corhda/controller/status
       offered_qos_profiles:
@@ -179,8 +179,8 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       type: corhda_msgs/msg/ControllerStatus
       type_description_hash: 
-        RIHS01_1a9eed134e0b4df787c3dbfea6a8353e755b11fee4c7fc84e7c2b0538556f9cb
-  - message_count: 3066
+        RIHS01_1c82a35d0809494bb8b287bca2bcc457004931fb4cb7e34d7b2c93fb44cd842d
+  - message_count: 242
     topic_metadata:
       name: /corhda/sim/load_cells
       offered_qos_profiles:
@@ -202,8 +202,8 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       type: corhda_msgs/msg/LoadCells
       type_description_hash: 
-        RIHS01_bc049a952f3c8bdd1c71c8b88bbba5e2c1f0c00f6163df930b8006d0ce8437c8
-  - message_count: 3066
+        RIHS01_5b28c9ebe1d372b9af0709920154c733e8d12635717ba11b2c31afa0f26156f8
+  - message_count: 242
     topic_metadata:
       name: /corhda/sim/ground_truth
       offered_qos_profiles:
@@ -225,5 +225,28 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       type: corhda_msgs/msg/GroundTruth
       type_description_hash: 
-        RIHS01_8eb4547c55630c2d830636f0f5de7cdd9e6485d591fe353318a2bf52dd87304f
+        RIHS01_41857332493c4b4a0712b09225c7fed8f5ea5c002cd809d1e74a2605ff93657d
+  - message_count: 8
+    topic_metadata:
+      name: /diagnostics
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 0
+          sec: 0
+        depth: 2000
+        durability: volatile
+        history: keep_last
+        lifespan:
+          nsec: 0
+          sec: 0
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 0
+          sec: 0
+        reliability: reliable
+      serialization_format: cdr
+      type: diagnostic_msgs/msg/DiagnosticArray
+      type_description_hash: 
+        RIHS01_5a8a36efb05fb25070fa0fb3810290c0e6cd4862b54a8fb975a1ee8dc55a333e
   version: 9

@@ -24,6 +24,7 @@ class DriveEcho(Node):
         st = DriveState()
         st.header = cmd.header
         st.tick = cmd.tick
+        st.epoch = cmd.epoch
         st.num_cables = cmd.num_cables
         st.position_counts = list(cmd.position_counts)
         st.following_error_counts = [int(v) for v in cmd.velocity_ff_counts_per_s]

@@ -18,6 +18,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from corhda_kinematics import ros_contract as rc
 from corhda_kinematics.ik import inverse_kinematics
+from corhda_kinematics.msg_conv import MessageError, ground_truth_from_msg
 from corhda_kinematics.quaternion import quaternion_from_matrix
 from corhda_kinematics.robot import Box, load_robot
 from corhda_kinematics.ros_qos import qos_for, run_node
@@ -42,13 +43,18 @@ class MarkerPublisher(Node):
             description="marker rate (ROS time)", floating_point_range=[FloatingPointRange(from_value=0.1,
                                                                                           to_value=100.0)]))
         self.robot = load_robot(self.get_parameter("robot").value)
-        self._truth: GroundTruth | None = None
+        self._truth = None          # the newest ground-truth row: (pose (6,), true tensions (m,))
         self._pub = self.create_publisher(MarkerArray, rc.MARKERS.name, qos_for(rc.MARKERS))
         self.create_subscription(GroundTruth, rc.GROUND_TRUTH.name, self._on_truth, qos_for(rc.GROUND_TRUTH))
         self.create_timer(1.0 / float(self.get_parameter("rate_hz").value), self._publish)
 
     def _on_truth(self, msg: GroundTruth) -> None:
-        self._truth = msg
+        try:
+            b = ground_truth_from_msg(msg, self.robot.num_cables)
+        except MessageError as exc:
+            self.get_logger().error(f"malformed ground truth dropped: {exc}", throttle_duration_sec=1.0)
+            return
+        self._truth = (b.pose[-1], b.true_tension_n[-1])
 
     def _marker(self, mid: int, kind: int, ns: str, rgba: tuple[float, float, float, float]) -> Marker:
         mk = Marker()
@@ -72,10 +78,9 @@ class MarkerPublisher(Node):
             box.points = _points(box_edges(b.min_m, b.max_m))
             arr.markers.append(box)
         if self._truth is not None:
-            pose = np.asarray(self._truth.pose, dtype=float)
+            pose, tens = self._truth
             ik = inverse_kinematics(g, pose)
-            tens = np.asarray(self._truth.true_tension_n, dtype=float)
-            slack = tens <= 0.0 if tens.size == self.robot.num_cables else np.zeros(self.robot.num_cables, bool)
+            slack = tens <= 0.0
             for i in range(self.robot.num_cables):
                 c = self._marker(100 + i, Marker.LINE_STRIP, "cables",
                                  (1.0, 0.1, 0.1, 1.0) if slack[i] else (0.1, 0.9, 0.2, 1.0))

@@ -8,6 +8,7 @@ sample to average (e.g. id4 with no sample below f_min) are 0, as the thesis pri
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -232,6 +233,15 @@ def late_ticks(late_commands) -> dict[str, int]:
     if lc.size == 0:
         return {"total": 0, "during_recording": 0}
     return {"total": int(lc[-1]), "during_recording": int(lc[-1] - lc[0])}
+
+
+def percentiles(values) -> dict[str, float | int]:
+    """p1/p50/p99/max and the count of a sample (NaN when empty)."""
+    v = np.asarray(values, dtype=float).ravel()
+    if v.size == 0:
+        return {"p1": math.nan, "p50": math.nan, "p99": math.nan, "max": math.nan, "n": 0}
+    p1, p50, p99 = np.percentile(v, [1, 50, 99])
+    return {"p1": float(p1), "p50": float(p50), "p99": float(p99), "max": float(v.max()), "n": int(v.size)}
 
 
 def missing_ticks(ticks) -> int:

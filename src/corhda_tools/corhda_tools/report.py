@@ -37,9 +37,19 @@ from pathlib import Path
 import numpy as np
 
 from corhda_kinematics import ros_contract as rc
+from corhda_kinematics.msg_conv import (
+    MessageError,
+    controller_status_from_msg,
+    ground_truth_from_msg,
+    load_cells_from_msg,
+)
 
 from . import metrics as mt
 from .bag import BagError, info, read_messages
+
+PERIOD_S = 1e-3          # the drive cycle of the batched topics' rows (DriveState ticks)
+DRIVE_COMMAND_APPLIED = 1          # DriveState.COMMAND_APPLIED
+DRIVE_STATUS_QUICK_STOP = 64       # DriveState.STATUS_QUICK_STOP
 
 # ControllerStatus constants (corhda_msgs/msg/ControllerStatus.msg)
 STATE_DISABLED, STATE_EXECUTING, STATE_FAULT = 0, 3, 5
@@ -96,6 +106,11 @@ class RunData:
     ds_t: np.ndarray | None = None
     ds_tick: np.ndarray | None = None
     ds_late: np.ndarray | None = None
+    ds_starved: np.ndarray | None = None
+    ds_source: np.ndarray | None = None          # DriveState.COMMAND_* per tick
+    ds_round_trip_us: np.ndarray | None = None
+    ds_margin_us: np.ndarray | None = None
+    ds_status: np.ndarray | None = None          # OR of the drives' status words per tick
     bad_rows: dict[str, int] = field(default_factory=dict)
 
 
@@ -141,28 +156,46 @@ def load_run(bag: str | Path, num_cables: int) -> RunData:
         return (times(topic) - t0) / 1e9
 
     m = num_cables
-    lc = raw.get(TOPICS["load_cells"])
-    if lc:
-        run.lc_t, run.lc_tick = rel(TOPICS["load_cells"]), np.array([x.tick for _, x in lc], np.int64)
-        run.lc_tension, run.bad_rows["load_cells"] = _rows([x.tension_n for _, x in lc], m)
-    st = raw.get(TOPICS["status"])
-    if st:
-        msgs = [x for _, x in st]
-        run.st_t, run.st_tick = rel(TOPICS["status"]), np.array([x.tick for x in msgs], np.int64)
-        run.st_state = np.array([x.state for x in msgs], np.int64)
-        run.st_plan_id = np.array([x.active_plan_id for x in msgs], np.int64)
-        run.st_plan_sample = np.array([x.plan_sample for x in msgs], np.int64)
-        bad = 0
-        for name, attr in (("st_mode", "mode"), ("st_h", "blend_h"), ("st_fe_set", "fe_set_counts"),
-                           ("st_fe_act", "fe_actual_counts"), ("st_desired", "desired_tension_n")):
-            arr, b = _rows([getattr(x, attr) for x in msgs], m)
-            setattr(run, name, arr)
-            bad = max(bad, b)
-        run.bad_rows["status"] = bad
-    gt = raw.get(TOPICS["ground_truth"])
-    if gt:
-        run.gt_t, run.gt_tick = rel(TOPICS["ground_truth"]), np.array([x.tick for _, x in gt], np.int64)
-        run.gt_pose = np.array([np.asarray(x.pose, float) for _, x in gt]).reshape(-1, 6)
+    period_ns = int(round(PERIOD_S * 1e9))
+
+    def batched(topic: str, unpack) -> tuple[list, np.ndarray, int]:
+        """Unpack a batched topic: (batches, per-row times [s], malformed messages)."""
+        out, times_s, bad = [], [], 0
+        for (_ts, msg), t_msg in zip(raw[topic], times(topic), strict=True):
+            try:
+                b = unpack(msg, m)
+            except MessageError:
+                bad += 1
+                continue
+            out.append(b)
+            times_s.append((t_msg - t0 + np.arange(len(b.ticks), dtype=np.int64) * period_ns) / 1e9)
+        return out, (np.concatenate(times_s) if times_s else np.zeros(0)), bad
+
+    if raw.get(TOPICS["load_cells"]):
+        lcs, run.lc_t, run.bad_rows["load_cells"] = batched(TOPICS["load_cells"], load_cells_from_msg)
+        run.lc_tick = np.concatenate([b.ticks for b in lcs]) if lcs else np.zeros(0, np.int64)
+        run.lc_tension = np.concatenate([b.tension_n for b in lcs]) if lcs else np.zeros((0, m))
+    if raw.get(TOPICS["status"]):
+        sts, run.st_t, run.bad_rows["status"] = batched(TOPICS["status"], controller_status_from_msg)
+        if sts:
+            rows = {f: np.concatenate([b.rows[f] for b in sts]) for f in sts[0].rows}
+            run.st_tick = np.concatenate([b.ticks for b in sts])
+            run.st_state = rows["row_state"].astype(np.int64)
+            run.st_plan_id = rows["plan_id"].astype(np.int64)
+            run.st_plan_sample = rows["plan_sample"].astype(np.int64)
+            run.st_mode = rows["mode"].astype(float)
+            run.st_h = rows["blend_h"]
+            run.st_fe_set = rows["fe_set_counts"]
+            run.st_desired = rows["desired_tension_n"]
+            # a row's FE was measured `lookahead` ticks before the tick its reference is for: align
+            # FE_act with the FE_set of the same drive tick (NaN where that row is not in the bag)
+            measured = np.concatenate([b.ticks - b.lookahead_ticks for b in sts])
+            idx, ok = _match_ticks(measured, run.st_tick)
+            run.st_fe_act = np.where(ok[:, None], rows["fe_actual_counts"][idx].astype(float), np.nan)
+    if raw.get(TOPICS["ground_truth"]):
+        gts, run.gt_t, run.bad_rows["ground_truth"] = batched(TOPICS["ground_truth"], ground_truth_from_msg)
+        run.gt_tick = np.concatenate([b.ticks for b in gts]) if gts else np.zeros(0, np.int64)
+        run.gt_pose = np.concatenate([b.pose for b in gts]) if gts else np.zeros((0, 6))
     chunks: dict[int, list] = {}
     for _, x in raw.get(TOPICS["plan"], []):
         pose = np.asarray(x.pose, float)
@@ -183,6 +216,12 @@ def load_run(bag: str | Path, num_cables: int) -> RunData:
     if ds:
         run.ds_t, run.ds_tick = rel(TOPICS["drive_state"]), np.array([x.tick for _, x in ds], np.int64)
         run.ds_late = np.array([x.late_commands for _, x in ds], np.int64)
+        run.ds_starved = np.array([x.starved_ticks for _, x in ds], np.int64)
+        run.ds_source = np.array([x.command_source for _, x in ds], np.int64)
+        run.ds_round_trip_us = np.array([x.command_round_trip_us for _, x in ds], np.int64)
+        run.ds_margin_us = np.array([x.command_margin_us for _, x in ds], np.int64)
+        run.ds_status = np.array([np.bitwise_or.reduce(np.asarray(x.status_word, np.int64)) if len(x.status_word)
+                                  else 0 for _, x in ds], np.int64)
     return run
 
 
@@ -319,8 +358,15 @@ def cycle_section(run: RunData) -> dict:
 def drive_section(run: RunData) -> dict:
     if run.ds_late is None:
         return {"unavailable": "late ticks " + _missing("drive_state")}
-    return {"source": TOPICS["drive_state"], "n_samples": int(len(run.ds_tick)),
-            "late_commands": mt.late_ticks(run.ds_late), "ticks_missing_in_bag": mt.missing_ticks(run.ds_tick)}
+    out = {"source": TOPICS["drive_state"], "n_samples": int(len(run.ds_tick)),
+           "late_commands": mt.late_ticks(run.ds_late), "ticks_missing_in_bag": mt.missing_ticks(run.ds_tick)}
+    if run.ds_starved is not None:
+        out["starved_ticks"] = mt.late_ticks(run.ds_starved)
+        applied = run.ds_source == DRIVE_COMMAND_APPLIED
+        out["command_round_trip_us"] = mt.percentiles(run.ds_round_trip_us[applied])
+        out["command_margin_us"] = mt.percentiles(run.ds_margin_us[applied])
+        out["quick_stop_ticks"] = int(np.count_nonzero(run.ds_status & DRIVE_STATUS_QUICK_STOP))
+    return out
 
 
 def compute_summary(run: RunData, f_min: float, f_max: float, bag: str = "", robot: str = "") -> dict:
@@ -435,6 +481,14 @@ def format_markdown(s: dict) -> str:
         lc = dr["late_commands"]
         lines.append(f"late commands: {lc['total']} in total, {lc['during_recording']} during the recording; "
                      f"{dr['ticks_missing_in_bag']} drive ticks missing from the bag")
+        if "starved_ticks" in dr:
+            sv, rt, mg = dr["starved_ticks"], dr["command_round_trip_us"], dr["command_margin_us"]
+            lines.append(f"starved drive ticks: {sv['total']} in total, {sv['during_recording']} during the recording "
+                         f"({_fmt(100.0 * sv['during_recording'] / max(dr['n_samples'], 1), 3)} % of "
+                         f"{dr['n_samples']} ticks); quick-stop ticks {dr['quick_stop_ticks']}")
+            lines.append(f"state -> command round trip: p50 {_fmt(rt['p50'], 0)} us, p99 {_fmt(rt['p99'], 0)} us, "
+                         f"max {_fmt(rt['max'], 0)} us; command arrived before its tick by p1 {_fmt(mg['p1'], 0)} us, "
+                         f"p50 {_fmt(mg['p50'], 0)} us (n = {rt['n']})")
     if s.get("plots"):
         lines += ["", "## Plots", ""] + [f"- {Path(p).name}" for p in s["plots"]]
     for sk in s.get("plots_skipped", []):

@@ -27,9 +27,11 @@ def _drive_states(n: int, store):
         out.append(T[rc.DRIVE_STATE.type_name](
             header=T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](sec=1, nanosec=k * 1000),
                                             frame_id=""),
-            tick=k, num_cables=8, position_counts=rng.integers(-2**40, 2**40, 8),
+            epoch=3, tick=k, num_cables=8, position_counts=rng.integers(-2**40, 2**40, 8),
             following_error_counts=rng.integers(-5000, 5000, 8).astype(np.int32), torque_nm=rng.normal(size=8),
-            velocity_counts_per_s=rng.normal(size=8) * 1e6, status_word=np.zeros(8, np.uint16), late_commands=k))
+            velocity_counts_per_s=rng.normal(size=8) * 1e6, status_word=np.zeros(8, np.uint16), command_source=1,
+            command_round_trip_us=900, command_margin_us=100, queue_depth=1, starved_ticks=0, late_commands=k,
+            rejected_commands=0))
     return out
 
 

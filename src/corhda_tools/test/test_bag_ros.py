@@ -56,26 +56,33 @@ def _messages(rng):
     for k in range(15):
         m = DriveState()
         m.header.stamp.sec, m.header.stamp.nanosec = 3, k * 1_000_000
-        m.tick, m.num_cables, m.late_commands = 100 + k, 8, k // 5
+        m.tick, m.num_cables, m.late_commands, m.epoch, m.starved_ticks = 100 + k, 8, k // 5, 2**63 - 5, k
+        m.command_source, m.command_round_trip_us, m.command_margin_us = 1, 800 + k, -3
         m.position_counts = [int(x) for x in rng.integers(-2**40, 2**40, 8)]
         m.following_error_counts = [int(x) for x in rng.integers(-9000, 9000, 8)]
         m.torque_nm = [float(x) for x in rng.normal(size=8)]
         m.velocity_counts_per_s = [float(x) for x in rng.normal(size=8) * 1e6]
         m.status_word = [int(x) for x in rng.integers(0, 64, 8)]
         out.setdefault(rc.DRIVE_STATE.name, []).append(m)
+    for k in range(5):
         lc = LoadCells()
-        lc.tick, lc.num_cables = 100 + k, 8
-        lc.tension_n = [float(x) for x in rng.uniform(20, 300, 8)]
-        lc.slack = [bool(x) for x in rng.integers(0, 2, 8)]
+        lc.first_tick, lc.num_ticks, lc.num_cables = 100 + 3 * k, 3, 8
+        lc.tension_n = [float(x) for x in rng.uniform(20, 300, 24)]
+        lc.slack = [bool(x) for x in rng.integers(0, 2, 24)]
         out.setdefault(rc.LOAD_CELLS.name, []).append(lc)
     for k in range(4):
         s = ControllerStatus()
-        s.tick, s.controller, s.state, s.active_plan_id, s.num_cables = 10 * k, "hc_e", 3, 42, 8
-        s.mode = [int(x) for x in rng.integers(0, 3, 8)]
-        s.blend_h = [float(x) for x in rng.uniform(0, 1, 8)]
-        s.fe_set_counts = [float(x) for x in rng.normal(size=8) * 1e3]
-        s.fe_actual_counts = [int(x) for x in rng.integers(-5000, 5000, 8)]
-        s.desired_tension_n = [float(x) for x in rng.uniform(30, 90, 8)]
+        s.first_tick, s.num_ticks, s.lookahead_ticks = 10 * k, 2, 2
+        s.controller, s.state, s.active_plan_id, s.num_cables = "hc_e", 3, 42, 8
+        s.row_state = [3, 3]
+        s.plan_id = [42, 2**64 - 1]
+        s.plan_sample = [7, 2**32 - 1]
+        s.integral_gain = [500.0, 0.0]
+        s.mode = [int(x) for x in rng.integers(0, 3, 16)]
+        s.blend_h = [float(x) for x in rng.uniform(0, 1, 16)]
+        s.fe_set_counts = [float(x) for x in rng.normal(size=16) * 1e3]
+        s.fe_actual_counts = [int(x) for x in rng.integers(-5000, 5000, 16)]
+        s.desired_tension_n = [float(x) for x in rng.uniform(30, 90, 16)]
         s.faults = ["cable 3 slack"] if k == 2 else []
         out.setdefault(rc.CONTROLLER_STATUS.name, []).append(s)
     for k, status in enumerate((PlanStatus.ACCEPTED, PlanStatus.EXECUTING, PlanStatus.DONE)):
@@ -270,9 +277,10 @@ def test_loop_play_into_an_all_topics_recorder(ros_context, tmp_path):
         for k in range(10):
             m = T[rc.DRIVE_STATE.type_name](
                 header=T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](sec=0, nanosec=0), frame_id=""),
-                tick=k, num_cables=0, position_counts=np.zeros(0, np.int64),
+                epoch=1, tick=k, num_cables=0, position_counts=np.zeros(0, np.int64),
                 following_error_counts=np.zeros(0, np.int32), torque_nm=np.zeros(0), velocity_counts_per_s=np.zeros(0),
-                status_word=np.zeros(0, np.uint16), late_commands=0)
+                status_word=np.zeros(0, np.uint16), command_source=0, command_round_trip_us=0, command_margin_us=0,
+                queue_depth=0, starved_ticks=0, late_commands=0, rejected_commands=0)
             w.write(c_ds, 10**9 + k * 5_000_000, store.serialize_cdr(m, rc.DRIVE_STATE.type_name))
             w.write(c_str, 10**9 + k * 5_000_000 + 1, store.serialize_cdr(T["std_msgs/msg/String"](data=f"m{k}"),
                                                                           "std_msgs/msg/String"))

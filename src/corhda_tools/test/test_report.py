@@ -23,6 +23,7 @@ DIP = (100, 150)                 # cable 1 at 15 N (below f_min = 20 N)
 PEAK = (200, 210)                # cable 2 at 360 N (above f_max = 350 N)
 DROPPED_DRIVE_TICKS = range(600, 605)
 BUMP_TICK = 500                  # ground truth 3 mm off in z (on top of 1 mm in x)
+BATCH = 10                       # ticks per LoadCells / GroundTruth / ControllerStatus message
 
 
 def _base_tension() -> np.ndarray:
@@ -66,37 +67,57 @@ def _write_bag(path, store, topics=("lc", "st", "gt", "plan", "fp", "ps", "ds"))
 
     for k in range(N_TICKS):
         ns = T0_NS + k * 1_000_000
-        if "lc" in topics:
-            add(rc.LOAD_CELLS, ns, T[rc.LOAD_CELLS.type_name](
-                header=hdr(ns), tick=k, num_cables=M, tension_n=_tension(k), slack=np.zeros(M, bool)))
         if "ds" in topics and k not in DROPPED_DRIVE_TICKS:
             add(rc.DRIVE_STATE, ns, T[rc.DRIVE_STATE.type_name](
-                header=hdr(ns), tick=k, num_cables=M, position_counts=np.zeros(M, np.int64),
+                header=hdr(ns), epoch=1, tick=k, num_cables=M, position_counts=np.zeros(M, np.int64),
                 following_error_counts=np.zeros(M, np.int32), torque_nm=np.zeros(M),
                 velocity_counts_per_s=np.zeros(M), status_word=np.zeros(M, np.uint16),
-                late_commands=0 if k < 500 else 3))
+                command_source=1, command_round_trip_us=700 + k % 10, command_margin_us=300,
+                queue_depth=1, starved_ticks=0 if k < 700 else 2, late_commands=0 if k < 500 else 3,
+                rejected_commands=0))
+    for k0 in range(0, N_TICKS, BATCH):       # the batched topics: BATCH ticks per message
+        ks = np.arange(k0, k0 + BATCH)
+        ns = T0_NS + k0 * 1_000_000
+        if "lc" in topics:
+            add(rc.LOAD_CELLS, ns, T[rc.LOAD_CELLS.type_name](
+                header=hdr(ns), first_tick=k0, num_ticks=BATCH, num_cables=M,
+                tension_n=np.concatenate([_tension(k) for k in ks]), slack=np.zeros(M * BATCH, bool)))
         if "gt" in topics:
-            s = min(max(k - EXEC[0], 0), EXEC[1] - EXEC[0] - 1)
-            pose = _plan_pose(s)
-            pose[0] += 0.001
-            if k == BUMP_TICK:
-                pose[2] += 0.003
+            poses = []
+            for k in ks:
+                s = min(max(k - EXEC[0], 0), EXEC[1] - EXEC[0] - 1)
+                pose = _plan_pose(s)
+                pose[0] += 0.001
+                if k == BUMP_TICK:
+                    pose[2] += 0.003
+                poses.append(pose)
             add(rc.GROUND_TRUTH, ns, T[rc.GROUND_TRUTH.type_name](
-                header=hdr(ns), tick=k, pose=pose, twist=np.zeros(6), true_tension_n=_tension(k)))
-        if "st" in topics and k % 10 == 0:
-            executing = _state(k) == 3
-            mode = np.zeros(M, np.uint8)
-            fe_act = np.full(M, 1000, np.int32)
-            if executing:
-                mode[:2] = 1                       # cables 1, 2 force-controlled
-                fe_act[0] = 1002                   # |FE_set - FE_act| = 2
-                fe_act[1] = 1000 + (4 if (k // 10) % 2 else 0)   # 0, 4, 0, 4 ... -> mean 2, max 4
+                header=hdr(ns), first_tick=k0, num_ticks=BATCH, num_cables=M, pose=np.concatenate(poses),
+                twist=np.zeros(6 * BATCH), true_tension_n=np.concatenate([_tension(k) for k in ks])))
+        if "st" in topics:
+            modes, fe_acts, states, plan_ids, samples = [], [], [], [], []
+            for k in ks:
+                executing = _state(k) == 3
+                mode = np.zeros(M, np.uint8)
+                fe_act = np.full(M, 1000, np.int32)
+                if executing:
+                    mode[:2] = 1                       # cables 1, 2 force-controlled
+                    fe_act[0] = 1002                   # |FE_set - FE_act| = 2
+                    fe_act[1] = 1000 + (4 if (k // 10) % 2 else 0)   # 0, 4, 0, 4 ... -> mean 2, max 4
+                modes.append(mode)
+                fe_acts.append(fe_act)
+                states.append(_state(k))
+                plan_ids.append(7 if executing else 0)
+                samples.append(k - EXEC[0] if executing else 0)
+            mode = np.concatenate(modes)
             add(rc.CONTROLLER_STATUS, ns, T[rc.CONTROLLER_STATUS.type_name](
-                header=hdr(ns), tick=k, controller="hc_e", state=_state(k), active_plan_id=7 if executing else 0,
-                plan_sample=k - EXEC[0] if executing else 0, num_cables=M, mode=mode,
-                blend_h=mode.astype(float), fe_set_counts=np.full(M, 1000.0), fe_actual_counts=fe_act,
-                integral_gain=np.zeros(M), desired_tension_n=_base_tension() + 1.0,
-                estimated_tension_n=np.zeros(M), delta_theta_counts=np.zeros(M), faults=[]))
+                header=hdr(ns), controller="hc_e", first_tick=k0, num_ticks=BATCH, lookahead_ticks=0, num_cables=M,
+                state=states[-1], active_plan_id=plan_ids[-1], faults=[], row_state=np.array(states, np.uint8),
+                plan_id=np.array(plan_ids, np.uint64), plan_sample=np.array(samples, np.uint32),
+                integral_gain=np.zeros(BATCH), mode=mode, blend_h=mode.astype(float),
+                fe_set_counts=np.full(M * BATCH, 1000.0), fe_actual_counts=np.concatenate(fe_acts),
+                desired_tension_n=np.tile(_base_tension() + 1.0, BATCH), estimated_tension_n=np.zeros(M * BATCH),
+                delta_theta_counts=np.zeros(M * BATCH)))
     n_plan = EXEC[1] - EXEC[0]
     if "plan" in topics:
         poses = np.array([_plan_pose(s) for s in range(n_plan)])
@@ -153,14 +174,14 @@ def test_summary_numbers(full_report):
     assert (ten["f_min_n"], ten["f_max_n"]) == (robot.tension.f_min_n, robot.tension.f_max_n) == (20.0, 350.0)
     w_all, w_exec = ten["windows"]["all"], ten["windows"]["executing"]
     assert w_all["n_samples"] == N_TICKS and w_exec["n_samples"] == EXEC[1] - EXEC[0]
-    # id1 over the 100 status samples: 5 of them in the dip (|15 - 51| = 36), 95 with an error of 1 N
+    # id1 over the 1000 status rows: 50 of them in the dip (|15 - 51| = 36), 950 with an error of 1 N
     c1 = _cable(w_all, 1)
-    assert c1["id1_n"] == pytest.approx((5 * 36 + 95 * 1) / 100)
-    assert c1["id2_pct"] == pytest.approx((5 * 36 / 51 + 95 / 51) / 100 * 100)
+    assert c1["id1_n"] == pytest.approx((50 * 36 + 950 * 1) / 1000)
+    assert c1["id2_pct"] == pytest.approx((50 * 36 / 51 + 950 / 51) / 1000 * 100)
     assert c1["id3_pct"] == pytest.approx(50 / 1000 * 100) and c1["id4_n"] == pytest.approx(5.0)
     assert c1["min_tension_n"] == 15.0 and c1["time_below_f_min_s"] == pytest.approx(0.050)
     assert _cable(w_exec, 1)["id3_pct"] == pytest.approx(50 / 800 * 100)
-    assert _cable(w_exec, 1)["id1_n"] == pytest.approx((5 * 36 + 75 * 1) / 80)
+    assert _cable(w_exec, 1)["id1_n"] == pytest.approx((50 * 36 + 750 * 1) / 800)
     c2 = _cable(w_all, 2)
     assert c2["id3_pct"] == pytest.approx(1.0) and c2["id5_n"] == pytest.approx(10.0) and c2["id4_n"] == 0.0
     for i in range(3, M + 1):
@@ -174,9 +195,9 @@ def test_summary_numbers(full_report):
     assert fe["per_cable"][1]["max_abs_counts"] == pytest.approx(4.0)
     assert fe["per_cable"][2]["mean_abs_counts"] is None
     e = s["ee"]["position_error_mm"]
-    assert e["n"] == 80
+    assert e["n"] == 800
     assert e["max"] == pytest.approx(math.sqrt(10.0), rel=1e-6)
-    assert e["mean"] == pytest.approx((79 * 1.0 + math.sqrt(10.0)) / 80, rel=1e-6)
+    assert e["mean"] == pytest.approx((799 * 1.0 + math.sqrt(10.0)) / 800, rel=1e-6)
     cy = s["cycles"]
     assert (cy["plans"], cy["accepted"], cy["rejected"], cy["done"], cy["aborted"]) == (1, 2, 1, 2, 0)
     assert cy["cycle_s_by_plan"] == {"7": pytest.approx(0.4), "8": pytest.approx(0.4)}
@@ -186,6 +207,10 @@ def test_summary_numbers(full_report):
     dr = s["drive"]
     assert dr["late_commands"] == {"total": 3, "during_recording": 3}
     assert dr["ticks_missing_in_bag"] == len(DROPPED_DRIVE_TICKS)
+    assert dr["starved_ticks"] == {"total": 2, "during_recording": 2}
+    n_ds = N_TICKS - len(DROPPED_DRIVE_TICKS)
+    assert dr["command_round_trip_us"]["n"] == n_ds and dr["command_round_trip_us"]["max"] == 709
+    assert dr["command_margin_us"]["p50"] == 300 and dr["quick_stop_ticks"] == 0
 
 
 def test_plots_and_markdown_written(full_report):
