@@ -55,6 +55,7 @@ record:
     - /corhda/controller/status
     - /corhda/sim/load_cells
     - /corhda/sim/ground_truth
+    - /diagnostics
 stop:
   picks: 20
   timeout_s: 600

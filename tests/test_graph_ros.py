@@ -99,7 +99,7 @@ def test_composed_graph_completes_a_cycle(tmp_path):
     sc = configure(load_scenario(DEMO), picks=1, rate_per_min=40.0, cycle_time_s=1.5,
                    picks_file=str(_picks_file(tmp_path)))
     res = run_demo(sc, tmp_path / "bag", composed=True, timeout_s=240, progress=False, report=False)
-    assert res.exit_codes == {"composed": 0}, res.exit_codes
+    assert res.exit_codes == {"composed": 0, "recorder": 0}, res.exit_codes
     assert (res.done, res.rejected, res.aborted) == (1, 0, 0)
 
 

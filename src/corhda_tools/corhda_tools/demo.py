@@ -1,15 +1,22 @@
 """`corhda demo`: the main job. Full graph in simulation, pick poses in, MCAP bag + report out.
 
-1. a free ROS_DOMAIN_ID (localhost only); 2. the in-process recorder on the scenario's
-topics; 3. the scenario's nodes as separate processes (or composed); 4. a progress line
-(picks done, sim time, real-time factor) until the requested picks are done, rejected or
-aborted, or the time-out; 5. stop everything, close the bag, write the report.
+1. a free ROS_DOMAIN_ID (localhost only); 2. the recorder, a process of its own, on the
+scenario's topics; 3. the scenario's nodes as separate processes (or composed); 4. a progress
+line (picks done, sim time, real-time factor) until the requested picks are done, rejected or
+aborted, the time-out, or SIGINT/SIGTERM/SIGHUP; 5. stop every node, then the recorder (the bag
+is closed), write the report. Every process it starts dies with it (launcher.py).
+
+Realtime mode (`--mode realtime`): hw_sim paced by the wall clock like a servo bridge, every node
+on the wall clock (use_sim_time false, no /clock), the controller's liveness on wall time.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
+import os
 import sys
+import threading
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -30,6 +37,7 @@ class DemoResult:
     wall_time_s: float = 0.0
     dead_node: tuple[str, int] | None = None
     timed_out: bool = False
+    interrupted: str = ""                 # the signal that stopped the demo, if any
     exit_codes: dict[str, int] = field(default_factory=dict)
     summary: dict | None = None
 
@@ -39,8 +47,8 @@ class DemoResult:
 
     @property
     def ok(self) -> bool:
-        return self.dead_node is None and not self.timed_out and self.done + self.rejected >= self.picks_requested \
-            and self.aborted == 0
+        return self.dead_node is None and not self.timed_out and not self.interrupted \
+            and self.done + self.rejected >= self.picks_requested and self.aborted == 0
 
 
 def _set_params(sc: Scenario, name: str, **params) -> Scenario:
@@ -58,7 +66,17 @@ def _set_params(sc: Scenario, name: str, **params) -> Scenario:
 
 def configure(sc: Scenario, picks: int | None = None, rate_per_min: float | None = None, mode: str | None = None,
               controller: str | None = None, seed: int | None = None, cycle_time_s: float | None = None,
-              picks_file: str | None = None) -> Scenario:
+              picks_file: str | None = None, sched_priority: int = 0,
+              start_delay_s: float | None = None) -> Scenario:
+    if picks is not None and (isinstance(picks, bool) or int(picks) < 1):
+        raise ScenarioError(f"picks must be >= 1, got {picks}")
+    for name, v in (("rate", rate_per_min), ("cycle time", cycle_time_s)):
+        if v is not None and not (math.isfinite(float(v)) and float(v) > 0.0):
+            raise ScenarioError(f"{name} must be a positive number, got {v}")
+    if start_delay_s is not None:
+        if not (math.isfinite(float(start_delay_s)) and float(start_delay_s) >= 0.0):
+            raise ScenarioError(f"start delay must be a number >= 0, got {start_delay_s}")
+        sc = _set_params(sc, "pick_pose_publisher", start_delay_s=float(start_delay_s))
     if picks is not None or rate_per_min is not None or seed is not None or picks_file is not None:
         p = {}
         if picks_file is not None:
@@ -71,13 +89,20 @@ def configure(sc: Scenario, picks: int | None = None, rate_per_min: float | None
             p["seed"] = int(seed)
         sc = _set_params(sc, "pick_pose_publisher", **p)
     if mode is not None:
-        sc = _set_params(sc, "hw_sim", mode=mode)
-        ctl = {"lockstep": mode == "lockstep"}
-        if mode == "realtime":
-            # rclpy on a non-real-time kernel: gaps of tens of ms happen on a loaded machine; a PLC's
-            # 10-tick watchdog would stop every run (the late ticks are reported instead)
-            ctl["watchdog_ticks"] = 100
-        sc = _set_params(sc, "hybrid_controller", **ctl)
+        if mode not in ("lockstep", "realtime"):
+            raise ScenarioError(f"mode must be lockstep or realtime, got {mode!r}")
+        realtime = mode == "realtime"
+        sc = _set_params(sc, "hw_sim", mode=mode, publish_clock=not realtime)
+        sc = _set_params(sc, "hybrid_controller", lockstep=not realtime)
+        if realtime and sched_priority:
+            # SCHED_FIFO, and the two 1 kHz processes on different CPUs: two real-time processes
+            # sharing one CPU would hit the kernel's real-time throttling (95 % per CPU)
+            cpus = sorted(os.sched_getaffinity(0))
+            sc = _set_params(sc, "hw_sim", sched_priority=int(sched_priority), cpu_affinity=[cpus[-1]])
+            sc = _set_params(sc, "hybrid_controller", sched_priority=int(sched_priority), cpu_affinity=[cpus[0]])
+        sc = replace(sc, nodes=tuple(NodeSpec(n.name, n.package, n.executable,
+                                              {**n.parameters, "use_sim_time": False} if realtime or n.name == "hw_sim"
+                                              else n.parameters, n.wait_for, n.required) for n in sc.nodes))
     if controller is not None:
         sc = _set_params(sc, "hybrid_controller", controller=controller)
     if cycle_time_s is not None:
@@ -101,15 +126,16 @@ def run_demo(sc: Scenario, out: Path, composed: bool | None = None, timeout_s: f
              domain_id: int | None = None, replay_picks: Path | None = None) -> DemoResult:
     """Run the scenario until its picks are done; ``replay_picks``: a bag whose recorded pick poses
     are played into the graph (at their recorded timing) instead of the vision stand-in."""
+    import signal
+
     import rclpy
-    from corhda_msgs.msg import PlanStatus
+    from corhda_msgs.msg import ControllerStatus, PlanStatus
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
-    from rosgraph_msgs.msg import Clock
+    from rclpy.signals import SignalHandlerOptions
 
     from corhda_kinematics import ros_contract as rc
     from corhda_kinematics.ros_qos import qos_for
-    from corhda_tools.bag import BagRecorder
 
     if replay_picks is not None:
         from corhda_tools.bag import info as bag_info
@@ -122,19 +148,27 @@ def run_demo(sc: Scenario, out: Path, composed: bool | None = None, timeout_s: f
         picks = _picks_of(sc)
     timeout_s = float(timeout_s if timeout_s is not None else sc.stop.get("timeout_s", 600))
     res = DemoResult(bag=out, report_dir=None, picks_requested=picks)
-    topics = list(sc.record.get("topics") or []) or None
+    topics = list(sc.record.get("topics") or [])
     storage = str(sc.record.get("storage", "mcap"))
+    stop = {"signal": 0}
+
+    def on_signal(signum: int, _frame: object) -> None:
+        stop["signal"] = signum
+
+    old_handlers = {}
+    if threading.current_thread() is threading.main_thread():
+        old_handlers = {sg: signal.signal(sg, on_signal) for sg in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
+    summary = None
     with reserved_domain_id() if domain_id is None else _fixed(domain_id) as dom:
         ctx = Context()
-        rclpy.init(context=ctx, domain_id=dom)
+        rclpy.init(context=ctx, domain_id=dom, signal_handler_options=SignalHandlerOptions.NO)
         launcher = GraphLauncher(sc, domain_id=dom, composed=composed, echo=echo_logs)
-        recorder = BagRecorder(out, topics, storage=storage, context=ctx)
         node = rclpy.create_node("corhda_demo_monitor", context=ctx)
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
         status: dict[int, int] = {}
         rejected_requests = [0]
-        sim = [0.0]
+        last_tick = [0, 0]      # first and newest command tick seen in the controller status
 
         def on_status(msg: PlanStatus) -> None:
             if msg.status == PlanStatus.REJECTED:
@@ -142,29 +176,31 @@ def run_demo(sc: Scenario, out: Path, composed: bool | None = None, timeout_s: f
             elif msg.status in (PlanStatus.DONE, PlanStatus.ABORTED) and msg.plan_id:
                 status[int(msg.plan_id)] = msg.status
 
-        def on_clock(msg: Clock) -> None:
-            sim[0] = msg.clock.sec + msg.clock.nanosec * 1e-9
+        def on_controller(msg: ControllerStatus) -> None:
+            last_tick[1] = int(msg.first_tick) + int(msg.num_ticks)
 
         node.create_subscription(PlanStatus, rc.PLAN_STATUS.name, on_status, qos_for(rc.PLAN_STATUS))
-        node.create_subscription(Clock, rc.CLOCK.name, on_clock, qos_for(rc.CLOCK))
+        node.create_subscription(ControllerStatus, rc.CONTROLLER_STATUS.name, on_controller,
+                                 qos_for(rc.CONTROLLER_STATUS))
         t_wall0 = time.monotonic()
         last_print = 0.0
         try:
-            recorder.start()
+            recorder = launcher.spawn_aux("recorder", [sys.executable, "-m", "corhda_tools.recorder_main", str(out),
+                                                       *topics, "--storage", storage])
             launcher.start()
             launcher.wait_ready(120.0)
             # the bag must see the first pick: wait until the recorder matched every publisher
-            deadline = time.monotonic() + 20.0
-            while not recorder.matched() and time.monotonic() < deadline:
+            deadline = time.monotonic() + 60.0
+            while not any("[recorder] matched" in ln for ln in recorder.lines) and time.monotonic() < deadline:
+                if stop["signal"] or launcher.poll():
+                    break
                 ex.spin_once(timeout_sec=0.05)
-            if not recorder.matched():
+            if not any("[recorder] matched" in ln for ln in recorder.lines):
                 print("[demo] warning: the recorder did not match every topic; the bag may miss messages",
                       file=sys.stderr, flush=True)
             t_wall0 = time.monotonic()
-            sim0 = sim[0]
+            last_tick[0] = last_tick[1]
             if replay_picks is not None:
-                import threading
-
                 from corhda_tools.bag import play
 
                 threading.Thread(target=play, args=(replay_picks,), daemon=True,
@@ -176,7 +212,7 @@ def run_demo(sc: Scenario, out: Path, composed: bool | None = None, timeout_s: f
                 res.done = sum(1 for s in status.values() if s == PlanStatus.DONE)
                 res.aborted = sum(1 for s in status.values() if s == PlanStatus.ABORTED)
                 res.rejected = rejected_requests[0]
-                res.sim_time_s = sim[0] - sim0
+                res.sim_time_s = (last_tick[1] - last_tick[0]) * 1e-3
                 res.wall_time_s = time.monotonic() - t_wall0
                 if progress and res.wall_time_s - last_print >= 1.0:
                     last_print = res.wall_time_s
@@ -189,10 +225,15 @@ def run_demo(sc: Scenario, out: Path, composed: bool | None = None, timeout_s: f
                     while time.monotonic() < t_end:
                         ex.spin_once(timeout_sec=0.05)
                     break
+                if stop["signal"]:
+                    res.interrupted = signal.Signals(stop["signal"]).name
+                    print(f"[demo] {res.interrupted}: stopping every node, then closing the bag", file=sys.stderr,
+                          flush=True)
+                    break
                 dead = launcher.poll()
                 if dead:
                     res.dead_node = dead
-                    print(f"[demo] node {dead[0]} died with exit code {dead[1]}:\n{launcher.tail(dead[0])}",
+                    print(f"[demo] {dead[0]} died with exit code {dead[1]}:\n{launcher.tail(dead[0])}",
                           file=sys.stderr, flush=True)
                     break
                 if res.wall_time_s > timeout_s:
@@ -204,11 +245,23 @@ def run_demo(sc: Scenario, out: Path, composed: bool | None = None, timeout_s: f
             res.dead_node = ("graph", 1)
         finally:
             res.exit_codes = launcher.stop()
-            summary = recorder.stop()
             ex.remove_node(node)
             node.destroy_node()
             rclpy.shutdown(context=ctx)
-        print(f"[demo] bag {out}: {summary.total} messages on {len(summary.counts)} topics", flush=True)
+            for sg, h in old_handlers.items():
+                signal.signal(sg, h)
+        rec = launcher.child("recorder")
+        line = next((ln for ln in reversed(rec.lines) if ln.startswith("[recorder] summary ")), None) if rec else None
+        if line is not None:
+            import json
+
+            summary = json.loads(line[len("[recorder] summary "):])
+            print(f"[demo] bag {out}: {summary['total']} messages on {len(summary['counts'])} topics", flush=True)
+        else:
+            print(f"[demo] the recorder did not finish the bag {out} (exit code "
+                  f"{res.exit_codes.get('recorder')}):\n{launcher.tail('recorder')}", file=sys.stderr, flush=True)
+            res.dead_node = res.dead_node or ("recorder", res.exit_codes.get("recorder", 1))
+            report = False
     if report:
         from corhda_tools.report import write_report
 
@@ -248,7 +301,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     try:
         sc = load_scenario(args.scenario or default_scenario_path())
         sc = configure(sc, args.picks, args.rate, args.mode, args.controller, args.seed, args.cycle_time,
-                       args.picks_file)
+                       args.picks_file, sched_priority=args.sched_priority, start_delay_s=args.start_delay)
     except ScenarioError as exc:
         print(f"corhda demo: {exc}", file=sys.stderr)
         return 2
@@ -291,7 +344,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--mode", choices=("lockstep", "realtime"), help="plant timing (default lockstep)")
     p.add_argument("--controller", help="hc_e (default), hc_e_no_friction, ikc, ikc_rigid, hc_f, hc_tau")
     p.add_argument("--seed", type=int, help="seed of the sampled pick poses")
+    p.add_argument("--start-delay", type=float, metavar="S",
+                   help="sim seconds from the graph being ready to the first pick (default: the scenario's, 3)")
     p.add_argument("--composed", action="store_true", help="all nodes in one process")
+    p.add_argument("--sched-priority", type=int, default=0, metavar="P",
+                   help="realtime mode: SCHED_FIFO priority P (1..98) for hw_sim and the controller where the OS "
+                        "allows it (root); 0 (default): normal scheduling")
     p.add_argument("--timeout", type=float, help="wall-clock limit [s]")
     p.add_argument("--out", help="bag directory (default bags/demo_<time>)")
     p.add_argument("--no-report", action="store_true")

@@ -6,8 +6,9 @@
 - Waits until each node is ready: its name is visible in the graph and the topics it lists
   under `wait_for` have a publisher and a subscriber.
 - Forwards every child's output prefixed with the node name (and keeps per-node log files).
-- Stops everything cleanly on SIGINT/SIGTERM or when one node dies, reporting which and its
-  exit code.
+- Stops everything cleanly on SIGINT/SIGTERM/SIGHUP or when one node dies, reporting which and
+  its exit code: SIGINT to each child's process group, then SIGTERM, then SIGKILL. Every child
+  also gets PR_SET_PDEATHSIG, so even a SIGKILLed launcher leaves no node behind.
 
 Also the fixture of the integration tests (each on its own ROS_DOMAIN_ID).
 """
@@ -156,6 +157,24 @@ class _Child:
         self._thread.join(timeout)
 
 
+def _find_prctl():
+    try:
+        import ctypes
+
+        return ctypes.CDLL("libc.so.6", use_errno=True).prctl
+    except (OSError, AttributeError):   # not Linux/glibc: the launcher's own signal handling remains
+        return None
+
+
+_PRCTL = _find_prctl()        # resolved here, not in the forked child
+
+
+def _die_with_parent() -> None:
+    """preexec_fn: PR_SET_PDEATHSIG = SIGTERM, so a child never outlives its launcher."""
+    if _PRCTL is not None:
+        _PRCTL(1, int(signal.SIGTERM))        # 1 = PR_SET_PDEATHSIG
+
+
 class GraphLauncher:
     """Run a scenario's nodes; usable as a context manager (tests) or from the CLI."""
 
@@ -180,6 +199,7 @@ class GraphLauncher:
         self.children: list[_Child] = []
         self.exit_codes: dict[str, int] = {}
         self._stopping = False
+        self._aux: set[str] = set()
 
     # -- start ---------------------------------------------------------------------------
     def env(self) -> dict[str, str]:
@@ -214,9 +234,23 @@ class GraphLauncher:
         return COMPOSABLE[key]
 
     def _spawn(self, name: str, cmd: list[str], env: dict[str, str]) -> None:
+        # own process group (the launcher signals each group), and SIGTERM from the kernel if the
+        # launcher itself dies (even by SIGKILL): no node outlives the tool that started it
         proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                                start_new_session=True, bufsize=1)
+                                start_new_session=True, bufsize=1, preexec_fn=_die_with_parent)
         self.children.append(_Child(name, proc, self.log_dir / f"{name}.log", self.echo))
+
+    def spawn_aux(self, name: str, cmd: list[str]) -> _Child:
+        """An auxiliary process of the graph (e.g. the recorder) on the graph's domain, supervised and
+        stopped like the nodes. Started before the nodes, it is stopped after them."""
+        if any(c.name == name for c in self.children):
+            raise GraphError(f"a process named {name!r} runs already")
+        self._spawn(name, cmd, self.env())
+        self._aux.add(name)
+        return self.children[-1]
+
+    def child(self, name: str) -> _Child | None:
+        return next((c for c in self.children if c.name == name), None)
 
     # -- readiness -----------------------------------------------------------------------
     def wait_ready(self, timeout_s: float = 60.0) -> None:
@@ -262,7 +296,7 @@ class GraphLauncher:
         return None
 
     def _required(self, child_name: str) -> bool:
-        if child_name == "composed":
+        if child_name == "composed" or child_name in self._aux:
             return True
         return next((n.required for n in self.nodes if n.name == child_name), True)
 
@@ -274,18 +308,26 @@ class GraphLauncher:
         return ""
 
     def stop(self, timeout_s: float = 10.0) -> dict[str, int]:
-        """SIGINT every child, then SIGTERM / SIGKILL the stragglers; returns exit codes."""
+        """Stop the nodes, then the auxiliary processes (the recorder sees the nodes' last messages):
+        SIGINT to each process group, then SIGTERM / SIGKILL the stragglers; returns exit codes."""
         if self._stopping:
             return self.exit_codes
         self._stopping = True
-        for c in reversed(self.children):
+        nodes = [c for c in self.children if c.name not in self._aux]
+        aux = [c for c in self.children if c.name in self._aux]
+        for group in (nodes, aux):
+            self._stop_group(group, timeout_s)
+        return self.exit_codes
+
+    def _stop_group(self, children: list[_Child], timeout_s: float) -> None:
+        for c in reversed(children):
             if c.proc.poll() is None:
                 try:
                     os.killpg(c.proc.pid, signal.SIGINT)
                 except ProcessLookupError:
                     pass
         deadline = time.monotonic() + timeout_s
-        for c in self.children:
+        for c in children:
             for sig in (None, signal.SIGTERM, signal.SIGKILL):
                 if sig is not None and c.proc.poll() is None:
                     try:
@@ -299,7 +341,6 @@ class GraphLauncher:
                     continue
             self.exit_codes.setdefault(c.name, c.proc.returncode)
             c.join()
-        return self.exit_codes
 
     def __enter__(self) -> GraphLauncher:
         self.start()
@@ -318,7 +359,7 @@ def run_scenario(scenario: Scenario, domain_id: int | None = None, duration_s: f
     def _on_signal(signum: int, _frame: object) -> None:
         stop_flag.set()
 
-    old = {s: signal.signal(s, _on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    old = {s: signal.signal(s, _on_signal) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
     code = 0
     try:
         launcher.start()

@@ -1,0 +1,50 @@
+"""The demo's recorder as its own process: `python -m corhda_tools.recorder_main OUT [topics...]`.
+
+Raw CDR subscriptions (no deserialisation) in a process of its own, so recording costs the 1 kHz
+drive loop no GIL time; only the drive pair is 1 kHz, the other topics are batched (<= 100 Hz).
+Prints one line `[recorder] matched` when every recorded topic has a publisher (the demo starts
+the picks only then, so the bag sees the first one) and `[recorder] summary {json}` at the end.
+SIGINT, SIGTERM and SIGHUP close the bag (metadata.yaml written); a SIGKILLed recorder leaves an
+MCAP that `corhda bag reindex` recovers.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import signal
+import sys
+import threading
+
+from corhda_tools.bag import STORAGES, BagError, BagRecorder, record
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m corhda_tools.recorder_main", description=__doc__.splitlines()[0])
+    ap.add_argument("output", help="bag directory to create")
+    ap.add_argument("topics", nargs="*", help="topics (default: the /corhda/ contract topics)")
+    ap.add_argument("-s", "--storage", choices=STORAGES, default="mcap")
+    ap.add_argument("--use-sim-time", action="store_true", help="receive timestamps from /clock")
+    args = ap.parse_args(argv)
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, lambda *_: stop.set())
+    announced = [False]
+
+    def progress(rec: BagRecorder) -> None:
+        if not announced[0] and rec.matched():
+            announced[0] = True
+            print("[recorder] matched", flush=True)
+
+    try:
+        summary = record(args.output, list(args.topics) or None, stop_event=stop, storage=args.storage,
+                         use_sim_time=args.use_sim_time, on_progress=progress, progress_period_s=0.05)
+    except BagError as exc:
+        print(f"[recorder] {exc}", file=sys.stderr, flush=True)
+        return 1
+    print("[recorder] summary " + json.dumps(summary.as_dict()), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
