@@ -509,6 +509,9 @@ class HybridControllerNode(Node):
         cpus = list(optional_parameter(self, "cpu_affinity", []))
         if prio or cpus:
             self.get_logger().info(f"scheduling: {apply_scheduling(prio, cpus)}")
+            # DDS creates some of its threads later (when peers match): give them the policy too
+            self.create_timer(1.0, lambda: apply_scheduling(prio, cpus),
+                              clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def summary(self) -> str:
         return (f"hybrid_controller: ticks={self.ticks} epoch={self.epoch or 0:#x} state={self.core.state.value} "

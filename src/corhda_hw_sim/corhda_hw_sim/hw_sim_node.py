@@ -395,6 +395,9 @@ class HwSimNode(Node):
         cpus = list(optional_parameter(self, "cpu_affinity", []))
         if prio or cpus:
             self.get_logger().info(f"scheduling: {apply_scheduling(prio, cpus)}")
+            # DDS creates some of its threads later (when peers match): give them the policy too
+            self.create_timer(1.0, lambda: apply_scheduling(prio, cpus),
+                              clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def summary(self) -> str:
         c = self.queue.counters

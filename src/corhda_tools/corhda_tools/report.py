@@ -97,6 +97,7 @@ class RunData:
     gt_t: np.ndarray | None = None
     gt_tick: np.ndarray | None = None
     gt_pose: np.ndarray | None = None
+    gt_tension: np.ndarray | None = None        # noise-free tensions (N, m)
     plans: dict[int, np.ndarray] = field(default_factory=dict)
     force_plans: list[dict] = field(default_factory=list)
     ps_t: np.ndarray | None = None
@@ -196,6 +197,7 @@ def load_run(bag: str | Path, num_cables: int) -> RunData:
         gts, run.gt_t, run.bad_rows["ground_truth"] = batched(TOPICS["ground_truth"], ground_truth_from_msg)
         run.gt_tick = np.concatenate([b.ticks for b in gts]) if gts else np.zeros(0, np.int64)
         run.gt_pose = np.concatenate([b.pose for b in gts]) if gts else np.zeros((0, 6))
+        run.gt_tension = np.concatenate([b.true_tension_n for b in gts]) if gts else np.zeros((0, m))
     chunks: dict[int, list] = {}
     for _, x in raw.get(TOPICS["plan"], []):
         pose = np.asarray(x.pose, float)
@@ -315,6 +317,14 @@ def ee_section(run: RunData) -> tuple[dict, np.ndarray | None, np.ndarray | None
     if run.gt_pose is None:
         return {"unavailable": _missing("ground_truth")}, None, None
     out: dict = {"source": TOPICS["ground_truth"], "n_samples": int(len(run.gt_t))}
+    if run.gt_tension is not None and len(run.gt_tension):
+        true_min = {"all": run.gt_tension.min(axis=0)}
+        if run.st_state is not None:
+            idx, ok = _match_ticks(run.st_tick, run.gt_tick)
+            executing = ok & (run.st_state[idx] == STATE_EXECUTING)
+            if np.any(executing):
+                true_min["executing"] = run.gt_tension[executing].min(axis=0)
+        out["true_tension_min_n"] = {w: [_num(v) for v in vals] for w, vals in true_min.items()}
     need = [k for k, v in (("status", run.st_state), ("plan", run.plans or None)) if v is None]
     if need:
         out["position_error"] = "position error " + _missing(*need)
@@ -458,6 +468,9 @@ def format_markdown(s: dict) -> str:
                          f"over {e['n']} samples while executing")
         if "position_error" in ee:
             lines.append(f"_{ee['position_error']}_")
+        for w, vals in ee.get("true_tension_min_n", {}).items():
+            lines.append(f"minimum true (noise-free) tension, window `{w}`: {_fmt(min(vals), 2)} N "
+                         f"(per cable: {', '.join(_fmt(v, 1) for v in vals)})")
     cy = s["cycles"]
     lines += ["", "## Cycles", "", f"plans: {cy['plans']}"]
     if "force_plans" in cy:
