@@ -101,7 +101,7 @@ class HybridControllerNode(Node):
         d("status_batch_ticks", 10, ParameterDescriptor(
             description="ControllerStatus rows (one per tick) per message; flushed early on state changes",
             integer_range=[IntegerRange(from_value=1, to_value=1000)], read_only=True))
-        d("lookahead_ticks", 2, ParameterDescriptor(
+        d("lookahead_ticks", 0, ParameterDescriptor(
             description="d: the command computed from the drive state of tick k is for tick k + d",
             integer_range=[IntegerRange(from_value=0, to_value=20)], read_only=True))
         d("state_timeout_s", 0.05, ParameterDescriptor(

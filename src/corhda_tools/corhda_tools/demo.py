@@ -21,7 +21,7 @@ import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from corhda_tools.launcher import GraphError, GraphLauncher, NodeSpec, Scenario, ScenarioError, load_scenario
+from corhda_tools.launcher import GraphError, GraphLauncher, Scenario, ScenarioError, load_scenario
 from corhda_tools.testing import reserved_domain_id
 
 
@@ -57,7 +57,7 @@ def _set_params(sc: Scenario, name: str, **params) -> Scenario:
     for n in sc.nodes:
         if n.name == name:
             found = True
-            n = NodeSpec(n.name, n.package, n.executable, {**n.parameters, **params}, n.wait_for, n.required)
+            n = replace(n, parameters={**n.parameters, **params})
         nodes.append(n)
     if not found:
         raise ScenarioError(f"scenario {sc.name}: no node named {name!r}")
@@ -100,9 +100,8 @@ def configure(sc: Scenario, picks: int | None = None, rate_per_min: float | None
             cpus = sorted(os.sched_getaffinity(0))
             sc = _set_params(sc, "hw_sim", sched_priority=int(sched_priority), cpu_affinity=[cpus[-1]])
             sc = _set_params(sc, "hybrid_controller", sched_priority=int(sched_priority), cpu_affinity=[cpus[0]])
-        sc = replace(sc, nodes=tuple(NodeSpec(n.name, n.package, n.executable,
-                                              {**n.parameters, "use_sim_time": False} if realtime or n.name == "hw_sim"
-                                              else n.parameters, n.wait_for, n.required) for n in sc.nodes))
+        sc = replace(sc, nodes=tuple(replace(n, parameters={**n.parameters, "use_sim_time": False})
+                                     if realtime or n.name == "hw_sim" else n for n in sc.nodes))
     if controller is not None:
         sc = _set_params(sc, "hybrid_controller", controller=controller)
     if cycle_time_s is not None:

@@ -17,12 +17,13 @@ from __future__ import annotations
 
 import json
 import os
+import shlex
 import signal
 import subprocess
 import sys
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -58,6 +59,8 @@ class NodeSpec:
     parameters: dict[str, Any] = field(default_factory=dict)
     wait_for: tuple[str, ...] = ()
     required: bool = True          # its death stops the graph
+    prefix: tuple[str, ...] = ()   # command prefix (e.g. ip netns exec ns_a), like launch_ros's `prefix`
+    env: dict[str, str] = field(default_factory=dict)   # extra environment of this node's process
 
 
 @dataclass(frozen=True)
@@ -109,8 +112,18 @@ def parse_scenario(raw: dict[str, Any], source: str = "<dict>") -> Scenario:
         for k, v in params.items():
             if not _scalar_ok(v):
                 raise ScenarioError(f"{where}: parameter {k!r} must be a scalar or a list of scalars")
+        prefix = n.get("prefix") or ()
+        if isinstance(prefix, str):
+            prefix = shlex.split(prefix)
+        if not isinstance(prefix, (list, tuple)) or not all(isinstance(x, str) for x in prefix):
+            raise ScenarioError(f"{where}: prefix must be a string or a list of strings")
+        env = n.get("env") or {}
+        if not isinstance(env, dict) or not all(isinstance(k, str) and isinstance(v, (str, int, float))
+                                                for k, v in env.items()):
+            raise ScenarioError(f"{where}: env must map names to strings")
         nodes.append(NodeSpec(name=nname, package=n["package"], executable=n["executable"], parameters=params,
-                              wait_for=tuple(n.get("wait_for") or ()), required=bool(n.get("required", True))))
+                              wait_for=tuple(n.get("wait_for") or ()), required=bool(n.get("required", True)),
+                              prefix=tuple(prefix), env={k: str(v) for k, v in env.items()}))
     return Scenario(name=name, nodes=tuple(nodes), composed=bool(raw.get("composed", False)),
                     record=dict(raw.get("record") or {}), stop=dict(raw.get("stop") or {}),
                     description=str(raw.get("description", "")), source=source, raw=raw)
@@ -193,7 +206,7 @@ class GraphLauncher:
         for n in scenario.nodes:
             extra = (extra_parameters or {}).get(n.name)
             if extra:
-                n = NodeSpec(n.name, n.package, n.executable, {**n.parameters, **extra}, n.wait_for, n.required)
+                n = replace(n, parameters={**n.parameters, **extra})
             nodes.append(n)
         self.nodes = tuple(nodes)
         self.children: list[_Child] = []
@@ -210,6 +223,9 @@ class GraphLauncher:
 
         env = self.env()
         if self.composed:
+            odd = [n.name for n in self.nodes if n.prefix or n.env]
+            if odd:
+                raise GraphError(f"nodes {odd} have a prefix or env of their own: they cannot be composed")
             spec = [{"name": n.name, "class": self._class_of(n), "parameters": n.parameters} for n in self.nodes]
             spec_path = self.log_dir / "composed.json"
             spec_path.write_text(json.dumps(spec, indent=1))
@@ -222,9 +238,9 @@ class GraphLauncher:
             except Ros2FallbackError as exc:
                 self.stop()
                 raise GraphError(f"node {n.name}: {exc}") from exc
-            cmd = [str(exe), "--ros-args", "-r", f"__node:={n.name}",
+            cmd = [*n.prefix, str(exe), "--ros-args", "-r", f"__node:={n.name}",
                    "--params-file", str(_params_file(n, self.log_dir))]
-            self._spawn(n.name, cmd, env)
+            self._spawn(n.name, cmd, {**env, **n.env})
 
     @staticmethod
     def _class_of(n: NodeSpec) -> str:
