@@ -40,7 +40,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from std_srvs.srv import SetBool
+from std_srvs.srv import SetBool, Trigger
 
 from corhda_control.core import ControllerCore
 from corhda_control.executor import ForcePlan, TrajectoryPlan
@@ -81,6 +81,16 @@ _EVENTS = {"started": PlanStatus.EXECUTING, "finished": PlanStatus.DONE, "reject
            "aborted": PlanStatus.ABORTED, "stopped": PlanStatus.ABORTED}
 
 
+_MAX_WAITING_HALVES = 64      # plan halves kept while their other half / verdict is missing
+
+
+def _keep(store: dict, key: int, value) -> None:
+    """Insert into a bounded dict of waiting plan halves (the oldest go first: replays cannot fill memory)."""
+    store[key] = value
+    while len(store) > _MAX_WAITING_HALVES:
+        del store[next(iter(store))]
+
+
 class HybridControllerNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__(kwargs.pop("node_name", "hybrid_controller"), **kwargs)
@@ -90,8 +100,8 @@ class HybridControllerNode(Node):
         d("ee", "", ParameterDescriptor(description="end-effector (gains of Table 3.8 follow it)", read_only=True))
         d("controller", "hc_e", ParameterDescriptor(
             description="controller kind: " + ", ".join(KINDS), read_only=True))
-        d("home_pose", [0.0] * 0, ParameterDescriptor(
-            description="O' pose held at start-up (empty: the description's task.home_pose)", read_only=True))
+        d("home_pose", Parameter.Type.DOUBLE_ARRAY, ParameterDescriptor(
+            description="O' pose held at start-up (unset: the description's task.home_pose)", read_only=True))
         d("homing_tensions", "hold", ParameterDescriptor(
             description="tensions assumed at homing: 'hold' (plant pre-tensioned at the hold FD) or 'zero'",
             read_only=True))
@@ -142,7 +152,7 @@ class HybridControllerNode(Node):
         self.params = replace_params(base, **overrides) if overrides else base
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
-        home = list(gp("home_pose").value)
+        home = list(optional_parameter(self, "home_pose", []))
         self.home_pose = np.asarray(home, dtype=float) if home else np.asarray(self.robot.home_pose)
         if self.home_pose.shape != (6,):
             raise ValueError("home_pose must have 6 values")
@@ -178,7 +188,12 @@ class HybridControllerNode(Node):
 
         self._trajectories: dict[int, TrajectoryChunk] = {}
         self._force_plans: dict[int, ForcePlanChunk] = {}
-        self._accepted: set[int] = set()
+        self._accepted: dict[int, float] = {}     # plan id -> wall time its ACCEPTED status arrived
+        self._session: int | None = None           # the trajectory node session plans are taken from
+        self._foreign_sessions: set[int] = set()
+        self._session_future = None
+        self._authority_timeout_s = 5.0
+        self.refused_plans = 0
         self._pick_requests: dict[int, PlanStatus] = {}
         self._load_cells: np.ndarray | None = None
         self._last_state_wall = time.monotonic()
@@ -198,6 +213,7 @@ class HybridControllerNode(Node):
         if self.params.kind == "hcf":
             self.create_subscription(LoadCells, rc.LOAD_CELLS.name, self._on_load_cells, qos_for(rc.LOAD_CELLS))
         self.create_service(SetBool, rc.ENABLE_SERVICE, self._on_enable)
+        self._session_cli = self.create_client(Trigger, rc.TRAJECTORY_SESSION_SERVICE)
         self.create_timer(0.01, self._wall_watchdog, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(
             f"{kind_name} on {self.robot.name} ({self._ee or self.robot.default_ee}), hold at "
@@ -314,6 +330,8 @@ class HybridControllerNode(Node):
 
     def _wall_watchdog(self) -> None:
         """Liveness: the newest drive state is too old (realtime), or the plant went silent (lockstep)."""
+        if self._accepted:
+            self._expire_unauthorised()
         if not self._homed or self.ticks < 100:
             return                      # armed once the drive states stream (start-up hiccups aside)
         now = time.monotonic()
@@ -338,28 +356,89 @@ class HybridControllerNode(Node):
 
     # -- plans ---------------------------------------------------------------------------
     def _on_trajectory(self, msg: TrajectoryChunk) -> None:
-        self._trajectories[int(msg.plan_id)] = msg
+        _keep(self._trajectories, int(msg.plan_id), msg)
         self._try_submit(int(msg.plan_id))
 
     def _on_force_plan(self, msg: ForcePlanChunk) -> None:
-        self._force_plans[int(msg.plan_id)] = msg
+        _keep(self._force_plans, int(msg.plan_id), msg)
         self._try_submit(int(msg.plan_id))
 
     def _on_plan_status(self, msg: PlanStatus) -> None:
         if msg.status == PlanStatus.ACCEPTED and msg.plan_id:
-            self._accepted.add(int(msg.plan_id))
-            self._pick_requests[int(msg.plan_id)] = msg
-            self._try_submit(int(msg.plan_id))
+            pid = int(msg.plan_id)
+            session = rc.plan_session(pid)
+            if session in self._foreign_sessions:
+                self._refuse_plan(pid, session)
+                return
+            self._accepted[pid] = time.monotonic()
+            self._pick_requests[pid] = msg
+            if session == self._session:
+                self._try_submit(pid)
+            else:
+                self._ask_session()
         elif msg.status == PlanStatus.REJECTED and msg.plan_id:
             self._trajectories.pop(int(msg.plan_id), None)
             self._force_plans.pop(int(msg.plan_id), None)
 
+    # -- plan authority: only this graph's trajectory node (its session, asked by service) -------
+    def _ask_session(self) -> None:
+        """Ask the trajectory node for its session (answered later in _on_session_reply)."""
+        if self._session_future is not None or not self._session_cli.service_is_ready():
+            return
+        self._session_future = self._session_cli.call_async(Trigger.Request())
+        self._session_future.add_done_callback(self._on_session_reply)
+
+    def _on_session_reply(self, future) -> None:
+        self._session_future = None
+        try:
+            resp = future.result()
+            session = int(resp.message) if resp is not None and resp.success else None
+        except (ValueError, TypeError, Exception):  # noqa: BLE001 - a broken reply authorises nothing
+            session = None
+        if session is None:
+            return
+        if session != self._session:
+            if self._session is not None:
+                self._foreign_sessions.add(self._session)     # the trajectory node restarted
+            self._session = session
+            self.get_logger().info(f"plans authorised from trajectory session {session:#x}")
+        for pid in list(self._accepted):
+            s = rc.plan_session(pid)
+            if s == self._session:
+                self._try_submit(pid)
+            else:
+                self._foreign_sessions.add(s)
+                self._refuse_plan(pid, s)
+
+    def _refuse_plan(self, plan_id: int, session: int) -> None:
+        self._accepted.pop(plan_id, None)
+        self._pick_requests.pop(plan_id, None)
+        self._trajectories.pop(plan_id, None)
+        self._force_plans.pop(plan_id, None)
+        self.refused_plans += 1
+        self.get_logger().error(
+            f"plan {plan_id:#x} refused: session {session:#x} is not this graph's trajectory node "
+            f"(session {self._session or 0:#x}); a replayed or foreign plan never moves the robot",
+            throttle_duration_sec=1.0)
+
+    def _expire_unauthorised(self) -> None:
+        """Accepted plans whose session could not be confirmed in time are refused."""
+        now = time.monotonic()
+        for pid, t in list(self._accepted.items()):
+            if rc.plan_session(pid) != self._session:
+                if now - t > self._authority_timeout_s:
+                    self._refuse_plan(pid, rc.plan_session(pid))
+                else:
+                    self._ask_session()
+
     def _try_submit(self, plan_id: int) -> None:
         if plan_id not in self._accepted or plan_id not in self._trajectories or plan_id not in self._force_plans:
             return
+        if rc.plan_session(plan_id) != self._session:
+            return
         tmsg = self._trajectories.pop(plan_id)
         fmsg = self._force_plans.pop(plan_id)
-        self._accepted.discard(plan_id)
+        self._accepted.pop(plan_id, None)
         m = self.robot.num_cables
         try:
             traj = trajectory_from_msg(tmsg, m)
@@ -422,6 +501,9 @@ class HybridControllerNode(Node):
             desired_tension_n=st.tension_des_n, estimated_tension_n=st.tension_est_n,
             delta_theta_counts=st.delta_theta_counts)
         self._status_faults = st.faults
+        self._status_queued = st.queued
+        ref = self.core.ref or self.core.executor.hold
+        self._status_pose = ref.pose if ref is not None else self.home_pose
         if full:
             self._flush_status()
 
@@ -439,6 +521,8 @@ class HybridControllerNode(Node):
         msg.state = int(rows["row_state"][-1])
         msg.active_plan_id = int(rows["plan_id"][-1])
         msg.faults = list(getattr(self, "_status_faults", ()))
+        msg.queued_plans = int(self._status_queued)
+        msg.reference_pose = np.asarray(self._status_pose, dtype=np.float64)
         for f, dt in {**STATUS_ROW_FIELDS, **STATUS_CABLE_FIELDS}.items():
             setattr(msg, f, to_seq(rows[f], dt))
         self._status_pub.publish(msg)
@@ -516,7 +600,7 @@ class HybridControllerNode(Node):
     def summary(self) -> str:
         return (f"hybrid_controller: ticks={self.ticks} epoch={self.epoch or 0:#x} state={self.core.state.value} "
                 f"duplicate_states={self.duplicate_states} foreign_states={self.foreign_states} "
-                f"filled_ticks={self.filled_ticks}")
+                f"filled_ticks={self.filled_ticks} refused_plans={self.refused_plans}")
 
 
 def main(args: list[str] | None = None) -> int:

@@ -86,10 +86,10 @@ class HwSimNode(Node):
         d("ee", "", ParameterDescriptor(description="end-effector of the truth robot (empty: profile default)",
                                         read_only=True))
         d("mode", "lockstep", ParameterDescriptor(description="lockstep | realtime", read_only=True))
-        d("initial_pose", [0.0] * 0, ParameterDescriptor(
-            description="O' pose at start (empty: the profile's home pose)", read_only=True))
-        d("initial_tensions_n", [0.0] * 0, ParameterDescriptor(
-            description="pretension per cable at start (empty: a static distribution holding the EE; "
+        d("initial_pose", Parameter.Type.DOUBLE_ARRAY, ParameterDescriptor(
+            description="O' pose at start (unset: the profile's home pose)", read_only=True))
+        d("initial_tensions_n", Parameter.Type.DOUBLE_ARRAY, ParameterDescriptor(
+            description="pretension per cable at start (unset: a static distribution holding the EE; "
                         "[0.0]: slack, straight cables)", read_only=True))
         d("truth_batch_ticks", 10, ParameterDescriptor(
             description="ticks per LoadCells / GroundTruth message (every tick is published, batched)",
@@ -129,9 +129,9 @@ class HwSimNode(Node):
         self.plant = Plant(gp("profile").value, ee=gp("ee").value or None)
         self.m = self.plant.m
         self.period_s = float(self.plant.profile.period_s)
-        pose = list(gp("initial_pose").value)
+        pose = list(optional_parameter(self, "initial_pose", []))
         pose = np.asarray(pose, dtype=float) if pose else np.asarray(self.plant.profile.encoder.home_pose)
-        tens = list(gp("initial_tensions_n").value)
+        tens = list(optional_parameter(self, "initial_tensions_n", []))
         if not tens:
             tensions = static_tensions(self.plant.robot, self.plant.body, pose)
         elif len(tens) == 1 and tens[0] == 0.0:

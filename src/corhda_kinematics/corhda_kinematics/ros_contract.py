@@ -19,12 +19,15 @@ class TopicSpec:
     reliable: bool = True
     transient_local: bool = False
     depth: int = 10
+    keep_all: bool = False          # KEEP_ALL history: nothing dropped, the writer is slowed instead
 
 
-PICK_POSES = TopicSpec("/corhda/pick_poses", "geometry_msgs/msg/PoseStamped", depth=50)
+# Requests and their verdicts are never dropped (every pick request gets exactly one verdict):
+# reliable KEEP_ALL, so a flood slows the sender down instead of losing requests.
+PICK_POSES = TopicSpec("/corhda/pick_poses", "geometry_msgs/msg/PoseStamped", depth=50, keep_all=True)
 PLAN = TopicSpec("/corhda/plan", "corhda_msgs/msg/TrajectoryChunk", depth=20)
 FORCE_PLAN = TopicSpec("/corhda/force_plan", "corhda_msgs/msg/ForcePlanChunk", depth=20)
-PLAN_STATUS = TopicSpec("/corhda/plan_status", "corhda_msgs/msg/PlanStatus", depth=50)
+PLAN_STATUS = TopicSpec("/corhda/plan_status", "corhda_msgs/msg/PlanStatus", depth=50, keep_all=True)
 DRIVE_COMMAND = TopicSpec("/corhda/drive/command", "corhda_msgs/msg/DriveCommand", depth=10)
 DRIVE_STATE = TopicSpec("/corhda/drive/state", "corhda_msgs/msg/DriveState", depth=10)
 CONTROLLER_STATUS = TopicSpec("/corhda/controller/status", "corhda_msgs/msg/ControllerStatus", depth=20)
@@ -37,6 +40,19 @@ MARKERS = TopicSpec("/corhda/markers", "visualization_msgs/msg/MarkerArray", dep
 ALL_TOPICS = (PICK_POSES, PLAN, FORCE_PLAN, PLAN_STATUS, DRIVE_COMMAND, DRIVE_STATE, CONTROLLER_STATUS,
               LOAD_CELLS, GROUND_TRUTH, CLOCK, DIAGNOSTICS, MARKERS)
 
+# Plan ids carry the session of the trajectory node that made them (random per start): plan_id =
+# session << PLAN_SEQ_BITS | sequence number. The controller executes a plan only if the
+# trajectory node it asks through TRAJECTORY_SESSION_SERVICE has that session (a service call is
+# never in a bag, so a replayed plan cannot pass).
+PLAN_SEQ_BITS = 23
+PLAN_SESSION_BITS = 40
+
+
+def plan_session(plan_id: int) -> int:
+    return int(plan_id) >> PLAN_SEQ_BITS
+
+
 # Services
 ENABLE_SERVICE = "/corhda/controller/enable"        # std_srvs/srv/SetBool
+TRAJECTORY_SESSION_SERVICE = "/corhda/trajectory/session"   # std_srvs/srv/Trigger: message = session id
 FAULT_SERVICE = "/corhda/sim/inject_fault"           # corhda_msgs/srv/InjectFault

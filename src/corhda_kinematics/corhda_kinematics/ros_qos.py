@@ -9,7 +9,7 @@ from .ros_contract import TopicSpec
 
 def qos_for(spec: TopicSpec) -> QoSProfile:
     return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST,
+        history=HistoryPolicy.KEEP_ALL if spec.keep_all else HistoryPolicy.KEEP_LAST,
         depth=spec.depth,
         reliability=ReliabilityPolicy.RELIABLE if spec.reliable else ReliabilityPolicy.BEST_EFFORT,
         durability=DurabilityPolicy.TRANSIENT_LOCAL if spec.transient_local else DurabilityPolicy.VOLATILE,
@@ -113,13 +113,15 @@ def apply_scheduling(priority: int, cpus=()) -> str:
 def run_node(factory, args: list[str] | None = None) -> int:
     """main() of every CORHDA node: init, construct, spin (EventsExecutor), clean shutdown.
 
-    A configuration error while constructing (bad parameter, unreadable robot description:
-    any ValueError) is printed as one line and gives exit code 2; SIGINT/SIGTERM exit 0.
+    A configuration error while constructing (bad parameter value or type, unreadable robot
+    description: any ValueError or rclpy parameter exception) is printed as one line and gives
+    exit code 2; SIGINT/SIGTERM/SIGHUP exit 0.
     A node's ``summary()`` (if it has one) is printed on the way out.
     """
     import sys
 
     import rclpy
+    from rclpy.exceptions import NameValidationException, ParameterException
     from rclpy.executors import ExternalShutdownException
 
     rclpy.init(args=args)
@@ -135,8 +137,9 @@ def run_node(factory, args: list[str] | None = None) -> int:
         spin(executor, spin_loop_of([node]))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except ValueError as exc:
-        print(f"{getattr(factory, '__name__', 'node')}: {exc}", file=sys.stderr, flush=True)
+    except (ValueError, ParameterException, NameValidationException) as exc:
+        # configuration errors (bad parameter value or type, unreadable description): one line
+        print(f"{getattr(factory, '__name__', 'node')}: {exc}".splitlines()[0], file=sys.stderr, flush=True)
         code = 2
     finally:
         if node is not None:

@@ -7,23 +7,32 @@ last ACCEPTED plan and publishes it. The verdict on force feasibility comes from
 force-distribution node (ForcePlanChunk with the same plan id); the plan status (accepted /
 rejected with reason) is published once that verdict is in, or rejected after a bounded
 timeout. One plan awaits its verdict at a time; further picks wait in a bounded queue and
-are rejected with a clear reason when it is full. A rejected pose causes no motion: the
-controller only executes plans whose status is ACCEPTED.
+are rejected with a clear reason when it is full: every request gets exactly one verdict (the pick
+topic is reliable KEEP_ALL, so a flood is slowed down, not dropped). A rejected pose causes no
+motion: the controller only executes plans whose status is ACCEPTED.
+
+Where a plan starts: at the end of the last accepted plan while plans are outstanding; once the
+controller is idle with nothing outstanding (ControllerStatus), at the controller's reference
+pose. After an ABORTED plan (a controlled stop somewhere along the path) no pick is planned until
+the controller is idle again, and then from where it stopped.
 """
 
 from __future__ import annotations
 
+import secrets
 import sys
 import time
 from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
-from corhda_msgs.msg import ForcePlanChunk, PlanStatus, TrajectoryChunk
+from corhda_msgs.msg import ControllerStatus, ForcePlanChunk, PlanStatus, TrajectoryChunk
 from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.parameter import Parameter
+from std_srvs.srv import Trigger
 
 from corhda_kinematics import ros_contract as rc
 from corhda_kinematics.msg_conv import MessageError, fill_trajectory_msg, force_plan_from_msg
@@ -37,7 +46,7 @@ from corhda_kinematics.planner import (
 )
 from corhda_kinematics.quaternion import matrix_from_quaternion
 from corhda_kinematics.robot import load_robot
-from corhda_kinematics.ros_qos import qos_for, run_node
+from corhda_kinematics.ros_qos import optional_parameter, qos_for, run_node
 from corhda_kinematics.rotation import rotation_to_euler
 
 
@@ -73,8 +82,8 @@ class TrajectoryNode(Node):
         d = self.declare_parameter
         d("robot", "corhda", ParameterDescriptor(description="robot description (name or YAML path)"))
         d("frame_id", rc.FIXED_FRAME, ParameterDescriptor(description="required frame id of pick poses"))
-        d("home_pose", [0.0] * 0, ParameterDescriptor(
-            description="O' pose [x y z ex ey ez] held at start (empty: the robot description's task.home_pose)"))
+        d("home_pose", Parameter.Type.DOUBLE_ARRAY, ParameterDescriptor(
+            description="O' pose [x y z ex ey ez] held at start (unset: the robot description's task.home_pose)"))
         d("place_pose", list(BENCHMARK_PLACE_P), ParameterDescriptor(
             description="P pose [x y z ex ey ez] of the place point on the conveyor"))
         d("cycle_time_s", 0.6, ParameterDescriptor(description="duration of one pick-and-place cycle",
@@ -92,7 +101,7 @@ class TrajectoryNode(Node):
                                               integer_range=[IntegerRange(from_value=1, to_value=1000)]))
         gp = self.get_parameter
         self.robot = load_robot(gp("robot").value)
-        home = list(gp("home_pose").value)
+        home = list(optional_parameter(self, "home_pose", []))
         if home and len(home) != 6:
             raise ValueError("home_pose must have 6 values or be empty")
         self._state = PlanState.at_rest(np.array(home, dtype=float) if home else self.robot.home_pose)
@@ -102,17 +111,30 @@ class TrajectoryNode(Node):
         self._queue: deque[PoseStamped] = deque()
         self._max_queue = int(gp("max_queue").value)
         self._pending: _Pending | None = None
-        self._next_plan_id = 1
+        self.session = secrets.randbits(rc.PLAN_SESSION_BITS) | 1
+        self._next_seq = 1
+        self._outstanding: set[int] = set()      # accepted, not yet DONE/ABORTED by the controller
+        self._rebase = False                      # an abort happened: re-plan from the controller's pose
+        self._controller: ControllerStatus | None = None
         self.accepted = 0
         self.rejected = 0
+        self.rebased = 0
 
         self._plan_pub = self.create_publisher(TrajectoryChunk, rc.PLAN.name, qos_for(rc.PLAN))
         self._status_pub = self.create_publisher(PlanStatus, rc.PLAN_STATUS.name, qos_for(rc.PLAN_STATUS))
         self.create_subscription(PoseStamped, rc.PICK_POSES.name, self._on_pick, qos_for(rc.PICK_POSES))
         self.create_subscription(ForcePlanChunk, rc.FORCE_PLAN.name, self._on_force_plan, qos_for(rc.FORCE_PLAN))
+        self.create_subscription(PlanStatus, rc.PLAN_STATUS.name, self._on_plan_status, qos_for(rc.PLAN_STATUS))
+        self.create_subscription(ControllerStatus, rc.CONTROLLER_STATUS.name, self._on_controller,
+                                 qos_for(rc.CONTROLLER_STATUS))
+        self.create_service(Trigger, rc.TRAJECTORY_SESSION_SERVICE, self._on_session)
         self.create_timer(0.02, self._service, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"planning {self.robot.name} cycles of {gp('cycle_time_s').value} s from "
                                f"{np.round(self._state.pose, 4).tolist()}")
+
+    def _on_session(self, _req: Trigger.Request, resp: Trigger.Response) -> Trigger.Response:
+        resp.success, resp.message = True, str(self.session)
+        return resp
 
     def summary(self) -> str:
         return f"trajectory_node: accepted={self.accepted} rejected={self.rejected}"
@@ -125,6 +147,40 @@ class TrajectoryNode(Node):
         self._queue.append(msg)
         self._service()
 
+    def _on_plan_status(self, msg: PlanStatus) -> None:
+        if msg.status in (PlanStatus.DONE, PlanStatus.ABORTED):
+            self._outstanding.discard(int(msg.plan_id))
+            if msg.status == PlanStatus.ABORTED:
+                self._rebase = True
+
+    def _on_controller(self, msg: ControllerStatus) -> None:
+        self._controller = msg
+        self._service()
+
+    def _controller_idle_pose(self) -> np.ndarray | None:
+        """The controller's reference pose when it holds with nothing queued, else None."""
+        c = self._controller
+        if c is None or c.queued_plans or c.state in (ControllerStatus.STATE_EXECUTING,
+                                                      ControllerStatus.STATE_STOPPING):
+            return None
+        pose = np.asarray(c.reference_pose, dtype=float)
+        return pose if pose.shape == (6,) and np.all(np.isfinite(pose)) else None
+
+    def _rebase_if_idle(self) -> bool:
+        """Plan from the controller's pose when nothing is outstanding; False: wait (after an abort)."""
+        if self._outstanding or self._pending is not None:
+            return not self._rebase
+        pose = self._controller_idle_pose()
+        if pose is None:
+            return not self._rebase
+        if self._rebase or np.max(np.abs(pose - self._state.pose)) > 1e-6:
+            if self._rebase or np.max(np.abs(pose[:3] - self._state.pose[:3])) > 1e-4:
+                self.get_logger().info(f"planning from the controller's pose {np.round(pose, 4).tolist()}")
+            self._state = PlanState.at_rest(pose)
+            self.rebased += 1
+        self._rebase = False
+        return True
+
     def _service(self) -> None:
         if self._pending is not None:
             if time.monotonic() - self._pending.sent_wall_s > self._timeout_s:
@@ -133,7 +189,7 @@ class TrajectoryNode(Node):
                              f"no force-distribution verdict within {self._timeout_s:.1f} s")
             else:
                 return
-        while self._pending is None and self._queue:
+        while self._pending is None and self._queue and self._rebase_if_idle():
             self._plan(self._queue.popleft())
 
     def _plan(self, req: PoseStamped) -> None:
@@ -155,8 +211,11 @@ class TrajectoryNode(Node):
             self._reject(req, 0, f"not plannable: {exc}")
             return
         prof = cable_profiles(plan, self.robot.geometry)
-        plan_id = self._next_plan_id
-        self._next_plan_id += 1
+        if self._next_seq >= 1 << rc.PLAN_SEQ_BITS:
+            self._reject(req, 0, "plan sequence exhausted for this session; restart the trajectory node")
+            return
+        plan_id = (self.session << rc.PLAN_SEQ_BITS) | self._next_seq
+        self._next_seq += 1
         msg = TrajectoryChunk()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.header.frame_id = self._frame_id
@@ -182,6 +241,7 @@ class TrajectoryNode(Node):
         self._pending = None
         if fp.feasible:
             self._state = p.end_state
+            self._outstanding.add(p.plan_id)
             self.accepted += 1
             self._status(p.request, p.plan_id, PlanStatus.ACCEPTED, "", p.duration_s)
         else:

@@ -24,6 +24,9 @@ uint32 lookahead_ticks           # d: command tick - measured drive tick
 uint8 num_cables                 # m
 uint8 state                      # state after the last row (STATE_*)
 uint64 active_plan_id            # plan of the last row (0 when holding)
+uint32 queued_plans              # plans waiting behind the active one after the last row
+float64[6] reference_pose        # pose [x y z ex ey ez] of the controller's reference after the last row:
+                                 # the held pose when idle, where a stop ended after an abort (plan from here)
 string[] faults                  # active fault descriptions after the last row
 uint8[] row_state                # N: STATE_* per row
 uint64[] plan_id                 # N: active plan per row (0 when holding)
