@@ -44,6 +44,7 @@ from std_srvs.srv import SetBool, Trigger
 
 from corhda_control.core import ControllerCore
 from corhda_control.executor import ForcePlan, TrajectoryPlan
+from corhda_control.homing import check_homing, reference_offsets
 from corhda_control.interfaces import DriveState as CoreDriveState
 from corhda_control.params import (
     PARAMETER_SPECS,
@@ -81,6 +82,8 @@ _EVENTS = {"started": PlanStatus.EXECUTING, "finished": PlanStatus.DONE, "reject
            "aborted": PlanStatus.ABORTED, "stopped": PlanStatus.ABORTED}
 
 
+_MAX_TICK_JUMP = 1000          # a drive state this far ahead of the last one is implausible
+_IMPLAUSIBLE_FAULT_RUN = 20    # ... and this many in a row fault the controller
 _MAX_WAITING_HALVES = 64      # plan halves kept while their other half / verdict is missing
 
 
@@ -106,6 +109,18 @@ class HybridControllerNode(Node):
             description="tensions assumed at homing: 'hold' (plant pre-tensioned at the hold FD) or 'zero'",
             read_only=True))
         d("auto_enable", True, ParameterDescriptor(description="enable (start tensioning) after homing"))
+        d("absolute_encoders", True, ParameterDescriptor(
+            description="the drives report absolute positions referenced at commissioning: homing is checked "
+                        "against that reference and refused when the EE is elsewhere", read_only=True))
+        d("encoder_reference_pose", Parameter.Type.DOUBLE_ARRAY, ParameterDescriptor(
+            description="pose [x y z ex ey ez] of the encoder reference (unset: the description's task.home_pose)",
+            read_only=True))
+        d("encoder_reference_counts", Parameter.Type.INTEGER_ARRAY, ParameterDescriptor(
+            description="encoder counts per cable at the reference pose with taut cables at 0 N (unset: 0)",
+            read_only=True))
+        d("homing_tolerance_m", 0.01, ParameterDescriptor(
+            description="largest cable-length disagreement between homing and the encoder reference [m]",
+            floating_point_range=[FloatingPointRange(from_value=1e-4, to_value=1.0)], read_only=True))
         d("lockstep", True, ParameterDescriptor(
             description="the plant advances on our commands (no wall-clock watchdog ticks)"))
         d("status_batch_ticks", 10, ParameterDescriptor(
@@ -166,6 +181,15 @@ class HybridControllerNode(Node):
         if self._homing_tensions not in ("hold", "zero"):
             raise ValueError("homing_tensions must be 'hold' or 'zero'")
         self._homed = False
+        self._homing_refused = ""
+        self._absolute = bool(gp("absolute_encoders").value)
+        ref_pose = list(optional_parameter(self, "encoder_reference_pose", [])) or list(self.robot.home_pose)
+        ref_counts = list(optional_parameter(self, "encoder_reference_counts", [])) or [0]
+        if len(ref_pose) != 6 or len(ref_counts) not in (1, self.robot.num_cables):
+            raise ValueError(f"encoder_reference_pose needs 6 values and encoder_reference_counts 1 or "
+                             f"{self.robot.num_cables}")
+        self._reference_offsets = reference_offsets(self.robot, self.params, ref_pose, ref_counts)
+        self._homing_tol = float(gp("homing_tolerance_m").value)
         self._auto_enable = bool(gp("auto_enable").value)
         self._lockstep = bool(gp("lockstep").value)
         self.lookahead = int(gp("lookahead_ticks").value)
@@ -181,6 +205,9 @@ class HybridControllerNode(Node):
         self.epoch: int | None = None          # the drive run we control (DriveState.epoch)
         self.last_tick: int | None = None      # newest drive state processed
         self.duplicate_states = 0
+        self.implausible_states = 0
+        self._implausible_run = 0
+        self._sent: dict[int, tuple] = {}      # the last commands by tick (re-sent on a repeated state)
         self.foreign_states = 0
         self.filled_ticks = 0
         self._liveness_fault = False
@@ -245,8 +272,25 @@ class HybridControllerNode(Node):
             self._on_foreign_state(s)
             return
         if self.last_tick is not None and s.tick <= self.last_tick:
-            self.duplicate_states += 1       # a repeated or older state: its command went out already
+            # a repeated or older state: its commands went out already. The drive re-sends its state
+            # when it waits (lockstep): a lost command is sent again, identical (idempotent).
+            self.duplicate_states += 1
+            for tick, args in self._sent.items():
+                if tick >= s.tick:
+                    self._publish_command(*args, msg)
             return
+        if self.last_tick is not None and s.tick > self.last_tick + _MAX_TICK_JUMP:
+            # far ahead of the drive's own sequence: corrupt, not a state of this drive run. Ignored
+            # (no fault latches on one bad message); a drive that really jumped keeps sending such
+            # states and faults the controller after a few
+            self.implausible_states += 1
+            self._implausible_run += 1
+            self.get_logger().error(f"drive state with tick {s.tick} after tick {self.last_tick} ignored "
+                                    "(implausible jump)", throttle_duration_sec=1.0)
+            if self._implausible_run == _IMPLAUSIBLE_FAULT_RUN:
+                self.core._fault(f"drive tick jumped from {self.last_tick} to {s.tick}")
+            return
+        self._implausible_run = 0
         self._last_state_wall = time.monotonic()
         state = CoreDriveState(s.position_counts, s.following_error_counts, s.torque_nm,
                                s.velocity_counts_per_s, s.status_word, self._load_cells, s.tick)
@@ -283,9 +327,17 @@ class HybridControllerNode(Node):
         """Publish ``cmd`` (computed from the state of ``source_tick``) for tick source_tick + d."""
         if cmd is None:
             return
-        out = fill_drive_command_msg(self._cmd_msg, source_tick + self.lookahead, cmd.enable, cmd.position_counts,
-                                     cmd.velocity_counts_per_s, epoch=self.epoch or 0,
-                                     source_tick=max(source_tick, 0))
+        args = (source_tick + self.lookahead, bool(cmd.enable), np.rint(cmd.position_counts),
+                np.asarray(cmd.velocity_counts_per_s, dtype=float), max(source_tick, 0))
+        self._sent[args[0]] = args
+        while len(self._sent) > 2 * (self.lookahead + 1):
+            del self._sent[next(iter(self._sent))]
+        self._publish_command(*args, state_msg)
+
+    def _publish_command(self, tick: int, enable: bool, position, velocity, source_tick: int,
+                         state_msg: DriveState) -> None:
+        out = fill_drive_command_msg(self._cmd_msg, tick, enable, position, velocity, epoch=self.epoch or 0,
+                                     source_tick=source_tick)
         out.header.stamp = state_msg.header.stamp
         self._cmd_pub.publish(out)
 
@@ -305,11 +357,20 @@ class HybridControllerNode(Node):
             self._publish_diagnostics(st, None)
 
     def _home(self, state: CoreDriveState) -> None:
+        """Homing from the measured state: offsets at the assumed home pose, checked against the
+        absolute encoder reference (homing.py); a disagreement refuses every enable."""
         tensions = self._hold_tensions if self._homing_tensions == "hold" else 0.0
         offs = self.core.home_from_state(state, tensions_n=tensions)
         self._homed = True
-        self.get_logger().info(f"homed at tick {state.tick} of drive epoch {self.epoch:#x}: offsets "
-                               f"{np.round(offs).astype(int).tolist()}")
+        check = check_homing(self.robot, offs, self._reference_offsets, self._homing_tol)
+        worst = float(np.max(np.abs(check.deviation_m)))
+        if self._absolute and not check.ok:
+            self._homing_refused = check.reason()
+            self.get_logger().error(f"homing at tick {state.tick} refused: {self._homing_refused}")
+        else:
+            self.get_logger().info(f"homed at tick {state.tick} of drive epoch {self.epoch:#x} "
+                                   f"({worst * 1e3:.2f} mm from the encoder reference): offsets "
+                                   f"{np.round(offs).astype(int).tolist()}")
 
     def _after_tick(self, state_msg: DriveState) -> None:
         for ev in self.core.pop_events():
@@ -534,14 +595,17 @@ class HybridControllerNode(Node):
         ds = DiagnosticStatus()
         ds.name = f"{self.get_name()}: {self.kind_name}"
         ds.hardware_id = self.robot.name
-        ds.level = DiagnosticStatus.ERROR if st.state == "fault" else DiagnosticStatus.OK
-        ds.message = st.state + (": " + "; ".join(st.faults) if st.faults else "")
+        ds.level = DiagnosticStatus.ERROR if st.state == "fault" or self._homing_refused else DiagnosticStatus.OK
+        ds.message = st.state + (": " + "; ".join(st.faults) if st.faults else "") + \
+            (f"; homing refused: {self._homing_refused}" if self._homing_refused else "")
         ds.values = [KeyValue(key="tick", value=str(self.last_tick)),
                      KeyValue(key="drive_epoch", value=f"{self.epoch or 0:#x}"),
                      KeyValue(key="lookahead_ticks", value=str(self.lookahead)),
                      KeyValue(key="duplicate_states", value=str(self.duplicate_states)),
                      KeyValue(key="foreign_states", value=str(self.foreign_states)),
                      KeyValue(key="filled_ticks", value=str(self.filled_ticks)),
+                     KeyValue(key="implausible_states", value=str(self.implausible_states)),
+                     KeyValue(key="refused_plans", value=str(self.refused_plans)),
                      KeyValue(key="plan_id", value=str(st.plan_id or 0)),
                      KeyValue(key="queued_plans", value=str(st.queued)),
                      KeyValue(key="watchdog_total_missed", value=str(st.watchdog_total_missed)),
@@ -557,6 +621,9 @@ class HybridControllerNode(Node):
             self._load_cells = vals
 
     def _enable(self, on: bool) -> tuple[bool, str]:
+        if on and self._homing_refused:
+            self.get_logger().error(f"enable refused: {self._homing_refused}", throttle_duration_sec=1.0)
+            return False, self._homing_refused
         try:
             if on:
                 self.core.enable()

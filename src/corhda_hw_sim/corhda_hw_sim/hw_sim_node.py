@@ -8,8 +8,10 @@ published every `clock_every_ticks` ticks, /diagnostics once per second. Modes:
 
 - lockstep: the plant advances through every tick whose command is queued (deterministic, as
   fast as the graph allows; with lookahead d the plant runs up to d ticks ahead of the
-  controller, so the round trip overlaps the physics). Before the first command the tick-0 state
-  is re-sent every `startup_resend_s` (subscribers may not have matched yet).
+  controller, so the round trip overlaps the physics). Whenever the command for the present tick
+  has not come for `lockstep_resend_s` (subscribers not matched yet at start-up, or a message
+  lost), the present state is published again; the controller answers a repeated state by
+  re-sending its commands, so no lost message stalls the loop.
 - realtime: paced by the wall clock in one thread (executor spun between ticks, no second
   thread fighting for the GIL), exactly as a bridge is paced by its fieldbus: a command that is
   not there when its tick is due is not waited for; the queue extrapolates, holds, quick-stops.
@@ -109,8 +111,9 @@ class HwSimNode(Node):
         d("queue_capacity_ticks", 32, ParameterDescriptor(
             description="commands accepted at most this many ticks ahead",
             integer_range=[IntegerRange(from_value=1, to_value=1000)], read_only=True))
-        d("startup_resend_s", 0.2, ParameterDescriptor(
-            description="lockstep: re-send the tick-0 state until the first command arrives",
+        d("lockstep_resend_s", 0.2, ParameterDescriptor(
+            description="lockstep: re-send the present state when no command for it came for this long "
+                        "(subscribers not matched yet, or a message lost)",
             floating_point_range=[FloatingPointRange(from_value=0.01, to_value=10.0)]))
         d("start_time_s", 1.0, ParameterDescriptor(
             description="lockstep: sim time of tick 0 (time 0 means 'no clock yet' to ROS tools)",
@@ -150,9 +153,9 @@ class HwSimNode(Node):
         self._max_ticks = int(gp("max_ticks").value)
         self._publish_clock = bool(gp("publish_clock").value)
         self._clock_every = int(gp("clock_every_ticks").value)
-        self._got_first = False
         self.rejected_commands = 0
         self.dropped_states = 0
+        self.resent_states = 0
         self.sim_overruns = 0
         self._latency = LatencyWindow()
         self._pub_wall = np.zeros(_RING)          # monotonic publish time of each state tick (ring)
@@ -188,7 +191,10 @@ class HwSimNode(Node):
         self._record_truth()
         if self.mode == "lockstep":
             self._publish_state()
-            self._resend = self.create_timer(float(gp("startup_resend_s").value), self._startup_resend, clock=wall)
+            self._resent_tick = -1
+            self._last_step_wall = time.monotonic()
+            self._resend_s = float(gp("lockstep_resend_s").value)
+            self.create_timer(self._resend_s / 2.0, self._lockstep_resend, clock=wall)
         self.get_logger().info(
             f"{self.mode} plant '{self.plant.profile.name}' ({self.plant.backend}), {self.m} cables, epoch "
             f"{self.epoch:#x}, EE at {np.round(pose, 4).tolist()}, pretension "
@@ -269,6 +275,7 @@ class HwSimNode(Node):
     def _step(self) -> None:
         """Lockstep: simulate one cycle and publish its state; a dropped state (fault injection) is
         not published and the plant goes on to the next tick at once."""
+        self._last_step_wall = time.monotonic()
         state, applied = self._simulate_cycle()
         while state.dropped:
             self.dropped_states += 1
@@ -298,7 +305,6 @@ class HwSimNode(Node):
             rtt = (now - self._pub_wall[src % _RING]) * 1e6 if 0 <= tick - src < _RING else 0.0
             self._arrival[tick] = (now, int(max(rtt, 0.0)))
         if self.mode == "lockstep":
-            self._got_first = True
             self._advance_queued()
 
     def _advance_queued(self) -> None:
@@ -308,10 +314,15 @@ class HwSimNode(Node):
                 return
             self._step()
 
-    def _startup_resend(self) -> None:
-        if self._got_first:
-            self._resend.cancel()
+    def _lockstep_resend(self) -> None:
+        """Lockstep liveness: waiting for the command of the present tick too long -> publish the state
+        again (the controller answers a repeated state by re-sending its commands). Counted."""
+        if time.monotonic() - self._last_step_wall < self._resend_s or self.queue.has(int(self.state.tick)):
             return
+        if self._max_ticks and self.state.tick >= self._max_ticks:
+            return
+        self.resent_states += 1
+        self._last_step_wall = time.monotonic()
         self._publish_state()
 
     def spin_realtime(self, executor, stop) -> None:
@@ -363,7 +374,8 @@ class HwSimNode(Node):
                   "duplicate_commands": str(c.duplicates), "queue_depth": str(self.queue.depth),
                   "round_trip_p50_us": f"{p50:.0f}", "round_trip_p99_us": f"{p99:.0f}",
                   "round_trip_max_us": f"{mx:.0f}", "round_trip_samples": str(n),
-                  "sim_overruns": str(self.sim_overruns), "dropped_states": str(self.dropped_states)}
+                  "sim_overruns": str(self.sim_overruns), "dropped_states": str(self.dropped_states),
+                  "resent_states": str(self.resent_states)}
         ds.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         arr = DiagnosticArray()
         arr.header.stamp = self._stamp_of(int(self.state.tick))
