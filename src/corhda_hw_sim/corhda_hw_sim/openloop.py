@@ -32,6 +32,10 @@ from corhda_kinematics.winch import following_error_counts, motor_torque
 
 from .ee_body import BodyParams
 
+#: most samples :func:`point_to_point` builds (5 min at 1 ms; ~1 kB per sample here and
+#: several more in open_loop_commands): checked before allocating
+MAX_TRAJECTORY_SAMPLES = 300_001
+
 
 @dataclass(frozen=True)
 class PoseTrajectory:
@@ -58,6 +62,18 @@ def point_to_point(waypoints, durations_s, period_s: float = 1e-3, law: MotionLa
     if wp.ndim != 2 or wp.shape[1] != 6 or wp.shape[0] < 2:
         raise ValueError("waypoints: expected (P >= 2, 6)")
     dur = np.broadcast_to(np.asarray(durations_s, dtype=float), (wp.shape[0] - 1,))
+    if not np.all(np.isfinite(wp)):
+        raise ValueError("waypoints: non-finite value")
+    if not (np.isfinite(period_s) and period_s > 0.0):
+        raise ValueError(f"period_s = {period_s} must be finite and > 0")
+    if not (np.all(np.isfinite(dur)) and np.all(dur > 0.0)):
+        raise ValueError(f"durations_s: {dur.tolist()} must be finite and > 0")
+    if not (np.isfinite(dwell_s) and dwell_s >= 0.0):
+        raise ValueError(f"dwell_s = {dwell_s} must be finite and >= 0")
+    total = float(np.sum(np.maximum(np.round(dur / period_s), 1)) + dur.size * round(dwell_s / period_s) + 1)
+    if total > MAX_TRAJECTORY_SAMPLES:
+        raise ValueError(f"durations_s/dwell_s: {total:.4g} samples at {period_s:g} s exceed MAX_TRAJECTORY_SAMPLES = "
+                         f"{MAX_TRAJECTORY_SAMPLES}")
     x, xd, xdd = [], [], []
     for k in range(wp.shape[0] - 1):
         n = max(1, int(round(dur[k] / period_s)))

@@ -2,8 +2,10 @@
 
 The `corhda` entry point (corhda_tools) calls :func:`register` with its argparse
 sub-parsers object; every sub-command stores its handler as ``handler`` (and ``func``);
-``args.handler(args)`` returns the exit code: 0 ok, 2 on a rejected request, with the
-reason on stderr.
+``args.handler(args)`` returns the exit code: 0 ok, 1 `ik` computed at a pose that is not
+valid (the reasons are listed in the output: singular wrap, interference...), 2 on a rejected
+request (bad numbers, a pose outside the frame box, an unplannable cycle, a missing file),
+with a one-line reason on stderr and nothing on stdout or on disk.
 
     corhda ik --pose X Y Z EX EY EZ [--twist VX VY VZ WX WY WZ] [--accel AX AY AZ BX BY BZ]
               [--robot FILE] [--json]
@@ -18,13 +20,17 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
+import tempfile
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from .fk import ForwardKinematicsError, forward_kinematics
 from .ik import (
+    MAX_ABS_EULER_RAD,
     InverseKinematicsError,
     check_poses,
     inverse_kinematics,
@@ -44,7 +50,13 @@ from .planner import (
 from .robot import RobotDescriptionError, load_robot
 
 EXIT_OK = 0
+EXIT_INVALID_POSE = 1
 EXIT_REJECTED = 2
+#: sanity bounds of the CLIs on twist / acceleration components ([m/s, rad/s], [m/s^2, rad/s^2]):
+#: ~100x and ~400x CORHDA's peaks (winches 18.8 m/s of cable, 228 m/s^2 at the EE); beyond, a
+#: value is a unit or typing error and its products overflow
+MAX_ABS_TWIST = 1e3
+MAX_ABS_ACCEL = 1e5
 _ERRORS = (
     RobotDescriptionError, InverseKinematicsError, ForwardKinematicsError, PlanningError, MotionLawError, ValueError,
 )
@@ -70,8 +82,27 @@ def _emit(data: dict[str, Any], as_json: bool) -> None:
 
 
 def _fail(msg: str) -> int:
-    print(f"corhda: error: {msg}", file=sys.stderr)
+    print(f"corhda: error: {' '.join(str(msg).split())}", file=sys.stderr)
     return EXIT_REJECTED
+
+
+def vector_arg(values, name: str, bound: float | None = None) -> np.ndarray:
+    """A command-line vector as floats; ValueError (one line, naming the option) if a value is
+    non-finite or, with ``bound``, larger than ``bound`` in magnitude."""
+    arr = np.asarray(values, dtype=float)
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name}: non-finite value in {arr.tolist()}")
+    if bound is not None and np.any(np.abs(arr) > bound):
+        raise ValueError(f"{name}: {arr.tolist()} has a component beyond +-{bound:g} (sanity bound)")
+    return arr
+
+
+def pose_arg(values, name: str = "--pose") -> np.ndarray:
+    """A pose [x y z ex ey ez]: finite, Euler angles within +-MAX_ABS_EULER_RAD."""
+    pose = vector_arg(values, name)
+    if np.any(np.abs(pose[3:]) > MAX_ABS_EULER_RAD):
+        raise ValueError(f"{name}: Euler angles {pose[3:].tolist()} beyond +-{MAX_ABS_EULER_RAD:g} rad")
+    return pose
 
 
 def cmd_ik(args: argparse.Namespace) -> int:
@@ -79,8 +110,10 @@ def cmd_ik(args: argparse.Namespace) -> int:
     try:
         robot = load_robot(args.robot)
         geometry = robot.geometry
-        pose = np.asarray(args.pose, dtype=float)
-        ik = inverse_kinematics(geometry, pose)
+        pose = pose_arg(args.pose)
+        twist = np.zeros(6) if args.twist is None else vector_arg(args.twist, "--twist", MAX_ABS_TWIST)
+        accel = None if args.accel is None else vector_arg(args.accel, "--accel", MAX_ABS_ACCEL)
+        ik = inverse_kinematics(geometry, pose, require_in_frame=True)   # outside the frame: rejected
         reasons = list(check_poses(geometry, pose).reasons[0])
         out: dict[str, Any] = {
             "robot": robot.name,
@@ -95,29 +128,24 @@ def cmd_ik(args: argparse.Namespace) -> int:
             "unit_vectors": ik.unit[0].tolist(),
             "jacobian": ik.jacobian[0].tolist(),
         }
-        twist = np.zeros(6) if args.twist is None else np.asarray(args.twist, dtype=float)
-        if not np.all(np.isfinite(twist)):
-            raise ValueError(f"--twist: non-finite value in {twist.tolist()}")
         if args.twist is not None:
             out["twist"] = twist.tolist()
             out["length_rates"] = length_rates(ik, twist)[0].tolist()
-        if args.accel is not None:
-            accel = np.asarray(args.accel, dtype=float)
-            if not np.all(np.isfinite(accel)):
-                raise ValueError(f"--accel: non-finite value in {accel.tolist()}")
+        if accel is not None:
             out["accel"] = accel.tolist()
             out["length_accelerations"] = length_accelerations(ik, geometry, twist, accel)[0].tolist()
     except _ERRORS as exc:
         return _fail(str(exc))
     _emit(out, args.json)
-    return EXIT_OK
+    return EXIT_OK if out["valid"] else EXIT_INVALID_POSE
 
 
 def cmd_fk(args: argparse.Namespace) -> int:
     """Forward kinematics from cable lengths (Levenberg-Marquardt from a seed pose)."""
     try:
         robot = load_robot(args.robot)
-        res = forward_kinematics(robot.geometry, args.lengths, args.seed, residual_tol_m=args.tol)
+        seed = None if args.seed is None else pose_arg(args.seed, "--seed")
+        res = forward_kinematics(robot.geometry, args.lengths, seed, residual_tol_m=args.tol)
     except _ERRORS as exc:
         return _fail(str(exc))
     _emit(
@@ -178,20 +206,55 @@ def plan_summary(plan: Plan, geometry) -> dict[str, Any]:
     }
 
 
+def _output_path(text: str) -> Path:
+    """The .npz file `--output` will write (numpy appends .npz), checked before planning."""
+    path = Path(text if text.endswith(".npz") else text + ".npz")
+    if path.is_dir() or Path(text).is_dir():
+        raise ValueError(f"--output: {text} is a directory")
+    parent = path.parent if str(path.parent) else Path(".")
+    if not parent.is_dir():
+        raise ValueError(f"--output: directory {parent} does not exist")
+    if not os.access(parent, os.W_OK):
+        raise ValueError(f"--output: directory {parent} is not writable")
+    return path
+
+
+def _save_npz(path: Path, **arrays) -> None:
+    """Write atomically: a failure leaves no partial file behind."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            np.savez(fh, **arrays)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+_BENCHMARK_FIXED = ("pick", "place", "start", "cycle_time", "dwell", "dwell_pick", "dwell_place", "lift",
+                    "lift_direction", "v_max", "a_max", "j_max", "law", "blend")
+_PLAN_DEFAULTS = {"dwell": 0.05, "lift": 0.10, "lift_direction": "tool", "blend": 0.0}
+
+
 def cmd_plan(args: argparse.Namespace) -> int:
     """Plan one pick-and-place cycle and print its summary."""
     try:
         robot = load_robot(args.robot)
+        output = None if args.output is None else _output_path(args.output)
         limits = None
         if any(v is not None for v in (args.v_max, args.a_max, args.j_max)):
             if args.v_max is None or args.a_max is None:
                 raise PlanningError("--v-max and --a-max go together (--j-max optional)")
             limits = MotionLimits(args.v_max, args.a_max, *(() if args.j_max is None else (args.j_max,)))
         if args.benchmark:
-            if args.pick is not None or args.place is not None:
-                raise PlanningError("--benchmark takes no --pick/--place")
+            given = [k for k in _BENCHMARK_FIXED if getattr(args, k) is not None]
+            if given:
+                raise PlanningError(f"--benchmark fixes the whole cycle; it takes no --{given[0].replace('_', '-')}")
             plan = benchmark_cycle(robot)
         else:
+            for key, val in _PLAN_DEFAULTS.items():
+                if getattr(args, key) is None:
+                    setattr(args, key, val)
             if args.pick is None or args.place is None:
                 raise PlanningError("--pick and --place are required (or --benchmark)")
             cycle = args.cycle_time
@@ -207,13 +270,13 @@ def cmd_plan(args: argparse.Namespace) -> int:
                 lift_direction=args.lift_direction,
             )
         summary = plan_summary(plan, robot.geometry)
-        if args.output:
+        if output is not None:
             cab = cable_profiles(plan, robot.geometry)
-            np.savez(
-                args.output, t=plan.t, pose=plan.pose, twist=plan.twist, accel=plan.accel, phase=plan.phase,
+            _save_npz(
+                output, t=plan.t, pose=plan.pose, twist=plan.twist, accel=plan.accel, phase=plan.phase,
                 lengths_m=cab.lengths_m, rates_mps=cab.rates_mps, accels_mps2=cab.accels_mps2,
             )
-            summary["output"] = args.output
+            summary["output"] = str(output)
     except (*_ERRORS, OSError) as exc:
         return _fail(str(exc))
     _emit(summary, args.json)
@@ -249,16 +312,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--start", type=float, nargs=6, metavar=pose_meta,
                    help="held O' pose to start from (default: the robot's home pose)")
     p.add_argument("--cycle-time", type=float, help="cycle time [s] (default 0.6 without limits)")
-    p.add_argument("--dwell", type=float, default=0.05, help="dwell at pick and place [s] (default 0.05)")
+    p.add_argument("--dwell", type=float, help="dwell at pick and place [s] (default 0.05)")
     p.add_argument("--dwell-pick", type=float, help="dwell at the pick [s] (overrides --dwell)")
     p.add_argument("--dwell-place", type=float, help="dwell at the place [s] (overrides --dwell)")
-    p.add_argument("--lift", type=float, default=0.10, help="lift height [m] (default 0.10)")
-    p.add_argument("--lift-direction", choices=("tool", "vertical"), default="tool")
+    p.add_argument("--lift", type=float, help="lift height [m] (default 0.10)")
+    p.add_argument("--lift-direction", choices=("tool", "vertical"), help="default: tool (along -R P')")
     p.add_argument("--v-max", type=float, help="speed limit [m/s]")
     p.add_argument("--a-max", type=float, help="acceleration limit [m/s^2]")
     p.add_argument("--j-max", type=float, help="jerk limit [m/s^3]")
     p.add_argument("--law", choices=sorted(LAWS), help="motion law (default: bench double-S / time-optimal)")
-    p.add_argument("--blend", type=float, default=0.0, help="overlap of vertical and horizontal moves, 0..1")
+    p.add_argument("--blend", type=float, help="overlap of vertical and horizontal moves, 0..1 (default 0)")
     p.add_argument("--benchmark", action="store_true", help="the thesis 0.6 s benchmark cycle")
     p.add_argument("--output", help="write the samples (and cable profiles) to this .npz file")
     p.set_defaults(func=cmd_plan, handler=cmd_plan)

@@ -24,6 +24,14 @@ deflection atan2(-u.i_p, -u.j_p).
 Everything is batched over N samples and vectorised over the m cables (no Python loop per
 cable). The pose validator :func:`check_poses` and the segment distance used for the
 cable-cable interference condition Eq. 2.57 live here too, for the workspace code to reuse.
+
+The frame. The robot description's ``geometry.frame_box_m`` is the reachable frame: a pose
+whose O' or any EE anchor B_i lies outside it is not a pose of this robot. Every IK result
+says so per sample (``IKResult.outside_frame``, vectorised); ``require_in_frame=True`` makes
+:func:`inverse_kinematics` raise :class:`InverseKinematicsError` with the reason instead
+(default False: the simulator and the solvers evaluate such poses on purpose), and
+:func:`check_poses` lists it among its reasons. One wording for the reason:
+:func:`frame_reasons`.
 """
 
 from __future__ import annotations
@@ -39,6 +47,11 @@ from .rotation import cross, rotation_matrix, rotation_to_euler
 AXIS_CLEARANCE_M = 0.01
 #: straight cable part |rho_i| (m) at or below which a pose is rejected.
 MIN_STRAIGHT_M = 1e-6
+#: largest |Euler angle| (rad) :func:`check_poses` accepts: 1000 rad is ~160 turns, a unit or
+#: parsing error rather than an orientation (float64 still resolves it to 1e-13 rad)
+MAX_ABS_EULER_RAD = 1e3
+#: samples per block in :func:`check_poses` (bounds its working memory on long plans)
+CHECK_BLOCK = 4096
 _ON_AXIS = 1e-12
 
 
@@ -76,6 +89,7 @@ class IKResult:
     rho0_dot_i_m: np.ndarray      # (N, m) rho_0 . i_p = -(distance of B_i from the swivel axis)
     gamma_rad: np.ndarray         # (N, m) gamma_i of Eq. 2.14
     pulley_radius_m: np.ndarray   # (m,)
+    outside_frame: np.ndarray     # (N,) O' or some B_i outside geometry.frame_box_m (not a pose of the robot)
 
     @property
     def num_samples(self) -> int:
@@ -93,6 +107,25 @@ def _as_batch(a: np.ndarray | list, width: int, name: str) -> np.ndarray:
     if arr.ndim != 2 or arr.shape[1] != width:
         raise InverseKinematicsError(f"{name}: expected shape ({width},) or (N, {width}), got {np.shape(a)}")
     return arr
+
+
+def frame_violations(geometry, positions_m: np.ndarray, anchors_world_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(O' outside the frame box (N,), B_i outside it (N, m)): positions (N, 3), anchors (N, m, 3)."""
+    lo, hi = geometry.frame_min_m, geometry.frame_max_m
+    with np.errstate(invalid="ignore"):
+        o_out = np.any((positions_m < lo) | (positions_m > hi), axis=-1)
+        b_out = np.any((anchors_world_m < lo) | (anchors_world_m > hi), axis=-1)
+    return o_out, b_out
+
+
+def frame_reasons(geometry, position_m: np.ndarray, b_outside: np.ndarray) -> list[str]:
+    """The reasons (one wording everywhere) why one pose is outside the frame box."""
+    lo, hi = geometry.frame_min_m, geometry.frame_max_m
+    out = []
+    if np.any((position_m < lo) | (position_m > hi)):
+        out.append(f"O' {np.round(position_m, 4).tolist()} outside the frame box {lo.tolist()}-{hi.tolist()}")
+    out += [f"cable {i + 1}: EE anchor B outside the frame box" for i in np.flatnonzero(b_outside)]
+    return out
 
 
 def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -133,8 +166,12 @@ def _solve(geometry, p: np.ndarray, rot: np.ndarray, poses: np.ndarray, strict: 
     straight = np.sqrt(_dot(rho, rho))
     inside = disc < 0.0                                 # B_i inside the pulley circle: no tangent
     bad = inside | ~(straight > 0.0)
+    o_out, b_out = frame_violations(geometry, p, anchor)
     if strict and np.any(bad):
         n, i = np.argwhere(bad)[0]
+        if o_out[n] or b_out[n].any():   # the first cause, e.g. a position 1e300 away
+            raise InverseKinematicsError(
+                f"sample {n}: not a pose of the robot: {'; '.join(frame_reasons(geometry, p[n], b_out[n]))}")
         why = "EE anchor B inside the pulley circle" if inside[n, i] else "zero straight cable length"
         raise InverseKinematicsError(f"sample {n}, cable {i + 1}: {why}")
     u = rho / np.where(bad, 1.0, straight)[..., None]   # Eq. 2.7 (rho is parallel to it)
@@ -168,30 +205,46 @@ def _solve(geometry, p: np.ndarray, rot: np.ndarray, poses: np.ndarray, strict: 
         rho0_dot_i_m=rho0_i,
         gamma_rad=gamma,
         pulley_radius_m=radius,
+        outside_frame=o_out | b_out.any(axis=-1),
     )
 
 
-def inverse_kinematics(geometry, poses: np.ndarray) -> IKResult:
+def _require_in_frame(geometry, ik: IKResult) -> IKResult:
+    if np.any(ik.outside_frame):
+        n = int(np.flatnonzero(ik.outside_frame)[0])
+        _, b_out = frame_violations(geometry, ik.poses[n, :3], ik.anchor_world_m[n])
+        raise InverseKinematicsError(
+            f"sample {n}: not a pose of the robot: {'; '.join(frame_reasons(geometry, ik.poses[n, :3], b_out))}"
+        )
+    return ik
+
+
+def inverse_kinematics(geometry, poses: np.ndarray, *, require_in_frame: bool = False) -> IKResult:
     """Swivel-pulley IK (Eqs. 2.3-2.15, 2.34) at poses (N,6) or (6,); result has leading axis N.
 
     Raises :class:`InverseKinematicsError` for a bad shape, a non-finite pose or a pose
-    where some B_i lies inside its pulley circle (no tangent exists).
+    where some B_i lies inside its pulley circle (no tangent exists), and, with
+    ``require_in_frame``, for a pose outside the frame box (else ``outside_frame`` says it).
     """
     x = _as_batch(poses, 6, "poses")
     if not np.all(np.isfinite(x)):
         n = int(np.argwhere(~np.isfinite(x))[0, 0])
         raise InverseKinematicsError(f"poses: sample {n} is not finite: {x[n].tolist()}")
-    return _solve(geometry, x[:, :3], rotation_matrix(x[:, 3:]), x, strict=True)
+    with np.errstate(over="ignore", invalid="ignore"):    # absurd positions: reported, not warned about
+        ik = _solve(geometry, x[:, :3], rotation_matrix(x[:, 3:]), x, strict=True)
+    return _require_in_frame(geometry, ik) if require_in_frame else ik
 
 
-def inverse_kinematics_rot(geometry, positions_m: np.ndarray, rotations: np.ndarray) -> IKResult:
+def inverse_kinematics_rot(geometry, positions_m: np.ndarray, rotations: np.ndarray, *,
+                           require_in_frame: bool = False) -> IKResult:
     """IK from O' positions (N,3) and rotation matrices (N,3,3) directly (no Euler angles)."""
     p = _as_batch(positions_m, 3, "positions_m")
     rot = np.asarray(rotations, dtype=float).reshape(-1, 3, 3)
     if rot.shape[0] != p.shape[0]:
         raise InverseKinematicsError(f"rotations: {rot.shape[0]} matrices for {p.shape[0]} positions")
     poses = np.concatenate([p, rotation_to_euler(rot)], axis=1)
-    return _solve(geometry, p, rot, poses, strict=True)
+    ik = _solve(geometry, p, rot, poses, strict=True)
+    return _require_in_frame(geometry, ik) if require_in_frame else ik
 
 
 def cable_lengths(geometry, poses: np.ndarray) -> np.ndarray:
@@ -342,10 +395,11 @@ def check_poses(
     cable_clearance_m: float | None = None,
     check_frame: bool = True,
 ) -> PoseCheck:
-    """Validate poses for what geometry can tell; batched over (N, 6).
+    """Validate poses for what geometry can tell; batched over (N, 6) in blocks of :data:`CHECK_BLOCK`.
 
-    Reasons (strings naming 1-based cables): non-finite pose; O' or a B_i outside the frame
-    box; B_i inside its pulley circle or closer than ``axis_clearance_m`` to the swivel axis
+    Reasons (strings naming 1-based cables): non-finite pose; an Euler angle beyond
+    :data:`MAX_ABS_EULER_RAD`; O' or a B_i outside the frame box (:func:`frame_reasons`);
+    B_i inside its pulley circle or closer than ``axis_clearance_m`` to the swivel axis
     of a pulley cable (singular wrap, Eq. 2.20 divides by that distance); straight length
     |rho_i| <= ``min_straight_m``; cable-cable interference d_jk <= d_c (Eq. 2.57, d_c =
     ``cable_clearance_m``, default the cable diameter) between the straight segments A_i-B_i.
@@ -357,59 +411,67 @@ def check_poses(
     if x.ndim != 2 or x.shape[1] != 6:
         raise InverseKinematicsError(f"poses: expected shape (6,) or (N, 6), got {np.shape(poses)}")
     n_samples = x.shape[0]
-    m = geometry.frame_anchors_m.shape[0]
     d_c = geometry.cable_diameter_m if cable_clearance_m is None else float(cable_clearance_m)
     reasons: list[list[str]] = [[] for _ in range(n_samples)]
     finite = np.all(np.isfinite(x), axis=1)
     for n in np.flatnonzero(~finite):
         reasons[n].append(f"non-finite pose {x[n].tolist()}")
+    wound = finite & np.any(np.abs(x[:, 3:]) > MAX_ABS_EULER_RAD, axis=1)
+    for n in np.flatnonzero(wound):
+        reasons[n].append(f"Euler angles {x[n, 3:].tolist()} beyond +-{MAX_ABS_EULER_RAD:g} rad")
     min_d = np.full(n_samples, np.nan)
     closest = np.zeros((n_samples, 2), dtype=int)
-    idx = np.flatnonzero(finite)
-    if idx.size:
-        xf = x[idx]
-        ik = _solve(geometry, xf[:, :3], rotation_matrix(xf[:, 3:]), xf, strict=False)
-        lo, hi = geometry.frame_min_m, geometry.frame_max_m
-        p_out = np.any((xf[:, :3] < lo) | (xf[:, :3] > hi), axis=1) & check_frame
-        b_out = np.any((ik.anchor_world_m < lo) | (ik.anchor_world_m > hi), axis=2) & check_frame
-        radius = geometry.pulley_radius_m
-        dist_axis = -ik.rho0_dot_i_m
-        inside = ~np.isfinite(ik.lengths_m)
-        singular = (radius > 0.0) & (dist_axis < axis_clearance_m) & ~inside
-        short = ~inside & ~(ik.straight_m > min_straight_m)
-        pairs = cable_pairs(m)
-        if pairs.size:
-            with np.errstate(invalid="ignore"):
-                dists = cable_pair_distances(ik)
-            dists = np.where(np.isfinite(dists), dists, np.inf)
-            arg = np.argmin(dists, axis=1)
-            min_d[idx] = dists[np.arange(idx.size), arg]
-            closest[idx] = pairs[arg] + 1
-            interfere = dists <= d_c
-        else:
-            interfere = np.zeros((idx.size, 0), dtype=bool)
-        any_bad = p_out | b_out.any(1) | inside.any(1) | singular.any(1) | short.any(1) | interfere.any(1)
-        for k in np.flatnonzero(any_bad):
-            n = idx[k]
-            r = reasons[n]
-            if p_out[k]:
-                r.append(f"O' {np.round(xf[k, :3], 4).tolist()} outside the frame box {lo.tolist()}-{hi.tolist()}")
-            for i in np.flatnonzero(b_out[k]):
-                r.append(f"cable {i + 1}: EE anchor B outside the frame box")
-            for i in np.flatnonzero(inside[k]):
-                r.append(f"cable {i + 1}: EE anchor B inside the pulley circle (no tangent)")
-            for i in np.flatnonzero(singular[k]):
-                r.append(
-                    f"cable {i + 1}: singular wrap, EE anchor B {dist_axis[k, i] * 1e3:.1f} mm from the swivel axis"
-                    f" (< {axis_clearance_m * 1e3:.1f} mm)"
-                )
-            for i in np.flatnonzero(short[k]):
-                r.append(f"cable {i + 1}: non-positive straight length {ik.straight_m[k, i]:.3g} m")
-            for q in np.flatnonzero(interfere[k]):
-                j, i = pairs[q] + 1
-                r.append(f"cables {j} and {i} interfere: distance {dists[k, q] * 1e3:.2f} mm <= {d_c * 1e3:.2f} mm")
+    idx = np.flatnonzero(finite & ~wound)
+    for a in range(0, idx.size, CHECK_BLOCK):
+        _check_block(geometry, x, idx[a:a + CHECK_BLOCK], reasons, min_d, closest,
+                     axis_clearance_m, min_straight_m, d_c, check_frame)
     ok = np.array([not r for r in reasons], dtype=bool)
     return PoseCheck(ok, tuple(tuple(r) for r in reasons), min_d, closest)
+
+
+def _check_block(geometry, x: np.ndarray, idx: np.ndarray, reasons: list[list[str]], min_d: np.ndarray,
+                 closest: np.ndarray, axis_clearance_m: float, min_straight_m: float, d_c: float,
+                 check_frame: bool) -> None:
+    """:func:`check_poses` on the finite samples ``idx`` (vectorised), filling its outputs in place."""
+    xf = x[idx]
+    with np.errstate(over="ignore", invalid="ignore"):
+        ik = _solve(geometry, xf[:, :3], rotation_matrix(xf[:, 3:]), xf, strict=False)
+    p_out, b_out = frame_violations(geometry, xf[:, :3], ik.anchor_world_m)
+    p_out &= check_frame
+    b_out &= check_frame
+    radius = geometry.pulley_radius_m
+    dist_axis = -ik.rho0_dot_i_m
+    inside = ~np.isfinite(ik.lengths_m)
+    singular = (radius > 0.0) & (dist_axis < axis_clearance_m) & ~inside
+    short = ~inside & ~(ik.straight_m > min_straight_m)
+    pairs = cable_pairs(geometry.frame_anchors_m.shape[0])
+    if pairs.size:
+        with np.errstate(invalid="ignore"):
+            dists = cable_pair_distances(ik)
+        dists = np.where(np.isfinite(dists), dists, np.inf)
+        arg = np.argmin(dists, axis=1)
+        min_d[idx] = dists[np.arange(idx.size), arg]
+        closest[idx] = pairs[arg] + 1
+        interfere = dists <= d_c
+    else:
+        interfere = np.zeros((idx.size, 0), dtype=bool)
+    any_bad = p_out | b_out.any(1) | inside.any(1) | singular.any(1) | short.any(1) | interfere.any(1)
+    for k in np.flatnonzero(any_bad):
+        r = reasons[idx[k]]
+        if p_out[k] or b_out[k].any():
+            r += frame_reasons(geometry, xf[k, :3], b_out[k])
+        for i in np.flatnonzero(inside[k]):
+            r.append(f"cable {i + 1}: EE anchor B inside the pulley circle (no tangent)")
+        for i in np.flatnonzero(singular[k]):
+            r.append(
+                f"cable {i + 1}: singular wrap, EE anchor B {dist_axis[k, i] * 1e3:.1f} mm from the swivel axis"
+                f" (< {axis_clearance_m * 1e3:.1f} mm)"
+            )
+        for i in np.flatnonzero(short[k]):
+            r.append(f"cable {i + 1}: non-positive straight length {ik.straight_m[k, i]:.3g} m")
+        for q in np.flatnonzero(interfere[k]):
+            j, i = pairs[q] + 1
+            r.append(f"cables {j} and {i} interfere: distance {dists[k, q] * 1e3:.2f} mm <= {d_c * 1e3:.2f} mm")
 
 
 def check_pose(geometry, pose: np.ndarray, **kwargs) -> list[str]:

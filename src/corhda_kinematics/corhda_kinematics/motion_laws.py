@@ -30,6 +30,20 @@ class MotionLawError(ValueError):
     """Invalid motion-law parameters."""
 
 
+#: most grid points :meth:`MotionLaw.numeric_coefficients` evaluates (16 MB per array)
+MAX_GRID_SAMPLES = 2_000_001
+
+
+def _positive(name: str, val: float, where: str) -> float:
+    try:
+        v = float(val)
+    except (TypeError, ValueError):
+        raise MotionLawError(f"{where}: {name} = {val!r} is not a number") from None
+    if not (math.isfinite(v) and v > 0.0):
+        raise MotionLawError(f"{where}: {name} = {v} must be finite and > 0")
+    return v
+
+
 @dataclass(frozen=True)
 class MotionProfile:
     """s, s', s'', s''' at the requested tau values (same shape as tau)."""
@@ -74,11 +88,21 @@ class MotionLaw:
 
     def numeric_coefficients(self, samples: int = 200001) -> tuple[float, float, float]:
         """(C_v, C_a, C_j) from a dense grid; a second route to the analytic properties."""
+        if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) \
+                or not 2 <= samples <= MAX_GRID_SAMPLES:
+            raise MotionLawError(f"numeric_coefficients: samples = {samples!r} must be an integer in "
+                                 f"[2, {MAX_GRID_SAMPLES}]")
         prof = self.evaluate(np.linspace(0.0, 1.0, samples))
         return float(np.max(prof.ds)), float(np.max(np.abs(prof.dds))), float(np.max(np.abs(prof.ddds)))
 
     def duration_for_limits(self, h: float, v_max: float, a_max: float, j_max: float | None = None) -> float:
         """Shortest T so that stroke h respects the limits: max(C_v h/v, sqrt(C_a h/a), cbrt(C_j h/j))."""
+        where = f"{self.name}.duration_for_limits"
+        if not (isinstance(h, (int, float, np.floating)) and math.isfinite(h) and h >= 0.0):
+            raise MotionLawError(f"{where}: stroke h = {h!r} must be finite and >= 0")
+        v_max, a_max = _positive("v_max", v_max, where), _positive("a_max", a_max, where)
+        if j_max is not None:
+            j_max = _positive("j_max", j_max, where)
         if h <= 0.0:
             return 0.0
         t = max(self.c_v * h / v_max, math.sqrt(self.c_a * h / a_max))
@@ -279,8 +303,7 @@ class DoubleS(_PiecewiseAccel):
         Needs h a / v^2 >= 1 / (1 - q) (else v_peak cannot be reached with a cruise >= 0).
         """
         for name, val in (("h", h), ("v_peak", v_peak), ("a_peak", a_peak)):
-            if not (math.isfinite(val) and val > 0.0):
-                raise MotionLawError(f"DoubleS.from_peaks: {name} = {val} must be finite and > 0")
+            _positive(name, val, "DoubleS.from_peaks")
         q = float(jerk_fraction)
         if not 0.0 < q <= 0.5:
             raise MotionLawError(f"DoubleS.from_peaks: jerk_fraction = {q} must lie in (0, 0.5]")
@@ -302,8 +325,7 @@ class DoubleS(_PiecewiseAccel):
         reached; drop the cruise if h is too short, then the constant-acceleration phase.
         """
         for name, val in (("h", h), ("v_max", v_max), ("a_max", a_max), ("j_max", j_max)):
-            if not (math.isfinite(val) and val > 0.0):
-                raise MotionLawError(f"DoubleS.time_optimal: {name} = {val} must be finite and > 0")
+            _positive(name, val, "DoubleS.time_optimal")
         if v_max * j_max >= a_max**2:
             tj = a_max / j_max
             ta = tj + v_max / a_max
@@ -320,6 +342,11 @@ class DoubleS(_PiecewiseAccel):
                 tj = (h / (2.0 * j_max)) ** (1.0 / 3.0)
                 ta = 2.0 * tj
         total = 2.0 * ta + tv
+        if not (math.isfinite(total) and ta / total > 0.0 and tj / total > 0.0):   # phases lost to underflow
+            raise MotionLawError(
+                f"DoubleS.time_optimal: limits v_max = {v_max:g}, a_max = {a_max:g}, j_max = {j_max:g} for a "
+                f"{h:g} m stroke give phases too unequal to represent (T = {total:.3g} s)"
+            )
         return cls(ta / total, min(tj / total, ta / total / 2.0)), total
 
 
@@ -337,6 +364,6 @@ LAWS: dict[str, type[MotionLaw]] = {
 
 def make_law(name: str) -> MotionLaw:
     """A law by name (double_s gets the bench parameters)."""
-    if name not in LAWS:
+    if not isinstance(name, str) or name not in LAWS:
         raise MotionLawError(f"unknown motion law {name!r}; have {sorted(LAWS)}")
     return LAWS[name]()

@@ -31,8 +31,18 @@ segment: the time-optimal double-S, or the shortest duration of the given law). 
 the cycle time is used and the limits are checked.
 
 Requests are validated before anything is produced (:class:`PlanningError`): finite
-inputs, positive times, P inside the task boxes, and every sample of the path through
-:func:`ik.check_poses` (frame box, singular wrap, straight length, cable interference).
+inputs, positive times, P inside the task boxes, a plan of at most :data:`MAX_PLAN_SAMPLES`
+samples (bounded BEFORE any array is allocated: a huge cycle time, dwell or tiny v/a/j
+limits are rejected naming the argument, not answered with a MemoryError), and every
+sample of the path through :func:`ik.check_poses` (frame box, singular wrap, straight
+length, cable interference).
+
+Errors. :class:`PlanningError` (a ``ValueError``) is THE exception for "this request
+cannot be planned": every rejection of request values by :func:`plan_pick_and_place`
+(poses, start state, times, limits, law, lift, blend) raises it with a one-line reason,
+including the motion-law and IK errors met while planning (wrapped, the original chained
+as ``__cause__``). A caller turning requests into verdicts (the trajectory node: REJECTED
+with the reason) catches ``PlanningError`` only; anything else is a programming error.
 """
 
 from __future__ import annotations
@@ -42,8 +52,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .ik import check_poses, inverse_kinematics, length_accelerations, length_rates
-from .motion_laws import BENCH_LAW, DoubleS, MotionLaw
+from .ik import InverseKinematicsError, check_poses, inverse_kinematics, length_accelerations, length_rates
+from .motion_laws import BENCH_LAW, DoubleS, MotionLaw, MotionLawError
 from .rotation import cross, exp_so3, log_so3, rotation_matrix, rotation_to_euler
 
 PHASES = (
@@ -55,6 +65,14 @@ MIN_ROTATION_RADIUS_M = 0.1
 #: twist/accel norms below these count as "at rest" for a start state.
 REST_TOL = 1e-9
 MAX_LIFT_M = 0.5
+#: longest plan (s). A CORHDA cycle is 0.6 s (100 picks/min) and the trajectory node accepts
+#: cycle times up to 60 s; a longer "cycle" is a unit error or a stalled request, not a pick.
+MAX_PLAN_DURATION_S = 60.0
+#: most samples one plan may have: 60 s at the 1 ms control period leaves room for a finer
+#: period on short plans (the derivative tests plan at 10 us). Memory grows with the samples
+#: (~2 kB each for the plan, its validation and the cable profiles) and so does the
+#: TrajectoryChunk message. Both bounds are checked before any array is allocated.
+MAX_PLAN_SAMPLES = 200_001
 
 # ---------------------------------------------------------------------------------------
 # Thesis benchmark cycle (thesis 4.1, L902-932): one full cycle (bins -> conveyor -> back)
@@ -193,12 +211,20 @@ class CableProfiles:
         }
 
 
+#: samples per block of the batched IK in :func:`cable_profiles` (bounds its working memory)
+PROFILE_BLOCK = 4096
+
+
 def cable_profiles(plan: Plan, geometry) -> CableProfiles:
-    """Cable lengths l, l_dot = J v and l_ddot = J v_dot + J_dot v along the plan (batched IK)."""
-    ik = inverse_kinematics(geometry, plan.pose)
-    return CableProfiles(
-        ik.lengths_m, length_rates(ik, plan.twist), length_accelerations(ik, geometry, plan.twist, plan.accel)
-    )
+    """Cable lengths l, l_dot = J v and l_ddot = J v_dot + J_dot v along the plan (batched IK,
+    in blocks of :data:`PROFILE_BLOCK` samples)."""
+    out = []
+    for a in range(0, plan.num_samples, PROFILE_BLOCK):
+        sl = slice(a, a + PROFILE_BLOCK)
+        ik = inverse_kinematics(geometry, plan.pose[sl])
+        out.append((ik.lengths_m, length_rates(ik, plan.twist[sl]),
+                    length_accelerations(ik, geometry, plan.twist[sl], plan.accel[sl])))
+    return CableProfiles(*(np.concatenate(parts) for parts in zip(*out, strict=True)))
 
 
 # ---------------------------------------------------------------------------------------
@@ -260,14 +286,53 @@ def plan_pick_and_place(
     pose held when idle). Give ``cycle_time_s`` (law default: the bench double-S) or
     ``limits`` (law default: time-optimal double-S per segment), or both (cycle time used,
     limits checked). ``lift_direction``: "tool" (along -R P', the tool axis) or "vertical" (+y).
-    Raises :class:`PlanningError` naming the problem before producing anything.
+    Raises :class:`PlanningError` naming the problem before producing anything (and before
+    allocating: at most :data:`MAX_PLAN_SAMPLES` samples).
     """
+    try:
+        return _plan_pick_and_place(
+            robot, pick_pose, place_pose, start=start, dwell_pick_s=dwell_pick_s, dwell_place_s=dwell_place_s,
+            cycle_time_s=cycle_time_s, limits=limits, lift_height_m=lift_height_m, law=law,
+            lift_direction=lift_direction, blend=blend, require_task_boxes=require_task_boxes,
+            validate_path=validate_path,
+        )
+    except (MotionLawError, InverseKinematicsError) as exc:   # one exception type for "cannot be planned"
+        raise PlanningError(str(exc)) from exc
+
+
+def _longest_plan_s(dt: float) -> float:
+    return min(MAX_PLAN_DURATION_S, (MAX_PLAN_SAMPLES - 1) * dt)
+
+
+def _too_long(what: str, seconds: float, dt: float, fix: str) -> PlanningError:
+    return PlanningError(
+        f"{what} -> a plan of {seconds:.4g} s ({seconds / dt + 1:.4g} samples at the {dt * 1e3:g} ms control "
+        f"period); plans are limited to {_longest_plan_s(dt):g} s (MAX_PLAN_DURATION_S = {MAX_PLAN_DURATION_S:g} s, "
+        f"MAX_PLAN_SAMPLES = {MAX_PLAN_SAMPLES}): {fix}"
+    )
+
+
+def _min_duration(h: float, limits: MotionLimits) -> float:
+    """Lower bound on a rest-to-rest move of stroke h under each limit alone (no law built yet):
+    cruise h/v, bang-bang 2 sqrt(h/a), pure jerk cbrt(32 h/j)."""
+    return max(h / limits.v_max_mps, 2.0 * math.sqrt(h / limits.a_max_mps2), (32.0 * h / limits.j_max_mps3) ** (1 / 3))
+
+
+def _plan_pick_and_place(
+    robot, pick_pose, place_pose, *, start, dwell_pick_s, dwell_place_s, cycle_time_s, limits, lift_height_m,
+    law, lift_direction, blend, require_task_boxes, validate_path,
+) -> Plan:
     geometry = robot.geometry
     dt = float(robot.control.period_s)
     pick_p = _vec(pick_pose, 6, "pick_pose")
     place_p = _vec(place_pose, 6, "place_pose")
     d_pick = _nonneg(dwell_pick_s, "dwell_pick_s")
     d_place = _nonneg(dwell_place_s, "dwell_place_s")
+    longest = _longest_plan_s(dt)
+    for name, val in (("dwell_pick_s", d_pick), ("dwell_place_s", d_place), ("dwell_pick_s + dwell_place_s",
+                                                                           d_pick + d_place)):
+        if val > longest:
+            raise _too_long(f"{name} = {val:g} s", val, dt, "shorten the dwell")
     lift = _nonneg(lift_height_m, "lift_height_m")
     if lift > MAX_LIFT_M:
         raise PlanningError(f"lift_height_m = {lift} exceeds {MAX_LIFT_M} m")
@@ -275,6 +340,8 @@ def plan_pick_and_place(
         raise PlanningError("give cycle_time_s or limits (or both)")
     if cycle_time_s is not None:
         cycle = _nonneg(cycle_time_s, "cycle_time_s")
+        if cycle > longest:
+            raise _too_long(f"cycle_time_s = {cycle:g} s", cycle, dt, "give a shorter cycle time")
         if cycle <= d_pick + d_place:
             raise PlanningError(
                 f"cycle_time_s = {cycle} leaves no motion time after the dwells ({d_pick} + {d_place} s)"
@@ -374,6 +441,14 @@ def plan_pick_and_place(
         scale = (cycle - d_pick - d_place) / total
         durations = [scale * rt for rt in roots]
     else:
+        lower = [_min_duration(g[5], limits) if mv else 0.0 for g, mv in zip(geo, is_motion, strict=True)]
+        if sum(lower) + d_pick + d_place > longest:
+            k = int(np.argmax(lower))
+            raise _too_long(
+                f"limits (v_max_mps = {limits.v_max_mps:g}, a_max_mps2 = {limits.a_max_mps2:g}, j_max_mps3 = "
+                f"{limits.j_max_mps3:g}; {geo[k][0]} alone >= {lower[k]:.4g} s)",
+                sum(lower) + d_pick + d_place, dt, "raise the limits",
+            )
         durations = []
         for g, mv in zip(geo, is_motion, strict=True):
             h = g[5]
@@ -407,7 +482,10 @@ def plan_pick_and_place(
     for k in range(1, n_moves):
         starts[k] = starts[k - 1] + durations[k - 1] - overlap[k - 1]
     duration = float(starts[-1] + durations[-1])
-    n_samples = int(math.ceil(duration / dt - 1e-9)) + 1
+    n_samples = int(math.ceil(duration / dt - 1e-9)) + 1 if duration <= 2.0 * longest else MAX_PLAN_SAMPLES + 1
+    if n_samples > MAX_PLAN_SAMPLES or duration > MAX_PLAN_DURATION_S * (1 + 1e-12):
+        what = "cycle_time_s" if cycle_time_s is not None else "limits"
+        raise _too_long(what, duration, dt, "shorten the cycle or raise the limits")
     t = np.arange(n_samples) * dt
 
     # superposition of rest-to-rest segments (each holds s = 0 before and s = 1 after itself)
