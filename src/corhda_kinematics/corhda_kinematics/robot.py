@@ -259,12 +259,91 @@ def has_key_path(raw: Mapping[str, Any], dotted: str) -> bool:
     return True
 
 
+#: the keys a robot description may have (None: a leaf; "*": any name, e.g. an end-effector;
+#: a list: a list of such mappings). A key outside it (a typo, a stale key) is rejected, never
+#: silently ignored; ``assumptions`` keys are dotted key paths, checked separately.
+ROBOT_SCHEMA: dict[str, Any] = {
+    "schema_version": None, "name": None, "num_cables": None, "dof": None, "gravity_mps2": None,
+    "geometry": {
+        "frame_anchors_m": None, "ee_anchors_m": None, "pulley_radius_m": None, "swivel_axis": None,
+        "pulley_reference_point_m": None, "cable_diameter_m": None, "drum_to_pulley_length_m": None,
+        "pick_offset_m": None, "frame_box_m": {"min": None, "max": None},
+    },
+    "end_effectors": {"default": None, "*": {"mass_kg": None, "com_m": None, "inertia_kgm2": None,
+                                             "payload_kg": None}},
+    "tension": {"f_min_n": None, "f_min_fd_n": None, "f_max_n": None},
+    "cable": {"axial_stiffness_n": None, "damping_time_s": None},
+    "winch": {"drum_radius_m": None, "inertia_kgm2": None, "encoder_counts_per_rev": None,
+              "torque_nominal_nm": None, "torque_max_nm": None, "speed_max_rpm": None},
+    "friction": {"v_low_mps": None, "v_high_mps": None, "positive": None, "negative": None},
+    "drive": {"fe_per_torque_counts_per_nm": None, "velocity_gain": None, "position_gain_per_s": None},
+    "control": {
+        "period_s": None, "blend_delta_rad": None, "k_i_ramp_s": None, "integrator_limit_counts": None,
+        "gains": {"*": {"k_hl": None, "k_i_min": None, "k_i_max": None, "t_v_s": None, "t_d_s": None}},
+        "force_pairs": {"pairs": None, "split_axis": None, "split_m": None, "hysteresis_m": None,
+                        "low_side_pair": None},
+    },
+    "task": {"home_pose": None, "bins": [{"min": None, "max": None}], "conveyor": [{"min": None, "max": None}]},
+    "assumptions": "*paths",
+}
+#: +y is up: gravity must point along -y, within this tilt (a levelled frame) ...
+GRAVITY_MAX_TILT_DEG = 5.0
+#: ... with a magnitude of Earth's surface gravity (9.76-9.83 m/s^2; catches cm/s^2 or g units)
+GRAVITY_RANGE_MPS2 = (9.7, 9.9)
+
+
+def check_keys(node: Any, schema: Any, path: str = "") -> None:
+    """Reject the first key of ``node`` that ``schema`` (:data:`ROBOT_SCHEMA`) does not allow."""
+    if schema is None or isinstance(schema, str) or not isinstance(node, (Mapping, list)):
+        return          # leaves, free sections and wrong types (reported by the value checks)
+    if isinstance(schema, list):
+        for i, item in enumerate(node if isinstance(node, list) else []):
+            check_keys(item, schema[0], f"{path}[{i}]")
+        return
+    if not isinstance(node, Mapping):
+        return
+    for key, value in node.items():
+        full = f"{path}.{key}" if path else str(key)
+        if key in schema:
+            check_keys(value, schema[key], full)
+        elif "*" in schema:
+            check_keys(value, schema["*"], full)
+        else:
+            raise RobotDescriptionError(f"{full}: unknown key; allowed here: {', '.join(sorted(schema))}")
+
+
+def _check_gravity(g: np.ndarray) -> None:
+    norm = float(np.linalg.norm(g))
+    lo, hi = GRAVITY_RANGE_MPS2
+    if not lo <= norm <= hi:
+        raise RobotDescriptionError(f"gravity_mps2: |g| = {norm:g} m/s^2 outside [{lo}, {hi}] (units are m/s^2)")
+    tilt = math.degrees(math.acos(min(1.0, max(-1.0, -g[1] / norm))))
+    if tilt > GRAVITY_MAX_TILT_DEG:
+        raise RobotDescriptionError(
+            f"gravity_mps2: {g.tolist()} must point along -y (+y is up); it is {tilt:.1f} deg off"
+            f" (at most {GRAVITY_MAX_TILT_DEG:g})"
+        )
+
+
+def _check_distinct(points: np.ndarray, full: str, tol_m: float) -> None:
+    """Two cables on one anchor point (closer than ``tol_m``) are a duplicated table row."""
+    d = np.linalg.norm(points[:, None, :] - points[None, :, :], axis=-1)
+    d[np.diag_indices(len(points))] = np.inf
+    if np.any(d < tol_m):
+        i, j = sorted(np.unravel_index(int(np.argmin(d)), d.shape))
+        raise RobotDescriptionError(
+            f"{full}: cables {i + 1} and {j + 1} share an anchor point ({points[i].tolist()} and {points[j].tolist()}"
+            f" are {d[i, j] * 1e3:.2f} mm apart, less than the cable diameter {tol_m * 1e3:g} mm)"
+        )
+
+
 def parse_robot(raw: Mapping[str, Any], source: str = "<dict>") -> RobotDescription:
     """Validate a parsed YAML mapping and build the description."""
     if not isinstance(raw, Mapping):
         raise RobotDescriptionError(f"{source}: top level must be a mapping")
     if raw.get("schema_version") != 1:
         raise RobotDescriptionError(f"schema_version: expected 1, got {raw.get('schema_version')!r}")
+    check_keys(raw, ROBOT_SCHEMA)
     name = str(_get(raw, "name", ""))
     m = _get(raw, "num_cables", "")
     if isinstance(m, bool) or not isinstance(m, int) or not 1 <= m <= 16:
@@ -273,6 +352,7 @@ def parse_robot(raw: Mapping[str, Any], source: str = "<dict>") -> RobotDescript
     if dof not in (1, 6):
         raise RobotDescriptionError(f"dof: expected 1 or 6, got {dof!r}")
     gravity = _arr(raw, "gravity_mps2", "", (3,))
+    _check_gravity(gravity)
 
     g = _get(raw, "geometry", "")
     p = "geometry"
@@ -291,6 +371,9 @@ def parse_robot(raw: Mapping[str, Any], source: str = "<dict>") -> RobotDescript
     k_fp = np.cross(i_fp, swivel)
     k_fp.setflags(write=False)
     frame_box = _box(_get(g, "frame_box_m", p), f"{p}.frame_box_m")
+    diameter = _num(g, "cable_diameter_m", p, 0.0, 0.05, lo_open=True)
+    _check_distinct(frame, f"{p}.frame_anchors_m", diameter)
+    _check_distinct(ee_pts, f"{p}.ee_anchors_m", diameter)
     geometry = Geometry(
         frame_anchors_m=frame,
         ee_anchors_m=ee_pts,
@@ -298,7 +381,7 @@ def parse_robot(raw: Mapping[str, Any], source: str = "<dict>") -> RobotDescript
         swivel_axis=swivel,
         pulley_i_axis=i_fp,
         pulley_k_axis=k_fp,
-        cable_diameter_m=_num(g, "cable_diameter_m", p, 0.0, 0.05, lo_open=True),
+        cable_diameter_m=diameter,
         drum_to_pulley_length_m=_num(g, "drum_to_pulley_length_m", p, 0.0, 20.0),
         pick_offset_m=_arr(g, "pick_offset_m", p, (3,)),
         frame_min_m=frame_box.min_m,
@@ -470,6 +553,8 @@ def load_robot(name_or_path: str | os.PathLike[str] = "corhda") -> RobotDescript
         text = path.read_text()
     except OSError as exc:
         raise RobotDescriptionError(f"cannot read robot description {path}: {exc}") from exc
+    except UnicodeDecodeError as exc:
+        raise RobotDescriptionError(f"{path}: not a text (YAML) file: {exc}") from exc
     try:
         raw = yaml.safe_load(text)
     except yaml.YAMLError as exc:

@@ -99,6 +99,53 @@ def test_bad_values_name_the_key(raw, key, value, needle):
         parse_robot(_set(raw, key, value))
 
 
+@pytest.mark.parametrize("key,value,needle", [
+    ("foo_bar", 1, "foo_bar: unknown key"),
+    ("geometry.cable_diamter_m", 0.004, "geometry.cable_diamter_m: unknown key"),
+    ("end_effectors.ee1.mass", 0.7, "end_effectors.ee1.mass: unknown key"),
+    ("control.gains.ee1.k_p", 1.0, "control.gains.ee1.k_p: unknown key"),
+    ("geometry.frame_box_m.centre", [0, 0, 0], "geometry.frame_box_m.centre: unknown key"),
+])
+def test_unknown_keys_are_rejected(raw, key, value, needle):
+    with pytest.raises(RobotDescriptionError, match=needle):
+        parse_robot(_set(raw, key, value))
+    bad = copy.deepcopy(raw)
+    bad["task"]["bins"][1]["mid"] = [0.7, 0.95, 0.7]
+    with pytest.raises(RobotDescriptionError, match=r"task.bins\[1\].mid: unknown key"):
+        parse_robot(bad)
+
+
+@pytest.mark.parametrize("gravity,needle", [
+    ([0.0, 9.81, 0.0], "must point along -y"),
+    ([9.81, 0.0, 0.0], "must point along -y"),
+    ([0.0, -981.0, 0.0], "outside"),
+    ([0.0, -1.0, 0.0], "outside"),
+    ([0.0, 0.0, 0.0], "outside"),
+])
+def test_gravity_points_down_with_earth_magnitude(raw, gravity, needle):
+    with pytest.raises(RobotDescriptionError, match=f"gravity_mps2: .*{needle}"):
+        parse_robot(_set(raw, "gravity_mps2", gravity))
+    tilted = parse_robot(_set(raw, "gravity_mps2", [0.3, -9.8, 0.0]))     # 1.8 deg: a frame off level
+    assert tilted.gravity_mps2[0] == 0.3
+
+
+@pytest.mark.parametrize("table", ["frame_anchors_m", "ee_anchors_m"])
+def test_duplicated_anchor_is_rejected(raw, table):
+    rows = [list(r) for r in raw["geometry"][table]]
+    rows[6] = [v + 0.001 for v in rows[2]]                  # 1.7 mm from cable 3's: under the 3 mm rope
+    with pytest.raises(RobotDescriptionError, match=f"geometry.{table}: cables 3 and 7 share an anchor point"):
+        parse_robot(_set(raw, f"geometry.{table}", rows))
+    rows[6] = [v + 0.004 for v in rows[2]]                  # 6.9 mm apart: distinct points
+    assert parse_robot(_set(raw, f"geometry.{table}", rows)).num_cables == 8
+
+
+def test_binary_file_is_named(tmp_path):
+    junk = tmp_path / "junk.yaml"
+    junk.write_bytes(bytes(range(128, 256)))
+    with pytest.raises(RobotDescriptionError, match="junk.yaml: not a text"):
+        load_robot(junk)
+
+
 def test_assumption_must_name_an_existing_key(raw):
     bad = copy.deepcopy(raw)
     bad["assumptions"]["winch.no_such_thing"] = "made up"
