@@ -1,7 +1,10 @@
 """`corhda fd` and `corhda workspace`: registered into the `corhda` entry point (corhda_tools.cli).
 
 Exit codes: 0 = done (fd: the pose is feasible), 1 = fd: the pose is infeasible (the output
-still lists the violated cables), 2 = bad input or any other error (message on stderr).
+still lists the violated cables), 2 = bad input or any other error (one line on stderr, nothing
+on stdout or on disk): non-finite or absurd numbers, a pose or box outside the frame box, an
+unknown end-effector, a missing file or directory, a workspace map too large to compute
+(:data:`corhda_fd.workspace.MAX_WORKSPACE_POSES`).
 """
 
 from __future__ import annotations
@@ -32,12 +35,35 @@ def _emit(result: dict[str, Any], as_json: bool) -> None:
 
 
 def _fail(cmd: str, exc: BaseException) -> int:
-    print(f"corhda {cmd}: {exc}", file=sys.stderr)
+    print(f"corhda {cmd}: {' '.join(str(exc).split())}", file=sys.stderr)
     return 2
+
+
+def _payload(value: float | None) -> float | None:
+    from corhda_kinematics.robot import MAX_PAYLOAD_KG
+
+    if value is not None and not 0.0 <= value <= MAX_PAYLOAD_KG:    # also catches nan
+        raise ValueError(f"--payload: {value} kg must lie in [0, {MAX_PAYLOAD_KG:g}] kg")
+    return value
+
+
+def _png_path(text: str | None) -> str | None:
+    """--png checked before a long computation: its directory must exist."""
+    if text is None:
+        return None
+    from pathlib import Path
+
+    path = Path(text)
+    if path.is_dir():
+        raise ValueError(f"--png: {text} is a directory")
+    if not (path.parent if str(path.parent) else Path(".")).is_dir():
+        raise ValueError(f"--png: directory {path.parent} does not exist")
+    return text
 
 
 def _cmd_fd(args: argparse.Namespace) -> int:
     try:
+        from corhda_kinematics.cli import MAX_ABS_ACCEL, MAX_ABS_TWIST, pose_arg, vector_arg
         from corhda_kinematics.ik import inverse_kinematics
         from corhda_kinematics.robot import load_robot
 
@@ -46,17 +72,17 @@ def _cmd_fd(args: argparse.Namespace) -> int:
 
         robot = load_robot(args.robot)
         ee = robot.ee(args.ee)
-        pose = np.asarray(args.pose, dtype=float)
-        twist = None if args.twist is None else np.asarray(args.twist, dtype=float)
-        accel = None if args.accel is None else np.asarray(args.accel, dtype=float)
-        for name, arr in (("--pose", pose), ("--twist", twist), ("--accel", accel)):
-            if arr is not None and not np.all(np.isfinite(arr)):
-                raise ValueError(f"{name}: values must be finite")
-        ik = inverse_kinematics(robot.geometry, pose)
-        w = total_wrench(robot, ee.name, ik.rotation, twist, accel, payload_kg=args.payload)
+        pose = pose_arg(args.pose)
+        twist = None if args.twist is None else vector_arg(args.twist, "--twist", MAX_ABS_TWIST)
+        accel = None if args.accel is None else vector_arg(args.accel, "--accel", MAX_ABS_ACCEL)
+        payload = _payload(args.payload)
         lo, hi = tension_limits(robot)
         lo = lo if args.f_min is None else args.f_min
         hi = hi if args.f_max is None else args.f_max
+        if not (np.isfinite(lo) and np.isfinite(hi) and 0.0 <= lo < hi):
+            raise ValueError(f"--f-min/--f-max: need finite 0 <= f_min < f_max (cables only pull), got {lo}, {hi}")
+        ik = inverse_kinematics(robot.geometry, pose, require_in_frame=True)   # outside the frame: rejected
+        w = total_wrench(robot, ee.name, ik.rotation, twist, accel, payload_kg=payload)
         res = distribute(ik.structure_matrix, w, lo, hi, method=args.method, backend=args.backend)
     except Exception as exc:  # every library error is a clear ValueError/RobotDescriptionError
         return _fail("fd", exc)
@@ -107,19 +133,21 @@ def _cmd_workspace(args: argparse.Namespace) -> int:
 
         robot = load_robot(args.robot)
         ee = robot.ee(args.ee)
+        png = _png_path(args.png)
+        payload = _payload(args.payload)
         boxes = None
         if args.box is not None:
             b = np.asarray(args.box, dtype=float)
-            boxes = [TaskBox(b[[0, 2, 4]], b[[1, 3, 5]], "box")]
+            boxes = [TaskBox(b[[0, 2, 4]], b[[1, 3, 5]], "--box")]
         show = not args.quiet and (args.progress or sys.stderr.isatty())
         res = workspace_map(robot, ee.name, psi_deg=args.psi, grid_mm=args.grid, boxes=boxes,
                             psi_step_deg=args.psi_step, beta_step_deg=args.beta_step,
                             boundary_only=args.boundary_only, check_interference=not args.no_interference,
-                            payload_kg=args.payload, progress=_Progress(show))
+                            payload_kg=payload, progress=_Progress(show))
         out = res.to_dict(include_points=not args.no_points)
         out["robot"] = robot.name
-        if args.png:
-            out["png"] = plot_workspace(res, args.png)
+        if png:
+            out["png"] = plot_workspace(res, png)
     except Exception as exc:
         return _fail("workspace", exc)
     if not args.json:

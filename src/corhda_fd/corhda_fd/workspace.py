@@ -58,6 +58,14 @@ __all__ = [
 
 ProgressFn = Callable[[int, int], None]
 _CHUNK = 4096
+#: sizes bounded before anything is allocated (a 1 mm grid or a 1e-9 deg step must be a clear
+#: error, not a MemoryError or a run of hours): grid points over all boxes (1 M: a 3.4 mm grid
+#: over the CORHDA task boxes; the per-point results and their JSON stay below ~1 GB), sampled
+#: orientations of the cone, and poses of one map (points x orientations). At the ~32k poses/s
+#: measured on the shared 2-core machine (loaded), 10 M poses take about 5 minutes.
+MAX_GRID_POINTS = 1_000_000
+MAX_CONE_ORIENTATIONS = 10_000
+MAX_WORKSPACE_POSES = 10_000_000
 
 
 @dataclass(frozen=True)
@@ -110,13 +118,28 @@ class WorkspaceGrid:
         return float(sum(b.volume_m3 for b in self.boxes))
 
 
-def make_grid(boxes: Sequence[TaskBox], grid_m: float) -> WorkspaceGrid:
-    """Cell-centred grid with spacing <= grid_m in every box (boxes must not overlap)."""
+def _cells_per_axis(box: TaskBox, grid_m: float) -> np.ndarray:
+    """Cells per axis (float: a tiny spacing must not overflow an integer)."""
+    return np.maximum(np.ceil((box.max_m - box.min_m) / grid_m - 1e-9), 1.0)
+
+
+def grid_size(boxes: Sequence[TaskBox], grid_m: float) -> float:
+    """Number of points :func:`make_grid` would create (computed, nothing allocated)."""
     if not (math.isfinite(grid_m) and grid_m > 0.0):
         raise ValueError(f"grid spacing must be positive, got {grid_m!r}")
+    return float(sum(np.prod(_cells_per_axis(b, grid_m)) for b in boxes))
+
+
+def make_grid(boxes: Sequence[TaskBox], grid_m: float) -> WorkspaceGrid:
+    """Cell-centred grid with spacing <= grid_m in every box (boxes must not overlap), at most
+    :data:`MAX_GRID_POINTS` points."""
     boxes = tuple(boxes)
     if not boxes:
         raise ValueError("no boxes to grid")
+    total = grid_size(boxes, grid_m)
+    if total > MAX_GRID_POINTS:
+        raise ValueError(f"grid: {total:.3g} points at {grid_m * 1e3:g} mm exceed MAX_GRID_POINTS = "
+                         f"{MAX_GRID_POINTS}; use a coarser grid")
     for a in range(len(boxes)):
         for b in range(a + 1, len(boxes)):
             ov = np.minimum(boxes[a].max_m, boxes[b].max_m) - np.maximum(boxes[a].min_m, boxes[b].min_m)
@@ -125,16 +148,27 @@ def make_grid(boxes: Sequence[TaskBox], grid_m: float) -> WorkspaceGrid:
     pts, idx, vol = [], [], []
     for k, box in enumerate(boxes):
         ext = box.max_m - box.min_m
-        n = np.maximum(np.ceil(ext / grid_m - 1e-9).astype(int), 1)
-        if int(np.prod(n)) > 5_000_000:
-            raise ValueError(f"box {box.label!r}: {int(np.prod(n))} grid points at {grid_m * 1e3:.1f} mm; "
-                             "use a coarser grid")
+        n = _cells_per_axis(box, grid_m).astype(int)
         axes = [box.min_m[a] + (np.arange(n[a]) + 0.5) * ext[a] / n[a] for a in range(3)]
         g = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
         pts.append(g)
         idx.append(np.full(g.shape[0], k))
         vol.append(np.full(g.shape[0], box.volume_m3 / g.shape[0]))
     return WorkspaceGrid(np.concatenate(pts), np.concatenate(idx), np.concatenate(vol), boxes, float(grid_m))
+
+
+def cone_size(psi_rad: float, psi_step_rad: float = math.radians(5.0), beta_step_rad: float = math.radians(15.0),
+              boundary_only: bool = False) -> float:
+    """Number of orientations :func:`cone_orientations` would return (validated, nothing allocated)."""
+    if not (math.isfinite(psi_rad) and 0.0 <= psi_rad < math.pi / 2):
+        raise ValueError(f"cone half-angle must be in [0, 90) deg, got {math.degrees(psi_rad):.3g} deg")
+    for name, step in (("psi", psi_step_rad), ("beta", beta_step_rad)):
+        if not (math.isfinite(step) and step > 0.0):
+            raise ValueError(f"{name} step must be finite and > 0, got {math.degrees(step):.3g} deg")
+    if psi_rad == 0.0:
+        return 1.0
+    levels = 1.0 if boundary_only else math.ceil(psi_rad / psi_step_rad - 1e-9)
+    return 1.0 + levels * max(math.ceil(2 * math.pi / beta_step_rad - 1e-9), 1)
 
 
 def cone_orientations(psi_rad: float, psi_step_rad: float = math.radians(5.0),
@@ -145,10 +179,10 @@ def cone_orientations(psi_rad: float, psi_step_rad: float = math.radians(5.0),
     R = exp(psi' [a(beta)]x), a(beta) = (cos beta, 0, sin beta); psi' in {0, step, ..., psi}
     (or {0, psi} with boundary_only), beta in [0, 2 pi) every beta_step. Sorted by psi'.
     """
-    if not (math.isfinite(psi_rad) and 0.0 <= psi_rad < math.pi / 2):
-        raise ValueError(f"cone half-angle must be in [0, 90) deg, got {math.degrees(psi_rad):.3g} deg")
-    if not (psi_step_rad > 0.0 and beta_step_rad > 0.0):
-        raise ValueError("psi and beta steps must be positive")
+    count = cone_size(psi_rad, psi_step_rad, beta_step_rad, boundary_only)
+    if count > MAX_CONE_ORIENTATIONS:
+        raise ValueError(f"cone: {count:.3g} orientations (psi step {math.degrees(psi_step_rad):g} deg, beta step "
+                         f"{math.degrees(beta_step_rad):g} deg) exceed MAX_CONE_ORIENTATIONS = {MAX_CONE_ORIENTATIONS}")
     if psi_rad == 0.0:
         levels = np.array([0.0])
     elif boundary_only:
@@ -195,16 +229,11 @@ def evaluate_static(robot: Any, ee: str | None, origins_m: np.ndarray, rotations
     lo, hi = tension_limits(robot)
     lo = lo if f_min is None else float(f_min)
     hi = hi if f_max is None else float(f_max)
-    ik_ok = np.ones(n, dtype=bool)
     try:
         ik = inverse_kinematics_rot(robot.geometry, o, rot)
     except InverseKinematicsError:
-        # rare (a B_i inside a pulley circle): evaluate one by one and drop the failures
-        for k in range(n):
-            try:
-                inverse_kinematics_rot(robot.geometry, o[k:k + 1], rot[k:k + 1])
-            except InverseKinematicsError:
-                ik_ok[k] = False
+        # rare (a B_i inside a pulley circle): find them in one batch and drop the failures
+        ik_ok = np.all(np.isfinite(inverse_kinematics_rot(robot.geometry, o, rot, strict=False).lengths_m), axis=1)
         good = np.flatnonzero(ik_ok)
         sub = evaluate_static(robot, ee, o[good], rot[good], lo, hi,
                               None if external_wrench is None else np.broadcast_to(external_wrench, (n, 6))[good],
@@ -213,6 +242,7 @@ def evaluate_static(robot: Any, ee: str | None, origins_m: np.ndarray, rotations
         for name in ("wrench_feasible", "interference_free", "margin_n", "min_cable_distance_m"):
             getattr(out, name)[good] = getattr(sub, name)
         return out
+    ik_ok = np.ones(n, dtype=bool)
     ext = None if external_wrench is None else np.broadcast_to(np.asarray(external_wrench, float), (n, 6))
     w = static_wrench(robot, ee, rot, payload_kg=payload_kg, external_wrench=ext)
     fd = distribute(ik.structure_matrix, w, lo, hi, least_violation=False)
@@ -323,6 +353,18 @@ def workspace_map(
     if not math.isfinite(grid_mm) or grid_mm <= 0.0:
         raise ValueError(f"grid must be a positive spacing in mm, got {grid_mm!r}")
     boxes = task_boxes(robot) if boxes is None else tuple(boxes)
+    lo_f, hi_f = robot.geometry.frame_min_m, robot.geometry.frame_max_m
+    for b in boxes:     # the boxes bound P, which must be a point of the robot's frame
+        if np.any(b.min_m < lo_f) or np.any(b.max_m > hi_f):
+            raise ValueError(f"box {b.label!r} {b.min_m.tolist()}-{b.max_m.tolist()} reaches outside the frame box "
+                             f"{lo_f.tolist()}-{hi_f.tolist()}")
+    n_points = grid_size(boxes, grid_mm * 1e-3)
+    n_orient = cone_size(math.radians(psi_deg), math.radians(psi_step_deg), math.radians(beta_step_deg),
+                         boundary_only)
+    if n_points * n_orient > MAX_WORKSPACE_POSES:
+        raise ValueError(f"map of {n_points:.4g} points x {n_orient:.4g} orientations = {n_points * n_orient:.3g} "
+                         f"poses exceeds MAX_WORKSPACE_POSES = {MAX_WORKSPACE_POSES:.3g} (~5 min here); use a "
+                         "coarser grid or larger psi/beta steps")
     grid = make_grid(boxes, grid_mm * 1e-3)
     rots, psi_s, _ = cone_orientations(math.radians(psi_deg), math.radians(psi_step_deg),
                                        math.radians(beta_step_deg), boundary_only)

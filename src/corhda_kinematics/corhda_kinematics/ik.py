@@ -236,14 +236,18 @@ def inverse_kinematics(geometry, poses: np.ndarray, *, require_in_frame: bool = 
 
 
 def inverse_kinematics_rot(geometry, positions_m: np.ndarray, rotations: np.ndarray, *,
-                           require_in_frame: bool = False) -> IKResult:
-    """IK from O' positions (N,3) and rotation matrices (N,3,3) directly (no Euler angles)."""
+                           require_in_frame: bool = False, strict: bool = True) -> IKResult:
+    """IK from O' positions (N,3) and rotation matrices (N,3,3) directly (no Euler angles).
+
+    ``strict=False``: a sample with some B_i inside its pulley circle gets nan lengths for
+    those cables instead of raising (batch screening, e.g. the workspace map).
+    """
     p = _as_batch(positions_m, 3, "positions_m")
     rot = np.asarray(rotations, dtype=float).reshape(-1, 3, 3)
     if rot.shape[0] != p.shape[0]:
         raise InverseKinematicsError(f"rotations: {rot.shape[0]} matrices for {p.shape[0]} positions")
     poses = np.concatenate([p, rotation_to_euler(rot)], axis=1)
-    ik = _solve(geometry, p, rot, poses, strict=True)
+    ik = _solve(geometry, p, rot, poses, strict=strict)
     return _require_in_frame(geometry, ik) if require_in_frame else ik
 
 

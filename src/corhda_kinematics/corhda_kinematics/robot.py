@@ -286,6 +286,8 @@ ROBOT_SCHEMA: dict[str, Any] = {
     "task": {"home_pose": None, "bins": [{"min": None, "max": None}], "conveyor": [{"min": None, "max": None}]},
     "assumptions": "*paths",
 }
+#: largest payload (kg) a description (or a tool's --payload) may give an end-effector
+MAX_PAYLOAD_KG = 50.0
 #: +y is up: gravity must point along -y, within this tilt (a levelled frame) ...
 GRAVITY_MAX_TILT_DEG = 5.0
 #: ... with a magnitude of Earth's surface gravity (9.76-9.83 m/s^2; catches cm/s^2 or g units)
@@ -405,7 +407,7 @@ def parse_robot(raw: Mapping[str, Any], source: str = "<dict>") -> RobotDescript
             mass_kg=_num(e, "mass_kg", ep, 0.0, 100.0, lo_open=True),
             com_m=_arr(e, "com_m", ep, (3,)),
             inertia_kgm2=inertia,
-            payload_kg=_num(e, "payload_kg", ep, 0.0, 50.0),
+            payload_kg=_num(e, "payload_kg", ep, 0.0, MAX_PAYLOAD_KG),
         )
     if default_ee not in ees:
         raise RobotDescriptionError(f"end_effectors.default: {default_ee!r} is not defined")

@@ -14,11 +14,20 @@ Library API (usable in-process by the demo and the launcher):
   info(bag) -> BagInfo;  format_info(BagInfo) -> str
   read_messages(bag, topics) -> iterator of (topic, timestamp_ns, deserialised rosbags message)
   read_raw(bag, topics) -> iterator of (topic, msgtype, timestamp_ns, bytes)
-CLI: ros2_bag_main(argv) for `ros2 bag record|play|info` (fallback ros2cli) and
+  metadata_mismatches(reader, bag) -> where metadata.yaml disagrees with the storage
+  bag_reindex.reindex(bag) -> rebuild metadata.yaml from the storage, salvage a killed MCAP
+CLI: ros2_bag_main(argv) for `ros2 bag record|play|info|reindex` (fallback ros2cli) and
 add_bag_verbs(parser) for `corhda bag ...` (same handlers).
 
 Every problem with a bag on disk (missing, truncated, corrupt, unknown type) is raised as
 BagError naming the path and what is wrong; the CLI prints it and returns 1, never a traceback.
+
+A metadata.yaml that disagrees with the storage files (a storage file it does not list,
+topics, types, QoS, message counts or first/last timestamps that differ: rosbags would then
+skip messages without a word) is never trusted silently. Reading and playing REFUSE such a
+bag (BagError naming the first differences and the fix, `corhda bag reindex BAG`, which
+rewrites metadata.yaml from the storage); `info` TRUSTS THE STORAGE and warns: it shows the
+topics, counts and times the storage files hold, prints the differences on stderr and exits 1.
 
 Assumptions (documented here, see docs/bags_and_reports.md):
 - Receive timestamps are the system clock (time.time_ns) like `ros2 bag record`; with
@@ -233,7 +242,8 @@ def _bag_dir(path: str | os.PathLike) -> Path:
 
 
 _HINTS = (
-    ("end magic is invalid", "the MCAP file is truncated (recording not closed, e.g. killed, or copy cut short)"),
+    ("end magic is invalid", "the MCAP file is truncated (recording not closed, e.g. killed, or copy cut short; "
+                             "`corhda bag reindex BAG` recovers its complete messages)"),
     ("seems to be empty", "the storage file is empty"),
     ("magic is invalid", "not an MCAP file (garbage or wrong format)"),
     ("malformed", "the sqlite3 database is truncated or corrupt"),
@@ -252,7 +262,8 @@ def _bag_error(path: Path, exc: BaseException, during: str) -> BagError:
         if not path.exists():
             what = "no such file or directory"
         elif path.is_dir():
-            what = "no metadata.yaml: not a rosbag2 bag, or the recording never finished (killed before close)"
+            what = ("no metadata.yaml: not a rosbag2 bag, or the recording never finished (killed before close: "
+                    "`corhda bag reindex BAG` recovers it)")
         else:
             what = text
     else:
@@ -261,9 +272,69 @@ def _bag_error(path: Path, exc: BaseException, during: str) -> BagError:
     return BagError(f"bag '{path}': cannot {during}: {what}")
 
 
+_STORAGE_SUFFIXES = (".mcap", ".db3")
+
+
+def metadata_mismatches(reader, bag: Path) -> list[str]:
+    """Where the open bag's metadata.yaml disagrees with its storage files ([] if it agrees).
+
+    Checked: storage files in the directory that metadata.yaml does not list; storage topics that
+    match no metadata topic under rosbags' own rule (topic, type, serialization format and QoS
+    equal, hashes compatible), whose messages rosbags would skip; metadata topics the storage
+    does not have; per-topic and total message counts; first and last timestamps.
+    """
+    directory = getattr(reader, "storage", None)
+    storages = getattr(directory, "storages", None)
+    if storages is None:
+        return []                      # a bare storage file: there is no metadata.yaml to lie
+    out: list[str] = []
+    listed = {Path(str(st.path)).name for st in storages}
+    if bag.is_dir():
+        for f in sorted(bag.iterdir()):
+            if f.is_file() and f.suffix in _STORAGE_SUFFIXES and f.name not in listed:
+                out.append(f"storage file {f.name} is not listed in metadata.yaml (its messages would be skipped)")
+    meta = list(directory.connections)
+    held = {id(c): 0 for c in meta}
+    for st in storages:
+        for x in st.connections:
+            y = next((c for c in meta if c.topic == x.topic and c.msgtype == x.msgtype and c.ext == x.ext
+                      and (not x.digest or not c.digest or c.digest == x.digest)), None)
+            if y is None:
+                out.append(f"topic {x.topic} [{x.msgtype}] of {Path(str(st.path)).name} ({x.msgcount} messages) "
+                           "matches no topic of metadata.yaml (name, type, format or QoS differ)")
+            else:
+                held[id(y)] += int(x.msgcount)
+    for c in meta:
+        if held[id(c)] != int(c.msgcount):
+            out.append(f"topic {c.topic}: metadata.yaml says {c.msgcount} messages, the storage holds {held[id(c)]}")
+    total = sum(int(st.metadata.message_count) for st in storages)
+    if int(directory.metadata.message_count) != total:
+        out.append(f"metadata.yaml says {directory.metadata.message_count} messages in all, the storage holds {total}")
+    if total:
+        first = min(int(st.metadata.start_time) for st in storages if st.metadata.message_count)
+        last = max(int(st.metadata.end_time) for st in storages if st.metadata.message_count)
+        if int(directory.metadata.start_time) != first:
+            out.append(f"metadata.yaml starts at {directory.metadata.start_time} ns, the first message is at "
+                       f"{first} ns")
+        if int(directory.metadata.end_time) != last:
+            out.append(f"metadata.yaml ends at {directory.metadata.end_time - 1} ns, the last message is at "
+                       f"{last - 1} ns")
+    return out
+
+
+def _mismatch_error(bag: Path, mismatches: list[str]) -> BagError:
+    more = f" (+{len(mismatches) - 2} more)" if len(mismatches) > 2 else ""
+    return BagError(f"bag '{bag}': metadata.yaml disagrees with the storage: {'; '.join(mismatches[:2])}{more}; "
+                    f"`corhda bag reindex {bag}` rewrites it from the storage")
+
+
 @contextlib.contextmanager
-def open_bag(path: str | os.PathLike) -> Iterator[Any]:
-    """An open rosbags Reader; every rosbags/IO failure becomes BagError naming the path."""
+def open_bag(path: str | os.PathLike, *, verify: bool = True) -> Iterator[Any]:
+    """An open rosbags Reader; every rosbags/IO failure becomes BagError naming the path.
+
+    ``verify``: refuse a bag whose metadata.yaml disagrees with its storage
+    (:func:`metadata_mismatches`), which rosbags would read with messages silently skipped.
+    """
     from rosbags.rosbag2 import Reader
 
     bag = _bag_dir(path)
@@ -273,6 +344,13 @@ def open_bag(path: str | os.PathLike) -> Iterator[Any]:
     except Exception as exc:  # rosbags raises ReaderError, FileNotFoundError, KeyError, struct.error...
         raise _bag_error(bag, exc, "open") from None
     try:
+        if verify:
+            try:
+                mismatches = metadata_mismatches(reader, bag)
+            except Exception as exc:  # noqa: BLE001 - a storage rosbags opened but cannot describe
+                raise _bag_error(bag, exc, "check the metadata") from None
+            if mismatches:
+                raise _mismatch_error(bag, mismatches)
         yield reader
     finally:
         with contextlib.suppress(Exception):
@@ -364,6 +442,9 @@ class TopicInfo:
 
 @dataclass(frozen=True)
 class BagInfo:
+    """What a bag holds. With ``mismatches`` (metadata.yaml disagrees with the storage) the
+    topics, counts and times are the STORAGE's, not metadata.yaml's."""
+
     path: str
     storage: str
     version: int
@@ -372,6 +453,7 @@ class BagInfo:
     end_ns: int
     message_count: int
     topics: tuple[TopicInfo, ...]
+    mismatches: tuple[str, ...] = ()
 
     @property
     def duration_s(self) -> float:
@@ -381,13 +463,17 @@ class BagInfo:
         return {"path": self.path, "storage": self.storage, "version": self.version,
                 "size_bytes": self.size_bytes, "duration_s": self.duration_s, "start_ns": self.start_ns,
                 "end_ns": self.end_ns, "message_count": self.message_count,
-                "topics": [t.__dict__ for t in self.topics]}
+                "topics": [t.__dict__ for t in self.topics], "metadata_mismatches": list(self.mismatches)}
 
 
 def info(path: str | os.PathLike) -> BagInfo:
-    """Topics, types, counts, duration and storage of a bag (reads only the metadata/index)."""
+    """Topics, types, counts, duration and storage of a bag (reads only the metadata/index).
+
+    If metadata.yaml disagrees with the storage files, the storage is trusted: the result
+    describes what the files hold and lists the differences in ``mismatches``.
+    """
     bag = _bag_dir(path)
-    with open_bag(bag) as reader:
+    with open_bag(bag, verify=False) as reader:
         try:
             files = sorted(f for f in bag.iterdir() if f.is_file()) if bag.is_dir() else [bag]
             meta = _metadata_yaml(bag)
@@ -395,15 +481,29 @@ def info(path: str | os.PathLike) -> BagInfo:
             if not storage:
                 storage = "mcap" if any(f.suffix == ".mcap" for f in files) else "sqlite3"
             version = int(meta.get("version") or 0)
-            topics = tuple(
-                TopicInfo(c.topic, c.msgtype, int(c.msgcount), c.ext.serialization_format, c.digest or "")
-                for c in sorted(reader.connections, key=lambda c: c.topic))
-            count = int(reader.message_count)
-            start = int(reader.start_time) if count else 0
-            end = int(reader.end_time) if count else 0
+            mismatches = tuple(metadata_mismatches(reader, bag))
+            if mismatches:               # trust the storage files
+                storages = reader.storage.storages
+                conns = [c for st in storages for c in st.connections]
+                agg: dict[tuple[str, str], list] = {}
+                for c in conns:
+                    agg.setdefault((c.topic, c.msgtype), [0, c])[0] += int(c.msgcount)
+                topics = tuple(TopicInfo(t, ty, n, c.ext.serialization_format, c.digest or "")
+                               for (t, ty), (n, c) in sorted(agg.items()))
+                count = sum(int(st.metadata.message_count) for st in storages)
+                start = min((int(st.metadata.start_time) for st in storages if st.metadata.message_count), default=0)
+                end = max((int(st.metadata.end_time) for st in storages if st.metadata.message_count), default=0)
+            else:
+                topics = tuple(
+                    TopicInfo(c.topic, c.msgtype, int(c.msgcount), c.ext.serialization_format, c.digest or "")
+                    for c in sorted(reader.connections, key=lambda c: c.topic))
+                count = int(reader.message_count)
+                start = int(reader.start_time) if count else 0
+                end = int(reader.end_time) if count else 0
         except Exception as exc:
             raise _bag_error(bag, exc, "read the metadata") from None
-    return BagInfo(str(bag), storage, version, sum(f.stat().st_size for f in files), start, end, count, topics)
+    return BagInfo(str(bag), storage, version, sum(f.stat().st_size for f in files), start, end, count, topics,
+                   mismatches)
 
 
 def _metadata_yaml(bag: Path) -> dict:
@@ -835,18 +935,33 @@ def play(path: str | os.PathLike, *, rate: float = 1.0, loop: bool = False, topi
     Before the first message it waits up to `wait_for_subscribers_s` until every publisher has
     a matched subscriber, then `settle_s` more (the reliable-resend delay after discovery, platform.md
     §3). Topics still unmatched are reported in the summary (and still played).
+
+    Refused (BagError, nothing published): a bag whose metadata.yaml disagrees with its storage,
+    topics not in the bag, a start offset at or beyond the bag's last message, non-finite or
+    non-positive rate, negative or non-finite waits.
     """
-    if not rate > 0:
-        raise BagError(f"rate must be > 0, got {rate}")
-    if start_offset_s < 0:
-        raise BagError(f"start offset must be >= 0 s, got {start_offset_s}")
+    import math
+
+    if not (math.isfinite(rate) and rate > 0):
+        raise BagError(f"rate must be finite and > 0, got {rate}")
+    if not (math.isfinite(start_offset_s) and start_offset_s >= 0):
+        raise BagError(f"start offset must be finite and >= 0 s, got {start_offset_s}")
+    for name, val in (("wait for subscribers", wait_for_subscribers_s), ("settle time", settle_s)):
+        if not (math.isfinite(val) and val >= 0):
+            raise BagError(f"{name} must be finite and >= 0 s, got {val}")
     bag = _bag_dir(path)
     bi = info(bag)
+    if bi.mismatches:
+        raise _mismatch_error(bag, list(bi.mismatches))
     selected = {t.name: t for t in bi.topics if topics is None or t.name in set(topics)}
     conns = {n: t for n, t in selected.items() if t.count > 0}   # nothing to publish on empty topics
-    if topics is not None and not selected:
-        raise BagError(f"bag '{bag}': none of the topics {list(topics)} are in the bag "
-                       f"(it has: {[t.name for t in bi.topics]})")
+    missing = sorted(set(topics or ()) - set(selected))
+    if missing:
+        raise BagError(f"bag '{bag}': requested topics not in the bag: {missing} (it has: "
+                       f"{[t.name for t in bi.topics]})")
+    if bi.message_count and start_offset_s * 1e9 >= bi.end_ns - bi.start_ns:
+        raise BagError(f"bag '{bag}': start offset {start_offset_s:g} s is at or beyond its last message "
+                       f"({(bi.end_ns - 1 - bi.start_ns) / 1e9:.3f} s after the first)")
     with open_bag(bag) as reader:
         stored_qos = {c.topic: list(c.ext.offered_qos_profiles) for c in reader.connections}
     stop_event = stop_event or threading.Event()
@@ -1000,12 +1115,32 @@ def _cmd_info(args: argparse.Namespace) -> int:
         print(f"bag info: {exc}", file=sys.stderr)
         return 1
     print(json.dumps(bi.as_dict(), indent=2) if args.json else format_info(bi))
+    if bi.mismatches:                # the storage's contents were shown: say so, and fail
+        print(f"bag info: warning: {_mismatch_error(Path(bi.path), list(bi.mismatches))}; shown: what the storage "
+              "holds", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _cmd_reindex(args: argparse.Namespace) -> int:
+    from .bag_reindex import reindex
+
+    try:
+        summary = reindex(args.bag, storage=args.storage)
+    except BagError as exc:
+        print(f"bag reindex: {exc}", file=sys.stderr)
+        return 1
+    print(f"[bag reindex] {summary.path}: metadata.yaml written ({summary.storage}, {summary.total} messages)")
+    for line in summary.lines():
+        print(f"  {line}")
+    for topic, n in sorted(summary.counts.items()):
+        print(f"  {topic}: {n}")
     return 0
 
 
 def add_bag_verbs(parser: argparse.ArgumentParser) -> None:
     """record / play / info sub-commands on `parser` (shared by `ros2 bag` and `corhda bag`)."""
-    verbs = parser.add_subparsers(dest="bag_verb", metavar="{record,play,info}")
+    verbs = parser.add_subparsers(dest="bag_verb", metavar="{record,play,info,reindex}")
     verbs.required = True
     r = verbs.add_parser("record", help="record topics (raw CDR) into a rosbag2 bag")
     r.add_argument("topics", nargs="*", help=f"topics (default: {' '.join(DEFAULT_TOPICS)})")
@@ -1031,10 +1166,19 @@ def add_bag_verbs(parser: argparse.ArgumentParser) -> None:
     i.add_argument("bag")
     i.add_argument("--json", action="store_true")
     i.set_defaults(handler=_cmd_info)
+    x = verbs.add_parser("reindex", help="rebuild metadata.yaml from the storage files (salvages a killed MCAP)",
+                         description="Reconstruct metadata.yaml of a bag directory from its storage files, like "
+                                     "rosbag2's reindex; an MCAP without summary/footer (recorder killed) or with "
+                                     "garbage at its end is first rewritten with every complete message, the "
+                                     "damaged original kept as NAME.orig.")
+    x.add_argument("bag", help="bag directory")
+    x.add_argument("-s", "--storage", choices=STORAGES, default=None,
+                   help="storage of the bag (default: detected from the files)")
+    x.set_defaults(handler=_cmd_reindex)
 
 
 def ros2_bag_main(argv: Sequence[str]) -> int:
-    """`ros2 bag record|play|info ...` of the ros2cli fallback."""
+    """`ros2 bag record|play|info|reindex ...` of the ros2cli fallback."""
     parser = argparse.ArgumentParser(prog="ros2 bag", description="rosbag2 verbs (CORHDA fallback on rosbags)")
     add_bag_verbs(parser)
     try:

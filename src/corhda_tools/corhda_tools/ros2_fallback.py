@@ -2,7 +2,7 @@
 
 Implements the verbs this project needs:
   ros2 run [--prefix PREFIX] <package> <executable> [args...] [--ros-args ...]
-  ros2 bag record|play|info ...   (delegates to corhda_tools.bag)
+  ros2 bag record|play|info|reindex ...   (delegates to corhda_tools.bag)
   ros2 pkg prefix <package>
 
 Where the real ros2cli is installed it shadows this (tools/setup.sh only writes the
@@ -18,7 +18,7 @@ from pathlib import Path
 
 USAGE = """usage: ros2 <verb> ...
   run [--prefix PREFIX] <package> <executable> [args...] [--ros-args ...]
-  bag {record,play,info} ...
+  bag {record,play,info,reindex} ...
   pkg prefix <package>
 (CORHDA fallback for ros2cli: only these verbs exist here)"""
 
