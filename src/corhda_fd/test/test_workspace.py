@@ -122,3 +122,27 @@ def test_progress_json_and_png(corhda, tmp_path):
         workspace_map(corhda, None, grid_mm=0.0)
     with pytest.raises(ValueError, match="half-angle"):
         workspace_map(corhda, None, psi_deg=95.0)
+
+
+@pytest.mark.parametrize("psi,psi_step,beta_step,boundary", [(0.0, 5.0, 15.0, False), (30.0, 5.0, 15.0, False),
+                                                              (33.0, 10.0, 50.0, False), (20.0, 5.0, 15.0, True)])
+def test_sizes_are_known_before_allocating(corhda, psi, psi_step, beta_step, boundary):
+    """grid_size / cone_size (the bounds' inputs) count exactly what make_grid / cone_orientations build."""
+    from corhda_fd.workspace import cone_size, grid_size
+
+    boxes = task_boxes(corhda)
+    for grid_m in (0.02, 0.037, 0.3):
+        assert grid_size(boxes, grid_m) == make_grid(boxes, grid_m).points_m.shape[0]
+    rots, _, _ = cone_orientations(math.radians(psi), math.radians(psi_step), math.radians(beta_step), boundary)
+    assert cone_size(math.radians(psi), math.radians(psi_step), math.radians(beta_step), boundary) == len(rots)
+
+
+def test_oversized_maps_and_boxes_outside_the_frame_are_refused(corhda):
+    with pytest.raises(ValueError, match="MAX_GRID_POINTS"):
+        make_grid(task_boxes(corhda), 0.002)
+    with pytest.raises(ValueError, match="MAX_WORKSPACE_POSES"):
+        workspace_map(corhda, None, psi_deg=40.0, grid_mm=5.0)
+    with pytest.raises(ValueError, match="orientations"):
+        cone_orientations(math.radians(30.0), 1e-9)
+    with pytest.raises(ValueError, match="reaches outside the frame box"):
+        workspace_map(corhda, None, boxes=[TaskBox([1.0, 0.9, 0.5], [1.3, 1.0, 0.9], "edge")])

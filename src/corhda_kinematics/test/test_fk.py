@@ -52,3 +52,34 @@ def test_fk_failures_are_errors(corhda):
         forward_kinematics(g, np.where(np.arange(8) == 3, np.nan, lengths))
     with pytest.raises(ForwardKinematicsError, match="seed"):
         forward_kinematics(g, lengths, seed=[0, 0, 0])
+
+
+def test_max_cable_lengths_bound_every_pose_in_the_frame(corhda, random_poses):
+    """The length bound FK rejects beyond holds for poses sampled over the whole frame box."""
+    from corhda_kinematics.fk import max_cable_lengths
+    from corhda_kinematics.ik import check_poses, inverse_kinematics
+
+    geo = corhda.geometry
+    rng = np.random.default_rng(8)
+    x = np.concatenate([rng.uniform(geo.frame_min_m, geo.frame_max_m, (4000, 3)), rng.uniform(-1.5, 1.5, (4000, 3))],
+                       axis=1)
+    lengths = []
+    for k in range(0, 4000, 500):                              # poses with some B_i in a pulley circle are skipped
+        chk = check_poses(geo, x[k:k + 500], check_frame=True)
+        ok = np.array([not any("inside the pulley" in r for r in rs) for rs in chk.reasons])
+        ik = inverse_kinematics(geo, x[k:k + 500][ok])
+        lengths.append(ik.lengths_m[~ik.outside_frame])
+    lengths = np.concatenate(lengths)
+    bound = max_cable_lengths(geo)
+    assert len(lengths) > 300 and np.all(lengths <= bound)
+    assert np.all(lengths.max(axis=0) > 0.7 * bound)           # and it is not loose by far
+
+
+@pytest.mark.parametrize("kwargs,match", [
+    (dict(residual_tol_m=float("inf")), "residual_tol_m"), (dict(residual_tol_m=0.0), "residual_tol_m"),
+    (dict(max_iterations=0), "max_iterations"), (dict(seed=[5, 5, 5, 0, 0, 0]), "seed: O'"),
+])
+def test_fk_arguments_are_checked_before_solving(corhda, kwargs, match):
+    lengths = cable_lengths(corhda.geometry, [0.6, 1.1, 0.9, 0, 0, 0])[0]
+    with pytest.raises(ForwardKinematicsError, match=match):
+        forward_kinematics(corhda.geometry, lengths, **kwargs)

@@ -11,6 +11,7 @@ from corhda_kinematics.ik import (
     cable_pair_distances,
     check_pose,
     check_poses,
+    frame_violations,
     inverse_kinematics,
     inverse_kinematics_rot,
     jacobian_dot,
@@ -288,3 +289,37 @@ def test_interference_flag_matches_distances(geo, random_poses):
     flagged = np.array([any("interfere" in r for r in rs) for rs in chk.reasons])
     np.testing.assert_array_equal(flagged, d.min(axis=1) <= geo.cable_diameter_m)
     assert chk.ok.shape == (60,) and chk.closest_cables.min() >= 1
+
+
+def test_outside_frame_mask_is_the_frame_reason(geo, random_poses):
+    """outside_frame (vectorised, every IK) flags exactly the poses check_poses gives a frame reason."""
+    rng = np.random.default_rng(21)
+    x = random_poses(rng, 400, tilt=0.4)
+    x[:, :3] += rng.uniform(-0.9, 0.9, (400, 3))             # many O' and B_i across the frame walls
+    ik = inverse_kinematics(geo, x)
+    chk = check_poses(geo, x)
+    framed = np.array([any("frame box" in r for r in rs) for rs in chk.reasons])
+    assert 50 < ik.outside_frame.sum() < 390
+    np.testing.assert_array_equal(ik.outside_frame, framed)
+    o_out, b_out = frame_violations(geo, x[:, :3], ik.anchor_world_m)
+    np.testing.assert_array_equal(ik.outside_frame, o_out | b_out.any(1))
+    inside = x[~ik.outside_frame]
+    assert inverse_kinematics(geo, inside, require_in_frame=True).num_samples == len(inside)
+    first = int(np.flatnonzero(ik.outside_frame)[0])
+    with pytest.raises(InverseKinematicsError, match=f"sample {first}: not a pose of the robot"):
+        inverse_kinematics(geo, x, require_in_frame=True)
+
+
+def test_check_poses_blocks_agree_with_one_by_one(geo, random_poses, monkeypatch):
+    """check_poses works in blocks (bounded memory); the verdicts are those of single poses."""
+    import corhda_kinematics.ik as ik_mod
+
+    rng = np.random.default_rng(4)
+    x = random_poses(rng, 50, tilt=1.2)
+    x[::7, :3] += 0.8
+    x[3, 3] = 5e3                                              # wound-up angle: its own reason
+    monkeypatch.setattr(ik_mod, "CHECK_BLOCK", 8)
+    chk = check_poses(geo, x)
+    for k in range(50):
+        assert list(chk.reasons[k]) == check_pose(geo, x[k]), k
+    assert chk.reasons[3] == (f"Euler angles {x[3, 3:].tolist()} beyond +-1000 rad",)

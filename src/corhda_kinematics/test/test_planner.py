@@ -215,3 +215,34 @@ def test_bad_requests_are_rejected(corhda, kwargs, match):
     args.update(kwargs)
     with pytest.raises(PlanningError, match=match):
         plan_pick_and_place(corhda, args.pop("pick_pose"), args.pop("place_pose"), **args)
+
+
+def test_plan_size_is_bounded_before_allocating(corhda):
+    """Bounds: MAX_PLAN_DURATION_S at the control period and MAX_PLAN_SAMPLES at a finer one;
+    the longest allowed plan is planned, one period more is rejected naming the argument."""
+    from corhda_kinematics.planner import MAX_PLAN_DURATION_S, MAX_PLAN_SAMPLES
+
+    plan = plan_pick_and_place(corhda, PICK, PLACE, cycle_time_s=MAX_PLAN_DURATION_S, validate_path=False)
+    assert plan.num_samples == int(MAX_PLAN_DURATION_S / corhda.control.period_s) + 1
+    with pytest.raises(PlanningError, match=r"cycle_time_s = 60\.001 s.*MAX_PLAN_DURATION_S"):
+        plan_pick_and_place(corhda, PICK, PLACE, cycle_time_s=MAX_PLAN_DURATION_S + 1e-3)
+    fine = _fine(corhda, 1e-5)                                 # 2 s at 10 us = MAX_PLAN_SAMPLES
+    assert plan_pick_and_place(fine, PICK, PLACE, cycle_time_s=2.0, validate_path=False).num_samples == \
+        MAX_PLAN_SAMPLES
+    with pytest.raises(PlanningError, match="MAX_PLAN_SAMPLES"):
+        plan_pick_and_place(fine, PICK, PLACE, cycle_time_s=2.01)
+    with pytest.raises(PlanningError, match=r"limits \(v_max_mps = 0\.001.*alone >="):
+        plan_pick_and_place(corhda, PICK, PLACE, limits=MotionLimits(1e-3, 1e-3))
+
+
+def test_cable_profiles_in_blocks_equal_one_batch(corhda, monkeypatch):
+    import corhda_kinematics.planner as planner_mod
+
+    plan = plan_pick_and_place(corhda, PICK, PLACE, cycle_time_s=1.5)
+    whole = cable_profiles(plan, corhda.geometry)
+    monkeypatch.setattr(planner_mod, "PROFILE_BLOCK", 97)
+    blocks = cable_profiles(plan, corhda.geometry)
+    for a, b in ((whole.lengths_m, blocks.lengths_m), (whole.rates_mps, blocks.rates_mps),
+                 (whole.accels_mps2, blocks.accels_mps2)):
+        np.testing.assert_array_equal(a, b)
+    assert whole.lengths_m.shape == (plan.num_samples, 8)
