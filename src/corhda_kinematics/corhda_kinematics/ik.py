@@ -112,9 +112,8 @@ def _as_batch(a: np.ndarray | list, width: int, name: str) -> np.ndarray:
 def frame_violations(geometry, positions_m: np.ndarray, anchors_world_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(O' outside the frame box (N,), B_i outside it (N, m)): positions (N, 3), anchors (N, m, 3)."""
     lo, hi = geometry.frame_min_m, geometry.frame_max_m
-    with np.errstate(invalid="ignore"):
-        o_out = np.any((positions_m < lo) | (positions_m > hi), axis=-1)
-        b_out = np.any((anchors_world_m < lo) | (anchors_world_m > hi), axis=-1)
+    o_out = ((positions_m < lo) | (positions_m > hi)).any(axis=-1)
+    b_out = ((anchors_world_m < lo) | (anchors_world_m > hi)).any(axis=-1)
     return o_out, b_out
 
 
@@ -209,14 +208,16 @@ def _solve(geometry, p: np.ndarray, rot: np.ndarray, poses: np.ndarray, strict: 
     )
 
 
-def _require_in_frame(geometry, ik: IKResult) -> IKResult:
-    if np.any(ik.outside_frame):
-        n = int(np.flatnonzero(ik.outside_frame)[0])
-        _, b_out = frame_violations(geometry, ik.poses[n, :3], ik.anchor_world_m[n])
+def _require_in_frame(geometry, positions_m: np.ndarray, rot: np.ndarray) -> None:
+    """Raise for the first pose whose O' or some B_i is outside the frame box (checked before solving,
+    so that a position 1e300 away is this error and not an overflow)."""
+    anchors = positions_m[:, None, :] + np.matmul(rot, geometry.ee_anchors_m.T).transpose(0, 2, 1)
+    o_out, b_out = frame_violations(geometry, positions_m, anchors)
+    bad = o_out | b_out.any(axis=-1)
+    if np.any(bad):
+        n = int(np.flatnonzero(bad)[0])
         raise InverseKinematicsError(
-            f"sample {n}: not a pose of the robot: {'; '.join(frame_reasons(geometry, ik.poses[n, :3], b_out))}"
-        )
-    return ik
+            f"sample {n}: not a pose of the robot: {'; '.join(frame_reasons(geometry, positions_m[n], b_out[n]))}")
 
 
 def inverse_kinematics(geometry, poses: np.ndarray, *, require_in_frame: bool = False) -> IKResult:
@@ -230,9 +231,10 @@ def inverse_kinematics(geometry, poses: np.ndarray, *, require_in_frame: bool = 
     if not np.all(np.isfinite(x)):
         n = int(np.argwhere(~np.isfinite(x))[0, 0])
         raise InverseKinematicsError(f"poses: sample {n} is not finite: {x[n].tolist()}")
-    with np.errstate(over="ignore", invalid="ignore"):    # absurd positions: reported, not warned about
-        ik = _solve(geometry, x[:, :3], rotation_matrix(x[:, 3:]), x, strict=True)
-    return _require_in_frame(geometry, ik) if require_in_frame else ik
+    rot = rotation_matrix(x[:, 3:])
+    if require_in_frame:
+        _require_in_frame(geometry, x[:, :3], rot)
+    return _solve(geometry, x[:, :3], rot, x, strict=True)
 
 
 def inverse_kinematics_rot(geometry, positions_m: np.ndarray, rotations: np.ndarray, *,
@@ -246,9 +248,10 @@ def inverse_kinematics_rot(geometry, positions_m: np.ndarray, rotations: np.ndar
     rot = np.asarray(rotations, dtype=float).reshape(-1, 3, 3)
     if rot.shape[0] != p.shape[0]:
         raise InverseKinematicsError(f"rotations: {rot.shape[0]} matrices for {p.shape[0]} positions")
+    if require_in_frame:
+        _require_in_frame(geometry, p, rot)
     poses = np.concatenate([p, rotation_to_euler(rot)], axis=1)
-    ik = _solve(geometry, p, rot, poses, strict=strict)
-    return _require_in_frame(geometry, ik) if require_in_frame else ik
+    return _solve(geometry, p, rot, poses, strict=strict)
 
 
 def cable_lengths(geometry, poses: np.ndarray) -> np.ndarray:
