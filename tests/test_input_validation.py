@@ -313,3 +313,14 @@ def test_offline_cli_sweep(capsys, tmp_path):
         (["plan", *PICK, *PLACE, "--start", "0.6", "1.1", "0.9", "0", "0", "0", "--dwell", "-1"], 2, r"dwell_pick_s"),
     ]
     _check(cases, lambda argv: _run(argv, capsys), [tmp_path])
+
+
+def test_a_closed_pipe_is_no_traceback(tmp_path):
+    """`corhda workspace --json | head -1`: the reader leaves early; exit 141 (SIGPIPE's), stderr clean."""
+    argv = ["workspace", "--grid", "20", "--quiet", "--json"]
+    proc = subprocess.Popen([sys.executable, "-m", "corhda_tools.cli", *argv], cwd=tmp_path,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, preexec_fn=_cap_memory)
+    assert proc.stdout.readline().strip() == b"{"
+    proc.stdout.close()                # the JSON (~1 MB of points) cannot fit the pipe: the writer hits EPIPE
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=300) == 141 and "Traceback" not in err, err
