@@ -219,18 +219,13 @@ def _sample_bag(path: Path, n: int = 3000) -> Path:
 
     from corhda_kinematics import ros_contract as rc
     from corhda_tools import bag as cb
+    from corhda_tools.testing import bag_drive_state
 
     store = cb.typestore()
-    T = store.types
     with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as w:
         c = w.add_connection(rc.DRIVE_STATE.name, rc.DRIVE_STATE.type_name, typestore=store)
         for k in range(n):
-            m = T[rc.DRIVE_STATE.type_name](
-                header=T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](sec=1, nanosec=k * 1000),
-                                                frame_id=""),
-                tick=k, num_cables=8, position_counts=np.zeros(8, np.int64),
-                following_error_counts=np.zeros(8, np.int32), torque_nm=np.zeros(8), velocity_counts_per_s=np.zeros(8),
-                status_word=np.zeros(8, np.uint16), late_commands=0)
+            m = bag_drive_state(store, k, stamp_ns=1_000_000_000 + k * 1000)
             w.write(c, 1_000_000_000 + k * 1_000_000, store.serialize_cdr(m, rc.DRIVE_STATE.type_name))
     return path
 

@@ -3,20 +3,20 @@ rosbag2_bagfile_information:
   compression_mode: ''
   custom_data: null
   duration:
-    nanoseconds: 6483781141
+    nanoseconds: 4102776501
   files:
   - duration:
-      nanoseconds: 6483781141
-    message_count: 5566
+      nanoseconds: 4102776501
+    message_count: 6136
     path: sample_cycle.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797465079819858624
-  message_count: 5566
+      nanoseconds_since_epoch: 1797466784348213926
+  message_count: 6136
   relative_file_paths:
   - sample_cycle.mcap
   ros_distro: rosbags
   starting_time:
-    nanoseconds_since_epoch: 1797465079819858624
+    nanoseconds_since_epoch: 1797466784348213926
   storage_identifier: mcap
   topics_with_message_count:
   - message_count: 1
@@ -111,7 +111,7 @@ rosbag2_bagfile_information:
       type: corhda_msgs/msg/PlanStatus
       type_description_hash: 
         RIHS01_f72546f97066f49f36c9dde0c6603503b071d270a7c9efe5b6597d0fbda20bf5
-  - message_count: 2413
+  - message_count: 2661
     topic_metadata:
       name: /corhda/drive/command
       offered_qos_profiles:
@@ -134,7 +134,7 @@ rosbag2_bagfile_information:
       type: corhda_msgs/msg/DriveCommand
       type_description_hash: 
         RIHS01_560bae3cd41d7654946f24675da6797cf17f17fcca9a9f19b9275b5a7d4a1868
-  - message_count: 2412
+  - message_count: 2661
     topic_metadata:
       name: /corhda/drive/state
       offered_qos_profiles:
@@ -157,7 +157,7 @@ rosbag2_bagfile_information:
       type: corhda_msgs/msg/DriveState
       type_description_hash: 
         RIHS01_8422341ee4c891e12c4629547b694e8cfc0b2d8a15e33554f94bcd40b29f443b
-  - message_count: 243
+  - message_count: 268
     topic_metadata:
       name: /corhda/controller/status
       offered_qos_profiles:
@@ -179,8 +179,8 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       type: corhda_msgs/msg/ControllerStatus
       type_description_hash: 
-        RIHS01_1c82a35d0809494bb8b287bca2bcc457004931fb4cb7e34d7b2c93fb44cd842d
-  - message_count: 242
+        RIHS01_ced8ffe3e25119c94a5fce524eda28765079e32a00b378625152b6bad0a8ca08
+  - message_count: 267
     topic_metadata:
       name: /corhda/sim/load_cells
       offered_qos_profiles:
@@ -203,7 +203,7 @@ rosbag2_bagfile_information:
       type: corhda_msgs/msg/LoadCells
       type_description_hash: 
         RIHS01_5b28c9ebe1d372b9af0709920154c733e8d12635717ba11b2c31afa0f26156f8
-  - message_count: 242
+  - message_count: 267
     topic_metadata:
       name: /corhda/sim/ground_truth
       offered_qos_profiles:
@@ -226,7 +226,7 @@ rosbag2_bagfile_information:
       type: corhda_msgs/msg/GroundTruth
       type_description_hash: 
         RIHS01_41857332493c4b4a0712b09225c7fed8f5ea5c002cd809d1e74a2605ff93657d
-  - message_count: 8
+  - message_count: 6
     topic_metadata:
       name: /diagnostics
       offered_qos_profiles:

@@ -14,25 +14,16 @@ from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 
 from corhda_kinematics import ros_contract as rc
 from corhda_tools import bag as cb
+from corhda_tools.testing import bag_drive_state
 
 MSG_TYPES = ("ControllerStatus", "DriveCommand", "DriveState", "ForcePlanChunk", "GroundTruth", "LoadCells",
              "PlanStatus", "TrajectoryChunk")
 
 
 def _drive_states(n: int, store):
-    T = store.types
     rng = np.random.default_rng(5)
-    out = []
-    for k in range(n):
-        out.append(T[rc.DRIVE_STATE.type_name](
-            header=T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](sec=1, nanosec=k * 1000),
-                                            frame_id=""),
-            epoch=3, tick=k, num_cables=8, position_counts=rng.integers(-2**40, 2**40, 8),
-            following_error_counts=rng.integers(-5000, 5000, 8).astype(np.int32), torque_nm=rng.normal(size=8),
-            velocity_counts_per_s=rng.normal(size=8) * 1e6, status_word=np.zeros(8, np.uint16), command_source=1,
-            command_round_trip_us=900, command_margin_us=100, queue_depth=1, starved_ticks=0, late_commands=k,
-            rejected_commands=0))
-    return out
+    return [bag_drive_state(store, k, stamp_ns=1_000_000_000 + k * 1000, rng=rng, epoch=3, late_commands=k)
+            for k in range(n)]
 
 
 def _write(path: Path, storage: StoragePlugin, n: int = 200) -> list:

@@ -21,21 +21,17 @@ from rosbags.rosbag2.storage_mcap import McapReader
 from corhda_kinematics import ros_contract as rc
 from corhda_tools import bag as cb
 from corhda_tools.bag_reindex import MCAP_CHUNK_BYTES, complete_messages, reindex
+from corhda_tools.testing import bag_drive_state
 
 N_MSGS = 9000          # ~3 MB of DriveState: three chunks of 1 MiB and a short last one
 
 
 def _drive_state_bytes(n: int) -> list[bytes]:
     store = cb.typestore()
-    T = store.types
     rng = np.random.default_rng(7)
     out = []
     for k in range(n):
-        m = T[rc.DRIVE_STATE.type_name](
-            header=T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](sec=2, nanosec=k), frame_id=""),
-            tick=k, num_cables=8, position_counts=rng.integers(-2**40, 2**40, 8),
-            following_error_counts=rng.integers(-5000, 5000, 8).astype(np.int32), torque_nm=rng.normal(size=8),
-            velocity_counts_per_s=rng.normal(size=8), status_word=np.zeros(8, np.uint16), late_commands=0)
+        m = bag_drive_state(store, k, stamp_ns=2_000_000_000 + k, rng=rng)
         out.append(store.serialize_cdr(m, rc.DRIVE_STATE.type_name))
     return out
 

@@ -18,7 +18,7 @@ import yaml
 
 from corhda_kinematics import ros_contract as rc
 from corhda_tools import bag as cb
-from corhda_tools.testing import ros_env, wait_until
+from corhda_tools.testing import bag_drive_state, ros_env, wait_until
 
 pytestmark = pytest.mark.ros
 
@@ -75,6 +75,7 @@ def _messages(rng):
         s.first_tick, s.num_ticks, s.lookahead_ticks = 10 * k, 2, 2
         s.controller, s.state, s.active_plan_id, s.num_cables = "hc_e", 3, 42, 8
         s.row_state = [3, 3]
+        s.queued_plans, s.reference_pose = 1, [0.6, 1.1, 0.9, 0.0, 0.0, 0.01 * k]
         s.plan_id = [42, 2**64 - 1]
         s.plan_sample = [7, 2**32 - 1]
         s.integral_gain = [500.0, 0.0]
@@ -275,12 +276,7 @@ def test_loop_play_into_an_all_topics_recorder(ros_context, tmp_path):
         c_ds = w.add_connection(rc.DRIVE_STATE.name, rc.DRIVE_STATE.type_name, typestore=store)
         c_str = w.add_connection("/test/chatter", "std_msgs/msg/String", typestore=store)
         for k in range(10):
-            m = T[rc.DRIVE_STATE.type_name](
-                header=T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](sec=0, nanosec=0), frame_id=""),
-                epoch=1, tick=k, num_cables=0, position_counts=np.zeros(0, np.int64),
-                following_error_counts=np.zeros(0, np.int32), torque_nm=np.zeros(0), velocity_counts_per_s=np.zeros(0),
-                status_word=np.zeros(0, np.uint16), command_source=0, command_round_trip_us=0, command_margin_us=0,
-                queue_depth=0, starved_ticks=0, late_commands=0, rejected_commands=0)
+            m = bag_drive_state(store, k, num_cables=0, stamp_ns=0)
             w.write(c_ds, 10**9 + k * 5_000_000, store.serialize_cdr(m, rc.DRIVE_STATE.type_name))
             w.write(c_str, 10**9 + k * 5_000_000 + 1, store.serialize_cdr(T["std_msgs/msg/String"](data=f"m{k}"),
                                                                           "std_msgs/msg/String"))

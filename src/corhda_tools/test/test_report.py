@@ -112,7 +112,8 @@ def _write_bag(path, store, topics=("lc", "st", "gt", "plan", "fp", "ps", "ds"))
             mode = np.concatenate(modes)
             add(rc.CONTROLLER_STATUS, ns, T[rc.CONTROLLER_STATUS.type_name](
                 header=hdr(ns), controller="hc_e", first_tick=k0, num_ticks=BATCH, lookahead_ticks=0, num_cables=M,
-                state=states[-1], active_plan_id=plan_ids[-1], faults=[], row_state=np.array(states, np.uint8),
+                state=states[-1], active_plan_id=plan_ids[-1], queued_plans=0, reference_pose=np.zeros(6),
+                faults=[], row_state=np.array(states, np.uint8),
                 plan_id=np.array(plan_ids, np.uint64), plan_sample=np.array(samples, np.uint32),
                 integral_gain=np.zeros(BATCH), mode=mode, blend_h=mode.astype(float),
                 fe_set_counts=np.full(M * BATCH, 1000.0), fe_actual_counts=np.concatenate(fe_acts),
