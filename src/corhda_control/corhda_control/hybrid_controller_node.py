@@ -38,7 +38,8 @@ from corhda_msgs.msg import (
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
+from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
+from rclpy.lifecycle import State as LifecycleState
 from rclpy.parameter import Parameter
 from std_srvs.srv import SetBool, Trigger
 
@@ -52,7 +53,7 @@ from corhda_control.params import (
     controller_params,
     replace_params,
 )
-from corhda_control.safety import ControllerStateError
+from corhda_control.safety import ControllerStateError, State
 from corhda_fd.force_distribution import hold_distribution
 from corhda_fd.pair_selection import PairSelector
 from corhda_kinematics import ros_contract as rc
@@ -94,10 +95,13 @@ def _keep(store: dict, key: int, value) -> None:
         del store[next(iter(store))]
 
 
-class HybridControllerNode(Node):
+class HybridControllerNode(LifecycleNode):
     def __init__(self, **kwargs) -> None:
         super().__init__(kwargs.pop("node_name", "hybrid_controller"), **kwargs)
         d = self.declare_parameter
+        d("autostart", True, ParameterDescriptor(
+            description="configure and activate at start-up (false: wait for a lifecycle manager, e.g. the "
+                        "launcher)", read_only=True))
         d("robot", "corhda", ParameterDescriptor(description="robot description (name or YAML path)",
                                                  read_only=True))
         d("ee", "", ParameterDescriptor(description="end-effector (gains of Table 3.8 follow it)", read_only=True))
@@ -228,23 +232,73 @@ class HybridControllerNode(Node):
         self._last_faults: tuple[str, ...] = ()
         self.ticks = 0
 
+        self._active = False
+        self._entities: list = []
+        self.configure_error = ""
+        self.get_logger().info(
+            f"{kind_name} on {self.robot.name} ({self._ee or self.robot.default_ee}), hold at "
+            f"{np.round(self.home_pose, 4).tolist()}, hold tensions {np.round(self._hold_tensions, 1).tolist()} N")
+
+    # -- lifecycle (docs/safety.md) ------------------------------------------------------
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Topics, services and timers; nothing is commanded until active."""
+        keep = self._entities.append
         self._cmd_pub = self.create_publisher(DriveCommand, rc.DRIVE_COMMAND.name, qos_for(rc.DRIVE_COMMAND))
         self._status_pub = self.create_publisher(ControllerStatus, rc.CONTROLLER_STATUS.name,
                                                  qos_for(rc.CONTROLLER_STATUS))
         self._plan_status_pub = self.create_publisher(PlanStatus, rc.PLAN_STATUS.name, qos_for(rc.PLAN_STATUS))
         self._diag_pub = self.create_publisher(DiagnosticArray, rc.DIAGNOSTICS.name, qos_for(rc.DIAGNOSTICS))
-        self.create_subscription(DriveState, rc.DRIVE_STATE.name, self._on_state, qos_for(rc.DRIVE_STATE))
-        self.create_subscription(TrajectoryChunk, rc.PLAN.name, self._on_trajectory, qos_for(rc.PLAN))
-        self.create_subscription(ForcePlanChunk, rc.FORCE_PLAN.name, self._on_force_plan, qos_for(rc.FORCE_PLAN))
-        self.create_subscription(PlanStatus, rc.PLAN_STATUS.name, self._on_plan_status, qos_for(rc.PLAN_STATUS))
+        for e in (self._cmd_pub, self._status_pub, self._plan_status_pub, self._diag_pub):
+            keep(e)
+        keep(self.create_subscription(DriveState, rc.DRIVE_STATE.name, self._on_state, qos_for(rc.DRIVE_STATE)))
+        keep(self.create_subscription(TrajectoryChunk, rc.PLAN.name, self._on_trajectory, qos_for(rc.PLAN)))
+        keep(self.create_subscription(ForcePlanChunk, rc.FORCE_PLAN.name, self._on_force_plan,
+                                      qos_for(rc.FORCE_PLAN)))
+        keep(self.create_subscription(PlanStatus, rc.PLAN_STATUS.name, self._on_plan_status,
+                                      qos_for(rc.PLAN_STATUS)))
         if self.params.kind == "hcf":
-            self.create_subscription(LoadCells, rc.LOAD_CELLS.name, self._on_load_cells, qos_for(rc.LOAD_CELLS))
-        self.create_service(SetBool, rc.ENABLE_SERVICE, self._on_enable)
+            keep(self.create_subscription(LoadCells, rc.LOAD_CELLS.name, self._on_load_cells,
+                                          qos_for(rc.LOAD_CELLS)))
+        keep(self.create_service(SetBool, rc.ENABLE_SERVICE, self._on_enable))
         self._session_cli = self.create_client(Trigger, rc.TRAJECTORY_SESSION_SERVICE)
-        self.create_timer(0.01, self._wall_watchdog, clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self.get_logger().info(
-            f"{kind_name} on {self.robot.name} ({self._ee or self.robot.default_ee}), hold at "
-            f"{np.round(self.home_pose, 4).tolist()}, hold tensions {np.round(self._hold_tensions, 1).tolist()} N")
+        keep(self._session_cli)
+        keep(self.create_timer(0.01, self._wall_watchdog, clock=Clock(clock_type=ClockType.STEADY_TIME)))
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Drive states are taken from now on: homing from the first one, then enable (auto_enable)."""
+        self._active = True
+        if self._homed and self._auto_enable:
+            self._enable(True)
+        self.get_logger().info("active: homing from the next drive state" if not self._homed else "active")
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Controlled stop along the path, FC cables to position control, then drives disabled; the
+        states keep being answered until the controller is DISABLED, then no command goes out."""
+        self._active = False
+        self.core.disable()
+        for ev in self.core.pop_events():
+            self._publish_plan_event(ev)
+        self.get_logger().warning("inactive: controlled stop, then the drives are disabled")
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        for e in self._entities:
+            for destroy in (self.destroy_publisher, self.destroy_subscription, self.destroy_service,
+                            self.destroy_client, self.destroy_timer):
+                try:
+                    if destroy(e):
+                        break
+                except Exception:  # noqa: BLE001 - wrong kind of entity: try the next
+                    continue
+        self._entities = []
+        self._homed, self.epoch, self.last_tick = False, None, None    # the next run re-homes
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._active = False
+        return TransitionCallbackReturn.SUCCESS
 
     # -- model helpers -------------------------------------------------------------------
     def _hold_fd(self, pose) -> np.ndarray:
@@ -262,6 +316,8 @@ class HybridControllerNode(Node):
 
     # -- the 1 kHz cycle -----------------------------------------------------------------
     def _on_state(self, msg: DriveState) -> None:
+        if not self._active and (not self._homed or self.core.state is State.DISABLED):
+            return          # inactive and stopped: no command goes out (drive enable tied to activation)
         try:
             s = drive_state_from_msg(msg, self.robot.num_cables)
         except MessageError as exc:
@@ -621,6 +677,8 @@ class HybridControllerNode(Node):
             self._load_cells = vals
 
     def _enable(self, on: bool) -> tuple[bool, str]:
+        if on and not self._active:
+            return False, "controller not active (lifecycle): activate it first"
         if on and self._homing_refused:
             self.get_logger().error(f"enable refused: {self._homing_refused}", throttle_duration_sec=1.0)
             return False, self._homing_refused
@@ -653,6 +711,18 @@ class HybridControllerNode(Node):
         self.params = new
         return SetParametersResult(successful=True)
 
+
+    def finish(self, executor, timeout_s: float | None = None) -> None:
+        """On the way out (SIGINT/SIGTERM/SIGHUP): a controlled stop, answered state by state, until
+        the drives are disabled (or the drive side is gone: then its own quick stop takes over)."""
+        if not self._homed or self.core.state is State.DISABLED:
+            return
+        self._active = False
+        self.core.disable()
+        deadline = time.monotonic() + (timeout_s if timeout_s is not None else self.params.stop_time_s + 2.0)
+        while self.core.state is not State.DISABLED and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.01)
+        self.get_logger().info(f"stopped: controller {self.core.state.value} at tick {self.last_tick}")
 
     def configure_scheduling(self) -> None:
         """Called by run_node once the executor exists (see ros_qos.apply_scheduling)."""

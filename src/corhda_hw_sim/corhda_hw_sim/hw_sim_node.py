@@ -33,7 +33,8 @@ from corhda_msgs.srv import InjectFault
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
+from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
+from rclpy.lifecycle import State as LifecycleState
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
 
@@ -79,10 +80,17 @@ class LatencyWindow:
         return float(np.percentile(v, 50)), float(np.percentile(v, 99)), float(v.max()), n
 
 
-class HwSimNode(Node):
+class HwSimNode(LifecycleNode):
+    """Managed node: configure builds the plant, activate starts the drive cycle (a new epoch each
+    time), deactivate stops it (the simulated drives hold still with their brakes), cleanup drops
+    the plant. `autostart` (default true) runs configure + activate at start-up."""
+
     def __init__(self, **kwargs) -> None:
         super().__init__(kwargs.pop("node_name", "hw_sim"), **kwargs)
         d = self.declare_parameter
+        d("autostart", True, ParameterDescriptor(
+            description="configure and activate at start-up (false: wait for a lifecycle manager, e.g. the "
+                        "launcher)", read_only=True))
         d("profile", "thesis_like", ParameterDescriptor(description="plant profile (truth): name or YAML path",
                                                         read_only=True))
         d("ee", "", ParameterDescriptor(description="end-effector of the truth robot (empty: profile default)",
@@ -125,8 +133,65 @@ class HwSimNode(Node):
             integer_range=[IntegerRange(from_value=0, to_value=98)], read_only=True))
         d("cpu_affinity", Parameter.Type.INTEGER_ARRAY, ParameterDescriptor(
             description="optional CPUs to pin this process to (unset: all)", read_only=True))
+        self.mode = str(self.get_parameter("mode").value)
+        self.configure_error = ""
+        self._active = False
+        self._entities: list = []
+        self.plant: Plant | None = None
+
+    # -- lifecycle ---------------------------------------------------------------------
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        try:
+            self._configure()
+        except (ValueError, PlantError, OSError) as exc:
+            self.configure_error = str(exc).splitlines()[0]
+            self.get_logger().error(f"configure failed: {self.configure_error}")
+            self._destroy_entities()
+            return TransitionCallbackReturn.FAILURE
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        if self._activations:
+            # a new drive run: new epoch, empty queue; the controller must re-home from measured state
+            self.epoch = secrets.randbits(63) | 1
+            self.queue.reset(self.state.tick, self.plant.hold_command())
+            self._arrival.clear()
+        self._activations += 1
+        self._active = True
+        self._last_step_wall = time.monotonic()
+        if self.mode == "lockstep":
+            self._publish_state()
+        self.get_logger().info(f"active: drive cycle running, epoch {self.epoch:#x}")
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._active = False
+        self._flush_truth()
+        self.get_logger().warning(f"inactive: drive cycle stopped at tick {self.state.tick} "
+                                  "(drives hold still, brakes closed)")
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._destroy_entities()
+        self.plant = None
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._active = False
+        return TransitionCallbackReturn.SUCCESS
+
+    def _destroy_entities(self) -> None:
+        for e in self._entities:
+            try:
+                self.destroy_publisher(e) if hasattr(e, "publish") else (
+                    self.destroy_subscription(e) if hasattr(e, "topic_name") else (
+                        self.destroy_timer(e) if hasattr(e, "timer_period_ns") else self.destroy_service(e)))
+            except Exception:  # noqa: BLE001 - best effort on the way down
+                pass
+        self._entities = []
+
+    def _configure(self) -> None:
         gp = self.get_parameter
-        self.mode = str(gp("mode").value)
         if self.mode not in ("lockstep", "realtime"):
             raise ValueError(f"mode must be 'lockstep' or 'realtime', got {self.mode!r}")
         self.plant = Plant(gp("profile").value, ee=gp("ee").value or None)
@@ -179,22 +244,25 @@ class HwSimNode(Node):
         self._truth_msg = GroundTruth()
         self._truth_msg.header.frame_id = rc.FIXED_FRAME
 
+        self._activations = 0
+        keep = self._entities.append
         self._clock_pub = self.create_publisher(ClockMsg, rc.CLOCK.name, qos_for(rc.CLOCK))
         self._state_pub = self.create_publisher(DriveState, rc.DRIVE_STATE.name, qos_for(rc.DRIVE_STATE))
         self._cells_pub = self.create_publisher(LoadCells, rc.LOAD_CELLS.name, qos_for(rc.LOAD_CELLS))
         self._truth_pub = self.create_publisher(GroundTruth, rc.GROUND_TRUTH.name, qos_for(rc.GROUND_TRUTH))
         self._diag_pub = self.create_publisher(DiagnosticArray, rc.DIAGNOSTICS.name, qos_for(rc.DIAGNOSTICS))
-        self.create_subscription(DriveCommand, rc.DRIVE_COMMAND.name, self._on_command, qos_for(rc.DRIVE_COMMAND))
-        self.create_service(InjectFault, rc.FAULT_SERVICE, self._on_fault)
+        for e in (self._clock_pub, self._state_pub, self._cells_pub, self._truth_pub, self._diag_pub):
+            keep(e)
+        keep(self.create_subscription(DriveCommand, rc.DRIVE_COMMAND.name, self._on_command,
+                                      qos_for(rc.DRIVE_COMMAND)))
+        keep(self.create_service(InjectFault, rc.FAULT_SERVICE, self._on_fault))
         wall = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(1.0, self._publish_diagnostics, clock=wall)
+        keep(self.create_timer(1.0, self._publish_diagnostics, clock=wall))
         self._record_truth()
+        self._last_step_wall = time.monotonic()
+        self._resend_s = float(gp("lockstep_resend_s").value)
         if self.mode == "lockstep":
-            self._publish_state()
-            self._resent_tick = -1
-            self._last_step_wall = time.monotonic()
-            self._resend_s = float(gp("lockstep_resend_s").value)
-            self.create_timer(self._resend_s / 2.0, self._lockstep_resend, clock=wall)
+            keep(self.create_timer(self._resend_s / 2.0, self._lockstep_resend, clock=wall))
         self.get_logger().info(
             f"{self.mode} plant '{self.plant.profile.name}' ({self.plant.backend}), {self.m} cables, epoch "
             f"{self.epoch:#x}, EE at {np.round(pose, 4).tolist()}, pretension "
@@ -295,6 +363,8 @@ class HwSimNode(Node):
             return None
 
     def _on_command(self, msg: DriveCommand) -> None:
+        if not self._active:
+            return                     # no drive cycle: commands are not for us to apply
         now = time.monotonic()
         cmd = self._to_arrays(msg)
         if cmd is None:
@@ -317,7 +387,8 @@ class HwSimNode(Node):
     def _lockstep_resend(self) -> None:
         """Lockstep liveness: waiting for the command of the present tick too long -> publish the state
         again (the controller answers a repeated state by re-sending its commands). Counted."""
-        if time.monotonic() - self._last_step_wall < self._resend_s or self.queue.has(int(self.state.tick)):
+        if not self._active or time.monotonic() - self._last_step_wall < self._resend_s \
+                or self.queue.has(int(self.state.tick)):
             return
         if self._max_ticks and self.state.tick >= self._max_ticks:
             return
@@ -330,13 +401,24 @@ class HwSimNode(Node):
         state of tick k is published and the command stamped k is taken; cycle k is then simulated
         and its resulting state waits for the start of cycle k+1. Between cycles the executor runs
         (commands arrive). So the controller has exactly d cycles from state k to command k + d."""
+        limit = 50 * self.period_s
+        while not stop() and not self._active:          # the cycle starts with activation
+            executor.spin_once(timeout_sec=0.05)
+        if stop():
+            return
         self._t0_wall = time.monotonic()
         self._k0 = int(self.state.tick)
         self._stamp0_ns = self.get_clock().now().nanoseconds
-        limit = 50 * self.period_s
         self._publish_state()                 # tick k0, at t0
         pending, self._applied = self._simulate_cycle()
         while not stop():
+            if not self._active:
+                # deactivated: no cycle; on re-activation the cycle goes on from the pending state
+                executor.spin_once(timeout_sec=0.05)
+                if self._active:        # re-anchor the wall clock (and the stamps) at the pending tick
+                    self._t0_wall, self._k0 = time.monotonic(), int(pending.tick)
+                    self._stamp0_ns = self.get_clock().now().nanoseconds
+                continue
             due = self._t0_wall + (int(pending.tick) - self._k0) * self.period_s
             now = time.monotonic()
             if now < due:
@@ -357,6 +439,8 @@ class HwSimNode(Node):
 
     # -- diagnostics ---------------------------------------------------------------------
     def _publish_diagnostics(self) -> None:
+        if self.plant is None:
+            return
         c = self.queue.counters
         p50, p99, mx, n = self._latency.take()
         ds = DiagnosticStatus()
@@ -412,6 +496,8 @@ class HwSimNode(Node):
                               clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def summary(self) -> str:
+        if self.plant is None:
+            return f"hw_sim: not configured{': ' + self.configure_error if self.configure_error else ''}"
         c = self.queue.counters
         return (f"hw_sim: ticks={self.state.tick} epoch={self.epoch:#x} starved_ticks={c.starved} "
                 f"late_commands={c.late} rejected_commands={self.rejected_commands + c.conflicts + c.too_early} "
@@ -424,7 +510,8 @@ class HwSimNode(Node):
 
     def destroy_node(self) -> None:
         try:
-            self._flush_truth()          # the last partial batch: every tick reaches the bag
+            if self.plant is not None:
+                self._flush_truth()      # the last partial batch: every tick reaches the bag
         except Exception:  # noqa: BLE001 - the context may already be shut down
             pass
         super().destroy_node()

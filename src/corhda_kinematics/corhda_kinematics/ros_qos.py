@@ -110,6 +110,24 @@ def apply_scheduling(priority: int, cpus=()) -> str:
     return ", ".join(done) if done else "normal scheduling"
 
 
+def autostart(node) -> bool:
+    """A managed (lifecycle) node with parameter ``autostart`` true goes to ACTIVE now (configure,
+    activate). False (printed as one line, the node's ``configure_error``) when configuring failed.
+    Plain nodes and managed nodes waiting for a lifecycle manager: True, unchanged."""
+    import sys
+
+    from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
+
+    if not isinstance(node, LifecycleNode) or not node.has_parameter("autostart") \
+            or not node.get_parameter("autostart").value:
+        return True
+    if node.trigger_configure() != TransitionCallbackReturn.SUCCESS:
+        print(f"{node.get_name()}: {getattr(node, 'configure_error', '') or 'configure failed'}", file=sys.stderr,
+              flush=True)
+        return False
+    return node.trigger_activate() == TransitionCallbackReturn.SUCCESS
+
+
 def run_node(factory, args: list[str] | None = None) -> int:
     """main() of every CORHDA node: init, construct, spin (EventsExecutor), clean shutdown.
 
@@ -129,12 +147,18 @@ def run_node(factory, args: list[str] | None = None) -> int:
     code = 0
     try:
         node = factory()
+        if not autostart(node):
+            code = 2
+            return code
         executor = make_executor()
         executor.add_node(node)
         configure = getattr(node, "configure_scheduling", None)
         if callable(configure):
             configure()          # after the executor exists: its threads get the policy too
         spin(executor, spin_loop_of([node]))
+        finish = getattr(node, "finish", None)
+        if callable(finish):
+            finish(executor)     # e.g. the controller brings the robot to a controlled stop first
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, ParameterException, NameValidationException) as exc:

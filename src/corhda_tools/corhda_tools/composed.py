@@ -15,7 +15,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.parameter import Parameter
 
-from corhda_kinematics.ros_qos import make_executor, spin, spin_loop_of
+from corhda_kinematics.ros_qos import autostart, make_executor, spin, spin_loop_of
 
 
 def instantiate(entry: dict):
@@ -39,9 +39,14 @@ def main(argv: list[str] | None = None) -> int:
         for entry in spec:
             node = instantiate(entry)
             nodes.append(node)
+            if not autostart(node):
+                return 2
             ex.add_node(node)
         print(f"composed: {', '.join(n.get_name() for n in nodes)}", flush=True)
         spin(ex, spin_loop_of(nodes))
+        for n in nodes:
+            if callable(getattr(n, "finish", None)):
+                n.finish(ex)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -51,6 +51,10 @@ COMPOSABLE = {
 }
 
 
+# managed (lifecycle) executables: started with autostart false, driven by the launcher
+MANAGED = {("corhda_hw_sim", "hw_sim"), ("corhda_control", "hybrid_controller")}
+
+
 @dataclass(frozen=True)
 class NodeSpec:
     name: str
@@ -238,6 +242,8 @@ class GraphLauncher:
             except Ros2FallbackError as exc:
                 self.stop()
                 raise GraphError(f"node {n.name}: {exc}") from exc
+            if (n.package, n.executable) in MANAGED:
+                n = replace(n, parameters={**n.parameters, "autostart": False})   # we drive its lifecycle
             cmd = [*n.prefix, str(exe), "--ros-args", "-r", f"__node:={n.name}",
                    "--params-file", str(_params_file(n, self.log_dir))]
             self._spawn(n.name, cmd, {**env, **n.env})
@@ -269,36 +275,92 @@ class GraphLauncher:
         return next((c for c in self.children if c.name == name), None)
 
     # -- readiness -----------------------------------------------------------------------
-    def wait_ready(self, timeout_s: float = 60.0) -> None:
-        """Block until every node is in the graph and its wait_for topics are matched."""
+    def managed_nodes(self) -> list[str]:
+        """Managed nodes the launcher drives (separate processes; composed nodes start themselves)."""
+        if self.composed:
+            return []
+        return [n.name for n in self.nodes if (n.package, n.executable) in MANAGED]
+
+    def _with_probe(self, fn):
         import rclpy
         from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
 
         ctx = Context()
         rclpy.init(context=ctx, domain_id=self.domain_id)
         try:
-            probe = rclpy.create_node("_corhda_launcher_probe", context=ctx,
-                                      start_parameter_services=False, enable_rosout=False)
+            probe = rclpy.create_node("_corhda_launcher_probe", context=ctx, enable_rosout=False)
+            ex = SingleThreadedExecutor(context=ctx)
+            ex.add_node(probe)
+            try:
+                return fn(probe, ex)
+            finally:
+                ex.remove_node(probe)
+                probe.destroy_node()
+        finally:
+            rclpy.shutdown(context=ctx)
+
+    def wait_ready(self, timeout_s: float = 60.0) -> None:
+        """Block until every node is in the graph, the managed ones are configured and active (in
+        scenario order: the drive side first), and the wait_for topics are matched."""
+        from corhda_tools.lifecycle import LifecycleError, change_state
+
+        def run(probe, ex) -> None:
             deadline = time.monotonic() + timeout_s
-            pending = {n.name: n for n in self.nodes}
-            while pending:
+
+            def check_alive() -> None:
                 dead = self.poll()
                 if dead:
                     raise GraphError(f"node {dead[0]} exited with code {dead[1]} before it was ready:\n"
                                      + self.tail(dead[0]))
-                names = {nm for nm, _ns in probe.get_node_names_and_namespaces()}
-                for name, spec in list(pending.items()):
-                    if name not in names:
-                        continue
-                    if all(probe.count_publishers(t) > 0 and probe.count_subscribers(t) > 0
-                           for t in spec.wait_for):
-                        del pending[name]
                 if time.monotonic() > deadline:
-                    raise GraphError(f"nodes not ready after {timeout_s:.0f} s: {sorted(pending)}")
-                time.sleep(0.05)
-            probe.destroy_node()
-        finally:
-            rclpy.shutdown(context=ctx)
+                    raise GraphError(f"graph not ready after {timeout_s:.0f} s")
+
+            while True:
+                check_alive()
+                names = {nm for nm, _ns in probe.get_node_names_and_namespaces()}
+                if all(n.name in names for n in self.nodes):
+                    break
+                ex.spin_once(timeout_sec=0.05)
+            try:
+                managed = self.managed_nodes()
+                for name in managed:
+                    change_state(probe, ex, name, "configure", max(1.0, deadline - time.monotonic()))
+                for name in managed:
+                    change_state(probe, ex, name, "activate", max(1.0, deadline - time.monotonic()))
+            except LifecycleError as exc:
+                check_alive()
+                raise GraphError(str(exc)) from exc
+            pending = {n.name: n for n in self.nodes}
+            while pending:
+                check_alive()
+                for name, spec in list(pending.items()):
+                    if all(probe.count_publishers(t) > 0 and probe.count_subscribers(t) > 0 for t in spec.wait_for):
+                        del pending[name]
+                if pending:
+                    ex.spin_once(timeout_sec=0.05)
+
+        self._with_probe(run)
+
+    def deactivate_managed(self, timeout_s: float = 5.0) -> None:
+        """Deactivate the managed nodes in reverse order (the controller first: its controlled stop)."""
+        from corhda_tools.lifecycle import LifecycleError, change_state
+
+        def run(probe, ex) -> None:
+            for name in reversed(self.managed_nodes()):
+                c = self.child(name)
+                if c is None or c.proc.poll() is not None:
+                    continue
+                try:
+                    change_state(probe, ex, name, "deactivate", timeout_s)
+                except LifecycleError as exc:      # best effort: SIGINT follows anyway
+                    print(f"[launch] {exc}", file=sys.stderr, flush=True)
+
+        if self.managed_nodes():
+            try:
+                self._with_probe(run)
+            except Exception as exc:  # noqa: BLE001 - never keep the graph alive because of this
+                print(f"[launch] deactivating the managed nodes failed: {exc}", file=sys.stderr, flush=True)
 
     # -- supervision ---------------------------------------------------------------------
     def poll(self) -> tuple[str, int] | None:
@@ -329,10 +391,14 @@ class GraphLauncher:
         if self._stopping:
             return self.exit_codes
         self._stopping = True
+        self.deactivate_managed()
         nodes = [c for c in self.children if c.name not in self._aux]
         aux = [c for c in self.children if c.name in self._aux]
-        for group in (nodes, aux):
-            self._stop_group(group, timeout_s)
+        # one at a time, in reverse start order: the controller finishes its controlled stop while
+        # the drive side it stops is still running
+        for c in reversed(nodes):
+            self._stop_group([c], timeout_s)
+        self._stop_group(aux, timeout_s)
         return self.exit_codes
 
     def _stop_group(self, children: list[_Child], timeout_s: float) -> None:
