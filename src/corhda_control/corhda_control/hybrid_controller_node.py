@@ -213,6 +213,7 @@ class HybridControllerNode(LifecycleNode):
         self._implausible_run = 0
         self._sent: dict[int, tuple] = {}      # the last commands by tick (re-sent on a repeated state)
         self.foreign_states = 0
+        self._foreign_epochs: set[int] = set()
         self.filled_ticks = 0
         self._liveness_fault = False
         self._last_check = (0.0, False)
@@ -344,7 +345,7 @@ class HybridControllerNode(LifecycleNode):
             self.get_logger().error(f"drive state with tick {s.tick} after tick {self.last_tick} ignored "
                                     "(implausible jump)", throttle_duration_sec=1.0)
             if self._implausible_run == _IMPLAUSIBLE_FAULT_RUN:
-                self.core._fault(f"drive tick jumped from {self.last_tick} to {s.tick}")
+                self._fault_now(f"drive tick jumped from {self.last_tick} to {s.tick}")
             return
         self._implausible_run = 0
         self._last_state_wall = time.monotonic()
@@ -404,13 +405,9 @@ class HybridControllerNode(LifecycleNode):
             self.get_logger().error(
                 f"drive state of epoch {s.epoch:#x} (tick {s.tick}) while controlling epoch {self.epoch:#x}: "
                 "the drive side restarted; commands stop. Restart the controller to home from measured state.")
-        if self.core.state.value not in ("fault", "disabled"):
-            self.core._fault(f"drive restarted (epoch {self.epoch:#x} -> {s.epoch:#x}): reference discarded")
-            for ev in self.core.pop_events():
-                self._publish_plan_event(ev)
-            st = self.core.status()
-            self._flush_status()
-            self._publish_diagnostics(st, None)
+        if s.epoch not in self._foreign_epochs:
+            self._foreign_epochs.add(s.epoch)
+            self._fault_now(f"drive restarted (epoch {self.epoch:#x} -> {s.epoch:#x}): reference discarded")
 
     def _home(self, state: CoreDriveState) -> None:
         """Homing from the measured state: offsets at the assumed home pose, checked against the
@@ -463,12 +460,33 @@ class HybridControllerNode(LifecycleNode):
         reason = (f"liveness: no drive state for {age * 1e3:.0f} ms (limit {limit * 1e3:.0f} ms) after tick "
                   f"{self.last_tick}")
         self.get_logger().error(reason)
-        if self.core.state.value not in ("fault", "disabled"):
-            self.core._fault(reason)
+        self._fault_now(reason)
+
+    def _fault_now(self, reason: str) -> None:
+        """A fault found between drive states (no tick to report it with): fault the core (its
+        controlled stop follows with the next states), publish the events, an event-only status
+        (no rows) and the diagnostics at once."""
+        self.core._fault(reason)          # recorded also when already faulted or disabled
         for ev in self.core.pop_events():
             self._publish_plan_event(ev)
         st = self.core.status()
         self._flush_status()
+        msg = self._status_msg
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.controller = self.kind_name
+        msg.first_tick = int(self.last_tick or 0) + self.lookahead + 1
+        msg.num_ticks = 0
+        msg.lookahead_ticks = self.lookahead
+        msg.num_cables = self.robot.num_cables
+        msg.state = _STATE.get(st.state, ControllerStatus.STATE_FAULT)
+        msg.active_plan_id = int(st.plan_id) if st.plan_id else 0
+        msg.faults = list(st.faults)
+        msg.queued_plans = int(st.queued)
+        ref = self.core.ref or self.core.executor.hold
+        msg.reference_pose = np.asarray(ref.pose if ref is not None else self.home_pose, dtype=np.float64)
+        for f, dt in {**STATUS_ROW_FIELDS, **STATUS_CABLE_FIELDS}.items():
+            setattr(msg, f, to_seq(np.zeros(0), dt))
+        self._status_pub.publish(msg)
         self._publish_diagnostics(st, None)
 
     # -- plans ---------------------------------------------------------------------------

@@ -422,7 +422,8 @@ class ControllerStatusBatch:
 
 
 def controller_status_from_msg(msg: object, num_cables: int) -> ControllerStatusBatch:
-    n = _count(msg, "num_ticks", 1, MAX_BATCH_TICKS)
+    """Rows of a ControllerStatus; a message with 0 rows is a state event (a fault between ticks)."""
+    n = _count(msg, "num_ticks", 0, MAX_BATCH_TICKS)
     m = _count(msg, "num_cables", 1, 64)
     if m != num_cables:
         raise MessageError(f"num_cables = {m}, this robot has {num_cables}")

@@ -223,7 +223,7 @@ class GraphLauncher:
         return ros_env(self.domain_id)
 
     def start(self) -> None:
-        from corhda_tools.ros2_fallback import Ros2FallbackError, resolve_executable
+        from corhda_tools.ros2_fallback import Ros2FallbackError
 
         env = self.env()
         if self.composed:
@@ -238,15 +238,20 @@ class GraphLauncher:
             return
         for n in self.nodes:
             try:
-                exe = resolve_executable(n.package, n.executable)
+                self._start_node(n, env)
             except Ros2FallbackError as exc:
                 self.stop()
                 raise GraphError(f"node {n.name}: {exc}") from exc
-            if (n.package, n.executable) in MANAGED:
-                n = replace(n, parameters={**n.parameters, "autostart": False})   # we drive its lifecycle
-            cmd = [*n.prefix, str(exe), "--ros-args", "-r", f"__node:={n.name}",
-                   "--params-file", str(_params_file(n, self.log_dir))]
-            self._spawn(n.name, cmd, {**env, **n.env})
+
+    def _start_node(self, n: NodeSpec, env: dict[str, str]) -> None:
+        from corhda_tools.ros2_fallback import resolve_executable
+
+        exe = resolve_executable(n.package, n.executable)
+        if (n.package, n.executable) in MANAGED:
+            n = replace(n, parameters={**n.parameters, "autostart": False})   # we drive its lifecycle
+        cmd = [*n.prefix, str(exe), "--ros-args", "-r", f"__node:={n.name}",
+               "--params-file", str(_params_file(n, self.log_dir))]
+        self._spawn(n.name, cmd, {**env, **n.env})
 
     @staticmethod
     def _class_of(n: NodeSpec) -> str:
@@ -273,6 +278,41 @@ class GraphLauncher:
 
     def child(self, name: str) -> _Child | None:
         return next((c for c in self.children if c.name == name), None)
+
+    def kill(self, name: str, sig: int = signal.SIGKILL) -> int:
+        """Signal one node's process group and wait for it (fault-injection and tests); its exit code."""
+        c = self.child(name)
+        if c is None:
+            raise GraphError(f"no process named {name!r}")
+        try:
+            os.killpg(c.proc.pid, sig)
+        except ProcessLookupError:
+            pass
+        code = c.proc.wait(timeout=30)
+        c.join()
+        self.exit_codes[name] = code
+        return code
+
+    def respawn(self, name: str) -> None:
+        """Start an exited node again, as it was started (managed nodes come back configured and active)."""
+        from corhda_tools.lifecycle import change_state
+
+        spec = next((n for n in self.nodes if n.name == name), None)
+        old = self.child(name)
+        if spec is None or old is None or old.proc.poll() is None:
+            raise GraphError(f"{name!r} is not an exited node of this graph")
+        self.children.remove(old)
+        self.exit_codes.pop(name, None)
+        self._start_node(spec, self.env())
+        if name in self.managed_nodes():
+            def run(probe, ex) -> None:
+                from corhda_tools.testing import wait_until
+
+                wait_until(lambda: name in {nm for nm, _ in probe.get_node_names_and_namespaces()}, 60.0,
+                           lambda: ex.spin_once(timeout_sec=0.05))
+                change_state(probe, ex, name, "configure")
+                change_state(probe, ex, name, "activate")
+            self._with_probe(run)
 
     # -- readiness -----------------------------------------------------------------------
     def managed_nodes(self) -> list[str]:

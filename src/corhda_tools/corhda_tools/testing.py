@@ -110,3 +110,114 @@ def bag_drive_state(store, tick: int, *, num_cables: int = 8, stamp_ns: int | No
         queue_depth=0, starved_ticks=0, late_commands=0, rejected_commands=0)
     values.update(fields)
     return T[rc.DRIVE_STATE.type_name](**values)
+
+
+class GraphProbe:
+    """An in-test rclpy node on a graph's domain that records what came out of it: ground truth
+    (batched rows, per tick), controller status rows, plan statuses and /diagnostics values.
+
+        with GraphProbe(domain) as probe:
+            probe.spin_until(lambda: probe.truth_rows > 100, 30)
+            pose = probe.truth_pose()          # (N, 6), every tick received
+    """
+
+    def __init__(self, domain_id: int, num_cables: int = 8) -> None:
+        self.domain_id = int(domain_id)
+        self.m = int(num_cables)
+        self.truth_ticks: list = []
+        self.truth_poses: list = []
+        self.truth_twists: list = []
+        self.truth_tensions: list = []
+        self.status: list = []          # ControllerStatus messages
+        self.plan_status: list = []     # PlanStatus messages
+        self.diagnostics: dict[str, dict[str, str]] = {}   # status name -> key -> value (latest)
+        self.diagnostic_levels: dict[str, int] = {}
+        self.drive_states: list = []    # (epoch, tick) of every DriveState received
+
+    def __enter__(self) -> GraphProbe:
+        import rclpy
+        from corhda_msgs.msg import ControllerStatus, DriveState, GroundTruth, PlanStatus
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+
+        from corhda_kinematics import ros_contract as rc
+        from corhda_kinematics.msg_conv import ground_truth_from_msg
+        from corhda_kinematics.ros_qos import qos_for
+
+        self.ctx = Context()
+        rclpy.init(context=self.ctx, domain_id=self.domain_id)
+        self.node = rclpy.create_node("corhda_test_probe", context=self.ctx)
+        self.executor = SingleThreadedExecutor(context=self.ctx)
+        self.executor.add_node(self.node)
+
+        def on_truth(msg) -> None:
+            b = ground_truth_from_msg(msg, self.m)
+            self.truth_ticks.extend(b.ticks.tolist())
+            self.truth_poses.extend(b.pose)
+            self.truth_twists.extend(b.twist)
+            self.truth_tensions.extend(b.true_tension_n)
+
+        def on_diag(msg) -> None:
+            for st in msg.status:
+                self.diagnostics[st.name] = {kv.key: kv.value for kv in st.values} | {"message": st.message}
+                self.diagnostic_levels[st.name] = int.from_bytes(st.level, "little") \
+                    if isinstance(st.level, bytes) else int(st.level)
+
+        n = self.node
+        n.create_subscription(GroundTruth, rc.GROUND_TRUTH.name, on_truth, qos_for(rc.GROUND_TRUTH))
+        n.create_subscription(ControllerStatus, rc.CONTROLLER_STATUS.name, self.status.append,
+                              qos_for(rc.CONTROLLER_STATUS))
+        n.create_subscription(PlanStatus, rc.PLAN_STATUS.name, self.plan_status.append, qos_for(rc.PLAN_STATUS))
+        n.create_subscription(DiagnosticArray, rc.DIAGNOSTICS.name, on_diag, qos_for(rc.DIAGNOSTICS))
+        n.create_subscription(DriveState, rc.DRIVE_STATE.name,
+                              lambda m: self.drive_states.append((int(m.epoch), int(m.tick))), qos_for(rc.DRIVE_STATE))
+        return self
+
+    def __exit__(self, *exc) -> None:
+        import rclpy
+
+        self.executor.remove_node(self.node)
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.ctx)
+
+    def spin_until(self, predicate: Callable[[], bool], timeout_s: float) -> bool:
+        return wait_until(predicate, timeout_s, lambda: self.executor.spin_once(timeout_sec=0.02))
+
+    def spin_for(self, seconds: float) -> None:
+        """Keep recording for a while (only to observe that nothing happens, never to synchronise)."""
+        wait_until(lambda: False, seconds, lambda: self.executor.spin_once(timeout_sec=0.02))
+
+    @property
+    def truth_rows(self) -> int:
+        return len(self.truth_ticks)
+
+    def truth_pose(self, since: int = 0):
+        import numpy as np
+
+        return np.asarray(self.truth_poses[since:]).reshape(-1, 6)
+
+    def max_speed_mps(self, since: int = 0) -> float:
+        import numpy as np
+
+        tw = np.asarray(self.truth_twists[since:]).reshape(-1, 6)
+        return float(np.max(np.linalg.norm(tw[:, :3], axis=1))) if len(tw) else 0.0
+
+    def max_displacement_m(self, since: int = 0) -> float:
+        import numpy as np
+
+        p = self.truth_pose(since)
+        return float(np.max(np.linalg.norm(p[:, :3] - p[0, :3], axis=1))) if len(p) else 0.0
+
+    def controller_state(self) -> int | None:
+        return int(self.status[-1].state) if self.status else None
+
+    def controller_faults(self) -> list[str]:
+        return list(self.status[-1].faults) if self.status else []
+
+    def diag(self, prefix: str) -> dict[str, str]:
+        """Latest diagnostics values of the status whose name starts with ``prefix``."""
+        for name, vals in self.diagnostics.items():
+            if name.startswith(prefix):
+                return vals
+        return {}

@@ -1,0 +1,393 @@
+"""Fault injection against the running graph (issue R2): one test per defect class, each asserting
+from the plant's ground truth that nothing moved that should not, and that the error or the stop
+was reported. Real processes on an isolated localhost domain, lockstep unless said otherwise."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from corhda_kinematics import ros_contract as rc
+from corhda_tools.launcher import GraphLauncher, parse_scenario
+from corhda_tools.testing import GraphProbe, ros_env, wait_until
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+ROOT = Path(__file__).resolve().parents[1]
+SAMPLE = ROOT / "bags" / "sample_cycle"
+STATE_HOLD, STATE_EXECUTING, STATE_FAULT, STATE_DISABLED = 2, 3, 5, 0
+STILL_MPS = 1e-3          # "nothing moved": EE speed below 1 mm/s
+
+
+def _graph(hw: dict | None = None, ctl: dict | None = None, traj: dict | None = None) -> dict:
+    return {"name": "faults", "common_parameters": {"robot": "corhda", "ee": "ee1", "use_sim_time": True},
+            "nodes": [
+                {"name": "hw_sim", "package": "corhda_hw_sim", "executable": "hw_sim",
+                 "parameters": {"use_sim_time": False, "profile": "thesis_like", **(hw or {})},
+                 "wait_for": ["/corhda/drive/state"]},
+                {"name": "hybrid_controller", "package": "corhda_control", "executable": "hybrid_controller",
+                 "parameters": {"lockstep_liveness_s": 1.0, **(ctl or {})}, "wait_for": ["/corhda/drive/command"]},
+                {"name": "force_distribution_node", "package": "corhda_fd", "executable": "force_distribution_node"},
+                {"name": "trajectory_node", "package": "corhda_kinematics", "executable": "trajectory_node",
+                 "parameters": {"cycle_time_s": 1.5, **(traj or {})}, "wait_for": ["/corhda/plan"]},
+            ]}
+
+
+class _Picks:
+    """Publishes pick poses into the graph from the probe's node (the vision side)."""
+
+    def __init__(self, probe: GraphProbe) -> None:
+        from geometry_msgs.msg import PoseStamped
+
+        from corhda_kinematics.ros_qos import qos_for
+
+        self.probe = probe
+        self.cls = PoseStamped
+        self.pub = probe.node.create_publisher(PoseStamped, rc.PICK_POSES.name, qos_for(rc.PICK_POSES))
+        assert probe.spin_until(lambda: self.pub.get_subscription_count() > 0, 60), "trajectory node not matched"
+
+    def send(self, x: float = 0.45, y: float = 1.0, z: float = 0.6) -> None:
+        msg = self.cls()
+        msg.header.frame_id = rc.FIXED_FRAME
+        msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = x, y, z
+        msg.pose.orientation.w = 1.0
+        self.pub.publish(msg)
+
+
+def _statuses(probe: GraphProbe, status: int) -> list:
+    return [m for m in probe.plan_status if m.status == status]
+
+
+def _wait_active(probe: GraphProbe) -> None:
+    assert probe.spin_until(lambda: probe.controller_state() == STATE_HOLD, 90), \
+        f"controller never held (state {probe.controller_state()}, faults {probe.controller_faults()})"
+
+
+@pytest.fixture
+def graph(ros_domain, tmp_path):
+    """Start a lockstep graph (parameters per test via request.param-less factory)."""
+    launched = []
+
+    def start(**kw) -> tuple[GraphLauncher, GraphProbe]:
+        g = GraphLauncher(parse_scenario(_graph(**kw)), domain_id=ros_domain, log_dir=tmp_path, echo=False)
+        g.start()
+        launched.append(g)
+        g.wait_ready(120.0)
+        probe = GraphProbe(ros_domain).__enter__()
+        launched.append(probe)
+        return g, probe
+
+    yield start
+    for obj in reversed(launched):
+        if isinstance(obj, GraphProbe):
+            obj.__exit__(None, None, None)
+        else:
+            obj.stop()
+
+
+# -- class 1: restarts ---------------------------------------------------------------------
+
+def test_a_restarted_drive_side_is_never_driven_by_the_old_reference(graph, tmp_path):
+    g, probe = graph()
+    _wait_active(probe)
+    picks = _Picks(probe)
+    picks.send()
+    assert probe.spin_until(lambda: probe.controller_state() == STATE_EXECUTING, 60)
+    probe.spin_until(lambda: False, 0.3)                 # well into the motion
+    g.kill("hw_sim")
+    g.respawn("hw_sim")
+    epochs = {e for e, _ in probe.drive_states}
+    assert probe.spin_until(lambda: len({e for e, _ in probe.drive_states} - epochs) == 1, 90), "no new drive run"
+    new_epoch = ({e for e, _ in probe.drive_states} - epochs).pop()
+    assert probe.spin_until(lambda: any("drive restarted" in f for f in probe.controller_faults()), 30), \
+        probe.controller_faults()
+    assert probe.controller_state() == STATE_FAULT
+    # a command of the old run (e.g. still in flight) is refused by the new drive run
+    from corhda_msgs.msg import DriveCommand
+
+    from corhda_kinematics.msg_conv import fill_drive_command_msg
+    from corhda_kinematics.ros_qos import qos_for
+
+    old_epoch = next(iter(epochs))
+    pub = probe.node.create_publisher(DriveCommand, rc.DRIVE_COMMAND.name, qos_for(rc.DRIVE_COMMAND))
+    assert probe.spin_until(lambda: pub.get_subscription_count() >= 1, 30)
+    pub.publish(fill_drive_command_msg(DriveCommand(), 0, True, np.zeros(8), np.zeros(8), epoch=old_epoch))
+    assert probe.spin_until(lambda: int(probe.diag("hw_sim").get("rejected_commands", "0")) > 0 and
+                            probe.diag("hw_sim").get("epoch") == f"{new_epoch:#x}", 30), probe.diag("hw_sim")
+    probe.spin_for(1.0)
+    # the new plant was never advanced by the controller that knew the old one: it is still at tick 0
+    assert {t for e, t in probe.drive_states if e == new_epoch} == {0}
+    assert probe.diag("hw_sim")["tick"] == "0"
+
+
+def test_the_controller_refuses_to_enable_when_the_ee_is_not_at_home(graph):
+    # the robot is 250 mm away from the home pose the controller would assume
+    g, probe = graph(hw={"initial_pose": [0.6, 0.85, 0.9, 0.0, 0.0, 0.0]})
+    assert probe.spin_until(lambda: "homing refused" in probe.diag("hybrid_controller").get("message", ""), 60), \
+        probe.diagnostics
+    assert probe.spin_until(lambda: probe.truth_rows > 1500, 60)
+    assert probe.max_speed_mps(1) < STILL_MPS and probe.controller_state() == STATE_DISABLED
+    assert "not at the home pose" in probe.diag("hybrid_controller")["message"]
+
+
+# -- class 2: plan authority -----------------------------------------------------------------
+
+def test_a_replayed_bag_moves_nothing(graph, ros_domain):
+    from corhda_tools import bag as cb
+
+    g, probe = graph()
+    _wait_active(probe)
+    n0, s0 = probe.truth_rows, len(probe.status)
+    summary = cb.play(SAMPLE, topics=[rc.PLAN.name, rc.FORCE_PLAN.name, rc.PLAN_STATUS.name], context=probe.ctx,
+                      wait_for_subscribers_s=30.0)
+    assert summary.total >= 3
+    probe.spin_for(2.0)                 # long enough for the replayed cycle to have started and ended
+    assert probe.max_speed_mps(n0) < STILL_MPS and probe.max_displacement_m(n0) < 1e-4
+    # the controller never executed anything (the bag's own old statuses are on the topic, not ours)
+    assert all(STATE_EXECUTING not in list(m.row_state) for m in probe.status[s0:])
+    assert probe.spin_until(lambda: int(probe.diag("hybrid_controller").get("refused_plans", "0")) >= 1, 10)
+
+
+# -- class 4: liveness in lockstep -------------------------------------------------------------
+
+def test_duplicated_and_lost_states_keep_one_command_per_tick(graph):
+    from corhda_msgs.msg import DriveState
+    from corhda_msgs.srv import InjectFault
+
+    from corhda_kinematics.ros_qos import qos_for
+
+    g, probe = graph()
+    _wait_active(probe)
+    last: list = []
+    probe.node.create_subscription(DriveState, rc.DRIVE_STATE.name, last.append, qos_for(rc.DRIVE_STATE))
+    pub = probe.node.create_publisher(DriveState, rc.DRIVE_STATE.name, qos_for(rc.DRIVE_STATE))
+    assert probe.spin_until(lambda: last and pub.get_subscription_count() >= 2, 30)
+    dup = last[-1]
+    for _ in range(300):                        # the same state again and again
+        pub.publish(dup)
+    cli = probe.node.create_client(InjectFault, rc.FAULT_SERVICE)
+    assert cli.wait_for_service(timeout_sec=30)
+    fut = cli.call_async(InjectFault.Request(fault=InjectFault.Request.FAULT_DROP_STATES, count=5))
+    assert probe.spin_until(fut.done, 30) and fut.result().success
+    tick0 = probe.truth_ticks[-1]
+    assert probe.spin_until(lambda: probe.truth_ticks[-1] > tick0 + 2000, 90), "the lockstep loop stalled"
+    hw = probe.diag("hw_sim")
+    assert probe.spin_until(lambda: int(probe.diag("hw_sim").get("dropped_states", "0")) >= 5, 10), hw
+    hw = probe.diag("hw_sim")
+    assert hw["rejected_commands"] == "0", hw        # never two different commands for one tick
+    assert probe.controller_state() == STATE_HOLD, probe.controller_faults()
+    assert probe.max_speed_mps(1) < 0.01
+
+
+def test_a_dead_plant_is_a_liveness_fault_in_lockstep(graph):
+    g, probe = graph()
+    _wait_active(probe)
+    g.kill("hw_sim")
+    assert probe.spin_until(lambda: "liveness" in probe.diag("hybrid_controller").get("message", ""), 30), \
+        probe.diagnostics.get("hybrid_controller: hc_e")
+
+
+# -- class 5: recovery -----------------------------------------------------------------------
+
+def test_after_a_fault_clear_and_enable_the_next_pick_runs_from_where_it_stopped(graph):
+    from corhda_msgs.srv import InjectFault
+    from std_srvs.srv import SetBool
+
+    g, probe = graph()
+    _wait_active(probe)
+    picks = _Picks(probe)
+    picks.send(0.45, 1.0, 0.6)
+    assert probe.spin_until(lambda: probe.controller_state() == STATE_EXECUTING, 60)
+    probe.spin_until(lambda: False, 0.3)
+    fault = probe.node.create_client(InjectFault, rc.FAULT_SERVICE)
+    assert fault.wait_for_service(timeout_sec=30)
+
+    def call(cli, req):
+        fut = cli.call_async(req)
+        assert probe.spin_until(fut.done, 30)
+        return fut.result()
+
+    assert call(fault, InjectFault.Request(fault=InjectFault.Request.FAULT_DRIVE, cable=1)).success
+    assert probe.spin_until(lambda: _statuses(probe, 5), 30)          # ABORTED
+    assert probe.spin_until(lambda: probe.controller_state() == STATE_FAULT, 30)
+    assert call(fault, InjectFault.Request(fault=InjectFault.Request.FAULT_CLEAR)).success
+    enable = probe.node.create_client(SetBool, rc.ENABLE_SERVICE)
+    assert enable.wait_for_service(timeout_sec=30)
+    probe.spin_until(lambda: False, 0.5)
+    r = call(enable, SetBool.Request(data=True))
+    assert r.success, r.message
+    assert probe.spin_until(lambda: probe.controller_state() == STATE_HOLD, 60), probe.controller_faults()
+    n_done = len(_statuses(probe, 4))
+    picks.send(0.70, 0.95, 0.60)
+    assert probe.spin_until(lambda: len(_statuses(probe, 4)) > n_done or len(_statuses(probe, 5)) > 1, 90)
+    assert len(_statuses(probe, 4)) == n_done + 1, [(m.plan_id, m.status, m.reason) for m in probe.plan_status]
+    assert len(probe.status[-1].faults) <= 16
+
+
+# -- class 6: bad input at the nodes -------------------------------------------------------------
+
+def test_a_pick_flood_gets_one_verdict_per_request_and_an_absurd_tick_latches_nothing(graph):
+    from corhda_msgs.msg import DriveState
+
+    from corhda_kinematics.ros_qos import qos_for
+
+    g, probe = graph()
+    _wait_active(probe)
+    picks = _Picks(probe)
+    n = 300
+    for k in range(n):
+        picks.send(0.40 + 0.001 * (k % 50), 1.0, 0.6)
+    verdicts = lambda: [m for m in probe.plan_status if m.status in (1, 2)]  # noqa: E731 ACCEPTED, REJECTED
+    assert probe.spin_until(lambda: len(verdicts()) >= n, 120), f"{len(verdicts())} verdicts for {n} requests"
+    assert len(verdicts()) == n
+    # one drive state with an absurd tick from the drive's own epoch: ignored, nothing latches
+    last: list = []
+    probe.node.create_subscription(DriveState, rc.DRIVE_STATE.name, last.append, qos_for(rc.DRIVE_STATE))
+    pub = probe.node.create_publisher(DriveState, rc.DRIVE_STATE.name, qos_for(rc.DRIVE_STATE))
+    assert probe.spin_until(lambda: last and pub.get_subscription_count() >= 2, 30)
+    bad = last[-1]
+    bad.tick = int(bad.tick) + 10**9
+    pub.publish(bad)
+    assert probe.spin_until(lambda: int(probe.diag("hybrid_controller").get("implausible_states", "0")) >= 1, 30)
+    assert probe.controller_state() in (STATE_HOLD, STATE_EXECUTING), probe.controller_faults()
+
+
+def test_array_and_wrong_type_parameters(ros_domain):
+    env = ros_env(ros_domain)
+    ros2 = [sys.executable, "-m", "corhda_tools.ros2_fallback"]
+    bad = subprocess.run([*ros2, "run", "corhda_control", "hybrid_controller", "--ros-args", "-p",
+                          "status_batch_ticks:=abc"], env=env, capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 2
+    lines = [ln for ln in bad.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "status_batch_ticks" in lines[0] and "Traceback" not in bad.stderr, bad.stderr
+    proc = subprocess.Popen([*ros2, "run", "corhda_control", "hybrid_controller", "--ros-args", "-p",
+                             "home_pose:=[0.62, 1.1, 0.9, 0.0, 0.0, 0.0]"], env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    try:
+        seen: list[str] = []
+
+        def read() -> bool:
+            line = proc.stdout.readline()
+            seen.append(line)
+            return "hold at [0.62, 1.1, 0.9" in line or proc.poll() is not None
+
+        assert wait_until(read, 60), "".join(seen)
+    finally:
+        proc.send_signal(signal.SIGINT)
+        proc.communicate(timeout=30)
+    assert any("hold at [0.62, 1.1, 0.9" in ln for ln in seen), "".join(seen)
+
+
+# -- class 7: managed nodes ----------------------------------------------------------------------
+
+def test_lifecycle_drives_enable_only_while_the_controller_is_active(ros_domain, tmp_path):
+    from corhda_tools.lifecycle import change_state, get_state
+
+    sc = _graph()
+    sc["nodes"] = sc["nodes"][:2]
+    g = GraphLauncher(parse_scenario(sc), domain_id=ros_domain, log_dir=tmp_path, echo=False)
+    g.start()
+    try:
+        with GraphProbe(ros_domain) as probe:
+            assert probe.spin_until(lambda: {"hw_sim", "hybrid_controller"} <= {
+                n for n, _ in probe.node.get_node_names_and_namespaces()}, 60)
+            ex = probe.executor
+            for name in ("hw_sim", "hybrid_controller"):
+                assert get_state(probe.node, ex, name) == "unconfigured"
+            change_state(probe.node, ex, "hw_sim", "configure")
+            change_state(probe.node, ex, "hw_sim", "activate")
+            change_state(probe.node, ex, "hybrid_controller", "configure")
+            probe.spin_for(1.0)
+            assert not probe.status, "an inactive controller published status"
+            assert probe.truth_rows <= 1, "the plant advanced without an active controller"
+            change_state(probe.node, ex, "hybrid_controller", "activate")
+            assert probe.spin_until(lambda: probe.controller_state() == STATE_HOLD, 90)
+            change_state(probe.node, ex, "hybrid_controller", "deactivate")
+            assert probe.spin_until(lambda: probe.controller_state() == STATE_DISABLED, 30)
+            n = probe.truth_rows
+            probe.spin_for(1.0)
+            assert probe.truth_rows - n < 50, "the lockstep plant kept being commanded after deactivation"
+            assert get_state(probe.node, ex, "hybrid_controller") == "inactive"
+    finally:
+        g.stop()
+
+
+# -- class 3: stopping ---------------------------------------------------------------------------
+
+def _processes_mentioning(text: str) -> list[str]:
+    out = []
+    for pid in os.listdir("/proc"):
+        if not pid.isdigit() or int(pid) == os.getpid():
+            continue
+        try:
+            cmd = Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+        except OSError:
+            continue
+        if text in cmd:
+            out.append(f"{pid}: {cmd}")
+    return out
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP, signal.SIGKILL])
+def test_a_signal_to_the_demo_stops_every_process_and_the_bag_is_readable(sig, tmp_path):
+    from corhda_tools.bag import info
+
+    bag = tmp_path / "bag"
+    env = ros_env(0)
+    env.pop("ROS_DOMAIN_ID")
+    proc = subprocess.Popen([sys.executable, "-m", "corhda_tools.cli", "demo", "--picks", "50", "--rate", "60",
+                             "--cycle-time", "1.0", "--out", str(bag), "--no-report"], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    lines: list[str] = []
+    try:
+        assert wait_until(lambda: (lines.append(proc.stdout.readline()) or "picks done 1/" in lines[-1]
+                                   or proc.poll() is not None), 240), "".join(lines[-30:])
+        assert proc.poll() is None, "".join(lines[-30:])
+        os.kill(proc.pid, sig)
+        out, _ = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert wait_until(lambda: not _processes_mentioning(str(tmp_path)), 30), _processes_mentioning(str(tmp_path))
+    if sig != signal.SIGKILL:
+        assert proc.returncode == 1, out                 # stopped before the picks were done
+        assert "stopping every node" in out, out[-3000:]
+        bi = info(bag)                                   # closed properly: metadata.yaml written
+        assert sum(t.count for t in bi.topics if t.name == rc.DRIVE_STATE.name) > 100
+    else:   # SIGKILL cannot be handled: the nodes die with the demo (PDEATHSIG); the bag is recoverable
+        from corhda_tools.bag_reindex import reindex
+
+        reindex(bag)
+        assert sum(t.count for t in info(bag).topics if t.name == rc.DRIVE_STATE.name) > 100
+
+
+def test_sigterm_to_corhda_launch_stops_every_node(tmp_path):
+    import yaml
+
+    sc = tmp_path / "three.yaml"
+    g = _graph()
+    g["nodes"] = g["nodes"][:2]
+    sc.write_text(yaml.safe_dump(g))
+    env = ros_env(0)
+    env.pop("ROS_DOMAIN_ID")
+    proc = subprocess.Popen([sys.executable, "-m", "corhda_tools.cli", "launch", str(sc)], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    lines: list[str] = []
+    try:
+        assert wait_until(lambda: (lines.append(proc.stdout.readline()) or "nodes ready" in lines[-1]
+                                   or proc.poll() is not None), 180), "".join(lines)
+        marker = next(ln.split("logs in ")[1].strip() for ln in lines if "logs in " in ln)
+        assert _processes_mentioning(marker)
+        time.sleep(0.5)
+        proc.send_signal(signal.SIGTERM)
+        proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert wait_until(lambda: not _processes_mentioning(marker), 30), _processes_mentioning(marker)
