@@ -316,9 +316,11 @@ def cmd_demo(args: argparse.Namespace) -> int:
         return 2
     out.parent.mkdir(parents=True, exist_ok=True)
     try:
+        if args.domain is not None and not 0 <= args.domain <= 232:
+            raise ScenarioError(f"--domain must be a ROS_DOMAIN_ID in 0..232, got {args.domain}")
         res = run_demo(sc, out, composed=True if args.composed else None, timeout_s=args.timeout,
                        report=not args.no_report, echo_logs=args.verbose,
-                       replay_picks=Path(args.replay) if args.replay else None)
+                       replay_picks=Path(args.replay) if args.replay else None, domain_id=args.domain)
     except ScenarioError as exc:
         print(f"corhda demo: {exc}", file=sys.stderr)
         return 2
@@ -346,6 +348,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--start-delay", type=float, metavar="S",
                    help="sim seconds from the graph being ready to the first pick (default: the scenario's, 3)")
     p.add_argument("--composed", action="store_true", help="all nodes in one process")
+    p.add_argument("--domain", type=int, metavar="ID",
+                   help="ROS_DOMAIN_ID of the graph (default: a free one; give one to watch it with ros2 tools)")
     p.add_argument("--sched-priority", type=int, default=0, metavar="P",
                    help="realtime mode: SCHED_FIFO priority P (1..98) for hw_sim and the controller where the OS "
                         "allows it (root); 0 (default): normal scheduling")
