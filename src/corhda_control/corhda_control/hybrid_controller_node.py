@@ -70,7 +70,7 @@ from corhda_kinematics.msg_conv import (
     trajectory_from_msg,
 )
 from corhda_kinematics.robot import load_robot
-from corhda_kinematics.ros_qos import apply_scheduling, optional_parameter, qos_for, run_node
+from corhda_kinematics.ros_qos import declare_process_parameters, optional_parameter, qos_for, run_node
 
 # ROS parameter value of `controller` -> ControllerParams.kind
 KINDS = {"hc_e": "hce", "hc_e_no_friction": "hce_nofriction", "ikc": "ikc", "ikc_rigid": "ikc_rigid",
@@ -99,9 +99,7 @@ class HybridControllerNode(LifecycleNode):
     def __init__(self, **kwargs) -> None:
         super().__init__(kwargs.pop("node_name", "hybrid_controller"), **kwargs)
         d = self.declare_parameter
-        d("autostart", True, ParameterDescriptor(
-            description="configure and activate at start-up (false: wait for a lifecycle manager, e.g. the "
-                        "launcher)", read_only=True))
+        declare_process_parameters(self)
         d("robot", "corhda", ParameterDescriptor(description="robot description (name or YAML path)",
                                                  read_only=True))
         d("ee", "", ParameterDescriptor(description="end-effector (gains of Table 3.8 follow it)", read_only=True))
@@ -139,11 +137,6 @@ class HybridControllerNode(LifecycleNode):
         d("lockstep_liveness_s", 5.0, ParameterDescriptor(
             description="lockstep: no new drive state for this long after our commands -> fault (plant gone)",
             floating_point_range=[FloatingPointRange(from_value=0.1, to_value=600.0)]))
-        d("sched_priority", 0, ParameterDescriptor(
-            description="optional SCHED_FIFO priority of this process (1..98; 0: normal scheduling; needs root)",
-            integer_range=[IntegerRange(from_value=0, to_value=98)], read_only=True))
-        d("cpu_affinity", Parameter.Type.INTEGER_ARRAY, ParameterDescriptor(
-            description="optional CPUs to pin this process to (unset: all)", read_only=True))
         gp = self.get_parameter
         self.robot = load_robot(gp("robot").value)
         self._ee = gp("ee").value or None
@@ -741,16 +734,6 @@ class HybridControllerNode(LifecycleNode):
         while self.core.state is not State.DISABLED and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.01)
         self.get_logger().info(f"stopped: controller {self.core.state.value} at tick {self.last_tick}")
-
-    def configure_scheduling(self) -> None:
-        """Called by run_node once the executor exists (see ros_qos.apply_scheduling)."""
-        prio = int(self.get_parameter("sched_priority").value)
-        cpus = list(optional_parameter(self, "cpu_affinity", []))
-        if prio or cpus:
-            self.get_logger().info(f"scheduling: {apply_scheduling(prio, cpus)}")
-            # DDS creates some of its threads later (when peers match): give them the policy too
-            self.create_timer(1.0, lambda: apply_scheduling(prio, cpus),
-                              clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def summary(self) -> str:
         return (f"hybrid_controller: ticks={self.ticks} epoch={self.epoch or 0:#x} state={self.core.state.value} "

@@ -51,7 +51,7 @@ from corhda_kinematics.msg_conv import (
     fill_ground_truth_msg,
     fill_load_cells_msg,
 )
-from corhda_kinematics.ros_qos import apply_scheduling, optional_parameter, qos_for, run_node
+from corhda_kinematics.ros_qos import declare_process_parameters, optional_parameter, qos_for, run_node
 
 _RING = 4096      # ticks of publish times kept for the round-trip measurement
 
@@ -88,9 +88,7 @@ class HwSimNode(LifecycleNode):
     def __init__(self, **kwargs) -> None:
         super().__init__(kwargs.pop("node_name", "hw_sim"), **kwargs)
         d = self.declare_parameter
-        d("autostart", True, ParameterDescriptor(
-            description="configure and activate at start-up (false: wait for a lifecycle manager, e.g. the "
-                        "launcher)", read_only=True))
+        declare_process_parameters(self)
         d("profile", "thesis_like", ParameterDescriptor(description="plant profile (truth): name or YAML path",
                                                         read_only=True))
         d("ee", "", ParameterDescriptor(description="end-effector of the truth robot (empty: profile default)",
@@ -128,11 +126,6 @@ class HwSimNode(LifecycleNode):
             floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1e6)], read_only=True))
         d("max_ticks", 0, ParameterDescriptor(description="stop simulating after N ticks (0: never)",
                                               integer_range=[IntegerRange(from_value=0, to_value=2**62)]))
-        d("sched_priority", 0, ParameterDescriptor(
-            description="optional SCHED_FIFO priority of this process (1..98; 0: normal scheduling; needs root)",
-            integer_range=[IntegerRange(from_value=0, to_value=98)], read_only=True))
-        d("cpu_affinity", Parameter.Type.INTEGER_ARRAY, ParameterDescriptor(
-            description="optional CPUs to pin this process to (unset: all)", read_only=True))
         self.mode = str(self.get_parameter("mode").value)
         self.configure_error = ""
         self._active = False
@@ -484,16 +477,6 @@ class HwSimNode(LifecycleNode):
         resp.success, resp.message = True, f"{req.fault} injected at tick {self.state.tick}"
         self.get_logger().warning(resp.message + (f" (cable {req.cable})" if req.cable else ""))
         return resp
-
-    def configure_scheduling(self) -> None:
-        """Called by run_node once the executor exists (see ros_qos.apply_scheduling)."""
-        prio = int(self.get_parameter("sched_priority").value)
-        cpus = list(optional_parameter(self, "cpu_affinity", []))
-        if prio or cpus:
-            self.get_logger().info(f"scheduling: {apply_scheduling(prio, cpus)}")
-            # DDS creates some of its threads later (when peers match): give them the policy too
-            self.create_timer(1.0, lambda: apply_scheduling(prio, cpus),
-                              clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def summary(self) -> str:
         if self.plant is None:

@@ -83,6 +83,38 @@ def optional_parameter(node, name: str, default=None):
     return default if value is None else value
 
 
+def declare_process_parameters(node, managed: bool = True) -> None:
+    """The parameters every 1 kHz node shares: ``autostart`` (managed nodes) and the optional
+    real-time scheduling of its process (``sched_priority``, ``cpu_affinity``)."""
+    from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
+    from rclpy.parameter import Parameter
+
+    if managed:
+        node.declare_parameter("autostart", True, ParameterDescriptor(
+            description="configure and activate at start-up (false: wait for a lifecycle manager, e.g. the "
+                        "launcher)", read_only=True))
+    node.declare_parameter("sched_priority", 0, ParameterDescriptor(
+        description="optional SCHED_FIFO priority of this process (1..98; 0: normal scheduling; needs root)",
+        integer_range=[IntegerRange(from_value=0, to_value=98)], read_only=True))
+    node.declare_parameter("cpu_affinity", Parameter.Type.INTEGER_ARRAY, ParameterDescriptor(
+        description="optional CPUs to pin this process to (unset: all)", read_only=True))
+
+
+def configure_scheduling(node) -> None:
+    """Apply ``sched_priority`` / ``cpu_affinity`` of ``node`` (declare_process_parameters) to its
+    process, once the executor exists (its threads get the policy too) and again once a second
+    (DDS creates some threads later, when peers match)."""
+    from rclpy.clock import Clock, ClockType
+
+    if not node.has_parameter("sched_priority"):
+        return
+    prio = int(node.get_parameter("sched_priority").value)
+    cpus = list(optional_parameter(node, "cpu_affinity", []))
+    if prio or cpus:
+        node.get_logger().info(f"scheduling: {apply_scheduling(prio, cpus)}")
+        node.create_timer(1.0, lambda: apply_scheduling(prio, cpus), clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+
 def apply_scheduling(priority: int, cpus=()) -> str:
     """Optional real-time scheduling of this whole process (every thread that exists now):
     SCHED_FIFO at ``priority`` (1..98; 0 leaves the normal scheduler) and CPU affinity ``cpus``
@@ -152,9 +184,7 @@ def run_node(factory, args: list[str] | None = None) -> int:
             return code
         executor = make_executor()
         executor.add_node(node)
-        configure = getattr(node, "configure_scheduling", None)
-        if callable(configure):
-            configure()          # after the executor exists: its threads get the policy too
+        configure_scheduling(node)      # after the executor exists: its threads get the policy too
         spin(executor, spin_loop_of([node]))
         finish = getattr(node, "finish", None)
         if callable(finish):
