@@ -193,18 +193,33 @@ def _rclpy_qos(reliable: bool, transient_local: bool, depth: int):
                       else DurabilityPolicy.VOLATILE)
 
 
-def _to_bag_qos(qos):
-    """rclpy QoSProfile -> rosbags Qos (zero durations = rmw default, as rosbag2 reads them)."""
-    from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
-    from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+def _bag_time(duration) -> Any:
+    """rclpy Duration -> rosbags QosTime (sec, nsec), as rmw_time_t is stored by rosbag2."""
+    from rosbags.interfaces import QosTime
 
-    zero = QosTime(0, 0)
-    return Qos(QosHistory.KEEP_LAST, int(qos.depth),
-               QosReliability.RELIABLE if qos.reliability == ReliabilityPolicy.RELIABLE
-               else QosReliability.BEST_EFFORT,
-               QosDurability.TRANSIENT_LOCAL if qos.durability == DurabilityPolicy.TRANSIENT_LOCAL
-               else QosDurability.VOLATILE,
-               zero, zero, QosLiveliness.AUTOMATIC, zero, False)
+    ns = int(duration.nanoseconds)
+    return QosTime(ns // 1_000_000_000, ns % 1_000_000_000)
+
+
+def _to_bag_qos(qos):
+    """rclpy QoSProfile -> rosbags Qos, every policy by its rmw name (unknown: UNKNOWN), durations as
+    sec/nsec, the way rosbag2 serialises an offered QoS (rosbag2_storage/qos.cpp, metadata v9)."""
+    from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability
+
+    def policy(enum, value):
+        return getattr(enum, getattr(value, "name", "UNKNOWN"), enum.UNKNOWN)
+
+    return Qos(policy(QosHistory, qos.history), int(qos.depth), policy(QosReliability, qos.reliability),
+               policy(QosDurability, qos.durability), _bag_time(qos.deadline), _bag_time(qos.lifespan),
+               policy(QosLiveliness, qos.liveliness), _bag_time(qos.liveliness_lease_duration),
+               bool(qos.avoid_ros_namespace_conventions))
+
+
+def offered_qos_profiles(node, topic: str, fallback) -> list:
+    """What rosbag2 stores as a topic's offered_qos_profiles: the QoS of every publisher on the graph
+    (rosbag2_transport's recorder asks the graph); `fallback` (an rclpy QoSProfile) when none is seen."""
+    infos = node.get_publishers_info_by_topic(topic)
+    return [_to_bag_qos(i.qos_profile) for i in infos] or [_to_bag_qos(fallback)]
 
 
 def _from_bag_qos(profiles: Sequence) -> Any:
@@ -454,6 +469,10 @@ class BagInfo:
     message_count: int
     topics: tuple[TopicInfo, ...]
     mismatches: tuple[str, ...] = ()
+    files: tuple[str, ...] = ()          # relative_file_paths (or the storage file names)
+    ros_distro: str = ""
+    compression_mode: str = ""
+    compression_format: str = ""
 
     @property
     def duration_s(self) -> float:
@@ -463,7 +482,9 @@ class BagInfo:
         return {"path": self.path, "storage": self.storage, "version": self.version,
                 "size_bytes": self.size_bytes, "duration_s": self.duration_s, "start_ns": self.start_ns,
                 "end_ns": self.end_ns, "message_count": self.message_count,
-                "topics": [t.__dict__ for t in self.topics], "metadata_mismatches": list(self.mismatches)}
+                "topics": [t.__dict__ for t in self.topics], "metadata_mismatches": list(self.mismatches),
+                "files": list(self.files), "ros_distro": self.ros_distro, "compression_mode": self.compression_mode,
+                "compression_format": self.compression_format}
 
 
 def info(path: str | os.PathLike) -> BagInfo:
@@ -489,21 +510,24 @@ def info(path: str | os.PathLike) -> BagInfo:
                 for c in conns:
                     agg.setdefault((c.topic, c.msgtype), [0, c])[0] += int(c.msgcount)
                 topics = tuple(TopicInfo(t, ty, n, c.ext.serialization_format, c.digest or "")
-                               for (t, ty), (n, c) in sorted(agg.items()))
+                               for (t, ty), (n, c) in agg.items())
                 count = sum(int(st.metadata.message_count) for st in storages)
                 start = min((int(st.metadata.start_time) for st in storages if st.metadata.message_count), default=0)
                 end = max((int(st.metadata.end_time) for st in storages if st.metadata.message_count), default=0)
             else:
                 topics = tuple(
                     TopicInfo(c.topic, c.msgtype, int(c.msgcount), c.ext.serialization_format, c.digest or "")
-                    for c in sorted(reader.connections, key=lambda c: c.topic))
+                    for c in reader.connections)      # metadata order, as rosbag2 lists them
                 count = int(reader.message_count)
                 start = int(reader.start_time) if count else 0
                 end = int(reader.end_time) if count else 0
         except Exception as exc:
             raise _bag_error(bag, exc, "read the metadata") from None
+    rel = tuple(str(x) for x in (meta.get("relative_file_paths") or ())) or tuple(
+        f.name for f in files if f.name.endswith((".mcap", ".db3", ".zstd")))
     return BagInfo(str(bag), storage, version, sum(f.stat().st_size for f in files), start, end, count, topics,
-                   mismatches)
+                   mismatches, rel, str(meta.get("ros_distro") or ""), str(meta.get("compression_mode") or ""),
+                   str(meta.get("compression_format") or ""))
 
 
 def _metadata_yaml(bag: Path) -> dict:
@@ -516,26 +540,54 @@ def _metadata_yaml(bag: Path) -> dict:
     return data.get("rosbag2_bagfile_information", {}) if isinstance(data, dict) else {}
 
 
-def format_info(bi: BagInfo) -> str:
-    def stamp(ns: int) -> str:
-        if not ns:
-            return "-"
-        return _dt.datetime.fromtimestamp(ns / 1e9).strftime("%b %d %Y %H:%M:%S.%f")[:-3] + f" ({ns / 1e9:.9f})"
+_EMPTY_BAG_START_NS = 2**63 - 1      # what rosbag2 (and rosbags) store as the start of a bag without messages
 
-    w = max([len(t.name) for t in bi.topics] + [5])
-    tw = max([len(t.msgtype) for t in bi.topics] + [4])
-    lines = [
-        f"Files:             {bi.path}",
-        f"Bag size:          {bi.size_bytes / 1024:.1f} KiB",
-        f"Storage id:        {bi.storage} (rosbag2 metadata version {bi.version})",
-        f"Duration:          {bi.duration_s:.3f}s",
-        f"Start:             {stamp(bi.start_ns)}",
-        f"End:               {stamp(bi.end_ns)}",
-        f"Messages:          {bi.message_count}",
-        "Topic information:" + ("" if bi.topics else " (none)"),
-    ]
-    for t in bi.topics:
-        lines.append(f"  {t.name:<{w}}  {t.msgtype:<{tw}}  {t.count:>9d} msgs  {t.serialization_format}")
+
+def _rosbag2_time(ns: int) -> dict[str, str]:
+    """rosbag2's format_duration (rosbag2_py/format_bag_metadata.cpp): local date '%b %e %Y', time
+    '%H:%M:%S.<9 digits>' and '<s>.<9 digits>', full nanosecond precision."""
+    sec, frac = divmod(int(ns), 1_000_000_000)
+    t = time.localtime(sec)
+    return {"date": time.strftime("%b %e %Y", t), "time": time.strftime("%H:%M:%S", t) + f".{frac:09d}",
+            "time_in_sec": f"{sec}.{frac:09d}"}
+
+
+def _rosbag2_size(n: int) -> str:
+    size, k = float(n), 0
+    units = ("B", "KiB", "MiB", "GiB", "TiB")
+    while size >= 1024 and k < 4:
+        size /= 1024
+        k += 1
+    return f"{size:.{0 if k == 0 else 1}f} {units[k]}"
+
+
+def format_info(bi: BagInfo) -> str:
+    """`ros2 bag info` as rosbag2 (Jazzy) prints it: format_bag_meta_data in rosbag2_py, field by field
+    (the 19-column indent, local time with nanoseconds, duration = last - first message)."""
+    ind = " " * 19
+    if bi.message_count:
+        start, duration = bi.start_ns, max(0, bi.end_ns - 1 - bi.start_ns)   # rosbags' end is last + 1
+    else:
+        start, duration = _EMPTY_BAG_START_NS, 0
+
+    def point(ns: int) -> str:
+        f = _rosbag2_time(ns)
+        return f"{f['date']} {f['time']} ({f['time_in_sec']})"
+
+    files = list(bi.files) or [""]
+    lines = ["", "Files:             " + files[0], *(ind + f for f in files[1:]),
+             "Bag size:          " + _rosbag2_size(bi.size_bytes),
+             "Storage id:        " + bi.storage,
+             "ROS Distro:        " + (bi.ros_distro or "unknown"),
+             "Duration:          " + _rosbag2_time(duration)["time_in_sec"] + "s",
+             "Start:             " + point(start),
+             "End:               " + point(start + duration),
+             f"Messages:          {bi.message_count}"]
+    rows = [f"Topic: {t.name} | Type: {t.msgtype} | Count: {t.count} | Serialization Format: "
+            f"{t.serialization_format}" for t in bi.topics]
+    lines.append("Topic information: " + (rows[0] if rows else ""))
+    lines += [ind + r for r in rows[1:]]
+    lines += ["Service:           0", "Service information: "]
     return "\n".join(lines)
 
 
@@ -562,12 +614,126 @@ def default_output_name() -> str:
     return _dt.datetime.now().strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
 
 
+COMPRESSION_MODES = ("none", "file", "message")      # rosbag2 --compression-mode
+COMPRESSION_FORMATS = ("zstd",)                      # the compressor rosbag2 ships (and rosbags reads)
+MCAP_PRESETS = ("none", "zstd_fast", "zstd_small")   # rosbag2 MCAP --storage-preset-profile (chunk zstd)
+ROS_DISTRO_DEFAULT = "jazzy"    # the distro of the rclpy wheels here, when ROS_DISTRO is not set
+
+
+@dataclass(frozen=True)
+class Compression:
+    """How a bag is compressed, with rosbag2's options and meanings:
+    mode "file" (each storage file zstd-compressed when closed, `NAME.mcap.zstd`), "message"
+    (each message's CDR zstd-compressed; sqlite3 only: rosbag2's MCAP plugin refuses it) or
+    "none"; ``preset`` "zstd_fast"/"zstd_small" is MCAP chunk compression (rosbag2's
+    `--storage-preset-profile`, zstd at the MCAP library's Fastest/Slowest level)."""
+
+    mode: str = "none"
+    format: str = ""
+    preset: str = ""
+
+    def check(self, storage: str) -> None:
+        if self.mode not in COMPRESSION_MODES:
+            raise BagError(f"unknown compression mode '{self.mode}': choose one of {', '.join(COMPRESSION_MODES)}")
+        if self.format and self.format not in COMPRESSION_FORMATS:
+            raise BagError(f"unknown compression format '{self.format}': choose {', '.join(COMPRESSION_FORMATS)}")
+        if self.format and self.mode == "none":   # rosbag2's words (ros2bag/verb/record.py)
+            raise BagError("Invalid choice: Cannot specify compression format without a compression mode.")
+        if self.mode != "none" and not self.format:
+            raise BagError(f"compression mode '{self.mode}' needs --compression-format zstd")
+        if self.mode == "message" and storage == "mcap":  # rosbag2_storage_mcap refuses it the same way
+            raise BagError("MCAP storage plugin does not support message compression, consider using chunk "
+                           "compression (--storage-preset-profile zstd_fast) or --compression-mode file")
+        if self.preset and self.preset != "none":
+            if storage != "mcap":
+                raise BagError(f"storage preset profile '{self.preset}' is an MCAP one; storage is {storage}")
+            if self.preset not in MCAP_PRESETS:
+                raise BagError(f"unknown MCAP storage preset profile '{self.preset}': choose one of "
+                               f"{', '.join(MCAP_PRESETS)}")
+
+
+_PATCHED = {}
+
+
+def _writer_class():
+    """rosbags' Writer writing what rosbag2 writes: MCAP channels carry `topic_type_hash` beside
+    `offered_qos_profiles` (rosbag2_storage_mcap create_topic), `ros_distro` is the ROS distro
+    (rosbag2_cpp SequentialWriter: $ROS_DISTRO) and compression_mode is spelled FILE/MESSAGE."""
+    if "writer" in _PATCHED:
+        return _PATCHED["writer"]
+    from io import BytesIO
+
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.rosbag2.storage_mcap import Channel, McapWriter, write_channel, write_string
+
+    class Rosbag2McapWriter(McapWriter):
+        def add_connection(self, connection, offered_qos_profiles: str) -> None:
+            metadata = BytesIO()
+            for key, value in (("offered_qos_profiles", offered_qos_profiles),
+                               ("topic_type_hash", connection.digest or "")):
+                write_string(metadata, key)
+                write_string(metadata, value)
+            self.channels.append(Channel(connection.id, connection.msgtype, connection.topic,
+                                         connection.ext.serialization_format, metadata.getvalue()))
+            self.channel_stats[connection.id] = 0
+            write_channel(self.chunk.bio, self.channels[-1], self.schemas)
+
+    def rosbag2_metadata(text: str) -> str:
+        distro = os.environ.get("ROS_DISTRO") or ROS_DISTRO_DEFAULT
+        text = re.sub(r"^(\s*)ros_distro: rosbags$", rf"\g<1>ros_distro: {distro}", text, flags=re.M)
+        return re.sub(r"^(\s*)compression_mode: (file|message)$", lambda m: m.group(1) + "compression_mode: "
+                      + m.group(2).upper(), text, flags=re.M)
+
+    class Rosbag2Writer(Writer):
+        STORAGE_PLUGINS = {**Writer.STORAGE_PLUGINS, StoragePlugin.MCAP: Rosbag2McapWriter}
+
+        def close(self) -> None:
+            storage = self.storage
+            if storage is not None:
+                close_storage = storage.close
+                storage.close = lambda version, meta: close_storage(version, rosbag2_metadata(meta))
+            super().close()
+            if self.metapath.is_file():
+                tmp = self.metapath.with_suffix(".yaml.tmp")
+                tmp.write_text(rosbag2_metadata(self.metapath.read_text()), "utf8")
+                tmp.replace(self.metapath)
+
+    _PATCHED["writer"] = Rosbag2Writer
+    return Rosbag2Writer
+
+
+def open_writer(path: Path, storage: str, compression: Compression | None = None):
+    """An open rosbag2 v9 writer (rosbags) for `storage` with `compression` (checked first)."""
+    from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin
+
+    compression = compression or Compression()
+    compression.check(storage)
+    plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
+    w = _writer_class()(path, version=9, storage_plugin=plugin)
+    if compression.mode != "none":
+        w.set_compression(CompressionMode[compression.mode.upper()], CompressionFormat.ZSTD)
+    preset = compression.preset if compression.preset not in ("", "none") else None
+    if preset:
+        w.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+    w.open()
+    if preset:
+        try:
+            from compression import zstd
+        except ImportError:
+            from backports import zstd
+        lo, hi = zstd.CompressionParameter.compression_level.bounds()
+        level = lo if preset == "zstd_fast" else hi       # mcap-cpp: Fastest = min level, Slowest = max
+        w.storage.compressor = lambda data: zstd.compress(data, level=level)
+    return w
+
+
 class _WriterThread:
     """Owns the rosbags Writer in one thread (sqlite3 objects must stay in the thread that made
     them) and decouples disk I/O from the DDS callbacks: callbacks only enqueue raw bytes."""
 
-    def __init__(self, path: Path, storage: str) -> None:
+    def __init__(self, path: Path, storage: str, compression: Compression | None = None) -> None:
         self.path, self.storage = path, storage
+        self.compression = compression or Compression()
         self._q: queue.SimpleQueue = queue.SimpleQueue()
         self._thread = threading.Thread(target=self._run, name="corhda_bag_writer", daemon=True)
         self.error: BaseException | None = None
@@ -577,8 +743,9 @@ class _WriterThread:
         self._thread.start()
         self._call("open")
 
-    def add(self, topic: str, msgtype: str, qos) -> None:
-        self._call("add", topic, msgtype, qos)
+    def add(self, topic: str, msgtype: str, profiles: Sequence) -> None:
+        """Add a connection; `profiles`: the offered QoS (rosbags Qos) to store."""
+        self._call("add", topic, msgtype, tuple(profiles))
         self.msgtypes[topic] = msgtype
 
     def write(self, topic: str, ts: int, data: bytes) -> None:
@@ -598,8 +765,6 @@ class _WriterThread:
         return value
 
     def _run(self) -> None:
-        from rosbags.rosbag2 import StoragePlugin, Writer
-
         writer = None
         conns: dict[str, Any] = {}
         while True:
@@ -610,14 +775,11 @@ class _WriterThread:
                         writer.write(conns[cmd[1]], cmd[2], cmd[3])
                     continue
                 if cmd[0] == "open":
-                    plugin = StoragePlugin.MCAP if self.storage == "mcap" else StoragePlugin.SQLITE3
-                    w = Writer(self.path, version=9, storage_plugin=plugin)
-                    w.open()
-                    writer = w
+                    writer = open_writer(self.path, self.storage, self.compression)
                 elif cmd[0] == "add":
-                    _, topic, msgtype, qos = cmd
+                    _, topic, msgtype, profiles = cmd
                     conns[topic] = writer.add_connection(topic, msgtype, typestore=typestore(),
-                                                         offered_qos_profiles=[_to_bag_qos(qos)])
+                                                         offered_qos_profiles=list(profiles))
                 elif cmd[0] == "close":
                     if writer is not None:
                         writer.close()
@@ -647,9 +809,12 @@ class BagRecorder:
     def __init__(self, output: str | os.PathLike, topics: Sequence[str] | None = None, *,
                  all_topics: bool = False, types: Mapping[str, str] | None = None, storage: str = "mcap",
                  context=None, node_name: str = "corhda_bag_recorder", use_sim_time: bool = False,
-                 discovery_period_s: float = 0.5, exclude: Sequence[str] = ()) -> None:
+                 discovery_period_s: float = 0.5, exclude: Sequence[str] = (),
+                 compression: Compression | None = None) -> None:
         if storage not in STORAGES:
             raise BagError(f"unknown storage '{storage}': choose one of {', '.join(STORAGES)}")
+        self.compression = compression or Compression()
+        self.compression.check(storage)
         if discovery_period_s <= 0:
             raise BagError(f"discovery_period_s must be > 0, got {discovery_period_s}")
         self.path = Path(output)
@@ -673,6 +838,7 @@ class BagRecorder:
         self._running = threading.Event()
         self._lock = threading.Lock()
         self._subs: dict[str, Any] = {}
+        self._pending: dict[str, tuple[str, Any]] = {}    # subscribed, not yet in the bag: (type, fallback QoS)
         self._counts: dict[str, int] = {}
         self._first_ns: int | None = None
         self._last_ns: int | None = None
@@ -690,7 +856,7 @@ class BagRecorder:
         if self.path.exists():
             raise BagError(f"bag '{self.path}': output exists already, not overwriting")
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        writer = _WriterThread(self.path, self.storage)
+        writer = _WriterThread(self.path, self.storage, self.compression)
         try:
             writer.open()
         except Exception as exc:
@@ -761,17 +927,19 @@ class BagRecorder:
         msgtype = ensure_type(msgtype)
         cls = ros_message_class(msgtype)
         qos = _subscribe_qos(self._node, topic)
-        writer = self._writer
-        try:
-            writer.add(topic, msgtype, qos)
-        except Exception as exc:
-            raise BagError(f"bag '{self.path}': cannot add topic {topic} [{msgtype}]: {exc}") from None
+        spec = CONTRACT.get(topic)
+        self._pending[topic] = (msgtype, _qos_from_spec(spec) if spec is not None else qos)
         with self._lock:
             self._counts[topic] = 0
         clock = self._node.get_clock() if self._use_sim_time else None
+        writer = self._writer
 
         def callback(data: bytes, topic=topic) -> None:
             ts = clock.now().nanoseconds if clock is not None else time.time_ns()
+            if clock is not None and ts == 0:
+                return                   # rosbag2 --use-sim-time: nothing is written before the first /clock
+            if topic in self._pending and not self._add_connection(topic):
+                return
             writer.write(topic, ts, data)
             with self._lock:
                 self._counts[topic] += 1
@@ -782,6 +950,20 @@ class BagRecorder:
         sub = self._node.create_subscription(cls, topic, callback, qos, raw=True)
         with self._lock:
             self._subs[topic] = sub
+
+    def _add_connection(self, topic: str) -> bool:
+        """Add the topic to the bag with its publishers' offered QoS (as rosbag2 does): at its first
+        message, or at stop for a topic that got none (the contract's QoS if no publisher is seen)."""
+        msgtype, fallback_qos = self._pending.pop(topic)
+        try:
+            profiles = offered_qos_profiles(self._node, topic, fallback_qos) if self._node is not None \
+                else [_to_bag_qos(fallback_qos)]
+            self._writer.add(topic, msgtype, profiles)
+        except Exception as exc:  # noqa: BLE001 - reported by stop()
+            self._exclude.add(topic)
+            self._error = self._error or BagError(f"bag '{self.path}': cannot add topic {topic} [{msgtype}]: {exc}")
+            return False
+        return True
 
     def _discover(self) -> None:
         pending = [t for t in self._wanted if t not in self._subs]
@@ -822,6 +1004,9 @@ class BagRecorder:
         return ctx.ok()
 
     def _teardown(self) -> None:
+        if self._writer is not None:
+            for topic in list(self._pending):    # subscribed but silent: in the bag with 0 messages
+                self._add_connection(topic)
         if self._executor is not None:
             with contextlib.suppress(Exception):
                 self._executor.shutdown(timeout_sec=1.0)
@@ -879,14 +1064,14 @@ def record(output: str | os.PathLike, topics: Sequence[str] | None = None, *, du
            stop_event: threading.Event | None = None, all_topics: bool = False,
            types: Mapping[str, str] | None = None, storage: str = "mcap", context=None,
            use_sim_time: bool = False, on_progress: Callable[[BagRecorder], None] | None = None,
-           progress_period_s: float = 1.0) -> RecordSummary:
+           progress_period_s: float = 1.0, compression: Compression | None = None) -> RecordSummary:
     """Record until `stop_event` is set or `duration_s` elapses (blocking); the bag is always closed."""
     if duration_s is not None and duration_s <= 0:
         raise BagError(f"duration must be > 0 s, got {duration_s}")
     stop_event = stop_event or threading.Event()
     with _own_context(context) as ctx:
         rec = BagRecorder(output, topics, all_topics=all_topics, types=types, storage=storage, context=ctx,
-                          use_sim_time=use_sim_time)
+                          use_sim_time=use_sim_time, compression=compression)
         rec.start()
         try:
             t_end = None if duration_s is None else time.monotonic() + duration_s
@@ -929,7 +1114,7 @@ class PlaySummary:
 def play(path: str | os.PathLike, *, rate: float = 1.0, loop: bool = False, topics: Sequence[str] | None = None,
          start_offset_s: float = 0.0, stop_event: threading.Event | None = None, context=None,
          wait_for_subscribers_s: float = 5.0, settle_s: float = _SETTLE_S,
-         node_name: str = "corhda_bag_player") -> PlaySummary:
+         node_name: str = "corhda_bag_player", clock_hz: float = 0.0, delay_s: float = 0.0) -> PlaySummary:
     """Publish the bag's raw messages at their recorded timing / rate (blocking).
 
     Before the first message it waits up to `wait_for_subscribers_s` until every publisher has
@@ -946,7 +1131,10 @@ def play(path: str | os.PathLike, *, rate: float = 1.0, loop: bool = False, topi
         raise BagError(f"rate must be finite and > 0, got {rate}")
     if not (math.isfinite(start_offset_s) and start_offset_s >= 0):
         raise BagError(f"start offset must be finite and >= 0 s, got {start_offset_s}")
-    for name, val in (("wait for subscribers", wait_for_subscribers_s), ("settle time", settle_s)):
+    if not (math.isfinite(clock_hz) and clock_hz >= 0):
+        raise BagError(f"clock rate must be finite and >= 0 Hz, got {clock_hz}")
+    for name, val in (("wait for subscribers", wait_for_subscribers_s), ("settle time", settle_s),
+                      ("delay", delay_s)):
         if not (math.isfinite(val) and val >= 0):
             raise BagError(f"{name} must be finite and >= 0 s, got {val}")
     bag = _bag_dir(path)
@@ -987,24 +1175,35 @@ def play(path: str | os.PathLike, *, rate: float = 1.0, loop: bool = False, topi
             summary.unmatched_topics = sorted(t for t, p in pubs.items() if p.get_subscription_count() == 0)
             if len(summary.unmatched_topics) < len(pubs):
                 stop_event.wait(settle_s)
-            while not stop_event.is_set() and ctx.ok():
-                it = read_raw(bag, list(conns), start_ns=start_ns)
-                first = next(it, None)  # open the storage before the clock starts
-                if first is None:
-                    break
-                wall0 = time.monotonic()
-                for topic, _msgtype, ts, data in itertools.chain((first,), it):
-                    target = wall0 + (ts - start_ns) / 1e9 / rate
-                    if _sleep_until(target, stop_event):
+            clock = _BagClock(node, start_ns, rate, clock_hz, stop_event) if clock_hz > 0 else None
+            try:
+                while not stop_event.is_set() and ctx.ok():
+                    if delay_s > 0 and stop_event.wait(delay_s):
                         break
-                    late.append(time.monotonic() - target)
-                    pubs[topic].publish(data)
-                    summary.published[topic] += 1
-                if stop_event.is_set():
-                    break
-                summary.loops += 1
-                if not loop:
-                    break
+                    it = read_raw(bag, list(conns), start_ns=start_ns)
+                    first = next(it, None)  # open the storage before the clock starts
+                    if first is None:
+                        break
+                    wall0 = time.monotonic()
+                    if clock is not None:
+                        clock.run_from(wall0)
+                    for topic, _msgtype, ts, data in itertools.chain((first,), it):
+                        target = wall0 + (ts - start_ns) / 1e9 / rate
+                        if _sleep_until(target, stop_event):
+                            break
+                        late.append(time.monotonic() - target)
+                        pubs[topic].publish(data)
+                        summary.published[topic] += 1
+                    if clock is not None:
+                        clock.hold()
+                    if stop_event.is_set():
+                        break
+                    summary.loops += 1
+                    if not loop:
+                        break
+            finally:
+                if clock is not None:
+                    clock.close()
             summary.interrupted = stop_event.is_set() or not ctx.ok()
             time.sleep(0.05)  # let reliable writers hand out the last samples before the node goes
         finally:
@@ -1017,6 +1216,53 @@ def play(path: str | os.PathLike, *, rate: float = 1.0, loop: bool = False, topi
         summary.late_p99_ms = float(np.percentile(arr, 99))
         summary.late_max_ms = float(arr.max())
     return summary
+
+
+class _BagClock:
+    """/clock of `ros2 bag play --clock HZ`: the bag time of the player, published from a thread at HZ."""
+
+    def __init__(self, node, start_ns: int, rate: float, hz: float, stop_event: threading.Event) -> None:
+        from rosgraph_msgs.msg import Clock
+
+        from corhda_kinematics.ros_qos import qos_for
+
+        self._msg_cls, self._start_ns, self._rate, self._period = Clock, int(start_ns), float(rate), 1.0 / hz
+        self._pub = node.create_publisher(Clock, rc.CLOCK.name, qos_for(rc.CLOCK))
+        self._lock = threading.Lock()
+        self._wall0: float | None = None     # None: held at self._held_ns
+        self._held_ns = self._start_ns
+        self._done = threading.Event()
+        self._stop = stop_event
+        self._thread = threading.Thread(target=self._run, name="corhda_bag_clock", daemon=True)
+        self._thread.start()
+
+    def now_ns(self) -> int:
+        with self._lock:
+            if self._wall0 is None:
+                return self._held_ns
+            return self._start_ns + int((time.monotonic() - self._wall0) * self._rate * 1e9)
+
+    def run_from(self, wall0: float) -> None:
+        with self._lock:
+            self._wall0 = wall0
+
+    def hold(self) -> None:
+        now = self.now_ns()
+        with self._lock:
+            self._wall0, self._held_ns = None, now
+
+    def close(self) -> None:
+        self._done.set()
+        self._thread.join(timeout=2.0)
+
+    def _run(self) -> None:
+        while not self._done.is_set() and not self._stop.is_set():
+            ns = self.now_ns()
+            msg = self._msg_cls()
+            msg.clock.sec, msg.clock.nanosec = divmod(ns, 1_000_000_000)
+            with contextlib.suppress(Exception):
+                self._pub.publish(msg)
+            self._done.wait(self._period)
 
 
 def _sleep_until(target: float, stop_event: threading.Event) -> bool:
@@ -1034,16 +1280,86 @@ def _sleep_until(target: float, stop_event: threading.Event) -> bool:
 
 # --------------------------------------------------------------------------- CLI
 
-def _parse_types(items: Sequence[str]) -> dict[str, str]:
-    out = {}
-    for item in items or ():
-        topic, sep, msgtype = item.partition(":=")
-        if not sep:
-            topic, sep, msgtype = item.partition("=")
-        if not sep or not topic or not msgtype:
-            raise BagError(f"bad --type '{item}': expected TOPIC:=package/msg/Type")
-        out[topic] = normalize_type(msgtype)
-    return out
+def unsupported(flag: str) -> str:
+    return f"{flag} is not supported by the CORHDA fallback"
+
+
+class _Refuse(argparse.Action):
+    """Parses a real ros2cli flag only to refuse it by name (never silently ignored): one line on
+    stderr naming the flag, exit code 2."""
+
+    def __init__(self, option_strings, dest, nargs=None, **kwargs) -> None:
+        kwargs.pop("default", None)
+        super().__init__(option_strings, dest, nargs=nargs, default=argparse.SUPPRESS, **kwargs)
+
+    def __call__(self, parser, namespace, values, option_string=None) -> None:
+        parser.exit(2, f"{parser.prog}: {unsupported(option_string or self.dest)}\n")
+
+
+def refuse_flags(parser: argparse.ArgumentParser, flags: Sequence[tuple[tuple[str, ...], bool]],
+                 why: str = "") -> None:
+    """Declare real ros2cli flags this fallback refuses: ((names...), takes_value)."""
+    for names, takes_value in flags:
+        parser.add_argument(*names, action=_Refuse, nargs="*" if takes_value else 0,
+                            help=f"(not supported by the CORHDA fallback{': ' + why if why else ''})")
+
+
+def add_compression_arguments(parser: argparse.ArgumentParser) -> None:
+    """rosbag2's compression options (ros2bag/verb/record.py and its MCAP plugin's presets)."""
+    parser.add_argument("--compression-mode", choices=COMPRESSION_MODES, default="none",
+                        help="Choose mode of compression for the storage. Default: %(default)s.")
+    parser.add_argument("--compression-format", choices=COMPRESSION_FORMATS, default="",
+                        help="Choose the compression format/algorithm. Has no effect if no compression mode is "
+                             "chosen. Default: %(default)s.")
+    parser.add_argument("--storage-preset-profile", choices=MCAP_PRESETS, default="",
+                        help="MCAP: zstd_fast / zstd_small compress every chunk (rosbag2's MCAP presets).")
+
+
+def compression_from_args(args: argparse.Namespace) -> Compression:
+    return Compression(args.compression_mode, args.compression_format, args.storage_preset_profile)
+
+
+# rosbag2 (Jazzy) `ros2 bag record` flags this fallback does not implement: refused by name
+_RECORD_REFUSED = (
+    (("-d", "--max-bag-duration"), True),    # rosbag2: SPLIT the bag every S seconds (no splitting here)
+    (("-b", "--max-bag-size"), True),
+    (("--services",), True), (("--all-services",), False), (("--topic-types",), True),
+    (("-e", "--regex"), True), (("--exclude-regex",), True), (("--exclude-topic-types",), True),
+    (("--exclude-topics",), True), (("--exclude-services",), True), (("--include-unpublished-topics",), False),
+    (("--include-hidden-topics",), False), (("--no-discovery",), False), (("--ignore-leaf-topics",), False),
+    (("--qos-profile-overrides-path",), True), (("-f", "--serialization-format"), True),
+    (("--max-cache-size",), True), (("--start-paused",), False), (("--custom-data",), True),
+    (("--snapshot-mode",), False), (("--log-level",), True), (("--storage-config-file",), True),
+    (("--compression-queue-size",), True), (("--compression-threads",), True),
+    (("--compression-threads-priority",), True),
+)
+_PLAY_REFUSED = (
+    (("--read-ahead-queue-size",), True), (("--services",), True), (("--exclude-services",), True),
+    (("--qos-profile-overrides-path",), True), (("--remap", "-m"), True), (("--storage-config-file",), True),
+    (("--clock-topics",), True), (("--clock-topics-all",), False), (("--playback-duration",), True),
+    (("--playback-until-sec",), True), (("--playback-until-nsec",), True), (("-p", "--start-paused"), False),
+    (("--wait-for-all-acked",), True), (("--publish-service-requests",), False),
+    (("--service-requests-source",), True), (("--log-level",), True),
+)
+
+
+def _positive_int(text: str) -> int:
+    v = int(text)
+    if v <= 0:
+        raise argparse.ArgumentTypeError(f"must be > 0, got {v}")
+    return v
+
+
+def _float_at_least(lo: float, strict: bool):
+    def parse(text: str) -> float:
+        import math
+
+        v = float(text)
+        if not math.isfinite(v) or v < lo or (strict and v == lo):
+            raise argparse.ArgumentTypeError(f"must be {'>' if strict else '>='} {lo:g}, got {text}")
+        return v
+
+    return parse
 
 
 @contextlib.contextmanager
@@ -1062,24 +1378,41 @@ def _stop_on_signals(event: threading.Event):
 
 def _cmd_record(args: argparse.Namespace) -> int:
     out = args.output or default_output_name()
-    topics = list(args.topics) or None
-    if args.all and topics:
-        print("bag record: give topics or -a/--all, not both", file=sys.stderr)
-        return 2
+    topics = list(args.topics or args.topics_positional or [])
+    every = args.all or args.all_topics
+    if every and topics:                    # rosbag2's warning, then every topic
+        print("[WARN] [ros2bag]: --all or --all-topics will override --topics", file=sys.stderr)
+        topics = []
+    if os.path.isdir(out):
+        print(f"[ERROR] [ros2bag]: Output folder '{out}' already exists.", file=sys.stderr)
+        return 1
     stop = threading.Event()
     try:
-        types = _parse_types(args.type)
+        compression = compression_from_args(args)
+        compression.check(args.storage)
         with _stop_on_signals(stop):
-            what = "all topics" if args.all else ", ".join(topics or DEFAULT_TOPICS)
+            what = "all topics" if every else ", ".join(topics or DEFAULT_TOPICS)
             print(f"[bag record] recording {what} to {out} ({args.storage}); Ctrl-C to stop", flush=True)
 
             def progress(rec: BagRecorder) -> None:
                 if args.verbose:
                     print(f"[bag record] {sum(rec.counts.values())} messages", flush=True)
 
-            summary = record(out, topics, duration_s=args.duration, stop_event=stop, all_topics=args.all,
-                             types=types, storage=args.storage, use_sim_time=args.use_sim_time,
-                             on_progress=progress)
+            with _own_context(None) as ctx:
+                rec = BagRecorder(out, topics or None, all_topics=every, storage=args.storage, context=ctx,
+                                  node_name=args.node_name, use_sim_time=args.use_sim_time,
+                                  discovery_period_s=args.polling_interval / 1000.0, compression=compression)
+                rec.start()
+                try:
+                    t_end = None if args.stop_after is None else time.monotonic() + args.stop_after
+                    next_progress = time.monotonic() + 1.0
+                    while not stop.is_set() and ctx.ok() and (t_end is None or time.monotonic() < t_end):
+                        if time.monotonic() >= next_progress:
+                            next_progress += 1.0
+                            progress(rec)
+                        stop.wait(0.05)
+                finally:
+                    summary = rec.stop()
     except BagError as exc:
         print(f"bag record: {exc}", file=sys.stderr)
         return 1
@@ -1090,13 +1423,37 @@ def _cmd_record(args: argparse.Namespace) -> int:
     return 0
 
 
+def _play_selection(bag: str, args: argparse.Namespace) -> list[str] | None:
+    """rosbag2's topic filter: --topics or --regex (union), minus --exclude-topics / --exclude-regex."""
+    if not (args.topics or args.regex or args.exclude_topics or args.exclude_regex):
+        return None
+    names = [t.name for t in info(bag).topics]
+    missing = sorted(set(args.topics or ()) - set(names))
+    if missing:
+        raise BagError(f"bag '{bag}': requested topics not in the bag: {missing} (it has: {names})")
+    keep = [n for n in names if (not (args.topics or args.regex)) or n in (args.topics or ())
+            or (args.regex and re.search(args.regex, n))]
+    keep = [n for n in keep if n not in (args.exclude_topics or ())
+            and not (args.exclude_regex and re.search(args.exclude_regex, n))]
+    if not keep:
+        raise BagError(f"bag '{bag}': the topic filters select no topic (it has: {names})")
+    return keep
+
+
 def _cmd_play(args: argparse.Namespace) -> int:
     stop = threading.Event()
     try:
+        for pattern in (args.regex, args.exclude_regex):
+            if pattern:
+                try:
+                    re.compile(pattern)
+                except re.error as exc:
+                    raise BagError(f"bad regular expression '{pattern}': {exc}") from None
+        selection = _play_selection(args.bag, args)
         with _stop_on_signals(stop):
-            s = play(args.bag, rate=args.rate, loop=args.loop, topics=args.topics or None,
+            s = play(args.bag, rate=args.rate, loop=args.loop, topics=selection,
                      start_offset_s=args.start_offset, stop_event=stop,
-                     wait_for_subscribers_s=args.wait_for_subscribers)
+                     wait_for_subscribers_s=args.wait_for_subscribers, clock_hz=args.clock, delay_s=args.delay)
     except BagError as exc:
         print(f"bag play: {exc}", file=sys.stderr)
         return 1
@@ -1114,7 +1471,13 @@ def _cmd_info(args: argparse.Namespace) -> int:
     except BagError as exc:
         print(f"bag info: {exc}", file=sys.stderr)
         return 1
-    print(json.dumps(bi.as_dict(), indent=2) if args.json else format_info(bi))
+    if args.json:
+        print(json.dumps(bi.as_dict(), indent=2))
+    elif args.topic_name:
+        for t in bi.topics:
+            print(t.name)
+    else:
+        print(format_info(bi))
     if bi.mismatches:                # the storage's contents were shown: say so, and fail
         print(f"bag info: warning: {_mismatch_error(Path(bi.path), list(bi.mismatches))}; shown: what the storage "
               "holds", file=sys.stderr)
@@ -1138,33 +1501,77 @@ def _cmd_reindex(args: argparse.Namespace) -> int:
     return 0
 
 
+_EXT = "(CORHDA extension, not in rosbag2)"
+
+
 def add_bag_verbs(parser: argparse.ArgumentParser) -> None:
-    """record / play / info sub-commands on `parser` (shared by `ros2 bag` and `corhda bag`)."""
+    """record / play / info / reindex sub-commands on `parser` (shared by `ros2 bag` and `corhda bag`).
+
+    The flags keep rosbag2 Jazzy's names and meanings (ros2bag/verb/*.py); rosbag2 flags that are
+    not implemented here are refused by name; CORHDA additions say so in their help."""
     verbs = parser.add_subparsers(dest="bag_verb", metavar="{record,play,info,reindex}")
     verbs.required = True
     r = verbs.add_parser("record", help="record topics (raw CDR) into a rosbag2 bag")
-    r.add_argument("topics", nargs="*", help=f"topics (default: {' '.join(DEFAULT_TOPICS)})")
-    r.add_argument("-a", "--all", action="store_true", help="record every topic on the graph")
-    r.add_argument("-o", "--output", help="bag directory to create (default rosbag2_<date>-<time>)")
-    r.add_argument("-s", "--storage", choices=STORAGES, default="mcap")
-    r.add_argument("--duration", "-d", type=float, default=None, help="stop after S seconds")
-    r.add_argument("--type", action="append", default=[], metavar="TOPIC:=TYPE",
-                   help="type of a topic not in the contract (else taken from the graph)")
-    r.add_argument("--use-sim-time", action="store_true", help="timestamps from /clock")
-    r.add_argument("-v", "--verbose", action="store_true", help="print message counts every second")
+    r.add_argument("-o", "--output", help="Destination of the bagfile to create, defaults to a timestamped "
+                                          "folder in the current directory.")
+    r.add_argument("-s", "--storage", choices=STORAGES, default="mcap",
+                   help="Storage identifier to be used, defaults to '%(default)s'.")
+    group = r.add_mutually_exclusive_group()
+    group.add_argument("topics_positional", nargs="*", default=[], metavar="[Topic ...]",
+                       help="Space-delimited list of topics to record. (deprecated)")
+    group.add_argument("--topics", nargs="+", default=[], metavar="Topic",
+                       help="Space-delimited list of topics to record (default here: the contract topics "
+                            f"{' '.join(DEFAULT_TOPICS)}).")
+    r.add_argument("-a", "--all", action="store_true", help="Record all topics (this fallback records no services).")
+    r.add_argument("--all-topics", action="store_true", help="Record all topics.")
+    r.add_argument("-p", "--polling-interval", type=_positive_int, default=100,
+                   help="Time in ms to wait between querying available topics for recording.")
+    r.add_argument("--use-sim-time", action="store_true",
+                   help="Use simulation time for message timestamps by subscribing to the /clock topic. Until "
+                        "first /clock message is received, no messages will be written to bag.")
+    r.add_argument("--node-name", default="rosbag2_recorder", help="Specify the recorder node name.")
+    r.add_argument("--disable-keyboard-controls", action="store_true",
+                   help="disables keyboard controls for recorder (this fallback has none)")
+    add_compression_arguments(r)
+    r.add_argument("--stop-after", type=_float_at_least(0.0, True), default=None, metavar="S",
+                   help="stop recording after S wall seconds " + _EXT + "; rosbag2 stops on Ctrl-C only")
+    r.add_argument("-v", "--verbose", action="store_true", help="print message counts every second " + _EXT)
+    refuse_flags(r, _RECORD_REFUSED)
     r.set_defaults(handler=_cmd_record)
     p = verbs.add_parser("play", help="publish a bag at its recorded timing")
-    p.add_argument("bag")
-    p.add_argument("-r", "--rate", type=float, default=1.0, help="rate factor (2 = twice as fast)")
-    p.add_argument("-l", "--loop", action="store_true")
-    p.add_argument("--topics", nargs="+", default=None, help="only these topics")
-    p.add_argument("--start-offset", type=float, default=0.0, help="skip the first S seconds")
-    p.add_argument("--wait-for-subscribers", type=float, default=5.0, metavar="S",
-                   help="wait up to S seconds for every topic to have a subscriber")
+    p.add_argument("bag", help="Bag to open")
+    p.add_argument("-s", "--storage", choices=STORAGES, default=None,
+                   help="Storage implementation of bag (detected from the files).")
+    p.add_argument("-r", "--rate", type=_float_at_least(0.0, True), default=1.0,
+                   help="rate at which to play back messages. Valid range > 0.0.")
+    p.add_argument("--topics", nargs="+", default=[], metavar="topic", help="Space-delimited list of topics to play.")
+    p.add_argument("-e", "--regex", default="", help="Play only topics matches with regular expression.")
+    p.add_argument("-x", "--exclude-regex", default="", help="regular expressions to exclude topics from replay.")
+    p.add_argument("--exclude-topics", nargs="+", default=[], metavar="topic",
+                   help="Space-delimited list of topics not to play.")
+    p.add_argument("-l", "--loop", action="store_true", help="enables loop playback")
+    p.add_argument("--clock", type=_float_at_least(0.0, True), nargs="?", const=40.0, default=0.0, metavar="HZ",
+                   help="Publish to /clock at a specific frequency in Hz (default 40 when given without a value), "
+                        "to act as a ROS Time Source. Defaults to not publishing.")
+    p.add_argument("-d", "--delay", type=_float_at_least(0.0, False), default=0.0,
+                   help="Sleep duration before play (each loop), in seconds. Negative durations invalid.")
+    p.add_argument("--start-offset", type=_float_at_least(0.0, False), default=0.0,
+                   help="Start the playback player this many seconds into the bag file.")
+    p.add_argument("--disable-keyboard-controls", action="store_true",
+                   help="disables keyboard controls for playback (this fallback has none)")
+    p.add_argument("--disable-loan-message", action="store_true",
+                   help="Disable to publish as loaned message (this fallback never loans)")
+    p.add_argument("--wait-for-subscribers", type=_float_at_least(0.0, False), default=5.0, metavar="S",
+                   help="wait up to S seconds for every topic to have a subscriber " + _EXT)
+    refuse_flags(p, _PLAY_REFUSED)
     p.set_defaults(handler=_cmd_play)
-    i = verbs.add_parser("info", help="topics, types, counts, duration, storage")
-    i.add_argument("bag")
-    i.add_argument("--json", action="store_true")
+    i = verbs.add_parser("info", help="Print information about a bag to the screen.")
+    i.add_argument("bag", help="Bag to open")
+    i.add_argument("-s", "--storage", choices=STORAGES, default=None,
+                   help="Storage implementation of bag (detected from the files).")
+    i.add_argument("-t", "--topic-name", action="store_true", help="Only display topic names.")
+    i.add_argument("--json", action="store_true", help="machine-readable output " + _EXT)
+    refuse_flags(i, ((("-v", "--verbose"), False),), "no service events are recorded here")
     i.set_defaults(handler=_cmd_info)
     x = verbs.add_parser("reindex", help="rebuild metadata.yaml from the storage files (salvages a killed MCAP)",
                          description="Reconstruct metadata.yaml of a bag directory from its storage files, like "
@@ -1177,10 +1584,22 @@ def add_bag_verbs(parser: argparse.ArgumentParser) -> None:
     x.set_defaults(handler=_cmd_reindex)
 
 
+_ROSBAG2_VERBS_NOT_HERE = ("burst", "convert", "list")
+
+
 def ros2_bag_main(argv: Sequence[str]) -> int:
     """`ros2 bag record|play|info|reindex ...` of the ros2cli fallback."""
+    argv = list(argv)
+    if argv and argv[0] in _ROSBAG2_VERBS_NOT_HERE:
+        print(f"ros2 bag: {unsupported(repr('ros2 bag ' + argv[0]))}", file=sys.stderr)
+        return 2
     parser = argparse.ArgumentParser(prog="ros2 bag", description="rosbag2 verbs (CORHDA fallback on rosbags)")
     add_bag_verbs(parser)
+    return run_parser(parser, argv)
+
+
+def run_parser(parser: argparse.ArgumentParser, argv: Sequence[str]) -> int:
+    """Parse and run `args.handler` (argparse errors and refused flags: their rc, no traceback)."""
     try:
         args = parser.parse_args(list(argv))
     except SystemExit as exc:

@@ -4,6 +4,8 @@ Raw CDR subscriptions (no deserialisation) in a process of its own, so recording
 drive loop no GIL time; only the drive pair is 1 kHz, the other topics are batched (<= 100 Hz).
 Prints one line `[recorder] matched` when every recorded topic has a publisher (the demo starts
 the picks only then, so the bag sees the first one) and `[recorder] summary {json}` at the end.
+Compression as rosbag2 offers it: `--compression-mode file --compression-format zstd`, or MCAP
+chunk compression `--storage-preset-profile zstd_fast`.
 SIGINT, SIGTERM and SIGHUP close the bag (metadata.yaml written); a SIGKILLed recorder leaves an
 MCAP that `corhda bag reindex` recovers.
 """
@@ -16,7 +18,7 @@ import signal
 import sys
 import threading
 
-from corhda_tools.bag import STORAGES, BagError, BagRecorder, record
+from corhda_tools.bag import STORAGES, BagError, BagRecorder, add_compression_arguments, compression_from_args, record
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -25,6 +27,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("topics", nargs="*", help="topics (default: the /corhda/ contract topics)")
     ap.add_argument("-s", "--storage", choices=STORAGES, default="mcap")
     ap.add_argument("--use-sim-time", action="store_true", help="receive timestamps from /clock")
+    add_compression_arguments(ap)
     args = ap.parse_args(argv)
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
@@ -38,7 +41,8 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         summary = record(args.output, list(args.topics) or None, stop_event=stop, storage=args.storage,
-                         use_sim_time=args.use_sim_time, on_progress=progress, progress_period_s=0.05)
+                         use_sim_time=args.use_sim_time, on_progress=progress, progress_period_s=0.05,
+                         compression=compression_from_args(args))
     except BagError as exc:
         print(f"[recorder] {exc}", file=sys.stderr, flush=True)
         return 1

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import shutil
+import time
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +20,22 @@ from corhda_tools.testing import bag_drive_state
 
 MSG_TYPES = ("ControllerStatus", "DriveCommand", "DriveState", "ForcePlanChunk", "GroundTruth", "LoadCells",
              "PlanStatus", "TrajectoryChunk")
+
+
+@contextlib.contextmanager
+def utc():
+    """Local time = UTC (rosbag2 prints local time)."""
+    old = os.environ.get("TZ")
+    os.environ["TZ"] = "UTC"
+    time.tzset()
+    try:
+        yield
+    finally:
+        if old is None:
+            os.environ.pop("TZ", None)
+        else:
+            os.environ["TZ"] = old
+        time.tzset()
 
 
 def _drive_states(n: int, store):
@@ -61,8 +79,22 @@ def test_read_back_and_info(tmp_path, storage, name):
         assert m.tick == ref.tick and m.late_commands == ref.late_commands
         np.testing.assert_array_equal(m.position_counts, ref.position_counts)
         np.testing.assert_array_equal(m.torque_nm, ref.torque_nm)
-    text = cb.format_info(bi)
-    assert f"{rc.DRIVE_STATE.name}" in text and "50 msgs" in text and name in text
+    size = sum(f.stat().st_size for f in (tmp_path / "b").iterdir())
+    # rosbag2's layout (rosbag2_py/format_bag_metadata.cpp), in UTC; start 1.000000000 s, last 1.049 s
+    want = f"""
+Files:             b.{'mcap' if name == 'mcap' else 'db3'}
+Bag size:          {size / 1024:.1f} KiB
+Storage id:        {name}
+ROS Distro:        rosbags
+Duration:          0.049000000s
+Start:             Jan  1 1970 00:00:01.000000000 (1.000000000)
+End:               Jan  1 1970 00:00:01.049000000 (1.049000000)
+Messages:          50
+Topic information: Topic: {rc.DRIVE_STATE.name} | Type: {rc.DRIVE_STATE.type_name} | Count: 50 | Serialization Format: cdr
+Service:           0
+Service information: """
+    with utc():
+        assert cb.format_info(bi) == want
     with pytest.raises(cb.BagError, match="none of the topics"):
         list(cb.read_messages(tmp_path / "b", ["/nope"]))
 

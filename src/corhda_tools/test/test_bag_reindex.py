@@ -219,7 +219,7 @@ def test_lying_metadata_is_refused_then_reindexed(intact, tmp_path, lie, capsys)
     assert {t.name: t.count for t in bi.topics}[rc.DRIVE_STATE.name] == N_MSGS
     assert cb.ros2_bag_main(["info", str(bag)]) == 1
     out = capsys.readouterr()
-    assert f"{N_MSGS} msgs" in out.out and len(out.err.strip().splitlines()) == 1 and "disagrees" in out.err
+    assert f"Count: {N_MSGS} |" in out.out and len(out.err.strip().splitlines()) == 1 and "disagrees" in out.err
     assert cb.ros2_bag_main(["play", str(bag), "--wait-for-subscribers", "0"]) == 1
     assert "disagrees" in capsys.readouterr().err
     mcap_before = (bag / "b.mcap").read_bytes()
