@@ -90,7 +90,8 @@ Duration:          0.049000000s
 Start:             Jan  1 1970 00:00:01.000000000 (1.000000000)
 End:               Jan  1 1970 00:00:01.049000000 (1.049000000)
 Messages:          50
-Topic information: Topic: {rc.DRIVE_STATE.name} | Type: {rc.DRIVE_STATE.type_name} | Count: 50 | Serialization Format: cdr
+Topic information: Topic: {rc.DRIVE_STATE.name} | Type: {rc.DRIVE_STATE.type_name} | Count: 50 | \
+Serialization Format: cdr
 Service:           0
 Service information: """
     with utc():
