@@ -1440,9 +1440,18 @@ def _play_selection(bag: str, args: argparse.Namespace) -> list[str] | None:
     return keep
 
 
+def _check_storage(bag: str, storage: str | None) -> None:
+    """`-s/--storage` of play/info: the bag must be of that storage (it is detected from the files)."""
+    if storage:
+        found = info(bag).storage
+        if found != storage:
+            raise BagError(f"bag '{bag}' is stored as {found}, not {storage}")
+
+
 def _cmd_play(args: argparse.Namespace) -> int:
     stop = threading.Event()
     try:
+        _check_storage(args.bag, args.storage)
         for pattern in (args.regex, args.exclude_regex):
             if pattern:
                 try:
@@ -1468,6 +1477,7 @@ def _cmd_play(args: argparse.Namespace) -> int:
 def _cmd_info(args: argparse.Namespace) -> int:
     try:
         bi = info(args.bag)
+        _check_storage(args.bag, args.storage)
     except BagError as exc:
         print(f"bag info: {exc}", file=sys.stderr)
         return 1

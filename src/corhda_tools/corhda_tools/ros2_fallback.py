@@ -260,17 +260,21 @@ def _echo_qos(node, topic: str):
     return qos
 
 
-def _topic_type(node, topic: str, given: str | None, wait_s: float) -> str | None:
+def _topic_type(node, topic: str, given: str | None, stop: threading.Event, t_end: float | None) -> str | None:
+    """The topic's type: given, or from the graph. Without a daemon the graph fills in as discovery
+    goes, so this waits for the topic (until Ctrl-C or `t_end`), warning once as ros2cli does."""
     if given:
         return given
-    t_end = time.monotonic() + wait_s
-    while True:
+    warned = False
+    while not stop.is_set() and (t_end is None or time.monotonic() < t_end):
         types = dict(node.get_topic_names_and_types()).get(topic)
         if types:
             return types[0]
-        if time.monotonic() >= t_end:
-            return None
+        if not warned:
+            print(f"WARNING: topic [{topic}] does not appear to be published yet", file=sys.stderr, flush=True)
+            warned = True
         node.cli_executor.spin_once(timeout_sec=0.05)
+    return None
 
 
 def cmd_topic_list(args: argparse.Namespace) -> int:
@@ -298,10 +302,10 @@ def cmd_topic_echo(args: argparse.Namespace) -> int:
     if args.field is not None and not [f for f in args.field.split(".") if f]:
         return _fail(f"Invalid field value '{args.field}'")
     with cli_node(args, "echo") as node, _stop_on_signals() as stop:
-        msgtype = _topic_type(node, args.topic_name, args.message_type, max(args.spin_time, 2.0))
+        t_end = None if args.timeout is None else time.monotonic() + args.timeout
+        msgtype = _topic_type(node, args.topic_name, args.message_type, stop, t_end)
         if msgtype is None:
-            return _fail(f"WARNING: topic [{args.topic_name}] does not appear to be published yet\n"
-                         "Could not determine the type for the passed topic")
+            return _fail("Could not determine the type for the passed topic") if not stop.is_set() else 0
         cls = _message_class(msgtype)
         if cls is None:
             return _fail("The passed message type is invalid")
@@ -329,7 +333,6 @@ def cmd_topic_echo(args: argparse.Namespace) -> int:
                 done.set()
 
         node.create_subscription(cls, args.topic_name, on_msg, _echo_qos(node, args.topic_name))
-        t_end = None if args.timeout is None else time.monotonic() + args.timeout
         while not (done.is_set() or stop.is_set()) and (t_end is None or time.monotonic() < t_end):
             node.cli_executor.spin_once(timeout_sec=0.05)
     return _fail(errors[0]) if errors else 0
@@ -382,9 +385,9 @@ class TopicHz:
 
 def cmd_topic_hz(args: argparse.Namespace) -> int:
     with cli_node(args, "hz") as node, _stop_on_signals() as stop:
-        msgtype = _topic_type(node, args.topic_name, None, max(args.spin_time, 2.0))
+        msgtype = _topic_type(node, args.topic_name, None, stop, None)
         if msgtype is None:
-            return _fail(f"WARNING: topic [{args.topic_name}] does not appear to be published yet")
+            return 0
         cls = _message_class(msgtype)
         if cls is None:
             return _fail(f"The message type '{msgtype}' is invalid")
@@ -660,6 +663,9 @@ def cmd_interface_show(args: argparse.Namespace) -> int:
 def cmd_launch(args: argparse.Namespace) -> int:
     from corhda_tools.launcher import ScenarioError, load_scenario, run_scenario
 
+    if args.launch_file_name and Path(args.package_name).is_file():   # `ros2 launch FILE args...`
+        args.launch_arguments = [args.launch_file_name, *args.launch_arguments]
+        args.launch_file_name = None
     if args.launch_arguments:
         print(f"ros2 launch: {unsupported('launch arguments (' + ' '.join(args.launch_arguments) + ')')}",
               file=sys.stderr)
