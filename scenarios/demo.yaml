@@ -43,6 +43,12 @@ nodes:
       min_subscribers: 2            # trajectory_node and the recorder matched before the first pose
       start_delay_s: 3.0            # sim time after that match: tensioning is done
     required: false                # it may finish; the graph goes on
+  - name: tf_publisher               # world -> corhda_frame (static), corhda_frame -> ee (ground truth)
+    package: corhda_tools
+    executable: tf_publisher
+  - name: marker_publisher           # RViz markers of frame, task boxes, cables, EE
+    package: corhda_tools
+    executable: marker_publisher
 record:
   storage: mcap
   topics:
@@ -56,6 +62,9 @@ record:
     - /corhda/sim/load_cells
     - /corhda/sim/ground_truth
     - /diagnostics
+    - /tf
+    - /tf_static
+    - /corhda/markers
 stop:
   picks: 20
   timeout_s: 600

@@ -1,4 +1,6 @@
 
+from glob import glob
+
 from setuptools import find_packages, setup
 
 package_name = 'corhda_tools'
@@ -10,6 +12,8 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/urdf', glob('urdf/*.urdf')),
+        ('share/' + package_name + '/rviz', glob('rviz/*.rviz')),
 
     ],
     install_requires=['setuptools'],
@@ -24,6 +28,7 @@ setup(
             'corhda = corhda_tools.cli:main',
             'pick_pose_publisher = corhda_tools.pick_pose_publisher:main',
             'marker_publisher = corhda_tools.marker_publisher:main',
+            'tf_publisher = corhda_tools.tf_publisher:main',
         ],
     },
 )

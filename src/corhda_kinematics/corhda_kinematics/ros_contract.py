@@ -10,6 +10,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 FIXED_FRAME = "corhda_frame"
+WORLD_FRAME = "world"          # REP 103 (z up); world -> corhda_frame is a static transform (tf_publisher)
+EE_FRAME = "ee"
 
 
 @dataclass(frozen=True)
@@ -36,6 +38,9 @@ GROUND_TRUTH = TopicSpec("/corhda/sim/ground_truth", "corhda_msgs/msg/GroundTrut
 CLOCK = TopicSpec("/clock", "rosgraph_msgs/msg/Clock", reliable=False, depth=1)
 DIAGNOSTICS = TopicSpec("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", depth=10)
 MARKERS = TopicSpec("/corhda/markers", "visualization_msgs/msg/MarkerArray", depth=2)
+# TF with tf2's broadcaster QoS (dynamic: reliable, depth 100; static: transient local, depth 1)
+TF = TopicSpec("/tf", "tf2_msgs/msg/TFMessage", depth=100)
+TF_STATIC = TopicSpec("/tf_static", "tf2_msgs/msg/TFMessage", transient_local=True, depth=1)
 
 ALL_TOPICS = (PICK_POSES, PLAN, FORCE_PLAN, PLAN_STATUS, DRIVE_COMMAND, DRIVE_STATE, CONTROLLER_STATUS,
               LOAD_CELLS, GROUND_TRUTH, CLOCK, DIAGNOSTICS, MARKERS)

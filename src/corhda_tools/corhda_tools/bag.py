@@ -63,7 +63,7 @@ from corhda_kinematics import ros_contract as rc
 
 STORAGES = ("mcap", "sqlite3")
 DEFAULT_TOPICS: tuple[str, ...] = tuple(t.name for t in rc.ALL_TOPICS if t.name.startswith("/corhda/"))
-CONTRACT: dict[str, rc.TopicSpec] = {t.name: t for t in rc.ALL_TOPICS}
+CONTRACT: dict[str, rc.TopicSpec] = {t.name: t for t in (*rc.ALL_TOPICS, rc.TF, rc.TF_STATIC)}
 _SETTLE_S = 0.5          # platform.md §3: wait ~0.5 s after matching before replaying
 _SRC_MSG_DIR = Path(__file__).resolve().parents[2] / "corhda_msgs" / "msg"
 

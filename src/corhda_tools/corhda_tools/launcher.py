@@ -48,6 +48,7 @@ COMPOSABLE = {
     ("corhda_fd", "force_distribution_node"): "corhda_fd.force_distribution_node:ForceDistributionNode",
     ("corhda_tools", "pick_pose_publisher"): "corhda_tools.pick_pose_publisher:PickPosePublisher",
     ("corhda_tools", "marker_publisher"): "corhda_tools.marker_publisher:MarkerPublisher",
+    ("corhda_tools", "tf_publisher"): "corhda_tools.tf_publisher:TfPublisher",
 }
 
 
