@@ -1552,7 +1552,7 @@ def add_bag_verbs(parser: argparse.ArgumentParser) -> None:
     p.add_argument("bag", help="Bag to open")
     p.add_argument("-s", "--storage", choices=STORAGES, default=None,
                    help="Storage implementation of bag (detected from the files).")
-    p.add_argument("-r", "--rate", type=_float_at_least(0.0, True), default=1.0,
+    p.add_argument("-r", "--rate", type=float, default=1.0,
                    help="rate at which to play back messages. Valid range > 0.0.")
     p.add_argument("--topics", nargs="+", default=[], metavar="topic", help="Space-delimited list of topics to play.")
     p.add_argument("-e", "--regex", default="", help="Play only topics matches with regular expression.")
@@ -1560,18 +1560,18 @@ def add_bag_verbs(parser: argparse.ArgumentParser) -> None:
     p.add_argument("--exclude-topics", nargs="+", default=[], metavar="topic",
                    help="Space-delimited list of topics not to play.")
     p.add_argument("-l", "--loop", action="store_true", help="enables loop playback")
-    p.add_argument("--clock", type=_float_at_least(0.0, True), nargs="?", const=40.0, default=0.0, metavar="HZ",
+    p.add_argument("--clock", type=float, nargs="?", const=40.0, default=0.0, metavar="HZ",
                    help="Publish to /clock at a specific frequency in Hz (default 40 when given without a value), "
                         "to act as a ROS Time Source. Defaults to not publishing.")
-    p.add_argument("-d", "--delay", type=_float_at_least(0.0, False), default=0.0,
+    p.add_argument("-d", "--delay", type=float, default=0.0,
                    help="Sleep duration before play (each loop), in seconds. Negative durations invalid.")
-    p.add_argument("--start-offset", type=_float_at_least(0.0, False), default=0.0,
+    p.add_argument("--start-offset", type=float, default=0.0,
                    help="Start the playback player this many seconds into the bag file.")
     p.add_argument("--disable-keyboard-controls", action="store_true",
                    help="disables keyboard controls for playback (this fallback has none)")
     p.add_argument("--disable-loan-message", action="store_true",
                    help="Disable to publish as loaned message (this fallback never loans)")
-    p.add_argument("--wait-for-subscribers", type=_float_at_least(0.0, False), default=5.0, metavar="S",
+    p.add_argument("--wait-for-subscribers", type=float, default=5.0, metavar="S",
                    help="wait up to S seconds for every topic to have a subscriber " + _EXT)
     refuse_flags(p, _PLAY_REFUSED)
     p.set_defaults(handler=_cmd_play)
