@@ -913,11 +913,17 @@ class BagRecorder:
         with self._lock:
             return sorted(self._subs)
 
+    @property
+    def recorded_topics(self) -> list[str]:
+        """The topics asked for and those subscribed so far."""
+        with self._lock:
+            return list(dict.fromkeys([*self._wanted, *self._subs]))
+
     def matched(self, topics: Iterable[str] | None = None) -> bool:
         """True when every (given) subscribed topic has at least one matched publisher."""
         with self._lock:
             subs = dict(self._subs)
-        names = list(topics) if topics is not None else list(dict.fromkeys([*self._wanted, *subs]))
+        names = list(topics) if topics is not None else self.recorded_topics
         return all(t in subs and subs[t].get_publisher_count() > 0 for t in names)
 
     # -- internals

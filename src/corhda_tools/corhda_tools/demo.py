@@ -184,8 +184,10 @@ def run_demo(sc: Scenario, out: Path, composed: bool | None = None, timeout_s: f
         t_wall0 = time.monotonic()
         last_print = 0.0
         try:
-            recorder = launcher.spawn_aux("recorder", [sys.executable, "-m", "corhda_tools.recorder_main", str(out),
-                                                       *topics, "--storage", storage])
+            rec_cmd = [sys.executable, "-m", "corhda_tools.recorder_main", str(out), *topics, "--storage", storage]
+            if replay_picks is not None:      # the replay's publisher appears after the announcement
+                rec_cmd += ["--matched-without", rc.PICK_POSES.name]
+            recorder = launcher.spawn_aux("recorder", rec_cmd)
             launcher.start()
             launcher.wait_ready(120.0)
             # the bag must see the first pick: wait until the recorder matched every publisher

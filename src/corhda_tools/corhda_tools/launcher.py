@@ -439,7 +439,9 @@ class GraphLauncher:
         # the drive side it stops is still running
         for c in reversed(nodes):
             self._stop_group([c], timeout_s)
-        self._stop_group(aux, timeout_s)
+        # the recorder drains its queue and closes the bag: on a busy machine that takes a while,
+        # and a killed recorder leaves a bag that needs reindexing
+        self._stop_group(aux, max(timeout_s, 120.0))
         return self.exit_codes
 
     def _stop_group(self, children: list[_Child], timeout_s: float) -> None:

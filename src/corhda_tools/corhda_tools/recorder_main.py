@@ -27,6 +27,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("topics", nargs="*", help="topics (default: the /corhda/ contract topics)")
     ap.add_argument("-s", "--storage", choices=STORAGES, default="mcap")
     ap.add_argument("--use-sim-time", action="store_true", help="receive timestamps from /clock")
+    ap.add_argument("--matched-without", nargs="*", default=[], metavar="TOPIC",
+                    help="announce `matched` without waiting for publishers of these topics (e.g. a replay "
+                         "that starts after the announcement)")
     add_compression_arguments(ap)
     args = ap.parse_args(argv)
     stop = threading.Event()
@@ -35,7 +38,8 @@ def main(argv: list[str] | None = None) -> int:
     announced = [False]
 
     def progress(rec: BagRecorder) -> None:
-        if not announced[0] and rec.matched():
+        wanted = [t for t in rec.recorded_topics if t not in args.matched_without]
+        if not announced[0] and wanted and rec.matched(wanted):
             announced[0] = True
             print("[recorder] matched", flush=True)
 
