@@ -1,0 +1,39 @@
+"""EncoderMonitor: a frozen encoder is found while its drive is told to move, never at rest."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from corhda_control.encoder_monitor import EncoderMonitor
+
+
+def test_a_frozen_encoder_under_a_moving_set_point_is_stuck():
+    mon = EncoderMonitor(3, stuck_ticks=10, min_motion_counts=100.0)
+    cmd = np.zeros(3)
+    pos = np.array([0, 1000, 2000])
+    flags = []
+    for _ in range(30):
+        cmd = cmd + 50.0                       # every drive commanded to move 50 counts a tick
+        pos = pos + np.array([50, 50, 0])      # drive 3's encoder stays frozen
+        flags.append(mon.update(pos, cmd))
+    flags = np.array(flags)
+    assert not flags[:, :2].any()
+    first = int(np.argmax(flags[:, 2]))
+    assert flags[first:, 2].all() and first == 10        # after stuck_ticks identical readings in motion
+
+
+def test_standstill_is_never_judged_and_motion_resets():
+    mon = EncoderMonitor(2, stuck_ticks=5, min_motion_counts=100.0)
+    for _ in range(50):                        # at rest: identical counts, set-point still
+        assert not mon.update([7, 7], [7.0, 7.0]).any()
+    for k in range(1, 5):                      # a few identical counts after the start, then it moves
+        assert not mon.update([7, 7], [7.0 + 60 * k, 7.0]).any()
+    assert not mon.update([300, 7], [300.0, 7.0]).any()
+
+
+def test_bad_configuration_and_shapes_are_refused():
+    with pytest.raises(ValueError, match="stuck_ticks"):
+        EncoderMonitor(2, stuck_ticks=1)
+    with pytest.raises(ValueError, match=r"\(2,\)"):
+        EncoderMonitor(2).update([1, 2, 3], [1.0, 2.0])
