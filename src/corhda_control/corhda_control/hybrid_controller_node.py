@@ -3,12 +3,20 @@
 `ros2 run corhda_control hybrid_controller --ros-args -p controller:=hc_e`
 
 Executed once per DriveState (1 kHz, event-driven like a PLC cycle): converts the state,
-runs ControllerCore.tick (pure library), publishes the DriveCommand for the same tick.
+runs ControllerCore.tick (pure library) and publishes the DriveCommand for tick k + d
+(`lookahead_ticks` d; docs/realtime.md): the drive side queues it and applies it when tick k + d
+comes, so the DDS round trip has d ms instead of one period. Exactly one command per tick: the
+first state of a drive run (its epoch) primes ticks k..k+d; a duplicated or older state is
+ignored; a gap (states lost) is filled with watchdog ticks so no tick goes without a command.
+A state of another epoch (the drive restarted) or a drive-side quick stop faults the
+controller. Liveness: no new state for `state_timeout_s` (realtime) / `lockstep_liveness_s`
+(lockstep) is a fault.
 Plans: TrajectoryChunk + ForcePlanChunk by plan id, started only once the trajectory node
 reports the plan ACCEPTED (so a rejected pick never moves the robot); executed back to back;
 the last pose is held with the hold FD when idle. Start-up: homing from the first drive
-state at the home pose, then the tensioning phase. Publishes ControllerStatus (decimated),
-PlanStatus EXECUTING/DONE/ABORTED and /diagnostics; offers an enable service (SetBool).
+state at the home pose, then the tensioning phase. Publishes ControllerStatus (every tick,
+batched `status_batch_ticks` rows per message), PlanStatus EXECUTING/DONE/ABORTED and
+/diagnostics; offers an enable service (SetBool).
 Same node and topics for every controller kind: hc_e, hc_e_thesis, hc_e_no_friction, ikc, ikc_rigid, hc_f,
 hc_tau.
 """
@@ -31,10 +39,13 @@ from corhda_msgs.msg import (
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
-from std_srvs.srv import SetBool
+from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
+from rclpy.lifecycle import State as LifecycleState
+from rclpy.parameter import Parameter
+from std_srvs.srv import SetBool, Trigger
 
 from corhda_control.core import ControllerCore
+from corhda_control.homing import check_homing, reference_offsets
 from corhda_control.interfaces import DriveState as CoreDriveState
 from corhda_control.params import (
     PARAMETER_SPECS,
@@ -43,11 +54,14 @@ from corhda_control.params import (
     replace_params,
 )
 from corhda_control.plans import executable_plan, hold_reference, hold_tensions
-from corhda_control.safety import ControllerStateError
+from corhda_control.safety import ControllerStateError, State
 from corhda_fd.pair_selection import PairSelector
 from corhda_kinematics import ros_contract as rc
 from corhda_kinematics.msg_conv import (
+    STATUS_CABLE_FIELDS,
+    STATUS_ROW_FIELDS,
     MessageError,
+    TickBatch,
     drive_state_from_msg,
     fill_drive_command_msg,
     force_plan_from_msg,
@@ -55,7 +69,7 @@ from corhda_kinematics.msg_conv import (
     trajectory_from_msg,
 )
 from corhda_kinematics.robot import load_robot
-from corhda_kinematics.ros_qos import qos_for, run_node
+from corhda_kinematics.ros_qos import declare_process_parameters, optional_parameter, qos_for, run_node
 
 # ROS parameter value of `controller` -> ControllerParams.kind
 KINDS = {"hc_e": "hce", "hc_e_thesis": "hce_thesis", "hc_e_no_friction": "hce_nofriction", "ikc": "ikc",
@@ -68,25 +82,60 @@ _EVENTS = {"started": PlanStatus.EXECUTING, "finished": PlanStatus.DONE, "reject
            "aborted": PlanStatus.ABORTED, "stopped": PlanStatus.ABORTED}
 
 
-class HybridControllerNode(Node):
+_MAX_TICK_JUMP = 1000          # a drive state this far ahead of the last one is implausible
+_IMPLAUSIBLE_FAULT_RUN = 20    # ... and this many in a row fault the controller
+_MAX_WAITING_HALVES = 64      # plan halves kept while their other half / verdict is missing
+
+
+def _keep(store: dict, key: int, value) -> None:
+    """Insert into a bounded dict of waiting plan halves (the oldest go first: replays cannot fill memory)."""
+    store[key] = value
+    while len(store) > _MAX_WAITING_HALVES:
+        del store[next(iter(store))]
+
+
+class HybridControllerNode(LifecycleNode):
     def __init__(self, **kwargs) -> None:
         super().__init__(kwargs.pop("node_name", "hybrid_controller"), **kwargs)
         d = self.declare_parameter
+        declare_process_parameters(self)
         d("robot", "corhda", ParameterDescriptor(description="robot description (name or YAML path)",
                                                  read_only=True))
         d("ee", "", ParameterDescriptor(description="end-effector (gains of Table 3.8 follow it)", read_only=True))
         d("controller", "hc_e", ParameterDescriptor(
             description="controller kind: " + ", ".join(KINDS), read_only=True))
-        d("home_pose", [0.0] * 0, ParameterDescriptor(
-            description="O' pose held at start-up (empty: the description's task.home_pose)", read_only=True))
+        d("home_pose", Parameter.Type.DOUBLE_ARRAY, ParameterDescriptor(
+            description="O' pose held at start-up (unset: the description's task.home_pose)", read_only=True))
         d("homing_tensions", "hold", ParameterDescriptor(
             description="tensions assumed at homing: 'hold' (plant pre-tensioned at the hold FD) or 'zero'",
             read_only=True))
         d("auto_enable", True, ParameterDescriptor(description="enable (start tensioning) after homing"))
+        d("absolute_encoders", True, ParameterDescriptor(
+            description="the drives report absolute positions referenced at commissioning: homing is checked "
+                        "against that reference and refused when the EE is elsewhere", read_only=True))
+        d("encoder_reference_pose", Parameter.Type.DOUBLE_ARRAY, ParameterDescriptor(
+            description="pose [x y z ex ey ez] of the encoder reference (unset: the description's task.home_pose)",
+            read_only=True))
+        d("encoder_reference_counts", Parameter.Type.INTEGER_ARRAY, ParameterDescriptor(
+            description="encoder counts per cable at the reference pose with taut cables at 0 N (unset: 0)",
+            read_only=True))
+        d("homing_tolerance_m", 0.01, ParameterDescriptor(
+            description="largest cable-length disagreement between homing and the encoder reference [m]",
+            floating_point_range=[FloatingPointRange(from_value=1e-4, to_value=1.0)], read_only=True))
         d("lockstep", True, ParameterDescriptor(
             description="the plant advances on our commands (no wall-clock watchdog ticks)"))
-        d("status_every_ticks", 10, ParameterDescriptor(
-            description="ControllerStatus decimation", integer_range=[IntegerRange(from_value=1, to_value=10000)]))
+        d("status_batch_ticks", 10, ParameterDescriptor(
+            description="ControllerStatus rows (one per tick) per message; flushed early on state changes",
+            integer_range=[IntegerRange(from_value=1, to_value=1000)], read_only=True))
+        d("lookahead_ticks", 0, ParameterDescriptor(
+            description="d: the command computed from the drive state of tick k is for tick k + d",
+            integer_range=[IntegerRange(from_value=0, to_value=20)], read_only=True))
+        d("state_timeout_s", 0.05, ParameterDescriptor(
+            description="realtime: newest drive state older than this -> fault (liveness)",
+            floating_point_range=[FloatingPointRange(from_value=0.002, to_value=10.0)]))
+        d("lockstep_liveness_s", 5.0, ParameterDescriptor(
+            description="lockstep: no new drive state for this long after our commands -> fault (plant gone)",
+            floating_point_range=[FloatingPointRange(from_value=0.1, to_value=600.0)]))
         gp = self.get_parameter
         self.robot = load_robot(gp("robot").value)
         self._ee = gp("ee").value or None
@@ -94,10 +143,10 @@ class HybridControllerNode(Node):
         if kind_name not in KINDS:
             raise ValueError(f"controller must be one of {sorted(KINDS)}, got {kind_name!r}")
         self.kind_name = kind_name
-        # lookahead_ticks 0 until the drive side queues stamped commands (issue R1): today's hw_sim
-        # applies a command when it arrives
+        # the core runs its reference lookahead_ticks ahead: the same d as the stamps of _send
         base = controller_params(self.robot, KINDS[kind_name], ee=self._ee,
-                                 status_fault_mask=int(DriveState.STATUS_FAULT), lookahead_ticks=0)
+                                 status_fault_mask=int(DriveState.STATUS_FAULT | DriveState.STATUS_QUICK_STOP),
+                                 lookahead_ticks=int(gp("lookahead_ticks").value))
         for name, (desc, lo, hi) in PARAMETER_SPECS.items():
             val = getattr(base, name)
             desc_ = ParameterDescriptor(description=desc)
@@ -116,7 +165,7 @@ class HybridControllerNode(Node):
         self.params = replace_params(base, **overrides) if overrides else base
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
-        home = list(gp("home_pose").value)
+        home = list(optional_parameter(self, "home_pose", []))
         self.home_pose = np.asarray(home, dtype=float) if home else np.asarray(self.robot.home_pose)
         if self.home_pose.shape != (6,):
             raise ValueError("home_pose must have 6 values")
@@ -129,35 +178,121 @@ class HybridControllerNode(Node):
         if self._homing_tensions not in ("hold", "zero"):
             raise ValueError("homing_tensions must be 'hold' or 'zero'")
         self._homed = False
+        self._homing_refused = ""
+        self._absolute = bool(gp("absolute_encoders").value)
+        ref_pose = list(optional_parameter(self, "encoder_reference_pose", [])) or list(self.robot.home_pose)
+        ref_counts = list(optional_parameter(self, "encoder_reference_counts", [])) or [0]
+        if len(ref_pose) != 6 or len(ref_counts) not in (1, self.robot.num_cables):
+            raise ValueError(f"encoder_reference_pose needs 6 values and encoder_reference_counts 1 or "
+                             f"{self.robot.num_cables}")
+        self._reference_offsets = reference_offsets(self.robot, self.params, ref_pose, ref_counts)
+        self._homing_tol = float(gp("homing_tolerance_m").value)
         self._auto_enable = bool(gp("auto_enable").value)
         self._lockstep = bool(gp("lockstep").value)
-        self._status_every = int(gp("status_every_ticks").value)
+        self.lookahead = int(gp("lookahead_ticks").value)
+        self._state_timeout_s = float(gp("state_timeout_s").value)
+        self._liveness_s = float(gp("lockstep_liveness_s").value)
+        m = self.robot.num_cables
+        self._status_rows = TickBatch(int(gp("status_batch_ticks").value),
+                                      {**{f: ((), dt) for f, dt in STATUS_ROW_FIELDS.items()},
+                                       **{f: ((m,), dt) for f, dt in STATUS_CABLE_FIELDS.items()}})
+        self._status_stamp = None
+        self._status_msg = ControllerStatus()
+        self._cmd_msg = DriveCommand()
+        self.epoch: int | None = None          # the drive run we control (DriveState.epoch)
+        self.last_tick: int | None = None      # newest drive state processed
+        self.duplicate_states = 0
+        self.implausible_states = 0
+        self._implausible_run = 0
+        self._sent: dict[int, tuple] = {}      # the last commands by tick (re-sent on a repeated state)
+        self.foreign_states = 0
+        self._foreign_epochs: set[int] = set()
+        self.filled_ticks = 0
+        self._liveness_fault = False
+        self._last_check = (0.0, False)
 
         self._trajectories: dict[int, TrajectoryChunk] = {}
         self._force_plans: dict[int, ForcePlanChunk] = {}
-        self._accepted: set[int] = set()
+        self._accepted: dict[int, float] = {}     # plan id -> wall time its ACCEPTED status arrived
+        self._session: int | None = None           # the trajectory node session plans are taken from
+        self._foreign_sessions: set[int] = set()
+        self._session_future = None
+        self._authority_timeout_s = 5.0
+        self.refused_plans = 0
         self._pick_requests: dict[int, PlanStatus] = {}
         self._load_cells: np.ndarray | None = None
         self._last_state_wall = time.monotonic()
         self._last_state_name = ""
+        self._last_faults: tuple[str, ...] = ()
         self.ticks = 0
 
+        self._active = False
+        self._entities: list = []
+        self.configure_error = ""
+        self.get_logger().info(
+            f"{kind_name} on {self.robot.name} ({self._ee or self.robot.default_ee}), hold at "
+            f"{np.round(self.home_pose, 4).tolist()}, hold tensions {np.round(self._hold_tensions, 1).tolist()} N")
+
+    # -- lifecycle (docs/safety.md) ------------------------------------------------------
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Topics, services and timers; nothing is commanded until active."""
+        keep = self._entities.append
         self._cmd_pub = self.create_publisher(DriveCommand, rc.DRIVE_COMMAND.name, qos_for(rc.DRIVE_COMMAND))
         self._status_pub = self.create_publisher(ControllerStatus, rc.CONTROLLER_STATUS.name,
                                                  qos_for(rc.CONTROLLER_STATUS))
         self._plan_status_pub = self.create_publisher(PlanStatus, rc.PLAN_STATUS.name, qos_for(rc.PLAN_STATUS))
         self._diag_pub = self.create_publisher(DiagnosticArray, rc.DIAGNOSTICS.name, qos_for(rc.DIAGNOSTICS))
-        self.create_subscription(DriveState, rc.DRIVE_STATE.name, self._on_state, qos_for(rc.DRIVE_STATE))
-        self.create_subscription(TrajectoryChunk, rc.PLAN.name, self._on_trajectory, qos_for(rc.PLAN))
-        self.create_subscription(ForcePlanChunk, rc.FORCE_PLAN.name, self._on_force_plan, qos_for(rc.FORCE_PLAN))
-        self.create_subscription(PlanStatus, rc.PLAN_STATUS.name, self._on_plan_status, qos_for(rc.PLAN_STATUS))
+        for e in (self._cmd_pub, self._status_pub, self._plan_status_pub, self._diag_pub):
+            keep(e)
+        keep(self.create_subscription(DriveState, rc.DRIVE_STATE.name, self._on_state, qos_for(rc.DRIVE_STATE)))
+        keep(self.create_subscription(TrajectoryChunk, rc.PLAN.name, self._on_trajectory, qos_for(rc.PLAN)))
+        keep(self.create_subscription(ForcePlanChunk, rc.FORCE_PLAN.name, self._on_force_plan,
+                                      qos_for(rc.FORCE_PLAN)))
+        keep(self.create_subscription(PlanStatus, rc.PLAN_STATUS.name, self._on_plan_status,
+                                      qos_for(rc.PLAN_STATUS)))
         if self.params.kind == "hcf":
-            self.create_subscription(LoadCells, rc.LOAD_CELLS.name, self._on_load_cells, qos_for(rc.LOAD_CELLS))
-        self.create_service(SetBool, rc.ENABLE_SERVICE, self._on_enable)
-        self.create_timer(0.01, self._wall_watchdog, clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self.get_logger().info(
-            f"{kind_name} on {self.robot.name} ({self._ee or self.robot.default_ee}), hold at "
-            f"{np.round(self.home_pose, 4).tolist()}, hold tensions {np.round(self._hold_tensions, 1).tolist()} N")
+            keep(self.create_subscription(LoadCells, rc.LOAD_CELLS.name, self._on_load_cells,
+                                          qos_for(rc.LOAD_CELLS)))
+        keep(self.create_service(SetBool, rc.ENABLE_SERVICE, self._on_enable))
+        self._session_cli = self.create_client(Trigger, rc.TRAJECTORY_SESSION_SERVICE)
+        keep(self._session_cli)
+        keep(self.create_timer(0.01, self._wall_watchdog, clock=Clock(clock_type=ClockType.STEADY_TIME)))
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Drive states are taken from now on: homing from the first one, then enable (auto_enable)."""
+        self._active = True
+        if self._homed and self._auto_enable:
+            self._enable(True)
+        self.get_logger().info("active: homing from the next drive state" if not self._homed else "active")
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Controlled stop along the path, FC cables to position control, then drives disabled; the
+        states keep being answered until the controller is DISABLED, then no command goes out."""
+        self._active = False
+        self.core.disable()
+        for ev in self.core.pop_events():
+            self._publish_plan_event(ev)
+        self.get_logger().warning("inactive: controlled stop, then the drives are disabled")
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        for e in self._entities:
+            for destroy in (self.destroy_publisher, self.destroy_subscription, self.destroy_service,
+                            self.destroy_client, self.destroy_timer):
+                try:
+                    if destroy(e):
+                        break
+                except Exception:  # noqa: BLE001 - wrong kind of entity: try the next
+                    continue
+        self._entities = []
+        self._homed, self.epoch, self.last_tick = False, None, None    # the next run re-homes
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._active = False
+        return TransitionCallbackReturn.SUCCESS
 
     # -- model helpers -------------------------------------------------------------------
     def _hold_fd(self, pose) -> np.ndarray:
@@ -165,84 +300,262 @@ class HybridControllerNode(Node):
 
     # -- the 1 kHz cycle -----------------------------------------------------------------
     def _on_state(self, msg: DriveState) -> None:
+        if not self._active and (not self._homed or self.core.state is State.DISABLED):
+            return          # inactive and stopped: no command goes out (drive enable tied to activation)
         try:
             s = drive_state_from_msg(msg, self.robot.num_cables)
         except MessageError as exc:
             self.get_logger().error(f"malformed drive state (tick {msg.tick}) dropped: {exc}",
                                     throttle_duration_sec=1.0)
             return
+        if self.epoch is not None and s.epoch != self.epoch:
+            self._on_foreign_state(s)
+            return
+        if self.last_tick is not None and s.tick <= self.last_tick:
+            # a repeated or older state: its commands went out already. The drive re-sends its state
+            # when it waits (lockstep): a lost command is sent again, identical (idempotent).
+            self.duplicate_states += 1
+            for tick, args in self._sent.items():
+                if tick >= s.tick:
+                    self._publish_command(*args, msg)
+            return
+        if self.last_tick is not None and s.tick > self.last_tick + _MAX_TICK_JUMP:
+            # far ahead of the drive's own sequence: corrupt, not a state of this drive run. Ignored
+            # (no fault latches on one bad message); a drive that really jumped keeps sending such
+            # states and faults the controller after a few
+            self.implausible_states += 1
+            self._implausible_run += 1
+            self.get_logger().error(f"drive state with tick {s.tick} after tick {self.last_tick} ignored "
+                                    "(implausible jump)", throttle_duration_sec=1.0)
+            if self._implausible_run == _IMPLAUSIBLE_FAULT_RUN:
+                self._fault_now(f"drive tick jumped from {self.last_tick} to {s.tick}")
+            return
+        self._implausible_run = 0
         self._last_state_wall = time.monotonic()
         state = CoreDriveState.of(s, load_cells_n=self._load_cells)
         first = not self._homed
         if first:
+            self.epoch = s.epoch
             self._home(state)
+        elif s.tick > self.last_tick + 1:
+            # states lost on the way: one watchdog tick (frozen integrators) per missing state keeps
+            # exactly one command per drive tick and the plan time in step with the drive; the core
+            # faults once watchdog_ticks are missing in a row
+            gap = s.tick - self.last_tick - 1
+            if gap > 2 * self.params.watchdog_ticks:
+                self.core._fault(f"{gap} drive states lost (ticks {self.last_tick + 1}..{s.tick - 1})")
+            for k in range(max(self.last_tick + 1, s.tick - 2 * self.params.watchdog_ticks), s.tick):
+                self.filled_ticks += 1
+                self._send(self.core.tick(None), k, msg)
+        self.last_tick = s.tick
+        if self._liveness_fault:
+            self._liveness_fault = False
+            self.core._fault("drive states resumed after a liveness fault")   # stop, do not carry on
         cmd = self.core.tick(state)
-        if first and self._auto_enable:
-            self._enable(True)   # after the first tick: the core has a fresh drive state
-        if cmd is not None:
-            out = fill_drive_command_msg(DriveCommand(), s.tick, cmd.enable, cmd.position_counts,
-                                         cmd.velocity_ff_counts_per_s)
-            out.header.stamp = msg.header.stamp
-            self._cmd_pub.publish(out)
+        if first:
+            # prime the drive's queue for ticks k .. k+d-1 with what it follows now (disabled)
+            for k in range(s.tick, s.tick + self.lookahead):
+                self._send(cmd, k - self.lookahead, msg)
+            if self._auto_enable:
+                self._enable(True)   # after the first tick: the core has a fresh drive state
+        self._send(cmd, s.tick, msg)
         self.ticks += 1
         self._after_tick(msg)
 
+    def _send(self, cmd, source_tick: int, state_msg: DriveState) -> None:
+        """Publish ``cmd`` (computed from the state of ``source_tick``) for tick source_tick + d."""
+        if cmd is None:
+            return
+        args = (source_tick + self.lookahead, bool(cmd.enable), np.rint(cmd.position_counts),
+                np.asarray(cmd.velocity_ff_counts_per_s, dtype=float), max(source_tick, 0))
+        self._sent[args[0]] = args
+        while len(self._sent) > 2 * (self.lookahead + 1):
+            del self._sent[next(iter(self._sent))]
+        self._publish_command(*args, state_msg)
+
+    def _publish_command(self, tick: int, enable: bool, position, velocity, source_tick: int,
+                         state_msg: DriveState) -> None:
+        out = fill_drive_command_msg(self._cmd_msg, tick, enable, position, velocity, epoch=self.epoch or 0,
+                                     source_tick=source_tick)
+        out.header.stamp = state_msg.header.stamp
+        self._cmd_pub.publish(out)
+
+    def _on_foreign_state(self, s) -> None:
+        """A state of another drive run: the drive restarted under us. Never carry on."""
+        self.foreign_states += 1
+        if self.foreign_states == 1 or self.foreign_states % 1000 == 0:
+            self.get_logger().error(
+                f"drive state of epoch {s.epoch:#x} (tick {s.tick}) while controlling epoch {self.epoch:#x}: "
+                "the drive side restarted; commands stop. Restart the controller to home from measured state.")
+        if s.epoch not in self._foreign_epochs:
+            self._foreign_epochs.add(s.epoch)
+            self._fault_now(f"drive restarted (epoch {self.epoch:#x} -> {s.epoch:#x}): reference discarded")
+
     def _home(self, state: CoreDriveState) -> None:
+        """Homing from the measured state: offsets at the assumed home pose, checked against the
+        absolute encoder reference (homing.py); a disagreement refuses every enable."""
         tensions = self._hold_tensions if self._homing_tensions == "hold" else 0.0
         offs = self.core.home_from_state(state, tensions_n=tensions)
         self._homed = True
-        self.get_logger().info(f"homed at tick {state.tick}: offsets {np.round(offs).astype(int).tolist()}")
+        check = check_homing(self.robot, offs, self._reference_offsets, self._homing_tol)
+        worst = float(np.max(np.abs(check.deviation_m)))
+        if self._absolute and not check.ok:
+            self._homing_refused = check.reason()
+            self.get_logger().error(f"homing at tick {state.tick} refused: {self._homing_refused}")
+        else:
+            self.get_logger().info(f"homed at tick {state.tick} of drive epoch {self.epoch:#x} "
+                                   f"({worst * 1e3:.2f} mm from the encoder reference): offsets "
+                                   f"{np.round(offs).astype(int).tolist()}")
 
     def _after_tick(self, state_msg: DriveState) -> None:
         for ev in self.core.pop_events():
             self._publish_plan_event(ev)
         st = self.core.status()
-        if st.state != self._last_state_name:
+        changed = st.state != self._last_state_name or st.faults != self._last_faults
+        if changed and self._status_rows.n:
+            self._flush_status()
+        self._add_status_row(st, int(state_msg.tick) + self.lookahead, state_msg)
+        if changed:
             self.get_logger().info(f"state {self._last_state_name or '-'} -> {st.state}"
                                    + (f" ({'; '.join(st.faults)})" if st.faults else ""))
             self._last_state_name = st.state
-            self._publish_status(st, state_msg)
-        elif self.ticks % self._status_every == 0:
-            self._publish_status(st, state_msg)
+            self._last_faults = st.faults
+            self._flush_status()
         if self.ticks % 1000 == 0:
             self._publish_diagnostics(st, state_msg)
 
     def _wall_watchdog(self) -> None:
-        """Realtime mode: missing drive states tick the core with None (watchdog -> fault, hold)."""
-        if self._lockstep or not self._homed:
+        """Liveness: the newest drive state is too old (realtime), or the plant went silent (lockstep)."""
+        if self._accepted:
+            self._expire_unauthorised()
+        if not self._homed or self.ticks < 100:
+            return                      # armed once the drive states stream (start-up hiccups aside)
+        now = time.monotonic()
+        age = now - self._last_state_wall
+        limit = self._liveness_s if self._lockstep else self._state_timeout_s
+        # two checks in a row, 5+ ms apart, must both see the silence: a check that ran late because
+        # this process was busy (states still waiting in our own queue) does not count
+        prev, self._last_check = self._last_check, (now, age > limit)
+        if age <= limit or self._liveness_fault or not prev[1] or now - prev[0] < 0.005:
             return
-        missed = int((time.monotonic() - self._last_state_wall) / self.params.period_s)
-        if missed > self.params.watchdog_ticks:
-            for _ in range(min(missed, 2 * self.params.watchdog_ticks)):
-                self.core.tick(None)
-            self._last_state_wall = time.monotonic()
-            for ev in self.core.pop_events():
-                self._publish_plan_event(ev)
+        self._liveness_fault = True
+        reason = (f"liveness: no drive state for {age * 1e3:.0f} ms (limit {limit * 1e3:.0f} ms) after tick "
+                  f"{self.last_tick}")
+        self.get_logger().error(reason)
+        self._fault_now(reason)
+
+    def _fault_now(self, reason: str) -> None:
+        """A fault found between drive states (no tick to report it with): fault the core (its
+        controlled stop follows with the next states), publish the events, an event-only status
+        (no rows) and the diagnostics at once."""
+        self.core._fault(reason)          # recorded also when already faulted or disabled
+        for ev in self.core.pop_events():
+            self._publish_plan_event(ev)
+        st = self.core.status()
+        self._flush_status()
+        msg = self._status_msg
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.controller = self.kind_name
+        msg.first_tick = int(self.last_tick or 0) + self.lookahead + 1
+        msg.num_ticks = 0
+        msg.lookahead_ticks = self.lookahead
+        msg.num_cables = self.robot.num_cables
+        msg.state = _STATE.get(st.state, ControllerStatus.STATE_FAULT)
+        msg.active_plan_id = int(st.plan_id) if st.plan_id else 0
+        msg.faults = list(st.faults)
+        msg.queued_plans = int(st.queued)
+        ref = self.core.ref or self.core.executor.hold
+        msg.reference_pose = np.asarray(ref.pose if ref is not None else self.home_pose, dtype=np.float64)
+        for f, dt in {**STATUS_ROW_FIELDS, **STATUS_CABLE_FIELDS}.items():
+            setattr(msg, f, to_seq(np.zeros(0), dt))
+        self._status_pub.publish(msg)
+        self._publish_diagnostics(st, None)
 
     # -- plans ---------------------------------------------------------------------------
     def _on_trajectory(self, msg: TrajectoryChunk) -> None:
-        self._trajectories[int(msg.plan_id)] = msg
+        _keep(self._trajectories, int(msg.plan_id), msg)
         self._try_submit(int(msg.plan_id))
 
     def _on_force_plan(self, msg: ForcePlanChunk) -> None:
-        self._force_plans[int(msg.plan_id)] = msg
+        _keep(self._force_plans, int(msg.plan_id), msg)
         self._try_submit(int(msg.plan_id))
 
     def _on_plan_status(self, msg: PlanStatus) -> None:
         if msg.status == PlanStatus.ACCEPTED and msg.plan_id:
-            self._accepted.add(int(msg.plan_id))
-            self._pick_requests[int(msg.plan_id)] = msg
-            self._try_submit(int(msg.plan_id))
+            pid = int(msg.plan_id)
+            session = rc.plan_session(pid)
+            if session in self._foreign_sessions:
+                self._refuse_plan(pid, session)
+                return
+            self._accepted[pid] = time.monotonic()
+            self._pick_requests[pid] = msg
+            if session == self._session:
+                self._try_submit(pid)
+            else:
+                self._ask_session()
         elif msg.status == PlanStatus.REJECTED and msg.plan_id:
             self._trajectories.pop(int(msg.plan_id), None)
             self._force_plans.pop(int(msg.plan_id), None)
 
+    # -- plan authority: only this graph's trajectory node (its session, asked by service) -------
+    def _ask_session(self) -> None:
+        """Ask the trajectory node for its session (answered later in _on_session_reply)."""
+        if self._session_future is not None or not self._session_cli.service_is_ready():
+            return
+        self._session_future = self._session_cli.call_async(Trigger.Request())
+        self._session_future.add_done_callback(self._on_session_reply)
+
+    def _on_session_reply(self, future) -> None:
+        self._session_future = None
+        try:
+            resp = future.result()
+            session = int(resp.message) if resp is not None and resp.success else None
+        except (ValueError, TypeError, Exception):  # noqa: BLE001 - a broken reply authorises nothing
+            session = None
+        if session is None:
+            return
+        if session != self._session:
+            if self._session is not None:
+                self._foreign_sessions.add(self._session)     # the trajectory node restarted
+            self._session = session
+            self.get_logger().info(f"plans authorised from trajectory session {session:#x}")
+        for pid in list(self._accepted):
+            s = rc.plan_session(pid)
+            if s == self._session:
+                self._try_submit(pid)
+            else:
+                self._foreign_sessions.add(s)
+                self._refuse_plan(pid, s)
+
+    def _refuse_plan(self, plan_id: int, session: int) -> None:
+        self._accepted.pop(plan_id, None)
+        self._pick_requests.pop(plan_id, None)
+        self._trajectories.pop(plan_id, None)
+        self._force_plans.pop(plan_id, None)
+        self.refused_plans += 1
+        self.get_logger().error(
+            f"plan {plan_id:#x} refused: session {session:#x} is not this graph's trajectory node "
+            f"(session {self._session or 0:#x}); a replayed or foreign plan never moves the robot",
+            throttle_duration_sec=1.0)
+
+    def _expire_unauthorised(self) -> None:
+        """Accepted plans whose session could not be confirmed in time are refused."""
+        now = time.monotonic()
+        for pid, t in list(self._accepted.items()):
+            if rc.plan_session(pid) != self._session:
+                if now - t > self._authority_timeout_s:
+                    self._refuse_plan(pid, rc.plan_session(pid))
+                else:
+                    self._ask_session()
+
     def _try_submit(self, plan_id: int) -> None:
         if plan_id not in self._accepted or plan_id not in self._trajectories or plan_id not in self._force_plans:
             return
+        if rc.plan_session(plan_id) != self._session:
+            return
         tmsg = self._trajectories.pop(plan_id)
         fmsg = self._force_plans.pop(plan_id)
-        self._accepted.discard(plan_id)
+        self._accepted.pop(plan_id, None)
         m = self.robot.num_cables
         try:
             traj = trajectory_from_msg(tmsg, m)
@@ -285,38 +598,69 @@ class HybridControllerNode(Node):
             self.get_logger().warning(f"plan {plan_id} aborted: {reason}")
 
     # -- status --------------------------------------------------------------------------
-    def _publish_status(self, st, state_msg: DriveState) -> None:
-        m = self.robot.num_cables
-        msg = ControllerStatus()
-        msg.header.stamp = state_msg.header.stamp
-        msg.tick = int(state_msg.tick)
-        msg.controller = self.kind_name
-        msg.state = _STATE.get(st.state, ControllerStatus.STATE_FAULT)
+    def _add_status_row(self, st, command_tick: int, state_msg: DriveState) -> None:
+        """One ControllerStatus row per tick; a full batch is published."""
+        rows = self._status_rows
+        if not rows.follows(command_tick):
+            self._flush_status()
+        if rows.n == 0:
+            self._status_stamp = state_msg.header.stamp
+        state = _STATE.get(st.state, ControllerStatus.STATE_FAULT)
         if st.state == "active" and st.moving:
-            msg.state = ControllerStatus.STATE_EXECUTING
-        msg.active_plan_id = int(st.plan_id) if st.plan_id else 0
-        msg.plan_sample = int(st.sample)
-        msg.num_cables = m
-        msg.mode = to_seq(np.array([_MODE.get(x, ControllerStatus.MODE_BLENDING) for x in st.mode]), np.uint8)
-        msg.blend_h = to_seq(st.h, np.float64)
-        msg.fe_set_counts = to_seq(st.fe_set_counts, np.float64)
-        msg.fe_actual_counts = to_seq(np.rint(st.fe_act_counts), np.int32)
-        msg.integral_gain = to_seq(np.where(np.asarray(st.h) > 0, st.k_i, 0.0) * np.ones(m), np.float64)
-        msg.desired_tension_n = to_seq(st.tension_des_n, np.float64)
-        msg.estimated_tension_n = to_seq(st.tension_est_n, np.float64)
-        msg.delta_theta_counts = to_seq(st.delta_theta_counts, np.float64)
-        msg.faults = list(st.faults)
-        self._status_pub.publish(msg)
+            state = ControllerStatus.STATE_EXECUTING
+        h = np.asarray(st.h)
+        full = rows.append(
+            command_tick, row_state=state, plan_id=int(st.plan_id) if st.plan_id else 0, plan_sample=int(st.sample),
+            integral_gain=st.k_i if np.any(h > 0) else 0.0,
+            mode=[_MODE.get(x, ControllerStatus.MODE_BLENDING) for x in st.mode], blend_h=h,
+            fe_set_counts=st.fe_set_counts, fe_actual_counts=np.rint(st.fe_act_counts),
+            desired_tension_n=st.tension_des_n, estimated_tension_n=st.tension_est_n,
+            delta_theta_counts=st.delta_theta_counts)
+        self._status_faults = st.faults
+        self._status_queued = st.queued
+        ref = self.core.ref or self.core.executor.hold
+        self._status_pose = ref.pose if ref is not None else self.home_pose
+        if full:
+            self._flush_status()
 
-    def _publish_diagnostics(self, st, state_msg: DriveState) -> None:
+    def _flush_status(self) -> None:
+        rows = self._status_rows
+        if rows.n == 0:
+            return
+        msg = self._status_msg
+        msg.header.stamp = self._status_stamp
+        msg.controller = self.kind_name
+        msg.first_tick = int(rows.first_tick)
+        msg.num_ticks = int(rows.n)
+        msg.lookahead_ticks = self.lookahead
+        msg.num_cables = self.robot.num_cables
+        msg.state = int(rows["row_state"][-1])
+        msg.active_plan_id = int(rows["plan_id"][-1])
+        msg.faults = list(getattr(self, "_status_faults", ()))
+        msg.queued_plans = int(self._status_queued)
+        msg.reference_pose = np.asarray(self._status_pose, dtype=np.float64)
+        for f, dt in {**STATUS_ROW_FIELDS, **STATUS_CABLE_FIELDS}.items():
+            setattr(msg, f, to_seq(rows[f], dt))
+        self._status_pub.publish(msg)
+        rows.clear()
+
+    def _publish_diagnostics(self, st, state_msg: DriveState | None) -> None:
         arr = DiagnosticArray()
-        arr.header.stamp = state_msg.header.stamp
+        arr.header.stamp = state_msg.header.stamp if state_msg is not None else self.get_clock().now().to_msg()
         ds = DiagnosticStatus()
         ds.name = f"{self.get_name()}: {self.kind_name}"
         ds.hardware_id = self.robot.name
-        ds.level = DiagnosticStatus.ERROR if st.state == "fault" else DiagnosticStatus.OK
-        ds.message = st.state + (": " + "; ".join(st.faults) if st.faults else "")
-        ds.values = [KeyValue(key="tick", value=str(state_msg.tick)),
+        ds.level = DiagnosticStatus.ERROR if st.state == "fault" or self._homing_refused else DiagnosticStatus.OK
+        ds.message = st.state + (": " + "; ".join(st.faults) if st.faults else "") + \
+            (f"; homing refused: {self._homing_refused}" if self._homing_refused else "")
+        ds.values = [KeyValue(key="tick", value=str(self.last_tick)),
+                     KeyValue(key="drive_epoch", value=f"{self.epoch or 0:#x}"),
+                     KeyValue(key="lookahead_ticks", value=str(self.lookahead)),
+                     KeyValue(key="duplicate_states", value=str(self.duplicate_states)),
+                     KeyValue(key="foreign_states", value=str(self.foreign_states)),
+                     KeyValue(key="filled_ticks", value=str(self.filled_ticks)),
+                     KeyValue(key="implausible_states", value=str(self.implausible_states)),
+                     KeyValue(key="refused_plans", value=str(self.refused_plans)),
                      KeyValue(key="plan_id", value=str(st.plan_id or 0)),
                      KeyValue(key="queued_plans", value=str(st.queued)),
                      KeyValue(key="watchdog_total_missed", value=str(st.watchdog_total_missed)),
@@ -332,6 +676,11 @@ class HybridControllerNode(Node):
             self._load_cells = vals
 
     def _enable(self, on: bool) -> tuple[bool, str]:
+        if on and not self._active:
+            return False, "controller not active (lifecycle): activate it first"
+        if on and self._homing_refused:
+            self.get_logger().error(f"enable refused: {self._homing_refused}", throttle_duration_sec=1.0)
+            return False, self._homing_refused
         try:
             if on:
                 self.core.enable()
@@ -360,6 +709,24 @@ class HybridControllerNode(Node):
             return SetParametersResult(successful=False, reason=str(exc))
         self.params = new
         return SetParametersResult(successful=True)
+
+
+    def finish(self, executor, timeout_s: float | None = None) -> None:
+        """On the way out (SIGINT/SIGTERM/SIGHUP): a controlled stop, answered state by state, until
+        the drives are disabled (or the drive side is gone: then its own quick stop takes over)."""
+        if not self._homed or self.core.state is State.DISABLED:
+            return
+        self._active = False
+        self.core.disable()
+        deadline = time.monotonic() + (timeout_s if timeout_s is not None else self.params.stop_time_s + 2.0)
+        while self.core.state is not State.DISABLED and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.01)
+        self.get_logger().info(f"stopped: controller {self.core.state.value} at tick {self.last_tick}")
+
+    def summary(self) -> str:
+        return (f"hybrid_controller: ticks={self.ticks} epoch={self.epoch or 0:#x} state={self.core.state.value} "
+                f"duplicate_states={self.duplicate_states} foreign_states={self.foreign_states} "
+                f"filled_ticks={self.filled_ticks} refused_plans={self.refused_plans}")
 
 
 def main(args: list[str] | None = None) -> int:

@@ -209,7 +209,6 @@ PARAMETER_SPECS: dict[str, tuple[str, float | None, float | None]] = {
                             0.0, 200.0),
     "pretension_accel_ref_mps2": ("planned cable acceleration of the full pretension margin [m/s^2]", 1.0, 1e4),
     "pretension_smoothing_s": ("time scale of the pretension lift (held and smoothed) [s]", 1e-3, 1.0),
-    "lookahead_ticks": ("the command answering the drive state of tick k is for tick k + lookahead_ticks", 0, 64),
     "delay_compensation_gain": ("Smith predictor: FE counts per count of FC correction still in flight", 0.0, 2.0),
 }
 #: string-valued switches and the values each accepts
@@ -329,9 +328,13 @@ def validate_params(p: ControllerParams) -> None:
         if hi is not None and v > hi:
             raise ControllerParamsError(f"{name}: {v} above the allowed range (<= {hi})")
     for name in ("limit_debounce_ticks", "slack_debounce_ticks", "watchdog_ticks", "tension_settle_ticks",
-                 "status_fault_mask", "lookahead_ticks"):
+                 "status_fault_mask"):
         if int(getattr(p, name)) != getattr(p, name):
             raise ControllerParamsError(f"{name}: expected an integer, got {getattr(p, name)!r}")
+    # lookahead_ticks is the node's own ROS parameter (it also stamps the commands), not a PARAMETER_SPECS one
+    d = p.lookahead_ticks
+    if isinstance(d, bool) or not isinstance(d, int) or not 0 <= d <= 64:
+        raise ControllerParamsError(f"lookahead_ticks: expected an integer in [0, 64], got {p.lookahead_ticks!r}")
     if p.k_i_max < p.k_i_min:
         raise ControllerParamsError(f"k_i_max: {p.k_i_max} below k_i_min {p.k_i_min}")
     if p.f_max_n <= p.f_min_n:

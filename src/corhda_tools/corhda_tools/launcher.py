@@ -6,8 +6,9 @@
 - Waits until each node is ready: its name is visible in the graph and the topics it lists
   under `wait_for` have a publisher and a subscriber.
 - Forwards every child's output prefixed with the node name (and keeps per-node log files).
-- Stops everything cleanly on SIGINT/SIGTERM or when one node dies, reporting which and its
-  exit code.
+- Stops everything cleanly on SIGINT/SIGTERM/SIGHUP or when one node dies, reporting which and
+  its exit code: SIGINT to each child's process group, then SIGTERM, then SIGKILL. Every child
+  also gets PR_SET_PDEATHSIG, so even a SIGKILLed launcher leaves no node behind.
 
 Also the fixture of the integration tests (each on its own ROS_DOMAIN_ID).
 """
@@ -16,12 +17,13 @@ from __future__ import annotations
 
 import json
 import os
+import shlex
 import signal
 import subprocess
 import sys
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -46,7 +48,12 @@ COMPOSABLE = {
     ("corhda_fd", "force_distribution_node"): "corhda_fd.force_distribution_node:ForceDistributionNode",
     ("corhda_tools", "pick_pose_publisher"): "corhda_tools.pick_pose_publisher:PickPosePublisher",
     ("corhda_tools", "marker_publisher"): "corhda_tools.marker_publisher:MarkerPublisher",
+    ("corhda_tools", "tf_publisher"): "corhda_tools.tf_publisher:TfPublisher",
 }
+
+
+# managed (lifecycle) executables: started with autostart false, driven by the launcher
+MANAGED = {("corhda_hw_sim", "hw_sim"), ("corhda_control", "hybrid_controller")}
 
 
 @dataclass(frozen=True)
@@ -57,6 +64,8 @@ class NodeSpec:
     parameters: dict[str, Any] = field(default_factory=dict)
     wait_for: tuple[str, ...] = ()
     required: bool = True          # its death stops the graph
+    prefix: tuple[str, ...] = ()   # command prefix (e.g. ip netns exec ns_a), like launch_ros's `prefix`
+    env: dict[str, str] = field(default_factory=dict)   # extra environment of this node's process
 
 
 @dataclass(frozen=True)
@@ -108,8 +117,18 @@ def parse_scenario(raw: dict[str, Any], source: str = "<dict>") -> Scenario:
         for k, v in params.items():
             if not _scalar_ok(v):
                 raise ScenarioError(f"{where}: parameter {k!r} must be a scalar or a list of scalars")
+        prefix = n.get("prefix") or ()
+        if isinstance(prefix, str):
+            prefix = shlex.split(prefix)
+        if not isinstance(prefix, (list, tuple)) or not all(isinstance(x, str) for x in prefix):
+            raise ScenarioError(f"{where}: prefix must be a string or a list of strings")
+        env = n.get("env") or {}
+        if not isinstance(env, dict) or not all(isinstance(k, str) and isinstance(v, (str, int, float))
+                                                for k, v in env.items()):
+            raise ScenarioError(f"{where}: env must map names to strings")
         nodes.append(NodeSpec(name=nname, package=n["package"], executable=n["executable"], parameters=params,
-                              wait_for=tuple(n.get("wait_for") or ()), required=bool(n.get("required", True))))
+                              wait_for=tuple(n.get("wait_for") or ()), required=bool(n.get("required", True)),
+                              prefix=tuple(prefix), env={k: str(v) for k, v in env.items()}))
     return Scenario(name=name, nodes=tuple(nodes), composed=bool(raw.get("composed", False)),
                     record=dict(raw.get("record") or {}), stop=dict(raw.get("stop") or {}),
                     description=str(raw.get("description", "")), source=source, raw=raw)
@@ -156,6 +175,24 @@ class _Child:
         self._thread.join(timeout)
 
 
+def _find_prctl():
+    try:
+        import ctypes
+
+        return ctypes.CDLL("libc.so.6", use_errno=True).prctl
+    except (OSError, AttributeError):   # not Linux/glibc: the launcher's own signal handling remains
+        return None
+
+
+_PRCTL = _find_prctl()        # resolved here, not in the forked child
+
+
+def _die_with_parent() -> None:
+    """preexec_fn: PR_SET_PDEATHSIG = SIGTERM, so a child never outlives its launcher."""
+    if _PRCTL is not None:
+        _PRCTL(1, int(signal.SIGTERM))        # 1 = PR_SET_PDEATHSIG
+
+
 class GraphLauncher:
     """Run a scenario's nodes; usable as a context manager (tests) or from the CLI."""
 
@@ -174,22 +211,26 @@ class GraphLauncher:
         for n in scenario.nodes:
             extra = (extra_parameters or {}).get(n.name)
             if extra:
-                n = NodeSpec(n.name, n.package, n.executable, {**n.parameters, **extra}, n.wait_for, n.required)
+                n = replace(n, parameters={**n.parameters, **extra})
             nodes.append(n)
         self.nodes = tuple(nodes)
         self.children: list[_Child] = []
         self.exit_codes: dict[str, int] = {}
         self._stopping = False
+        self._aux: set[str] = set()
 
     # -- start ---------------------------------------------------------------------------
     def env(self) -> dict[str, str]:
         return ros_env(self.domain_id)
 
     def start(self) -> None:
-        from corhda_tools.ros2_fallback import Ros2FallbackError, resolve_executable
+        from corhda_tools.ros2_fallback import Ros2FallbackError
 
         env = self.env()
         if self.composed:
+            odd = [n.name for n in self.nodes if n.prefix or n.env]
+            if odd:
+                raise GraphError(f"nodes {odd} have a prefix or env of their own: they cannot be composed")
             spec = [{"name": n.name, "class": self._class_of(n), "parameters": n.parameters} for n in self.nodes]
             spec_path = self.log_dir / "composed.json"
             spec_path.write_text(json.dumps(spec, indent=1))
@@ -198,13 +239,20 @@ class GraphLauncher:
             return
         for n in self.nodes:
             try:
-                exe = resolve_executable(n.package, n.executable)
+                self._start_node(n, env)
             except Ros2FallbackError as exc:
                 self.stop()
                 raise GraphError(f"node {n.name}: {exc}") from exc
-            cmd = [str(exe), "--ros-args", "-r", f"__node:={n.name}",
-                   "--params-file", str(_params_file(n, self.log_dir))]
-            self._spawn(n.name, cmd, env)
+
+    def _start_node(self, n: NodeSpec, env: dict[str, str]) -> None:
+        from corhda_tools.ros2_fallback import resolve_executable
+
+        exe = resolve_executable(n.package, n.executable)
+        if (n.package, n.executable) in MANAGED:
+            n = replace(n, parameters={**n.parameters, "autostart": False})   # we drive its lifecycle
+        cmd = [*n.prefix, str(exe), "--ros-args", "-r", f"__node:={n.name}",
+               "--params-file", str(_params_file(n, self.log_dir))]
+        self._spawn(n.name, cmd, {**env, **n.env})
 
     @staticmethod
     def _class_of(n: NodeSpec) -> str:
@@ -214,41 +262,146 @@ class GraphLauncher:
         return COMPOSABLE[key]
 
     def _spawn(self, name: str, cmd: list[str], env: dict[str, str]) -> None:
+        # own process group (the launcher signals each group), and SIGTERM from the kernel if the
+        # launcher itself dies (even by SIGKILL): no node outlives the tool that started it
         proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                                start_new_session=True, bufsize=1)
+                                start_new_session=True, bufsize=1, preexec_fn=_die_with_parent)
         self.children.append(_Child(name, proc, self.log_dir / f"{name}.log", self.echo))
 
+    def spawn_aux(self, name: str, cmd: list[str]) -> _Child:
+        """An auxiliary process of the graph (e.g. the recorder) on the graph's domain, supervised and
+        stopped like the nodes. Started before the nodes, it is stopped after them."""
+        if any(c.name == name for c in self.children):
+            raise GraphError(f"a process named {name!r} runs already")
+        self._spawn(name, cmd, self.env())
+        self._aux.add(name)
+        return self.children[-1]
+
+    def child(self, name: str) -> _Child | None:
+        return next((c for c in self.children if c.name == name), None)
+
+    def kill(self, name: str, sig: int = signal.SIGKILL) -> int:
+        """Signal one node's process group and wait for it (fault-injection and tests); its exit code."""
+        c = self.child(name)
+        if c is None:
+            raise GraphError(f"no process named {name!r}")
+        try:
+            os.killpg(c.proc.pid, sig)
+        except ProcessLookupError:
+            pass
+        code = c.proc.wait(timeout=30)
+        c.join()
+        self.exit_codes[name] = code
+        return code
+
+    def respawn(self, name: str) -> None:
+        """Start an exited node again, as it was started (managed nodes come back configured and active)."""
+        from corhda_tools.lifecycle import change_state
+
+        spec = next((n for n in self.nodes if n.name == name), None)
+        old = self.child(name)
+        if spec is None or old is None or old.proc.poll() is None:
+            raise GraphError(f"{name!r} is not an exited node of this graph")
+        self.children.remove(old)
+        self.exit_codes.pop(name, None)
+        self._start_node(spec, self.env())
+        if name in self.managed_nodes():
+            def run(probe, ex) -> None:
+                from corhda_tools.testing import wait_until
+
+                wait_until(lambda: name in {nm for nm, _ in probe.get_node_names_and_namespaces()}, 60.0,
+                           lambda: ex.spin_once(timeout_sec=0.05))
+                change_state(probe, ex, name, "configure")
+                change_state(probe, ex, name, "activate")
+            self._with_probe(run)
+
     # -- readiness -----------------------------------------------------------------------
-    def wait_ready(self, timeout_s: float = 60.0) -> None:
-        """Block until every node is in the graph and its wait_for topics are matched."""
+    def managed_nodes(self) -> list[str]:
+        """Managed nodes the launcher drives (separate processes; composed nodes start themselves)."""
+        if self.composed:
+            return []
+        return [n.name for n in self.nodes if (n.package, n.executable) in MANAGED]
+
+    def _with_probe(self, fn):
         import rclpy
         from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
 
         ctx = Context()
         rclpy.init(context=ctx, domain_id=self.domain_id)
         try:
-            probe = rclpy.create_node("_corhda_launcher_probe", context=ctx,
-                                      start_parameter_services=False, enable_rosout=False)
+            probe = rclpy.create_node("_corhda_launcher_probe", context=ctx, enable_rosout=False)
+            ex = SingleThreadedExecutor(context=ctx)
+            ex.add_node(probe)
+            try:
+                return fn(probe, ex)
+            finally:
+                ex.remove_node(probe)
+                probe.destroy_node()
+        finally:
+            rclpy.shutdown(context=ctx)
+
+    def wait_ready(self, timeout_s: float = 60.0) -> None:
+        """Block until every node is in the graph, the managed ones are configured and active (in
+        scenario order: the drive side first), and the wait_for topics are matched."""
+        from corhda_tools.lifecycle import LifecycleError, change_state
+
+        def run(probe, ex) -> None:
             deadline = time.monotonic() + timeout_s
-            pending = {n.name: n for n in self.nodes}
-            while pending:
+
+            def check_alive() -> None:
                 dead = self.poll()
                 if dead:
                     raise GraphError(f"node {dead[0]} exited with code {dead[1]} before it was ready:\n"
                                      + self.tail(dead[0]))
-                names = {nm for nm, _ns in probe.get_node_names_and_namespaces()}
-                for name, spec in list(pending.items()):
-                    if name not in names:
-                        continue
-                    if all(probe.count_publishers(t) > 0 and probe.count_subscribers(t) > 0
-                           for t in spec.wait_for):
-                        del pending[name]
                 if time.monotonic() > deadline:
-                    raise GraphError(f"nodes not ready after {timeout_s:.0f} s: {sorted(pending)}")
-                time.sleep(0.05)
-            probe.destroy_node()
-        finally:
-            rclpy.shutdown(context=ctx)
+                    raise GraphError(f"graph not ready after {timeout_s:.0f} s")
+
+            while True:
+                check_alive()
+                names = {nm for nm, _ns in probe.get_node_names_and_namespaces()}
+                if all(n.name in names for n in self.nodes):
+                    break
+                ex.spin_once(timeout_sec=0.05)
+            try:
+                managed = self.managed_nodes()
+                for name in managed:
+                    change_state(probe, ex, name, "configure", max(1.0, deadline - time.monotonic()))
+                for name in managed:
+                    change_state(probe, ex, name, "activate", max(1.0, deadline - time.monotonic()))
+            except LifecycleError as exc:
+                check_alive()
+                raise GraphError(str(exc)) from exc
+            pending = {n.name: n for n in self.nodes}
+            while pending:
+                check_alive()
+                for name, spec in list(pending.items()):
+                    if all(probe.count_publishers(t) > 0 and probe.count_subscribers(t) > 0 for t in spec.wait_for):
+                        del pending[name]
+                if pending:
+                    ex.spin_once(timeout_sec=0.05)
+
+        self._with_probe(run)
+
+    def deactivate_managed(self, timeout_s: float = 5.0) -> None:
+        """Deactivate the managed nodes in reverse order (the controller first: its controlled stop)."""
+        from corhda_tools.lifecycle import LifecycleError, change_state
+
+        def run(probe, ex) -> None:
+            for name in reversed(self.managed_nodes()):
+                c = self.child(name)
+                if c is None or c.proc.poll() is not None:
+                    continue
+                try:
+                    change_state(probe, ex, name, "deactivate", timeout_s)
+                except LifecycleError as exc:      # best effort: SIGINT follows anyway
+                    print(f"[launch] {exc}", file=sys.stderr, flush=True)
+
+        if self.managed_nodes():
+            try:
+                self._with_probe(run)
+            except Exception as exc:  # noqa: BLE001 - never keep the graph alive because of this
+                print(f"[launch] deactivating the managed nodes failed: {exc}", file=sys.stderr, flush=True)
 
     # -- supervision ---------------------------------------------------------------------
     def poll(self) -> tuple[str, int] | None:
@@ -262,7 +415,7 @@ class GraphLauncher:
         return None
 
     def _required(self, child_name: str) -> bool:
-        if child_name == "composed":
+        if child_name == "composed" or child_name in self._aux:
             return True
         return next((n.required for n in self.nodes if n.name == child_name), True)
 
@@ -274,18 +427,32 @@ class GraphLauncher:
         return ""
 
     def stop(self, timeout_s: float = 10.0) -> dict[str, int]:
-        """SIGINT every child, then SIGTERM / SIGKILL the stragglers; returns exit codes."""
+        """Stop the nodes, then the auxiliary processes (the recorder sees the nodes' last messages):
+        SIGINT to each process group, then SIGTERM / SIGKILL the stragglers; returns exit codes."""
         if self._stopping:
             return self.exit_codes
         self._stopping = True
-        for c in reversed(self.children):
+        self.deactivate_managed()
+        nodes = [c for c in self.children if c.name not in self._aux]
+        aux = [c for c in self.children if c.name in self._aux]
+        # one at a time, in reverse start order: the controller finishes its controlled stop while
+        # the drive side it stops is still running
+        for c in reversed(nodes):
+            self._stop_group([c], timeout_s)
+        # the recorder drains its queue and closes the bag: on a busy machine that takes a while,
+        # and a killed recorder leaves a bag that needs reindexing
+        self._stop_group(aux, max(timeout_s, 120.0))
+        return self.exit_codes
+
+    def _stop_group(self, children: list[_Child], timeout_s: float) -> None:
+        for c in reversed(children):
             if c.proc.poll() is None:
                 try:
                     os.killpg(c.proc.pid, signal.SIGINT)
                 except ProcessLookupError:
                     pass
         deadline = time.monotonic() + timeout_s
-        for c in self.children:
+        for c in children:
             for sig in (None, signal.SIGTERM, signal.SIGKILL):
                 if sig is not None and c.proc.poll() is None:
                     try:
@@ -299,7 +466,6 @@ class GraphLauncher:
                     continue
             self.exit_codes.setdefault(c.name, c.proc.returncode)
             c.join()
-        return self.exit_codes
 
     def __enter__(self) -> GraphLauncher:
         self.start()
@@ -318,7 +484,7 @@ def run_scenario(scenario: Scenario, domain_id: int | None = None, duration_s: f
     def _on_signal(signum: int, _frame: object) -> None:
         stop_flag.set()
 
-    old = {s: signal.signal(s, _on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    old = {s: signal.signal(s, _on_signal) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
     code = 0
     try:
         launcher.start()
