@@ -238,7 +238,7 @@ class ControllerCore:
             f = tp.f_start + s[:, None] * (tp.f_hold - tp.f_start)
             lengths = np.broadcast_to(self.executor.hold.lengths_m, f.shape)
             z = np.zeros_like(f)
-            self._tension_terms = self.ff.compute(lengths, z, z, f)
+            self._tension_terms = self.ff.compute(lengths, z, z, f, along_plan=False)
         t = self._tension_terms
         i = min(int(k), tp.ramp_ticks)
         # the per-tick evaluation had one sample, hence no theta-rate feed-forward: keep xi l_dot = 0

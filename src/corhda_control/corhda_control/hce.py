@@ -93,8 +93,10 @@ class ModelFeedforward:
         self.m = robot.num_cables
 
     def compute(self, ik_lengths_m: np.ndarray, rates_mps: np.ndarray, accels_mps2: np.ndarray,
-                tensions_n: np.ndarray) -> FeedforwardTerms:
-        """All terms for (N, m) (or (m,)) planned lengths, rates, accelerations and tensions."""
+                tensions_n: np.ndarray, along_plan: bool = True) -> FeedforwardTerms:
+        """All terms for (N, m) (or (m,)) planned lengths, rates, accelerations and tensions.
+        ``along_plan`` False treats (N, m) rows as independent poses at rest (no derivative or
+        smoothing along the rows), e.g. the steps of the tensioning ramp."""
         arrays = [np.asarray(a, dtype=float) for a in (ik_lengths_m, rates_mps, accels_mps2, tensions_n)]
         shape = arrays[0].shape
         names = ("ik_lengths_m", "rates_mps", "accels_mps2", "tensions_n")
@@ -111,7 +113,7 @@ class ModelFeedforward:
             l0 = unstretched_length(l_free, tensions, p.axial_stiffness_n)
         else:
             l0 = l_free
-        along_plan = l0.ndim == 2 and l0.shape[0] >= 3
+        along_plan = along_plan and l0.ndim == 2 and l0.shape[0] >= 3
         stretch_rate = stretch_accel = np.zeros_like(l_free)
         if along_plan and p.elastic_correction:
             stretch = l_free - l0

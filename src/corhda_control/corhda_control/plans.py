@@ -104,8 +104,9 @@ class BuiltPlan:
 
 def cable_motion(robot: RobotDescription, poses, twist, accel):
     """Cable lengths, rates and accelerations of an O' motion (trajectory_node's cable_profiles)."""
-    motion = SimpleNamespace(pose=np.asarray(poses, dtype=float), twist=np.asarray(twist, dtype=float),
-                             accel=np.asarray(accel, dtype=float))
+    pose = np.asarray(poses, dtype=float)
+    motion = SimpleNamespace(pose=pose, twist=np.asarray(twist, dtype=float), accel=np.asarray(accel, dtype=float),
+                             num_samples=int(pose.shape[0]))
     return cable_profiles(motion, robot.geometry)
 
 

@@ -551,15 +551,19 @@ def save_runs(runs: list[Run], directory: Path) -> Path:
                 hdr = T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](sec=ns // 10**9,
                                                                                       nanosec=ns % 10**9),
                                                frame_id="")
-                cmd = T[rc.DRIVE_COMMAND.type_name](header=hdr, tick=tick, enable=True, num_cables=n,
+                # row k: the command applied in the period that ends with state k (stamped for it)
+                cmd = T[rc.DRIVE_COMMAND.type_name](header=hdr, epoch=1, tick=tick, source_tick=tick, enable=True,
+                                                    num_cables=n,
                                                     position_counts=np.rint(r.cmd_pos[k]).astype(np.int64),
                                                     velocity_ff_counts_per_s=r.cmd_ff[k].astype(np.float64))
-                st = T[rc.DRIVE_STATE.type_name](header=hdr, tick=tick, num_cables=n,
+                st = T[rc.DRIVE_STATE.type_name](header=hdr, epoch=1, tick=tick, num_cables=n,
                                                  position_counts=np.rint(r.pos[k]).astype(np.int64),
                                                  following_error_counts=np.rint(r.fe[k]).astype(np.int32),
                                                  torque_nm=r.tau[k].astype(np.float64),
                                                  velocity_counts_per_s=r.vel[k].astype(np.float64),
-                                                 status_word=np.zeros(n, np.uint16), late_commands=0)
+                                                 status_word=np.zeros(n, np.uint16), command_source=1,
+                                                 command_round_trip_us=0, command_margin_us=0, queue_depth=0,
+                                                 starved_ticks=0, late_commands=0, rejected_commands=0)
                 w.write(cc, ns, store.serialize_cdr(cmd, rc.DRIVE_COMMAND.type_name))
                 w.write(cs, ns, store.serialize_cdr(st, rc.DRIVE_STATE.type_name))
                 tick += 1
