@@ -27,6 +27,7 @@ from corhda_control.core import ControllerCore
 from corhda_control.interfaces import DriveState
 from corhda_control.params import controller_params
 from corhda_control.plans import assemble_plan, hold_reference
+from corhda_control.pretension import scheduled_tensions
 from corhda_control.safety import State
 from corhda_fd.pair_selection import PairSelector
 from corhda_kinematics.robot import load_robot
@@ -52,8 +53,9 @@ def make_plan(robot, selector: PairSelector, n: int):
 class NaiveWinch:
     """One winch, scalar code: what a per-axis PLC function block ported line by line does. The
     improved HC-e (kind "hce"): model-rate feed-forward, drum inertia on the planned drum
-    acceleration (cable minus stretch), FE_set fed forward on the FC pair, the tension estimate
-    with the drive's velocity-loop term, the debounced limits."""
+    acceleration (cable minus the smoothed stretch), FE_set fed forward on the FC pair, the
+    tension estimate with the drive's velocity-loop term, the debounced limits. The plan's
+    pretension lift is part of the plan rows it reads (the core applies it when the plan starts)."""
 
     def __init__(self, robot, params, i, offset):
         self.r, self.p, self.i, self.off = robot, params, i, offset
@@ -67,20 +69,28 @@ class NaiveWinch:
         return l_free, f * l_free / self.p.axial_stiffness_n
 
     def model(self, rows, k, moving):
-        """theta, rate of the stretch and its acceleration at plan sample k (the core's finite
-        differences along the plan; no derivative at a hold)."""
+        """theta, rate of the stretch and its acceleration at plan sample k (the core's terms:
+        the stretch smoothed with the same zero-phase Gaussian, 'nearest' at the plan ends, then
+        finite differences along the plan; no derivative at a hold)."""
         lengths, tensions = rows
         i, T = self.i, self.p.period_s
         l_free, s = self.stretch(float(lengths[k][i]), float(tensions[k][i]))
         if not moving:
             return l_free - s, 0.0, 0.0
         n = len(lengths)
-        s_at = [self.stretch(float(lengths[j][i]), float(tensions[j][i]))[1] for j in range(max(k - 2, 0),
-                                                                                               min(k + 3, n))]
-        j0 = max(k - 2, 0)
+        sigma = self.p.stretch_smoothing_s / T
+        radius = int(4.0 * sigma + 0.5)               # scipy.ndimage.gaussian_filter1d's truncate = 4
+        w = [math.exp(-0.5 * (x / sigma) ** 2) for x in range(-radius, radius + 1)] if sigma > 0 else [1.0]
+        wsum = sum(w)
 
-        def sv(j):
-            return s_at[j - j0]
+        def raw(j):
+            j = min(max(j, 0), n - 1)
+            return self.stretch(float(lengths[j][i]), float(tensions[j][i]))[1]
+
+        def sv(j):                                    # smoothed stretch at sample j
+            if sigma <= 0:
+                return raw(j)
+            return sum(wk * raw(j + x) for wk, x in zip(w, range(-radius, radius + 1), strict=True)) / wsum
         if k == 0:
             s_dot = (sv(1) - sv(0)) / T
         elif k == n - 1:
@@ -89,7 +99,7 @@ class NaiveWinch:
             s_dot = (sv(k + 1) - sv(k - 1)) / (2 * T)
         kk = min(max(k, 1), n - 2)                    # end rows take their neighbour's value
         s_dd = (sv(kk + 1) - 2.0 * sv(kk) + sv(kk - 1)) / (T * T)
-        return l_free - s, s_dot, s_dd
+        return l_free - sv(k), s_dot, s_dd
 
     def step(self, rows, k, moving, v, a, f, fc, fe_act, vel, k_i):
         r, p = self.r, self.p
@@ -163,7 +173,9 @@ def main() -> None:
         return
 
     robot = load_robot("corhda")
-    params = controller_params(robot, "hce", tension_ramp_s=0.05)
+    # lookahead 0: the naive loop answers each state with the command of the same sample (the
+    # compute per tick does not depend on d; the core's d-sample shift is tested elsewhere)
+    params = controller_params(robot, "hce", tension_ramp_s=0.05, lookahead_ticks=0)
     m = robot.num_cables
     selector = PairSelector.from_robot(robot, use_index=False)
     hold = hold_reference(robot, None, selector, POSE)
@@ -223,7 +235,11 @@ def main() -> None:
         w.ff_prev = 0.0
     ki_beta = 0.0
     d_ki = (math.pi / 2) * params.period_s / params.k_i_ramp_s
-    plan_rows = (traj.lengths_m.tolist(), force.tensions_n.tolist())
+    # the plan's tensions as the executor lifts them when it starts the plan (pretension scheduling,
+    # a per-plan computation shared by both: the per-tick law is what is compared)
+    lifted = scheduled_tensions(robot, traj.poses, traj.accels_mps2, force.tensions_n, params.pretension_margin_n,
+                                params.pretension_accel_ref_mps2, params.pretension_smoothing_s, params.period_s)
+    plan_rows = (traj.lengths_m.tolist(), lifted.tolist())
     out = np.zeros((len(states), m))
     est = np.zeros((len(states), m))
     t0 = time.perf_counter()
