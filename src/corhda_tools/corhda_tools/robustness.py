@@ -406,8 +406,10 @@ def run_sweep(out: Path, plants: int, seed: int, scenarios: Sequence[str], kinds
 
         cluster = None
         if scheduler is None:
+            # one BLAS thread per worker: the workers are the parallelism (no oversubscription)
+            one = {v: "1" for v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
             cluster = LocalCluster(n_workers=int(workers), threads_per_worker=1, processes=True,
-                                   dashboard_address=None, silence_logs=40)
+                                   dashboard_address=None, silence_logs=40, env=one)
             client = Client(cluster)
         else:
             client = Client(scheduler)
