@@ -189,6 +189,7 @@ class PlanExecutor:
         self.trajectories: dict[str, TrajectoryPlan] = {}
         self.force_plans: dict[str, ForcePlan] = {}
         self.queue: deque[str] = deque()
+        self.prepared: dict[str, tuple[ForcePlan, FeedforwardTerms]] = {}   # prepare() results by plan id
         self.events: list[PlanEvent] = []
         self.tick_count = 0
         self._active: _Bound | None = None
@@ -248,6 +249,7 @@ class PlanExecutor:
     def _drop(self, plan_id: str) -> None:
         self.trajectories.pop(plan_id, None)
         self.force_plans.pop(plan_id, None)
+        self.prepared.pop(plan_id, None)
         try:
             self.queue.remove(plan_id)
         except ValueError:
@@ -309,8 +311,21 @@ class PlanExecutor:
             self._drop(pid)
             self._event(pid, "aborted", reason)
         self.force_plans.clear()
+        self.prepared.clear()
 
     # ------------------------------------------------------------------ execution
+    def prepare(self, tr: TrajectoryPlan, fp: ForcePlan) -> tuple[ForcePlan, FeedforwardTerms]:
+        """The plan as it will run: the force plan with its scheduled pretension and the model terms,
+        batched. A pure function of the plan (no executor state is touched), so a caller may run it
+        ahead of time, in another thread, and hand the result in through :attr:`prepared`; otherwise
+        it runs when the plan starts."""
+        p = self.ff.params
+        if p.pretension_margin_n > 0.0:
+            lifted = scheduled_tensions(self.ff.robot, tr.poses, tr.accels_mps2, fp.tensions_n, p.pretension_margin_n,
+                                        p.pretension_accel_ref_mps2, p.pretension_smoothing_s, self.period)
+            fp = dataclasses.replace(fp, tensions_n=lifted)
+        return fp, self.ff.compute(tr.lengths_m, tr.rates_mps, tr.accels_mps2, fp.tensions_n)
+
     def _try_start(self) -> None:
         pid = self.queue[0]
         tr = self.trajectories[pid]
@@ -332,12 +347,8 @@ class PlanExecutor:
         self.queue.popleft()
         del self.trajectories[pid]
         del self.force_plans[pid]
-        p = self.ff.params
-        if p.pretension_margin_n > 0.0:
-            lifted = scheduled_tensions(self.ff.robot, tr.poses, tr.accels_mps2, fp.tensions_n, p.pretension_margin_n,
-                                        p.pretension_accel_ref_mps2, p.pretension_smoothing_s, self.period)
-            fp = dataclasses.replace(fp, tensions_n=lifted)
-        terms = self.ff.compute(tr.lengths_m, tr.rates_mps, tr.accels_mps2, fp.tensions_n)
+        pre = self.prepared.pop(pid, None)
+        fp, terms = pre if pre is not None else self.prepare(tr, fp)
         self._active = _Bound(tr, fp, terms)
         self._k = 0
         self._stopping = False

@@ -23,8 +23,10 @@ hc_tau.
 
 from __future__ import annotations
 
+import queue
 import sys
 import time
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 from corhda_msgs.msg import (
@@ -48,6 +50,7 @@ from corhda_control.core import ControllerCore
 from corhda_control.homing import check_homing, reference_offsets
 from corhda_control.interfaces import DriveState as CoreDriveState
 from corhda_control.params import (
+    DEFAULT_LOOKAHEAD_TICKS,
     PARAMETER_SPECS,
     ControllerParamsError,
     controller_params,
@@ -69,7 +72,13 @@ from corhda_kinematics.msg_conv import (
     trajectory_from_msg,
 )
 from corhda_kinematics.robot import load_robot
-from corhda_kinematics.ros_qos import declare_process_parameters, optional_parameter, qos_for, run_node
+from corhda_kinematics.ros_qos import (
+    declare_process_parameters,
+    freeze_heap,
+    optional_parameter,
+    qos_for,
+    run_node,
+)
 
 # ROS parameter value of `controller` -> ControllerParams.kind
 KINDS = {"hc_e": "hce", "hc_e_thesis": "hce_thesis", "hc_e_no_friction": "hce_nofriction", "ikc": "ikc",
@@ -127,7 +136,7 @@ class HybridControllerNode(LifecycleNode):
         d("status_batch_ticks", 10, ParameterDescriptor(
             description="ControllerStatus rows (one per tick) per message; flushed early on state changes",
             integer_range=[IntegerRange(from_value=1, to_value=1000)], read_only=True))
-        d("lookahead_ticks", 0, ParameterDescriptor(
+        d("lookahead_ticks", DEFAULT_LOOKAHEAD_TICKS, ParameterDescriptor(
             description="d: the command computed from the drive state of tick k is for tick k + d",
             integer_range=[IntegerRange(from_value=0, to_value=20)], read_only=True))
         d("state_timeout_s", 0.05, ParameterDescriptor(
@@ -229,6 +238,9 @@ class HybridControllerNode(LifecycleNode):
         self._active = False
         self._entities: list = []
         self.configure_error = ""
+        self._prep_pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="plan_prepare")
+        self._prepared: queue.SimpleQueue = queue.SimpleQueue()
+        sys.setswitchinterval(0.0005)       # the worker's Python never holds the GIL from the loop long
         self.get_logger().info(
             f"{kind_name} on {self.robot.name} ({self._ee or self.robot.default_ee}), hold at "
             f"{np.round(self.home_pose, 4).tolist()}, hold tensions {np.round(self._hold_tensions, 1).tolist()} N")
@@ -265,6 +277,7 @@ class HybridControllerNode(LifecycleNode):
         if self._homed and self._auto_enable:
             self._enable(True)
         self.get_logger().info("active: homing from the next drive state" if not self._homed else "active")
+        freeze_heap()              # no full garbage collection of what configure built, mid-cycle
         return TransitionCallbackReturn.SUCCESS
 
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -346,11 +359,14 @@ class HybridControllerNode(LifecycleNode):
                 self.core._fault(f"{gap} drive states lost (ticks {self.last_tick + 1}..{s.tick - 1})")
             for k in range(max(self.last_tick + 1, s.tick - 2 * self.params.watchdog_ticks), s.tick):
                 self.filled_ticks += 1
-                self._send(self.core.tick(None), k, msg)
+                cmd = self.core.tick(None)
+                if self._lockstep or k + self.lookahead > s.tick:     # not already past at the drive
+                    self._send(cmd, k, msg)
         self.last_tick = s.tick
         if self._liveness_fault:
             self._liveness_fault = False
             self.core._fault("drive states resumed after a liveness fault")   # stop, do not carry on
+        self._install_prepared()
         cmd = self.core.tick(state)
         if first:
             # prime the drive's queue for ticks k .. k+d-1 with what it follows now (disabled)
@@ -573,6 +589,19 @@ class HybridControllerNode(LifecycleNode):
             self._publish_plan_event(ev)
         if not (ok_t and ok_f):
             self.get_logger().warning(f"plan {plan_id} not queued")
+            return
+        # the plan's pretension and model terms take tens of ms: computed beside the 1 kHz loop (a
+        # worker thread; the GIL is handed over every 0.5 ms), installed between ticks when ready
+        executor = self.core.executor
+        future = self._prep_pool.submit(executor.prepare, tp, fp)
+        future.add_done_callback(lambda f, pid=tp.plan_id, ex=executor: self._prepared.put((ex, pid, f)))
+
+    def _install_prepared(self) -> None:
+        """Hand the plans prepared beside the loop to the executor that queued them (between ticks)."""
+        while not self._prepared.empty():
+            executor, pid, future = self._prepared.get_nowait()
+            if executor is self.core.executor and pid in executor.queue and future.exception() is None:
+                executor.prepared[pid] = future.result()
 
     def _publish_plan_event(self, ev) -> None:
         status = _EVENTS.get(ev.status)
@@ -710,6 +739,10 @@ class HybridControllerNode(LifecycleNode):
         self.params = new
         return SetParametersResult(successful=True)
 
+
+    def destroy_node(self) -> None:
+        self._prep_pool.shutdown(wait=False, cancel_futures=True)
+        super().destroy_node()
 
     def finish(self, executor, timeout_s: float | None = None) -> None:
         """On the way out (SIGINT/SIGTERM/SIGHUP): a controlled stop, answered state by state, until

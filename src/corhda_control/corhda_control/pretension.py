@@ -23,21 +23,46 @@ from scipy.ndimage import gaussian_filter1d, maximum_filter1d
 from corhda_kinematics.ik import inverse_kinematics
 from corhda_kinematics.robot import RobotDescription
 
-_ANGLES = np.linspace(0.0, np.pi, 181)[:-1]
-_DIRS = np.stack([np.cos(_ANGLES), np.sin(_ANGLES)])          # (2, 180); +-d both tried
+_DEG = np.deg2rad(1.0)
+_COARSE = np.arange(0, 360, 10)                               # degrees: search coarse, then to 1 deg
+_FINE = np.arange(-10, 11)
+
+
+def _unit(deg: np.ndarray) -> np.ndarray:
+    a = np.deg2rad(deg)
+    return np.stack([np.cos(a), np.sin(a)], axis=-2)             # (..., 2, k)
 
 
 def positive_internal_force(structure: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Per sample of (N, 6, m) structure matrices A (A f = wrench): the unit null-space tension
-    vector n (N, m) with the largest smallest entry, and that entry (N,) (> 0: the pose can be
-    pretensioned without a wrench)."""
+    vector n (N, m) with the largest smallest entry on a 1-degree grid of null-space directions,
+    and that entry (N,) (> 0: the pose can be pretensioned without a wrench).
+
+    min_i n_i(theta) is a minimum of sinusoids, concave on the arc where it is positive, so the
+    1-degree optimum lies within 10 degrees of the best 10-degree direction: a coarse search then
+    a fine one (57 directions instead of 360; the full grid where no coarse direction is positive).
+    """
     _, _, vt = np.linalg.svd(structure)                        # (N, m, m)
     null = np.swapaxes(vt[:, -2:, :], 1, 2)                    # (N, m, 2) orthonormal basis
-    cand = np.concatenate([null @ _DIRS, -(null @ _DIRS)], axis=2)     # (N, m, 360) unit vectors
-    worst = cand.min(axis=1)                                    # (N, 360)
+    coarse = (null @ _unit(_COARSE)).min(axis=1)               # (N, 36)
+    start = _COARSE[np.argmax(coarse, axis=1)]                 # (N,) degrees
+    grid = start[:, None] + _FINE[None, :]                     # (N, 21) degrees
+    full = coarse.max(axis=1) <= 0.0
+    if np.any(full):   # nothing positive on the coarse grid: search every degree there
+        grid = np.where(full[:, None], 0, grid)
+    cand = np.einsum("nmk,nkj->nmj", null, _unit(grid))       # (N, m, 21)
+    worst = cand.min(axis=1)
     best = np.argmax(worst, axis=1)
     rows = np.arange(structure.shape[0])
-    return cand[rows, :, best], worst[rows, best]
+    direction, value = cand[rows, :, best], worst[rows, best]
+    if np.any(full):
+        idx = np.flatnonzero(full)
+        all_dirs = null[idx] @ _unit(np.arange(360))            # (k, m, 360)
+        w = all_dirs.min(axis=1)
+        b = np.argmax(w, axis=1)
+        direction[idx] = all_dirs[np.arange(idx.size), :, b]
+        value[idx] = w[np.arange(idx.size), b]
+    return direction, value
 
 
 def scheduled_tensions(robot: RobotDescription, poses: np.ndarray, accels_mps2: np.ndarray,

@@ -51,7 +51,13 @@ from corhda_kinematics.msg_conv import (
     fill_ground_truth_msg,
     fill_load_cells_msg,
 )
-from corhda_kinematics.ros_qos import declare_process_parameters, optional_parameter, qos_for, run_node
+from corhda_kinematics.ros_qos import (
+    declare_process_parameters,
+    freeze_heap,
+    optional_parameter,
+    qos_for,
+    run_node,
+)
 
 _RING = 4096      # ticks of publish times kept for the round-trip measurement
 
@@ -155,6 +161,7 @@ class HwSimNode(LifecycleNode):
         if self.mode == "lockstep":
             self._publish_state()
         self.get_logger().info(f"active: drive cycle running, epoch {self.epoch:#x}")
+        freeze_heap()              # no full garbage collection of what configure built, mid-cycle
         return TransitionCallbackReturn.SUCCESS
 
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -394,11 +401,11 @@ class HwSimNode(LifecycleNode):
         state of tick k is published and the command stamped k is taken; cycle k is then simulated
         and its resulting state waits for the start of cycle k+1. Between cycles the executor runs
         (commands arrive). So the controller has exactly d cycles from state k to command k + d."""
-        limit = 50 * self.period_s
         while not stop() and not self._active:          # the cycle starts with activation
             executor.spin_once(timeout_sec=0.05)
         if stop():
             return
+        limit = 50 * self.period_s
         self._t0_wall = time.monotonic()
         self._k0 = int(self.state.tick)
         self._stamp0_ns = self.get_clock().now().nanoseconds

@@ -142,6 +142,16 @@ def apply_scheduling(priority: int, cpus=()) -> str:
     return ", ".join(done) if done else "normal scheduling"
 
 
+def freeze_heap() -> None:
+    """Collect once, then move every object alive now (robot model, maps, plans so far) out of the
+    garbage collector's view: a full collection of them takes tens of ms, longer than the 1 kHz
+    loop may stall. Later objects are collected as usual (they are few)."""
+    import gc
+
+    gc.collect()
+    gc.freeze()
+
+
 def autostart(node) -> bool:
     """A managed (lifecycle) node with parameter ``autostart`` true goes to ACTIVE now (configure,
     activate). False (printed as one line, the node's ``configure_error``) when configuring failed.
@@ -182,6 +192,7 @@ def run_node(factory, args: list[str] | None = None) -> int:
         if not autostart(node):
             code = 2
             return code
+        freeze_heap()
         executor = make_executor()
         executor.add_node(node)
         configure_scheduling(node)      # after the executor exists: its threads get the policy too

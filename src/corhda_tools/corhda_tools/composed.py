@@ -15,7 +15,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.parameter import Parameter
 
-from corhda_kinematics.ros_qos import autostart, make_executor, spin, spin_loop_of
+from corhda_kinematics.ros_qos import autostart, freeze_heap, make_executor, spin, spin_loop_of
 
 
 def instantiate(entry: dict):
@@ -42,6 +42,7 @@ def main(argv: list[str] | None = None) -> int:
             if not autostart(node):
                 return 2
             ex.add_node(node)
+        freeze_heap()
         print(f"composed: {', '.join(n.get_name() for n in nodes)}", flush=True)
         spin(ex, spin_loop_of(nodes))
         for n in nodes:
