@@ -15,6 +15,12 @@ Where a plan starts: at the end of the last accepted plan while plans are outsta
 controller is idle with nothing outstanding (ControllerStatus), at the controller's reference
 pose. After an ABORTED plan (a controlled stop somewhere along the path) no pick is planned until
 the controller is idle again, and then from where it stopped.
+
+Nothing is planned before the controller reports that it holds (a plan published to a controller
+that is not listening yet, still tensioning or faulted would be lost or start from a pose nobody
+measured): picks wait in the queue meanwhile. An accepted plan the controller still does not know
+(neither queued nor executing) `lost_plan_timeout_s` after its acceptance is reported ABORTED
+("never reached the controller") and planning restarts from the controller's pose.
 """
 
 from __future__ import annotations
@@ -99,6 +105,11 @@ class TrajectoryNode(Node):
             floating_point_range=_fp(0.1, 120.0)))
         d("max_queue", 5, ParameterDescriptor(description="pick requests waiting for planning",
                                               integer_range=[IntegerRange(from_value=1, to_value=1000)]))
+        d("lost_plan_timeout_s", 6.0, ParameterDescriptor(
+            description="an accepted plan the holding controller neither queues nor executes this long "
+                        "(wall clock) after acceptance is reported ABORTED as lost (longer than the "
+                        "controller's 5 s wait for plan authority)",
+            floating_point_range=_fp(0.1, 60.0)))
         gp = self.get_parameter
         self.robot = load_robot(gp("robot").value)
         home = list(optional_parameter(self, "home_pose", []))
@@ -113,7 +124,10 @@ class TrajectoryNode(Node):
         self._pending: _Pending | None = None
         self.session = secrets.randbits(rc.PLAN_SESSION_BITS) | 1
         self._next_seq = 1
-        self._outstanding: set[int] = set()      # accepted, not yet DONE/ABORTED by the controller
+        self._outstanding: dict[int, float] = {}  # accepted, not yet DONE/ABORTED: wall time of acceptance
+        self._outstanding_requests: dict[int, PoseStamped] = {}
+        self._lost_timeout_s = float(gp("lost_plan_timeout_s").value)
+        self.lost = 0
         self._rebase = False                      # an abort happened: re-plan from the controller's pose
         self._controller: ControllerStatus | None = None
         self.accepted = 0
@@ -137,7 +151,7 @@ class TrajectoryNode(Node):
         return resp
 
     def summary(self) -> str:
-        return f"trajectory_node: accepted={self.accepted} rejected={self.rejected}"
+        return f"trajectory_node: accepted={self.accepted} rejected={self.rejected} lost={self.lost}"
 
     # -- requests ------------------------------------------------------------------------
     def _on_pick(self, msg: PoseStamped) -> None:
@@ -149,13 +163,37 @@ class TrajectoryNode(Node):
 
     def _on_plan_status(self, msg: PlanStatus) -> None:
         if msg.status in (PlanStatus.DONE, PlanStatus.ABORTED):
-            self._outstanding.discard(int(msg.plan_id))
+            self._outstanding.pop(int(msg.plan_id), None)
+            self._outstanding_requests.pop(int(msg.plan_id), None)
             if msg.status == PlanStatus.ABORTED:
                 self._rebase = True
 
     def _on_controller(self, msg: ControllerStatus) -> None:
         self._controller = msg
         self._service()
+
+    def _controller_holds(self) -> bool:
+        """The controller is there and holds or executes (not absent, disabled, tensioning, faulted)."""
+        c = self._controller
+        return c is not None and c.state in (ControllerStatus.STATE_HOLD, ControllerStatus.STATE_EXECUTING)
+
+    def _expire_lost(self) -> None:
+        """Accepted plans the holding controller does not know after lost_plan_timeout_s: ABORTED."""
+        c = self._controller
+        if not self._outstanding or c is None or c.state != ControllerStatus.STATE_HOLD or c.queued_plans \
+                or c.active_plan_id:
+            return
+        now = time.monotonic()
+        for pid, t in list(self._outstanding.items()):
+            if now - t > self._lost_timeout_s:
+                req = self._outstanding_requests.pop(pid)
+                del self._outstanding[pid]
+                self.lost += 1
+                self._rebase = True
+                reason = (f"plan never reached the controller (holding with nothing queued "
+                          f"{now - t:.1f} s after acceptance)")
+                self.get_logger().error(f"plan {pid:#x} aborted: {reason}")
+                self._status(req, pid, PlanStatus.ABORTED, reason, 0.0)
 
     def _controller_idle_pose(self) -> np.ndarray | None:
         """The controller's reference pose when it holds with nothing queued, else None."""
@@ -189,7 +227,8 @@ class TrajectoryNode(Node):
                              f"no force-distribution verdict within {self._timeout_s:.1f} s")
             else:
                 return
-        while self._pending is None and self._queue and self._rebase_if_idle():
+        self._expire_lost()
+        while self._pending is None and self._queue and self._controller_holds() and self._rebase_if_idle():
             self._plan(self._queue.popleft())
 
     def _plan(self, req: PoseStamped) -> None:
@@ -241,7 +280,8 @@ class TrajectoryNode(Node):
         self._pending = None
         if fp.feasible:
             self._state = p.end_state
-            self._outstanding.add(p.plan_id)
+            self._outstanding[p.plan_id] = time.monotonic()
+            self._outstanding_requests[p.plan_id] = p.request
             self.accepted += 1
             self._status(p.request, p.plan_id, PlanStatus.ACCEPTED, "", p.duration_s)
         else:
