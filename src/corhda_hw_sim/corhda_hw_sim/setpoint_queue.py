@@ -22,7 +22,8 @@ state before it enables them again). Until then every command is ignored (counte
 
 Queue rules (one command per tick): a second command for a tick already queued is a
 *duplicate* when identical (ignored) and a *conflict* otherwise (the first one stays, counted);
-a command for a tick already past is *late* (dropped, counted); one more than
+a command for a tick already past is *late* (dropped, counted) unless it repeats exactly the command
+applied for that tick (a re-send answering a repeated state: a duplicate); one more than
 ``capacity_ticks`` ahead of the current tick is *too early* (dropped, counted).
 
 Pure Python/numpy, no ROS: hw_sim, the in-process lockstep harness and tests use this one
@@ -59,6 +60,12 @@ STATUS_QUICK_STOP = 1 << 6
 STATUS_BITS_OF_EVENT = {APPLIED: 0, IDLE: 0, EXTRAPOLATED: STATUS_SETPOINT_EXTRAPOLATED,
                         HELD: STATUS_QUICK_STOP, QUICK_STOP: STATUS_QUICK_STOP}
 COMMAND_SOURCE = {IDLE: 0, APPLIED: 1, EXTRAPOLATED: 2, HELD: 3, QUICK_STOP: 4}
+
+
+def _same(a: DriveCommandArrays, b: DriveCommandArrays) -> bool:
+    return (np.array_equal(a.position_counts, b.position_counts)
+            and np.array_equal(a.velocity_ff_counts_per_s, b.velocity_ff_counts_per_s)
+            and np.array_equal(a.enable, b.enable))
 
 
 class SetpointQueueError(ValueError):
@@ -109,6 +116,7 @@ class SetpointQueue:
         self._pending: dict[int, DriveCommandArrays] = {}
         self._last: DriveCommandArrays | None = None
         self._last_tick = -1
+        self._applied: tuple[int, DriveCommandArrays] | None = None
         self._starved_run = 0
         self._stopped = False
         self._stop_run = 0
@@ -122,6 +130,7 @@ class SetpointQueue:
         self._pending.clear()
         self._last = hold
         self._last_tick = int(tick) - 1
+        self._applied: tuple[int, DriveCommandArrays] | None = None    # the last applied (tick, command)
         self._starved_run = 0
         self._stopped = False
         self._stop_run = 0
@@ -159,6 +168,9 @@ class SetpointQueue:
         tick = int(tick)
         c = self.counters
         if tick < self.tick:
+            if self._applied is not None and tick == self._applied[0] and _same(self._applied[1], cmd):
+                c.duplicates += 1          # the command applied for that tick, sent again
+                return DUPLICATE
             c.late += 1
             return LATE
         if tick > self.tick + self.capacity_ticks:
@@ -166,10 +178,7 @@ class SetpointQueue:
             return TOO_EARLY
         old = self._pending.get(tick)
         if old is not None:
-            same = (np.array_equal(old.position_counts, cmd.position_counts)
-                    and np.array_equal(old.velocity_ff_counts_per_s, cmd.velocity_ff_counts_per_s)
-                    and np.array_equal(old.enable, cmd.enable))
-            if same:
+            if _same(old, cmd):
                 c.duplicates += 1
                 return DUPLICATE
             c.conflicts += 1
@@ -208,6 +217,7 @@ class SetpointQueue:
 
     def _apply(self, tick: int, cmd: DriveCommandArrays) -> tuple[DriveCommandArrays, str]:
         self._last, self._last_tick = cmd, tick
+        self._applied = (tick, cmd)
         self._starved_run = 0
         self._started = True
         self.counters.applied += 1

@@ -132,3 +132,16 @@ def test_a_disabled_drive_is_never_starved():
     assert q.counters.starved == 0 and not q.in_quick_stop
     q.push(11, cmd(6))
     assert q.take()[1] == APPLIED
+
+
+def test_a_resent_copy_of_the_applied_command_is_a_duplicate_not_late():
+    """Lockstep re-send: the command applied for a tick arrives again -> duplicate; a different
+    command for that tick, or one for a tick that was starved, stays late."""
+    q = make()
+    q.push(0, cmd(5))
+    assert q.take()[1] == APPLIED
+    assert q.push(0, cmd(5)) == DUPLICATE
+    assert q.push(0, cmd(6)) == LATE
+    q.take()                      # tick 1: starved (extrapolated), nothing applied for it
+    assert q.push(1, cmd(5)) == LATE
+    assert q.counters.duplicates == 1 and q.counters.late == 2
