@@ -73,6 +73,7 @@ from corhda_kinematics.msg_conv import (
 )
 from corhda_kinematics.robot import load_robot
 from corhda_kinematics.ros_qos import (
+    background_thread,
     declare_process_parameters,
     freeze_heap,
     optional_parameter,
@@ -136,9 +137,11 @@ class HybridControllerNode(LifecycleNode):
         d("status_batch_ticks", 10, ParameterDescriptor(
             description="ControllerStatus rows (one per tick) per message; flushed early on state changes",
             integer_range=[IntegerRange(from_value=1, to_value=1000)], read_only=True))
-        d("lookahead_ticks", DEFAULT_LOOKAHEAD_TICKS, ParameterDescriptor(
-            description="d: the command computed from the drive state of tick k is for tick k + d",
-            integer_range=[IntegerRange(from_value=0, to_value=20)], read_only=True))
+        d("lookahead_ticks", -1, ParameterDescriptor(
+            description=f"d: the command computed from the drive state of tick k is for tick k + d; -1: "
+                        f"0 in lockstep (the plant waits), {DEFAULT_LOOKAHEAD_TICKS} in realtime "
+                        "(docs/controller.md, lookahead)",
+            integer_range=[IntegerRange(from_value=-1, to_value=20)], read_only=True))
         d("state_timeout_s", 0.05, ParameterDescriptor(
             description="realtime: newest drive state older than this -> fault (liveness)",
             floating_point_range=[FloatingPointRange(from_value=0.002, to_value=10.0)]))
@@ -153,9 +156,12 @@ class HybridControllerNode(LifecycleNode):
             raise ValueError(f"controller must be one of {sorted(KINDS)}, got {kind_name!r}")
         self.kind_name = kind_name
         # the core runs its reference lookahead_ticks ahead: the same d as the stamps of _send
+        lookahead = int(gp("lookahead_ticks").value)
+        if lookahead < 0:
+            lookahead = 0 if bool(gp("lockstep").value) else DEFAULT_LOOKAHEAD_TICKS
         base = controller_params(self.robot, KINDS[kind_name], ee=self._ee,
                                  status_fault_mask=int(DriveState.STATUS_FAULT | DriveState.STATUS_QUICK_STOP),
-                                 lookahead_ticks=int(gp("lookahead_ticks").value))
+                                 lookahead_ticks=lookahead)
         for name, (desc, lo, hi) in PARAMETER_SPECS.items():
             val = getattr(base, name)
             desc_ = ParameterDescriptor(description=desc)
@@ -198,9 +204,18 @@ class HybridControllerNode(LifecycleNode):
         self._homing_tol = float(gp("homing_tolerance_m").value)
         self._auto_enable = bool(gp("auto_enable").value)
         self._lockstep = bool(gp("lockstep").value)
-        self.lookahead = int(gp("lookahead_ticks").value)
+        self.lookahead = lookahead
         self._state_timeout_s = float(gp("state_timeout_s").value)
         self._liveness_s = float(gp("lockstep_liveness_s").value)
+        # states missing in a row before the controller faults: in lockstep watchdog_ticks (the
+        # plant waits for us, a missing state is a lost one); in realtime the drive side is fed
+        # ahead (lookahead + its own extrapolation) and says so in its status bits, so a run of
+        # missing states faults only once it spans state_timeout_s (the age judge)
+        self._gap_limit = 2 * self.params.watchdog_ticks
+        if not self._lockstep:
+            span = int(round(self._state_timeout_s / self.params.period_s))
+            self.core.watchdog.limit = max(self.core.watchdog.limit, span)
+            self._gap_limit = max(self._gap_limit, span)
         m = self.robot.num_cables
         self._status_rows = TickBatch(int(gp("status_batch_ticks").value),
                                       {**{f: ((), dt) for f, dt in STATUS_ROW_FIELDS.items()},
@@ -238,7 +253,9 @@ class HybridControllerNode(LifecycleNode):
         self._active = False
         self._entities: list = []
         self.configure_error = ""
-        self._prep_pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="plan_prepare")
+        self._prep_pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="plan_prepare",
+                                             initializer=background_thread)
+        self._prep_pool.submit(int).result()     # the worker exists (and is background) before any plan
         self._prepared: queue.SimpleQueue = queue.SimpleQueue()
         sys.setswitchinterval(0.0005)       # the worker's Python never holds the GIL from the loop long
         self.get_logger().info(
@@ -355,9 +372,9 @@ class HybridControllerNode(LifecycleNode):
             # exactly one command per drive tick and the plan time in step with the drive; the core
             # faults once watchdog_ticks are missing in a row
             gap = s.tick - self.last_tick - 1
-            if gap > 2 * self.params.watchdog_ticks:
+            if gap > self._gap_limit:
                 self.core._fault(f"{gap} drive states lost (ticks {self.last_tick + 1}..{s.tick - 1})")
-            for k in range(max(self.last_tick + 1, s.tick - 2 * self.params.watchdog_ticks), s.tick):
+            for k in range(max(self.last_tick + 1, s.tick - self._gap_limit), s.tick):
                 self.filled_ticks += 1
                 cmd = self.core.tick(None)
                 if self._lockstep or k + self.lookahead > s.tick:     # not already past at the drive

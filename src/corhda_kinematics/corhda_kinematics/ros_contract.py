@@ -32,7 +32,8 @@ FORCE_PLAN = TopicSpec("/corhda/force_plan", "corhda_msgs/msg/ForcePlanChunk", d
 PLAN_STATUS = TopicSpec("/corhda/plan_status", "corhda_msgs/msg/PlanStatus", depth=50, keep_all=True)
 DRIVE_COMMAND = TopicSpec("/corhda/drive/command", "corhda_msgs/msg/DriveCommand", depth=10)
 DRIVE_STATE = TopicSpec("/corhda/drive/state", "corhda_msgs/msg/DriveState", depth=10)
-CONTROLLER_STATUS = TopicSpec("/corhda/controller/status", "corhda_msgs/msg/ControllerStatus", depth=20)
+# <= 100 Hz, read by normally scheduled nodes: 1 s of unacknowledged messages before a writer waits
+CONTROLLER_STATUS = TopicSpec("/corhda/controller/status", "corhda_msgs/msg/ControllerStatus", depth=100)
 LOAD_CELLS = TopicSpec("/corhda/sim/load_cells", "corhda_msgs/msg/LoadCells", depth=100)
 GROUND_TRUTH = TopicSpec("/corhda/sim/ground_truth", "corhda_msgs/msg/GroundTruth", depth=100)
 CLOCK = TopicSpec("/clock", "rosgraph_msgs/msg/Clock", reliable=False, depth=1)
@@ -41,6 +42,12 @@ MARKERS = TopicSpec("/corhda/markers", "visualization_msgs/msg/MarkerArray", dep
 # TF with tf2's broadcaster QoS (dynamic: reliable, depth 100; static: transient local, depth 1)
 TF = TopicSpec("/tf", "tf2_msgs/msg/TFMessage", depth=100)
 TF_STATIC = TopicSpec("/tf_static", "tf2_msgs/msg/TFMessage", transient_local=True, depth=1)
+
+# The 1 kHz drive pair: observers (recorder, tools) subscribe BEST EFFORT. A reliable observer whose
+# process is slow to acknowledge (normally scheduled, on a busy machine) fills the writer's history
+# (10 ms at 1 kHz) and Fast DDS then holds the publishing loop inside publish() (333 ms measured
+# in the controller, under load). Only hw_sim and the controller read them reliably.
+LOOP_TOPICS = (DRIVE_COMMAND, DRIVE_STATE)
 
 ALL_TOPICS = (PICK_POSES, PLAN, FORCE_PLAN, PLAN_STATUS, DRIVE_COMMAND, DRIVE_STATE, CONTROLLER_STATUS,
               LOAD_CELLS, GROUND_TRUTH, CLOCK, DIAGNOSTICS, MARKERS)

@@ -115,31 +115,93 @@ def configure_scheduling(node) -> None:
         node.create_timer(1.0, lambda: apply_scheduling(prio, cpus), clock=Clock(clock_type=ClockType.STEADY_TIME))
 
 
+_BACKGROUND_TIDS: set[int] = set()
+
+
+def background_thread() -> None:
+    """Mark the calling thread as background work beside a 1 kHz loop (e.g. a plan-preparing worker;
+    use it as a ThreadPoolExecutor initializer). Under :func:`apply_scheduling` with a FIFO priority
+    P it runs at FIFO P - 2: below the loop (P) and the middleware (P - 1), so it never holds the CPU
+    from them, yet above every normal process, so it is never preempted while holding the GIL the
+    loop waits for (a normally scheduled worker is: the loop then stalls for whole time slices of
+    other processes, hundreds of ms on a busy machine)."""
+    import threading
+
+    _BACKGROUND_TIDS.add(threading.get_native_id())
+
+
 def apply_scheduling(priority: int, cpus=()) -> str:
     """Optional real-time scheduling of this whole process (every thread that exists now):
     SCHED_FIFO at ``priority`` (1..98; 0 leaves the normal scheduler) and CPU affinity ``cpus``
     (empty: unchanged). Needs CAP_SYS_NICE (root) and Linux; where refused it changes nothing
-    and says so. Returns a one-line description for the node's log."""
+    and says so. Returns a one-line description for the node's log.
+
+    The calling thread is the loop's (it runs the executor): it gets ``priority``; the process's
+    other threads (the middleware's receive and discovery threads) get one less, so discovery
+    work when peers join never holds the CPU from the loop (FIFO threads of equal priority do not
+    preempt each other), while received set-points are still handled before any normal process."""
     import os
+    import threading
 
     done = []
     if cpus:
         try:
-            os.sched_setaffinity(0, set(int(c) for c in cpus))
-            for tid in os.listdir("/proc/self/task"):
-                os.sched_setaffinity(int(tid), set(int(c) for c in cpus))
+            for tid in _live_tids():
+                os.sched_setaffinity(tid, set(int(c) for c in cpus))
             done.append(f"CPUs {sorted(set(int(c) for c in cpus))}")
         except (OSError, AttributeError, ValueError) as exc:
             done.append(f"CPU affinity refused ({exc})")
     if priority > 0:
         try:
-            param = os.sched_param(int(priority))
-            for tid in os.listdir("/proc/self/task"):
-                os.sched_setscheduler(int(tid), os.SCHED_FIFO, param)
-            done.append(f"SCHED_FIFO priority {int(priority)}")
+            loop_tid = threading.get_native_id()
+            helpers = os.sched_param(max(1, int(priority) - 1))
+            for tid in _foreground_tids():
+                os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(int(priority)) if tid == loop_tid else helpers)
+            for tid in _BACKGROUND_TIDS & _live_tids():
+                os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(max(1, int(priority) - 2)))
+            done.append(f"SCHED_FIFO priority {int(priority)} (the middleware's threads "
+                        f"{max(1, int(priority) - 1)}, background workers {max(1, int(priority) - 2)})")
         except (OSError, AttributeError) as exc:
             done.append(f"SCHED_FIFO refused ({exc}); normal scheduling")
     return ", ".join(done) if done else "normal scheduling"
+
+
+def _live_tids() -> set[int]:
+    import os
+
+    return {int(t) for t in os.listdir("/proc/self/task")}
+
+
+def _foreground_tids() -> list[int]:
+    return sorted(_live_tids() - _BACKGROUND_TIDS)
+
+
+def single_threaded_blas() -> int:
+    """Limit every OpenBLAS loaded in this process to one thread; returns how many libraries were
+    limited. A 1 kHz node gains nothing from BLAS threads on its small matrices, and under
+    SCHED_FIFO they are harmful: the loop thread busy-waits for BLAS workers that run at a lower
+    priority on the same CPU (stalls of hundreds of ms were measured). Also set by the launcher as
+    OPENBLAS_NUM_THREADS=1; this covers processes started otherwise (e.g. by `ros2 launch`)."""
+    import ctypes
+
+    done = 0
+    try:
+        paths = {ln.split()[-1] for ln in open("/proc/self/maps") if "openblas" in ln.lower() and ".so" in ln}
+    except OSError:
+        return 0
+    for path in paths:
+        try:
+            lib = ctypes.CDLL(path)
+        except OSError:
+            continue
+        for name in ("scipy_openblas_set_num_threads64_", "scipy_openblas_set_num_threads",
+                     "openblas_set_num_threads64_", "openblas_set_num_threads"):
+            fn = getattr(lib, name, None)
+            if fn is not None:
+                fn(ctypes.c_int(1))
+                done += 1
+                break
+    return done
 
 
 def freeze_heap() -> None:
@@ -192,6 +254,7 @@ def run_node(factory, args: list[str] | None = None) -> int:
         if not autostart(node):
             code = 2
             return code
+        single_threaded_blas()
         freeze_heap()
         executor = make_executor()
         executor.add_node(node)

@@ -15,7 +15,14 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.parameter import Parameter
 
-from corhda_kinematics.ros_qos import autostart, freeze_heap, make_executor, spin, spin_loop_of
+from corhda_kinematics.ros_qos import (
+    autostart,
+    freeze_heap,
+    make_executor,
+    single_threaded_blas,
+    spin,
+    spin_loop_of,
+)
 
 
 def instantiate(entry: dict):
@@ -42,6 +49,7 @@ def main(argv: list[str] | None = None) -> int:
             if not autostart(node):
                 return 2
             ex.add_node(node)
+        single_threaded_blas()
         freeze_heap()
         print(f"composed: {', '.join(n.get_name() for n in nodes)}", flush=True)
         spin(ex, spin_loop_of(nodes))

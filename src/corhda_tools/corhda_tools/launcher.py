@@ -221,7 +221,12 @@ class GraphLauncher:
 
     # -- start ---------------------------------------------------------------------------
     def env(self) -> dict[str, str]:
-        return ros_env(self.domain_id)
+        env = ros_env(self.domain_id)
+        # one BLAS thread per node: the nodes' matrices are small, and BLAS workers beside a
+        # SCHED_FIFO loop stall it (ros_qos.single_threaded_blas does the same at run time)
+        for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+            env.setdefault(var, "1")
+        return env
 
     def start(self) -> None:
         from corhda_tools.ros2_fallback import Ros2FallbackError
