@@ -9,7 +9,8 @@ Coupling per sub-step (vectorised over cables, semi-implicit Euler):
 
 1. B_i = p_G + R (b'_i - d'), rho_i = A_i - B_i with A_i the pulley exit point;
    l_i = |rho_i| + r_i alpha_i + l_span (cable.py), u_i = rho_i / |rho_i|;
-2. L0_i = L_home,i + r_D theta_i; f_i from Eq. 2.55 + Kelvin-Voigt, unilateral;
+2. L0_i = L_zero,i + r_D theta_i (L_zero = L_home until a broken cable is re-attached, see
+   :meth:`Plant.inject_fault`); f_i from Eq. 2.55 + Kelvin-Voigt, unilateral;
 3. EE: F = sum f_i u_i + m g + F_ext, M = sum (B_i - G) x f_i u_i + M_ext (ee_body.py);
 4. drums: J_D omega_dot = f r_D + tau_F - tau (Eq. 3.1), drive loop (drive.py).
 
@@ -162,6 +163,7 @@ class Plant:
         self._refresh_geometry()
         self._broken = np.zeros(m, dtype=bool)
         self._k = np.full(m, self.axial_stiffness_n)
+        self._l_zero = self.L_home_m.copy()      # L0 at theta = 0 (moves only when a cable is re-attached)
         self._drop_pending = 0
         ik = inverse_kinematics_rot(self.geometry, self._p - self._R @ self.body.com_m, self._R)
         length = ik.lengths_m[0] + self.span_m
@@ -233,7 +235,7 @@ class Plant:
         inv = 1.0 / np.sqrt(self._ones3 @ (rho * rho))
         straight = 1.0 / inv
         ldot = -(self._ones3 @ (rho * vb)) * inv
-        l0 = self.L_home_m + rd * d.theta
+        l0 = self._l_zero + rd * d.theta
         stretch = straight + self._arcspan - l0
         rate = ldot - rd * d.omega
         f, slack = cable_tension(stretch, rate, self._k / l0, self.damping_time_s)
@@ -293,7 +295,7 @@ class Plant:
         dv_const, m_ext = self._external()
         self._R = np.ascontiguousarray(self._R)
         self._kernel(self._p, self._R, self._v, self._wb, d.theta, d.omega, d.tau, d.tau_cmd,
-                     self._A, self._arcspan, self._bG, self.L_home_m, self._k, self.damping_time_s,
+                     self._A, self._arcspan, self._bG, self._l_zero, self._k, self.damping_time_s,
                      c.drum_radius_m, c.inertia_kgm2, body.mass_kg, body.inertia_kgm2, body.inertia_inv,
                      dv_const, m_ext, c.dt_s, c.substeps_per_update, c.drive_updates,
                      np.ascontiguousarray(d.theta_c, dtype=float), np.ascontiguousarray(d.omega_ff, dtype=float),
@@ -334,8 +336,8 @@ class Plant:
         return self.drives.hold_command()
 
     def counts_for_unstretched_length(self, unstretched_m: np.ndarray) -> np.ndarray:
-        """TRUTH map L0 -> encoder counts (theta = (L0 - L_home) / r_D); tests use it, a controller cannot."""
-        theta = (np.asarray(unstretched_m, dtype=float) - self.L_home_m) / self.dconst.drum_radius_m
+        """TRUTH map L0 -> encoder counts (theta = (L0 - L_zero) / r_D); tests use it, a controller cannot."""
+        theta = (np.asarray(unstretched_m, dtype=float) - self._l_zero) / self.dconst.drum_radius_m
         return np.rint(theta * self.dconst.counts_per_rad).astype(np.int64) + self.drives.offset_counts
 
     def _truth_cache(self):
@@ -409,7 +411,12 @@ class Plant:
     def inject_fault(self, kind: str, cable: int | None = None, active: bool = True, count: int = 1) -> None:
         """Fault injection; ``cable`` is 1-based (Table 4.1).
 
-        * ``cable_break``: the cable carries no tension from now on (``active=False`` repairs it);
+        * ``cable_break``: the cable carries no tension from now on. ``active=False`` re-attaches a
+          broken cable (a cable that is not broken is left alone) at its present geometric length:
+          its unstretched length is set to the free length l it has now, so it comes back slack
+          (0 N, no snap however far the EE moved meanwhile) and takes up only as its winch winds
+          it in. The encoder-to-L0 relation of that cable changes by the same amount (L_zero):
+          a controller must re-home it;
         * ``drive_fault``: torque off, STATUS_FAULT set (brake closes if brake_on_disable);
           ``active=False`` resets the fault;
         * ``stuck_encoder``: the reported position freezes at its present value;
@@ -426,6 +433,9 @@ class Plant:
             raise ValueError(f"cable: expected a cable number in 1..{self.m}, got {cable!r}")
         i = int(cable) - 1
         if kind == "cable_break":
+            if not active and self._broken[i]:
+                l_now = self._cable_state()[3][i]
+                self._l_zero[i] = l_now - self.dconst.drum_radius_m * self.drives.theta[i]    # L0 = l
             self._broken[i] = active
             self._k[i] = 0.0 if active else self.axial_stiffness_n
         elif kind == "drive_fault":

@@ -217,3 +217,44 @@ def test_point_to_point_derivatives_match_the_sampled_positions():
     tr = point_to_point(wp, 0.1125)          # 112.5 periods: sampled as 112
     fd = np.gradient(tr.poses[:, 0], 1e-3)
     np.testing.assert_allclose(tr.twists[1:-1, 0], fd[1:-1], atol=1e-3 * np.max(np.abs(fd)))
+
+
+@pytest.mark.parametrize("backend", ["numpy", "auto"])
+def test_a_reattached_cable_comes_back_slack_and_takes_up_as_its_winch_winds(nominal, backend):
+    """Issue 12: clear after a cable break re-attaches the cable at its present length (no snap)."""
+    pl = Plant(nominal, backend=backend)
+    pl.reset(HOME, _hold(pl, HOME))
+    cmd = pl.hold_command()
+    pl.inject_fault("cable_break", 5)
+    for _ in range(1000):                       # the EE settles on the 7 other cables, ~4 mm away
+        pl.step(cmd)
+    before = pl.ground_truth()
+    assert before.cable_length_m[4] - before.unstretched_length_m[4] > 5e-3    # the old L0 would be 1 cm short
+    assert np.linalg.norm(before.twist[:3]) < 1e-4
+    pl.inject_fault("cable_break", 5, active=False)
+    at_clear = pl.ground_truth()
+    assert not at_clear.broken[4] and at_clear.tensions_n[4] == 0.0
+    assert at_clear.unstretched_length_m[4] == pytest.approx(at_clear.cable_length_m[4], abs=1e-12)
+    np.testing.assert_array_equal(at_clear.tensions_n, before.tensions_n)      # nothing else changed
+    speeds, f5 = [], []
+    for _ in range(300):                        # held: the cable stays slack, nothing moves
+        pl.step(cmd)
+        gt = pl.ground_truth()
+        speeds.append(np.linalg.norm(gt.twist[:3]))
+        f5.append(gt.tensions_n[4])
+    v0 = np.linalg.norm(before.twist[:3])
+    assert max(speeds) < 0.05 and max(speeds) <= v0 + 1e-9 and max(f5) == 0.0   # it only settles further
+    # the winch winds 5 mm of cable in over 0.5 s: the tension rises smoothly from 0
+    rd, cpr = pl.dconst.drum_radius_m, pl.dconst.counts_per_rad
+    wind = 5e-3 / rd * cpr
+    pos = cmd.position_counts.astype(float)
+    for k in range(1, 501):
+        target = pos.copy()
+        target[4] -= wind * k / 500
+        pl.step(DriveCommandArrays(np.rint(target).astype(np.int64), np.zeros(8), cmd.enable))
+        gt = pl.ground_truth()
+        speeds.append(np.linalg.norm(gt.twist[:3]))
+        f5.append(gt.tensions_n[4])
+    assert f5[-1] > 20.0                                   # taken up and carrying load again
+    assert np.max(np.abs(np.diff(f5))) < 2.0               # no jump: < 2 N per 1 ms tick
+    assert max(speeds) < 0.05
