@@ -23,11 +23,64 @@ import numpy as np
 from corhda_kinematics.robot import RobotDescription
 
 from .baselines import make_controller
+from .encoder_monitor import EncoderMonitor
 from .executor import ForcePlan, HoldFd, PlanEvent, PlanExecutor, Reference, TrajectoryPlan
 from .hce import FeedforwardTerms, estimate_tension, homing_offsets
 from .interfaces import DriveCommand, DriveState
 from .params import ControllerParams
 from .safety import ControllerStateError, LimitMonitor, State, TensioningPhase, Watchdog
+
+#: at most this many entries in :attr:`ControllerCore.faults` (status messages, diagnostics)
+MAX_FAULT_ENTRIES = 16
+
+
+class FaultLog:
+    """The latched fault reasons, bounded in entries and in memory (issue 12: a fault storm must
+    not grow the status).
+
+    A reason is "what: detail"; its key is the text before the first ':' (the whole text
+    without one), e.g. "cable 3 slack or broken". The text just recorded under its key, again,
+    is the same fault still present and changes nothing; another text under a key already
+    listed is counted on that entry, "<first text> (x3)" (the first text is kept: it carries the
+    first occurrence's numbers). The first ``limit - 1`` keys are listed (the earliest fault is
+    the root cause, later ones are mostly its consequences); reasons under further keys are only
+    counted, in a last entry "... and N more fault(s)".
+    """
+
+    def __init__(self, limit: int = MAX_FAULT_ENTRIES) -> None:
+        if limit < 2:
+            raise ValueError(f"limit must be >= 2, got {limit}")
+        self.limit = int(limit)
+        self.clear()
+
+    def clear(self) -> None:
+        self._listed: dict[str, list] = {}    # key -> [first text, last text, count]
+        self._more_last = ""
+        self._more = 0
+        self._entries: list[str] = []
+
+    def add(self, reason: str) -> None:
+        key = reason.split(":", 1)[0]
+        e = self._listed.get(key)
+        if e is not None:
+            if reason == e[1]:
+                return
+            e[1] = reason
+            e[2] += 1
+        elif len(self._listed) < self.limit - 1:
+            self._listed[key] = [reason, reason, 1]
+        else:
+            if reason == self._more_last:
+                return
+            self._more_last = reason
+            self._more += 1
+        self._entries = [first if n == 1 else f"{first} (x{n})" for first, _, n in self._listed.values()]
+        if self._more:
+            self._entries.append(f"... and {self._more} more fault(s)")
+
+    @property
+    def entries(self) -> list[str]:
+        return list(self._entries)
 
 
 @dataclass(frozen=True)
@@ -75,8 +128,10 @@ class ControllerCore:
         self.watchdog = Watchdog(params.watchdog_ticks)
         self.limits = LimitMonitor(params)
         self.tensioning = TensioningPhase(params)
+        self.encoders = EncoderMonitor(self.m, params.stuck_encoder_ticks, params.stuck_encoder_travel_counts)
+        self._stuck = np.zeros(self.m, dtype=bool)     # stuck encoders already reported
         self.state = State.DISABLED
-        self.faults: list[str] = []
+        self.fault_log = FaultLog()
         self.offset = None if homing_offset_counts is None else self._vec("homing_offset_counts",
                                                                           homing_offset_counts)
         self.bias = np.zeros(self.m)
@@ -124,6 +179,8 @@ class ControllerCore:
         self.set_homing(offs)
         return offs
 
+    STATUS_BRAKE_ENGAGED = 1 << 4    # DriveState.msg bit 4: holding brake closed (torque off)
+
     STRUCTURAL = ("kind", "num_cables", "period_s", "use_friction", "elastic_correction", "fe_compensation",
                   "feedback", "axial_stiffness_n", "torque_filter_s", "velocity_feedforward", "inertia_feedforward",
                   "fc_fe_feedforward", "stretch_smoothing_s", "pretension_margin_n", "pretension_accel_ref_mps2",
@@ -168,6 +225,8 @@ class ControllerCore:
             ex.force_timeout_ticks = int(np.ceil(new.force_plan_timeout_s / new.period_s))
             ex.stop_time = new.stop_time_s
         self.watchdog.limit = new.watchdog_ticks
+        self.encoders.stuck_ticks = int(new.stuck_encoder_ticks)
+        self.encoders.min_motion = float(new.stuck_encoder_travel_counts)
         self.limits.p = new
         progress = (self.tensioning.k, self.tensioning.settled_ticks, self.tensioning.f_start,
                     self.tensioning.f_hold, self.tensioning.bias0, self.tensioning.progress)
@@ -215,12 +274,14 @@ class ControllerCore:
         bias0 = st.drive_setpoint_counts - model_cmd
         self.law.reset()
         self.limits.reset()
+        self.encoders.reset()
+        self._stuck[:] = False
         self.tensioning.start(f_start, hold.tensions_n, bias0)
         self._tension_terms = None
         self._tension_terms_at(0)     # the whole ramp now, while the drives are still disabled
         self.bias = bias0.copy()
         self._frozen = None
-        self.faults = []
+        self.fault_log.clear()
         # the states that answer the commands still to come before the first one applies are
         # compared with the tensioning's starting reference (the tensions found at enable)
         self._reset_histories(Reference(t0.theta_counts, t0.fe_set_counts, t0.ff_counts_per_s, t0.torque_nm,
@@ -254,15 +315,35 @@ class ControllerCore:
         self.executor.stop("disable requested")
         self.state = State.DISABLING
 
+    @property
+    def faults(self) -> list[str]:
+        """Latched fault reasons (bounded, see :class:`FaultLog`); cleared by :meth:`enable`."""
+        return self.fault_log.entries
+
     def _fault(self, reason: str) -> None:
-        if reason not in self.faults:
-            self.faults.append(reason)
+        self.fault_log.add(reason)
         if self.state is State.DISABLED:
             return
         if self.state is State.TENSIONING and self.ref_command is not None:
             self._frozen = self.ref_command      # hold the partly ramped reference (and bias): no jump
         self.executor.stop(reason)
         self.state = State.FAULT
+
+    def _check_encoders(self, st: DriveState) -> None:
+        """Stuck encoders (:class:`~.encoder_monitor.EncoderMonitor`): the state's reading against
+        the set-point sent for its period; drives that report a fault or a closed brake (their
+        drums are held on purpose) are not judged. A fault once per stuck episode and cable."""
+        judged = None
+        if st.status_word is not None:
+            held = int(self.params.status_fault_mask) | self.STATUS_BRAKE_ENGAGED
+            judged = (np.asarray(st.status_word, dtype=np.int64) & held) == 0
+        stuck = self.encoders.update(st.position_counts, self._sent_pos[0], judged)
+        new = stuck & ~self._stuck
+        self._stuck = stuck
+        for i in np.flatnonzero(new):
+            self._fault(f"stuck encoder on cable {i + 1}: reading frozen at {int(st.position_counts[i])} counts "
+                        f"for {self.encoders.stuck_ticks} moving ticks while the set-point moved "
+                        f"{self.encoders._cmd_travel[i]:.0f} counts (> {self.encoders.min_motion:.0f})")
 
     def _drive_faults(self, st: DriveState) -> str:
         if st.status_word is None or not self.params.status_fault_mask:
@@ -300,6 +381,8 @@ class ControllerCore:
             bad = self._drive_faults(state)
             if bad:
                 self._fault(bad)
+            if self.state is not State.DISABLED:
+                self._check_encoders(state)
             self._stamp = None if state.tick is None else int(state.tick) + p.lookahead_ticks
         else:
             self.watchdog.miss()
@@ -372,6 +455,7 @@ class ControllerCore:
         else:
             ff = ref_cmd.ff_counts_per_s
         self._sent_ff.append(np.asarray(ff, dtype=float))
+        self._sent_pos.append(np.asarray(position, dtype=float))
         self.last_command = DriveCommand(position, ff, self.state is not State.DISABLED, self._stamp)
         return self.last_command
 
@@ -400,6 +484,13 @@ class ControllerCore:
         ff0 = self._zeros if self.last_command is None else np.asarray(self.last_command.velocity_ff_counts_per_s,
                                                                         dtype=float)
         self._sent_ff = deque([ff0] * n, maxlen=n)
+        if self.last_command is not None:
+            pos0 = np.asarray(self.last_command.position_counts, dtype=float)
+        elif self.last_state is not None:
+            pos0 = self.last_state.drive_setpoint_counts
+        else:
+            pos0 = self._zeros
+        self._sent_pos = deque([pos0] * n, maxlen=n)      # set-points sent (the stuck-encoder check)
 
     # ------------------------------------------------------------------ status
     def status(self) -> ControllerStatus:

@@ -20,6 +20,12 @@ the force-distribution node). Rules:
   l_ddot = L''(s) s_dot^2 + L'(s) s_ddot), then the pose reached is held; tensions during the
   stop are the plan's at s (their dynamic part is then approximate). Queued plans are aborted.
 
+Bounded by design (issue 12): at most ``max_queue`` queued trajectories, at most ``max_queue``
+force plans waiting without their trajectory (the oldest goes first: a flood of force plans
+whose trajectories were refused cannot fill memory), and at most ``max_events`` undrained
+events (:meth:`PlanExecutor.pop_events`; the oldest go first and are counted in
+``dropped_events``; a caller that drains every tick never reaches the bound).
+
 The model terms (theta, FE_set, feed-forward, torque) of a plan are computed once when both
 halves are present (batched over samples x cables); a tick only indexes rows.
 """
@@ -177,7 +183,7 @@ class PlanExecutor:
 
     def __init__(self, feedforward: ModelFeedforward, period_s: float, start_tolerance_m: float,
                  force_plan_timeout_s: float, stop_time_s: float, hold_fd: HoldFd | None = None,
-                 max_queue: int = 16) -> None:
+                 max_queue: int = 16, max_events: int = 1024) -> None:
         self.ff = feedforward
         self.m = feedforward.m
         self.period = float(period_s)
@@ -190,7 +196,8 @@ class PlanExecutor:
         self.force_plans: dict[str, ForcePlan] = {}
         self.queue: deque[str] = deque()
         self.prepared: dict[str, tuple[ForcePlan, FeedforwardTerms]] = {}   # prepare() results by plan id
-        self.events: list[PlanEvent] = []
+        self.events: deque[PlanEvent] = deque(maxlen=int(max_events))
+        self.dropped_events = 0
         self.tick_count = 0
         self._active: _Bound | None = None
         self._k = 0
@@ -240,10 +247,13 @@ class PlanExecutor:
 
     # ------------------------------------------------------------------ plan input
     def _event(self, plan_id: str, status: str, reason: str = "") -> None:
+        if len(self.events) == self.events.maxlen:
+            self.dropped_events += 1
         self.events.append(PlanEvent(plan_id, status, reason, self.tick_count))
 
     def pop_events(self) -> list[PlanEvent]:
-        ev, self.events = self.events, []
+        ev = list(self.events)
+        self.events.clear()
         return ev
 
     def _drop(self, plan_id: str) -> None:
@@ -303,7 +313,11 @@ class PlanExecutor:
             return False
         if plan.plan_id == self.active_plan_id:
             return True  # already running with its force plan
+        self.force_plans.pop(plan.plan_id, None)      # a newer copy goes to the end (the newest)
         self.force_plans[plan.plan_id] = plan
+        orphans = [pid for pid in self.force_plans if pid not in self.trajectories]
+        for pid in orphans[:max(len(orphans) - self.max_queue, 0)]:
+            del self.force_plans[pid]
         return self._check_force(plan.plan_id)
 
     def cancel_queued(self, reason: str) -> None:

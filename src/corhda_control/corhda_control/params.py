@@ -35,8 +35,8 @@ Assumptions (not in the thesis; each is also written next to the value below):
 - HC-f and HC-tau gains are NOT thesis values (thesis Table 3.7 is for the IPAnema): they were
   tuned in simulation on CORHDA (corhda_hw_sim thesis-like profile, static hold + slow
   trajectory), see docs/controller.md "Baseline gains".
-- Safety limits (FE error, slack/over-tension estimates, watchdog, stop time) are engineering
-  choices; the thesis describes no safety layer.
+- Safety limits (FE error, slack/over-tension estimates, watchdog, stop time, stuck encoder) are
+  engineering choices; the thesis describes no safety layer.
 """
 
 from __future__ import annotations
@@ -148,6 +148,8 @@ class ControllerParams:
     watchdog_ticks: int                   # drive states missing this many ticks -> fault + hold
     stop_time_s: float                    # controlled stop: deceleration time along the path
     status_fault_mask: int                # drive status-word bits that mean "drive fault"
+    stuck_encoder_ticks: int              # identical encoder readings in motion -> stuck-encoder stop
+    stuck_encoder_travel_counts: float    # ... while the set-point travelled more than this [counts]
     # --- start-up tensioning (control.md 7.2 "Initial tensioning") ---
     tension_ramp_s: float                 # slack -> hold FD ramp duration
     tension_tolerance_counts: float       # |FE_set - FE_act| on FC cables to declare "tensioned"
@@ -197,6 +199,10 @@ PARAMETER_SPECS: dict[str, tuple[str, float | None, float | None]] = {
     "watchdog_ticks": ("missing drive states tolerated before fault + hold", 1, 100000),
     "stop_time_s": ("controlled-stop deceleration time along the path [s]", 1e-3, 10.0),
     "status_fault_mask": ("drive status-word bits meaning drive fault (corhda_hw_sim: 0x0002)", 0, 0xFFFF),
+    "stuck_encoder_ticks": ("stuck encoder: consecutive moving ticks with a bit-identical encoder reading "
+                            "before the stop", 2, 10000),
+    "stuck_encoder_travel_counts": ("stuck encoder: set-point travel over those ticks needed to judge [counts]",
+                                    1.0, 1e7),
     "tension_ramp_s": ("start-up tensioning ramp duration [s]", 1e-3, 60.0),
     "tension_tolerance_counts": ("FC-cable |FE_set - FE_act| to finish tensioning [counts]", 1.0, 1e6),
     "tension_settle_ticks": ("ticks within tolerance to finish tensioning", 1, 100000),
@@ -268,6 +274,15 @@ def controller_params(robot: RobotDescription, kind: str = "hce", ee: str | None
         watchdog_ticks=10,
         stop_time_s=0.1,
         status_fault_mask=0x0002,         # corhda_hw_sim STATUS_FAULT (bit 1); a bridge maps to it
+        # [ASSUMPTION, docs/safety.md "Stuck encoder"] 1 count = 0.48 um of cable (2^18 counts on a
+        # 20 mm drum). A moving tick asks for > 0.5 count, so a working encoder of a moving drum
+        # changes its reading at least every other tick, and even a pure tension change moves the
+        # motor (drive and cable are springs in series: 10-30 % of the set-point step for 0.5-2 m):
+        # 20 identical readings in motion (20 ms, as limit_debounce_ticks) while the set-point
+        # travelled 200 counts (~0.1 mm of cable, ~2 N of FE-equivalent tension) cannot come from
+        # a working encoder. At pick speed (4 m/s, ~8000 counts a tick) the stop starts 20 ms in.
+        stuck_encoder_ticks=20,
+        stuck_encoder_travel_counts=200.0,
         tension_ramp_s=1.0,
         tension_tolerance_counts=200.0,   # control.md 7.2
         tension_settle_ticks=50,
@@ -328,7 +343,7 @@ def validate_params(p: ControllerParams) -> None:
         if hi is not None and v > hi:
             raise ControllerParamsError(f"{name}: {v} above the allowed range (<= {hi})")
     for name in ("limit_debounce_ticks", "slack_debounce_ticks", "watchdog_ticks", "tension_settle_ticks",
-                 "status_fault_mask"):
+                 "status_fault_mask", "stuck_encoder_ticks"):
         if int(getattr(p, name)) != getattr(p, name):
             raise ControllerParamsError(f"{name}: expected an integer, got {getattr(p, name)!r}")
     # lookahead_ticks is the node's own ROS parameter (it also stamps the commands), not a PARAMETER_SPECS one

@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from corhda_control.core import ControllerCore
+from corhda_control.core import MAX_FAULT_ENTRIES, ControllerCore
 from corhda_control.executor import ForcePlan, TrajectoryPlan, fc_mask_from_pairs
 from corhda_control.hce import free_cable_length
 from corhda_control.interfaces import DriveState
@@ -247,3 +247,89 @@ def test_interrupted_tensioning_does_not_jump(robot, clamped_plant, how):
         cmds += list(run(core, plant, 60))
         assert core.state is State.DISABLED
     assert np.abs(np.diff(np.array(cmds), axis=0)).max() < 150.0
+
+
+# -- issue 12: stuck encoder, bounded fault list ------------------------------------------------
+
+def _submit_move(core, robot, plan_id="up", dy=0.05, n=400):
+    s = 0.5 - 0.5 * np.cos(np.linspace(0, np.pi, n))
+    poses = POSE + np.outer(s, [0.0, dy, 0.0, 0.0, 0.0, 0.0])
+    ik = inverse_kinematics(robot.geometry, poses)
+    rates = np.gradient(ik.lengths_m, 1e-3, axis=0)
+    accels = np.gradient(rates, 1e-3, axis=0)
+    tensions = np.repeat(hold_distribution(robot, None, POSE).tensions_n, n, axis=0)
+    assert core.submit_trajectory(TrajectoryPlan.build(plan_id, poses, ik.lengths_m, rates, accels))
+    assert core.submit_force_plan(ForcePlan.build(plan_id, tensions, True, np.repeat(PAIR56[None], n, axis=0)))
+
+
+def _follow(core, plant, robot, n, freeze=None, status=None):
+    """The clamped plant moved along the reference; ``freeze`` = (cable 0-based, from tick): that
+    encoder reading is frozen from then on. Returns the tick of the first fault (or None)."""
+    st = plant.state()
+    frozen = None
+    first = None
+    for k in range(n):
+        if freeze is not None and k >= freeze[1]:
+            pos = np.asarray(st.position_counts).copy()
+            frozen = pos[freeze[0]] if frozen is None else frozen
+            pos[freeze[0]] = frozen
+            st = dataclasses.replace(st, position_counts=pos)
+        if status is not None:
+            st = dataclasses.replace(st, status_word=status)
+        cmd = core.tick(st)
+        if first is None and core.state is State.FAULT:
+            first = k
+        plant.l = free_cable_length(robot, core.ref.lengths_m)
+        st = plant.step(cmd.position_counts, core.ref.rates_mps)
+    return first
+
+
+def test_a_frozen_encoder_in_motion_is_a_stuck_encoder_stop_naming_the_cable(robot, clamped_plant):
+    core, plant, _ = setup(robot, clamped_plant)
+    tension_up(core, plant)
+    _submit_move(core, robot)
+    first = _follow(core, plant, robot, 600, freeze=(2, 150))
+    p = core.params
+    assert first is not None and 150 + p.stuck_encoder_ticks <= first <= 150 + p.stuck_encoder_ticks + 3
+    assert core.faults[0].startswith("stuck encoder on cable 3: reading frozen"), core.faults
+    assert len(core.faults) == 1                           # reported once, not once per tick
+    ev = [(e.plan_id, e.status) for e in core.pop_events()]
+    assert ("up", "stopped") in ev                         # the controlled stop along the path
+    assert not core.executor.moving                        # and it ended holding
+
+
+def test_no_stuck_encoder_on_a_healthy_move_at_rest_or_on_a_braked_drive(robot, clamped_plant):
+    core, plant, _ = setup(robot, clamped_plant)
+    tension_up(core, plant)
+    _submit_move(core, robot)
+    assert _follow(core, plant, robot, 600) is None and not core.faults
+    # identical readings do occur in slow phases (a 0.6-count step), but under little travel
+    assert core.encoders.max_travel_counts < 0.25 * core.params.stuck_encoder_travel_counts
+    # holding still: a frozen reading is never judged
+    assert _follow(core, plant, robot, 500, freeze=(2, 0)) is None and not core.faults
+    # a drive reporting a closed brake (bit 4) is held on purpose: not judged while it moves
+    _submit_move(core, robot, "down", dy=-0.05)
+    braked = np.where(np.arange(8) == 2, 1 << 4, 0)
+    core.params = dataclasses.replace(core.params, status_fault_mask=0)   # only the brake bit, no drive fault
+    assert _follow(core, plant, robot, 600, freeze=(2, 100), status=braked) is None and not core.faults
+
+
+def test_the_fault_list_stays_bounded_and_counts_repeats(robot, clamped_plant):
+    core, plant, _ = setup(robot, clamped_plant)
+    tension_up(core, plant)
+    core._fault("watchdog: 12 drive states missing (limit 10)")
+    for _ in range(5):
+        core._fault("watchdog: 12 drive states missing (limit 10)")       # the same fault still present
+    for n in range(13, 16):
+        core._fault(f"watchdog: {n} drive states missing (limit 10)")      # the same kind again: counted
+    assert core.faults == ["watchdog: 12 drive states missing (limit 10) (x4)"]
+    for i in range(1000):                                                  # a storm of distinct faults
+        core._fault(f"{i + 30} drive states lost (ticks 1..{i + 30})")
+    faults = core.faults
+    assert len(faults) == 16 == MAX_FAULT_ENTRIES
+    assert faults[0].startswith("watchdog: 12") and faults[1] == "30 drive states lost (ticks 1..30)"
+    assert faults[-1] == f"... and {1000 - 14} more fault(s)"
+    assert core.status().faults == tuple(faults)
+    assert len(core.fault_log._listed) == 15                               # memory bounded too
+    core.enable()
+    assert core.faults == []

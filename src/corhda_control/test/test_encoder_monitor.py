@@ -37,3 +37,14 @@ def test_bad_configuration_and_shapes_are_refused():
         EncoderMonitor(2, stuck_ticks=1)
     with pytest.raises(ValueError, match=r"\(2,\)"):
         EncoderMonitor(2).update([1, 2, 3], [1.0, 2.0])
+
+
+def test_excluded_drives_are_not_judged_and_start_afresh():
+    mon = EncoderMonitor(2, stuck_ticks=5, min_motion_counts=10.0)
+    cmd = np.zeros(2)
+    for _ in range(30):                        # drive 2 frozen while excluded (e.g. its brake closed)
+        cmd = cmd + 5.0
+        assert not mon.update([int(cmd[0]), 0], cmd, judged=[True, False]).any()
+    flags = [mon.update([int(cmd[0]) + 5 * (k + 1), 0], cmd + 5.0 * (k + 1))[1] for k in range(8)]
+    assert flags == [False] * 4 + [True] * 4   # judged again: 5 moving ticks from then on
+    assert mon.longest_run == 4 and mon.max_travel_counts == 20.0

@@ -147,3 +147,24 @@ def test_fc_mask_from_pairs():
     assert not m[2].any()
     with pytest.raises(PlanError, match="pair_index"):
         fc_mask_from_pairs([2], ((5, 6), (7, 8)), 8)
+
+
+def test_events_and_orphan_force_plans_stay_bounded(robot, params):
+    """Issue 12: nothing the executor keeps grows with a flood of plans or events."""
+    e = PlanExecutor(ModelFeedforward(robot, params), 1e-3, 1e-3, 0.05, 0.05, max_queue=4, max_events=50)
+    e.set_hold(np.zeros(6), np.full(M, 1.0), np.full(M, 40.0), fc_mask_from_pairs([0], ((5, 6), (7, 8)), M)[0])
+    n_submitted = 0
+    for k in range(300):                                   # queue fills at 4, the rest is refused
+        e.submit_trajectory(line_plan(f"p{k}", 1.0, 0.1, 20))
+        e.submit_force_plan(force_plan(f"p{k}", 20))       # the refused plans' force halves arrive too
+        n_submitted += 1
+    assert len(e.queue) == 4 and len(e.trajectories) == 4
+    assert len(e.force_plans) <= 4 + 4                     # the queued plans' + at most max_queue orphans
+    assert all(f"p{k}" in e.force_plans for k in range(4))   # the queued plans keep theirs
+    assert len(e.events) == 50 and e.dropped_events == n_submitted - 50
+    ev = e.pop_events()
+    assert ev[-1].plan_id == "p299" and ev[-1].status == "rejected" and "queue full" in ev[-1].reason
+    assert e.pop_events() == [] and len(e.events) == 0
+    # the queued plans still run with their force plans
+    out = [e.tick() for _ in range(5)]
+    assert out[-1].plan_id == "p0"
