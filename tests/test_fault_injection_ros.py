@@ -284,6 +284,55 @@ def test_array_and_wrong_type_parameters(ros_domain):
     assert any("hold at [0.62, 1.1, 0.9" in ln for ln in seen), "".join(seen)
 
 
+def _inject(probe: GraphProbe, fault: str, cable: int = 0) -> None:
+    from corhda_msgs.srv import InjectFault
+
+    cli = probe.node.create_client(InjectFault, rc.FAULT_SERVICE)
+    assert cli.wait_for_service(timeout_sec=30)
+    fut = cli.call_async(InjectFault.Request(fault=fault, cable=cable))
+    assert probe.spin_until(fut.done, 30) and fut.result().success, fut.result()
+
+
+def _settled(probe: GraphProbe, rows: int = 200) -> bool:
+    return probe.truth_rows > rows and probe.max_speed_mps(probe.truth_rows - rows) < STILL_MPS
+
+
+def test_a_stuck_encoder_in_motion_is_a_controlled_stop_naming_the_cable(graph):
+    g, probe = graph()
+    _wait_active(probe)
+    picks = _Picks(probe)
+    picks.send()
+    assert probe.spin_until(lambda: probe.controller_state() == STATE_EXECUTING, 60)
+    _inject(probe, "stuck_encoder", 2)            # hw_sim: cable 2's reported position freezes
+    assert probe.spin_until(lambda: any(f.startswith("stuck encoder on cable 2") for f in probe.controller_faults()),
+                            60), probe.controller_faults()
+    assert probe.controller_state() == STATE_FAULT
+    assert probe.spin_until(lambda: _statuses(probe, 5), 30)          # the pick ABORTED
+    n = probe.truth_rows
+    assert probe.spin_until(lambda: _settled(probe), 60), "the EE did not come to rest"
+    v_fault = probe.max_speed_mps(n)
+    assert v_fault <= probe.max_speed_mps(1) + 1e-9                   # the stop only decelerates
+    assert max(np.max(t) for t in probe.truth_tensions) < 455.0       # below the motor limit throughout
+    assert len(probe.controller_faults()) <= 16
+
+
+def test_clear_after_a_cable_break_does_not_snap_the_ee(graph):
+    g, probe = graph()
+    _wait_active(probe)
+    _inject(probe, "cable_break", 5)
+    assert probe.spin_until(lambda: any("cable 5 slack or broken" in f for f in probe.controller_faults()), 60), \
+        probe.controller_faults()
+    assert probe.spin_until(lambda: _settled(probe), 60), "the EE did not settle on the other cables"
+    n0 = probe.truth_rows
+    f_before = np.asarray(probe.truth_tensions[-1])
+    _inject(probe, "clear")
+    assert probe.spin_until(lambda: probe.truth_rows > n0 + 1500, 90)
+    f = np.asarray(probe.truth_tensions[n0 - 1:])
+    assert probe.max_speed_mps(n0) < 0.05 and probe.max_speed_mps(n0) < STILL_MPS       # no snap: still
+    assert np.max(np.abs(np.diff(f, axis=0))) < 2.0                  # no tension jump on any cable
+    assert f[:, 4].max() < 1.0 and np.max(np.abs(f[-1] - f_before)) < 2.0               # cable 5 slack
+
+
 # -- class 7: managed nodes ----------------------------------------------------------------------
 
 def test_lifecycle_drives_enable_only_while_the_controller_is_active(ros_domain, tmp_path):

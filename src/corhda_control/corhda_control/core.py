@@ -330,20 +330,21 @@ class ControllerCore:
         self.state = State.FAULT
 
     def _check_encoders(self, st: DriveState) -> None:
-        """Stuck encoders (:class:`~.encoder_monitor.EncoderMonitor`): the state's reading against
-        the set-point sent for its period; drives that report a fault or a closed brake (their
-        drums are held on purpose) are not judged. A fault once per stuck episode and cable."""
+        """Stuck encoders (:class:`~.encoder_monitor.EncoderMonitor`): the state's reading and FE
+        against the set-point sent for its period; drives that report a fault or a closed brake
+        (drums held on purpose) are not judged. One fault per stuck episode and cable."""
         judged = None
         if st.status_word is not None:
             held = int(self.params.status_fault_mask) | self.STATUS_BRAKE_ENGAGED
             judged = (np.asarray(st.status_word, dtype=np.int64) & held) == 0
-        stuck = self.encoders.update(st.position_counts, self._sent_pos[0], judged)
+        enc = self.encoders
+        stuck = enc.update(st.position_counts, self._sent_pos[0], st.following_error_counts, judged)
         new = stuck & ~self._stuck
         self._stuck = stuck
         for i in np.flatnonzero(new):
             self._fault(f"stuck encoder on cable {i + 1}: reading frozen at {int(st.position_counts[i])} counts "
-                        f"for {self.encoders.stuck_ticks} moving ticks while the set-point moved "
-                        f"{self.encoders._cmd_travel[i]:.0f} counts (> {self.encoders.min_motion:.0f})")
+                        f"for {enc.stuck_ticks} moving ticks while set-point + FE moved {enc.travel[i]:.0f} counts "
+                        f"(> {enc.min_motion:.0f})")
 
     def _drive_faults(self, st: DriveState) -> str:
         if st.status_word is None or not self.params.status_fault_mask:
@@ -484,13 +485,9 @@ class ControllerCore:
         ff0 = self._zeros if self.last_command is None else np.asarray(self.last_command.velocity_ff_counts_per_s,
                                                                         dtype=float)
         self._sent_ff = deque([ff0] * n, maxlen=n)
-        if self.last_command is not None:
-            pos0 = np.asarray(self.last_command.position_counts, dtype=float)
-        elif self.last_state is not None:
-            pos0 = self.last_state.drive_setpoint_counts
-        else:
-            pos0 = self._zeros
-        self._sent_pos = deque([pos0] * n, maxlen=n)      # set-points sent (the stuck-encoder check)
+        # set-points sent (the stuck-encoder check); before the first: what the drive follows now
+        pos0 = self._zeros if self.last_state is None else self.last_state.drive_setpoint_counts
+        self._sent_pos = deque([pos0] * n, maxlen=n)
 
     # ------------------------------------------------------------------ status
     def status(self) -> ControllerStatus:

@@ -276,11 +276,12 @@ def controller_params(robot: RobotDescription, kind: str = "hce", ee: str | None
         status_fault_mask=0x0002,         # corhda_hw_sim STATUS_FAULT (bit 1); a bridge maps to it
         # [ASSUMPTION, docs/safety.md "Stuck encoder"] 1 count = 0.48 um of cable (2^18 counts on a
         # 20 mm drum). A moving tick asks for > 0.5 count, so a working encoder of a moving drum
-        # changes its reading at least every other tick, and even a pure tension change moves the
-        # motor (drive and cable are springs in series: 10-30 % of the set-point step for 0.5-2 m):
-        # 20 identical readings in motion (20 ms, as limit_debounce_ticks) while the set-point
-        # travelled 200 counts (~0.1 mm of cable, ~2 N of FE-equivalent tension) cannot come from
-        # a working encoder. At pick speed (4 m/s, ~8000 counts a tick) the stop starts 20 ms in.
+        # changes its reading at least every other tick: 20 identical readings in motion (20 ms,
+        # as limit_debounce_ticks) are rare but possible (a set-point taken up as tension, a drum
+        # at a turning point, stiction). The proof is the second condition: under those readings
+        # the drum position the drive itself reports, set-point + FE, moved by more than 200
+        # counts (0.1 mm of cable); for a healthy reading it is the reading (a few counts of
+        # rounding and set-point interpolation). At pick speed the stop starts 20 ms in.
         stuck_encoder_ticks=20,
         stuck_encoder_travel_counts=200.0,
         tension_ramp_s=1.0,

@@ -333,3 +333,18 @@ def test_the_fault_list_stays_bounded_and_counts_repeats(robot, clamped_plant):
     assert len(core.fault_log._listed) == 15                               # memory bounded too
     core.enable()
     assert core.faults == []
+
+
+def test_docs_safety_states_the_bounds_and_defaults_the_code_has(robot):
+    from pathlib import Path
+
+    from corhda_control.executor import PlanExecutor
+    text = " ".join((Path(__file__).resolve().parents[3] / "docs" / "safety.md").read_text().split())
+    p = controller_params(robot, "hce")
+    defaults = PlanExecutor.__init__.__defaults__            # (hold_fd, max_queue, max_events)
+    for phrase in (f"at most {MAX_FAULT_ENTRIES} entries", f"The first {MAX_FAULT_ENTRIES - 1} keys",
+                   f"at most {defaults[1]} queued plans", f"at most {defaults[1]} force plans",
+                   f"at most {defaults[2]} undrained", f"`stuck_encoder_ticks` ({p.stuck_encoder_ticks})",
+                   f"`stuck_encoder_travel_counts` ({p.stuck_encoder_travel_counts:.0f} counts, "
+                   f"{p.stuck_encoder_travel_counts / robot.winch.counts_per_m * 1e3:.1f} mm of cable)"):
+        assert phrase in text, phrase

@@ -48,3 +48,18 @@ def test_excluded_drives_are_not_judged_and_start_afresh():
     flags = [mon.update([int(cmd[0]) + 5 * (k + 1), 0], cmd + 5.0 * (k + 1))[1] for k in range(8)]
     assert flags == [False] * 4 + [True] * 4   # judged again: 5 moving ticks from then on
     assert mon.longest_run == 4 and mon.max_travel_counts == 20.0
+
+
+def test_a_set_point_taken_up_as_tension_is_no_stuck_encoder():
+    """A standing motor whose FE takes up the set-point (force correction, turning point,
+    stiction) reads the same count while the set-point travels: not stuck. The same reading
+    with an FE that says the drum moved is."""
+    mon = EncoderMonitor(2, stuck_ticks=5, min_motion_counts=100.0)
+    flags = []
+    for k in range(40):
+        cmd = np.array([10.0 * k, 10.0 * k])
+        fe = np.array([-10.0 * k, 0.0])        # drive 1: FE = reading - set-point; drive 2: the drum follows
+        flags.append(mon.update([0, 0], cmd, fe))
+    flags = np.array(flags)
+    assert not flags[:, 0].any() and mon.travel[0] == 0.0
+    assert flags[11:, 1].all() and not flags[:11, 1].any()     # 5 moving ticks, then > 100 counts of travel
