@@ -331,14 +331,18 @@ class ControllerCore:
 
     def _check_encoders(self, st: DriveState) -> None:
         """Stuck encoders (:class:`~.encoder_monitor.EncoderMonitor`): the state's reading and FE
-        against the set-point sent for its period; drives that report a fault or a closed brake
-        (drums held on purpose) are not judged. One fault per stuck episode and cable."""
+        against the set-point sent for its period at the sampling instant (the command plus its
+        velocity feed-forward over the period: the drive's FE is taken against that interpolated
+        set-point; without it a hard acceleration alone moves the implied drum hundreds of counts a
+        tick). Drives that report a fault or a closed brake (drums held on purpose) are not
+        judged. One fault per stuck episode and cable."""
         judged = None
         if st.status_word is not None:
             held = int(self.params.status_fault_mask) | self.STATUS_BRAKE_ENGAGED
             judged = (np.asarray(st.status_word, dtype=np.int64) & held) == 0
         enc = self.encoders
-        stuck = enc.update(st.position_counts, self._sent_pos[0], st.following_error_counts, judged)
+        setpoint = self._sent_pos[0] + self._sent_ff[0] * self.params.period_s
+        stuck = enc.update(st.position_counts, setpoint, st.following_error_counts, judged)
         new = stuck & ~self._stuck
         self._stuck = stuck
         for i in np.flatnonzero(new):
