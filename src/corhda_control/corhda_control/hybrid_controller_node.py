@@ -233,6 +233,7 @@ class HybridControllerNode(LifecycleNode):
         self._foreign_epochs: set[int] = set()
         self.filled_ticks = 0
         self._liveness_fault = False
+        self._pending_enable = False
         self._last_check = (0.0, False)
 
         self._trajectories: dict[int, TrajectoryChunk] = {}
@@ -273,7 +274,13 @@ class HybridControllerNode(LifecycleNode):
         self._diag_pub = self.create_publisher(DiagnosticArray, rc.DIAGNOSTICS.name, qos_for(rc.DIAGNOSTICS))
         for e in (self._cmd_pub, self._status_pub, self._plan_status_pub, self._diag_pub):
             keep(e)
-        keep(self.create_subscription(DriveState, rc.DRIVE_STATE.name, self._on_state, qos_for(rc.DRIVE_STATE)))
+        state_qos = qos_for(rc.DRIVE_STATE)
+        if not self._lockstep:
+            # realtime: only the newest state is worth answering. After a hiccup the controller must
+            # not work through a backlog at the rate it arrives (every command late, for good): it
+            # answers the newest state and fills the ticks in between cheaply (the gap fill)
+            state_qos.depth = 1
+        keep(self.create_subscription(DriveState, rc.DRIVE_STATE.name, self._on_state, state_qos))
         keep(self.create_subscription(TrajectoryChunk, rc.PLAN.name, self._on_trajectory, qos_for(rc.PLAN)))
         keep(self.create_subscription(ForcePlanChunk, rc.FORCE_PLAN.name, self._on_force_plan,
                                       qos_for(rc.FORCE_PLAN)))
@@ -372,7 +379,7 @@ class HybridControllerNode(LifecycleNode):
             # exactly one command per drive tick and the plan time in step with the drive; the core
             # faults once watchdog_ticks are missing in a row
             gap = s.tick - self.last_tick - 1
-            if gap > self._gap_limit:
+            if gap > self._gap_limit and self.core.state is not State.DISABLED:
                 self.core._fault(f"{gap} drive states lost (ticks {self.last_tick + 1}..{s.tick - 1})")
             for k in range(max(self.last_tick + 1, s.tick - self._gap_limit), s.tick):
                 self.filled_ticks += 1
@@ -389,9 +396,14 @@ class HybridControllerNode(LifecycleNode):
             # prime the drive's queue for ticks k .. k+d-1 with what it follows now (disabled)
             for k in range(s.tick, s.tick + self.lookahead):
                 self._send(cmd, k - self.lookahead, msg)
-            if self._auto_enable:
-                self._enable(True)   # after the first tick: the core has a fresh drive state
+            # enable with the next state, not this one: the first publishes of a writer can block
+            # (Fast DDS, up to ~0.33 s measured while it sets up the path to each reader), and the
+            # drives had better be disabled while they do
+            self._pending_enable = self._auto_enable
         self._send(cmd, s.tick, msg)
+        if self._pending_enable and not first:
+            self._pending_enable = False
+            self._enable(True)
         self.ticks += 1
         self._after_tick(msg)
 

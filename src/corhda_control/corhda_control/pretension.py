@@ -65,6 +65,19 @@ def positive_internal_force(structure: np.ndarray) -> tuple[np.ndarray, np.ndarr
     return direction, value
 
 
+_CHUNK = 64    # samples per batched IK/SVD call: no single numpy call holds the GIL for long (~1 ms)
+
+
+def _internal_force_along(robot: RobotDescription, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """positive_internal_force of the structure matrices along ``poses``, in chunks of _CHUNK samples
+    (same result as one call). The controller runs this in a worker thread beside its 1 kHz loop;
+    between chunks the loop thread gets the GIL at once, where one call over a whole plan held it
+    for up to 8 ms (measured)."""
+    parts = [positive_internal_force(inverse_kinematics(robot.geometry, poses[i:i + _CHUNK]).structure_matrix)
+             for i in range(0, poses.shape[0], _CHUNK)]
+    return np.concatenate([d for d, _ in parts]), np.concatenate([w for _, w in parts])
+
+
 def scheduled_tensions(robot: RobotDescription, poses: np.ndarray, accels_mps2: np.ndarray,
                        tensions_n: np.ndarray, margin_n: float, accel_ref_mps2: float, smoothing_s: float,
                        period_s: float) -> np.ndarray:
@@ -75,8 +88,7 @@ def scheduled_tensions(robot: RobotDescription, poses: np.ndarray, accels_mps2: 
         return f
     a = np.abs(np.asarray(accels_mps2, dtype=float)).max(axis=1)
     floor = robot.tension.f_min_fd_n + margin_n * np.clip(a / accel_ref_mps2, 0.0, 1.0)
-    ik = inverse_kinematics(robot.geometry, np.asarray(poses, dtype=float))
-    direction, worst = positive_internal_force(ik.structure_matrix)
+    direction, worst = _internal_force_along(robot, np.asarray(poses, dtype=float))
     ok = worst > 1e-3
     need = np.where(ok, np.max((floor[:, None] - f) / np.where(direction > 1e-9, direction, np.inf), axis=1), 0.0)
     need = np.maximum(need, 0.0)

@@ -189,13 +189,18 @@ def run_demo(sc: Scenario, out: Path, composed: bool | None = None, timeout_s: f
                 rec_cmd += ["--matched-without", rc.PICK_POSES.name]
             recorder = launcher.spawn_aux("recorder", rec_cmd)
             launcher.start()
-            launcher.wait_ready(120.0)
-            # the bag must see the first pick: wait until the recorder matched every publisher
-            deadline = time.monotonic() + 60.0
-            while not any("[recorder] matched" in ln for ln in recorder.lines) and time.monotonic() < deadline:
-                if stop["signal"] or launcher.poll():
-                    break
-                ex.spin_once(timeout_sec=0.05)
+
+            def recorder_matched(check_alive=None) -> None:
+                # the bag must see the first pick, and discovery should be over before the drives
+                # cycle: wait until the recorder matched every publisher (before activation)
+                deadline = time.monotonic() + 60.0
+                while not any("[recorder] matched" in ln for ln in recorder.lines) and time.monotonic() < deadline:
+                    if stop["signal"] or launcher.poll():
+                        break
+                    ex.spin_once(timeout_sec=0.05)
+
+            launcher.wait_ready(120.0, before_activate=recorder_matched)
+            recorder_matched()
             if not any("[recorder] matched" in ln for ln in recorder.lines):
                 print("[demo] warning: the recorder did not match every topic; the bag may miss messages",
                       file=sys.stderr, flush=True)

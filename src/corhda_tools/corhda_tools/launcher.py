@@ -346,9 +346,14 @@ class GraphLauncher:
         finally:
             rclpy.shutdown(context=ctx)
 
-    def wait_ready(self, timeout_s: float = 60.0) -> None:
+    def wait_ready(self, timeout_s: float = 60.0, before_activate=None) -> None:
         """Block until every node is in the graph, the managed ones are configured and active (in
-        scenario order: the drive side first), and the wait_for topics are matched."""
+        scenario order: the drive side first), and the wait_for topics are matched.
+
+        The managed nodes are activated only once the wait_for topics are matched and
+        ``before_activate()`` (optional; e.g. the demo's recorder has matched) returned: discovery
+        of the endpoints configure created is then over before the 1 kHz cycle starts (Fast DDS
+        held the controller's publish() for hundreds of ms while matching, measured)."""
         from corhda_tools.lifecycle import LifecycleError, change_state
 
         def run(probe, ex) -> None:
@@ -368,23 +373,30 @@ class GraphLauncher:
                 if all(n.name in names for n in self.nodes):
                     break
                 ex.spin_once(timeout_sec=0.05)
+            def wait_matched() -> None:
+                pending = {n.name: n for n in self.nodes}
+                while pending:
+                    check_alive()
+                    for name, spec in list(pending.items()):
+                        if all(probe.count_publishers(t) > 0 and probe.count_subscribers(t) > 0
+                               for t in spec.wait_for):
+                            del pending[name]
+                    if pending:
+                        ex.spin_once(timeout_sec=0.05)
+
             try:
                 managed = self.managed_nodes()
                 for name in managed:
                     change_state(probe, ex, name, "configure", max(1.0, deadline - time.monotonic()))
+                wait_matched()
+                if before_activate is not None:
+                    before_activate(check_alive)
                 for name in managed:
                     change_state(probe, ex, name, "activate", max(1.0, deadline - time.monotonic()))
             except LifecycleError as exc:
                 check_alive()
                 raise GraphError(str(exc)) from exc
-            pending = {n.name: n for n in self.nodes}
-            while pending:
-                check_alive()
-                for name, spec in list(pending.items()):
-                    if all(probe.count_publishers(t) > 0 and probe.count_subscribers(t) > 0 for t in spec.wait_for):
-                        del pending[name]
-                if pending:
-                    ex.spin_once(timeout_sec=0.05)
+            wait_matched()
 
         self._with_probe(run)
 
