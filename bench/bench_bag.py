@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from corhda_kinematics import ros_contract as rc
+from corhda_ros import ros_contract as rc
 
 LIVE_TOPICS = (rc.DRIVE_STATE, rc.DRIVE_COMMAND, rc.LOAD_CELLS, rc.GROUND_TRUTH)
 
@@ -98,7 +98,7 @@ def publisher(seconds: float) -> int:
     import rclpy
     from corhda_msgs.msg import DriveCommand, DriveState, GroundTruth, LoadCells
 
-    from corhda_kinematics.ros_qos import qos_for
+    from corhda_ros.ros_qos import qos_for
 
     rclpy.init()
     node = rclpy.create_node("bench_bag_pub")

@@ -35,9 +35,9 @@ def echo(reliable: bool, depth: int, executor: str) -> int:
     import rclpy
     from corhda_msgs.msg import DriveCommand, DriveState
 
-    from corhda_kinematics import ros_contract as rc
-    from corhda_kinematics.msg_conv import fill_drive_command_msg
-    from corhda_kinematics.ros_qos import spin
+    from corhda_ros import ros_contract as rc
+    from corhda_ros.msg_conv import fill_drive_command_msg
+    from corhda_ros.ros_qos import spin
 
     rclpy.init()
     node = rclpy.create_node("qos_echo")
@@ -72,8 +72,8 @@ def drive(reliable: bool, depth: int, executor: str, seconds: float, domain: int
     from rclpy.context import Context
     from rclpy.experimental import EventsExecutor
 
-    from corhda_kinematics import ros_contract as rc
-    from corhda_kinematics.msg_conv import fill_drive_state_msg
+    from corhda_ros import ros_contract as rc
+    from corhda_ros.msg_conv import fill_drive_state_msg
     from corhda_tools.testing import ros_env, wait_until
 
     env = ros_env(domain)

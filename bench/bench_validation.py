@@ -10,8 +10,7 @@ Baseline measured in the same run: the bare lockstep tick (ControllerCore.tick +
 at a hold, no recording, no set-up), whose RTF is the ceiling of any scenario; the printed
 "overhead" is that ceiling divided by the scenario's RTF. Prints numbers, asserts nothing.
 
-    PYTHONPATH=src/corhda_kinematics:src/corhda_fd:src/corhda_hw_sim:src/corhda_control:src/corhda_tools \
-        .venv/bin/python bench/bench_validation.py [--quick] [--only paths ...] [--from-results FILE]
+    . tools/env.sh && python bench/bench_validation.py [--quick] [--only paths ...] [--from-results FILE]
 """
 
 from __future__ import annotations

@@ -28,7 +28,7 @@ nodes:
     executable: force_distribution_node
     wait_for: [/corhda/force_plan]
   - name: trajectory_node
-    package: corhda_kinematics
+    package: corhda_trajectory
     executable: trajectory_node
     parameters:
       cycle_time_s: 0.6

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from corhda_kinematics import ros_contract as rc
+from corhda_ros import ros_contract as rc
 from corhda_tools.launcher import GraphLauncher, parse_scenario
 from corhda_tools.testing import GraphProbe, ros_env, wait_until
 
@@ -34,7 +34,7 @@ def _graph(hw: dict | None = None, ctl: dict | None = None, traj: dict | None = 
                 {"name": "hybrid_controller", "package": "corhda_control", "executable": "hybrid_controller",
                  "parameters": {"lockstep_liveness_s": 1.0, **(ctl or {})}, "wait_for": ["/corhda/drive/command"]},
                 {"name": "force_distribution_node", "package": "corhda_fd", "executable": "force_distribution_node"},
-                {"name": "trajectory_node", "package": "corhda_kinematics", "executable": "trajectory_node",
+                {"name": "trajectory_node", "package": "corhda_trajectory", "executable": "trajectory_node",
                  "parameters": {"cycle_time_s": 1.5, **(traj or {})}, "wait_for": ["/corhda/plan"]},
             ]}
 
@@ -45,7 +45,7 @@ class _Picks:
     def __init__(self, probe: GraphProbe) -> None:
         from geometry_msgs.msg import PoseStamped
 
-        from corhda_kinematics.ros_qos import qos_for
+        from corhda_ros.ros_qos import qos_for
 
         self.probe = probe
         self.cls = PoseStamped
@@ -111,8 +111,8 @@ def test_a_restarted_drive_side_is_never_driven_by_the_old_reference(graph, tmp_
     # a command of the old run (e.g. still in flight) is refused by the new drive run
     from corhda_msgs.msg import DriveCommand
 
-    from corhda_kinematics.msg_conv import fill_drive_command_msg
-    from corhda_kinematics.ros_qos import qos_for
+    from corhda_ros.msg_conv import fill_drive_command_msg
+    from corhda_ros.ros_qos import qos_for
 
     old_epoch = next(iter(epochs))
     pub = probe.node.create_publisher(DriveCommand, rc.DRIVE_COMMAND.name, qos_for(rc.DRIVE_COMMAND))
@@ -160,7 +160,7 @@ def test_duplicated_and_lost_states_keep_one_command_per_tick(graph):
     from corhda_msgs.msg import DriveState
     from corhda_msgs.srv import InjectFault
 
-    from corhda_kinematics.ros_qos import qos_for
+    from corhda_ros.ros_qos import qos_for
 
     g, probe = graph()
     _wait_active(probe)
@@ -235,7 +235,7 @@ def test_after_a_fault_clear_and_enable_the_next_pick_runs_from_where_it_stopped
 def test_a_pick_flood_gets_one_verdict_per_request_and_an_absurd_tick_latches_nothing(graph):
     from corhda_msgs.msg import DriveState
 
-    from corhda_kinematics.ros_qos import qos_for
+    from corhda_ros.ros_qos import qos_for
 
     g, probe = graph()
     _wait_active(probe)

@@ -30,7 +30,7 @@ def _three_node_graph(extra_traj: dict | None = None) -> dict:
              "wait_for": ["/corhda/drive/state"]},
             {"name": "hybrid_controller", "package": "corhda_control", "executable": "hybrid_controller",
              "wait_for": ["/corhda/drive/command"]},
-            {"name": "trajectory_node", "package": "corhda_kinematics", "executable": "trajectory_node",
+            {"name": "trajectory_node", "package": "corhda_trajectory", "executable": "trajectory_node",
              "parameters": dict(extra_traj or {})},
         ],
     }

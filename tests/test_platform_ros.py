@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from corhda_kinematics import ros_contract as rc
+from corhda_ros import ros_contract as rc
 from corhda_tools.testing import ros_env, stop_process, wait_until
 
 pytestmark = pytest.mark.ros
@@ -32,7 +32,7 @@ def test_drive_message_round_trip_between_processes(ros_context):
     from corhda_msgs.msg import DriveCommand, DriveState
     from rclpy.executors import SingleThreadedExecutor
 
-    from corhda_kinematics.ros_qos import qos_for
+    from corhda_ros.ros_qos import qos_for
 
     ctx, domain = ros_context
     peer = _spawn([sys.executable, str(HERE / "support" / "drive_echo.py")], domain)
@@ -84,7 +84,7 @@ def test_ros2_run_passes_parameters_and_exits_on_sigint(ros_context):
     from rclpy.executors import SingleThreadedExecutor
 
     from corhda_kinematics.robot import load_robot
-    from corhda_kinematics.ros_qos import qos_for
+    from corhda_ros.ros_qos import qos_for
     from corhda_tools.vision import sample_pick_poses
 
     ros2 = shutil.which("ros2")

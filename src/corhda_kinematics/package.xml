@@ -3,12 +3,11 @@
 <package format="3">
   <name>corhda_kinematics</name>
   <version>0.1.0</version>
-  <description>CORHDA swivel-pulley kinematics, motion laws, pick-and-place planner, robot descriptions and the trajectory node.</description>
+  <description>CORHDA swivel-pulley kinematics, motion laws, pick-and-place planner, robot descriptions (plain Python, no ROS).</description>
   <maintainer email="corhda@example.com">CORHDA developers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>corhda_msgs</exec_depend>
-  <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>

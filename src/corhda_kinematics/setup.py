@@ -17,12 +17,8 @@ setup(
     zip_safe=True,
     maintainer='CORHDA developers',
     maintainer_email='corhda@example.com',
-    description='CORHDA swivel-pulley kinematics, motion laws, pick-and-place planner, robot descriptions and the trajectory node.',
+    description='CORHDA swivel-pulley kinematics, motion laws, pick-and-place planner, robot descriptions (no ROS: the trajectory node is in corhda_trajectory).',
     license='Apache-2.0',
     tests_require=['pytest'],
-    entry_points={
-        'console_scripts': [
-            'trajectory_node = corhda_kinematics.trajectory_node:main',
-        ],
-    },
+    entry_points={'console_scripts': []},
 )

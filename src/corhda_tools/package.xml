@@ -9,6 +9,8 @@
 
   <exec_depend>corhda_msgs</exec_depend>
   <exec_depend>corhda_kinematics</exec_depend>
+  <exec_depend>corhda_ros</exec_depend>
+  <exec_depend>corhda_trajectory</exec_depend>
   <exec_depend>corhda_fd</exec_depend>
   <exec_depend>corhda_hw_sim</exec_depend>
   <exec_depend>corhda_control</exec_depend>

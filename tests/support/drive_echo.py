@@ -9,8 +9,8 @@ from corhda_msgs.msg import DriveCommand, DriveState
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
-from corhda_kinematics import ros_contract as rc
-from corhda_kinematics.ros_qos import qos_for
+from corhda_ros import ros_contract as rc
+from corhda_ros.ros_qos import qos_for
 
 
 class DriveEcho(Node):

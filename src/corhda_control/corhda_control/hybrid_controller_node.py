@@ -59,8 +59,9 @@ from corhda_control.params import (
 from corhda_control.plans import executable_plan, hold_reference, hold_tensions
 from corhda_control.safety import ControllerStateError, State
 from corhda_fd.pair_selection import PairSelector
-from corhda_kinematics import ros_contract as rc
-from corhda_kinematics.msg_conv import (
+from corhda_kinematics.robot import load_robot
+from corhda_ros import ros_contract as rc
+from corhda_ros.msg_conv import (
     STATUS_CABLE_FIELDS,
     STATUS_ROW_FIELDS,
     MessageError,
@@ -71,8 +72,7 @@ from corhda_kinematics.msg_conv import (
     to_seq,
     trajectory_from_msg,
 )
-from corhda_kinematics.robot import load_robot
-from corhda_kinematics.ros_qos import (
+from corhda_ros.ros_qos import (
     declare_process_parameters,
     freeze_heap,
     optional_parameter,

@@ -19,10 +19,10 @@ from rclpy.node import Node
 
 from corhda_fd.force_distribution import plan_distribution
 from corhda_fd.pair_selection import PairSelector
-from corhda_kinematics import ros_contract as rc
-from corhda_kinematics.msg_conv import MessageError, fill_force_plan_msg, trajectory_from_msg
 from corhda_kinematics.robot import load_robot
-from corhda_kinematics.ros_qos import qos_for, run_node
+from corhda_ros import ros_contract as rc
+from corhda_ros.msg_conv import MessageError, fill_force_plan_msg, trajectory_from_msg
+from corhda_ros.ros_qos import qos_for, run_node
 
 
 class ForceDistributionNode(Node):

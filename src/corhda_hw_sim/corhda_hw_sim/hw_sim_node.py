@@ -42,8 +42,8 @@ from corhda_hw_sim.drive import DriveCommandArrays, DriveCommandError
 from corhda_hw_sim.openloop import static_tensions
 from corhda_hw_sim.plant import Plant, PlantError
 from corhda_hw_sim.setpoint_queue import COMMAND_SOURCE, QUEUED, STATUS_BITS_OF_EVENT, SetpointQueue
-from corhda_kinematics import ros_contract as rc
-from corhda_kinematics.msg_conv import (
+from corhda_ros import ros_contract as rc
+from corhda_ros.msg_conv import (
     MessageError,
     TickBatch,
     drive_command_from_msg,
@@ -51,7 +51,7 @@ from corhda_kinematics.msg_conv import (
     fill_ground_truth_msg,
     fill_load_cells_msg,
 )
-from corhda_kinematics.ros_qos import (
+from corhda_ros.ros_qos import (
     declare_process_parameters,
     freeze_heap,
     optional_parameter,

@@ -59,7 +59,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from corhda_kinematics import ros_contract as rc
+from corhda_ros import ros_contract as rc
 
 STORAGES = ("mcap", "sqlite3")
 DEFAULT_TOPICS: tuple[str, ...] = tuple(t.name for t in rc.ALL_TOPICS if t.name.startswith("/corhda/"))
@@ -179,7 +179,7 @@ def ros_message_class(msgtype: str):
 # --------------------------------------------------------------------------- QoS helpers
 
 def _qos_from_spec(spec: rc.TopicSpec):
-    from corhda_kinematics.ros_qos import qos_for
+    from corhda_ros.ros_qos import qos_for
 
     return qos_for(spec)
 
@@ -1230,7 +1230,7 @@ class _BagClock:
     def __init__(self, node, start_ns: int, rate: float, hz: float, stop_event: threading.Event) -> None:
         from rosgraph_msgs.msg import Clock
 
-        from corhda_kinematics.ros_qos import qos_for
+        from corhda_ros.ros_qos import qos_for
 
         self._msg_cls, self._start_ns, self._rate, self._period = Clock, int(start_ns), float(rate), 1.0 / hz
         self._pub = node.create_publisher(Clock, rc.CLOCK.name, qos_for(rc.CLOCK))

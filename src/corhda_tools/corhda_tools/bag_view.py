@@ -16,8 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
-from corhda_kinematics import ros_contract as rc
 from corhda_kinematics.quaternion import matrix_from_quaternion
+from corhda_ros import ros_contract as rc
 
 
 def _quat(q) -> np.ndarray:

@@ -529,7 +529,7 @@ def save_runs(runs: list[Run], directory: Path) -> Path:
     names them: what real drives would record."""
     from rosbags.rosbag2 import StoragePlugin, Writer
 
-    from corhda_kinematics import ros_contract as rc
+    from corhda_ros import ros_contract as rc
     from corhda_tools.bag import typestore
 
     store = typestore()
@@ -573,7 +573,7 @@ def save_runs(runs: list[Run], directory: Path) -> Path:
 
 def load_runs(bag: Path) -> list[Run]:
     """Identification runs from a bag with its sidecar (see :func:`save_runs`)."""
-    from corhda_kinematics import ros_contract as rc
+    from corhda_ros import ros_contract as rc
     from corhda_tools.bag import read_messages
 
     bag = Path(bag)

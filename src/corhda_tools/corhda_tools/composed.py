@@ -15,7 +15,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.parameter import Parameter
 
-from corhda_kinematics.ros_qos import autostart, freeze_heap, make_executor, spin, spin_loop_of
+from corhda_ros.ros_qos import autostart, freeze_heap, make_executor, spin, spin_loop_of
 
 
 def instantiate(entry: dict):

@@ -133,8 +133,8 @@ def run_demo(sc: Scenario, out: Path, composed: bool | None = None, timeout_s: f
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
 
-    from corhda_kinematics import ros_contract as rc
-    from corhda_kinematics.ros_qos import qos_for
+    from corhda_ros import ros_contract as rc
+    from corhda_ros.ros_qos import qos_for
 
     if replay_picks is not None:
         from corhda_tools.bag import info as bag_info

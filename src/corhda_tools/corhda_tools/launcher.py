@@ -44,7 +44,7 @@ class GraphError(RuntimeError):
 COMPOSABLE = {
     ("corhda_hw_sim", "hw_sim"): "corhda_hw_sim.hw_sim_node:HwSimNode",
     ("corhda_control", "hybrid_controller"): "corhda_control.hybrid_controller_node:HybridControllerNode",
-    ("corhda_kinematics", "trajectory_node"): "corhda_kinematics.trajectory_node:TrajectoryNode",
+    ("corhda_trajectory", "trajectory_node"): "corhda_trajectory.trajectory_node:TrajectoryNode",
     ("corhda_fd", "force_distribution_node"): "corhda_fd.force_distribution_node:ForceDistributionNode",
     ("corhda_tools", "pick_pose_publisher"): "corhda_tools.pick_pose_publisher:PickPosePublisher",
     ("corhda_tools", "marker_publisher"): "corhda_tools.marker_publisher:MarkerPublisher",

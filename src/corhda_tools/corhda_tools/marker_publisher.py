@@ -16,12 +16,12 @@ from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.node import Node
 from visualization_msgs.msg import Marker, MarkerArray
 
-from corhda_kinematics import ros_contract as rc
 from corhda_kinematics.ik import inverse_kinematics
-from corhda_kinematics.msg_conv import MessageError, ground_truth_from_msg
 from corhda_kinematics.quaternion import quaternion_from_matrix
 from corhda_kinematics.robot import Box, load_robot
-from corhda_kinematics.ros_qos import qos_for, run_node
+from corhda_ros import ros_contract as rc
+from corhda_ros.msg_conv import MessageError, ground_truth_from_msg
+from corhda_ros.ros_qos import qos_for, run_node
 
 
 def box_edges(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:

@@ -17,9 +17,9 @@ from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.node import Node
 
-from corhda_kinematics import ros_contract as rc
 from corhda_kinematics.robot import load_robot
-from corhda_kinematics.ros_qos import qos_for, run_node
+from corhda_ros import ros_contract as rc
+from corhda_ros.ros_qos import qos_for, run_node
 from corhda_tools.vision import PickPoses, read_pick_file, sample_pick_poses
 
 

@@ -36,8 +36,8 @@ from pathlib import Path
 
 import numpy as np
 
-from corhda_kinematics import ros_contract as rc
-from corhda_kinematics.msg_conv import (
+from corhda_ros import ros_contract as rc
+from corhda_ros.msg_conv import (
     MessageError,
     controller_status_from_msg,
     ground_truth_from_msg,

@@ -91,7 +91,7 @@ def bag_drive_state(store, tick: int, *, num_cables: int = 8, stamp_ns: int | No
     """
     import numpy as np
 
-    from corhda_kinematics import ros_contract as rc
+    from corhda_ros import ros_contract as rc
 
     T = store.types
     ns = int(tick) * 1_000_000 if stamp_ns is None else int(stamp_ns)
@@ -141,9 +141,9 @@ class GraphProbe:
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
 
-        from corhda_kinematics import ros_contract as rc
-        from corhda_kinematics.msg_conv import ground_truth_from_msg
-        from corhda_kinematics.ros_qos import qos_for
+        from corhda_ros import ros_contract as rc
+        from corhda_ros.msg_conv import ground_truth_from_msg
+        from corhda_ros.ros_qos import qos_for
 
         self.ctx = Context()
         rclpy.init(context=self.ctx, domain_id=self.domain_id)

@@ -19,9 +19,9 @@ import sys
 
 import numpy as np
 
-from corhda_kinematics import ros_contract as rc
 from corhda_kinematics.quaternion import quaternion_from_matrix
 from corhda_kinematics.rotation import rotation_matrix
+from corhda_ros import ros_contract as rc
 
 SOURCES = ("ground_truth", "controller")
 TICK_S = 1e-3                                  # one row of a batched message per 1 ms drive cycle
@@ -58,9 +58,9 @@ def _tf_node_class():
     from rclpy.node import Node
     from rclpy.time import Time
 
-    from corhda_kinematics.msg_conv import MessageError, controller_status_from_msg, ground_truth_from_msg
     from corhda_kinematics.robot import load_robot
-    from corhda_kinematics.ros_qos import qos_for
+    from corhda_ros.msg_conv import MessageError, controller_status_from_msg, ground_truth_from_msg
+    from corhda_ros.ros_qos import qos_for
     from tf2_msgs.msg import TFMessage
 
     class TfPublisher(Node):
@@ -142,7 +142,7 @@ def __getattr__(name: str):
 
 
 def main(args: list[str] | None = None) -> int:
-    from corhda_kinematics.ros_qos import run_node
+    from corhda_ros.ros_qos import run_node
 
     return run_node(_tf_node_class(), args)
 

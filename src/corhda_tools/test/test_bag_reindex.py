@@ -18,7 +18,7 @@ import yaml
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.rosbag2.storage_mcap import McapReader
 
-from corhda_kinematics import ros_contract as rc
+from corhda_ros import ros_contract as rc
 from corhda_tools import bag as cb
 from corhda_tools.bag_reindex import MCAP_CHUNK_BYTES, complete_messages, reindex
 from corhda_tools.testing import bag_drive_state

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 import yaml
 
-from corhda_kinematics import ros_contract as rc
+from corhda_ros import ros_contract as rc
 from corhda_tools import bag as cb
 from corhda_tools.testing import bag_drive_state, ros_env, wait_until
 
@@ -138,7 +138,7 @@ def _stop(proc: subprocess.Popen, sig=signal.SIGINT, timeout=15.0) -> tuple[int,
 def test_record_info_play_rerecord_round_trip(ros_context, tmp_path):
     import rclpy
 
-    from corhda_kinematics.ros_qos import qos_for
+    from corhda_ros.ros_qos import qos_for
 
     ctx, _ = ros_context
     sent = _messages(np.random.default_rng(1))
@@ -207,7 +207,7 @@ def test_ros2_bag_record_survives_sigint_and_cli_play_filters(ros_context, tmp_p
     import rclpy
     from corhda_msgs.msg import DriveState, PlanStatus
 
-    from corhda_kinematics.ros_qos import qos_for
+    from corhda_ros.ros_qos import qos_for
 
     ctx, domain = ros_context
     out = tmp_path / "sig"

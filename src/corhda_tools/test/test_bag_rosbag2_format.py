@@ -19,7 +19,7 @@ import pytest
 import yaml
 from rosbags.rosbag2 import Reader
 
-from corhda_kinematics import ros_contract as rc
+from corhda_ros import ros_contract as rc
 from corhda_tools import bag as cb
 from corhda_tools.testing import bag_drive_state, wait_until
 
@@ -149,7 +149,7 @@ def test_recorder_stores_the_publishers_offered_qos(ros_context, tmp_path):
     import rclpy
     from corhda_msgs.msg import DriveState
 
-    from corhda_kinematics.ros_qos import qos_for
+    from corhda_ros.ros_qos import qos_for
 
     ctx, _ = ros_context
     node = rclpy.create_node("qos_pubs", context=ctx)

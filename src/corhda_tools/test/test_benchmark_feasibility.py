@@ -21,7 +21,7 @@ from corhda_fd.force_distribution import distribute, plan_distribution, tension_
 from corhda_fd.qp import qp_distribution
 from corhda_kinematics.planner import BENCHMARK_PLACE_P, benchmark_cycle, plan_pick_and_place
 
-# trajectory_node defaults (corhda_kinematics/trajectory_node.py parameters)
+# trajectory_node defaults (corhda_trajectory/trajectory_node.py parameters)
 NODE_CYCLE_S = 0.6
 NODE_DWELL_S = 0.1
 NODE_LIFT_M = 0.10

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from rosbags.rosbag2 import StoragePlugin, Writer
 
-from corhda_kinematics import ros_contract as rc
 from corhda_kinematics.robot import load_robot
+from corhda_ros import ros_contract as rc
 from corhda_tools import bag as cb
 from corhda_tools import cli
 from corhda_tools.report import write_report

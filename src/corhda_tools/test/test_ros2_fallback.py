@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 import yaml
 
-from corhda_kinematics import ros_contract as rc
+from corhda_ros import ros_contract as rc
 from corhda_tools import bag as cb
 from corhda_tools import ros2_fallback as r2
 from corhda_tools.testing import bag_drive_state, ros_env, stop_process, wait_until
@@ -109,7 +109,7 @@ def probe(ros_context, monkeypatch):
     from rclpy.executors import SingleThreadedExecutor
     from std_msgs.msg import String
 
-    from corhda_kinematics.ros_qos import qos_for
+    from corhda_ros.ros_qos import qos_for
 
     ctx, domain = ros_context
     monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
@@ -227,7 +227,7 @@ def test_bag_play_clock_publishes_the_bag_time(ros_context, tmp_path):
     import rclpy
     from rosgraph_msgs.msg import Clock
 
-    from corhda_kinematics.ros_qos import qos_for
+    from corhda_ros.ros_qos import qos_for
 
     ctx, _ = ros_context
     store = cb.typestore()

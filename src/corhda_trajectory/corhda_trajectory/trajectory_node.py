@@ -34,8 +34,6 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_srvs.srv import Trigger
 
-from corhda_kinematics import ros_contract as rc
-from corhda_kinematics.msg_conv import MessageError, fill_trajectory_msg, force_plan_from_msg
 from corhda_kinematics.planner import (
     BENCHMARK_PLACE_P,
     PHASES,
@@ -46,8 +44,10 @@ from corhda_kinematics.planner import (
 )
 from corhda_kinematics.quaternion import matrix_from_quaternion
 from corhda_kinematics.robot import load_robot
-from corhda_kinematics.ros_qos import optional_parameter, qos_for, run_node
 from corhda_kinematics.rotation import rotation_to_euler
+from corhda_ros import ros_contract as rc
+from corhda_ros.msg_conv import MessageError, fill_trajectory_msg, force_plan_from_msg
+from corhda_ros.ros_qos import optional_parameter, qos_for, run_node
 
 
 @dataclass

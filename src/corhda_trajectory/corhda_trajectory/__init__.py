@@ -1,0 +1,1 @@
+"""CORHDA trajectory node: pick poses in, planned trajectory chunks out (maths in corhda_kinematics)."""

@@ -1,0 +1,25 @@
+from setuptools import find_packages, setup
+
+package_name = 'corhda_trajectory'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='CORHDA developers',
+    maintainer_email='corhda@example.com',
+    description='CORHDA trajectory node: pick poses in, validated trajectory chunks and plan status out (the maths is corhda_kinematics.planner).',
+    license='Apache-2.0',
+    tests_require=['pytest'],
+    entry_points={
+        'console_scripts': [
+            'trajectory_node = corhda_trajectory.trajectory_node:main',
+        ],
+    },
+)
