@@ -11,11 +11,13 @@
   <exec_depend>corhda_kinematics</exec_depend>
   <exec_depend>corhda_ros</exec_depend>
   <exec_depend>rclpy</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
-  <exec_depend>python3-qpsolvers</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-qpsolvers-pip</exec_depend>
+  <exec_depend>python3-daqp-pip</exec_depend>
+  <exec_depend>python3-quadprog-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -7,10 +7,6 @@
   <maintainer email="corhda@example.com">CORHDA developers</maintainer>
   <license>Apache-2.0</license>
 
-  <exec_depend>corhda_msgs</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
-  <exec_depend>geometry_msgs</exec_depend>
-  <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>

@@ -15,16 +15,26 @@
   <exec_depend>corhda_hw_sim</exec_depend>
   <exec_depend>corhda_control</exec_depend>
   <exec_depend>rclpy</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>tf2_msgs</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>rosidl_adapter</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <exec_depend>python3-rosbags</exec_depend>
+  <exec_depend>python3-rosbags-pip</exec_depend>
+  <exec_depend>python3-ruamel.yaml</exec_depend>
+  <exec_depend>python3-psutil</exec_depend>
+  <exec_depend>python3-distributed-pip</exec_depend>
+  <exec_depend>python3-backports-zstd-pip</exec_depend>
 
+  <test_depend>std_msgs</test_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>
