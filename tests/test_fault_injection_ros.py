@@ -16,7 +16,7 @@ import pytest
 
 from corhda_ros import ros_contract as rc
 from corhda_tools.launcher import GraphLauncher, parse_scenario
-from corhda_tools.testing import GraphProbe, ros_env, wait_until
+from corhda_tools.testing import GraphProbe, PickSender, ros_env, wait_until
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 ROOT = Path(__file__).resolve().parents[1]
@@ -37,27 +37,6 @@ def _graph(hw: dict | None = None, ctl: dict | None = None, traj: dict | None = 
                 {"name": "trajectory_node", "package": "corhda_trajectory", "executable": "trajectory_node",
                  "parameters": {"cycle_time_s": 1.5, **(traj or {})}, "wait_for": ["/corhda/plan"]},
             ]}
-
-
-class _Picks:
-    """Publishes pick poses into the graph from the probe's node (the vision side)."""
-
-    def __init__(self, probe: GraphProbe) -> None:
-        from geometry_msgs.msg import PoseStamped
-
-        from corhda_ros.ros_qos import qos_for
-
-        self.probe = probe
-        self.cls = PoseStamped
-        self.pub = probe.node.create_publisher(PoseStamped, rc.PICK_POSES.name, qos_for(rc.PICK_POSES))
-        assert probe.spin_until(lambda: self.pub.get_subscription_count() > 0, 60), "trajectory node not matched"
-
-    def send(self, x: float = 0.45, y: float = 1.0, z: float = 0.6) -> None:
-        msg = self.cls()
-        msg.header.frame_id = rc.FIXED_FRAME
-        msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = x, y, z
-        msg.pose.orientation.w = 1.0
-        self.pub.publish(msg)
 
 
 def _statuses(probe: GraphProbe, status: int) -> list:
@@ -96,7 +75,7 @@ def graph(ros_domain, tmp_path):
 def test_a_restarted_drive_side_is_never_driven_by_the_old_reference(graph, tmp_path):
     g, probe = graph()
     _wait_active(probe)
-    picks = _Picks(probe)
+    picks = PickSender(probe)
     picks.send()
     assert probe.spin_until(lambda: probe.controller_state() == STATE_EXECUTING, 60)
     probe.spin_until(lambda: False, 0.3)                 # well into the motion
@@ -171,7 +150,7 @@ def test_duplicated_and_lost_states_keep_one_command_per_tick(graph):
     dup = last[-1]
     for _ in range(300):                        # the same state again and again
         pub.publish(dup)
-    cli = probe.node.create_client(InjectFault, rc.FAULT_SERVICE)
+    cli = probe.node.create_client(InjectFault, rc.resolve(rc.FAULT_SERVICE))
     assert cli.wait_for_service(timeout_sec=30)
     fut = cli.call_async(InjectFault.Request(fault=InjectFault.Request.FAULT_DROP_STATES, count=5))
     assert probe.spin_until(fut.done, 30) and fut.result().success
@@ -201,11 +180,11 @@ def test_after_a_fault_clear_and_enable_the_next_pick_runs_from_where_it_stopped
 
     g, probe = graph()
     _wait_active(probe)
-    picks = _Picks(probe)
+    picks = PickSender(probe)
     picks.send(0.45, 1.0, 0.6)
     assert probe.spin_until(lambda: probe.controller_state() == STATE_EXECUTING, 60)
     probe.spin_until(lambda: False, 0.3)
-    fault = probe.node.create_client(InjectFault, rc.FAULT_SERVICE)
+    fault = probe.node.create_client(InjectFault, rc.resolve(rc.FAULT_SERVICE))
     assert fault.wait_for_service(timeout_sec=30)
 
     def call(cli, req):
@@ -217,7 +196,7 @@ def test_after_a_fault_clear_and_enable_the_next_pick_runs_from_where_it_stopped
     assert probe.spin_until(lambda: _statuses(probe, 5), 30)          # ABORTED
     assert probe.spin_until(lambda: probe.controller_state() == STATE_FAULT, 30)
     assert call(fault, InjectFault.Request(fault=InjectFault.Request.FAULT_CLEAR)).success
-    enable = probe.node.create_client(SetBool, rc.ENABLE_SERVICE)
+    enable = probe.node.create_client(SetBool, rc.resolve(rc.ENABLE_SERVICE))
     assert enable.wait_for_service(timeout_sec=30)
     probe.spin_until(lambda: False, 0.5)
     r = call(enable, SetBool.Request(data=True))
@@ -239,7 +218,7 @@ def test_a_pick_flood_gets_one_verdict_per_request_and_an_absurd_tick_latches_no
 
     g, probe = graph()
     _wait_active(probe)
-    picks = _Picks(probe)
+    picks = PickSender(probe)
     n = 300
     for k in range(n):
         picks.send(0.40 + 0.001 * (k % 50), 1.0, 0.6)

@@ -76,7 +76,8 @@ def test_drive_message_round_trip_between_processes(ros_context):
 
 
 def test_ros2_run_passes_parameters_and_exits_on_sigint(ros_context):
-    """`ros2 run corhda_tools pick_pose_publisher --ros-args -p seed:=...` through the fallback."""
+    """`ros2 run corhda_tools pick_pose_publisher --ros-args -r __ns:=/corhda -p seed:=...` through the
+    fallback (the topics are relative: the namespace makes them /corhda/...)."""
     import shutil
 
     import rclpy
@@ -94,7 +95,7 @@ def test_ros2_run_passes_parameters_and_exits_on_sigint(ros_context):
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
     poses: list[PoseStamped] = []
-    proc = _spawn([ros2, "run", "corhda_tools", "pick_pose_publisher", "--ros-args",
+    proc = _spawn([ros2, "run", "corhda_tools", "pick_pose_publisher", "--ros-args", "-r", "__ns:=/corhda",
                    "-p", "seed:=7", "-p", "count:=3", "-p", "rate_per_min:=1200.0",
                    "-p", "start_delay_s:=0.2", "-p", "frame_id:=test_frame"], domain)
     try:

@@ -249,21 +249,21 @@ class HybridControllerNode(LifecycleNode):
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         """Topics, services and timers; nothing is commanded until active."""
         keep = self._entities.append
-        self._cmd_pub = self.create_publisher(DriveCommand, rc.DRIVE_COMMAND.name, qos_for(rc.DRIVE_COMMAND))
-        self._status_pub = self.create_publisher(ControllerStatus, rc.CONTROLLER_STATUS.name,
+        self._cmd_pub = self.create_publisher(DriveCommand, rc.DRIVE_COMMAND.topic, qos_for(rc.DRIVE_COMMAND))
+        self._status_pub = self.create_publisher(ControllerStatus, rc.CONTROLLER_STATUS.topic,
                                                  qos_for(rc.CONTROLLER_STATUS))
-        self._plan_status_pub = self.create_publisher(PlanStatus, rc.PLAN_STATUS.name, qos_for(rc.PLAN_STATUS))
-        self._diag_pub = self.create_publisher(DiagnosticArray, rc.DIAGNOSTICS.name, qos_for(rc.DIAGNOSTICS))
+        self._plan_status_pub = self.create_publisher(PlanStatus, rc.PLAN_STATUS.topic, qos_for(rc.PLAN_STATUS))
+        self._diag_pub = self.create_publisher(DiagnosticArray, rc.DIAGNOSTICS.topic, qos_for(rc.DIAGNOSTICS))
         for e in (self._cmd_pub, self._status_pub, self._plan_status_pub, self._diag_pub):
             keep(e)
-        keep(self.create_subscription(DriveState, rc.DRIVE_STATE.name, self._on_state, qos_for(rc.DRIVE_STATE)))
-        keep(self.create_subscription(TrajectoryChunk, rc.PLAN.name, self._on_trajectory, qos_for(rc.PLAN)))
-        keep(self.create_subscription(ForcePlanChunk, rc.FORCE_PLAN.name, self._on_force_plan,
+        keep(self.create_subscription(DriveState, rc.DRIVE_STATE.topic, self._on_state, qos_for(rc.DRIVE_STATE)))
+        keep(self.create_subscription(TrajectoryChunk, rc.PLAN.topic, self._on_trajectory, qos_for(rc.PLAN)))
+        keep(self.create_subscription(ForcePlanChunk, rc.FORCE_PLAN.topic, self._on_force_plan,
                                       qos_for(rc.FORCE_PLAN)))
-        keep(self.create_subscription(PlanStatus, rc.PLAN_STATUS.name, self._on_plan_status,
+        keep(self.create_subscription(PlanStatus, rc.PLAN_STATUS.topic, self._on_plan_status,
                                       qos_for(rc.PLAN_STATUS)))
         if self.params.kind == "hcf":
-            keep(self.create_subscription(LoadCells, rc.LOAD_CELLS.name, self._on_load_cells,
+            keep(self.create_subscription(LoadCells, rc.LOAD_CELLS.topic, self._on_load_cells,
                                           qos_for(rc.LOAD_CELLS)))
         keep(self.create_service(SetBool, rc.ENABLE_SERVICE, self._on_enable))
         self._session_cli = self.create_client(Trigger, rc.TRAJECTORY_SESSION_SERVICE)

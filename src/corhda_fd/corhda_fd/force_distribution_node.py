@@ -51,8 +51,8 @@ class ForceDistributionNode(Node):
         t0 = time.monotonic()
         self.selector = PairSelector.from_robot(self.robot, use_index=bool(gp("pair_side_from_index").value))
         self._last_pair: tuple[int, int] | None = None
-        self._pub = self.create_publisher(ForcePlanChunk, rc.FORCE_PLAN.name, qos_for(rc.FORCE_PLAN))
-        self.create_subscription(TrajectoryChunk, rc.PLAN.name, self._on_plan, qos_for(rc.PLAN))
+        self._pub = self.create_publisher(ForcePlanChunk, rc.FORCE_PLAN.topic, qos_for(rc.FORCE_PLAN))
+        self.create_subscription(TrajectoryChunk, rc.PLAN.topic, self._on_plan, qos_for(rc.PLAN))
         self.plans = 0
         self.get_logger().info(
             f"FD on {self.robot.name}: f_min={self._f_min} N, f_max={self.robot.tension.f_max_n} N, "

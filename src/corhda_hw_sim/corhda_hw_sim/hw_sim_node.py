@@ -246,14 +246,14 @@ class HwSimNode(LifecycleNode):
 
         self._activations = 0
         keep = self._entities.append
-        self._clock_pub = self.create_publisher(ClockMsg, rc.CLOCK.name, qos_for(rc.CLOCK))
-        self._state_pub = self.create_publisher(DriveState, rc.DRIVE_STATE.name, qos_for(rc.DRIVE_STATE))
-        self._cells_pub = self.create_publisher(LoadCells, rc.LOAD_CELLS.name, qos_for(rc.LOAD_CELLS))
-        self._truth_pub = self.create_publisher(GroundTruth, rc.GROUND_TRUTH.name, qos_for(rc.GROUND_TRUTH))
-        self._diag_pub = self.create_publisher(DiagnosticArray, rc.DIAGNOSTICS.name, qos_for(rc.DIAGNOSTICS))
+        self._clock_pub = self.create_publisher(ClockMsg, rc.CLOCK.topic, qos_for(rc.CLOCK))
+        self._state_pub = self.create_publisher(DriveState, rc.DRIVE_STATE.topic, qos_for(rc.DRIVE_STATE))
+        self._cells_pub = self.create_publisher(LoadCells, rc.LOAD_CELLS.topic, qos_for(rc.LOAD_CELLS))
+        self._truth_pub = self.create_publisher(GroundTruth, rc.GROUND_TRUTH.topic, qos_for(rc.GROUND_TRUTH))
+        self._diag_pub = self.create_publisher(DiagnosticArray, rc.DIAGNOSTICS.topic, qos_for(rc.DIAGNOSTICS))
         for e in (self._clock_pub, self._state_pub, self._cells_pub, self._truth_pub, self._diag_pub):
             keep(e)
-        keep(self.create_subscription(DriveCommand, rc.DRIVE_COMMAND.name, self._on_command,
+        keep(self.create_subscription(DriveCommand, rc.DRIVE_COMMAND.topic, self._on_command,
                                       qos_for(rc.DRIVE_COMMAND)))
         keep(self.create_service(InjectFault, rc.FAULT_SERVICE, self._on_fault))
         wall = Clock(clock_type=ClockType.STEADY_TIME)

@@ -3,6 +3,12 @@
 Every node and tool takes topic names and QoS from here; src/corhda_msgs/README.md is the
 human-readable table of the same contract. A real servo bridge replacing hw_sim publishes
 DRIVE_STATE and subscribes to DRIVE_COMMAND with exactly these QoS settings.
+
+Nodes use the relative names (``spec.topic``, e.g. "drive/state"), resolved in the namespace they
+are started in (``__ns:=``, launch's ``namespace``; the project's launcher: ``corhda`` unless told
+otherwise), so two robots run side by side as /robot_a/... and /robot_b/.... /clock, /diagnostics,
+/tf and /tf_static stay global (ROS conventions). Tools outside the namespace use ``spec.name``
+(the name in the default namespace, the one bags carry) or ``spec.in_namespace(ns)``.
 """
 
 from __future__ import annotations
@@ -14,36 +20,73 @@ WORLD_FRAME = "world"          # REP 103 (z up); world -> corhda_frame is a stat
 EE_FRAME = "ee"
 
 
+DEFAULT_NAMESPACE = "corhda"
+
+
+def resolve(name: str, namespace: str = DEFAULT_NAMESPACE) -> str:
+    """Absolute name of a topic or service ``name`` for a node in ``namespace`` (absolute names stay)."""
+    if name.startswith("/"):
+        return name
+    ns = namespace.strip("/")
+    return f"/{ns}/{name}" if ns else f"/{name}"
+
+
+def node_namespace(namespace: str) -> str:
+    """``namespace`` as rclpy/launch take it ("/corhda"; "" or "/" is the root)."""
+    ns = namespace.strip("/")
+    return f"/{ns}" if ns else "/"
+
+
 @dataclass(frozen=True)
 class TopicSpec:
-    name: str
+    topic: str                  # the node-side name: relative, or absolute for the global topics
     type_name: str              # ROS 2 type, e.g. "corhda_msgs/msg/DriveState"
     reliable: bool = True
     transient_local: bool = False
     depth: int = 10
     keep_all: bool = False          # KEEP_ALL history: nothing dropped, the writer is slowed instead
 
+    @property
+    def name(self) -> str:
+        """The topic's name in the default namespace (/corhda/...): what bags and tools use."""
+        return resolve(self.topic)
+
+    def in_namespace(self, namespace: str) -> str:
+        return resolve(self.topic, namespace)
+
 
 # Requests and their verdicts are never dropped (every pick request gets exactly one verdict):
 # reliable KEEP_ALL, so a flood slows the sender down instead of losing requests.
-PICK_POSES = TopicSpec("/corhda/pick_poses", "geometry_msgs/msg/PoseStamped", depth=50, keep_all=True)
-PLAN = TopicSpec("/corhda/plan", "corhda_msgs/msg/TrajectoryChunk", depth=20)
-FORCE_PLAN = TopicSpec("/corhda/force_plan", "corhda_msgs/msg/ForcePlanChunk", depth=20)
-PLAN_STATUS = TopicSpec("/corhda/plan_status", "corhda_msgs/msg/PlanStatus", depth=50, keep_all=True)
-DRIVE_COMMAND = TopicSpec("/corhda/drive/command", "corhda_msgs/msg/DriveCommand", depth=10)
-DRIVE_STATE = TopicSpec("/corhda/drive/state", "corhda_msgs/msg/DriveState", depth=10)
-CONTROLLER_STATUS = TopicSpec("/corhda/controller/status", "corhda_msgs/msg/ControllerStatus", depth=20)
-LOAD_CELLS = TopicSpec("/corhda/sim/load_cells", "corhda_msgs/msg/LoadCells", depth=100)
-GROUND_TRUTH = TopicSpec("/corhda/sim/ground_truth", "corhda_msgs/msg/GroundTruth", depth=100)
+PICK_POSES = TopicSpec("pick_poses", "geometry_msgs/msg/PoseStamped", depth=50, keep_all=True)
+PLAN = TopicSpec("plan", "corhda_msgs/msg/TrajectoryChunk", depth=20)
+FORCE_PLAN = TopicSpec("force_plan", "corhda_msgs/msg/ForcePlanChunk", depth=20)
+PLAN_STATUS = TopicSpec("plan_status", "corhda_msgs/msg/PlanStatus", depth=50, keep_all=True)
+DRIVE_COMMAND = TopicSpec("drive/command", "corhda_msgs/msg/DriveCommand", depth=10)
+DRIVE_STATE = TopicSpec("drive/state", "corhda_msgs/msg/DriveState", depth=10)
+CONTROLLER_STATUS = TopicSpec("controller/status", "corhda_msgs/msg/ControllerStatus", depth=20)
+LOAD_CELLS = TopicSpec("sim/load_cells", "corhda_msgs/msg/LoadCells", depth=100)
+GROUND_TRUTH = TopicSpec("sim/ground_truth", "corhda_msgs/msg/GroundTruth", depth=100)
 CLOCK = TopicSpec("/clock", "rosgraph_msgs/msg/Clock", reliable=False, depth=1)
 DIAGNOSTICS = TopicSpec("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", depth=10)
-MARKERS = TopicSpec("/corhda/markers", "visualization_msgs/msg/MarkerArray", depth=2)
+MARKERS = TopicSpec("markers", "visualization_msgs/msg/MarkerArray", depth=2)
 # TF with tf2's broadcaster QoS (dynamic: reliable, depth 100; static: transient local, depth 1)
 TF = TopicSpec("/tf", "tf2_msgs/msg/TFMessage", depth=100)
 TF_STATIC = TopicSpec("/tf_static", "tf2_msgs/msg/TFMessage", transient_local=True, depth=1)
 
 ALL_TOPICS = (PICK_POSES, PLAN, FORCE_PLAN, PLAN_STATUS, DRIVE_COMMAND, DRIVE_STATE, CONTROLLER_STATUS,
               LOAD_CELLS, GROUND_TRUTH, CLOCK, DIAGNOSTICS, MARKERS)
+
+
+def spec_for(name: str) -> TopicSpec | None:
+    """The contract topic an absolute topic name is, in whatever namespace (/robot_a/drive/state:
+    DRIVE_STATE); None for a name outside the contract."""
+    for spec in (*ALL_TOPICS, TF, TF_STATIC):
+        if spec.topic.startswith("/"):
+            if name == spec.topic:
+                return spec
+        elif name.startswith("/") and name.endswith("/" + spec.topic):
+            return spec
+    return None
 
 # Plan ids carry the session of the trajectory node that made them (random per start): plan_id =
 # session << PLAN_SEQ_BITS | sequence number. The controller executes a plan only if the
@@ -57,7 +100,7 @@ def plan_session(plan_id: int) -> int:
     return int(plan_id) >> PLAN_SEQ_BITS
 
 
-# Services
-ENABLE_SERVICE = "/corhda/controller/enable"        # std_srvs/srv/SetBool
-TRAJECTORY_SESSION_SERVICE = "/corhda/trajectory/session"   # std_srvs/srv/Trigger: message = session id
-FAULT_SERVICE = "/corhda/sim/inject_fault"           # corhda_msgs/srv/InjectFault
+# Services (relative like the topics: resolve(name, namespace) for a client outside the namespace)
+ENABLE_SERVICE = "controller/enable"        # std_srvs/srv/SetBool
+TRAJECTORY_SESSION_SERVICE = "trajectory/session"   # std_srvs/srv/Trigger: message = session id
+FAULT_SERVICE = "sim/inject_fault"           # corhda_msgs/srv/InjectFault

@@ -63,7 +63,7 @@ from corhda_ros import ros_contract as rc
 
 STORAGES = ("mcap", "sqlite3")
 DEFAULT_TOPICS: tuple[str, ...] = tuple(t.name for t in rc.ALL_TOPICS if t.name.startswith("/corhda/"))
-CONTRACT: dict[str, rc.TopicSpec] = {t.name: t for t in (*rc.ALL_TOPICS, rc.TF, rc.TF_STATIC)}
+CONTRACT: dict[str, rc.TopicSpec] = {t.name: t for t in (*rc.ALL_TOPICS, rc.TF, rc.TF_STATIC)}   # default namespace
 _SETTLE_S = 0.5          # platform.md §3: wait ~0.5 s after matching before replaying
 _SRC_MSG_DIR = Path(__file__).resolve().parents[2] / "corhda_msgs" / "msg"
 
@@ -237,7 +237,7 @@ def _subscribe_qos(node, topic: str):
     """Contract QoS for contract topics; otherwise adapted to the publishers seen on the graph."""
     from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 
-    spec = CONTRACT.get(topic)
+    spec = rc.spec_for(topic)
     if spec is not None:
         # the contract's reliability/durability; a deeper queue so bursts are not dropped
         return _rclpy_qos(spec.reliable, spec.transient_local, max(spec.depth, 2000))
@@ -871,7 +871,7 @@ class BagRecorder:
             self._executor = _make_executor(self._context)
             self._executor.add_node(self._node)
             for topic in self._wanted:
-                msgtype = self._types.get(topic) or (CONTRACT[topic].type_name if topic in CONTRACT else None)
+                msgtype = self._types.get(topic) or (rc.spec_for(topic).type_name if rc.spec_for(topic) else None)
                 if msgtype:
                     self._subscribe(topic, msgtype)
             self._discover()
@@ -933,7 +933,7 @@ class BagRecorder:
         msgtype = ensure_type(msgtype)
         cls = ros_message_class(msgtype)
         qos = _subscribe_qos(self._node, topic)
-        spec = CONTRACT.get(topic)
+        spec = rc.spec_for(topic)
         self._pending[topic] = (msgtype, _qos_from_spec(spec) if spec is not None else qos)
         with self._lock:
             self._counts[topic] = 0
@@ -1170,7 +1170,7 @@ def play(path: str | os.PathLike, *, rate: float = 1.0, loop: bool = False, topi
             pubs = {}
             for t in conns.values():
                 cls = ros_message_class(t.msgtype)
-                spec = CONTRACT.get(t.name)
+                spec = rc.spec_for(t.name)
                 qos = _qos_from_spec(spec) if spec is not None else _from_bag_qos(stored_qos.get(t.name, ()))
                 pubs[t.name] = node.create_publisher(cls, t.name, qos)
             deadline = time.monotonic() + max(0.0, wait_for_subscribers_s)

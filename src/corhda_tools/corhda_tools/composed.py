@@ -1,8 +1,8 @@
 """Run several CORHDA nodes composed in one process on one low-overhead executor.
 
 Usage: python -m corhda_tools.composed SPEC.json, where SPEC is a list of
-{"name", "class": "module:Class", "parameters": {...}} (written by the launcher).
-Each class takes Node keyword arguments (node_name, parameter_overrides).
+{"name", "class": "module:Class", "parameters": {...}, "namespace": "/corhda"} (written by the
+launcher). Each class takes Node keyword arguments (node_name, namespace, parameter_overrides).
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ def instantiate(entry: dict):
     module, cls_name = entry["class"].split(":")
     cls = getattr(importlib.import_module(module), cls_name)
     overrides = [Parameter(k, value=v) for k, v in entry.get("parameters", {}).items()]
-    return cls(node_name=entry["name"], parameter_overrides=overrides)
+    return cls(node_name=entry["name"], namespace=entry.get("namespace", "/"), parameter_overrides=overrides)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -147,7 +147,7 @@ def run_demo(sc: Scenario, out: Path, composed: bool | None = None, timeout_s: f
         picks = _picks_of(sc)
     timeout_s = float(timeout_s if timeout_s is not None else sc.stop.get("timeout_s", 600))
     res = DemoResult(bag=out, report_dir=None, picks_requested=picks)
-    topics = list(sc.record.get("topics") or [])
+    topics = [rc.resolve(t, sc.namespace) for t in sc.record.get("topics") or []]
     storage = str(sc.record.get("storage", "mcap"))
     stop = {"signal": 0}
 
@@ -178,8 +178,9 @@ def run_demo(sc: Scenario, out: Path, composed: bool | None = None, timeout_s: f
         def on_controller(msg: ControllerStatus) -> None:
             last_tick[1] = int(msg.first_tick) + int(msg.num_ticks)
 
-        node.create_subscription(PlanStatus, rc.PLAN_STATUS.name, on_status, qos_for(rc.PLAN_STATUS))
-        node.create_subscription(ControllerStatus, rc.CONTROLLER_STATUS.name, on_controller,
+        node.create_subscription(PlanStatus, launcher.qualified(rc.PLAN_STATUS.topic), on_status,
+                                 qos_for(rc.PLAN_STATUS))
+        node.create_subscription(ControllerStatus, launcher.qualified(rc.CONTROLLER_STATUS.topic), on_controller,
                                  qos_for(rc.CONTROLLER_STATUS))
         t_wall0 = time.monotonic()
         last_print = 0.0
@@ -292,10 +293,20 @@ class _fixed:
 
 
 def default_scenario_path() -> Path:
+    """scenarios/demo.yaml of the workspace (CORHDA_ROOT, else the current directory), else the
+    one corhda_bringup installs."""
     import os
 
     root = Path(os.environ.get("CORHDA_ROOT", Path.cwd()))
-    return root / "scenarios" / "demo.yaml"
+    local = root / "scenarios" / "demo.yaml"
+    if local.exists():
+        return local
+    try:
+        from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+
+        return Path(get_package_share_directory("corhda_bringup")) / "scenarios" / "demo.yaml"
+    except (ImportError, PackageNotFoundError):
+        return local
 
 
 def cmd_demo(args: argparse.Namespace) -> int:

@@ -3,6 +3,11 @@
 - Starts each node of a scenario as its own process (default), resolving the executable
   through the ament index exactly like `ros2 run`, with its parameters in a generated
   params file; or all nodes composed in one process (`composed: true`).
+- Every node runs in the scenario's namespace (`namespace:`, default `corhda`; the topics are
+  relative, so /corhda/drive/state), or the one the caller gives (two robots side by side).
+- A node's parameters: its `params_file` (a bringup params file, `package/path` in that package's
+  share directory, the one the launch files load), then the scenario's `common_parameters`, then its
+  own `parameters`.
 - Waits until each node is ready: its name is visible in the graph and the topics it lists
   under `wait_for` have a publisher and a subscriber.
 - Forwards every child's output prefixed with the node name (and keeps per-node log files).
@@ -29,6 +34,7 @@ from typing import Any
 
 import yaml
 
+from corhda_ros import ros_contract as rc
 from corhda_tools.testing import ros_env
 
 
@@ -66,6 +72,7 @@ class NodeSpec:
     required: bool = True          # its death stops the graph
     prefix: tuple[str, ...] = ()   # command prefix (e.g. ip netns exec ns_a), like launch_ros's `prefix`
     env: dict[str, str] = field(default_factory=dict)   # extra environment of this node's process
+    params_file: str = ""          # the bringup params file its base parameters came from
 
 
 @dataclass(frozen=True)
@@ -77,6 +84,7 @@ class Scenario:
     stop: dict[str, Any] = field(default_factory=dict)
     description: str = ""
     source: str = ""
+    namespace: str = rc.DEFAULT_NAMESPACE
     raw: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
 
 
@@ -112,7 +120,11 @@ def parse_scenario(raw: dict[str, Any], source: str = "<dict>") -> Scenario:
         if nname in seen:
             raise ScenarioError(f"{where}: duplicate node name {nname!r}")
         seen.add(nname)
-        params = dict(common)
+        params_file = n.get("params_file") or ""
+        if not isinstance(params_file, str):
+            raise ScenarioError(f"{where}: params_file must be a string (package/path)")
+        params = dict(read_params_file(params_file, where)) if params_file else {}
+        params.update(common)
         params.update(n.get("parameters") or {})
         for k, v in params.items():
             if not _scalar_ok(v):
@@ -128,10 +140,51 @@ def parse_scenario(raw: dict[str, Any], source: str = "<dict>") -> Scenario:
             raise ScenarioError(f"{where}: env must map names to strings")
         nodes.append(NodeSpec(name=nname, package=n["package"], executable=n["executable"], parameters=params,
                               wait_for=tuple(n.get("wait_for") or ()), required=bool(n.get("required", True)),
-                              prefix=tuple(prefix), env={k: str(v) for k, v in env.items()}))
-    return Scenario(name=name, nodes=tuple(nodes), composed=bool(raw.get("composed", False)),
+                              prefix=tuple(prefix), env={k: str(v) for k, v in env.items()},
+                              params_file=params_file))
+    namespace = raw.get("namespace", rc.DEFAULT_NAMESPACE)
+    if not isinstance(namespace, str):
+        raise ScenarioError(f"{source}: namespace must be a string")
+    return Scenario(name=name, nodes=tuple(nodes), composed=bool(raw.get("composed", False)), namespace=namespace,
                     record=dict(raw.get("record") or {}), stop=dict(raw.get("stop") or {}),
                     description=str(raw.get("description", "")), source=source, raw=raw)
+
+
+def resolve_params_file(ref: str) -> Path:
+    """``package/relative/path`` -> that file in the package's share directory (like launch's
+    FindPackageShare); an absolute path stays."""
+    if os.path.isabs(ref):
+        return Path(ref)
+    package, _, rel = ref.partition("/")
+    if not package or not rel:
+        raise ScenarioError(f"params file {ref!r}: expected package/path/in/its/share")
+    try:
+        from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+    except ImportError as exc:       # pragma: no cover - ament_index_python is a declared dependency
+        raise ScenarioError(f"params file {ref!r}: {exc}") from exc
+    try:
+        return Path(get_package_share_directory(package)) / rel
+    except PackageNotFoundError:
+        raise ScenarioError(f"params file {ref!r}: package {package!r} not found (is the workspace built "
+                            "and sourced?)") from None
+
+
+def read_params_file(ref: str, where: str = "") -> dict[str, Any]:
+    """The ``ros__parameters`` of a one-node params file (key ``/**`` or the node's name)."""
+    path = resolve_params_file(ref)
+    try:
+        raw = yaml.safe_load(path.read_text())
+    except OSError as exc:
+        raise ScenarioError(f"{where}: cannot read params file {path}: {exc}") from exc
+    except yaml.YAMLError as exc:
+        raise ScenarioError(f"{where}: params file {path}: invalid YAML: {exc}") from exc
+    if not isinstance(raw, dict) or len(raw) != 1:
+        raise ScenarioError(f"{where}: params file {path}: expected one node key (/**) with ros__parameters")
+    (body,) = raw.values()
+    params = body.get("ros__parameters") if isinstance(body, dict) else None
+    if not isinstance(params, dict):
+        raise ScenarioError(f"{where}: params file {path}: no ros__parameters mapping")
+    return params
 
 
 def load_scenario(path: str | os.PathLike[str]) -> Scenario:
@@ -147,7 +200,9 @@ def load_scenario(path: str | os.PathLike[str]) -> Scenario:
 
 def _params_file(spec: NodeSpec, directory: Path) -> Path:
     path = directory / f"{spec.name}.params.yaml"
-    path.write_text(yaml.safe_dump({spec.name: {"ros__parameters": spec.parameters}}, sort_keys=True))
+    # "/**": this file is given to this node only, whatever its namespace (a bare node name as key
+    # would match the node in the root namespace only)
+    path.write_text(yaml.safe_dump({"/**": {"ros__parameters": spec.parameters}}, sort_keys=True))
     return path
 
 
@@ -198,8 +253,12 @@ class GraphLauncher:
 
     def __init__(self, scenario: Scenario, domain_id: int | None = None, composed: bool | None = None,
                  log_dir: str | os.PathLike[str] | None = None, echo: bool = True,
-                 extra_parameters: dict[str, dict[str, Any]] | None = None) -> None:
+                 extra_parameters: dict[str, dict[str, Any]] | None = None, namespace: str | None = None) -> None:
         self.scenario = scenario
+        self.namespace = scenario.namespace if namespace is None else namespace
+        if not _valid_namespace(self.namespace):
+            raise ScenarioError(f"namespace {self.namespace!r}: use letters, digits and _ "
+                                "(segments separated by /, not starting with a digit)")
         self.domain_id = int(domain_id if domain_id is not None else os.environ.get("ROS_DOMAIN_ID", "0"))
         self.composed = scenario.composed if composed is None else composed
         root = Path(os.environ.get("CORHDA_ROOT", os.getcwd()))
@@ -231,7 +290,8 @@ class GraphLauncher:
             odd = [n.name for n in self.nodes if n.prefix or n.env]
             if odd:
                 raise GraphError(f"nodes {odd} have a prefix or env of their own: they cannot be composed")
-            spec = [{"name": n.name, "class": self._class_of(n), "parameters": n.parameters} for n in self.nodes]
+            spec = [{"name": n.name, "class": self._class_of(n), "parameters": n.parameters,
+                     "namespace": rc.node_namespace(self.namespace)} for n in self.nodes]
             spec_path = self.log_dir / "composed.json"
             spec_path.write_text(json.dumps(spec, indent=1))
             cmd = [sys.executable, "-m", "corhda_tools.composed", str(spec_path)]
@@ -251,6 +311,7 @@ class GraphLauncher:
         if (n.package, n.executable) in MANAGED:
             n = replace(n, parameters={**n.parameters, "autostart": False})   # we drive its lifecycle
         cmd = [*n.prefix, str(exe), "--ros-args", "-r", f"__node:={n.name}",
+               "-r", f"__ns:={rc.node_namespace(self.namespace)}",
                "--params-file", str(_params_file(n, self.log_dir))]
         self._spawn(n.name, cmd, {**env, **n.env})
 
@@ -309,13 +370,17 @@ class GraphLauncher:
             def run(probe, ex) -> None:
                 from corhda_tools.testing import wait_until
 
-                wait_until(lambda: name in {nm for nm, _ in probe.get_node_names_and_namespaces()}, 60.0,
-                           lambda: ex.spin_once(timeout_sec=0.05))
-                change_state(probe, ex, name, "configure")
-                change_state(probe, ex, name, "activate")
+                wait_until(lambda: (name, rc.node_namespace(self.namespace)) in
+                           set(probe.get_node_names_and_namespaces()), 60.0, lambda: ex.spin_once(timeout_sec=0.05))
+                change_state(probe, ex, self.qualified(name), "configure")
+                change_state(probe, ex, self.qualified(name), "activate")
             self._with_probe(run)
 
     # -- readiness -----------------------------------------------------------------------
+    def qualified(self, name: str) -> str:
+        """Absolute name of a node, topic or service ``name`` of this graph (/corhda/hw_sim)."""
+        return rc.resolve(name, self.namespace)
+
     def managed_nodes(self) -> list[str]:
         """Managed nodes the launcher drives (separate processes; composed nodes start themselves)."""
         if self.composed:
@@ -359,16 +424,16 @@ class GraphLauncher:
 
             while True:
                 check_alive()
-                names = {nm for nm, _ns in probe.get_node_names_and_namespaces()}
-                if all(n.name in names for n in self.nodes):
+                names = set(probe.get_node_names_and_namespaces())
+                if all((n.name, rc.node_namespace(self.namespace)) in names for n in self.nodes):
                     break
                 ex.spin_once(timeout_sec=0.05)
             try:
                 managed = self.managed_nodes()
                 for name in managed:
-                    change_state(probe, ex, name, "configure", max(1.0, deadline - time.monotonic()))
+                    change_state(probe, ex, self.qualified(name), "configure", max(1.0, deadline - time.monotonic()))
                 for name in managed:
-                    change_state(probe, ex, name, "activate", max(1.0, deadline - time.monotonic()))
+                    change_state(probe, ex, self.qualified(name), "activate", max(1.0, deadline - time.monotonic()))
             except LifecycleError as exc:
                 check_alive()
                 raise GraphError(str(exc)) from exc
@@ -376,7 +441,8 @@ class GraphLauncher:
             while pending:
                 check_alive()
                 for name, spec in list(pending.items()):
-                    if all(probe.count_publishers(t) > 0 and probe.count_subscribers(t) > 0 for t in spec.wait_for):
+                    topics = [self.qualified(t) for t in spec.wait_for]
+                    if all(probe.count_publishers(t) > 0 and probe.count_subscribers(t) > 0 for t in topics):
                         del pending[name]
                 if pending:
                     ex.spin_once(timeout_sec=0.05)
@@ -393,7 +459,7 @@ class GraphLauncher:
                 if c is None or c.proc.poll() is not None:
                     continue
                 try:
-                    change_state(probe, ex, name, "deactivate", timeout_s)
+                    change_state(probe, ex, self.qualified(name), "deactivate", timeout_s)
                 except LifecycleError as exc:      # best effort: SIGINT follows anyway
                     print(f"[launch] {exc}", file=sys.stderr, flush=True)
 
@@ -475,10 +541,21 @@ class GraphLauncher:
         self.stop()
 
 
+def _valid_namespace(ns: str) -> bool:
+    import re
+
+    return ns.strip("/") == "" or re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*", ns.strip("/")) \
+        is not None
+
+
 def run_scenario(scenario: Scenario, domain_id: int | None = None, duration_s: float | None = None,
-                 composed: bool | None = None, ready_timeout_s: float = 60.0) -> int:
+                 composed: bool | None = None, ready_timeout_s: float = 60.0, namespace: str | None = None) -> int:
     """CLI helper: start, wait ready, supervise until duration/SIGINT/SIGTERM or a node dies."""
-    launcher = GraphLauncher(scenario, domain_id=domain_id, composed=composed)
+    try:
+        launcher = GraphLauncher(scenario, domain_id=domain_id, composed=composed, namespace=namespace)
+    except ScenarioError as exc:
+        print(f"[launch] {exc}", file=sys.stderr)
+        return 2
     stop_flag = threading.Event()
 
     def _on_signal(signum: int, _frame: object) -> None:
@@ -489,7 +566,8 @@ def run_scenario(scenario: Scenario, domain_id: int | None = None, duration_s: f
     try:
         launcher.start()
         launcher.wait_ready(ready_timeout_s)
-        print(f"[launch] {scenario.name}: {len(launcher.nodes)} nodes ready on domain {launcher.domain_id} "
+        print(f"[launch] {scenario.name}: {len(launcher.nodes)} nodes ready in {rc.node_namespace(launcher.namespace)} "
+              f"on domain {launcher.domain_id} "
               f"({'composed' if launcher.composed else 'separate processes'}); logs in {launcher.log_dir}",
               file=sys.stderr)
         t_end = time.monotonic() + duration_s if duration_s else None

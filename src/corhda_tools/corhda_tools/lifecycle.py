@@ -4,12 +4,15 @@ The launcher starts managed nodes with ``autostart: false`` and drives them thro
 lifecycle_msgs/srv/ChangeState: configure every managed node, then activate them in the
 scenario's order (the drive side first, so the controller homes from a running drive), and on
 the way down deactivate them in reverse order (the controller's deactivation is its controlled
-stop). A managed node is one that offers ``/<name>/change_state``.
+stop). A managed node is one that offers ``<node>/change_state``. Node names are absolute
+("/robot_a/hw_sim") or relative to the default namespace ("hw_sim" is /corhda/hw_sim).
 """
 
 from __future__ import annotations
 
 import time
+
+from corhda_ros.ros_contract import resolve
 
 TRANSITIONS = {"configure": 1, "cleanup": 2, "activate": 3, "deactivate": 4}   # lifecycle_msgs/msg/Transition
 
@@ -20,8 +23,7 @@ class LifecycleError(RuntimeError):
 
 def is_managed(node, name: str) -> bool:
     """True when ``name`` (a node visible to ``node``) offers a lifecycle change_state service."""
-    return any(srv == f"/{name}/change_state" or srv.endswith(f"/{name}/change_state")
-               for srv, _types in node.get_service_names_and_types())
+    return any(srv == f"{resolve(name)}/change_state" for srv, _types in node.get_service_names_and_types())
 
 
 def _call(node, executor, client, request, timeout_s: float):
@@ -39,7 +41,7 @@ def _call(node, executor, client, request, timeout_s: float):
 def get_state(node, executor, name: str, timeout_s: float = 10.0) -> str:
     from lifecycle_msgs.srv import GetState
 
-    cli = node.create_client(GetState, f"/{name}/get_state")
+    cli = node.create_client(GetState, f"{resolve(name)}/get_state")
     try:
         return str(_call(node, executor, cli, GetState.Request(), timeout_s).current_state.label)
     finally:
@@ -50,7 +52,7 @@ def change_state(node, executor, name: str, transition: str, timeout_s: float = 
     """Run one transition of node ``name``; LifecycleError (with the node's state) when it fails."""
     from lifecycle_msgs.srv import ChangeState
 
-    cli = node.create_client(ChangeState, f"/{name}/change_state")
+    cli = node.create_client(ChangeState, f"{resolve(name)}/change_state")
     try:
         req = ChangeState.Request()
         req.transition.id = TRANSITIONS[transition]

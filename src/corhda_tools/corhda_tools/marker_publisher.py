@@ -44,8 +44,8 @@ class MarkerPublisher(Node):
                                                                                           to_value=100.0)]))
         self.robot = load_robot(self.get_parameter("robot").value)
         self._truth = None          # the newest ground-truth row: (pose (6,), true tensions (m,))
-        self._pub = self.create_publisher(MarkerArray, rc.MARKERS.name, qos_for(rc.MARKERS))
-        self.create_subscription(GroundTruth, rc.GROUND_TRUTH.name, self._on_truth, qos_for(rc.GROUND_TRUTH))
+        self._pub = self.create_publisher(MarkerArray, rc.MARKERS.topic, qos_for(rc.MARKERS))
+        self.create_subscription(GroundTruth, rc.GROUND_TRUTH.topic, self._on_truth, qos_for(rc.GROUND_TRUTH))
         self.create_timer(1.0 / float(self.get_parameter("rate_hz").value), self._publish)
 
     def _on_truth(self, msg: GroundTruth) -> None:

@@ -64,8 +64,8 @@ class PickPosePublisher(Node):
         self.published = 0
         self.accepted = 0
         self.rejected = 0
-        self._pub = self.create_publisher(PoseStamped, rc.PICK_POSES.name, qos_for(rc.PICK_POSES))
-        self._status_sub = self.create_subscription(PlanStatus, rc.PLAN_STATUS.name, self._on_status,
+        self._pub = self.create_publisher(PoseStamped, rc.PICK_POSES.topic, qos_for(rc.PICK_POSES))
+        self._status_sub = self.create_subscription(PlanStatus, rc.PLAN_STATUS.topic, self._on_status,
                                                     qos_for(rc.PLAN_STATUS))
         self._period = 60.0 / float(gp("rate_per_min").value)
         self._start_delay = float(gp("start_delay_s").value)
@@ -74,7 +74,7 @@ class PickPosePublisher(Node):
         self._timer = self.create_timer(min(self._period, 0.05), self._tick)
         self.get_logger().info(
             f"publishing {len(self._poses)} pick poses from {source!r} at {60.0 / self._period:.1f}/min "
-            f"on {rc.PICK_POSES.name}")
+            f"on {self._pub.topic_name}")
 
     def _tick(self) -> None:
         now = self.get_clock().now().nanoseconds * 1e-9

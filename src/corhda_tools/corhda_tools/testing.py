@@ -114,15 +114,19 @@ def bag_drive_state(store, tick: int, *, num_cables: int = 8, stamp_ns: int | No
 
 class GraphProbe:
     """An in-test rclpy node on a graph's domain that records what came out of it: ground truth
-    (batched rows, per tick), controller status rows, plan statuses and /diagnostics values.
+    (batched rows, per tick), controller status rows, plan statuses and /diagnostics values, of
+    the graph in ``namespace`` (default: corhda).
 
         with GraphProbe(domain) as probe:
             probe.spin_until(lambda: probe.truth_rows > 100, 30)
             pose = probe.truth_pose()          # (N, 6), every tick received
     """
 
-    def __init__(self, domain_id: int, num_cables: int = 8) -> None:
+    def __init__(self, domain_id: int, num_cables: int = 8, namespace: str | None = None) -> None:
+        from corhda_ros.ros_contract import DEFAULT_NAMESPACE
+
         self.domain_id = int(domain_id)
+        self.namespace = DEFAULT_NAMESPACE if namespace is None else namespace
         self.m = int(num_cables)
         self.truth_ticks: list = []
         self.truth_poses: list = []
@@ -165,12 +169,14 @@ class GraphProbe:
                     if isinstance(st.level, bytes) else int(st.level)
 
         n = self.node
-        n.create_subscription(GroundTruth, rc.GROUND_TRUTH.name, on_truth, qos_for(rc.GROUND_TRUTH))
-        n.create_subscription(ControllerStatus, rc.CONTROLLER_STATUS.name, self.status.append,
+        ns = self.namespace
+        n.create_subscription(GroundTruth, rc.GROUND_TRUTH.in_namespace(ns), on_truth, qos_for(rc.GROUND_TRUTH))
+        n.create_subscription(ControllerStatus, rc.CONTROLLER_STATUS.in_namespace(ns), self.status.append,
                               qos_for(rc.CONTROLLER_STATUS))
-        n.create_subscription(PlanStatus, rc.PLAN_STATUS.name, self.plan_status.append, qos_for(rc.PLAN_STATUS))
+        n.create_subscription(PlanStatus, rc.PLAN_STATUS.in_namespace(ns), self.plan_status.append,
+                              qos_for(rc.PLAN_STATUS))
         n.create_subscription(DiagnosticArray, rc.DIAGNOSTICS.name, on_diag, qos_for(rc.DIAGNOSTICS))
-        n.create_subscription(DriveState, rc.DRIVE_STATE.name,
+        n.create_subscription(DriveState, rc.DRIVE_STATE.in_namespace(ns),
                               lambda m: self.drive_states.append((int(m.epoch), int(m.tick))), qos_for(rc.DRIVE_STATE))
         return self
 
@@ -221,3 +227,29 @@ class GraphProbe:
             if name.startswith(prefix):
                 return vals
         return {}
+
+
+class PickSender:
+    """Publishes pick poses into a graph from a probe's node (the vision side), on the probe's
+    namespace; waits until the trajectory node is matched."""
+
+    def __init__(self, probe: GraphProbe, timeout_s: float = 60.0) -> None:
+        from geometry_msgs.msg import PoseStamped
+
+        from corhda_ros import ros_contract as rc
+        from corhda_ros.ros_qos import qos_for
+
+        self.probe = probe
+        self.cls = PoseStamped
+        self.frame = rc.FIXED_FRAME
+        self.pub = probe.node.create_publisher(PoseStamped, rc.PICK_POSES.in_namespace(probe.namespace),
+                                               qos_for(rc.PICK_POSES))
+        assert probe.spin_until(lambda: self.pub.get_subscription_count() > 0, timeout_s), \
+            "trajectory node not matched"
+
+    def send(self, x: float = 0.45, y: float = 1.0, z: float = 0.6) -> None:
+        msg = self.cls()
+        msg.header.frame_id = self.frame
+        msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = x, y, z
+        msg.pose.orientation.w = 1.0
+        self.pub.publish(msg)

@@ -79,16 +79,16 @@ def _tf_node_class():
             self._num_cables = load_robot(self.get_parameter("robot").value).num_cables
             self._min_period_ns = int(1e9 / float(self.get_parameter("rate_hz").value))
             self._last_ns: int | None = None
-            self._tf = self.create_publisher(TFMessage, rc.TF.name, qos_for(rc.TF))
-            self._static = self.create_publisher(TFMessage, rc.TF_STATIC.name, qos_for(rc.TF_STATIC))
+            self._tf = self.create_publisher(TFMessage, rc.TF.topic, qos_for(rc.TF))
+            self._static = self.create_publisher(TFMessage, rc.TF_STATIC.topic, qos_for(rc.TF_STATIC))
             trans, quat = static_world_transform()
             self._static.publish(TFMessage(transforms=[_transform_msg(
                 rc.WORLD_FRAME, rc.FIXED_FRAME, self.get_clock().now().to_msg(), trans, quat)]))
             if source == "ground_truth":
-                self.create_subscription(type(self)._gt_type(), rc.GROUND_TRUTH.name, self._on_truth,
+                self.create_subscription(type(self)._gt_type(), rc.GROUND_TRUTH.topic, self._on_truth,
                                          qos_for(rc.GROUND_TRUTH))
             else:
-                self.create_subscription(type(self)._cs_type(), rc.CONTROLLER_STATUS.name, self._on_status,
+                self.create_subscription(type(self)._cs_type(), rc.CONTROLLER_STATUS.topic, self._on_status,
                                          qos_for(rc.CONTROLLER_STATUS))
 
         @staticmethod

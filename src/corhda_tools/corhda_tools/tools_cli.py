@@ -41,7 +41,7 @@ def _launch(args: argparse.Namespace) -> int:
         print(f"corhda launch: {exc}", file=sys.stderr)
         return 2
     return run_scenario(sc, domain_id=args.domain, duration_s=args.duration,
-                        composed=True if args.composed else None)
+                        composed=True if args.composed else None, namespace=args.namespace)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -50,6 +50,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--composed", action="store_true", help="all nodes in one process")
     p.add_argument("--domain", type=int, help="ROS_DOMAIN_ID (default: the environment's)")
     p.add_argument("--duration", type=float, help="stop after this many wall seconds")
+    p.add_argument("--namespace", help="namespace of every node and its topics (default: the scenario's, corhda)")
     p.set_defaults(handler=_launch)
 
     p = sub.add_parser("info", help="validate and summarise a robot description")

@@ -120,12 +120,12 @@ class TrajectoryNode(Node):
         self.rejected = 0
         self.rebased = 0
 
-        self._plan_pub = self.create_publisher(TrajectoryChunk, rc.PLAN.name, qos_for(rc.PLAN))
-        self._status_pub = self.create_publisher(PlanStatus, rc.PLAN_STATUS.name, qos_for(rc.PLAN_STATUS))
-        self.create_subscription(PoseStamped, rc.PICK_POSES.name, self._on_pick, qos_for(rc.PICK_POSES))
-        self.create_subscription(ForcePlanChunk, rc.FORCE_PLAN.name, self._on_force_plan, qos_for(rc.FORCE_PLAN))
-        self.create_subscription(PlanStatus, rc.PLAN_STATUS.name, self._on_plan_status, qos_for(rc.PLAN_STATUS))
-        self.create_subscription(ControllerStatus, rc.CONTROLLER_STATUS.name, self._on_controller,
+        self._plan_pub = self.create_publisher(TrajectoryChunk, rc.PLAN.topic, qos_for(rc.PLAN))
+        self._status_pub = self.create_publisher(PlanStatus, rc.PLAN_STATUS.topic, qos_for(rc.PLAN_STATUS))
+        self.create_subscription(PoseStamped, rc.PICK_POSES.topic, self._on_pick, qos_for(rc.PICK_POSES))
+        self.create_subscription(ForcePlanChunk, rc.FORCE_PLAN.topic, self._on_force_plan, qos_for(rc.FORCE_PLAN))
+        self.create_subscription(PlanStatus, rc.PLAN_STATUS.topic, self._on_plan_status, qos_for(rc.PLAN_STATUS))
+        self.create_subscription(ControllerStatus, rc.CONTROLLER_STATUS.topic, self._on_controller,
                                  qos_for(rc.CONTROLLER_STATUS))
         self.create_service(Trigger, rc.TRAJECTORY_SESSION_SERVICE, self._on_session)
         self.create_timer(0.02, self._service, clock=Clock(clock_type=ClockType.STEADY_TIME))

@@ -1,0 +1,109 @@
+"""Two robots side by side: the same graph twice on one ROS domain, in namespaces robot_a and
+robot_b (lockstep hw_sim, hybrid_controller, force distribution, trajectory node). Each gets its own
+pick; the test asserts that each graph's topics are its own, that each completes its pick, that
+the drive states of one plant never reach the other controller, and that each end effector went
+to its own pick (plant ground truth), not to the other's."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from corhda_ros import ros_contract as rc
+from corhda_tools.launcher import GraphLauncher, parse_scenario
+from corhda_tools.testing import GraphProbe, PickSender
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+STATE_HOLD = 2
+PICKS = {"robot_a": (0.45, 1.0, 0.6), "robot_b": (0.70, 0.95, 0.60)}
+PER_GRAPH_TOPICS = [rc.DRIVE_STATE, rc.DRIVE_COMMAND, rc.PLAN, rc.FORCE_PLAN, rc.PLAN_STATUS, rc.CONTROLLER_STATUS,
+                    rc.PICK_POSES, rc.GROUND_TRUTH]
+
+
+def _scenario(namespace: str) -> dict:
+    return {"name": f"graph_{namespace}", "namespace": namespace,
+            "common_parameters": {"robot": "corhda", "ee": "ee1", "use_sim_time": True},
+            "nodes": [
+                {"name": "hw_sim", "package": "corhda_hw_sim", "executable": "hw_sim",
+                 "parameters": {"use_sim_time": False, "profile": "thesis_like", "publish_clock": False},
+                 "wait_for": ["drive/state"]},
+                {"name": "hybrid_controller", "package": "corhda_control", "executable": "hybrid_controller",
+                 "parameters": {"use_sim_time": False}, "wait_for": ["drive/command"]},
+                {"name": "force_distribution_node", "package": "corhda_fd", "executable": "force_distribution_node",
+                 "parameters": {"use_sim_time": False}},
+                {"name": "trajectory_node", "package": "corhda_trajectory", "executable": "trajectory_node",
+                 "parameters": {"cycle_time_s": 1.5, "use_sim_time": False}, "wait_for": ["plan"]},
+            ]}
+
+
+def _done(probe: GraphProbe) -> list:
+    from corhda_msgs.msg import PlanStatus
+
+    return [m for m in probe.plan_status if m.status == PlanStatus.DONE and m.plan_id]
+
+
+def _pick_point_path(pose: np.ndarray) -> np.ndarray:
+    """Where the pick point P = O' + R P' of the end effector went (ground-truth poses of O')."""
+    from corhda_kinematics.robot import load_robot
+    from corhda_kinematics.rotation import rotation_matrix
+
+    offset = np.asarray(load_robot("corhda").geometry.pick_offset_m, dtype=float)
+    return np.array([row[:3] + rotation_matrix(row[3:]) @ offset for row in pose])
+
+
+def test_two_namespaced_graphs_run_side_by_side(ros_domain, tmp_path):
+    # one /clock for two lockstep plants would mix their times: both graphs run on the plants'
+    # wall clock here (use_sim_time false everywhere, no /clock), still lockstep-paced
+    launchers = {ns: GraphLauncher(parse_scenario(_scenario(ns)), domain_id=ros_domain, log_dir=tmp_path / ns,
+                                   echo=False) for ns in PICKS}
+    try:
+        for g in launchers.values():
+            g.start()
+        for g in launchers.values():
+            g.wait_ready(180.0)
+        with GraphProbe(ros_domain, namespace="robot_a") as pa, GraphProbe(ros_domain, namespace="robot_b") as pb:
+            probes = {"robot_a": pa, "robot_b": pb}
+            both = lambda cond: all(cond(p) for p in probes.values())  # noqa: E731
+
+            def spin_until(cond, timeout_s: float) -> bool:
+                def step() -> bool:
+                    for p in probes.values():
+                        p.executor.spin_once(timeout_sec=0.01)
+                    return cond()
+                return pa.spin_until(step, timeout_s)
+
+            assert spin_until(lambda: both(lambda p: p.controller_state() == STATE_HOLD), 180), \
+                {ns: (p.controller_state(), p.controller_faults()) for ns, p in probes.items()}
+            # each graph's topics are its own: one publisher and its subscribers per namespace
+            node = pa.node
+            names = {n for n, _t in node.get_topic_names_and_types()}
+            for spec in (rc.DRIVE_STATE, rc.DRIVE_COMMAND, rc.PLAN, rc.CONTROLLER_STATUS):
+                for ns in PICKS:
+                    assert spec.in_namespace(ns) in names, spec.in_namespace(ns)
+                    assert node.count_publishers(spec.in_namespace(ns)) == 1, spec.in_namespace(ns)
+            # nothing of either graph in the default namespace (counted by publishers: a stray process
+            # of another run on this domain may still subscribe there)
+            assert not [s.name for s in PER_GRAPH_TOPICS if node.count_publishers(s.name)], sorted(names)
+            senders = {ns: PickSender(p) for ns, p in probes.items()}
+            for ns, s in senders.items():
+                s.send(*PICKS[ns])
+            assert spin_until(lambda: both(lambda p: len(_done(p)) >= 1), 600), \
+                {ns: [(m.status, m.plan_id) for m in p.plan_status] for ns, p in probes.items()}
+            truth_rows = {ns: p.truth_rows for ns, p in probes.items()}
+            epochs = {ns: {e for e, _t in p.drive_states} for ns, p in probes.items()}
+            paths = {ns: _pick_point_path(p.truth_pose()) for ns, p in probes.items()}
+            stray = [s.name for s in PER_GRAPH_TOPICS if node.count_publishers(s.name)]
+    finally:
+        codes = {ns: g.stop() for ns, g in launchers.items()}
+    assert all(c == 0 for per in codes.values() for c in per.values()), codes
+    # every graph: one drive epoch (its own plant), never the other's
+    assert all(len(e) == 1 for e in epochs.values()), epochs
+    assert epochs["robot_a"] != epochs["robot_b"], epochs
+    for ns, pick in PICKS.items():
+        other = PICKS["robot_b" if ns == "robot_a" else "robot_a"]
+        assert truth_rows[ns] > 1000, truth_rows
+        d_own = np.min(np.linalg.norm(paths[ns] - np.asarray(pick), axis=1))
+        d_other = np.min(np.linalg.norm(paths[ns] - np.asarray(other), axis=1))
+        assert d_own < 0.02, (ns, d_own)          # it went to its own pick
+        assert d_other > 0.1, (ns, d_other)       # and never to the other robot's
+    assert not stray, stray
