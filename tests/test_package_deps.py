@@ -41,13 +41,11 @@ RUNTIME_ONLY: dict[tuple[str, str], str] = {
     ("corhda_fd", "python3-daqp-pip"): "qpsolvers backend, chosen by name (solver='daqp')",
     ("corhda_fd", "python3-quadprog-pip"): "qpsolvers backend, chosen by name (solver='quadprog')",
     ("corhda_tools", "corhda_trajectory"): "the launcher and the demo start its trajectory_node",
-    ("corhda_tools", "corhda_bringup"): "the launcher reads the bringup params files",
     ("corhda_bringup", "corhda_hw_sim"): "launch files start hw_sim",
     ("corhda_bringup", "corhda_control"): "launch files start hybrid_controller",
     ("corhda_bringup", "corhda_fd"): "launch files start force_distribution_node",
     ("corhda_bringup", "corhda_trajectory"): "launch files start trajectory_node",
     ("corhda_bringup", "corhda_tools"): "launch files start the pick pose, TF and marker publishers",
-    ("corhda_bringup", "lifecycle_msgs"): "launch files emit lifecycle transitions (lifecycle_msgs/Transition)",
 }
 
 EXEC_TAGS = ("depend", "exec_depend")

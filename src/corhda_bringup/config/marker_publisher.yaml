@@ -1,0 +1,5 @@
+# marker_publisher (corhda_tools): RViz markers of frame, task boxes, cables, EE.
+/**:
+  ros__parameters:
+    robot: corhda
+    use_sim_time: true

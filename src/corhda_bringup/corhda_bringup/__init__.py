@@ -1,0 +1,1 @@
+"""CORHDA bringup: launch files, per-node params files and the scenarios."""

@@ -1,0 +1,81 @@
+"""The CORHDA node graph as launch_ros actions, shared by the launch files of corhda_bringup.
+
+Each node loads its params file from this package's ``config/`` (the same files the project's
+launcher reads for `corhda launch` and `make demo`), in the namespace given by the launch argument
+``namespace`` (default ``corhda``: topics /corhda/...). The managed nodes (hw_sim,
+hybrid_controller) start with ``autostart: false`` and are driven like the project's launcher
+drives them: configure hw_sim, configure the controller, activate hw_sim, activate the controller
+(the controller homes from a running drive).
+"""
+
+from __future__ import annotations
+
+import os
+
+from ament_index_python.packages import get_package_share_directory
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument, EmitEvent, RegisterEventHandler
+from launch.events import matches_action
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import LifecycleNode, Node
+from launch_ros.event_handlers import OnStateTransition
+from launch_ros.events.lifecycle import ChangeState
+from lifecycle_msgs.msg import Transition
+
+DEFAULT_NAMESPACE = "corhda"
+
+# node name -> (package, executable, managed)
+NODES = {
+    "hw_sim": ("corhda_hw_sim", "hw_sim", True),
+    "hybrid_controller": ("corhda_control", "hybrid_controller", True),
+    "force_distribution_node": ("corhda_fd", "force_distribution_node", False),
+    "trajectory_node": ("corhda_trajectory", "trajectory_node", False),
+    "pick_pose_publisher": ("corhda_tools", "pick_pose_publisher", False),
+    "tf_publisher": ("corhda_tools", "tf_publisher", False),
+    "marker_publisher": ("corhda_tools", "marker_publisher", False),
+}
+
+
+def params_file(node_name: str) -> str:
+    return os.path.join(get_package_share_directory("corhda_bringup"), "config", f"{node_name}.yaml")
+
+
+def _node(name: str, namespace, overrides: dict):
+    package, executable, managed = NODES[name]
+    parameters = [params_file(name)]
+    if managed:
+        overrides = {**overrides, "autostart": False}      # driven by the transitions below
+    if overrides:
+        parameters.append(overrides)
+    cls = LifecycleNode if managed else Node
+    return cls(package=package, executable=executable, name=name, namespace=namespace, parameters=parameters,
+               output="screen")
+
+
+def _transition(node, transition_id: int):
+    return EmitEvent(event=ChangeState(lifecycle_node_matcher=matches_action(node), transition_id=transition_id))
+
+
+def _lifecycle_sequence(managed: list) -> list:
+    """Configure every managed node, then activate them in order: each step on the previous one's
+    state transition (never on time)."""
+    steps = [(n, Transition.TRANSITION_CONFIGURE, "inactive") for n in managed]
+    steps += [(n, Transition.TRANSITION_ACTIVATE, "active") for n in managed]
+    actions = [_transition(steps[0][0], steps[0][1])]
+    for (node, _tid, goal), (next_node, next_tid, _g) in zip(steps[:-1], steps[1:], strict=True):
+        actions.append(RegisterEventHandler(OnStateTransition(
+            target_lifecycle_node=node, goal_state=goal, entities=[_transition(next_node, next_tid)])))
+    return actions
+
+
+def graph(names: list[str], overrides: dict[str, dict] | None = None) -> LaunchDescription:
+    """A launch description of ``names`` (keys of NODES, in start order: the drive side first)."""
+    namespace = LaunchConfiguration("namespace")
+    nodes = [_node(n, namespace, (overrides or {}).get(n, {})) for n in names]
+    managed = [node for n, node in zip(names, nodes, strict=True) if NODES[n][2]]
+    return LaunchDescription([
+        DeclareLaunchArgument("namespace", default_value=DEFAULT_NAMESPACE,
+                              description="namespace of every node and its topics (two robots: two namespaces)"),
+        *nodes,
+        *(_lifecycle_sequence(managed) if managed else []),
+    ])

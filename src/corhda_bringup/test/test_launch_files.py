@@ -1,0 +1,237 @@
+"""The launch files of corhda_bringup, parsed without the `launch` package (not on PyPI here).
+
+Each launch file runs against small stand-ins of launch/launch_ros that record the actions it
+builds; the test then checks the node set, that each executable is a console script of its
+package, that every params file exists and each of its parameters is declared by that node (the
+real node class, constructed with those values: names and types), the namespace argument, and the
+lifecycle sequence of the managed nodes. And that the project's launcher reads the same files.
+"""
+
+from __future__ import annotations
+
+import ast
+import importlib
+import runpy
+import sys
+import types
+from pathlib import Path
+
+import pytest
+import yaml
+
+PKG = Path(__file__).resolve().parents[1]
+SRC = PKG.parent
+ROOT = SRC.parent
+LAUNCH = PKG / "launch"
+
+SIM = {"hw_sim", "hybrid_controller", "force_distribution_node", "trajectory_node", "tf_publisher",
+       "marker_publisher"}
+EXPECTED = {"demo.launch.py": SIM | {"pick_pose_publisher"}, "sim.launch.py": SIM,
+            "hardware.launch.py": SIM - {"hw_sim"}}
+MANAGED = {"hw_sim", "hybrid_controller"}
+
+
+class Recorded:
+    """Any launch action or substitution: its kind and the arguments it was built with."""
+
+    def __init__(self, kind: str, *args, **kwargs) -> None:
+        self.kind, self.args, self.kwargs = kind, args, kwargs
+
+
+def _fake_launch_modules() -> dict[str, types.ModuleType]:
+    def module(name: str, **classes) -> types.ModuleType:
+        m = types.ModuleType(name)
+        for cls_name, kind in classes.items():
+            setattr(m, cls_name, lambda *a, _k=kind, **kw: Recorded(_k, *a, **kw))
+        return m
+
+    mods = {
+        "launch": module("launch", LaunchDescription="LaunchDescription"),
+        "launch.actions": module("launch.actions", DeclareLaunchArgument="DeclareLaunchArgument",
+                                 EmitEvent="EmitEvent", RegisterEventHandler="RegisterEventHandler"),
+        "launch.events": module("launch.events", matches_action="matches_action"),
+        "launch.substitutions": module("launch.substitutions", LaunchConfiguration="LaunchConfiguration"),
+        "launch_ros": module("launch_ros"),
+        "launch_ros.actions": module("launch_ros.actions", Node="Node", LifecycleNode="LifecycleNode"),
+        "launch_ros.event_handlers": module("launch_ros.event_handlers", OnStateTransition="OnStateTransition"),
+        "launch_ros.events": module("launch_ros.events"),
+        "launch_ros.events.lifecycle": module("launch_ros.events.lifecycle", ChangeState="ChangeState"),
+    }
+    return mods
+
+
+@pytest.fixture
+def load_launch(monkeypatch):
+    """Run a launch file against the stand-ins; its LaunchDescription's entities."""
+    for name, mod in _fake_launch_modules().items():
+        monkeypatch.setitem(sys.modules, name, mod)
+    monkeypatch.delitem(sys.modules, "corhda_bringup.graph", raising=False)
+
+    def load(file_name: str) -> list[Recorded]:
+        ns = runpy.run_path(str(LAUNCH / file_name))
+        ld = ns["generate_launch_description"]()
+        assert ld.kind == "LaunchDescription"
+        return list(ld.args[0])
+
+    yield load
+    sys.modules.pop("corhda_bringup.graph", None)
+
+
+def _nodes(entities: list[Recorded]) -> dict[str, Recorded]:
+    return {e.kwargs["name"]: e for e in entities if e.kind in ("Node", "LifecycleNode")}
+
+
+def _console_scripts(package: str) -> set[str]:
+    tree = ast.parse((SRC / package / "setup.py").read_text())
+    scripts = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Dict):
+            for k, v in zip(node.keys, node.values, strict=True):
+                if isinstance(k, ast.Constant) and k.value == "console_scripts" and isinstance(v, ast.List):
+                    scripts |= {e.value.split("=")[0].strip() for e in v.elts if isinstance(e, ast.Constant)}
+    return scripts
+
+
+def _parameters(node: Recorded) -> dict:
+    """The node's parameters as launch gives them: params files, then override dicts."""
+    out: dict = {}
+    for p in node.kwargs["parameters"]:
+        if isinstance(p, dict):
+            out.update(p)
+        else:
+            raw = yaml.safe_load(Path(p).read_text())
+            assert list(raw) == ["/**"], f"{p}: one '/**' key (the file belongs to the node that loads it)"
+            out.update(raw["/**"]["ros__parameters"])
+    return out
+
+
+@pytest.mark.parametrize("file_name", sorted(EXPECTED))
+def test_node_set_executables_and_namespace(load_launch, file_name):
+    entities = load_launch(file_name)
+    nodes = _nodes(entities)
+    assert set(nodes) == EXPECTED[file_name]
+    (arg,) = [e for e in entities if e.kind == "DeclareLaunchArgument"]
+    assert arg.args == ("namespace",) and arg.kwargs["default_value"] == "corhda"
+    for name, node in nodes.items():
+        pkg, exe = node.kwargs["package"], node.kwargs["executable"]
+        assert exe in _console_scripts(pkg), f"{name}: {pkg} has no console script {exe}"
+        ns = node.kwargs["namespace"]
+        assert ns.kind == "LaunchConfiguration" and ns.args == ("namespace",)
+        assert node.kind == ("LifecycleNode" if name in MANAGED else "Node"), name
+        files = [p for p in node.kwargs["parameters"] if not isinstance(p, dict)]
+        assert len(files) == 1 and Path(files[0]).is_file(), files
+        assert Path(files[0]).name == f"{name}.yaml"
+        if name in MANAGED:
+            assert _parameters(node)["autostart"] is False     # the sequence below drives it
+
+
+def _sequence(entities: list[Recorded]) -> list[tuple[str, str]]:
+    """The lifecycle transitions in the order they happen: the emitted one, then each handler's
+    entities once its target reached its goal state."""
+    from lifecycle_msgs.msg import Transition
+
+    names = {Transition.TRANSITION_CONFIGURE: "configure", Transition.TRANSITION_ACTIVATE: "activate"}
+    goal_of = {"configure": "inactive", "activate": "active"}
+
+    def step(emit: Recorded) -> tuple[Recorded, str]:
+        event = emit.kwargs["event"]
+        target = event.kwargs["lifecycle_node_matcher"].args[0]
+        return target, names[event.kwargs["transition_id"]]
+
+    handlers = [e.args[0] for e in entities if e.kind == "RegisterEventHandler"]
+    (first,) = [e for e in entities if e.kind == "EmitEvent"]
+    seq, current = [], step(first)
+    while True:
+        seq.append((current[0].kwargs["name"], current[1]))
+        nxt = [h for h in handlers if h.kwargs["target_lifecycle_node"] is current[0]
+               and h.kwargs["goal_state"] == goal_of[current[1]]]
+        if not nxt:
+            break
+        assert len(nxt) == 1
+        handlers.remove(nxt[0])
+        (current,) = [step(e) for e in nxt[0].kwargs["entities"]]
+    assert not handlers, "handlers never reached"
+    return seq
+
+
+def test_lifecycle_sequence_is_the_launchers(load_launch):
+    # configure both, then activate the drive side first (corhda_tools.launcher.wait_ready)
+    for f in ("demo.launch.py", "sim.launch.py"):
+        assert _sequence(load_launch(f)) == [("hw_sim", "configure"), ("hybrid_controller", "configure"),
+                                             ("hw_sim", "activate"), ("hybrid_controller", "activate")]
+    assert _sequence(load_launch("hardware.launch.py")) == [("hybrid_controller", "configure"),
+                                                           ("hybrid_controller", "activate")]
+
+
+def _node_class(package: str, executable: str):
+    from corhda_tools.launcher import COMPOSABLE
+
+    module, cls = COMPOSABLE[(package, executable)].split(":")
+    return getattr(importlib.import_module(module), cls)
+
+
+@pytest.mark.ros
+def test_every_parameter_is_declared_by_its_node(load_launch, ros_context):
+    """Construct each node class with its launch parameters (rclpy checks each value's type) and
+    compare the file's names with the parameters the node declares."""
+    from rclpy.parameter import Parameter
+
+    ctx, _dom = ros_context
+    checked = set()
+    for f in sorted(EXPECTED):
+        for name, node in _nodes(load_launch(f)).items():
+            params = _parameters(node)
+            key = (node.kwargs["package"], node.kwargs["executable"], tuple(sorted(params.items(), key=str)))
+            if key in checked:
+                continue
+            checked.add(key)
+            cls = _node_class(node.kwargs["package"], node.kwargs["executable"])
+            inst = cls(context=ctx, namespace="/corhda_params_check", enable_rosout=False,
+                       parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
+            try:
+                declared = set(inst.list_parameters([], 0).names)
+                assert set(params) <= declared, f"{f} {name}: undeclared {sorted(set(params) - declared)}"
+                for k, v in params.items():
+                    assert inst.get_parameter(k).value == v, (f, name, k)
+            finally:
+                inst.destroy_node()
+    assert len(checked) >= 8
+
+
+def test_the_launcher_reads_the_same_params_files(load_launch):
+    from corhda_tools.launcher import load_scenario
+
+    sc = load_scenario(ROOT / "scenarios" / "demo.yaml")
+    launched = _nodes(load_launch("demo.launch.py"))
+    assert {n.name for n in sc.nodes} == set(launched)
+    for spec in sc.nodes:
+        node = launched[spec.name]
+        assert (spec.package, spec.executable) == (node.kwargs["package"], node.kwargs["executable"])
+        assert spec.params_file == f"corhda_bringup/config/{spec.name}.yaml"
+        file_params = {k: v for k, v in _parameters(node).items() if k != "autostart"}
+        assert spec.parameters == file_params, spec.name      # the demo adds nothing of its own
+    assert sc.namespace == "corhda"
+
+
+def test_config_and_scenarios_are_installed():
+    setup = (PKG / "setup.py").read_text()
+    for d in ("launch/*.launch.py", "config/*.yaml", "scenarios/*.yaml", "scenarios/validation/*.yaml"):
+        assert f"glob('{d}')" in setup, d
+    assert (ROOT / "scenarios").resolve() == (PKG / "scenarios").resolve()
+    share = ROOT / "install" / "corhda_bringup" / "share" / "corhda_bringup"
+    if share.is_dir():        # the workspace is built: the files are where launch looks
+        for sub in ("launch/demo.launch.py", "config/hw_sim.yaml", "scenarios/demo.yaml"):
+            assert (share / sub).exists(), sub
+
+
+def test_the_stand_ins_record_what_a_launch_file_builds(load_launch, tmp_path):
+    """The check can fail: a launch file with an unknown executable or a node outside the namespace."""
+    bad = tmp_path / "bad.launch.py"
+    bad.write_text("from launch import LaunchDescription\nfrom launch_ros.actions import Node\n"
+                   "def generate_launch_description():\n"
+                   "    return LaunchDescription([Node(package='corhda_fd', executable='nope', name='x',"
+                   " namespace='/', parameters=[])])\n")
+    ld = runpy.run_path(str(bad))["generate_launch_description"]()
+    (node,) = ld.args[0]
+    assert node.kwargs["executable"] not in _console_scripts("corhda_fd")
+    assert getattr(node.kwargs["namespace"], "kind", None) != "LaunchConfiguration"
