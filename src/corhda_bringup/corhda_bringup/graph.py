@@ -59,12 +59,15 @@ def _transition(node, transition_id: int):
 def _lifecycle_sequence(managed: list) -> list:
     """Configure every managed node, then activate them in order: each step on the previous one's
     state transition (never on time)."""
-    steps = [(n, Transition.TRANSITION_CONFIGURE, "inactive") for n in managed]
-    steps += [(n, Transition.TRANSITION_ACTIVATE, "active") for n in managed]
+    steps = [(n, Transition.TRANSITION_CONFIGURE, "configuring", "inactive") for n in managed]
+    steps += [(n, Transition.TRANSITION_ACTIVATE, "activating", "active") for n in managed]
     actions = [_transition(steps[0][0], steps[0][1])]
-    for (node, _tid, goal), (next_node, next_tid, _g) in zip(steps[:-1], steps[1:], strict=True):
+    for (node, _tid, via, goal), (next_node, next_tid, _v, _g) in zip(steps[:-1], steps[1:], strict=True):
+        # once, and only on the transition this step asked for (a later deactivation also ends in
+        # "inactive": it must not configure the next node again)
         actions.append(RegisterEventHandler(OnStateTransition(
-            target_lifecycle_node=node, goal_state=goal, entities=[_transition(next_node, next_tid)])))
+            target_lifecycle_node=node, start_state=via, goal_state=goal, handle_once=True,
+            entities=[_transition(next_node, next_tid)])))
     return actions
 
 

@@ -131,7 +131,7 @@ def _sequence(entities: list[Recorded]) -> list[tuple[str, str]]:
     from lifecycle_msgs.msg import Transition
 
     names = {Transition.TRANSITION_CONFIGURE: "configure", Transition.TRANSITION_ACTIVATE: "activate"}
-    goal_of = {"configure": "inactive", "activate": "active"}
+    goal_of = {"configure": ("configuring", "inactive"), "activate": ("activating", "active")}
 
     def step(emit: Recorded) -> tuple[Recorded, str]:
         event = emit.kwargs["event"]
@@ -144,10 +144,10 @@ def _sequence(entities: list[Recorded]) -> list[tuple[str, str]]:
     while True:
         seq.append((current[0].kwargs["name"], current[1]))
         nxt = [h for h in handlers if h.kwargs["target_lifecycle_node"] is current[0]
-               and h.kwargs["goal_state"] == goal_of[current[1]]]
+               and (h.kwargs["start_state"], h.kwargs["goal_state"]) == goal_of[current[1]]]
         if not nxt:
             break
-        assert len(nxt) == 1
+        assert len(nxt) == 1 and nxt[0].kwargs["handle_once"] is True
         handlers.remove(nxt[0])
         (current,) = [step(e) for e in nxt[0].kwargs["entities"]]
     assert not handlers, "handlers never reached"
