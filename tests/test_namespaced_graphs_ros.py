@@ -74,16 +74,16 @@ def test_two_namespaced_graphs_run_side_by_side(ros_domain, tmp_path):
 
             assert spin_until(lambda: both(lambda p: p.controller_state() == STATE_HOLD), 180), \
                 {ns: (p.controller_state(), p.controller_faults()) for ns, p in probes.items()}
-            # each graph's topics are its own: one publisher and its subscribers per namespace
+            # each graph's topics are its own: one publisher per namespace (waiting for discovery)
             node = pa.node
-            names = {n for n, _t in node.get_topic_names_and_types()}
-            for spec in (rc.DRIVE_STATE, rc.DRIVE_COMMAND, rc.PLAN, rc.CONTROLLER_STATUS):
-                for ns in PICKS:
-                    assert spec.in_namespace(ns) in names, spec.in_namespace(ns)
-                    assert node.count_publishers(spec.in_namespace(ns)) == 1, spec.in_namespace(ns)
+            own = [spec.in_namespace(ns) for spec in (rc.DRIVE_STATE, rc.DRIVE_COMMAND, rc.PLAN, rc.CONTROLLER_STATUS)
+                   for ns in PICKS]
+            assert spin_until(lambda: all(node.count_publishers(t) == 1 for t in own), 120), \
+                {t: node.count_publishers(t) for t in own}
             # nothing of either graph in the default namespace (counted by publishers: a stray process
             # of another run on this domain may still subscribe there)
-            assert not [s.name for s in PER_GRAPH_TOPICS if node.count_publishers(s.name)], sorted(names)
+            assert not [s.name for s in PER_GRAPH_TOPICS if node.count_publishers(s.name)], \
+                sorted(n for n, _t in node.get_topic_names_and_types())
             senders = {ns: PickSender(p) for ns, p in probes.items()}
             for ns, s in senders.items():
                 s.send(*PICKS[ns])
