@@ -154,6 +154,7 @@ def test_duplicated_and_lost_states_keep_one_command_per_tick(graph):
     assert cli.wait_for_service(timeout_sec=30)
     fut = cli.call_async(InjectFault.Request(fault=InjectFault.Request.FAULT_DROP_STATES, count=5))
     assert probe.spin_until(fut.done, 30) and fut.result().success
+    assert probe.spin_until(lambda: probe.truth_rows > 0, 60), "no ground truth received"
     tick0 = probe.truth_ticks[-1]
     assert probe.spin_until(lambda: probe.truth_ticks[-1] > tick0 + 2000, 90), "the lockstep loop stalled"
     hw = probe.diag("hw_sim")

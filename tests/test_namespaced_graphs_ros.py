@@ -94,7 +94,9 @@ def test_two_namespaced_graphs_run_side_by_side(ros_domain, tmp_path):
             paths = {ns: _pick_point_path(p.truth_pose()) for ns, p in probes.items()}
             stray = [s.name for s in PER_GRAPH_TOPICS if node.count_publishers(s.name)]
     finally:
-        codes = {ns: g.stop() for ns, g in launchers.items()}
+        # generous: each controller makes its controlled stop against its running plant, two graphs on
+        # a loaded machine
+        codes = {ns: g.stop(timeout_s=120.0) for ns, g in launchers.items()}
     assert all(c == 0 for per in codes.values() for c in per.values()), codes
     # every graph: one drive epoch (its own plant), never the other's
     assert all(len(e) == 1 for e in epochs.values()), epochs
