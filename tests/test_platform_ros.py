@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from corhda_kinematics import ros_contract as rc
+from corhda_ros import ros_contract as rc
 from corhda_tools.testing import ros_env, stop_process, wait_until
 
 pytestmark = pytest.mark.ros
@@ -32,7 +32,7 @@ def test_drive_message_round_trip_between_processes(ros_context):
     from corhda_msgs.msg import DriveCommand, DriveState
     from rclpy.executors import SingleThreadedExecutor
 
-    from corhda_kinematics.ros_qos import qos_for
+    from corhda_ros.ros_qos import qos_for
 
     ctx, domain = ros_context
     peer = _spawn([sys.executable, str(HERE / "support" / "drive_echo.py")], domain)
@@ -76,7 +76,8 @@ def test_drive_message_round_trip_between_processes(ros_context):
 
 
 def test_ros2_run_passes_parameters_and_exits_on_sigint(ros_context):
-    """`ros2 run corhda_tools pick_pose_publisher --ros-args -p seed:=...` through the fallback."""
+    """`ros2 run corhda_tools pick_pose_publisher --ros-args -r __ns:=/corhda -p seed:=...` through the
+    fallback (the topics are relative: the namespace makes them /corhda/...)."""
     import shutil
 
     import rclpy
@@ -84,7 +85,7 @@ def test_ros2_run_passes_parameters_and_exits_on_sigint(ros_context):
     from rclpy.executors import SingleThreadedExecutor
 
     from corhda_kinematics.robot import load_robot
-    from corhda_kinematics.ros_qos import qos_for
+    from corhda_ros.ros_qos import qos_for
     from corhda_tools.vision import sample_pick_poses
 
     ros2 = shutil.which("ros2")
@@ -94,7 +95,7 @@ def test_ros2_run_passes_parameters_and_exits_on_sigint(ros_context):
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
     poses: list[PoseStamped] = []
-    proc = _spawn([ros2, "run", "corhda_tools", "pick_pose_publisher", "--ros-args",
+    proc = _spawn([ros2, "run", "corhda_tools", "pick_pose_publisher", "--ros-args", "-r", "__ns:=/corhda",
                    "-p", "seed:=7", "-p", "count:=3", "-p", "rate_per_min:=1200.0",
                    "-p", "start_delay_s:=0.2", "-p", "frame_id:=test_frame"], domain)
     try:

@@ -59,8 +59,9 @@ from corhda_control.params import (
 from corhda_control.plans import executable_plan, hold_reference, hold_tensions
 from corhda_control.safety import ControllerStateError, State
 from corhda_fd.pair_selection import PairSelector
-from corhda_kinematics import ros_contract as rc
-from corhda_kinematics.msg_conv import (
+from corhda_kinematics.robot import load_robot
+from corhda_ros import ros_contract as rc
+from corhda_ros.msg_conv import (
     STATUS_CABLE_FIELDS,
     STATUS_ROW_FIELDS,
     MessageError,
@@ -71,8 +72,7 @@ from corhda_kinematics.msg_conv import (
     to_seq,
     trajectory_from_msg,
 )
-from corhda_kinematics.robot import load_robot
-from corhda_kinematics.ros_qos import (
+from corhda_ros.ros_qos import (
     background_thread,
     declare_process_parameters,
     freeze_heap,
@@ -267,11 +267,11 @@ class HybridControllerNode(LifecycleNode):
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         """Topics, services and timers; nothing is commanded until active."""
         keep = self._entities.append
-        self._cmd_pub = self.create_publisher(DriveCommand, rc.DRIVE_COMMAND.name, qos_for(rc.DRIVE_COMMAND))
-        self._status_pub = self.create_publisher(ControllerStatus, rc.CONTROLLER_STATUS.name,
+        self._cmd_pub = self.create_publisher(DriveCommand, rc.DRIVE_COMMAND.topic, qos_for(rc.DRIVE_COMMAND))
+        self._status_pub = self.create_publisher(ControllerStatus, rc.CONTROLLER_STATUS.topic,
                                                  qos_for(rc.CONTROLLER_STATUS))
-        self._plan_status_pub = self.create_publisher(PlanStatus, rc.PLAN_STATUS.name, qos_for(rc.PLAN_STATUS))
-        self._diag_pub = self.create_publisher(DiagnosticArray, rc.DIAGNOSTICS.name, qos_for(rc.DIAGNOSTICS))
+        self._plan_status_pub = self.create_publisher(PlanStatus, rc.PLAN_STATUS.topic, qos_for(rc.PLAN_STATUS))
+        self._diag_pub = self.create_publisher(DiagnosticArray, rc.DIAGNOSTICS.topic, qos_for(rc.DIAGNOSTICS))
         for e in (self._cmd_pub, self._status_pub, self._plan_status_pub, self._diag_pub):
             keep(e)
         state_qos = qos_for(rc.DRIVE_STATE)
@@ -280,14 +280,14 @@ class HybridControllerNode(LifecycleNode):
             # not work through a backlog at the rate it arrives (every command late, for good): it
             # answers the newest state and fills the ticks in between cheaply (the gap fill)
             state_qos.depth = 1
-        keep(self.create_subscription(DriveState, rc.DRIVE_STATE.name, self._on_state, state_qos))
-        keep(self.create_subscription(TrajectoryChunk, rc.PLAN.name, self._on_trajectory, qos_for(rc.PLAN)))
-        keep(self.create_subscription(ForcePlanChunk, rc.FORCE_PLAN.name, self._on_force_plan,
+        keep(self.create_subscription(DriveState, rc.DRIVE_STATE.topic, self._on_state, state_qos))
+        keep(self.create_subscription(TrajectoryChunk, rc.PLAN.topic, self._on_trajectory, qos_for(rc.PLAN)))
+        keep(self.create_subscription(ForcePlanChunk, rc.FORCE_PLAN.topic, self._on_force_plan,
                                       qos_for(rc.FORCE_PLAN)))
-        keep(self.create_subscription(PlanStatus, rc.PLAN_STATUS.name, self._on_plan_status,
+        keep(self.create_subscription(PlanStatus, rc.PLAN_STATUS.topic, self._on_plan_status,
                                       qos_for(rc.PLAN_STATUS)))
         if self.params.kind == "hcf":
-            keep(self.create_subscription(LoadCells, rc.LOAD_CELLS.name, self._on_load_cells,
+            keep(self.create_subscription(LoadCells, rc.LOAD_CELLS.topic, self._on_load_cells,
                                           qos_for(rc.LOAD_CELLS)))
         keep(self.create_service(SetBool, rc.ENABLE_SERVICE, self._on_enable))
         self._session_cli = self.create_client(Trigger, rc.TRAJECTORY_SESSION_SERVICE)

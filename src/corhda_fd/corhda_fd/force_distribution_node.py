@@ -19,10 +19,10 @@ from rclpy.node import Node
 
 from corhda_fd.force_distribution import plan_distribution
 from corhda_fd.pair_selection import PairSelector
-from corhda_kinematics import ros_contract as rc
-from corhda_kinematics.msg_conv import MessageError, fill_force_plan_msg, trajectory_from_msg
 from corhda_kinematics.robot import load_robot
-from corhda_kinematics.ros_qos import qos_for, run_node
+from corhda_ros import ros_contract as rc
+from corhda_ros.msg_conv import MessageError, fill_force_plan_msg, trajectory_from_msg
+from corhda_ros.ros_qos import qos_for, run_node
 
 
 class ForceDistributionNode(Node):
@@ -51,8 +51,8 @@ class ForceDistributionNode(Node):
         t0 = time.monotonic()
         self.selector = PairSelector.from_robot(self.robot, use_index=bool(gp("pair_side_from_index").value))
         self._last_pair: tuple[int, int] | None = None
-        self._pub = self.create_publisher(ForcePlanChunk, rc.FORCE_PLAN.name, qos_for(rc.FORCE_PLAN))
-        self.create_subscription(TrajectoryChunk, rc.PLAN.name, self._on_plan, qos_for(rc.PLAN))
+        self._pub = self.create_publisher(ForcePlanChunk, rc.FORCE_PLAN.topic, qos_for(rc.FORCE_PLAN))
+        self.create_subscription(TrajectoryChunk, rc.PLAN.topic, self._on_plan, qos_for(rc.PLAN))
         self.plans = 0
         self.get_logger().info(
             f"FD on {self.robot.name}: f_min={self._f_min} N, f_max={self.robot.tension.f_max_n} N, "

@@ -42,8 +42,8 @@ from corhda_hw_sim.drive import DriveCommandArrays, DriveCommandError
 from corhda_hw_sim.openloop import static_tensions
 from corhda_hw_sim.plant import Plant, PlantError
 from corhda_hw_sim.setpoint_queue import COMMAND_SOURCE, QUEUED, STATUS_BITS_OF_EVENT, SetpointQueue
-from corhda_kinematics import ros_contract as rc
-from corhda_kinematics.msg_conv import (
+from corhda_ros import ros_contract as rc
+from corhda_ros.msg_conv import (
     MessageError,
     TickBatch,
     drive_command_from_msg,
@@ -51,7 +51,7 @@ from corhda_kinematics.msg_conv import (
     fill_ground_truth_msg,
     fill_load_cells_msg,
 )
-from corhda_kinematics.ros_qos import (
+from corhda_ros.ros_qos import (
     declare_process_parameters,
     freeze_heap,
     optional_parameter,
@@ -246,14 +246,14 @@ class HwSimNode(LifecycleNode):
 
         self._activations = 0
         keep = self._entities.append
-        self._clock_pub = self.create_publisher(ClockMsg, rc.CLOCK.name, qos_for(rc.CLOCK))
-        self._state_pub = self.create_publisher(DriveState, rc.DRIVE_STATE.name, qos_for(rc.DRIVE_STATE))
-        self._cells_pub = self.create_publisher(LoadCells, rc.LOAD_CELLS.name, qos_for(rc.LOAD_CELLS))
-        self._truth_pub = self.create_publisher(GroundTruth, rc.GROUND_TRUTH.name, qos_for(rc.GROUND_TRUTH))
-        self._diag_pub = self.create_publisher(DiagnosticArray, rc.DIAGNOSTICS.name, qos_for(rc.DIAGNOSTICS))
+        self._clock_pub = self.create_publisher(ClockMsg, rc.CLOCK.topic, qos_for(rc.CLOCK))
+        self._state_pub = self.create_publisher(DriveState, rc.DRIVE_STATE.topic, qos_for(rc.DRIVE_STATE))
+        self._cells_pub = self.create_publisher(LoadCells, rc.LOAD_CELLS.topic, qos_for(rc.LOAD_CELLS))
+        self._truth_pub = self.create_publisher(GroundTruth, rc.GROUND_TRUTH.topic, qos_for(rc.GROUND_TRUTH))
+        self._diag_pub = self.create_publisher(DiagnosticArray, rc.DIAGNOSTICS.topic, qos_for(rc.DIAGNOSTICS))
         for e in (self._clock_pub, self._state_pub, self._cells_pub, self._truth_pub, self._diag_pub):
             keep(e)
-        keep(self.create_subscription(DriveCommand, rc.DRIVE_COMMAND.name, self._on_command,
+        keep(self.create_subscription(DriveCommand, rc.DRIVE_COMMAND.topic, self._on_command,
                                       qos_for(rc.DRIVE_COMMAND)))
         keep(self.create_service(InjectFault, rc.FAULT_SERVICE, self._on_fault))
         wall = Clock(clock_type=ClockType.STEADY_TIME)

@@ -59,11 +59,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from corhda_kinematics import ros_contract as rc
+from corhda_ros import ros_contract as rc
 
 STORAGES = ("mcap", "sqlite3")
 DEFAULT_TOPICS: tuple[str, ...] = tuple(t.name for t in rc.ALL_TOPICS if t.name.startswith("/corhda/"))
-CONTRACT: dict[str, rc.TopicSpec] = {t.name: t for t in (*rc.ALL_TOPICS, rc.TF, rc.TF_STATIC)}
+CONTRACT: dict[str, rc.TopicSpec] = {t.name: t for t in (*rc.ALL_TOPICS, rc.TF, rc.TF_STATIC)}   # default namespace
 _SETTLE_S = 0.5          # platform.md §3: wait ~0.5 s after matching before replaying
 _SRC_MSG_DIR = Path(__file__).resolve().parents[2] / "corhda_msgs" / "msg"
 
@@ -179,7 +179,7 @@ def ros_message_class(msgtype: str):
 # --------------------------------------------------------------------------- QoS helpers
 
 def _qos_from_spec(spec: rc.TopicSpec):
-    from corhda_kinematics.ros_qos import qos_for
+    from corhda_ros.ros_qos import qos_for
 
     return qos_for(spec)
 
@@ -237,7 +237,7 @@ def _subscribe_qos(node, topic: str):
     """Contract QoS for contract topics; otherwise adapted to the publishers seen on the graph."""
     from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 
-    spec = CONTRACT.get(topic)
+    spec = rc.spec_for(topic)
     if spec is not None:
         # the contract's reliability/durability (best effort on the 1 kHz drive pair: an observer
         # never holds the loop, rc.LOOP_TOPICS); a deeper queue so bursts are not dropped
@@ -873,7 +873,7 @@ class BagRecorder:
             self._executor = _make_executor(self._context)
             self._executor.add_node(self._node)
             for topic in self._wanted:
-                msgtype = self._types.get(topic) or (CONTRACT[topic].type_name if topic in CONTRACT else None)
+                msgtype = self._types.get(topic) or (rc.spec_for(topic).type_name if rc.spec_for(topic) else None)
                 if msgtype:
                     self._subscribe(topic, msgtype)
             self._discover()
@@ -935,7 +935,7 @@ class BagRecorder:
         msgtype = ensure_type(msgtype)
         cls = ros_message_class(msgtype)
         qos = _subscribe_qos(self._node, topic)
-        spec = CONTRACT.get(topic)
+        spec = rc.spec_for(topic)
         self._pending[topic] = (msgtype, _qos_from_spec(spec) if spec is not None else qos)
         with self._lock:
             self._counts[topic] = 0
@@ -1172,7 +1172,7 @@ def play(path: str | os.PathLike, *, rate: float = 1.0, loop: bool = False, topi
             pubs = {}
             for t in conns.values():
                 cls = ros_message_class(t.msgtype)
-                spec = CONTRACT.get(t.name)
+                spec = rc.spec_for(t.name)
                 qos = _qos_from_spec(spec) if spec is not None else _from_bag_qos(stored_qos.get(t.name, ()))
                 pubs[t.name] = node.create_publisher(cls, t.name, qos)
             deadline = time.monotonic() + max(0.0, wait_for_subscribers_s)
@@ -1232,7 +1232,7 @@ class _BagClock:
     def __init__(self, node, start_ns: int, rate: float, hz: float, stop_event: threading.Event) -> None:
         from rosgraph_msgs.msg import Clock
 
-        from corhda_kinematics.ros_qos import qos_for
+        from corhda_ros.ros_qos import qos_for
 
         self._msg_cls, self._start_ns, self._rate, self._period = Clock, int(start_ns), float(rate), 1.0 / hz
         self._pub = node.create_publisher(Clock, rc.CLOCK.name, qos_for(rc.CLOCK))

@@ -16,12 +16,12 @@ from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.node import Node
 from visualization_msgs.msg import Marker, MarkerArray
 
-from corhda_kinematics import ros_contract as rc
 from corhda_kinematics.ik import inverse_kinematics
-from corhda_kinematics.msg_conv import MessageError, ground_truth_from_msg
 from corhda_kinematics.quaternion import quaternion_from_matrix
 from corhda_kinematics.robot import Box, load_robot
-from corhda_kinematics.ros_qos import qos_for, run_node
+from corhda_ros import ros_contract as rc
+from corhda_ros.msg_conv import MessageError, ground_truth_from_msg
+from corhda_ros.ros_qos import qos_for, run_node
 
 
 def box_edges(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -44,8 +44,8 @@ class MarkerPublisher(Node):
                                                                                           to_value=100.0)]))
         self.robot = load_robot(self.get_parameter("robot").value)
         self._truth = None          # the newest ground-truth row: (pose (6,), true tensions (m,))
-        self._pub = self.create_publisher(MarkerArray, rc.MARKERS.name, qos_for(rc.MARKERS))
-        self.create_subscription(GroundTruth, rc.GROUND_TRUTH.name, self._on_truth, qos_for(rc.GROUND_TRUTH))
+        self._pub = self.create_publisher(MarkerArray, rc.MARKERS.topic, qos_for(rc.MARKERS))
+        self.create_subscription(GroundTruth, rc.GROUND_TRUTH.topic, self._on_truth, qos_for(rc.GROUND_TRUTH))
         self.create_timer(1.0 / float(self.get_parameter("rate_hz").value), self._publish)
 
     def _on_truth(self, msg: GroundTruth) -> None:

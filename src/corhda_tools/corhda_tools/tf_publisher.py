@@ -19,9 +19,9 @@ import sys
 
 import numpy as np
 
-from corhda_kinematics import ros_contract as rc
 from corhda_kinematics.quaternion import quaternion_from_matrix
 from corhda_kinematics.rotation import rotation_matrix
+from corhda_ros import ros_contract as rc
 
 SOURCES = ("ground_truth", "controller")
 TICK_S = 1e-3                                  # one row of a batched message per 1 ms drive cycle
@@ -58,9 +58,9 @@ def _tf_node_class():
     from rclpy.node import Node
     from rclpy.time import Time
 
-    from corhda_kinematics.msg_conv import MessageError, controller_status_from_msg, ground_truth_from_msg
     from corhda_kinematics.robot import load_robot
-    from corhda_kinematics.ros_qos import qos_for
+    from corhda_ros.msg_conv import MessageError, controller_status_from_msg, ground_truth_from_msg
+    from corhda_ros.ros_qos import qos_for
     from tf2_msgs.msg import TFMessage
 
     class TfPublisher(Node):
@@ -79,16 +79,16 @@ def _tf_node_class():
             self._num_cables = load_robot(self.get_parameter("robot").value).num_cables
             self._min_period_ns = int(1e9 / float(self.get_parameter("rate_hz").value))
             self._last_ns: int | None = None
-            self._tf = self.create_publisher(TFMessage, rc.TF.name, qos_for(rc.TF))
-            self._static = self.create_publisher(TFMessage, rc.TF_STATIC.name, qos_for(rc.TF_STATIC))
+            self._tf = self.create_publisher(TFMessage, rc.TF.topic, qos_for(rc.TF))
+            self._static = self.create_publisher(TFMessage, rc.TF_STATIC.topic, qos_for(rc.TF_STATIC))
             trans, quat = static_world_transform()
             self._static.publish(TFMessage(transforms=[_transform_msg(
                 rc.WORLD_FRAME, rc.FIXED_FRAME, self.get_clock().now().to_msg(), trans, quat)]))
             if source == "ground_truth":
-                self.create_subscription(type(self)._gt_type(), rc.GROUND_TRUTH.name, self._on_truth,
+                self.create_subscription(type(self)._gt_type(), rc.GROUND_TRUTH.topic, self._on_truth,
                                          qos_for(rc.GROUND_TRUTH))
             else:
-                self.create_subscription(type(self)._cs_type(), rc.CONTROLLER_STATUS.name, self._on_status,
+                self.create_subscription(type(self)._cs_type(), rc.CONTROLLER_STATUS.topic, self._on_status,
                                          qos_for(rc.CONTROLLER_STATUS))
 
         @staticmethod
@@ -142,7 +142,7 @@ def __getattr__(name: str):
 
 
 def main(args: list[str] | None = None) -> int:
-    from corhda_kinematics.ros_qos import run_node
+    from corhda_ros.ros_qos import run_node
 
     return run_node(_tf_node_class(), args)
 

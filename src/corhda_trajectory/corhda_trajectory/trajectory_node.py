@@ -40,8 +40,6 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_srvs.srv import Trigger
 
-from corhda_kinematics import ros_contract as rc
-from corhda_kinematics.msg_conv import MessageError, fill_trajectory_msg, force_plan_from_msg
 from corhda_kinematics.planner import (
     BENCHMARK_PLACE_P,
     PHASES,
@@ -52,8 +50,10 @@ from corhda_kinematics.planner import (
 )
 from corhda_kinematics.quaternion import matrix_from_quaternion
 from corhda_kinematics.robot import load_robot
-from corhda_kinematics.ros_qos import optional_parameter, qos_for, run_node
 from corhda_kinematics.rotation import rotation_to_euler
+from corhda_ros import ros_contract as rc
+from corhda_ros.msg_conv import MessageError, fill_trajectory_msg, force_plan_from_msg
+from corhda_ros.ros_qos import optional_parameter, qos_for, run_node
 
 
 @dataclass
@@ -134,12 +134,12 @@ class TrajectoryNode(Node):
         self.rejected = 0
         self.rebased = 0
 
-        self._plan_pub = self.create_publisher(TrajectoryChunk, rc.PLAN.name, qos_for(rc.PLAN))
-        self._status_pub = self.create_publisher(PlanStatus, rc.PLAN_STATUS.name, qos_for(rc.PLAN_STATUS))
-        self.create_subscription(PoseStamped, rc.PICK_POSES.name, self._on_pick, qos_for(rc.PICK_POSES))
-        self.create_subscription(ForcePlanChunk, rc.FORCE_PLAN.name, self._on_force_plan, qos_for(rc.FORCE_PLAN))
-        self.create_subscription(PlanStatus, rc.PLAN_STATUS.name, self._on_plan_status, qos_for(rc.PLAN_STATUS))
-        self.create_subscription(ControllerStatus, rc.CONTROLLER_STATUS.name, self._on_controller,
+        self._plan_pub = self.create_publisher(TrajectoryChunk, rc.PLAN.topic, qos_for(rc.PLAN))
+        self._status_pub = self.create_publisher(PlanStatus, rc.PLAN_STATUS.topic, qos_for(rc.PLAN_STATUS))
+        self.create_subscription(PoseStamped, rc.PICK_POSES.topic, self._on_pick, qos_for(rc.PICK_POSES))
+        self.create_subscription(ForcePlanChunk, rc.FORCE_PLAN.topic, self._on_force_plan, qos_for(rc.FORCE_PLAN))
+        self.create_subscription(PlanStatus, rc.PLAN_STATUS.topic, self._on_plan_status, qos_for(rc.PLAN_STATUS))
+        self.create_subscription(ControllerStatus, rc.CONTROLLER_STATUS.topic, self._on_controller,
                                  qos_for(rc.CONTROLLER_STATUS))
         self.create_service(Trigger, rc.TRAJECTORY_SESSION_SERVICE, self._on_session)
         self.create_timer(0.02, self._service, clock=Clock(clock_type=ClockType.STEADY_TIME))
