@@ -267,7 +267,7 @@ def test_array_and_wrong_type_parameters(ros_domain):
 def _inject(probe: GraphProbe, fault: str, cable: int = 0) -> None:
     from corhda_msgs.srv import InjectFault
 
-    cli = probe.node.create_client(InjectFault, rc.FAULT_SERVICE)
+    cli = probe.node.create_client(InjectFault, rc.resolve(rc.FAULT_SERVICE))
     assert cli.wait_for_service(timeout_sec=30)
     fut = cli.call_async(InjectFault.Request(fault=fault, cable=cable))
     assert probe.spin_until(fut.done, 30) and fut.result().success, fut.result()
