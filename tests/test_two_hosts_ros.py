@@ -1,0 +1,98 @@
+"""Across hosts: the realtime graph with hw_sim in one network namespace and every other process
+(nodes, recorder, demo monitor) in another, joined by a veth pair this test creates.
+
+DDS discovery by ROS_STATIC_PEERS only (each side names the other's veth address), localhost
+discovery range, UDPv4 transport only (so the samples cannot take the shared-memory shortcut of
+one machine): the only addresses in use are the two of the veth pair, inside the namespaces. The
+test needs root (`ip netns`); where namespaces are refused it says so and skips.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from corhda_tools.testing import ros_env
+
+pytestmark = [
+    pytest.mark.ros, pytest.mark.slow,
+    # opt-in until the realtime demo completes its picks on these machines (docs/realtime.md,
+    # Status): the namespaces, the veth pair and the static-peer discovery work; the picks do not
+    pytest.mark.skipif(not os.environ.get("CORHDA_REALTIME_TESTS"),
+                       reason="realtime graph tests are opt-in (CORHDA_REALTIME_TESTS=1): the realtime demo "
+                              "does not complete its picks yet (docs/realtime.md, Status)"),
+]
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _ip(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(["ip", *args], capture_output=True, text=True, timeout=30)
+
+
+@pytest.fixture
+def two_hosts():
+    """Two network namespaces joined by a veth pair: ((ns_a, addr_a, dev_a), (ns_b, addr_b, dev_b))."""
+    if shutil.which("ip") is None:
+        pytest.skip("iproute2 `ip` not found: cannot create network namespaces")
+    tag = f"{os.getpid() % 100000}"
+    octet = os.getpid() % 60 * 4          # a /30 of 10.213.x.0/24 per test process
+    a, b = (f"corhda{tag}a", f"10.213.{octet // 256 + 7}.{octet % 256 + 1}", f"cva{tag}"), \
+        (f"corhda{tag}b", f"10.213.{octet // 256 + 7}.{octet % 256 + 2}", f"cvb{tag}")
+    steps = [("netns", "add", a[0]), ("netns", "add", b[0]),
+             ("link", "add", a[2], "type", "veth", "peer", "name", b[2]),
+             ("link", "set", a[2], "netns", a[0]), ("link", "set", b[2], "netns", b[0])]
+    for ns, addr, dev in (a, b):
+        steps += [("-n", ns, "addr", "add", f"{addr}/30", "dev", dev), ("-n", ns, "link", "set", dev, "up"),
+                  ("-n", ns, "link", "set", "lo", "up")]
+    try:
+        for st in steps:
+            r = _ip(*st)
+            if r.returncode != 0:
+                pytest.skip(f"network namespaces refused here (ip {' '.join(st)}: {r.stderr.strip()})")
+        yield a, b
+    finally:
+        for ns in (a[0], b[0]):
+            _ip("netns", "del", ns)
+
+
+def _veth_bytes(ns: str, dev: str) -> int:
+    r = _ip("-n", ns, "-s", "-j", "link", "show", "dev", dev)
+    stats = json.loads(r.stdout)[0]["stats64"]
+    return int(stats["rx"]["bytes"]) + int(stats["tx"]["bytes"])
+
+
+def test_realtime_graph_across_two_hosts(two_hosts, tmp_path):
+    (ns_a, addr_a, dev_a), (ns_b, addr_b, dev_b) = two_hosts
+    sc = yaml.safe_load((ROOT / "scenarios" / "demo.yaml").read_text())
+    for node in sc["nodes"]:
+        if node["name"] == "hw_sim":
+            node["prefix"] = ["ip", "netns", "exec", ns_a]
+            node["env"] = {"ROS_STATIC_PEERS": addr_b}      # host A knows host B
+    scenario = tmp_path / "two_hosts.yaml"
+    scenario.write_text(yaml.safe_dump(sc))
+    env = ros_env(0)
+    env.pop("ROS_DOMAIN_ID")                 # the demo takes a free one (in namespace B)
+    env.update(ROS_STATIC_PEERS=addr_a, FASTDDS_BUILTIN_TRANSPORTS="UDPv4",
+               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    before = _veth_bytes(ns_a, dev_a)
+    corhda = shutil.which("corhda") or sys.exit("no corhda on PATH")
+    out = subprocess.run(["ip", "netns", "exec", ns_b, corhda, "demo", "--scenario", str(scenario), "--mode",
+                          "realtime", "--picks", "2", "--rate", "40", "--cycle-time", "1.5", "--out",
+                          str(tmp_path / "bag"), "--timeout", "240"],
+                         env=env, capture_output=True, text=True, timeout=600)
+    log = out.stdout[-4000:] + out.stderr[-4000:]
+    assert out.returncode == 0, log
+    assert "2 picks done, 0 rejected, 0 aborted" in out.stdout, log
+    # every drive state and command crossed the veth pair: >= 1 kHz x ~150 B each way for seconds
+    crossed = _veth_bytes(ns_a, dev_a) - before
+    assert crossed > 1_000_000, f"only {crossed} bytes crossed the veth pair"
+    summary = json.loads((tmp_path / "bag_report" / "summary.json").read_text())
+    dr = summary["drive"]
+    assert dr["starved_ticks"]["during_recording"] <= 0.02 * dr["n_samples"], dr
