@@ -74,12 +74,6 @@ MARKERS = TopicSpec("markers", "visualization_msgs/msg/MarkerArray", depth=2)
 TF = TopicSpec("/tf", "tf2_msgs/msg/TFMessage", depth=100)
 TF_STATIC = TopicSpec("/tf_static", "tf2_msgs/msg/TFMessage", transient_local=True, depth=1)
 
-# The 1 kHz drive pair: observers (recorder, tools) subscribe BEST EFFORT. A reliable observer whose
-# process is slow to acknowledge (normally scheduled, on a busy machine) fills the writer's history
-# (10 ms at 1 kHz) and Fast DDS then holds the publishing loop inside publish() (333 ms measured
-# in the controller, under load). Only hw_sim and the controller read them reliably.
-LOOP_TOPICS = (DRIVE_COMMAND, DRIVE_STATE)
-
 ALL_TOPICS = (PICK_POSES, PLAN, FORCE_PLAN, PLAN_STATUS, DRIVE_COMMAND, DRIVE_STATE, CONTROLLER_STATUS,
               LOAD_CELLS, GROUND_TRUTH, CLOCK, DIAGNOSTICS, MARKERS)
 

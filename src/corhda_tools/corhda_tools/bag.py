@@ -239,10 +239,10 @@ def _subscribe_qos(node, topic: str):
 
     spec = rc.spec_for(topic)
     if spec is not None:
-        # the contract's reliability/durability (best effort on the 1 kHz drive pair: an observer
-        # never holds the loop, rc.LOOP_TOPICS); a deeper queue so bursts are not dropped
-        reliable = spec.reliable and spec not in rc.LOOP_TOPICS
-        return _rclpy_qos(reliable, spec.transient_local, max(spec.depth, 2000))
+        # the contract's reliability/durability (as rosbag2 takes the offered QoS: a best-effort
+        # observer lost the samples sent before it matched the writer, measured); a deeper queue
+        # so bursts are not dropped
+        return _rclpy_qos(spec.reliable, spec.transient_local, max(spec.depth, 2000))
     infos = node.get_publishers_info_by_topic(topic)
     reliable = bool(infos) and all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
     latched = bool(infos) and all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
