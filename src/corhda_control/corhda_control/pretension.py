@@ -23,7 +23,6 @@ from scipy.ndimage import gaussian_filter1d, maximum_filter1d
 from corhda_kinematics.ik import inverse_kinematics
 from corhda_kinematics.robot import RobotDescription
 
-_DEG = np.deg2rad(1.0)
 _COARSE = np.arange(0, 360, 10)                               # degrees: search coarse, then to 1 deg
 _FINE = np.arange(-10, 11)
 
@@ -47,9 +46,7 @@ def positive_internal_force(structure: np.ndarray) -> tuple[np.ndarray, np.ndarr
     coarse = (null @ _unit(_COARSE)).min(axis=1)               # (N, 36)
     start = _COARSE[np.argmax(coarse, axis=1)]                 # (N,) degrees
     grid = start[:, None] + _FINE[None, :]                     # (N, 21) degrees
-    full = coarse.max(axis=1) <= 0.0
-    if np.any(full):   # nothing positive on the coarse grid: search every degree there
-        grid = np.where(full[:, None], 0, grid)
+    full = coarse.max(axis=1) <= 0.0       # nothing positive on the coarse grid: every degree there
     cand = np.einsum("nmk,nkj->nmj", null, _unit(grid))       # (N, m, 21)
     worst = cand.min(axis=1)
     best = np.argmax(worst, axis=1)

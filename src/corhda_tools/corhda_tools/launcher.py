@@ -169,15 +169,20 @@ def resolve_params_file(ref: str) -> Path:
                             "and sourced?)") from None
 
 
+def _read_yaml(path: Path, unreadable: str, where: str) -> Any:
+    """YAML of ``path``; a one-line ScenarioError (``unreadable: ...`` / ``where: invalid YAML: ...``)."""
+    try:
+        return yaml.safe_load(path.read_text())
+    except OSError as exc:
+        raise ScenarioError(f"{unreadable}: {exc}") from exc
+    except yaml.YAMLError as exc:
+        raise ScenarioError(f"{where}: invalid YAML: {exc}") from exc
+
+
 def read_params_file(ref: str, where: str = "") -> dict[str, Any]:
     """The ``ros__parameters`` of a one-node params file (key ``/**`` or the node's name)."""
     path = resolve_params_file(ref)
-    try:
-        raw = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise ScenarioError(f"{where}: cannot read params file {path}: {exc}") from exc
-    except yaml.YAMLError as exc:
-        raise ScenarioError(f"{where}: params file {path}: invalid YAML: {exc}") from exc
+    raw = _read_yaml(path, f"{where}: cannot read params file {path}", f"{where}: params file {path}")
     if not isinstance(raw, dict) or len(raw) != 1:
         raise ScenarioError(f"{where}: params file {path}: expected one node key (/**) with ros__parameters")
     (body,) = raw.values()
@@ -189,13 +194,7 @@ def read_params_file(ref: str, where: str = "") -> dict[str, Any]:
 
 def load_scenario(path: str | os.PathLike[str]) -> Scenario:
     p = Path(path)
-    try:
-        raw = yaml.safe_load(p.read_text())
-    except OSError as exc:
-        raise ScenarioError(f"cannot read scenario {p}: {exc}") from exc
-    except yaml.YAMLError as exc:
-        raise ScenarioError(f"{p}: invalid YAML: {exc}") from exc
-    return parse_scenario(raw, str(p))
+    return parse_scenario(_read_yaml(p, f"cannot read scenario {p}", str(p)), str(p))
 
 
 def _params_file(spec: NodeSpec, directory: Path) -> Path:
