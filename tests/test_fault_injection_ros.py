@@ -420,3 +420,31 @@ def test_sigterm_to_corhda_launch_stops_every_node(tmp_path):
         if proc.poll() is None:
             proc.kill()
     assert wait_until(lambda: not _processes_mentioning(marker), 30), _processes_mentioning(marker)
+
+
+def test_the_demo_ends_with_the_reason_when_the_controller_stops_the_robot(tmp_path):
+    """Nobody clears a fault in a demo: it ends (rc 1) naming the fault instead of waiting forever
+    for picks the faulted controller will never run."""
+    from corhda_msgs.srv import InjectFault
+
+    from corhda_tools.testing import reserved_domain_id
+
+    with reserved_domain_id() as dom:
+        env = ros_env(dom)
+        proc = subprocess.Popen([sys.executable, "-m", "corhda_tools.cli", "demo", "--picks", "20", "--domain",
+                                 str(dom), "--out", str(tmp_path / "bag"), "--no-report"], env=env,
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
+        lines: list[str] = []
+        try:
+            assert wait_until(lambda: (lines.append(proc.stdout.readline()) or "picks done 1/" in lines[-1]
+                                       or proc.poll() is not None), 240), "".join(lines[-30:])
+            assert proc.poll() is None, "".join(lines[-30:])
+            with GraphProbe(dom) as probe:
+                _inject(probe, InjectFault.Request.FAULT_DRIVE, cable=1)
+            out, _ = proc.communicate(timeout=120)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+    assert proc.returncode == 1, out[-3000:]
+    assert "the controller stopped the robot: " in out and "drive fault on cable(s) 1" in out, out[-3000:]
+    assert "picks done 20/20" not in out

@@ -319,3 +319,19 @@ def test_a_closed_pipe_is_no_traceback(tmp_path):
     proc.stdout.close()                # the JSON (~1 MB of points) cannot fit the pipe: the writer hits EPIPE
     err = proc.stderr.read().decode()
     assert proc.wait(timeout=300) == 141 and "Traceback" not in err, err
+
+
+def test_demo_options_are_checked_before_any_node_starts(tmp_path, capsys):
+    """Class 6.3: `corhda demo` with a bad option: one line, rc 2, no graph, no bag."""
+    out = str(tmp_path / "bag")
+    cases = [
+        (["demo", "--picks", "-5", "--out", out], 2, r"picks must be >= 1, got -5"),
+        (["demo", "--picks", "0", "--out", out], 2, r"picks must be >= 1"),
+        (["demo", "--rate", "0", "--out", out], 2, r"rate must be a positive number, got 0"),
+        (["demo", "--cycle-time", "nan", "--out", out], 2, r"cycle time must be a positive number"),
+        (["demo", "--start-delay", "-1", "--out", out], 2, r"start delay must be a number >= 0"),
+        (["demo", "--mode", "realtime", "--sched-priority", "120", "--out", out], 2, r"sched priority must be 0..98"),
+        (["demo", "--mode", "realtime", "--sched-priority", "-1", "--out", out], 2, r"sched priority must be 0..98"),
+    ]
+    _check(cases, lambda argv: _run(argv, capsys), [tmp_path])
+    assert not (tmp_path / "bag").exists()

@@ -126,6 +126,8 @@ class ControllerCore:
         self.executor = PlanExecutor(self.ff, params.period_s, params.start_tolerance_m,
                                      params.force_plan_timeout_s, params.stop_time_s, hold_fd=hold_fd)
         self.watchdog = Watchdog(params.watchdog_ticks)
+        #: the least missing states that fault (set_watchdog_floor): realtime judges state age instead
+        self.watchdog_floor_ticks = 0
         self.limits = LimitMonitor(params)
         self.tensioning = TensioningPhase(params)
         self.encoders = EncoderMonitor(self.m, params.stuck_encoder_ticks, params.stuck_encoder_travel_counts)
@@ -186,6 +188,12 @@ class ControllerCore:
                   "fc_fe_feedforward", "stretch_smoothing_s", "pretension_margin_n", "pretension_accel_ref_mps2",
                   "pretension_smoothing_s", "lookahead_ticks")
 
+    def set_watchdog_floor(self, ticks: int) -> None:
+        """Missing drive states fault only from max(watchdog_ticks, ``ticks``) in a row on, also after
+        :meth:`update_params` (realtime: the drive side is fed ahead, the state's age judges)."""
+        self.watchdog_floor_ticks = int(ticks)
+        self.watchdog.limit = max(self.params.watchdog_ticks, self.watchdog_floor_ticks)
+
     def update_params(self, new: ControllerParams) -> None:
         """Apply a validated parameter set (e.g. from a ROS parameter update).
 
@@ -201,6 +209,7 @@ class ControllerCore:
         self.params = new
         if structural:
             hold, hold_fd = self.executor.hold, self.executor.hold_fd
+            external_prepare = self.executor.external_prepare
             self.executor.cancel_queued("controller model changed")
             events = self.executor.pop_events()
             self.ff, self.law = make_controller(self.robot, new)
@@ -208,6 +217,7 @@ class ControllerCore:
             self.fe_scale = 1.0 if self.feedback is None else float(self.feedback.fe_equivalent(self.robot))
             self.executor = PlanExecutor(self.ff, new.period_s, new.start_tolerance_m, new.force_plan_timeout_s,
                                          new.stop_time_s, hold_fd=hold_fd)
+            self.executor.external_prepare = external_prepare
             self.executor.events.extend(events)
             if hold is not None:
                 self.executor.set_hold(hold.pose, hold.lengths_m, hold.tensions_n, hold.fc_mask)
@@ -224,7 +234,7 @@ class ControllerCore:
             ex.start_tolerance = new.start_tolerance_m
             ex.force_timeout_ticks = int(np.ceil(new.force_plan_timeout_s / new.period_s))
             ex.stop_time = new.stop_time_s
-        self.watchdog.limit = new.watchdog_ticks
+        self.watchdog.limit = max(new.watchdog_ticks, self.watchdog_floor_ticks)
         self.encoders.stuck_ticks = int(new.stuck_encoder_ticks)
         self.encoders.min_motion = float(new.stuck_encoder_travel_counts)
         self.limits.p = new
@@ -380,9 +390,9 @@ class ControllerCore:
             was_tripped = self.watchdog.tripped            # already reported by the tick(None) path
             missed_before = self.watchdog.fresh(state.tick)
             self.last_state = state
-            if missed_before >= p.watchdog_ticks and not was_tripped:
+            if missed_before >= self.watchdog.limit and not was_tripped:
                 self._fault(f"watchdog: {missed_before} drive states missing "
-                            f"(limit {p.watchdog_ticks})")
+                            f"(limit {self.watchdog.limit})")
             bad = self._drive_faults(state)
             if bad:
                 self._fault(bad)
@@ -392,7 +402,7 @@ class ControllerCore:
         else:
             self.watchdog.miss()
             if self.watchdog.tripped and self.state is not State.DISABLED:
-                self._fault(f"watchdog: no drive state for {p.watchdog_ticks} ticks")
+                self._fault(f"watchdog: no drive state for {self.watchdog.limit} ticks")
             self._stamp = None if self._stamp is None else self._stamp + 1
 
         if self.state is State.DISABLED:

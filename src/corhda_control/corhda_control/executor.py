@@ -206,6 +206,10 @@ class PlanExecutor:
         self._rate = 1.0
         self._stop_reason = ""
         self._wait_ticks = 0
+        #: True: a plan starts only once :attr:`prepared` holds its prepare() result (computed beside
+        #: the loop, the realtime node); it waits holding meanwhile, rejected after the force plan timeout
+        self.external_prepare = False
+        self._prepare_wait_ticks = 0
         self._hold: Reference | None = None
         self._current: Reference | None = None
 
@@ -320,6 +324,11 @@ class PlanExecutor:
             del self.force_plans[pid]
         return self._check_force(plan.plan_id)
 
+    def prepare_failed(self, plan_id: str, reason: str) -> None:
+        """The prepare() run beside the loop failed: the queued plan is rejected with the reason."""
+        if plan_id in self.queue:
+            self._reject(plan_id, f"plan preparation failed: {reason}")
+
     def cancel_queued(self, reason: str) -> None:
         for pid in list(self.queue):
             self._drop(pid)
@@ -351,6 +360,13 @@ class PlanExecutor:
                 self._wait_ticks = 0
             return
         self._wait_ticks = 0
+        if self.external_prepare and pid not in self.prepared:
+            self._prepare_wait_ticks += 1
+            if self._prepare_wait_ticks > self.force_timeout_ticks:
+                self._reject(pid, f"plan not prepared after {self.force_timeout_ticks * self.period:.3f} s")
+                self._prepare_wait_ticks = 0
+            return
+        self._prepare_wait_ticks = 0
         hold = self._current
         dev = np.abs(tr.lengths_m[0] - hold.lengths_m)
         worst = int(np.argmax(dev))

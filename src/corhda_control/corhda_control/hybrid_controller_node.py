@@ -204,6 +204,10 @@ class HybridControllerNode(LifecycleNode):
         self._homing_tol = float(gp("homing_tolerance_m").value)
         self._auto_enable = bool(gp("auto_enable").value)
         self._lockstep = bool(gp("lockstep").value)
+        # realtime: a plan is prepared beside the loop (worker thread, tens of ms) and starts once it
+        # is, never inside a tick; lockstep may compute it inline (the plant waits, the timing stays
+        # independent of the machine's load)
+        self.core.executor.external_prepare = not self._lockstep
         self.lookahead = lookahead
         self._state_timeout_s = float(gp("state_timeout_s").value)
         self._liveness_s = float(gp("lockstep_liveness_s").value)
@@ -214,7 +218,7 @@ class HybridControllerNode(LifecycleNode):
         self._gap_limit = 2 * self.params.watchdog_ticks
         if not self._lockstep:
             span = int(round(self._state_timeout_s / self.params.period_s))
-            self.core.watchdog.limit = max(self.core.watchdog.limit, span)
+            self.core.set_watchdog_floor(span)
             self._gap_limit = max(self._gap_limit, span)
         m = self.robot.num_cables
         self._status_rows = TickBatch(int(gp("status_batch_ticks").value),
@@ -629,8 +633,15 @@ class HybridControllerNode(LifecycleNode):
         """Hand the plans prepared beside the loop to the executor that queued them (between ticks)."""
         while not self._prepared.empty():
             executor, pid, future = self._prepared.get_nowait()
-            if executor is self.core.executor and pid in executor.queue and future.exception() is None:
+            if executor is not self.core.executor or pid not in executor.queue:
+                continue
+            exc = future.exception()
+            if exc is None:
                 executor.prepared[pid] = future.result()
+            else:
+                executor.prepare_failed(pid, f"{type(exc).__name__}: {exc}")
+                for ev in self.core.pop_events():
+                    self._publish_plan_event(ev)
 
     def _publish_plan_event(self, ev) -> None:
         status = _EVENTS.get(ev.status)

@@ -11,7 +11,7 @@ from corhda_control.core import MAX_FAULT_ENTRIES, ControllerCore
 from corhda_control.executor import ForcePlan, TrajectoryPlan, fc_mask_from_pairs
 from corhda_control.hce import free_cable_length
 from corhda_control.interfaces import DriveState
-from corhda_control.params import controller_params
+from corhda_control.params import controller_params, replace_params
 from corhda_control.safety import ControllerStateError, State
 from corhda_fd.force_distribution import hold_distribution
 from corhda_kinematics.ik import inverse_kinematics
@@ -205,7 +205,6 @@ def test_drive_state_setpoint():
 
 
 def test_live_parameter_update_keeps_state(robot, clamped_plant):
-    from corhda_control.params import replace_params
     core, plant, f_hold = setup(robot, clamped_plant)
     tension_up(core, plant)
     before = run(core, plant, 5)[-1]
@@ -233,6 +232,28 @@ def test_watchdog_sees_tick_gaps(robot, clamped_plant):
     assert core.state is State.FAULT and core.faults == [f"watchdog: {2 * core.params.watchdog_ticks - 1} "
                                                          f"drive states missing (limit {core.params.watchdog_ticks})"]
 
+
+
+def test_watchdog_floor_holds_for_filled_gaps_and_survives_a_parameter_update(robot, clamped_plant):
+    """Realtime: states the node fills (tick(None)) fault only from the floor on, not watchdog_ticks."""
+    core, plant, _ = setup(robot, clamped_plant)
+    tension_up(core, plant)
+    floor = 5 * core.params.watchdog_ticks
+    core.set_watchdog_floor(floor)
+    core.update_params(replace_params(core.params, k_i_max=core.params.k_i_max))   # keeps the floor
+    assert core.watchdog.limit == floor
+
+    def gap(n: int) -> None:
+        last = core.watchdog.last_tick
+        for _ in range(n):
+            core.tick(None)
+        core.tick(dataclasses.replace(plant.state(), tick=last + n + 1))
+
+    gap(3 * core.params.watchdog_ticks)
+    assert core.state is State.ACTIVE and core.faults == []
+    gap(floor)
+    assert core.state is State.FAULT
+    assert core.faults == [f"watchdog: no drive state for {floor} ticks"]
 
 @pytest.mark.parametrize("how", ["fault", "disable"])
 def test_interrupted_tensioning_does_not_jump(robot, clamped_plant, how):

@@ -168,3 +168,34 @@ def test_events_and_orphan_force_plans_stay_bounded(robot, params):
     # the queued plans still run with their force plans
     out = [e.tick() for _ in range(5)]
     assert out[-1].plan_id == "p0"
+
+
+def test_external_prepare_waits_for_the_prepared_plan_and_never_computes_it_in_a_tick(ex):
+    """Realtime: the loop never prepares a plan itself; the plan starts once prepare() beside the
+    loop delivered, is rejected when that never happens, and a failed preparation says why."""
+    ex.external_prepare = True
+    p = line_plan("a", 1.0, 0.1, 20)
+    ex.submit_trajectory(p)
+    ex.submit_force_plan(force_plan("a", 20))
+    prepared = ex.prepare(p, force_plan("a", 20))          # what the worker thread computes
+    ex.prepare = None                                      # a tick calling it would raise TypeError
+    for _ in range(10):
+        assert ex.tick().plan_id is None                   # holding: not prepared yet
+    ex.prepared["a"] = prepared
+    assert ex.tick().plan_id == "a"
+    assert [e.status for e in ex.pop_events()] == ["queued", "started"]
+
+    for _ in range(20):
+        ex.tick()
+    ex.submit_trajectory(line_plan("late", p.lengths_m[-1], 0.1, 20))
+    ex.submit_force_plan(force_plan("late", 20))
+    for _ in range(60):                                    # force_plan_timeout 0.05 s
+        assert ex.tick().plan_id is None
+    ev = ex.pop_events()
+    assert ev[-1].status == "rejected" and "not prepared after 0.050 s" in ev[-1].reason and not ex.queue
+
+    ex.submit_trajectory(line_plan("bad", p.lengths_m[-1], 0.1, 20))
+    ex.prepare_failed("bad", "ValueError: no pretension")
+    ev = ex.pop_events()
+    assert ev[-1].status == "rejected" and ev[-1].reason == "plan preparation failed: ValueError: no pretension"
+    assert not ex.queue

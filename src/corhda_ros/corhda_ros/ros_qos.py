@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from .ros_contract import TopicSpec
@@ -128,6 +130,23 @@ def background_thread() -> None:
     import threading
 
     _BACKGROUND_TIDS.add(threading.get_native_id())
+
+
+#: SCHED_FIFO priority of the drive pair's loops in realtime mode where the OS allows it
+DEFAULT_REALTIME_PRIORITY = 50
+
+
+def fifo_allowed(priority: int = DEFAULT_REALTIME_PRIORITY) -> bool:
+    """Whether this user may put threads under SCHED_FIFO at ``priority`` (root, or RLIMIT_RTPRIO);
+    a container may still refuse it, and the node then says so in its log."""
+    import resource
+
+    if not hasattr(os, "sched_setscheduler"):
+        return False
+    if os.geteuid() == 0:
+        return True
+    soft, _ = resource.getrlimit(resource.RLIMIT_RTPRIO)
+    return soft == resource.RLIM_INFINITY or soft >= int(priority)
 
 
 def apply_scheduling(priority: int, cpus=()) -> str:

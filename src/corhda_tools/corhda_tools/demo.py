@@ -38,6 +38,7 @@ class DemoResult:
     dead_node: tuple[str, int] | None = None
     timed_out: bool = False
     interrupted: str = ""                 # the signal that stopped the demo, if any
+    controller_fault: str = ""            # the fault that stopped the robot and ended the demo, if any
     exit_codes: dict[str, int] = field(default_factory=dict)
     summary: dict | None = None
 
@@ -48,7 +49,7 @@ class DemoResult:
     @property
     def ok(self) -> bool:
         return self.dead_node is None and not self.timed_out and not self.interrupted \
-            and self.done + self.rejected >= self.picks_requested and self.aborted == 0
+            and not self.controller_fault and self.done + self.rejected >= self.picks_requested and self.aborted == 0
 
 
 def _set_params(sc: Scenario, name: str, **params) -> Scenario:
@@ -66,13 +67,18 @@ def _set_params(sc: Scenario, name: str, **params) -> Scenario:
 
 def configure(sc: Scenario, picks: int | None = None, rate_per_min: float | None = None, mode: str | None = None,
               controller: str | None = None, seed: int | None = None, cycle_time_s: float | None = None,
-              picks_file: str | None = None, sched_priority: int = 0,
+              picks_file: str | None = None, sched_priority: int | None = None,
               start_delay_s: float | None = None) -> Scenario:
+    """The scenario with the demo's options applied. ``sched_priority`` (realtime mode): SCHED_FIFO
+    priority of hw_sim and the controller, 0 = normal scheduling; None = DEFAULT_REALTIME_PRIORITY
+    where the OS allows it (a warning on stderr where it does not)."""
     if picks is not None and (isinstance(picks, bool) or int(picks) < 1):
         raise ScenarioError(f"picks must be >= 1, got {picks}")
     for name, v in (("rate", rate_per_min), ("cycle time", cycle_time_s)):
         if v is not None and not (math.isfinite(float(v)) and float(v) > 0.0):
             raise ScenarioError(f"{name} must be a positive number, got {v}")
+    if sched_priority is not None and (isinstance(sched_priority, bool) or not 0 <= int(sched_priority) <= 98):
+        raise ScenarioError(f"sched priority must be 0..98, got {sched_priority}")
     if start_delay_s is not None:
         if not (math.isfinite(float(start_delay_s)) and float(start_delay_s) >= 0.0):
             raise ScenarioError(f"start delay must be a number >= 0, got {start_delay_s}")
@@ -94,6 +100,14 @@ def configure(sc: Scenario, picks: int | None = None, rate_per_min: float | None
         realtime = mode == "realtime"
         sc = _set_params(sc, "hw_sim", mode=mode, publish_clock=not realtime)
         sc = _set_params(sc, "hybrid_controller", lockstep=not realtime)
+        if realtime and sched_priority is None:
+            from corhda_ros.ros_qos import DEFAULT_REALTIME_PRIORITY, fifo_allowed
+
+            sched_priority = DEFAULT_REALTIME_PRIORITY if fifo_allowed() else 0
+            if not sched_priority:
+                print("[demo] warning: realtime mode without real-time scheduling (SCHED_FIFO needs root or "
+                      "RLIMIT_RTPRIO): on a busy machine the drives will starve and quick stop",
+                      file=sys.stderr, flush=True)
         if realtime and sched_priority:
             # SCHED_FIFO, and the two 1 kHz processes on different CPUs: two real-time processes
             # sharing one CPU would hit the kernel's real-time throttling (95 % per CPU)
@@ -168,6 +182,10 @@ def run_demo(sc: Scenario, out: Path, composed: bool | None = None, timeout_s: f
         status: dict[int, int] = {}
         rejected_requests = [0]
         last_tick = [0, 0]      # first and newest command tick seen in the controller status
+        # nobody clears a fault in a demo: once the controller has stayed in FAULT for fault_s (its
+        # controlled stop is long over), the demo ends and says why instead of waiting for picks
+        fault_s = float(sc.stop.get("fault_s", 3.0))
+        fault = {"since": None, "reasons": ()}
 
         def on_status(msg: PlanStatus) -> None:
             if msg.status == PlanStatus.REJECTED:
@@ -177,6 +195,12 @@ def run_demo(sc: Scenario, out: Path, composed: bool | None = None, timeout_s: f
 
         def on_controller(msg: ControllerStatus) -> None:
             last_tick[1] = int(msg.first_tick) + int(msg.num_ticks)
+            if msg.state == ControllerStatus.STATE_FAULT:
+                if fault["since"] is None:
+                    fault["since"] = time.monotonic()
+                fault["reasons"] = tuple(msg.faults)
+            else:
+                fault["since"] = None
 
         node.create_subscription(PlanStatus, launcher.qualified(rc.PLAN_STATUS.topic), on_status,
                                  qos_for(rc.PLAN_STATUS))
@@ -236,6 +260,11 @@ def run_demo(sc: Scenario, out: Path, composed: bool | None = None, timeout_s: f
                     res.interrupted = signal.Signals(stop["signal"]).name
                     print(f"[demo] {res.interrupted}: stopping every node, then closing the bag", file=sys.stderr,
                           flush=True)
+                    break
+                if fault["since"] is not None and time.monotonic() - fault["since"] > fault_s:
+                    res.controller_fault = "; ".join(fault["reasons"]) or "controller fault"
+                    print(f"[demo] the controller stopped the robot: {res.controller_fault}; ending the demo "
+                          f"(fault for {fault_s:.0f} s, nobody clears it here)", file=sys.stderr, flush=True)
                     break
                 dead = launcher.poll()
                 if dead:
@@ -368,9 +397,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--composed", action="store_true", help="all nodes in one process")
     p.add_argument("--domain", type=int, metavar="ID",
                    help="ROS_DOMAIN_ID of the graph (default: a free one; give one to watch it with ros2 tools)")
-    p.add_argument("--sched-priority", type=int, default=0, metavar="P",
-                   help="realtime mode: SCHED_FIFO priority P (1..98) for hw_sim and the controller where the OS "
-                        "allows it (root); 0 (default): normal scheduling")
+    p.add_argument("--sched-priority", type=int, default=None, metavar="P",
+                   help="realtime mode: SCHED_FIFO priority P (1..98) for hw_sim and the controller (needs root "
+                        "or RLIMIT_RTPRIO); 0: normal scheduling; default 50 where the OS allows it")
     p.add_argument("--timeout", type=float, help="wall-clock limit [s]")
     p.add_argument("--out", help="bag directory (default bags/demo_<time>)")
     p.add_argument("--no-report", action="store_true")
