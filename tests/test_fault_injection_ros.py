@@ -308,7 +308,16 @@ def test_clear_after_a_cable_break_does_not_snap_the_ee(graph):
     _inject(probe, "clear")
     assert probe.spin_until(lambda: probe.truth_rows > n0 + 1500, 90)
     f = np.asarray(probe.truth_tensions[n0 - 1:])
-    assert probe.max_speed_mps(n0) < 0.05 and probe.max_speed_mps(n0) < STILL_MPS       # no snap: still
+    all_speed = np.linalg.norm(np.asarray(probe.truth_twists).reshape(-1, 6)[:, :3], axis=1)
+    speed = all_speed[n0:]
+    ticks = np.asarray(probe.truth_ticks[n0:])
+    k = int(np.argmax(speed))
+    why = (f"max EE speed {speed[k]:.4f} m/s at tick {ticks[k]} ({k} rows after the clear was sent at row {n0}, "
+           f"tick {probe.truth_ticks[n0 - 1]}); speed of the 200 rows before the clear "
+           f"{all_speed[n0 - 200:n0].max():.5f} m/s; "
+           f"controller state {probe.controller_state()}, faults "
+           f"{probe.controller_faults()}; tensions at the peak {np.round(f[k + 1], 1).tolist()}")
+    assert speed[k] < 0.05 and speed[k] < STILL_MPS, why                              # no snap: still
     assert np.max(np.abs(np.diff(f, axis=0))) < 2.0                  # no tension jump on any cable
     assert f[:, 4].max() < 1.0 and np.max(np.abs(f[-1] - f_before)) < 2.0               # cable 5 slack
 
