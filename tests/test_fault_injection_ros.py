@@ -372,6 +372,22 @@ def _processes_mentioning(text: str) -> list[str]:
     return out
 
 
+def _demo_after_its_first_pick(args: list[str], env: dict[str, str]) -> subprocess.Popen:
+    """`corhda demo ARGS` in its own session, returned once it reported its first pick done."""
+    proc = subprocess.Popen([sys.executable, "-m", "corhda_tools.cli", "demo", *args], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    lines: list[str] = []
+    try:
+        assert wait_until(lambda: (lines.append(proc.stdout.readline()) or "picks done 1/" in lines[-1]
+                                   or proc.poll() is not None), 240), "".join(lines[-30:])
+        assert proc.poll() is None, "".join(lines[-30:])
+    except BaseException:
+        proc.kill()
+        proc.wait()
+        raise
+    return proc
+
+
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP, signal.SIGKILL])
 def test_a_signal_to_the_demo_stops_every_process_and_the_bag_is_readable(sig, tmp_path):
     from corhda_tools.bag import info
@@ -379,14 +395,9 @@ def test_a_signal_to_the_demo_stops_every_process_and_the_bag_is_readable(sig, t
     bag = tmp_path / "bag"
     env = ros_env(0)
     env.pop("ROS_DOMAIN_ID")
-    proc = subprocess.Popen([sys.executable, "-m", "corhda_tools.cli", "demo", "--picks", "50", "--rate", "60",
-                             "--cycle-time", "1.0", "--out", str(bag), "--no-report"], env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
-    lines: list[str] = []
+    proc = _demo_after_its_first_pick(["--picks", "50", "--rate", "60", "--cycle-time", "1.0", "--out", str(bag),
+                                       "--no-report"], env)
     try:
-        assert wait_until(lambda: (lines.append(proc.stdout.readline()) or "picks done 1/" in lines[-1]
-                                   or proc.poll() is not None), 240), "".join(lines[-30:])
-        assert proc.poll() is None, "".join(lines[-30:])
         os.kill(proc.pid, sig)
         out, _ = proc.communicate(timeout=120)
     finally:
@@ -440,14 +451,9 @@ def test_the_demo_ends_with_the_reason_when_the_controller_stops_the_robot(tmp_p
 
     with reserved_domain_id() as dom:
         env = ros_env(dom)
-        proc = subprocess.Popen([sys.executable, "-m", "corhda_tools.cli", "demo", "--picks", "20", "--domain",
-                                 str(dom), "--out", str(tmp_path / "bag"), "--no-report"], env=env,
-                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
-        lines: list[str] = []
+        proc = _demo_after_its_first_pick(["--picks", "20", "--domain", str(dom), "--out", str(tmp_path / "bag"),
+                                           "--no-report"], env)
         try:
-            assert wait_until(lambda: (lines.append(proc.stdout.readline()) or "picks done 1/" in lines[-1]
-                                       or proc.poll() is not None), 240), "".join(lines[-30:])
-            assert proc.poll() is None, "".join(lines[-30:])
             with GraphProbe(dom) as probe:
                 _inject(probe, InjectFault.Request.FAULT_DRIVE, cable=1)
             out, _ = proc.communicate(timeout=120)

@@ -208,8 +208,8 @@ class PlanExecutor:
         self._wait_ticks = 0
         #: True: a plan starts only once :attr:`prepared` holds its prepare() result (computed beside
         #: the loop, the realtime node); it waits holding meanwhile, rejected after the force plan timeout
+        #: (one wait for the force plan and the preparation)
         self.external_prepare = False
-        self._prepare_wait_ticks = 0
         self._hold: Reference | None = None
         self._current: Reference | None = None
 
@@ -353,20 +353,16 @@ class PlanExecutor:
         pid = self.queue[0]
         tr = self.trajectories[pid]
         fp = self.force_plans.get(pid)
-        if fp is None:
+        # holding while the force plan, then (external_prepare) its preparation, is waited for
+        missing = "force plan missing" if fp is None else (
+            "plan not prepared" if self.external_prepare and pid not in self.prepared else "")
+        if missing:
             self._wait_ticks += 1
             if self._wait_ticks > self.force_timeout_ticks:
-                self._reject(pid, f"force plan missing after {self.force_timeout_ticks * self.period:.3f} s")
+                self._reject(pid, f"{missing} after {self.force_timeout_ticks * self.period:.3f} s")
                 self._wait_ticks = 0
             return
         self._wait_ticks = 0
-        if self.external_prepare and pid not in self.prepared:
-            self._prepare_wait_ticks += 1
-            if self._prepare_wait_ticks > self.force_timeout_ticks:
-                self._reject(pid, f"plan not prepared after {self.force_timeout_ticks * self.period:.3f} s")
-                self._prepare_wait_ticks = 0
-            return
-        self._prepare_wait_ticks = 0
         hold = self._current
         dev = np.abs(tr.lengths_m[0] - hold.lengths_m)
         worst = int(np.argmax(dev))
