@@ -463,3 +463,53 @@ def test_the_demo_ends_with_the_reason_when_the_controller_stops_the_robot(tmp_p
     assert proc.returncode == 1, out[-3000:]
     assert "the controller stopped the robot: " in out and "drive fault on cable(s) 1" in out, out[-3000:]
     assert "picks done 20/20" not in out
+
+
+def test_the_trajectory_node_plans_only_for_a_holding_controller_and_reports_a_lost_plan(ros_domain, tmp_path):
+    """Class 2/5: a plan sent to a controller that is not holding would be lost; the trajectory node
+    keeps the pick queued until the controller holds, and an accepted plan the holding controller
+    never queues is reported ABORTED after lost_plan_timeout_s (planning goes on from its pose)."""
+    from corhda_msgs.msg import ControllerStatus, PlanStatus, TrajectoryChunk
+
+    from corhda_ros.ros_qos import qos_for
+
+    sc = _graph(traj={"lost_plan_timeout_s": 1.0})
+    sc["nodes"] = [n for n in sc["nodes"] if n["name"] in ("force_distribution_node", "trajectory_node")]
+    g = GraphLauncher(parse_scenario(sc), domain_id=ros_domain, log_dir=tmp_path, echo=False)
+    g.start()
+    try:
+        g.wait_ready(120.0)
+        with GraphProbe(ros_domain) as probe:
+            plans: list = []
+            probe.node.create_subscription(TrajectoryChunk, rc.PLAN.name, plans.append, qos_for(rc.PLAN))
+            status_pub = probe.node.create_publisher(ControllerStatus, rc.CONTROLLER_STATUS.name,
+                                                     qos_for(rc.CONTROLLER_STATUS))
+            assert probe.spin_until(lambda: status_pub.get_subscription_count() > 0, 60)
+            state = {"now": ControllerStatus.STATE_TENSIONING}
+
+            def publish_status() -> None:
+                msg = ControllerStatus()
+                msg.controller = "hc_e"
+                msg.state = state["now"]
+                msg.reference_pose = [0.6, 1.1, 0.9, 0.0, 0.0, 0.0]
+                status_pub.publish(msg)
+
+            def spin(predicate, timeout_s: float) -> bool:
+                return wait_until(predicate, timeout_s,
+                                  lambda: (publish_status(), probe.executor.spin_once(timeout_sec=0.02)))
+
+            picks = PickSender(probe)
+            spin(lambda: False, 0.5)                      # the node has seen the tensioning controller
+            picks.send(0.45, 1.0, 0.6)
+            spin(lambda: False, 2.0)
+            assert not plans and not probe.plan_status, "planned for a controller that does not hold"
+            state["now"] = ControllerStatus.STATE_HOLD
+            assert spin(lambda: _statuses(probe, PlanStatus.ACCEPTED), 60), [m.reason for m in probe.plan_status]
+            assert len(plans) == 1
+            assert spin(lambda: _statuses(probe, PlanStatus.ABORTED), 30), [m.reason for m in probe.plan_status]
+            (lost,) = _statuses(probe, PlanStatus.ABORTED)
+            assert lost.plan_id == plans[0].plan_id and "plan never reached the controller" in lost.reason
+    finally:
+        codes = g.stop()
+    assert codes.get("trajectory_node") == 0, codes
+    assert "lost=1" in (tmp_path / "trajectory_node.log").read_text()

@@ -324,7 +324,12 @@ def test_a_closed_pipe_is_no_traceback(tmp_path):
 def test_demo_options_are_checked_before_any_node_starts(tmp_path, capsys):
     """Class 6.3: `corhda demo` with a bad option: one line, rc 2, no graph, no bag."""
     out = str(tmp_path / "bag")
+    scenario = yaml.safe_load((ROOT / "scenarios" / "demo.yaml").read_text())
+    scenario["stop"]["fault_s"] = "soon"
+    bad_stop = tmp_path / "bad_stop.yaml"
+    bad_stop.write_text(yaml.safe_dump(scenario))
     cases = [
+        (["demo", "--scenario", str(bad_stop), "--out", out], 2, r"stop.fault_s must be a positive number"),
         (["demo", "--picks", "-5", "--out", out], 2, r"picks must be >= 1, got -5"),
         (["demo", "--picks", "0", "--out", out], 2, r"picks must be >= 1"),
         (["demo", "--rate", "0", "--out", out], 2, r"rate must be a positive number, got 0"),

@@ -92,6 +92,7 @@ def test_two_namespaced_graphs_run_side_by_side(ros_domain, tmp_path):
             truth_rows = {ns: p.truth_rows for ns, p in probes.items()}
             epochs = {ns: {e for e, _t in p.drive_states} for ns, p in probes.items()}
             paths = {ns: _pick_point_path(p.truth_pose()) for ns, p in probes.items()}
+            gaps = {ns: int(np.count_nonzero(np.diff(np.asarray(p.truth_ticks)) != 1)) for ns, p in probes.items()}
             stray = [s.name for s in PER_GRAPH_TOPICS if node.count_publishers(s.name)]
     finally:
         # generous: each controller makes its controlled stop against its running plant, two graphs on
@@ -106,6 +107,6 @@ def test_two_namespaced_graphs_run_side_by_side(ros_domain, tmp_path):
         assert truth_rows[ns] > 1000, truth_rows
         d_own = np.min(np.linalg.norm(paths[ns] - np.asarray(pick), axis=1))
         d_other = np.min(np.linalg.norm(paths[ns] - np.asarray(other), axis=1))
-        assert d_own < 0.02, (ns, d_own)          # it went to its own pick
+        assert d_own < 0.02, (ns, d_own, "truth rows not contiguous at", gaps)   # it went to its own pick
         assert d_other > 0.1, (ns, d_other)       # and never to the other robot's
     assert not stray, stray

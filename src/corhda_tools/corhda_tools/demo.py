@@ -160,6 +160,9 @@ def run_demo(sc: Scenario, out: Path, composed: bool | None = None, timeout_s: f
     else:
         picks = _picks_of(sc)
     timeout_s = float(timeout_s if timeout_s is not None else sc.stop.get("timeout_s", 600))
+    fault_s = sc.stop.get("fault_s", 3.0)
+    if isinstance(fault_s, bool) or not isinstance(fault_s, (int, float)) or not 0.0 < float(fault_s) < 1e6:
+        raise ScenarioError(f"{sc.source}: stop.fault_s must be a positive number of seconds, got {fault_s!r}")
     res = DemoResult(bag=out, report_dir=None, picks_requested=picks)
     topics = [rc.resolve(t, sc.namespace) for t in sc.record.get("topics") or []]
     storage = str(sc.record.get("storage", "mcap"))
@@ -184,7 +187,6 @@ def run_demo(sc: Scenario, out: Path, composed: bool | None = None, timeout_s: f
         last_tick = [0, 0]      # first and newest command tick seen in the controller status
         # nobody clears a fault in a demo: once the controller has stayed in FAULT for fault_s (its
         # controlled stop is long over), the demo ends and says why instead of waiting for picks
-        fault_s = float(sc.stop.get("fault_s", 3.0))
         fault = {"since": None, "reasons": ()}
 
         def on_status(msg: PlanStatus) -> None:

@@ -112,6 +112,10 @@ def bag_drive_state(store, tick: int, *, num_cables: int = 8, stamp_ns: int | No
     return T[rc.DRIVE_STATE.type_name](**values)
 
 
+#: reader queue of the probe's per-tick topics: 100 s of 100 Hz batches (or 10 s of drive states)
+PROBE_QUEUE_DEPTH = 10000
+
+
 class GraphProbe:
     """An in-test rclpy node on a graph's domain that records what came out of it: ground truth
     (batched rows, per tick), controller status rows, plan statuses and /diagnostics values, of
@@ -168,16 +172,24 @@ class GraphProbe:
                 self.diagnostic_levels[st.name] = int.from_bytes(st.level, "little") \
                     if isinstance(st.level, bytes) else int(st.level)
 
+        def every_sample(spec):
+            # the probe wants every row: a reader queue deep enough that a test process starved by a
+            # busy machine takes its samples late instead of losing them (keep-last would drop)
+            q = qos_for(spec)
+            q.depth = max(q.depth, PROBE_QUEUE_DEPTH)
+            return q
+
         n = self.node
         ns = self.namespace
-        n.create_subscription(GroundTruth, rc.GROUND_TRUTH.in_namespace(ns), on_truth, qos_for(rc.GROUND_TRUTH))
+        n.create_subscription(GroundTruth, rc.GROUND_TRUTH.in_namespace(ns), on_truth, every_sample(rc.GROUND_TRUTH))
         n.create_subscription(ControllerStatus, rc.CONTROLLER_STATUS.in_namespace(ns), self.status.append,
-                              qos_for(rc.CONTROLLER_STATUS))
+                              every_sample(rc.CONTROLLER_STATUS))
         n.create_subscription(PlanStatus, rc.PLAN_STATUS.in_namespace(ns), self.plan_status.append,
                               qos_for(rc.PLAN_STATUS))
         n.create_subscription(DiagnosticArray, rc.DIAGNOSTICS.name, on_diag, qos_for(rc.DIAGNOSTICS))
         n.create_subscription(DriveState, rc.DRIVE_STATE.in_namespace(ns),
-                              lambda m: self.drive_states.append((int(m.epoch), int(m.tick))), qos_for(rc.DRIVE_STATE))
+                              lambda m: self.drive_states.append((int(m.epoch), int(m.tick))),
+                              every_sample(rc.DRIVE_STATE))
         return self
 
     def __exit__(self, *exc) -> None:
