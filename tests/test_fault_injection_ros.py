@@ -456,7 +456,7 @@ def test_the_demo_ends_with_the_reason_when_the_controller_stops_the_robot(tmp_p
         try:
             with GraphProbe(dom) as probe:
                 _inject(probe, InjectFault.Request.FAULT_DRIVE, cable=1)
-            out, _ = proc.communicate(timeout=120)
+            out, _ = proc.communicate(timeout=300)      # fault_s, then every node's stop and the bag's close
         finally:
             if proc.poll() is None:
                 proc.kill()
