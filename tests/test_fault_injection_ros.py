@@ -122,6 +122,8 @@ def test_a_replayed_bag_moves_nothing(graph, ros_domain):
 
     g, probe = graph()
     _wait_active(probe)
+    # the rows a busy test process has received may still be the end of tensioning: from rest on
+    assert probe.spin_until(lambda: _settled(probe), 60), "the EE did not come to rest at hold"
     n0, s0 = probe.truth_rows, len(probe.status)
     summary = cb.play(SAMPLE, topics=[rc.PLAN.name, rc.FORCE_PLAN.name, rc.PLAN_STATUS.name], context=probe.ctx,
                       wait_for_subscribers_s=30.0)

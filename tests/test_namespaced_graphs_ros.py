@@ -42,6 +42,21 @@ def _done(probe: GraphProbe) -> list:
     return [m for m in probe.plan_status if m.status == PlanStatus.DONE and m.plan_id]
 
 
+def _truth_covers_done_plans(probe: GraphProbe) -> bool:
+    """The probe's ground truth reaches past the last tick of every DONE plan (a busy test process
+    takes the 100 Hz truth batches later than the plan's DONE: the path would miss its end)."""
+    done = {int(m.plan_id) for m in _done(probe)}        # 64-bit ids: compared as Python ints
+    last_in, after = None, None
+    for st in probe.status:
+        for k, pid in enumerate(st.plan_id):
+            tick = int(st.first_tick) + k
+            if int(pid) in done:
+                last_in, after = tick, None
+            elif last_in is not None and after is None and tick > last_in:
+                after = tick
+    return after is not None and bool(probe.truth_ticks) and probe.truth_ticks[-1] >= after
+
+
 def _pick_point_path(pose: np.ndarray) -> np.ndarray:
     """Where the pick point P = O' + R P' of the end effector went (ground-truth poses of O')."""
     from corhda_kinematics.robot import load_robot
@@ -89,6 +104,8 @@ def test_two_namespaced_graphs_run_side_by_side(ros_domain, tmp_path):
                 s.send(*PICKS[ns])
             assert spin_until(lambda: both(lambda p: len(_done(p)) >= 1), 600), \
                 {ns: [(m.status, m.plan_id) for m in p.plan_status] for ns, p in probes.items()}
+            assert spin_until(lambda: both(_truth_covers_done_plans), 120), \
+                {ns: (p.truth_ticks[-1:], len(p.status)) for ns, p in probes.items()}
             truth_rows = {ns: p.truth_rows for ns, p in probes.items()}
             epochs = {ns: {e for e, _t in p.drive_states} for ns, p in probes.items()}
             paths = {ns: _pick_point_path(p.truth_pose()) for ns, p in probes.items()}
