@@ -304,7 +304,12 @@ def test_clear_after_a_cable_break_does_not_snap_the_ee(graph):
     _inject(probe, "cable_break", 5)
     assert probe.spin_until(lambda: any("cable 5 slack or broken" in f for f in probe.controller_faults()), 60), \
         probe.controller_faults()
-    assert probe.spin_until(lambda: _settled(probe), 60), "the EE did not settle on the other cables"
+    # at rest for a whole second, counted from a second after the fault: right after the break the
+    # EE may drift too slowly to count as moving before it swings onto the other cables (seen when
+    # a busy probe judged the first rows after the break)
+    n_fault = probe.truth_rows
+    assert probe.spin_until(lambda: probe.truth_rows > n_fault + 1000 and _settled(probe, 1000), 90), \
+        "the EE did not settle on the other cables"
     n0 = probe.truth_rows
     f_before = np.asarray(probe.truth_tensions[-1])
     _inject(probe, "clear")
@@ -374,8 +379,9 @@ def _processes_mentioning(text: str) -> list[str]:
     return out
 
 
-def _demo_after_its_first_pick(args: list[str], env: dict[str, str]) -> subprocess.Popen:
-    """`corhda demo ARGS` in its own session, returned once it reported its first pick done."""
+def _demo_after_its_first_pick(args: list[str], env: dict[str, str]) -> tuple[subprocess.Popen, str]:
+    """`corhda demo ARGS` in its own session, returned once it reported its first pick done, with
+    its log directory (every node's command line names its params file there)."""
     proc = subprocess.Popen([sys.executable, "-m", "corhda_tools.cli", "demo", *args], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
     lines: list[str] = []
@@ -387,7 +393,7 @@ def _demo_after_its_first_pick(args: list[str], env: dict[str, str]) -> subproce
         proc.kill()
         proc.wait()
         raise
-    return proc
+    return proc, next(ln.split("logs in ")[1].strip() for ln in lines if "logs in " in ln)
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP, signal.SIGKILL])
@@ -397,15 +403,17 @@ def test_a_signal_to_the_demo_stops_every_process_and_the_bag_is_readable(sig, t
     bag = tmp_path / "bag"
     env = ros_env(0)
     env.pop("ROS_DOMAIN_ID")
-    proc = _demo_after_its_first_pick(["--picks", "50", "--rate", "60", "--cycle-time", "1.0", "--out", str(bag),
-                                       "--no-report"], env)
+    proc, log_dir = _demo_after_its_first_pick(["--picks", "50", "--rate", "60", "--cycle-time", "1.0", "--out",
+                                                str(bag), "--no-report"], env)
     try:
         os.kill(proc.pid, sig)
         out, _ = proc.communicate(timeout=120)
     finally:
         if proc.poll() is None:
             proc.kill()
-    assert wait_until(lambda: not _processes_mentioning(str(tmp_path)), 30), _processes_mentioning(str(tmp_path))
+    # no node (named by its params file in the log directory) and no recorder (the bag path) survives
+    gone = lambda: not _processes_mentioning(log_dir) and not _processes_mentioning(str(tmp_path))  # noqa: E731
+    assert wait_until(gone, 30), _processes_mentioning(log_dir) + _processes_mentioning(str(tmp_path))
     if sig != signal.SIGKILL:
         assert proc.returncode == 1, out                 # stopped before the picks were done
         assert "stopping every node" in out, out[-3000:]
@@ -453,8 +461,8 @@ def test_the_demo_ends_with_the_reason_when_the_controller_stops_the_robot(tmp_p
 
     with reserved_domain_id() as dom:
         env = ros_env(dom)
-        proc = _demo_after_its_first_pick(["--picks", "20", "--domain", str(dom), "--out", str(tmp_path / "bag"),
-                                           "--no-report"], env)
+        proc, _log_dir = _demo_after_its_first_pick(["--picks", "20", "--domain", str(dom), "--out",
+                                                     str(tmp_path / "bag"), "--no-report"], env)
         try:
             with GraphProbe(dom) as probe:
                 _inject(probe, InjectFault.Request.FAULT_DRIVE, cable=1)

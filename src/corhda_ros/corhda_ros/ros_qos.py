@@ -44,11 +44,13 @@ def spin(executor, loop=None) -> None:
 
     import rclpy
 
-    flag = threading.Event()
+    from .signal_flag import SignalFlag
+
+    flag = SignalFlag()
     previous = {}
     if threading.current_thread() is threading.main_thread():
         for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
-            previous[sig] = signal.signal(sig, lambda *_: flag.set())
+            previous[sig] = signal.signal(sig, flag.set)
 
     def stop() -> bool:
         return flag.is_set() or not rclpy.ok(context=executor.context)

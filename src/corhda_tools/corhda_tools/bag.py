@@ -60,6 +60,7 @@ from pathlib import Path
 from typing import Any
 
 from corhda_ros import ros_contract as rc
+from corhda_ros.signal_flag import SignalFlag
 
 STORAGES = ("mcap", "sqlite3")
 DEFAULT_TOPICS: tuple[str, ...] = tuple(t.name for t in rc.ALL_TOPICS if t.name.startswith("/corhda/"))
@@ -1069,7 +1070,7 @@ def _own_context(context):
 
 
 def record(output: str | os.PathLike, topics: Sequence[str] | None = None, *, duration_s: float | None = None,
-           stop_event: threading.Event | None = None, all_topics: bool = False,
+           stop_event: threading.Event | SignalFlag | None = None, all_topics: bool = False,
            types: Mapping[str, str] | None = None, storage: str = "mcap", context=None,
            use_sim_time: bool = False, on_progress: Callable[[BagRecorder], None] | None = None,
            progress_period_s: float = 1.0, compression: Compression | None = None) -> RecordSummary:
@@ -1120,7 +1121,7 @@ class PlaySummary:
 
 
 def play(path: str | os.PathLike, *, rate: float = 1.0, loop: bool = False, topics: Sequence[str] | None = None,
-         start_offset_s: float = 0.0, stop_event: threading.Event | None = None, context=None,
+         start_offset_s: float = 0.0, stop_event: threading.Event | SignalFlag | None = None, context=None,
          wait_for_subscribers_s: float = 5.0, settle_s: float = _SETTLE_S,
          node_name: str = "corhda_bag_player", clock_hz: float = 0.0, delay_s: float = 0.0) -> PlaySummary:
     """Publish the bag's raw messages at their recorded timing / rate (blocking).
@@ -1229,7 +1230,7 @@ def play(path: str | os.PathLike, *, rate: float = 1.0, loop: bool = False, topi
 class _BagClock:
     """/clock of `ros2 bag play --clock HZ`: the bag time of the player, published from a thread at HZ."""
 
-    def __init__(self, node, start_ns: int, rate: float, hz: float, stop_event: threading.Event) -> None:
+    def __init__(self, node, start_ns: int, rate: float, hz: float, stop_event: threading.Event | SignalFlag) -> None:
         from rosgraph_msgs.msg import Clock
 
         from corhda_ros.ros_qos import qos_for
@@ -1273,7 +1274,7 @@ class _BagClock:
             self._done.wait(self._period)
 
 
-def _sleep_until(target: float, stop_event: threading.Event) -> bool:
+def _sleep_until(target: float, stop_event: threading.Event | SignalFlag) -> bool:
     """Sleep to `target` (monotonic s), busy-waiting the last ms; True if stopped meanwhile."""
     while True:
         dt = target - time.monotonic()
@@ -1371,12 +1372,12 @@ def _float_at_least(lo: float, strict: bool):
 
 
 @contextlib.contextmanager
-def _stop_on_signals(event: threading.Event):
-    """SIGINT/SIGTERM set `event` (so the bag is closed properly) instead of raising."""
+def _stop_on_signals(flag: SignalFlag):
+    """SIGINT/SIGTERM set `flag` (so the bag is closed properly) instead of raising."""
     old = {}
     if threading.current_thread() is threading.main_thread():
         for sig in (signal.SIGINT, signal.SIGTERM):
-            old[sig] = signal.signal(sig, lambda *_: event.set())
+            old[sig] = signal.signal(sig, flag.set)
     try:
         yield
     finally:
@@ -1394,7 +1395,7 @@ def _cmd_record(args: argparse.Namespace) -> int:
     if os.path.isdir(out):
         print(f"[ERROR] [ros2bag]: Output folder '{out}' already exists.", file=sys.stderr)
         return 1
-    stop = threading.Event()
+    stop = SignalFlag()
     try:
         compression = compression_from_args(args)
         compression.check(args.storage)
@@ -1457,7 +1458,7 @@ def _check_storage(bag: str, storage: str | None) -> None:
 
 
 def _cmd_play(args: argparse.Namespace) -> int:
-    stop = threading.Event()
+    stop = SignalFlag()
     try:
         _check_storage(args.bag, args.storage)
         for pattern in (args.regex, args.exclude_regex):

@@ -571,12 +571,10 @@ def run_scenario(scenario: Scenario, domain_id: int | None = None, duration_s: f
     except ScenarioError as exc:
         print(f"[launch] {exc}", file=sys.stderr)
         return 2
-    stop_flag = threading.Event()
+    from corhda_ros.signal_flag import SignalFlag
 
-    def _on_signal(signum: int, _frame: object) -> None:
-        stop_flag.set()
-
-    old = {s: signal.signal(s, _on_signal) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
+    stop_flag = SignalFlag()
+    old = {s: signal.signal(s, stop_flag.set) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
     code = 0
     try:
         launcher.start()

@@ -16,8 +16,8 @@ import argparse
 import json
 import signal
 import sys
-import threading
 
+from corhda_ros.signal_flag import SignalFlag
 from corhda_tools.bag import STORAGES, BagError, BagRecorder, add_compression_arguments, compression_from_args, record
 
 
@@ -32,9 +32,9 @@ def main(argv: list[str] | None = None) -> int:
                          "that starts after the announcement)")
     add_compression_arguments(ap)
     args = ap.parse_args(argv)
-    stop = threading.Event()
+    stop = SignalFlag()
     for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
-        signal.signal(sig, lambda *_: stop.set())
+        signal.signal(sig, stop.set)
     announced = [False]
 
     def progress(rec: BagRecorder) -> None:

@@ -31,6 +31,7 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
+from corhda_ros.signal_flag import SignalFlag
 from corhda_tools.bag import refuse_flags, run_parser, unsupported
 
 USAGE = """usage: ros2 <verb> ...
@@ -159,12 +160,12 @@ def _topics(node, include_hidden: bool) -> list[tuple[str, list[str]]]:
 
 
 @contextlib.contextmanager
-def _stop_on_signals() -> Iterator[threading.Event]:
-    stop = threading.Event()
+def _stop_on_signals() -> Iterator[SignalFlag]:
+    stop = SignalFlag()
     old = {}
     if threading.current_thread() is threading.main_thread():
         for sig in (signal.SIGINT, signal.SIGTERM):
-            old[sig] = signal.signal(sig, lambda *_: stop.set())
+            old[sig] = signal.signal(sig, stop.set)
     try:
         yield stop
     finally:
