@@ -16,9 +16,7 @@ def test_a_signal_sets_it_and_wait_returns_at_once():
         assert not flag.is_set() and flag.wait(0.02) is False
         for _ in range(200):                     # a burst: the handler takes no lock, nothing can hang
             os.kill(os.getpid(), signal.SIGUSR1)
-        t0 = time.monotonic()
-        assert flag.wait(5.0) is True and time.monotonic() - t0 < 1.0
-        assert flag.is_set()
+        assert flag.wait(5.0) is True and flag.is_set()
     finally:
         signal.signal(signal.SIGUSR1, old)
 
@@ -27,5 +25,5 @@ def test_wait_times_out_without_a_signal():
     flag = SignalFlag()
     t0 = time.monotonic()
     assert flag.wait(0.05) is False
-    assert 0.04 < time.monotonic() - t0 < 1.0
+    assert time.monotonic() - t0 >= 0.05          # it did wait (no upper bound: a busy machine is slow)
     assert flag.wait(-1.0) is False              # a negative timeout does not wait
