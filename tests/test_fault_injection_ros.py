@@ -5,6 +5,7 @@ was reported. Real processes on an isolated localhost domain, lockstep unless sa
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -379,14 +380,30 @@ def _processes_mentioning(text: str) -> list[str]:
     return out
 
 
+_PICKS_DONE = re.compile(r"picks done\s+(\d+)/")
+
+
+def _reports_a_pick_done(line: str) -> bool:
+    """A progress line with at least one pick done (the report is periodic: it may skip 1/)."""
+    m = _PICKS_DONE.search(line)
+    return m is not None and int(m.group(1)) >= 1
+
+
+def test_the_first_pick_is_seen_from_any_progress_line() -> None:
+    assert not _reports_a_pick_done("[demo] picks done 0/50 (rejected 0, aborted 0)")
+    assert _reports_a_pick_done("[demo] picks done 2/50 (rejected 0, aborted 0)")
+    assert _reports_a_pick_done("[demo] picks done 1/50")
+    assert not _reports_a_pick_done("[demo] logs in /tmp/x")
+
+
 def _demo_after_its_first_pick(args: list[str], env: dict[str, str]) -> tuple[subprocess.Popen, str]:
-    """`corhda demo ARGS` in its own session, returned once it reported its first pick done, with
-    its log directory (every node's command line names its params file there)."""
+    """`corhda demo ARGS` in its own session, returned once it reported a pick done, with its log
+    directory (every node's command line names its params file there)."""
     proc = subprocess.Popen([sys.executable, "-m", "corhda_tools.cli", "demo", *args], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
     lines: list[str] = []
     try:
-        assert wait_until(lambda: (lines.append(proc.stdout.readline()) or "picks done 1/" in lines[-1]
+        assert wait_until(lambda: (lines.append(proc.stdout.readline()) or _reports_a_pick_done(lines[-1])
                                    or proc.poll() is not None), 240), "".join(lines[-30:])
         assert proc.poll() is None, "".join(lines[-30:])
     except BaseException:

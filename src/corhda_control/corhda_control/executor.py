@@ -41,7 +41,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .hce import FeedforwardTerms, ModelFeedforward
-from .pretension import scheduled_tensions
+from .pretension import floor_lift, scheduled_tensions
 
 
 class PlanError(ValueError):
@@ -215,11 +215,16 @@ class PlanExecutor:
 
     # ------------------------------------------------------------------ hold reference
     def set_hold(self, pose, ik_lengths_m, tensions_n, fc_mask) -> Reference:
-        """Set the idle reference: pose, IK lengths, hold-FD tensions and FC cables (v = a = 0)."""
+        """Set the idle reference: pose, IK lengths, hold-FD tensions and FC cables (v = a = 0).
+        The hold FD is lifted by the constant pretension floor (`pretension_floor_n`), as every plan's
+        ends are, so a plan starts and ends on its hold."""
         pose = _arr("pose", pose, (6,))
         lengths = _arr("ik_lengths_m", ik_lengths_m, (self.m,))
         tensions = _arr("tensions_n", tensions_n, (self.m,))
         mask = _arr("fc_mask", fc_mask, (self.m,), bool)
+        p = self.ff.params
+        if p.pretension_floor_n > 0.0:
+            tensions = floor_lift(self.ff.robot, pose, tensions, p.pretension_floor_n, p.pretension_margin_n)
         z = np.zeros(self.m)
         t = self.ff.compute(lengths, z, z, tensions)
         self._hold = Reference(t.theta_counts, t.fe_set_counts, t.ff_counts_per_s, t.torque_nm, t.est_offset_n,
@@ -343,9 +348,10 @@ class PlanExecutor:
         ahead of time, in another thread, and hand the result in through :attr:`prepared`; otherwise
         it runs when the plan starts."""
         p = self.ff.params
-        if p.pretension_margin_n > 0.0:
+        if p.pretension_margin_n > 0.0 or p.pretension_floor_n > 0.0:
             lifted = scheduled_tensions(self.ff.robot, tr.poses, tr.accels_mps2, fp.tensions_n, p.pretension_margin_n,
-                                        p.pretension_accel_ref_mps2, p.pretension_smoothing_s, self.period)
+                                        p.pretension_accel_ref_mps2, p.pretension_smoothing_s, self.period,
+                                        floor_n=p.pretension_floor_n)
             fp = dataclasses.replace(fp, tensions_n=lifted)
         return fp, self.ff.compute(tr.lengths_m, tr.rates_mps, tr.accels_mps2, fp.tensions_n)
 

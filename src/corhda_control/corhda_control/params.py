@@ -65,10 +65,14 @@ STRETCH_SMOOTHING_S = 0.002
 #: [ASSUMPTION, docs/controller.md "Pretension scheduling"] the improved HC-e's extra floor at
 #: full dynamics: the dynamic tension errors measured at 228 m/s^2 are of this size
 PRETENSION_MARGIN_N = 15.0
+#: [ASSUMPTION, docs/controller.md "Pretension scheduling"] the improved HC-e's constant extra floor,
+#: held at rest too: back-to-back plans ring across their seam, where the dynamic part is tapered
+#: off (docs/robustness.md: the benchmark's minimum sits 4 ms into the next cycle)
+PRETENSION_FLOOR_N = 15.0
 
 _IMPROVED = dict(velocity_feedforward="model_rate", fc_fe_feedforward=True, inertia_feedforward="drum",
                  stretch_smoothing_s=STRETCH_SMOOTHING_S)
-_PRETENSION = dict(pretension_margin_n=PRETENSION_MARGIN_N)
+_PRETENSION = dict(pretension_margin_n=PRETENSION_MARGIN_N, pretension_floor_n=PRETENSION_FLOOR_N)
 # Kind presets: structural switches of each controller variant.
 _PRESETS: dict[str, dict[str, Any]] = {
     "hce": dict(use_friction=True, elastic_correction=True, fe_compensation=True, feedback="fe", **_IMPROVED,
@@ -120,6 +124,7 @@ class ControllerParams:
     inertia_feedforward: str              # INERTIA_FEEDFORWARDS
     stretch_smoothing_s: float            # zero-phase smoothing of the planned elastic stretch (0: none)
     pretension_margin_n: float            # pretension scheduling: extra floor at full dynamics (0: off)
+    pretension_floor_n: float             # pretension scheduling: constant extra floor, also at rest (0: off)
     pretension_accel_ref_mps2: float      # planned cable acceleration at which the full margin applies
     pretension_smoothing_s: float         # time scale of the lift (hold + zero-phase smoothing)
     tension_estimate: str                 # TENSION_ESTIMATES (safety layer and status)
@@ -213,6 +218,8 @@ PARAMETER_SPECS: dict[str, tuple[str, float | None, float | None]] = {
                             0.0, 0.1),
     "pretension_margin_n": ("pretension scheduling: floor raised by this at full dynamics [N] (0: off)",
                             0.0, 200.0),
+    "pretension_floor_n": ("pretension scheduling: constant extra floor over f'_min, held at rest too [N] (0: off)",
+                           0.0, 200.0),
     "pretension_accel_ref_mps2": ("planned cable acceleration of the full pretension margin [m/s^2]", 1.0, 1e4),
     "pretension_smoothing_s": ("time scale of the pretension lift (held and smoothed) [s]", 1e-3, 1.0),
     "delay_compensation_gain": ("Smith predictor: FE counts per count of FC correction still in flight", 0.0, 2.0),
@@ -291,6 +298,7 @@ def controller_params(robot: RobotDescription, kind: str = "hce", ee: str | None
         start_tolerance_m=1e-3,
         force_plan_timeout_s=0.5,
         pretension_margin_n=0.0,
+        pretension_floor_n=0.0,
         pretension_accel_ref_mps2=100.0,
         pretension_smoothing_s=0.02,
         lookahead_ticks=DEFAULT_LOOKAHEAD_TICKS,

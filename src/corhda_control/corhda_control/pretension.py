@@ -8,11 +8,14 @@ with the planned dynamics: the planned tensions are lifted along an all-positive
 direction of the structure matrix (an internal force, no change of the wrench on the EE, so
 the EE motion is the planned one) until every cable is at least
 
-    floor = f'_min + margin * clip(a / a_ref, 0, 1),   a = max_i |l_ddot_i| (planned),
+    floor = f'_min + base + margin * clip(a / a_ref, 0, 1),   a = max_i |l_ddot_i| (planned),
 
-the lift smoothed in time (zero phase, the plan is known) and tapered to 0 at the plan ends
-(the plan starts and ends on the hold FD), and capped so that no cable exceeds
-f_max - margin. Pure numpy; computed once per plan.
+the dynamic part of the lift smoothed in time (zero phase, the plan is known) and tapered at
+the plan ends to the constant part, i.e. the lift that brings every cable to f'_min + base.
+That constant part (``base``, `pretension_floor_n`) is held at rest too (:func:`floor_lift`
+on the hold FD), so a plan starts and ends on its hold and back-to-back plans keep their floor
+across the seam, where one motion's deceleration rings into the next one's start. Everything
+is capped so that no cable exceeds f_max - margin. Pure numpy; computed once per plan.
 """
 
 from __future__ import annotations
@@ -75,24 +78,50 @@ def _internal_force_along(robot: RobotDescription, poses: np.ndarray) -> tuple[n
     return np.concatenate([d for d, _ in parts]), np.concatenate([w for _, w in parts])
 
 
+def _lift_to(floor: np.ndarray, f: np.ndarray, direction: np.ndarray, worst: np.ndarray) -> np.ndarray:
+    """(N,) internal-force amount along ``direction`` that brings every cable to ``floor`` (N,)."""
+    ok = worst > 1e-3
+    need = np.where(ok, np.max((floor[:, None] - f) / np.where(direction > 1e-9, direction, np.inf), axis=1), 0.0)
+    return np.maximum(need, 0.0)
+
+
+def _room(robot: RobotDescription, f: np.ndarray, direction: np.ndarray, cap_margin_n: float) -> np.ndarray:
+    return np.maximum(np.min((robot.tension.f_max_n - cap_margin_n - f)
+                             / np.where(direction > 1e-9, direction, np.inf), axis=1), 0.0)
+
+
+def floor_lift(robot: RobotDescription, poses: np.ndarray, tensions_n: np.ndarray, floor_n: float,
+               cap_margin_n: float = 0.0) -> np.ndarray:
+    """Tensions (N, m) (or (m,)) at rest lifted by an internal force until every cable is at least
+    f'_min + ``floor_n``: the constant part of the schedule, held with the hold FD."""
+    f = np.asarray(tensions_n, dtype=float)
+    if floor_n <= 0.0:
+        return f
+    one = f.ndim == 1
+    f2, p2 = np.atleast_2d(f), np.atleast_2d(np.asarray(poses, dtype=float))
+    direction, worst = _internal_force_along(robot, p2)
+    floor = np.full(f2.shape[0], robot.tension.f_min_fd_n + floor_n)
+    lift = np.minimum(_lift_to(floor, f2, direction, worst), _room(robot, f2, direction, cap_margin_n))
+    out = f2 + lift[:, None] * direction
+    return out[0] if one else out
+
+
 def scheduled_tensions(robot: RobotDescription, poses: np.ndarray, accels_mps2: np.ndarray,
                        tensions_n: np.ndarray, margin_n: float, accel_ref_mps2: float, smoothing_s: float,
-                       period_s: float) -> np.ndarray:
+                       period_s: float, floor_n: float = 0.0) -> np.ndarray:
     """The plan's tensions (N, m) lifted by the internal force of the module docstring."""
     f = np.asarray(tensions_n, dtype=float)
     n = f.shape[0]
-    if margin_n <= 0.0 or n < 3:
+    if (margin_n <= 0.0 and floor_n <= 0.0) or n < 3:
         return f
     a = np.abs(np.asarray(accels_mps2, dtype=float)).max(axis=1)
-    floor = robot.tension.f_min_fd_n + margin_n * np.clip(a / accel_ref_mps2, 0.0, 1.0)
+    base = robot.tension.f_min_fd_n + max(floor_n, 0.0)
     direction, worst = _internal_force_along(robot, np.asarray(poses, dtype=float))
-    ok = worst > 1e-3
-    need = np.where(ok, np.max((floor[:, None] - f) / np.where(direction > 1e-9, direction, np.inf), axis=1), 0.0)
-    need = np.maximum(need, 0.0)
+    need_base = _lift_to(np.full(n, base), f, direction, worst)
+    need = _lift_to(base + max(margin_n, 0.0) * np.clip(a / accel_ref_mps2, 0.0, 1.0), f, direction, worst)
     w = max(int(round(smoothing_s / period_s)), 1)
     lift = gaussian_filter1d(maximum_filter1d(need, 2 * w + 1, mode="nearest"), w, mode="nearest")
     taper = np.minimum(1.0, np.minimum(np.arange(n), np.arange(n)[::-1]) / w)
-    lift = lift * taper
-    room = np.min((robot.tension.f_max_n - margin_n - f) / np.where(direction > 1e-9, direction, np.inf), axis=1)
-    lift = np.clip(lift, 0.0, np.maximum(room, 0.0))
+    lift = np.maximum(lift * taper, need_base)
+    lift = np.minimum(lift, _room(robot, f, direction, max(margin_n, 0.0)))
     return f + lift[:, None] * direction

@@ -31,7 +31,21 @@ def setup(robot, clamped_plant, kind="hce", k_scale=0.8, **over):
     st = plant.state()
     core.tick(st)                    # disabled: sees the drives
     core.home_from_state(st, 0.0)    # just taut at the known pose
-    return core, plant, f_hold
+    # the tensions held: the hold FD lifted by the kind's constant pretension floor (0 for IKC)
+    return core, plant, core.executor.hold.tensions_n.copy()
+
+
+def test_the_hold_carries_the_constant_pretension_floor_as_an_internal_force(robot, clamped_plant):
+    core, _, held = setup(robot, clamped_plant)
+    f_fd = hold_distribution(robot, None, POSE).tensions_n[0]
+    floor = core.params.pretension_floor_n
+    assert floor > 0.0
+    assert held.min() == pytest.approx(robot.tension.f_min_fd_n + floor, abs=1e-6)
+    a = inverse_kinematics(robot.geometry, POSE).structure_matrix[0]
+    np.testing.assert_allclose(a @ held, a @ f_fd, atol=1e-6)          # same wrench on the EE
+    assert np.all(held >= f_fd - 1e-9)
+    ikc, _, held_ikc = setup(robot, clamped_plant, kind="ikc")
+    np.testing.assert_allclose(held_ikc, f_fd)                          # no floor: the FD as planned
 
 
 def run(core, plant, n, drop=()):

@@ -32,3 +32,29 @@ def test_coarse_to_fine_equals_the_full_grid(robot):
     np.testing.assert_allclose(w, w_ref, atol=1e-12)
     np.testing.assert_allclose(d, d_ref, atol=1e-12)
     np.testing.assert_allclose(np.einsum("nij,nj->ni", structure, d), 0.0, atol=1e-9)   # no wrench
+
+
+def test_the_schedule_meets_the_floor_everywhere_and_its_ends_are_the_holds_lift(robot):
+    """Back-to-back plans: the first and last samples carry exactly the hold's constant lift
+    (floor_lift), every sample reaches f'_min + floor, and the lift is an internal force."""
+    from corhda_control.pretension import floor_lift, scheduled_tensions
+    from corhda_fd.force_distribution import plan_distribution
+    from corhda_kinematics.planner import benchmark_cycle
+
+    plan = benchmark_cycle(robot)
+    fd = plan_distribution(robot, plan.pose, plan.twist, plan.accel, ee="ee1")
+    ik = inverse_kinematics(robot.geometry, plan.pose)
+    accels = np.gradient(np.gradient(ik.lengths_m, plan.period_s, axis=0), plan.period_s, axis=0)
+    floor = 15.0
+    out = scheduled_tensions(robot, plan.pose, accels, fd.tensions_n, 15.0, 100.0, 0.02, plan.period_s, floor_n=floor)
+    capped = out.max(axis=1) >= robot.tension.f_max_n - 15.0 - 1e-6      # no room left below f_max - margin
+    assert capped.mean() < 0.1
+    assert out[~capped].min() >= robot.tension.f_min_fd_n + floor - 1e-6
+    assert out.max() <= max(robot.tension.f_max_n - 15.0, fd.tensions_n.max()) + 1e-6
+    for k in (0, -1):
+        np.testing.assert_allclose(out[k], floor_lift(robot, plan.pose[k], fd.tensions_n[k], floor, 15.0), atol=1e-9)
+    wrench_in = np.einsum("nij,nj->ni", ik.structure_matrix, fd.tensions_n)
+    np.testing.assert_allclose(np.einsum("nij,nj->ni", ik.structure_matrix, out), wrench_in, atol=1e-6)
+    # floor 0 and margin 0: the plan as the FD gave it
+    np.testing.assert_array_equal(scheduled_tensions(robot, plan.pose, accels, fd.tensions_n, 0.0, 100.0, 0.02,
+                                                     plan.period_s), fd.tensions_n)
