@@ -382,16 +382,19 @@ def run_sweep(out: Path, plants: int, seed: int, scenarios: Sequence[str], kinds
     warm_kernels()
     walls = []
     peak = [tree_rss_bytes()]
+    load = [os.getloadavg()[0]]          # the machine's state beside the timing (1-min load average)
 
     def finish(res: dict) -> None:
         nonlocal done
         _write_plant(out, res)
         walls.append(res["wall_s"])
         peak[0] = max(peak[0], tree_rss_bytes())
+        load[0] = max(load[0], os.getloadavg()[0])
         done += 1
         (out / "timing.json").write_text(json.dumps(      # kept current: an interrupted sweep still has it
             {"wall_s": time.perf_counter() - t0, "plants_run": len(walls), "plant_wall_s": walls,
-             "peak_rss_bytes": int(peak[0]), "workers": "serial" if workers == 0 and scheduler is None
+             "peak_rss_bytes": int(peak[0]), "load_avg_max": load[0], "cpus": os.cpu_count(),
+             "workers": "serial" if workers == 0 and scheduler is None
              else (scheduler or int(workers)), "interrupted": True}))
         if on_result is not None:
             on_result(res)
@@ -426,8 +429,8 @@ def run_sweep(out: Path, plants: int, seed: int, scenarios: Sequence[str], kinds
     if stream is not None:
         stream.write("\n")
     timing = {"wall_s": time.perf_counter() - t0, "plants_run": len(tasks), "plant_wall_s": walls,
-              "peak_rss_bytes": int(peak[0]), "workers": "serial" if workers == 0 and scheduler is None
-              else (scheduler or int(workers))}
+              "peak_rss_bytes": int(peak[0]), "load_avg_max": load[0], "cpus": os.cpu_count(),
+              "workers": "serial" if workers == 0 and scheduler is None else (scheduler or int(workers))}
     if tasks:
         timing["interrupted"] = False
         (out / "timing.json").write_text(json.dumps(timing))
@@ -651,6 +654,8 @@ def write_report(summary: Mapping[str, Any], cfg: Mapping[str, Any], plots: Sequ
                  f"{timing['workers']} {'worker(s) of a LocalCluster' if isinstance(timing['workers'], int) else ''}"
                  + (f", peak resident memory of the client and its workers {_f(peak / 2**30, 2)} GiB" if peak
                     else ", peak memory not recorded by this sweep (bench/bench_robustness.py measures it)")
+                 + (f"; machine load average (1 min) at most {_f(timing['load_avg_max'], 2)} on "
+                    f"{timing.get('cpus')} cores during the sweep" if timing.get("load_avg_max") is not None else "")
                  + (f"; {timing['note']}" if timing.get("note") else ""))
     L.append("")
     path.parent.mkdir(parents=True, exist_ok=True)
