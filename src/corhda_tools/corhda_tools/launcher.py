@@ -276,6 +276,8 @@ class GraphLauncher:
         self.exit_codes: dict[str, int] = {}
         self._stopping = False
         self._aux: set[str] = set()
+        self._probe = None                       # (context, node, executor) of _with_probe
+        self._probe_lock = threading.RLock()
 
     # -- start ---------------------------------------------------------------------------
     def env(self) -> dict[str, str]:
@@ -392,23 +394,42 @@ class GraphLauncher:
         return [n.name for n in self.nodes if (n.package, n.executable) in MANAGED]
 
     def _with_probe(self, fn):
+        """fn(probe_node, executor) on the launcher's probe participant. It is created once and
+        lives until :meth:`stop` has stopped every process: a participant that dies while the
+        1 kHz loops run makes Fast DDS re-check the shared-memory ports it held, and a writer
+        sending there blocked for ~333 ms holding the GIL (docs/realtime.md)."""
         import rclpy
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
 
-        ctx = Context()
-        rclpy.init(context=ctx, domain_id=self.domain_id)
-        try:
-            probe = rclpy.create_node("_corhda_launcher_probe", context=ctx, enable_rosout=False)
-            ex = SingleThreadedExecutor(context=ctx)
-            ex.add_node(probe)
+        with self._probe_lock:
+            if self._probe is None:
+                ctx = Context()
+                rclpy.init(context=ctx, domain_id=self.domain_id)
+                try:
+                    node = rclpy.create_node("_corhda_launcher_probe", context=ctx, enable_rosout=False)
+                    ex = SingleThreadedExecutor(context=ctx)
+                    ex.add_node(node)
+                except BaseException:
+                    rclpy.shutdown(context=ctx)
+                    raise
+                self._probe = (ctx, node, ex)
+            _, node, ex = self._probe
+            return fn(node, ex)
+
+    def _close_probe(self) -> None:
+        import rclpy
+
+        with self._probe_lock:
+            if self._probe is None:
+                return
+            ctx, node, ex = self._probe
+            self._probe = None
             try:
-                return fn(probe, ex)
+                ex.remove_node(node)
+                node.destroy_node()
             finally:
-                ex.remove_node(probe)
-                probe.destroy_node()
-        finally:
-            rclpy.shutdown(context=ctx)
+                rclpy.shutdown(context=ctx)
 
     def wait_ready(self, timeout_s: float = 60.0, before_activate=None) -> None:
         """Block until every node is in the graph, the managed ones are configured and active (in
@@ -523,6 +544,7 @@ class GraphLauncher:
         # the recorder drains its queue and closes the bag: on a busy machine that takes a while,
         # and a killed recorder leaves a bag that needs reindexing
         self._stop_group(aux, max(timeout_s, 120.0))
+        self._close_probe()
         return self.exit_codes
 
     def _stop_group(self, children: list[_Child], timeout_s: float) -> None:
