@@ -21,14 +21,7 @@ import yaml
 
 from corhda_tools.testing import ros_env
 
-pytestmark = [
-    pytest.mark.ros, pytest.mark.slow,
-    # opt-in until the realtime demo completes its picks on these machines (docs/realtime.md,
-    # Status): the namespaces, the veth pair and the static-peer discovery work; the picks do not
-    pytest.mark.skipif(not os.environ.get("CORHDA_REALTIME_TESTS"),
-                       reason="realtime graph tests are opt-in (CORHDA_REALTIME_TESTS=1): the realtime demo "
-                              "does not complete its picks yet (docs/realtime.md, Status)"),
-]
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
 ROOT = Path(__file__).resolve().parents[1]
 
 
