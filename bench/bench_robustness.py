@@ -6,7 +6,7 @@ the peak resident memory of the sweep (client + workers). Prints numbers; assert
 speed. ``--memory-of DIR`` also prints the peak memory a finished sweep recorded (e.g. the
 200-plant sweep of docs/robustness.md).
 
-    . tools/env.sh && python bench/bench_robustness.py [--plants 8] [--memory-of DIR]
+    . tools/env.sh && python bench/bench_robustness.py [--plants 16] [--memory-of DIR]
 """
 
 from __future__ import annotations
@@ -53,7 +53,7 @@ def parallel_ceiling(cfg: dict, scenarios: list[str], kinds: list[str]) -> float
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--plants", type=int, default=8)
+    ap.add_argument("--plants", type=int, default=16)
     # default: the workload of one plant of the docs/robustness.md sweep (commissioning, every
     # scenario and kind), so the cluster's start-up is weighed against a sweep's real work
     ap.add_argument("--kinds", default="hce_commissioned,hce,hce_thesis,ikc")

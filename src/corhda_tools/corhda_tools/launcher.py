@@ -380,7 +380,7 @@ class GraphLauncher:
                            set(probe.get_node_names_and_namespaces()), 60.0, lambda: ex.spin_once(timeout_sec=0.05))
                 change_state(probe, ex, self.qualified(name), "configure")
                 change_state(probe, ex, self.qualified(name), "activate")
-            self._with_probe(run)
+            self._with_probe(run, fresh=True)
 
     # -- readiness -----------------------------------------------------------------------
     def qualified(self, name: str) -> str:
@@ -393,43 +393,57 @@ class GraphLauncher:
             return []
         return [n.name for n in self.nodes if (n.package, n.executable) in MANAGED]
 
-    def _with_probe(self, fn):
-        """fn(probe_node, executor) on the launcher's probe participant. It is created once and
-        lives until :meth:`stop` has stopped every process: a participant that dies while the
-        1 kHz loops run makes Fast DDS re-check the shared-memory ports it held, and a writer
-        sending there blocked for ~333 ms holding the GIL (docs/realtime.md)."""
+    def _new_probe(self):
         import rclpy
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
 
+        ctx = Context()
+        rclpy.init(context=ctx, domain_id=self.domain_id)
+        try:
+            node = rclpy.create_node("_corhda_launcher_probe", context=ctx, enable_rosout=False)
+            ex = SingleThreadedExecutor(context=ctx)
+            ex.add_node(node)
+        except BaseException:
+            rclpy.shutdown(context=ctx)
+            raise
+        return ctx, node, ex
+
+    @staticmethod
+    def _drop_probe(probe) -> None:
+        import rclpy
+
+        ctx, node, ex = probe
+        try:
+            ex.remove_node(node)
+            node.destroy_node()
+        finally:
+            rclpy.shutdown(context=ctx)
+
+    def _with_probe(self, fn, fresh: bool = False):
+        """fn(probe_node, executor) on the launcher's probe participant. It is created once and
+        lives until :meth:`stop` has stopped every process: a participant that dies while the
+        1 kHz loops run makes Fast DDS re-check the shared-memory ports it held, and a writer
+        sending there blocked for ~333 ms holding the GIL (docs/realtime.md). ``fresh``: a
+        participant of its own for this call (a restarted node: the long-lived one may still
+        hold the dead process's endpoints and send the request to them)."""
+        if fresh:
+            probe = self._new_probe()
+            try:
+                return fn(probe[1], probe[2])
+            finally:
+                self._drop_probe(probe)
         with self._probe_lock:
             if self._probe is None:
-                ctx = Context()
-                rclpy.init(context=ctx, domain_id=self.domain_id)
-                try:
-                    node = rclpy.create_node("_corhda_launcher_probe", context=ctx, enable_rosout=False)
-                    ex = SingleThreadedExecutor(context=ctx)
-                    ex.add_node(node)
-                except BaseException:
-                    rclpy.shutdown(context=ctx)
-                    raise
-                self._probe = (ctx, node, ex)
+                self._probe = self._new_probe()
             _, node, ex = self._probe
             return fn(node, ex)
 
     def _close_probe(self) -> None:
-        import rclpy
-
         with self._probe_lock:
-            if self._probe is None:
-                return
-            ctx, node, ex = self._probe
-            self._probe = None
-            try:
-                ex.remove_node(node)
-                node.destroy_node()
-            finally:
-                rclpy.shutdown(context=ctx)
+            probe, self._probe = self._probe, None
+            if probe is not None:
+                self._drop_probe(probe)
 
     def wait_ready(self, timeout_s: float = 60.0, before_activate=None) -> None:
         """Block until every node is in the graph, the managed ones are configured and active (in

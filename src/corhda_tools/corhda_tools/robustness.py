@@ -409,16 +409,18 @@ def run_sweep(out: Path, plants: int, seed: int, scenarios: Sequence[str], kinds
 
         cluster = None
         if scheduler is None:
-            import dask
+            import dask.distributed  # dask.config comes with it
 
-            # one BLAS thread per worker: the workers are the parallelism (no oversubscription);
-            # a quiet worker event loop: no statistical profiler (it samples the task thread's
-            # stack every 10 ms), slower ticks and monitors. Each wake-up takes the GIL from the
-            # task: a plant ran ~12 % slower in a default worker than in a plain thread (measured)
+            # one BLAS thread per worker: the workers are the parallelism (no oversubscription).
+            # A plant ran 10-15 % slower in a default Dask worker than in a plain process
+            # (measured): the nanny's MALLOC_TRIM_THRESHOLD_=65536 has glibc hand every freed
+            # array back to the OS (page faults on the next one), and the worker's event loop
+            # wakes often (statistical profiler every 10 ms, ticks, monitors), taking the GIL
             one = {v: "1" for v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
             quiet = {"distributed.worker.profile.enabled": False, "distributed.admin.tick.interval": "1s",
                      "distributed.admin.system-monitor.interval": "10s",
-                     "distributed.worker.memory.monitor-interval": "1s"}
+                     "distributed.worker.memory.monitor-interval": "1s",
+                     "distributed.nanny.pre-spawn-environ": dict(one)}
             with dask.config.set(quiet):
                 cluster = LocalCluster(n_workers=int(workers), threads_per_worker=1, processes=True,
                                        dashboard_address=None, silence_logs=40, env=one)

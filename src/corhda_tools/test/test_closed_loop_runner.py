@@ -11,6 +11,7 @@ pytest.importorskip("corhda_hw_sim.plant")
 pytest.importorskip("corhda_control.core")
 
 from corhda_control.plans import assemble_plan  # noqa: E402
+from corhda_control.pretension import floor_lift  # noqa: E402
 from corhda_fd.force_distribution import hold_distribution  # noqa: E402
 from corhda_fd.pair_selection import PairSelector  # noqa: E402
 from corhda_hw_sim import setpoint_queue as sq  # noqa: E402
@@ -103,9 +104,11 @@ def test_record_windows_alignment_and_hold(short_run, robot):
     # truth every 2 ticks, aligned to rows
     assert np.all(np.diff(rec.truth_index) == 2)
     assert rec.pose_true.shape == (rec.truth_index.size, 6)
-    # holding before the plan: desired = hold FD at the start pose, FC pair on it, all cables taut
+    # holding before the plan: desired = hold FD at the start pose (lifted by the kind's constant
+    # pretension floor), FC pair on it, all cables taut
     hold = rec.window("hold") & (np.arange(rec.num_ticks) < np.flatnonzero(w)[0])
-    f_hold = hold_distribution(robot, "ee2", A).tensions_n[0]
+    f_hold = floor_lift(robot, A, hold_distribution(robot, "ee2", A).tensions_n[0], loop.params.pretension_floor_n,
+                        loop.params.pretension_margin_n)
     np.testing.assert_allclose(rec.f_des[hold][-1], f_hold)
     fc = rec.fc[hold][-1]
     np.testing.assert_allclose(rec.f_true[hold][-100:, fc].mean(axis=0), f_hold[fc], atol=2.0)
@@ -193,9 +196,11 @@ def test_ikc_homing_assumption_tensioned_vs_slack(robot):
 
 def test_fast_cycle_refinements_are_inactive_at_rest():
     """The refinements act on a changing theta / FE_set only: at rest the model-rate and the
-    cable-rate feed-forward are the same, and the scheme as written ends on the same hold."""
+    cable-rate feed-forward are the same, and the scheme as written ends on the same hold (the
+    improved kind's constant pretension floor, a different hold FD, is off here)."""
     res = {}
-    for name, kind, kw in (("base", "hce", {}), ("cable_rate", "hce", {"velocity_feedforward": "cable_rate"}),
+    off = {"pretension_floor_n": 0.0}
+    for name, kind, kw in (("base", "hce", off), ("cable_rate", "hce", {"velocity_feedforward": "cable_rate", **off}),
                            ("thesis", "hce_thesis", {})):
         loop = LockstepLoop(LoopSpec(kind=kind, controller_overrides=kw), start_pose=A)
         loop.tension_up(settle_s=0.3)

@@ -12,6 +12,7 @@ import pytest
 pytest.importorskip("corhda_hw_sim.plant")
 
 from corhda_control.plans import hold_tensions  # noqa: E402
+from corhda_control.pretension import floor_lift  # noqa: E402
 from corhda_kinematics.motion_laws import Polynomial345  # noqa: E402
 from corhda_tools.closed_loop import LockstepLoop, LoopSpec, Trajectory  # noqa: E402
 from corhda_tools.metrics import pooled_id2 as id2  # noqa: E402
@@ -44,7 +45,8 @@ def test_static_hold_fc_tensions_converge_to_the_fd():
     rec = loop.record()
     hold = rec.window("hold")
     true, fc = rec.f_true[hold], rec.fc[hold]
-    f_hold = hold_tensions(loop.robot, EE, A)
+    f_hold = floor_lift(loop.robot, A, hold_tensions(loop.robot, EE, A), loop.params.pretension_floor_n,
+                        loop.params.pretension_margin_n)             # the hold FD with the kind's floor
     fc0 = fc[-1]
     np.testing.assert_allclose(true[-200:].mean(axis=0)[fc0], f_hold[fc0], atol=1.5)     # FC pair at the FD
     assert true.min() >= loop.robot.tension.f_min_n                                      # every cable taut
