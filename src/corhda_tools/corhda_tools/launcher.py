@@ -276,8 +276,6 @@ class GraphLauncher:
         self.exit_codes: dict[str, int] = {}
         self._stopping = False
         self._aux: set[str] = set()
-        self._probe = None                       # (context, node, executor) of _with_probe
-        self._probe_lock = threading.RLock()
 
     # -- start ---------------------------------------------------------------------------
     def env(self) -> dict[str, str]:
@@ -380,7 +378,7 @@ class GraphLauncher:
                            set(probe.get_node_names_and_namespaces()), 60.0, lambda: ex.spin_once(timeout_sec=0.05))
                 change_state(probe, ex, self.qualified(name), "configure")
                 change_state(probe, ex, self.qualified(name), "activate")
-            self._with_probe(run, fresh=True)
+            self._with_probe(run)
 
     # -- readiness -----------------------------------------------------------------------
     def qualified(self, name: str) -> str:
@@ -393,7 +391,7 @@ class GraphLauncher:
             return []
         return [n.name for n in self.nodes if (n.package, n.executable) in MANAGED]
 
-    def _new_probe(self):
+    def _with_probe(self, fn):
         import rclpy
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
@@ -401,49 +399,16 @@ class GraphLauncher:
         ctx = Context()
         rclpy.init(context=ctx, domain_id=self.domain_id)
         try:
-            node = rclpy.create_node("_corhda_launcher_probe", context=ctx, enable_rosout=False)
+            probe = rclpy.create_node("_corhda_launcher_probe", context=ctx, enable_rosout=False)
             ex = SingleThreadedExecutor(context=ctx)
-            ex.add_node(node)
-        except BaseException:
-            rclpy.shutdown(context=ctx)
-            raise
-        return ctx, node, ex
-
-    @staticmethod
-    def _drop_probe(probe) -> None:
-        import rclpy
-
-        ctx, node, ex = probe
-        try:
-            ex.remove_node(node)
-            node.destroy_node()
+            ex.add_node(probe)
+            try:
+                return fn(probe, ex)
+            finally:
+                ex.remove_node(probe)
+                probe.destroy_node()
         finally:
             rclpy.shutdown(context=ctx)
-
-    def _with_probe(self, fn, fresh: bool = False):
-        """fn(probe_node, executor) on the launcher's probe participant. It is created once and
-        lives until :meth:`stop` has stopped every process: a participant that dies while the
-        1 kHz loops run makes Fast DDS re-check the shared-memory ports it held, and a writer
-        sending there blocked for ~333 ms holding the GIL (docs/realtime.md). ``fresh``: a
-        participant of its own for this call (a restarted node: the long-lived one may still
-        hold the dead process's endpoints and send the request to them)."""
-        if fresh:
-            probe = self._new_probe()
-            try:
-                return fn(probe[1], probe[2])
-            finally:
-                self._drop_probe(probe)
-        with self._probe_lock:
-            if self._probe is None:
-                self._probe = self._new_probe()
-            _, node, ex = self._probe
-            return fn(node, ex)
-
-    def _close_probe(self) -> None:
-        with self._probe_lock:
-            probe, self._probe = self._probe, None
-            if probe is not None:
-                self._drop_probe(probe)
 
     def wait_ready(self, timeout_s: float = 60.0, before_activate=None) -> None:
         """Block until every node is in the graph, the managed ones are configured and active (in
@@ -558,7 +523,6 @@ class GraphLauncher:
         # the recorder drains its queue and closes the bag: on a busy machine that takes a while,
         # and a killed recorder leaves a bag that needs reindexing
         self._stop_group(aux, max(timeout_s, 120.0))
-        self._close_probe()
         return self.exit_codes
 
     def _stop_group(self, children: list[_Child], timeout_s: float) -> None:
