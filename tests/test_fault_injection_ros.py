@@ -284,9 +284,13 @@ def test_a_stuck_encoder_in_motion_is_a_controlled_stop_naming_the_cable(graph):
     g, probe = graph()
     _wait_active(probe)
     picks = PickSender(probe)
+    # hw_sim: cable 2's reported position freezes, at rest (nothing to judge yet), then the pick
+    # moves it: injected once the motion was seen, the fault could land in the last ms of a plan
+    # on a busy test process, too little travel left to judge
+    _inject(probe, "stuck_encoder", 2)
+    probe.spin_for(0.5)
+    assert not probe.controller_faults() and probe.controller_state() == STATE_HOLD   # at rest: no fault
     picks.send()
-    assert probe.spin_until(lambda: probe.controller_state() == STATE_EXECUTING, 60)
-    _inject(probe, "stuck_encoder", 2)            # hw_sim: cable 2's reported position freezes
     assert probe.spin_until(lambda: any(f.startswith("stuck encoder on cable 2") for f in probe.controller_faults()),
                             60), probe.controller_faults()
     assert probe.controller_state() == STATE_FAULT
