@@ -397,7 +397,7 @@ def test_the_first_pick_is_seen_from_any_progress_line() -> None:
     assert not _reports_a_pick_done("[demo] picks done 0/50 (rejected 0, aborted 0)")
     assert _reports_a_pick_done("[demo] picks done 2/50 (rejected 0, aborted 0)")
     assert _reports_a_pick_done("[demo] picks done 1/50")
-    assert not _reports_a_pick_done("[demo] logs in /tmp/x")
+    assert not _reports_a_pick_done("[demo] graph ready, logs in log/launch/demo")
 
 
 def _demo_after_its_first_pick(args: list[str], env: dict[str, str]) -> tuple[subprocess.Popen, str]:

@@ -696,6 +696,30 @@ def finalize(out: Path, cfg: Mapping[str, Any], doc: Path | None, timing=None, c
     return summary
 
 
+def _command(args: argparse.Namespace) -> str:
+    """The command line of the sweep as the report quotes it: the options that decide its results,
+    the output directory as DIR (a scratch place of whoever ran it) and the document relative to
+    the working directory when it lies below it."""
+    parts = ["corhda robustness", f"--plants {args.plants}", f"--seed {args.seed}"]
+    parts.append("--scheduler ADDRESS" if args.scheduler else f"--workers {args.workers}")
+    if args.commission:
+        parts.append("--commission")
+    parts.append(f"--scenarios {args.scenarios}")
+    if args.kinds:
+        parts.append(f"--kinds {args.kinds}")
+    if args.population:
+        parts.append("--population FILE")
+    parts.append("--out DIR")
+    if args.doc:
+        doc = Path(args.doc).resolve()
+        try:
+            doc = doc.relative_to(Path.cwd().resolve())
+        except ValueError:
+            doc = Path("FILE")
+        parts.append(f"--doc {doc.as_posix()}")
+    return " ".join(parts)
+
+
 def _cmd(args: argparse.Namespace) -> int:
     try:
         scen = [s.strip() for s in args.scenarios.split(",") if s.strip()]
@@ -706,8 +730,7 @@ def _cmd(args: argparse.Namespace) -> int:
         cfg = load_config(Path(args.population) if args.population else None)
         timing = run_sweep(Path(args.out), args.plants, args.seed, scen, kinds, workers=args.workers,
                            scheduler=args.scheduler, cfg=cfg)
-        cmd = "corhda robustness " + " ".join(sys.argv[2:]) if len(sys.argv) > 2 else "corhda robustness"
-        summary = finalize(Path(args.out), cfg, Path(args.doc) if args.doc else None, timing, cmd)
+        summary = finalize(Path(args.out), cfg, Path(args.doc) if args.doc else None, timing, _command(args))
     except (RobustnessError, OSError) as exc:
         print(f"corhda robustness: {exc}", file=sys.stderr)
         return 2

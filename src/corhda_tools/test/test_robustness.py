@@ -81,3 +81,17 @@ def test_bad_options_are_named(cfg, tmp_path):
         rb.run_sweep(tmp_path / "b", 2, 1, ["benchmark"], ["hcx"], workers=0, cfg=cfg, stream=None)
     from corhda_tools.cli import main
     assert main(["robustness", "--kinds", "hce_commissioned", "--out", str(tmp_path / "c")]) == 2
+
+
+def test_the_report_quotes_the_command_without_machine_paths(tmp_path, monkeypatch):
+    import argparse
+
+    monkeypatch.chdir(tmp_path)
+    args = argparse.Namespace(plants=200, seed=1, workers=2, scheduler=None, commission=True,
+                              scenarios="benchmark,paths", kinds=None, population=None,
+                              out=str(tmp_path / "scratch" / "sweep"), doc=str(tmp_path / "docs" / "robustness.md"))
+    cmd = rb._command(args)
+    assert cmd == ("corhda robustness --plants 200 --seed 1 --workers 2 --commission --scenarios benchmark,paths "
+                   "--out DIR --doc docs/robustness.md")
+    args.doc, args.scheduler = "/elsewhere/r.md", "tcp://10.0.0.1:8786"
+    assert "/elsewhere" not in rb._command(args) and "10.0.0.1" not in rb._command(args)
