@@ -67,7 +67,7 @@ STRETCH_SMOOTHING_S = 0.002
 PRETENSION_MARGIN_N = 15.0
 #: [ASSUMPTION, docs/controller.md "Pretension scheduling"] the improved HC-e's constant extra floor,
 #: held at rest too: back-to-back plans ring across their seam, where the dynamic part is tapered
-#: off (docs/robustness.md: the benchmark's minimum sits 4 ms into the next cycle)
+#: off (docs/controller.md "Pretension scheduling"; pass rates with it in docs/robustness.md)
 PRETENSION_FLOOR_N = 15.0
 
 _IMPROVED = dict(velocity_feedforward="model_rate", fc_fe_feedforward=True, inertia_feedforward="drum",
