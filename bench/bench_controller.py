@@ -39,7 +39,7 @@ POSE = np.array([0.50, 1.15, 0.9, 0.0, 0.0, 0.0])
 def make_plan(robot, selector: PairSelector, n: int):
     """x from 0.50 to 0.70 m (crossing the x = 0.6 pair border) with a 3-4-5 law, assembled as
     the nodes do (corhda_control.plans.assemble_plan: IK, FD, pair selection with hysteresis)."""
-    T = (n - 1) * robot.control.period_s
+    T = (n - 1) * robot.period_s
     t = np.linspace(0.0, 1.0, n)
     s = 10 * t**3 - 15 * t**4 + 6 * t**5
     sd = (30 * t**2 - 60 * t**3 + 30 * t**4) / T

@@ -17,6 +17,7 @@ import time
 import numpy as np
 
 from corhda_fd.force_distribution import hold_distribution
+from corhda_fd.force_pairs import load_force_pairs
 from corhda_fd.pair_selection import pair_map, side_assignment
 from corhda_fd.workspace import plot_workspace, workspace_map
 from corhda_kinematics.robot import load_robot
@@ -64,7 +65,7 @@ def main() -> None:
     pm = pair_map(robot, grid_mm=args.grid)
     best = pm.sigma_n.min(axis=1)
     print(f"pair index (R = I, task grid): x < 0.6 m -> cables {low}, x > 0.6 m -> cables {high} "
-          f"(YAML low_side_pair {tuple(robot.control.force_pairs.low_side_pair)}); "
+          f"(configured low_side_pair {tuple(load_force_pairs(robot).low_side_pair)}); "
           f"votes low side {det['low_votes']}, high side {det['high_votes']}")
     print(f"  sigma of the best pair: median {np.median(best):.2f} N, max {best.max():.2f} N, "
           f"{100 * np.mean(best < 2.0):.1f} % of points below 2 N")

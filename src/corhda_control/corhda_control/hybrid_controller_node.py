@@ -54,10 +54,12 @@ from corhda_control.params import (
     PARAMETER_SPECS,
     ControllerParamsError,
     controller_params,
+    load_controller_config,
     replace_params,
 )
 from corhda_control.plans import executable_plan, hold_reference, hold_tensions
 from corhda_control.safety import ControllerStateError, State
+from corhda_fd.force_pair_parameters import declare_force_pair_parameters
 from corhda_fd.pair_selection import PairSelector
 from corhda_kinematics.robot import load_robot
 from corhda_ros import ros_contract as rc
@@ -148,8 +150,14 @@ class HybridControllerNode(LifecycleNode):
         d("lockstep_liveness_s", 5.0, ParameterDescriptor(
             description="lockstep: no new drive state for this long after our commands -> fault (plant gone)",
             floating_point_range=[FloatingPointRange(from_value=0.1, to_value=600.0)]))
+        d("controller_config", "", ParameterDescriptor(
+            description="controller configuration: gains per end-effector, safety limits, tensioning (empty: "
+                        "corhda_control/config/<robot name>.yaml); the parameters below default to it",
+            read_only=True))
         gp = self.get_parameter
         self.robot = load_robot(gp("robot").value)
+        force_pairs = declare_force_pair_parameters(self, self.robot)
+        config = load_controller_config(self.robot, gp("controller_config").value or None)
         self._ee = gp("ee").value or None
         kind_name = str(gp("controller").value)
         if kind_name not in KINDS:
@@ -159,7 +167,7 @@ class HybridControllerNode(LifecycleNode):
         lookahead = int(gp("lookahead_ticks").value)
         if lookahead < 0:
             lookahead = 0 if bool(gp("lockstep").value) else DEFAULT_LOOKAHEAD_TICKS
-        base = controller_params(self.robot, KINDS[kind_name], ee=self._ee,
+        base = controller_params(self.robot, KINDS[kind_name], ee=self._ee, config=config,
                                  status_fault_mask=int(DriveState.STATUS_FAULT | DriveState.STATUS_QUICK_STOP),
                                  lookahead_ticks=lookahead)
         for name, (desc, lo, hi) in PARAMETER_SPECS.items():
@@ -184,7 +192,7 @@ class HybridControllerNode(LifecycleNode):
         self.home_pose = np.asarray(home, dtype=float) if home else np.asarray(self.robot.home_pose)
         if self.home_pose.shape != (6,):
             raise ValueError("home_pose must have 6 values")
-        self.selector = PairSelector.from_robot(self.robot, use_index=False)
+        self.selector = PairSelector.from_robot(self.robot, use_index=False, force_pairs=force_pairs)
         self.core = ControllerCore(self.robot, self.params, hold_fd=self._hold_fd)
         hold = hold_reference(self.robot, self._ee, self.selector, self.home_pose)
         self._hold_tensions = hold.tensions_n

@@ -1,9 +1,12 @@
-"""Controller parameter set: one frozen dataclass built from the robot description.
+"""Controller parameter set: one frozen dataclass built from the robot description and the
+controller configuration.
 
 Every gain and limit the controller uses lives in :class:`ControllerParams`. It is built by
 :func:`controller_params` from a :class:`~corhda_kinematics.robot.RobotDescription` (the
-controller's model, ``corhda.yaml``) plus a controller *kind* preset plus explicit overrides,
-validated once; the per-tick code only reads it. :data:`PARAMETER_SPECS` carries a
+controller's model of the robot: geometry and physics, ``corhda_kinematics/config/corhda.yaml``),
+the controller configuration of that robot (gains per end-effector, safety limits, tensioning:
+``corhda_control/config/<robot>.yaml``, :func:`load_controller_config`), a controller *kind*
+preset and explicit overrides, validated once; the per-tick code only reads it. :data:`PARAMETER_SPECS` carries a
 description and an allowed range per field so that the ROS node can declare its parameters
 with ``ParameterDescriptor`` ranges from the same source.
 
@@ -34,19 +37,26 @@ Assumptions (not in the thesis; each is also written next to the value below):
 - K_i unit: counts of Delta_theta per count of FE error per second (control.md 3.5.6).
 - HC-f and HC-tau gains are NOT thesis values (thesis Table 3.7 is for the IPAnema): they were
   tuned in simulation on CORHDA (corhda_hw_sim thesis-like profile, static hold + slow
-  trajectory), see docs/controller.md "Baseline gains".
+  trajectory), see docs/controller.md "Baseline gains"; values in the controller configuration.
 - Safety limits (FE error, slack/over-tension estimates, watchdog, stop time, stuck encoder) are
-  engineering choices; the thesis describes no safety layer.
+  engineering choices; the thesis describes no safety layer. Values and reasons: the controller
+  configuration (its ``assumptions``).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
+from pathlib import Path
+from types import MappingProxyType
 from typing import Any
 
-from corhda_kinematics.robot import RobotDescription
+from corhda_kinematics.robot import RobotDescription, check_assumptions, package_config_dir, read_yaml
+
+CONFIG_DIR = Path(__file__).resolve().parent.parent / "config"
 
 KINDS = ("hce", "hce_thesis", "hce_nofriction", "ikc", "ikc_rigid", "hcf", "hctau")
 FEEDBACKS = ("fe", "load_cell", "torque", "none")
@@ -95,16 +105,54 @@ POSITION_ONLY_KINDS = ("ikc", "ikc_rigid")
 #: lookahead the controller runs with unless told otherwise (bench/bench_lookahead.py, docs/controller.md)
 DEFAULT_LOOKAHEAD_TICKS = 5
 
-# HC-f / HC-tau integral gains, tuned in simulation on CORHDA (NOT thesis Table 3.7, which is
-# for the IPAnema). Units: HC-f counts/(N s), HC-tau counts/(N m s). Procedure and table:
-# docs/controller.md "Baseline gains" (bench/bench_controller.py --tune reproduces it): slow
-# 1.5 s trajectory with a pair switch, EE-2, plant profile thesis_like, constant K_i swept
-# by factors of 2. HC-f: best FC id2 at 3e4, loop unstable at ~4.8e5 (margin ~16x). HC-tau:
-# FC id2 flattens out above ~8e5 (limited by the torque model, not by the gain) while the
-# hold noise and the PC-cable dips grow; 8e5 is the knee.
-HCF_K_I = 3.0e4
-HCTAU_K_I = 8.0e5
-HCTAU_FILTER_S = 0.005   # first-order torque filter (thesis: "filtered", type unknown, L1193)
+# HC-f / HC-tau integral gains (controller configuration ``baseline_gains``), tuned in simulation
+# on CORHDA (NOT thesis Table 3.7, which is for the IPAnema). Units: HC-f counts/(N s), HC-tau
+# counts/(N m s). Procedure and table: docs/controller.md "Baseline gains" (bench/bench_controller.py
+# --tune reproduces it): slow 1.5 s trajectory with a pair switch, EE-2, plant profile thesis_like,
+# constant K_i swept by factors of 2. HC-f: best FC id2 at 3e4, loop unstable at ~4.8e5 (margin
+# ~16x). HC-tau: FC id2 flattens out above ~8e5 (limited by the torque model, not by the gain)
+# while the hold noise and the PC-cable dips grow; 8e5 is the knee.
+BASELINE_KINDS = ("hcf", "hctau")
+#: the fields of ``parameters`` a controller configuration gives (every one, no other): the
+#: robot-specific defaults; the model's physics comes from the robot description, the scheme's
+#: switches from the kind presets
+CONFIG_PARAMETERS = (
+    "blend_delta_rad", "k_i_ramp_s", "integrator_limit_counts", "torque_filter_s",
+    "fe_error_limit_counts", "tension_stop_min_n", "tension_stop_max_n", "limit_debounce_ticks",
+    "slack_debounce_ticks", "watchdog_ticks", "stop_time_s", "stuck_encoder_ticks", "stuck_encoder_travel_counts",
+    "tension_ramp_s", "tension_tolerance_counts", "tension_settle_ticks", "tension_timeout_s",
+    "start_tolerance_m", "force_plan_timeout_s",
+)
+GAIN_FIELDS = ("k_hl", "k_i_min", "k_i_max", "t_v_s", "t_d_s")
+
+
+@dataclass(frozen=True)
+class ControllerGains:
+    """PID_HL gains of one end-effector (Eq. 3.10, Table 3.8)."""
+
+    k_hl: float
+    k_i_min: float
+    k_i_max: float
+    t_v_s: float
+    t_d_s: float
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """A robot's controller configuration (``corhda_control/config/<robot>.yaml``)."""
+
+    robot: str
+    gains: Mapping[str, ControllerGains]        # per end-effector name
+    baseline_gains: Mapping[str, float]         # HC-f / HC-tau integral gain per kind
+    parameters: Mapping[str, float]             # CONFIG_PARAMETERS -> value
+    assumptions: Mapping[str, str]
+    source: str = ""
+
+    def gains_for(self, ee: str) -> ControllerGains:
+        if ee not in self.gains:
+            raise ControllerParamsError(f"{self.source}: gains has no entry for end-effector {ee!r}; "
+                                        f"have {sorted(self.gains)}")
+        return self.gains[ee]
 
 
 @dataclass(frozen=True)
@@ -236,67 +284,115 @@ class ControllerParamsError(ValueError):
     """Bad controller parameter (the message names it)."""
 
 
-def controller_params(robot: RobotDescription, kind: str = "hce", ee: str | None = None,
-                      **overrides: Any) -> ControllerParams:
-    """Build and validate the parameter set for ``kind`` from the robot description.
+_FIELD_TYPES = {f.name: str(f.type) for f in dataclasses.fields(ControllerParams)}
 
-    Gains come from ``control.gains[ee]`` (thesis Table 3.8) for the FE-feedback kinds and
-    from the simulation-tuned module constants for HC-f/HC-tau; ``overrides`` replace any
-    field by name (unknown names raise :class:`ControllerParamsError`).
+
+def controller_config_path(robot_name: str) -> Path:
+    return package_config_dir("corhda_control", CONFIG_DIR) / f"{robot_name}.yaml"
+
+
+def _number(v: Any, where: str) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise ControllerParamsError(f"{where}: expected a finite number, got {v!r}")
+    return v
+
+
+def parse_controller_config(raw: Any, source: str = "<dict>") -> ControllerConfig:
+    """Validate a parsed controller configuration (raises naming the first bad key)."""
+    if not isinstance(raw, Mapping):
+        raise ControllerParamsError(f"{source}: top level must be a mapping")
+    keys = {"schema_version", "robot", "gains", "baseline_gains", "parameters", "assumptions"}
+    if set(raw) - keys:
+        raise ControllerParamsError(f"{source}: {sorted(set(raw) - keys)[0]}: unknown key; allowed: {sorted(keys)}")
+    if raw.get("schema_version") != 1:
+        raise ControllerParamsError(f"{source}: schema_version: expected 1, got {raw.get('schema_version')!r}")
+    gains_raw = raw.get("gains")
+    if not isinstance(gains_raw, Mapping) or not gains_raw:
+        raise ControllerParamsError(f"{source}: gains: expected a mapping end-effector -> gains")
+    gains = {}
+    for ee, g in gains_raw.items():
+        if not isinstance(g, Mapping) or set(g) != set(GAIN_FIELDS):
+            raise ControllerParamsError(f"{source}: gains.{ee}: expected exactly {list(GAIN_FIELDS)}")
+        gains[str(ee)] = ControllerGains(**{k: float(_number(g[k], f"{source}: gains.{ee}.{k}")) for k in GAIN_FIELDS})
+        for k in GAIN_FIELDS:
+            lo, hi = PARAMETER_SPECS[k][1:]
+            if not lo <= getattr(gains[str(ee)], k) <= hi:
+                raise ControllerParamsError(f"{source}: gains.{ee}.{k}: outside [{lo}, {hi}]")
+        if gains[str(ee)].k_i_max < gains[str(ee)].k_i_min:
+            raise ControllerParamsError(f"{source}: gains.{ee}.k_i_max: below k_i_min")
+    base = raw.get("baseline_gains")
+    if not isinstance(base, Mapping) or set(base) != set(BASELINE_KINDS):
+        raise ControllerParamsError(f"{source}: baseline_gains: expected exactly {list(BASELINE_KINDS)}")
+    baseline = {k: float(_number(base[k], f"{source}: baseline_gains.{k}")) for k in BASELINE_KINDS}
+    params = raw.get("parameters")
+    if not isinstance(params, Mapping):
+        raise ControllerParamsError(f"{source}: parameters: expected a mapping")
+    for key in params:
+        if key not in CONFIG_PARAMETERS:
+            raise ControllerParamsError(f"{source}: parameters.{key}: not a configurable controller parameter; "
+                                        f"allowed: {', '.join(CONFIG_PARAMETERS)}")
+    values = {}
+    for key in CONFIG_PARAMETERS:
+        if key not in params:
+            raise ControllerParamsError(f"{source}: parameters.{key}: missing")
+        v = _number(params[key], f"{source}: parameters.{key}")
+        desc, lo, hi = PARAMETER_SPECS[key]
+        if (lo is not None and v < lo) or (hi is not None and v > hi):
+            raise ControllerParamsError(f"{source}: parameters.{key}: {v} outside [{lo}, {hi}] ({desc})")
+        if _FIELD_TYPES[key] == "int":
+            if int(v) != v:
+                raise ControllerParamsError(f"{source}: parameters.{key}: expected an integer, got {v!r}")
+            v = int(v)
+        values[key] = float(v) if _FIELD_TYPES[key] == "float" else v
+    assumptions = check_assumptions(raw, ControllerParamsError)
+    return ControllerConfig(robot=str(raw.get("robot", "")), gains=MappingProxyType(gains),
+                            baseline_gains=MappingProxyType(baseline), parameters=MappingProxyType(values),
+                            assumptions=MappingProxyType(assumptions), source=source)
+
+
+@functools.lru_cache(maxsize=16)
+def _load_config(path: Path) -> ControllerConfig:
+    return parse_controller_config(read_yaml(path, "controller configuration", ControllerParamsError), str(path))
+
+
+def load_controller_config(robot: RobotDescription | str, path: str | Path | None = None) -> ControllerConfig:
+    """The controller configuration of ``robot`` (a description or its name): ``path``, or the
+    packaged file of the robot's name."""
+    name = robot if isinstance(robot, str) else robot.name
+    p = Path(path) if path else controller_config_path(name)
+    if not path and not p.is_file():
+        raise ControllerParamsError(f"robot {name!r}: no controller configuration {p} (give one: parameter "
+                                    "controller_config)")
+    return _load_config(p)
+
+
+def controller_params(robot: RobotDescription, kind: str = "hce", ee: str | None = None,
+                      config: ControllerConfig | None = None, **overrides: Any) -> ControllerParams:
+    """Build and validate the parameter set for ``kind`` from the robot description and its
+    controller configuration (default: the packaged one of the robot's name).
+
+    Gains come from the configuration's ``gains[ee]`` (thesis Table 3.8) for the FE-feedback
+    kinds and from its ``baseline_gains`` for HC-f/HC-tau; ``overrides`` replace any field by
+    name (unknown names raise :class:`ControllerParamsError`).
     """
     if kind not in _PRESETS:
         raise ControllerParamsError(f"kind: unknown controller kind {kind!r}; expected one of {KINDS}")
-    g = robot.gains(ee)
-    ctl = robot.control
-    tau_per_n = robot.winch.drum_radius_m
-    cf = robot.drive.fe_per_torque_counts_per_nm
-    f_motor_max = robot.winch.torque_max_nm / tau_per_n
+    cfg = config or load_controller_config(robot)
+    g = cfg.gains_for(ee or robot.default_ee)
     base: dict[str, Any] = dict(
         kind=kind,
         num_cables=robot.num_cables,
-        period_s=ctl.period_s,
+        period_s=robot.period_s,
         axial_stiffness_n=robot.cable.axial_stiffness_n,
         k_hl=g.k_hl, k_i_min=g.k_i_min, k_i_max=g.k_i_max, t_v_s=g.t_v_s, t_d_s=g.t_d_s,
-        k_i_ramp_s=ctl.k_i_ramp_s,
-        integrator_limit_counts=ctl.integrator_limit_counts,
-        torque_filter_s=HCTAU_FILTER_S,
-        blend_delta_rad=ctl.blend_delta_rad,
         f_min_n=robot.tension.f_min_n,
         f_max_n=robot.tension.f_max_n,
-        # [ASSUMPTION] ~200 N of cable-force equivalent: far beyond the HC-e errors of thesis
-        # Tables 5.18-5.37 (< 60 N), well inside the torque limit (9.1 N m ~ 46800 counts).
-        fe_error_limit_counts=round(cf * tau_per_n * 200.0),
-        # [ASSUMPTION] a cable below 5 N is slack or broken (f_min = 20 N is only a target).
-        tension_stop_min_n=5.0,
-        # [ASSUMPTION] halfway between f_max (350 N) and the motor limit (455 N).
-        tension_stop_max_n=0.5 * (robot.tension.f_max_n + f_motor_max),
-        limit_debounce_ticks=20,
-        # [ASSUMPTION] with the velocity-loop term in the estimate (tension_estimate
-        # "fe_velocity") the estimate follows the true tension through the fast cycles
-        # (docs/controller.md "Tension estimate"): a few ticks reject a single noisy sample; a
-        # broken cable (0 N from then on) is stopped within 5 ms, ~4 cm of travel at 8 m/s.
-        slack_debounce_ticks=5,
+        **cfg.parameters,
         slack_stop=True,
+        # [ASSUMPTION] with the velocity-loop term in the estimate the estimate follows the true
+        # tension through the fast cycles (docs/controller.md "Tension estimate")
         tension_estimate="fe_velocity",
-        watchdog_ticks=10,
-        stop_time_s=0.1,
         status_fault_mask=0x0002,         # corhda_hw_sim STATUS_FAULT (bit 1); a bridge maps to it
-        # [ASSUMPTION, docs/safety.md "Stuck encoder"] 1 count = 0.48 um of cable (2^18 counts on a
-        # 20 mm drum). A moving tick asks for > 0.5 count, so a working encoder of a moving drum
-        # changes its reading at least every other tick: 20 identical readings in motion (20 ms,
-        # as limit_debounce_ticks) are rare but possible (a set-point taken up as tension, a drum
-        # at a turning point, stiction). The proof is the second condition: under those readings
-        # the drum position the drive itself reports, set-point + FE, moved by more than 200
-        # counts (0.1 mm of cable); for a healthy reading it is the reading (a few counts of
-        # rounding and set-point interpolation). At pick speed the stop starts 20 ms in.
-        stuck_encoder_ticks=20,
-        stuck_encoder_travel_counts=200.0,
-        tension_ramp_s=1.0,
-        tension_tolerance_counts=200.0,   # control.md 7.2
-        tension_settle_ticks=50,
-        tension_timeout_s=10.0,
-        start_tolerance_m=1e-3,
-        force_plan_timeout_s=0.5,
         pretension_margin_n=0.0,
         pretension_floor_n=0.0,
         pretension_accel_ref_mps2=100.0,
@@ -306,10 +402,9 @@ def controller_params(robot: RobotDescription, kind: str = "hce", ee: str | None
         delay_compensation_gain=1.0,
     )
     base.update(_PRESETS[kind])
-    if kind == "hcf":
-        base.update(k_hl=0.0, k_i_min=HCF_K_I, k_i_max=HCF_K_I, t_v_s=0.0, t_d_s=0.0)
-    elif kind == "hctau":
-        base.update(k_hl=0.0, k_i_min=HCTAU_K_I, k_i_max=HCTAU_K_I, t_v_s=0.0, t_d_s=0.0)
+    if kind in BASELINE_KINDS:
+        k_i = cfg.baseline_gains[kind]
+        base.update(k_hl=0.0, k_i_min=k_i, k_i_max=k_i, t_v_s=0.0, t_d_s=0.0)
     names = {f.name for f in dataclasses.fields(ControllerParams)}
     for key in overrides:
         if key not in names:

@@ -18,6 +18,7 @@ from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.node import Node
 
 from corhda_fd.force_distribution import plan_distribution
+from corhda_fd.force_pair_parameters import declare_force_pair_parameters
 from corhda_fd.pair_selection import PairSelector
 from corhda_kinematics.robot import load_robot
 from corhda_ros import ros_contract as rc
@@ -40,16 +41,18 @@ class ForceDistributionNode(Node):
         d("method", "min_norm", ParameterDescriptor(description="min_norm | weighted | centroid"))
         d("pair_side_from_index", True, ParameterDescriptor(
             description="assign the force-controlled pairs to the sides of the split plane by the FD "
-                        "sensitivity index (false: the description's low_side_pair)"))
+                        "sensitivity index (false: force_pairs.low_side_pair)"))
         gp = self.get_parameter
         self.robot = load_robot(gp("robot").value)
+        force_pairs = declare_force_pair_parameters(self, self.robot)
         self._ee = gp("ee").value or None
         self._payload = float(gp("payload_kg").value)
         self._method = str(gp("method").value)
         fmin = float(gp("f_min_n").value)
         self._f_min = fmin if fmin > 0 else self.robot.tension.f_min_fd_n
         t0 = time.monotonic()
-        self.selector = PairSelector.from_robot(self.robot, use_index=bool(gp("pair_side_from_index").value))
+        self.selector = PairSelector.from_robot(self.robot, use_index=bool(gp("pair_side_from_index").value),
+                                              force_pairs=force_pairs)
         self._last_pair: tuple[int, int] | None = None
         self._pub = self.create_publisher(ForcePlanChunk, rc.FORCE_PLAN.topic, qos_for(rc.FORCE_PLAN))
         self.create_subscription(TrajectoryChunk, rc.PLAN.topic, self._on_plan, qos_for(rc.PLAN))

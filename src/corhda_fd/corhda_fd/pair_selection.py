@@ -25,10 +25,11 @@ the pose). A small sigma_ij means errors of the force loops barely disturb the a
 FD; the thesis calls sigma < 2 N "practically acceptable" (L760).
 
 Pair map and selector: :func:`pair_map` evaluates sigma for the configured pairs
-(robot.control.force_pairs.pairs) on a grid at R = I; :class:`PairSelector` assigns a pair
-per trajectory sample from the side of the split plane (robot.control.force_pairs.split_m
-along split_axis), with hysteresis of +-hysteresis_m, and takes the side assignment from
-the index (:func:`side_assignment`) unless told to trust the YAML's low_side_pair.
+(:mod:`corhda_fd.force_pairs`: the robot's force-pair file, or the nodes' ``force_pairs.*``
+parameters) on a grid at R = I; :class:`PairSelector` assigns a pair per trajectory sample from
+the side of the split plane (``split_m`` along ``split_axis``), with hysteresis of
++-hysteresis_m, and takes the side assignment from the index (:func:`side_assignment`) unless
+told to trust the configured low_side_pair.
 """
 
 from __future__ import annotations
@@ -42,6 +43,7 @@ import numpy as np
 
 from corhda_kinematics.ik import inverse_kinematics_rot
 
+from .force_pairs import ForcePairs, load_force_pairs
 from .workspace import TaskBox, WorkspaceGrid, make_grid, task_boxes
 
 __all__ = [
@@ -92,8 +94,8 @@ def fd_sensitivity(A: np.ndarray, pairs: Sequence[Sequence[int]], fc_error_n: fl
 
 
 def _pairs0(robot: Any, pairs: Sequence[Sequence[int]] | None) -> np.ndarray:
-    """1-based pairs (default: robot.control.force_pairs.pairs) -> 0-based (P, 2)."""
-    src = robot.control.force_pairs.pairs if pairs is None else pairs
+    """1-based pairs (default: the robot's force-pair file) -> 0-based (P, 2)."""
+    src = load_force_pairs(robot).pairs if pairs is None else pairs
     pr = np.asarray(src, dtype=int).reshape(-1, 2)
     if np.any(pr < 1) or np.any(pr > robot.num_cables):
         raise ValueError(f"pairs: cable numbers must be in 1..{robot.num_cables}, got {pr.tolist()}")
@@ -158,14 +160,16 @@ def pair_map(robot: Any, grid_mm: float = 20.0, boxes: Sequence[TaskBox] | None 
 
 
 def side_assignment(robot: Any, grid_mm: float = 20.0, boxes: Sequence[TaskBox] | None = None,
-                    pairs: Sequence[Sequence[int]] | None = None) -> tuple[tuple[int, int], tuple[int, int], dict]:
+                    pairs: Sequence[Sequence[int]] | None = None, force_pairs: ForcePairs | None = None,
+                    ) -> tuple[tuple[int, int], tuple[int, int], dict]:
     """Which of two pairs the index prefers below and above the split plane.
 
     Returns (low_side_pair, high_side_pair, details): the pair that is best on the majority
     of the low-side (resp. high-side) grid points at R = I. Raises if the two sides do not
-    prefer different pairs (then a split plane is the wrong model for this robot).
+    prefer different pairs (then a split plane is the wrong model for this robot). The split plane
+    comes from ``force_pairs`` (default: the robot's force-pair file).
     """
-    fp = robot.control.force_pairs
+    fp = force_pairs or load_force_pairs(robot)
     pm = pair_map(robot, grid_mm, boxes, pairs)
     if pm.pairs.shape[0] != 2:
         raise ValueError(f"side assignment needs exactly two pairs, got {pm.pairs.tolist()}")
@@ -179,7 +183,7 @@ def side_assignment(robot: Any, grid_mm: float = 20.0, boxes: Sequence[TaskBox] 
     lo, hi = int(np.argmax(low_votes)), int(np.argmax(high_votes))
     details = {"summary": pm.side_summary(fp.split_axis, fp.split_m),
                "low_votes": low_votes.tolist(), "high_votes": high_votes.tolist(),
-               "yaml_low_side_pair": list(fp.low_side_pair)}
+               "configured_low_side_pair": list(fp.low_side_pair)}
     if lo == hi:
         raise ValueError(f"pair {pm.pairs[lo].tolist()} is best on both sides of the split plane: {details}")
     return tuple(int(x) for x in pm.pairs[lo]), tuple(int(x) for x in pm.pairs[hi]), details
@@ -209,12 +213,14 @@ class PairSelector:
             raise ValueError("low_pair and high_pair must differ")
 
     @classmethod
-    def from_robot(cls, robot: Any, use_index: bool = True, grid_mm: float = 20.0) -> PairSelector:
-        """From robot.control.force_pairs; the side assignment comes from the index
-        (:func:`side_assignment`) unless ``use_index=False`` (then the YAML low_side_pair)."""
-        fp = robot.control.force_pairs
+    def from_robot(cls, robot: Any, use_index: bool = True, grid_mm: float = 20.0,
+                   force_pairs: ForcePairs | None = None) -> PairSelector:
+        """From ``force_pairs`` (default: the robot's force-pair file); the side assignment comes
+        from the index (:func:`side_assignment`) unless ``use_index=False`` (then the configured
+        low_side_pair)."""
+        fp = force_pairs or load_force_pairs(robot)
         if use_index:
-            low, high, _ = side_assignment(robot, grid_mm)
+            low, high, _ = side_assignment(robot, grid_mm, pairs=fp.pairs, force_pairs=fp)
         else:
             if len(fp.pairs) != 2:
                 raise ValueError(f"need exactly two force pairs, got {fp.pairs}")

@@ -224,7 +224,7 @@ def test_hold_at_workspace_centre(corhda):
 def _cycle(robot, period_s=None, cycle_time_s=0.8):
     planner = pytest.importorskip("corhda_kinematics.planner")
     if period_s is not None:
-        robot = dataclasses.replace(robot, control=dataclasses.replace(robot.control, period_s=period_s))
+        robot = dataclasses.replace(robot, period_s=period_s)
     law, _, dwell = planner.benchmark_law()
     return planner.plan_pick_and_place(robot, (0.30, 1.0, 0.5, 0, 0, 0), (0.45, 1.0, 1.15, 0, 0, 0),
                                        cycle_time_s=cycle_time_s, lift_height_m=0.1, law=law,
@@ -237,7 +237,7 @@ def test_tensions_are_continuous_along_a_fast_cycle(corhda):
     A jump (e.g. from a basis-dependent selection) would not shrink with the step.
     """
     coarse = _cycle(corhda)
-    fine = _cycle(corhda, period_s=corhda.control.period_s / 2)
+    fine = _cycle(corhda, period_s=corhda.period_s / 2)
     for method in ("min_norm", "weighted", "centroid"):
         fc = plan_distribution(corhda, coarse.pose, coarse.twist, coarse.accel, ee="ee1", method=method)
         ff = plan_distribution(corhda, fine.pose, fine.twist, fine.accel, ee="ee1", method=method)

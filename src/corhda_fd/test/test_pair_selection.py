@@ -7,6 +7,7 @@ import itertools
 import numpy as np
 import pytest
 
+from corhda_fd.force_pairs import load_force_pairs
 from corhda_fd.pair_selection import (
     PairSelector,
     fd_sensitivity,
@@ -86,6 +87,6 @@ def test_selector_from_robot_uses_the_index(corhda):
     sel = PairSelector.from_robot(corhda, grid_mm=40.0)
     low, high, _ = side_assignment(corhda, grid_mm=40.0)
     assert sel.low_pair == low and sel.high_pair == high
-    assert sel.hysteresis_m == corhda.control.force_pairs.hysteresis_m
+    assert sel.hysteresis_m == load_force_pairs(corhda).hysteresis_m
     yaml = PairSelector.from_robot(corhda, use_index=False)
-    assert yaml.low_pair == tuple(corhda.control.force_pairs.low_side_pair)
+    assert yaml.low_pair == tuple(load_force_pairs(corhda).low_side_pair)

@@ -122,7 +122,7 @@ def open_loop_commands(trajectory: PoseTrajectory, model: str | RobotDescription
     rob = load_robot(model) if isinstance(model, str) else model
     geo = rob.geometry
     body = BodyParams.from_ee(rob.ee(ee), geo.pick_offset_m)
-    period = rob.control.period_s if period_s is None else period_s
+    period = rob.period_s if period_s is None else period_s
     ik = inverse_kinematics(geo, trajectory.poses)
     span = geo.drum_to_pulley_length_m
     l = ik.lengths_m + span

@@ -134,7 +134,7 @@ class PlantProfile:
     @property
     def period_s(self) -> float:
         """The I/O period of one :meth:`Plant.step` (the PLC cycle, control.period_s)."""
-        return self.robot.control.period_s
+        return self.robot.period_s
 
     @property
     def drive_updates_per_period(self) -> int:
@@ -332,10 +332,10 @@ def parse_profile(raw: Mapping[str, Any], source: str = "<dict>") -> PlantProfil
         kpos = _num(dr, "position_gain_per_s", "drive", 0.0, 0.0, 1e4, lo_open=True)
         cf = cpr / (kv * kpos)
     loop = _num(dr, "loop_rate_hz", "drive", 4000.0, 1000.0, 100000.0)
-    per_period = loop * robot.control.period_s
+    per_period = loop * robot.period_s
     if abs(per_period - round(per_period)) > 1e-9 or round(per_period) < 1:
         raise PlantProfileError(f"drive.loop_rate_hz: {loop} Hz is not an integer multiple of the "
-                                f"{1.0 / robot.control.period_s:g} Hz I/O rate")
+                                f"{1.0 / robot.period_s:g} Hz I/O rate")
     drive = DriveTruth(
         fe_per_torque_counts_per_nm=cf,
         velocity_gain=kv,

@@ -74,21 +74,7 @@ drive:
   fe_per_torque_counts_per_nm: 5144.71
   velocity_gain: 0.081
   position_gain_per_s: 100.0
-
-control:
   period_s: 0.001
-  blend_delta_rad: 0.053
-  gains:
-    loadcell: {k_hl: 0.0, k_i_min: 200.0, k_i_max: 200.0, t_v_s: 0.0, t_d_s: 0.0}   # constant K_i = 200 (L1417)
-    dummy: {k_hl: 0.0, k_i_min: 200.0, k_i_max: 200.0, t_v_s: 0.0, t_d_s: 0.0}
-  k_i_ramp_s: 0.1
-  integrator_limit_counts: 40000
-  force_pairs:
-    pairs: [[2]]                            # the lower cable is force-controlled (L1419)
-    split_axis: x
-    split_m: 0.0
-    hysteresis_m: 0.0
-    low_side_pair: [2]
 
 task:
   home_pose: [0.0, 1.3, 0.0, 0.0, 0.0, 0.0]

@@ -4,6 +4,8 @@
 # thesis does not give is listed under `assumptions:` at the end with its reasoning;
 # the loader refuses a file whose assumption list names a key that does not exist.
 # The simulator's truth lives in corhda_hw_sim plant profiles, not here.
+# Geometry and physics only: the controller's gains and safety limits are its parameters
+# (corhda_control/config/corhda.yaml), the force-controlled pairs the FD's (corhda_fd/config/corhda.yaml).
 
 schema_version: 1
 name: corhda
@@ -97,21 +99,8 @@ drive:
   fe_per_torque_counts_per_nm: 5144.71      # c'_f of Eq. 3.8 (L747)
   velocity_gain: 0.081                      # K_p of the pure-P velocity loop (L743), N m s/rad
   position_gain_per_s: 100.0                # K_pos so that K_pos*K_p*counts/rad matches c'_f
+  period_s: 0.001                           # drive cycle: one CSP set-point per cable per 1 ms (L739)
 
-control:
-  period_s: 0.001                           # 1 ms PLC cycle (L739)
-  blend_delta_rad: 0.053                    # delta of Eq. 3.9 (L1587)
-  gains:                                    # Table 3.8 (L838-842): integral-only PID_HL
-    ee1: {k_hl: 0.0, k_i_min: 100.0, k_i_max: 500.0, t_v_s: 0.0, t_d_s: 0.0}
-    ee2: {k_hl: 0.0, k_i_min: 100.0, k_i_max: 200.0, t_v_s: 0.0, t_d_s: 0.0}
-  k_i_ramp_s: 0.1                           # K_i transition K_iMin <-> K_iMax
-  integrator_limit_counts: 40000            # anti-windup clamp on |delta_theta + FE_set|
-  force_pairs:                              # thesis section 3.4, Fig. 3.14 (L796)
-    pairs: [[5, 6], [7, 8]]                 # cable numbers (1-based, Table 4.1)
-    split_axis: x
-    split_m: 0.6                            # symmetry plane of Table 4.1
-    hysteresis_m: 0.01
-    low_side_pair: [5, 6]                   # pair used for x < split (cables 5,6 exit at x = 84.5 mm)
 
 task:
   home_pose: [0.6, 1.1, 0.9, 0.0, 0.0, 0.0]   # O' pose held at start-up and when idle [m, rad]
@@ -143,11 +132,6 @@ assumptions:
   winch.inertia_kgm2: "195.3 kg mm^2 read as the total including the rotor (models.md 3.6 ambiguity)"
   drive.velocity_gain: "units of K_p = 0.081 not given; read as N m s/rad (control.md 3.4.2)"
   drive.position_gain_per_s: "drive internals not given; K_pos*K_p = 8.11 N m/rad reproduces c'_f (control.md 7.1)"
-  control.k_i_ramp_s: "the K_i transition law is not given (L844); sin^2 ramp over 100 ms (models.md 6 #11)"
-  control.integrator_limit_counts: "anti-windup not described; clamp ~ 20 mm of cable (control.md 7.2)"
-  control.force_pairs.split_m: "Fig. 3.14 only; x = 600 mm is the symmetry plane of Table 4.1 (control.md 2.2)"
-  control.force_pairs.hysteresis_m: "no hysteresis given; 10 mm (control.md 7.2)"
-  control.force_pairs.low_side_pair: "which side gets which pair is only in Fig. 3.14; checked by the FD sensitivity map of corhda_fd"
   task.home_pose: "not in the thesis; the centre of the frame between the pulley layers (models.md 3.2 sanity pose)"
   task.bins: "layout only in Fig. 4.1 (models.md 6 #7); chosen inside the statically wrench-feasible region (R = I) and symmetric about x = 0.6 m, 300 mm side along x; 900 mm read as the bin bottom (docs/task_layout.md)"
   task.conveyor: "belt along x, 200 mm in z, 80 mm beyond the bins; its central 600 mm (the bins' x span) is the task workspace part; y 0.90-1.00 = belt surface + 100 mm for P (docs/task_layout.md)"

@@ -279,7 +279,7 @@ def plan_pick_and_place(
     require_task_boxes: bool = True,
     validate_path: bool = True,
 ) -> Plan:
-    """Plan one pick-and-place cycle sampled at ``robot.control.period_s``.
+    """Plan one pick-and-place cycle sampled at ``robot.period_s``.
 
     ``pick_pose`` / ``place_pose`` are P poses [x, y, z, ex, ey, ez]. ``start`` is the end
     state of the last accepted plan or the held O' pose (default: ``robot.home_pose``, the
@@ -323,7 +323,7 @@ def _plan_pick_and_place(
     law, lift_direction, blend, require_task_boxes, validate_path,
 ) -> Plan:
     geometry = robot.geometry
-    dt = float(robot.control.period_s)
+    dt = float(robot.period_s)
     pick_p = _vec(pick_pose, 6, "pick_pose")
     place_p = _vec(place_pose, 6, "place_pose")
     d_pick = _nonneg(dwell_pick_s, "dwell_pick_s")

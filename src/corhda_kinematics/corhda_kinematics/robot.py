@@ -25,16 +25,22 @@ class RobotDescriptionError(ValueError):
     """A robot description file is malformed; the message names the key."""
 
 
-def config_dir() -> Path:
-    """Directory of the packaged robot descriptions (source tree or install share/)."""
-    if CONFIG_DIR.is_dir():
-        return CONFIG_DIR
-    try:  # installed layout: <prefix>/share/corhda_kinematics/config
+def package_config_dir(package: str, source_dir: Path | None = None) -> Path:
+    """``config/`` of a CORHDA package: ``source_dir`` (its source tree) when present, else
+    ``<prefix>/share/<package>/config`` of an install."""
+    if source_dir is not None and source_dir.is_dir():
+        return source_dir
+    try:
         from ament_index_python.packages import get_package_share_directory
 
-        return Path(get_package_share_directory("corhda_kinematics")) / "config"
+        return Path(get_package_share_directory(package)) / "config"
     except Exception as exc:  # pragma: no cover - only without source tree and index
-        raise RobotDescriptionError(f"cannot locate corhda_kinematics/config: {exc}") from exc
+        raise RobotDescriptionError(f"cannot locate {package}/config: {exc}") from exc
+
+
+def config_dir() -> Path:
+    """Directory of the packaged robot descriptions (source tree or install share/)."""
+    return package_config_dir("corhda_kinematics", CONFIG_DIR)
 
 
 @dataclass(frozen=True)
@@ -114,34 +120,6 @@ class DriveModel:
 
 
 @dataclass(frozen=True)
-class ControllerGains:
-    k_hl: float
-    k_i_min: float
-    k_i_max: float
-    t_v_s: float
-    t_d_s: float
-
-
-@dataclass(frozen=True)
-class ForcePairs:
-    pairs: tuple[tuple[int, ...], ...]   # 1-based cable numbers
-    split_axis: int                      # 0, 1, 2 for x, y, z
-    split_m: float
-    hysteresis_m: float
-    low_side_pair: tuple[int, ...]
-
-
-@dataclass(frozen=True)
-class ControlParams:
-    period_s: float
-    blend_delta_rad: float
-    gains: Mapping[str, ControllerGains]
-    k_i_ramp_s: float
-    integrator_limit_counts: float
-    force_pairs: ForcePairs
-
-
-@dataclass(frozen=True)
 class Box:
     min_m: np.ndarray
     max_m: np.ndarray
@@ -161,7 +139,7 @@ class RobotDescription:
     winch: Winch
     friction: FrictionModel
     drive: DriveModel
-    control: ControlParams
+    period_s: float                     # the drive cycle: one set-point per cable per period (1 ms, L739)
     bins: tuple[Box, ...]
     conveyor: tuple[Box, ...]
     home_pose: np.ndarray               # (6,) O' pose held at start-up / when idle
@@ -176,12 +154,6 @@ class RobotDescription:
                 f"{self.name}: unknown end-effector {key!r}; have {sorted(self.end_effectors)}"
             )
         return self.end_effectors[key]
-
-    def gains(self, ee_name: str | None = None) -> ControllerGains:
-        key = ee_name or self.default_ee
-        if key not in self.control.gains:
-            raise RobotDescriptionError(f"{self.name}: control.gains has no entry for {key!r}")
-        return self.control.gains[key]
 
 
 # ----------------------------------------------------------------------------------------
@@ -251,6 +223,18 @@ def _box(d: Mapping[str, Any], path: str) -> Box:
     return Box(lo, hi)
 
 
+def check_assumptions(raw: Mapping[str, Any], error: type[ValueError] = RobotDescriptionError) -> dict[str, str]:
+    """The ``assumptions`` of a configuration file: each names an existing dotted key path and
+    gives a reason (raises ``error`` naming the first bad one)."""
+    assumptions = dict(raw.get("assumptions") or {})
+    for key, reason in assumptions.items():
+        if not has_key_path(raw, key):
+            raise error(f"assumptions.{key}: names a key that does not exist")
+        if not isinstance(reason, str) or not reason.strip():
+            raise error(f"assumptions.{key}: needs a reason")
+    return assumptions
+
+
 def has_key_path(raw: Mapping[str, Any], dotted: str) -> bool:
     node: Any = raw
     for part in dotted.split("."):
@@ -277,13 +261,8 @@ ROBOT_SCHEMA: dict[str, Any] = {
     "winch": {"drum_radius_m": None, "inertia_kgm2": None, "encoder_counts_per_rev": None,
               "torque_nominal_nm": None, "torque_max_nm": None, "speed_max_rpm": None},
     "friction": {"v_low_mps": None, "v_high_mps": None, "positive": None, "negative": None},
-    "drive": {"fe_per_torque_counts_per_nm": None, "velocity_gain": None, "position_gain_per_s": None},
-    "control": {
-        "period_s": None, "blend_delta_rad": None, "k_i_ramp_s": None, "integrator_limit_counts": None,
-        "gains": {"*": {"k_hl": None, "k_i_min": None, "k_i_max": None, "t_v_s": None, "t_d_s": None}},
-        "force_pairs": {"pairs": None, "split_axis": None, "split_m": None, "hysteresis_m": None,
-                        "low_side_pair": None},
-    },
+    "drive": {"fe_per_torque_counts_per_nm": None, "velocity_gain": None, "position_gain_per_s": None,
+              "period_s": None},
     "task": {"home_pose": None, "bins": [{"min": None, "max": None}], "conveyor": [{"min": None, "max": None}]},
     "assumptions": "*paths",
 }
@@ -459,50 +438,7 @@ def parse_robot(raw: Mapping[str, Any], source: str = "<dict>") -> RobotDescript
         velocity_gain=_num(d, "velocity_gain", "drive", 0.0, lo_open=True),
         position_gain_per_s=_num(d, "position_gain_per_s", "drive", 0.0, lo_open=True),
     )
-
-    ctl = _get(raw, "control", "")
-    gains_raw = _get(ctl, "gains", "control")
-    gains: dict[str, ControllerGains] = {}
-    for key, gr in gains_raw.items():
-        gp = f"control.gains.{key}"
-        gains[key] = ControllerGains(
-            k_hl=_num(gr, "k_hl", gp, 0.0),
-            k_i_min=_num(gr, "k_i_min", gp, 0.0, 1e4),
-            k_i_max=_num(gr, "k_i_max", gp, 0.0, 1e4),
-            t_v_s=_num(gr, "t_v_s", gp, 0.0, 1.0),
-            t_d_s=_num(gr, "t_d_s", gp, 0.0, 1.0),
-        )
-        if gains[key].k_i_max < gains[key].k_i_min:
-            raise RobotDescriptionError(f"{gp}.k_i_max: below k_i_min")
-    fp = _get(ctl, "force_pairs", "control")
-    pairs_raw = _get(fp, "pairs", "control.force_pairs")
-    try:
-        pairs = tuple(tuple(int(i) for i in pr) for pr in pairs_raw)
-    except (TypeError, ValueError) as exc:
-        raise RobotDescriptionError(f"control.force_pairs.pairs: {exc}") from exc
-    for pr in pairs:
-        if any(not 1 <= i <= m for i in pr):
-            raise RobotDescriptionError(f"control.force_pairs.pairs: cable numbers must be in 1..{m}, got {pr}")
-    axis = _get(fp, "split_axis", "control.force_pairs")
-    if axis not in ("x", "y", "z"):
-        raise RobotDescriptionError(f"control.force_pairs.split_axis: expected x, y or z, got {axis!r}")
-    low = tuple(int(i) for i in _get(fp, "low_side_pair", "control.force_pairs"))
-    if low not in pairs:
-        raise RobotDescriptionError("control.force_pairs.low_side_pair: not one of the pairs")
-    control = ControlParams(
-        period_s=_num(ctl, "period_s", "control", 1e-5, 0.1),
-        blend_delta_rad=_num(ctl, "blend_delta_rad", "control", 0.0, math.pi / 2, lo_open=True),
-        gains=gains,
-        k_i_ramp_s=_num(ctl, "k_i_ramp_s", "control", 0.0, 10.0),
-        integrator_limit_counts=_num(ctl, "integrator_limit_counts", "control", 0.0, 1e7, lo_open=True),
-        force_pairs=ForcePairs(
-            pairs=pairs,
-            split_axis="xyz".index(axis),
-            split_m=_num(fp, "split_m", "control.force_pairs"),
-            hysteresis_m=_num(fp, "hysteresis_m", "control.force_pairs", 0.0, 1.0),
-            low_side_pair=low,
-        ),
-    )
+    period_s = _num(d, "period_s", "drive", 1e-5, 0.1)
 
     task = _get(raw, "task", "")
     bins = tuple(_box(b, f"task.bins[{i}]") for i, b in enumerate(_get(task, "bins", "task") or []))
@@ -511,12 +447,7 @@ def parse_robot(raw: Mapping[str, Any], source: str = "<dict>") -> RobotDescript
     if np.any(home[:3] < frame_box.min_m) or np.any(home[:3] > frame_box.max_m):
         raise RobotDescriptionError("task.home_pose: position outside geometry.frame_box_m")
 
-    assumptions = dict(raw.get("assumptions") or {})
-    for key, reason in assumptions.items():
-        if not has_key_path(raw, key):
-            raise RobotDescriptionError(f"assumptions.{key}: names a key that does not exist")
-        if not isinstance(reason, str) or not reason.strip():
-            raise RobotDescriptionError(f"assumptions.{key}: needs a reason")
+    assumptions = check_assumptions(raw)
 
     return RobotDescription(
         name=name,
@@ -531,7 +462,7 @@ def parse_robot(raw: Mapping[str, Any], source: str = "<dict>") -> RobotDescript
         winch=winch,
         friction=friction,
         drive=drive,
-        control=control,
+        period_s=period_s,
         bins=bins,
         conveyor=conv,
         home_pose=home,
@@ -549,20 +480,25 @@ def resolve_robot_path(name_or_path: str | os.PathLike[str]) -> Path:
     return config_dir() / f"{s}.yaml"
 
 
+def read_yaml(path: Path, what: str, error: type[ValueError] = RobotDescriptionError) -> Any:
+    """A YAML file's content; ``error`` names the file and what is wrong with it."""
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise error(f"cannot read {what} {path}: {exc}") from exc
+    except UnicodeDecodeError as exc:
+        raise error(f"{path}: not a text (YAML) file: {exc}") from exc
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise error(f"{path}: invalid YAML: {exc}") from exc
+
+
 def load_robot(name_or_path: str | os.PathLike[str] = "corhda") -> RobotDescription:
     """Load and validate a robot description (packaged name or file path), or an overlay of one
     (a file with ``overlay_of``: see :func:`apply_overlay`)."""
     path = resolve_robot_path(name_or_path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise RobotDescriptionError(f"cannot read robot description {path}: {exc}") from exc
-    except UnicodeDecodeError as exc:
-        raise RobotDescriptionError(f"{path}: not a text (YAML) file: {exc}") from exc
-    try:
-        raw = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise RobotDescriptionError(f"{path}: invalid YAML: {exc}") from exc
+    raw = read_yaml(path, "robot description")
     if isinstance(raw, Mapping) and "overlay_of" in raw:
         raw = apply_overlay(raw, path)
     return parse_robot(raw, source=str(path))

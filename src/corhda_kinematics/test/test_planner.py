@@ -59,7 +59,7 @@ def _assert_c2(t, pose, twist, accel, dt, tol=(2e-5, 0.05, 1e-5, 0.02)):
 
 def _fine(robot, period_s=1e-5):
     """The robot with a finer control period: the derivative checks become tight."""
-    return dataclasses.replace(robot, control=dataclasses.replace(robot.control, period_s=period_s))
+    return dataclasses.replace(robot, period_s=period_s)
 
 
 FINE_TOL = (1e-9, 5e-6, 1e-9, 2e-6)     # at dt = 1e-5 s
@@ -80,7 +80,7 @@ def test_benchmark_cycle_reproduces_the_thesis_peaks(bench_plan, corhda):
     assert cab["cable_accel_mps2"] == pytest.approx(BENCHMARK_CABLE_PEAKS[1], rel=tol)
     # 100 picks/min: 0.6 s at the 1 ms control period, closed cycle at rest
     assert bench_plan.duration_s == pytest.approx(0.6)
-    assert bench_plan.num_samples == 601 and bench_plan.period_s == corhda.control.period_s
+    assert bench_plan.num_samples == 601 and bench_plan.period_s == corhda.period_s
     np.testing.assert_allclose(bench_plan.pose[0], bench_plan.pose[-1], atol=1e-12)
     assert [k for k, _ in itertools.groupby(bench_plan.phase)] == list(PHASES)
     # R = I throughout; pick and place inside the task boxes
@@ -223,7 +223,7 @@ def test_plan_size_is_bounded_before_allocating(corhda):
     from corhda_kinematics.planner import MAX_PLAN_DURATION_S, MAX_PLAN_SAMPLES
 
     plan = plan_pick_and_place(corhda, PICK, PLACE, cycle_time_s=MAX_PLAN_DURATION_S, validate_path=False)
-    assert plan.num_samples == int(MAX_PLAN_DURATION_S / corhda.control.period_s) + 1
+    assert plan.num_samples == int(MAX_PLAN_DURATION_S / corhda.period_s) + 1
     with pytest.raises(PlanningError, match=r"cycle_time_s = 60\.001 s.*MAX_PLAN_DURATION_S"):
         plan_pick_and_place(corhda, PICK, PLACE, cycle_time_s=MAX_PLAN_DURATION_S + 1e-3)
     fine = _fine(corhda, 1e-5)                                 # 2 s at 10 us = MAX_PLAN_SAMPLES

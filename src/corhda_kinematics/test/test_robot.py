@@ -26,13 +26,13 @@ def test_corhda_values_match_thesis():
     assert (r.tension.f_min_n, r.tension.f_min_fd_n, r.tension.f_max_n) == (20.0, 30.0, 350.0)
     assert r.ee("ee1").mass_kg == 0.65 and r.ee("ee2").mass_kg == 1.58
     assert r.drive.fe_per_torque_counts_per_nm == 5144.71
-    assert r.gains("ee1").k_i_max == 500.0 and r.gains("ee2").k_i_max == 200.0
+    assert r.period_s == 0.001                                    # 1 ms cycle (L739)
     # derived (control.md 3.4.2): xi = 262144 / (2 pi 0.02) = 2.086e6 count/m; 1000 counts ~ 0.48 mm
     assert r.winch.counts_per_m == pytest.approx(2.086e6, rel=1e-3)
     assert 1000 / r.winch.counts_per_m == pytest.approx(0.48e-3, rel=0.01)
     # Eq. 4.2: 18.8 m/s motor-limited cable speed
     assert r.winch.cable_speed_max_mps == pytest.approx(18.8, abs=0.05)
-    assert r.control.force_pairs.pairs == ((5, 6), (7, 8))
+    assert not hasattr(r, "control")    # geometry and physics only: gains and pairs are the nodes' parameters
 
 
 def test_pulley_frames_are_orthonormal():
@@ -53,7 +53,7 @@ def test_every_assumption_is_labelled():
 def test_bench_description_loads():
     b = load_robot("bench2")
     assert b.num_cables == 2 and b.dof == 1
-    assert b.gains().k_i_min == b.gains().k_i_max == 200.0  # constant K_i = 200 (L1417)
+    assert b.period_s == 0.001
 
 
 def test_arrays_are_read_only():
@@ -89,8 +89,8 @@ _DELETE = object()
     ("end_effectors.ee1.inertia_kgm2", [[1, 2, 0], [0, 1, 0], [0, 0, 1]], "end_effectors.ee1.inertia_kgm2"),
     ("end_effectors.ee1.mass_kg", math.nan, "end_effectors.ee1.mass_kg"),
     ("end_effectors.default", "ee9", "end_effectors.default"),
-    ("control.force_pairs.pairs", [[5, 9]], "control.force_pairs.pairs"),
-    ("control.force_pairs.split_axis", "w", "control.force_pairs.split_axis"),
+    ("drive.period_s", 0.5, "drive.period_s"),
+    ("drive.period_s", _DELETE, "drive.period_s: missing"),
     ("friction.v_high_mps", 0.01, "friction.v_high_mps"),
     ("schema_version", 2, "schema_version"),
 ])
@@ -103,7 +103,7 @@ def test_bad_values_name_the_key(raw, key, value, needle):
     ("foo_bar", 1, "foo_bar: unknown key"),
     ("geometry.cable_diamter_m", 0.004, "geometry.cable_diamter_m: unknown key"),
     ("end_effectors.ee1.mass", 0.7, "end_effectors.ee1.mass: unknown key"),
-    ("control.gains.ee1.k_p", 1.0, "control.gains.ee1.k_p: unknown key"),
+    ("control", {"gains": {}}, "control: unknown key"),   # gains and pairs are no longer the robot's
     ("geometry.frame_box_m.centre", [0, 0, 0], "geometry.frame_box_m.centre: unknown key"),
 ])
 def test_unknown_keys_are_rejected(raw, key, value, needle):

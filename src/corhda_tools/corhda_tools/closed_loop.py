@@ -694,7 +694,7 @@ class LockstepLoop(_LoopBase):
         self.spec = spec
         self.robot = robot = spec.robot if isinstance(spec.robot, RobotDescription) else load_robot(spec.robot)
         self.m = robot.num_cables
-        self.period = float(robot.control.period_s)
+        self.period = float(robot.period_s)
         self.profile = load_profile(spec.profile)
         if self.profile.robot.num_cables != self.m:
             raise ClosedLoopError(f"profile {self.profile.name!r} has {self.profile.robot.num_cables} cables, "
@@ -895,7 +895,7 @@ class BenchLoop(_LoopBase):
         if self.robot.num_cables != 2:
             raise ClosedLoopError(f"bench robot {robot!r} must have 2 cables")
         self.m = 2
-        self.period = float(self.robot.control.period_s)
+        self.period = float(self.robot.period_s)
         self.profile = load_profile(profile)
         self.mass = float(self.robot.ee(ee).mass_kg)
         self.g = float(np.linalg.norm(self.robot.gravity_mps2))

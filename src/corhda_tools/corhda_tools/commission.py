@@ -270,7 +270,7 @@ def _lstsq(a: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def _steady(run: Run, robot: RobotDescription) -> np.ndarray:
     """(K, n) rows in the constant-speed (or hold) phase of a rig run, after 0.4 s of settling."""
     p = run.params
-    t = np.arange(1, run.num_ticks + 1) * robot.control.period_s
+    t = np.arange(1, run.num_ticks + 1) * robot.period_s
     if run.protocol == "rig_hold":
         return np.broadcast_to((np.arange(run.num_ticks) >= p["settle_ticks"])[:, None], run.fe.shape)
     tr, th = np.asarray(p["t_ramp_s"]), np.asarray(p["t_hold_s"])
@@ -353,7 +353,7 @@ def fit_inertia(runs: list[Run], robot: RobotDescription, cf: float, kpos: float
     k + 1; their mean is the period's mean torque."""
     rd = robot.winch.drum_radius_m
     cpr = robot.winch.counts_per_rad
-    dt = robot.control.period_s
+    dt = robot.period_s
     xs, ys = [], []
     for r in runs:
         if r.protocol != "rig_spin":
@@ -390,7 +390,7 @@ def fit_ee_mass(run: Run, robot: RobotDescription, cf: float, kpos: float, inert
     g = np.asarray(robot.gravity_mps2, dtype=float)
     rd = robot.winch.drum_radius_m
     cpr = robot.winch.counts_per_rad
-    dt = robot.control.period_s
+    dt = robot.period_s
     poses = np.asarray(run.params["poses"], dtype=float)
     moving = np.asarray(run.params["moving"], dtype=bool)
     tau = _period_torque(run, cf, kpos)                       # periods k-1 -> k, k = 1..K-1

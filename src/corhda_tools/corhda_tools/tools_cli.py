@@ -26,7 +26,7 @@ def _info(args: argparse.Namespace) -> int:
         "counts_per_m": r.winch.counts_per_m,
         "cable_speed_max_mps": r.winch.cable_speed_max_mps,
         "fe_per_torque_counts_per_nm": r.drive.fe_per_torque_counts_per_nm,
-        "force_pairs": [list(p) for p in r.control.force_pairs.pairs],
+        "period_s": r.period_s,
         "assumptions": dict(r.assumptions),
     }, args.json)
     return 0

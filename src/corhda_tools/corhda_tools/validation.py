@@ -1359,7 +1359,8 @@ def _setup_section(result: SuiteResult) -> list[str]:
     L += [f"- **Controllers** (`corhda_control` kinds, docs/controller.md): {_kinds_line(result.options.controllers)}. "
           f"The improved HC-e runs with the lookahead of its parameters (`lookahead_ticks` = {p.lookahead_ticks}, "
           f"compensation `{p.delay_compensation}`) and no transport latency (lockstep). Gains of Table 3.8 from "
-          "corhda.yaml; HC-f and HC-tau gains tuned in simulation (no thesis counterpart on CORHDA). FD: "
+          "the controller configuration (corhda_control/config/corhda.yaml); HC-f and HC-tau gains tuned in "
+          "simulation (no thesis counterpart on CORHDA). FD: "
           f"corhda_fd's min-norm FD with f'_min = {robot.tension.f_min_fd_n:g} N; FC pair from the split plane "
           "with hysteresis (PairSelector).",
           "- **Start of each run:** homing at the plant's home pose with straight, slack cables; the EE placed at "

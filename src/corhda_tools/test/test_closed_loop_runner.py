@@ -13,6 +13,7 @@ pytest.importorskip("corhda_control.core")
 from corhda_control.plans import assemble_plan  # noqa: E402
 from corhda_control.pretension import floor_lift  # noqa: E402
 from corhda_fd.force_distribution import hold_distribution  # noqa: E402
+from corhda_fd.force_pairs import load_force_pairs  # noqa: E402
 from corhda_fd.pair_selection import PairSelector  # noqa: E402
 from corhda_hw_sim import setpoint_queue as sq  # noqa: E402
 from corhda_kinematics.drive_io import DriveCommand  # noqa: E402
@@ -71,7 +72,8 @@ def test_plan_assembly_switches_the_pair_across_the_split_plane(robot):
     assert fc[0].tolist() == [False] * 4 + [True, True, False, False]       # 5,6 at x = 0.5
     assert fc[-1].tolist() == [False] * 6 + [True, True]                    # 7,8 at x = 0.7
     switch = np.flatnonzero(np.diff(built.fc_cables[:, 0]))[0]
-    assert tr.poses[switch + 1, 0] > robot.control.force_pairs.split_m + robot.control.force_pairs.hysteresis_m - 1e-3
+    fp = load_force_pairs(robot)
+    assert tr.poses[switch + 1, 0] > fp.split_m + fp.hysteresis_m - 1e-3
     assert built.last_pair == (7, 8)
     # a plan starting in the hysteresis band keeps the pair it continues from
     mid = Trajectory.waypoints([np.r_[0.605, A[1:]], B], 0.5)

@@ -1,0 +1,28 @@
+# Controller configuration of the two-winch test bench (thesis section 5.2): as CORHDA's
+# (corhda.yaml here, same winches and drives, L1413) with the bench's constant K_i = 200 (L1417).
+schema_version: 1
+robot: bench2
+gains:
+  loadcell: {k_hl: 0.0, k_i_min: 200.0, k_i_max: 200.0, t_v_s: 0.0, t_d_s: 0.0}
+  dummy: {k_hl: 0.0, k_i_min: 200.0, k_i_max: 200.0, t_v_s: 0.0, t_d_s: 0.0}
+baseline_gains: {hcf: 3.0e+4, hctau: 8.0e+5}
+parameters:
+  blend_delta_rad: 0.053
+  k_i_ramp_s: 0.1
+  integrator_limit_counts: 40000
+  torque_filter_s: 0.005
+  fe_error_limit_counts: 20579
+  tension_stop_min_n: 5.0
+  tension_stop_max_n: 402.5
+  limit_debounce_ticks: 20
+  slack_debounce_ticks: 5
+  watchdog_ticks: 10
+  stop_time_s: 0.1
+  stuck_encoder_ticks: 20
+  stuck_encoder_travel_counts: 200.0
+  tension_ramp_s: 1.0
+  tension_tolerance_counts: 200.0
+  tension_settle_ticks: 50
+  tension_timeout_s: 10.0
+  start_tolerance_m: 0.001
+  force_plan_timeout_s: 0.5
