@@ -9,6 +9,7 @@ from corhda_kinematics.robot import RobotDescriptionError, load_robot
 
 
 def _info(args: argparse.Namespace) -> int:
+    from corhda_fd.force_pairs import ForcePairsError, load_force_pairs
     from corhda_tools.cli import emit
 
     try:
@@ -16,6 +17,10 @@ def _info(args: argparse.Namespace) -> int:
     except RobotDescriptionError as exc:
         print(f"corhda info: {exc}", file=sys.stderr)
         return 2
+    try:
+        pairs = load_force_pairs(r).pairs
+    except ForcePairsError:
+        pairs = None
     emit({
         "name": r.name,
         "source": r.source,
@@ -27,6 +32,7 @@ def _info(args: argparse.Namespace) -> int:
         "cable_speed_max_mps": r.winch.cable_speed_max_mps,
         "fe_per_torque_counts_per_nm": r.drive.fe_per_torque_counts_per_nm,
         "period_s": r.period_s,
+        "force_pairs": [list(p) for p in pairs] if pairs else None,     # the FD's parameter (corhda_fd/config)
         "assumptions": dict(r.assumptions),
     }, args.json)
     return 0
