@@ -2,23 +2,25 @@
 
 A "drive" process publishes DriveState every 1 ms while reader processes (an observer such as
 `ros2 topic echo`, a recorder) join, are SIGKILLed and are stopped with SIGINT on a fixed
-schedule. One run per variant in this invocation:
+schedule. One run per variant in this invocation, each with the contract's QoS
+(ros_contract.DRIVE_STATE: reliable, keep last 10) and the same with best effort:
 
-  reliable      the contract's QoS (ros_contract.DRIVE_STATE: reliable, keep last 10)
-  best effort   the same history, best effort (the baseline: no acknowledgements to wait for)
-
-Under ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST rmw_fastrtps (Jazzy) sets the participant's
-transports itself, shared memory + UDPv4 (rmw_fastrtps_shared_cpp/src/participant.cpp), so
-FASTDDS_BUILTIN_TRANSPORTS and XML transports do not apply. A writer opens a reader's shared
-memory port on its publishing thread the first time it sends there, and again after the port's
-owner died (gdb: SharedMemGlobal::open_port_internal, sleeping); that is where the long blocks are.
+  UDP           the project's Fast DDS profile (corhda_ros/transport.py): every reader announces
+                one UDPv4 locator for user data, so no sample goes through a shared-memory port
+  shared mem    Fast DDS's default under ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST (no profile):
+                rmw_fastrtps (Jazzy) gives every participant shared memory + UDPv4, the readers
+                announce both, and the writer opens a reader's shared-memory port on its
+                publishing thread the first time it sends there and again after the port's owner
+                died (gdb: SharedMemGlobal::open_port_internal -> Port::healthy_check, sleeping
+                while a listener has not answered since the last check)
 
 Printed: the worst publish() duration, the publishes above 2 ms and above 20 ms (a lookahead of
 5 ticks plus 10 extrapolated ones covers 15 ms), where the worst ones fell in the schedule, and
-the worst block of reliable / best effort. The machine state (load average) is printed with the
-table. The drive process is normally scheduled.
+the worst block of shared memory / UDP. The machine state (load average, and the busy loops this
+bench starts itself with --busy N) is printed with the table. The drive process is normally
+scheduled. The blocks come on some runs, not all: more often with busy cores (--busy 2).
 
-Usage: python bench/bench_drive_transport.py [--rounds 2]
+Usage: python bench/bench_drive_transport.py [--rounds 2] [--busy 0]
 """
 
 from __future__ import annotations
@@ -112,10 +114,18 @@ def drive() -> int:
     return 0
 
 
-def run(domain: int, best_effort: bool) -> np.ndarray:
+#: variant -> (best effort, Fast DDS profile file: None = the project's, "" = none)
+VARIANTS = {"reliable, UDP": (False, None), "best effort, UDP": (True, None),
+            "reliable, shared mem": (False, ""), "best effort, shared mem": (True, "")}
+
+
+def run(domain: int, best_effort: bool, profile: str | None) -> np.ndarray:
+    from corhda_ros.transport import PROFILES_ENV
     from corhda_tools.testing import ros_env
 
-    env = ros_env(domain)
+    env = ros_env(domain)                           # names the project's profile
+    if profile is not None:
+        env[PROFILES_ENV] = profile                 # "": Fast DDS's own defaults
     env["CORHDA_BENCH_BEST_EFFORT"] = "1" if best_effort else "0"
     done = subprocess.run([sys.executable, __file__, "--drive"], env=env, capture_output=True, text=True,
                           timeout=120)
@@ -128,6 +138,7 @@ def run(domain: int, best_effort: bool) -> np.ndarray:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rounds", type=int, default=2)
+    ap.add_argument("--busy", type=int, default=0, help="spin loops kept running meanwhile (a loaded machine)")
     ap.add_argument("--reader", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--drive", action="store_true", help=argparse.SUPPRESS)
     a = ap.parse_args()
@@ -135,29 +146,40 @@ def main() -> None:
         sys.exit(reader())
     if a.drive:
         sys.exit(drive())
+    if a.rounds < 1 or not 0 <= a.busy <= 8:
+        sys.exit("bench_drive_transport: --rounds >= 1 and --busy 0..8")
     from corhda_tools.testing import reserved_domain_id
 
     joins = sum(1 for _, act in SCHEDULE if act == "start")
     leaves = sum(1 for _, act in SCHEDULE if act in ("kill", "stop"))
     la = os.getloadavg()
     rows = {}
-    with reserved_domain_id() as dom:
-        for name, be in (("reliable", False), ("best effort", True)):
-            d = np.concatenate([run(dom, be) for _ in range(a.rounds)])
-            rows[name] = d
+    busy = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(a.busy)]
+    try:
+        with reserved_domain_id() as dom:
+            for _ in range(a.rounds):                 # variants interleaved: the same machine state
+                for name, (be, profile) in VARIANTS.items():
+                    rows.setdefault(name, []).append(run(dom, be, profile))
+    finally:
+        for b in busy:
+            b.kill()
+            b.wait()
+    rows = {k: np.concatenate(v) for k, v in rows.items()}
     print(f"DriveState at 1 kHz, {a.rounds} round(s) of {joins} readers joining and {leaves} leaving each; "
-          f"machine: {os.cpu_count()} CPUs, load average {la[0]:.2f} / {la[1]:.2f} (1 / 5 min) before the runs")
-    print(f"{'QoS':12s} {'publishes':>9s} {'p50 us':>7s} {'worst ms':>9s} {'> 2 ms':>7s} {'> 20 ms':>8s}")
+          f"machine: {os.cpu_count()} CPUs, load average {la[0]:.2f} / {la[1]:.2f} (1 / 5 min) before the runs, "
+          f"{a.busy} busy loop(s) during them")
+    print(f"{'variant':24s} {'publishes':>9s} {'p50 us':>7s} {'worst ms':>9s} {'> 2 ms':>7s} {'> 20 ms':>8s}")
     for name, d in rows.items():
-        print(f"{name:12s} {d.size:9d} {np.median(d) * 1e3:7.1f} {d.max():9.1f} {np.count_nonzero(d > 2):7d} "
+        print(f"{name:24s} {d.size:9d} {np.median(d) * 1e3:7.1f} {d.max():9.1f} {np.count_nonzero(d > 2):7d} "
               f"{np.count_nonzero(d > 20):8d}")
     for name, d in rows.items():
         n = d.size // a.rounds
-        worst = np.argsort(d)[::-1][:5]
+        worst = np.argsort(d)[::-1][:3]
         print(f"  {name}: worst blocks at (round, s after start): "
               + ", ".join(f"({i // n}, {(i % n) * 1e-3:.2f}) {d[i]:.1f} ms" for i in worst))
-    print(f"worst block reliable / best effort: "
-          f"{rows['reliable'].max() / max(rows['best effort'].max(), 1e-3):.1f}x")
+    shm = max(rows["reliable, shared mem"].max(), rows["best effort, shared mem"].max())
+    udp = max(rows["reliable, UDP"].max(), rows["best effort, UDP"].max())
+    print(f"worst block shared memory / UDP: {shm / max(udp, 1e-3):.1f}x")
 
 
 if __name__ == "__main__":

@@ -2,8 +2,9 @@
 (nodes, recorder, demo monitor) in another, joined by a veth pair this test creates.
 
 DDS discovery by ROS_STATIC_PEERS only (each side names the other's veth address), localhost
-discovery range, UDPv4 transport only (so the samples cannot take the shared-memory shortcut of
-one machine): the only addresses in use are the two of the veth pair, inside the namespaces. The
+discovery range, user data on each side's own veth address (the project's Fast DDS profile,
+corhda_ros/transport.py, written for that address: the loopback default would not reach the other
+namespace): the only addresses in use are the two of the veth pair, inside the namespaces. The
 test needs root (`ip netns`); where namespaces are refused it says so and skips.
 """
 
@@ -19,6 +20,7 @@ from pathlib import Path
 import pytest
 import yaml
 
+from corhda_ros.transport import PROFILES_ENV, profile_xml
 from corhda_tools.testing import ros_env
 
 pytestmark = [
@@ -70,17 +72,22 @@ def _veth_bytes(ns: str, dev: str) -> int:
 
 def test_realtime_graph_across_two_hosts(two_hosts, tmp_path):
     (ns_a, addr_a, dev_a), (ns_b, addr_b, dev_b) = two_hosts
+    profiles = {}
+    for ns, addr in ((ns_a, addr_a), (ns_b, addr_b)):
+        profiles[ns] = tmp_path / f"fastdds_{ns}.xml"
+        profiles[ns].write_text(profile_xml(addr))
     sc = yaml.safe_load((ROOT / "scenarios" / "demo.yaml").read_text())
     for node in sc["nodes"]:
         if node["name"] == "hw_sim":
             node["prefix"] = ["ip", "netns", "exec", ns_a]
-            node["env"] = {"ROS_STATIC_PEERS": addr_b}      # host A knows host B
+            node["env"] = {"ROS_STATIC_PEERS": addr_b,       # host A knows host B
+                           PROFILES_ENV: str(profiles[ns_a])}
     scenario = tmp_path / "two_hosts.yaml"
     scenario.write_text(yaml.safe_dump(sc))
     env = ros_env(0)
     env.pop("ROS_DOMAIN_ID")                 # the demo takes a free one (in namespace B)
-    env.update(ROS_STATIC_PEERS=addr_a, FASTDDS_BUILTIN_TRANSPORTS="UDPv4",
-               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    env.update(ROS_STATIC_PEERS=addr_a, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    env[PROFILES_ENV] = str(profiles[ns_b])
     before = _veth_bytes(ns_a, dev_a)
     corhda = shutil.which("corhda") or sys.exit("no corhda on PATH")
     out = subprocess.run(["ip", "netns", "exec", ns_b, corhda, "demo", "--scenario", str(scenario), "--mode",

@@ -16,6 +16,8 @@ if [ "${CORHDA_ALLOW_SUBNET:-0}" != 1 ]; then
   case "${ROS_AUTOMATIC_DISCOVERY_RANGE:-}" in LOCALHOST|OFF) ;; *) export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST;; esac
 fi
 export ROS_LOG_DIR="${ROS_LOG_DIR:-$CORHDA_ROOT/log/ros}"
+# Fast DDS: user data over UDPv4, never through shared-memory ports (src/corhda_ros/corhda_ros/transport.py)
+export FASTRTPS_DEFAULT_PROFILES_FILE="${FASTRTPS_DEFAULT_PROFILES_FILE:-$CORHDA_ROOT/src/corhda_ros/config/fastdds_user_data_udp.xml}"
 mkdir -p "$ROS_LOG_DIR"
 export MPLBACKEND="${MPLBACKEND:-Agg}"
 [ "$_corhda_nounset" = 1 ] && set -u

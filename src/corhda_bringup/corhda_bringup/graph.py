@@ -14,13 +14,15 @@ import os
 
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, EmitEvent, RegisterEventHandler
+from launch.actions import DeclareLaunchArgument, EmitEvent, RegisterEventHandler, SetEnvironmentVariable
 from launch.events import matches_action
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import LifecycleNode, Node
 from launch_ros.event_handlers import OnStateTransition
 from launch_ros.events.lifecycle import ChangeState
 from lifecycle_msgs.msg import Transition
+
+from corhda_ros.transport import PROFILES_ENV, default_profile_path
 
 DEFAULT_NAMESPACE = "corhda"
 
@@ -76,9 +78,14 @@ def graph(names: list[str], overrides: dict[str, dict] | None = None) -> LaunchD
     namespace = LaunchConfiguration("namespace")
     nodes = [_node(n, namespace, (overrides or {}).get(n, {})) for n in names]
     managed = [node for n, node in zip(names, nodes, strict=True) if NODES[n][2]]
+    # user data over UDPv4, never through Fast DDS's shared-memory ports (corhda_ros/transport.py),
+    # unless the environment names a Fast DDS profile file of its own
+    profile = ([SetEnvironmentVariable(PROFILES_ENV, str(default_profile_path()))]
+               if not os.environ.get(PROFILES_ENV) else [])
     return LaunchDescription([
         DeclareLaunchArgument("namespace", default_value=DEFAULT_NAMESPACE,
                               description="namespace of every node and its topics (two robots: two namespaces)"),
+        *profile,
         *nodes,
         *(_lifecycle_sequence(managed) if managed else []),
     ])

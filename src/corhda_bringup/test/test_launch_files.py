@@ -48,7 +48,8 @@ def _fake_launch_modules() -> dict[str, types.ModuleType]:
     mods = {
         "launch": module("launch", LaunchDescription="LaunchDescription"),
         "launch.actions": module("launch.actions", DeclareLaunchArgument="DeclareLaunchArgument",
-                                 EmitEvent="EmitEvent", RegisterEventHandler="RegisterEventHandler"),
+                                 EmitEvent="EmitEvent", RegisterEventHandler="RegisterEventHandler",
+                                 SetEnvironmentVariable="SetEnvironmentVariable"),
         "launch.events": module("launch.events", matches_action="matches_action"),
         "launch.substitutions": module("launch.substitutions", LaunchConfiguration="LaunchConfiguration"),
         "launch_ros": module("launch_ros"),
@@ -235,3 +236,17 @@ def test_the_stand_ins_record_what_a_launch_file_builds(load_launch, tmp_path):
     (node,) = ld.args[0]
     assert node.kwargs["executable"] not in _console_scripts("corhda_fd")
     assert getattr(node.kwargs["namespace"], "kind", None) != "LaunchConfiguration"
+
+
+def test_the_graph_sends_user_data_over_udp_unless_told_otherwise(load_launch, monkeypatch):
+    """Every launch file names the packaged Fast DDS profile (user data over UDPv4, never through a
+    shared-memory port: corhda_ros/transport.py) unless the environment names a profile file."""
+    from corhda_ros.transport import PROFILES_ENV, default_profile_path, profile_xml
+
+    monkeypatch.delenv(PROFILES_ENV, raising=False)
+    for file_name in sorted(EXPECTED):
+        env = [e for e in load_launch(file_name) if e.kind == "SetEnvironmentVariable"]
+        assert [e.args for e in env] == [(PROFILES_ENV, str(default_profile_path()))], file_name
+    assert default_profile_path().read_text() == profile_xml()
+    monkeypatch.setenv(PROFILES_ENV, "/elsewhere/profiles.xml")
+    assert not [e for e in load_launch("demo.launch.py") if e.kind == "SetEnvironmentVariable"]

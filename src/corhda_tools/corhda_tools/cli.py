@@ -12,6 +12,8 @@ import json
 import os
 import sys
 
+from corhda_ros.transport import with_transport_profile
+
 SUBCOMMAND_MODULES = (
     "corhda_kinematics.cli",   # ik, fk, plan
     "corhda_fd.cli",           # fd, workspace
@@ -60,6 +62,7 @@ def _jsonable(obj):  # numpy arrays and scalars
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    with_transport_profile(os.environ)      # this process's own participants too (the demo's monitor)
     try:
         return int(args.handler(args) or 0)
     except KeyboardInterrupt:

@@ -12,6 +12,8 @@ import socket
 import time
 from collections.abc import Callable, Iterator
 
+from corhda_ros.transport import with_transport_profile
+
 _PORT_BASE = 32768  # same reservation scheme as ament's domain_coordinator, on loopback only
 
 
@@ -42,6 +44,7 @@ def ros_env(domain_id: int, base: dict[str, str] | None = None) -> dict[str, str
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env.setdefault("ROS_LOG_DIR", os.path.join(os.environ.get("CORHDA_ROOT", os.getcwd()), "log", "ros"))
     env["PYTHONUNBUFFERED"] = "1"
+    with_transport_profile(env)             # user data over UDPv4, not shared memory (corhda_ros.transport)
     return env
 
 
