@@ -5,6 +5,8 @@ vision stand-in, the recorder in its own process) on an isolated localhost domai
 picks (seed), then reads the bag's report:
 
   lockstep, separate processes        the reference for force tracking; real-time factor
+  lockstep, lookahead d               the same with the realtime default lookahead d: what the
+                                      lookahead itself costs, apart from the transport
   lockstep, composed                  one process: RTF beside the separate one
   realtime, separate processes        picks done, starved drive ticks, round-trip percentiles,
                                       min true tension and FC id2 relative to lockstep
@@ -27,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from corhda_control.params import DEFAULT_LOOKAHEAD_TICKS
 from corhda_tools.demo import configure, default_scenario_path, run_demo
 from corhda_tools.launcher import load_scenario
 
@@ -45,9 +48,9 @@ def true_min(summary: dict) -> float:
 
 
 def run_case(name: str, out: Path, picks: int, rate: float, mode: str, composed: bool, fifo: int,
-             busy: bool) -> dict:
+             busy: bool, lookahead: int | None = None) -> dict:
     sc = configure(load_scenario(default_scenario_path()), picks=picks, rate_per_min=rate, mode=mode,
-                   sched_priority=fifo)
+                   sched_priority=fifo, lookahead_ticks=lookahead)
     load = None
     if busy:   # one core kept busy for the whole case
         load = subprocess.Popen([sys.executable, "-c", "while True: pass"])
@@ -78,18 +81,20 @@ def main() -> None:
     ap.add_argument("--fifo", type=int, default=0, help="also run realtime with SCHED_FIFO at this priority")
     ap.add_argument("--skip-composed", action="store_true")
     a = ap.parse_args()
-    cases = [("lockstep, separate", "lockstep", False, 0, False)]
+    d = DEFAULT_LOOKAHEAD_TICKS
+    cases = [("lockstep, separate", "lockstep", False, 0, False, None),
+             (f"lockstep, lookahead {d}", "lockstep", False, 0, False, d)]
     if not a.skip_composed:
-        cases.append(("lockstep, composed", "lockstep", True, 0, False))
-    cases += [("realtime, separate", "realtime", False, 0, False),
-              ("realtime, one busy core", "realtime", False, 0, True)]
+        cases.append(("lockstep, composed", "lockstep", True, 0, False, None))
+    cases += [("realtime, separate", "realtime", False, 0, False, None),
+              ("realtime, one busy core", "realtime", False, 0, True, None)]
     if a.fifo:
-        cases += [(f"realtime, FIFO {a.fifo}", "realtime", False, a.fifo, False),
-                  (f"realtime, FIFO {a.fifo}, busy core", "realtime", False, a.fifo, True)]
+        cases += [(f"realtime, FIFO {a.fifo}", "realtime", False, a.fifo, False, None),
+                  (f"realtime, FIFO {a.fifo}, busy core", "realtime", False, a.fifo, True, None)]
     rows = []
     with tempfile.TemporaryDirectory(prefix="bench_realtime_") as tmp:
-        for name, mode, composed, fifo, busy in cases:
-            rows.append(run_case(name, Path(tmp), a.picks, a.rate, mode, composed, fifo, busy))
+        for name, mode, composed, fifo, busy, lookahead in cases:
+            rows.append(run_case(name, Path(tmp), a.picks, a.rate, mode, composed, fifo, busy, lookahead))
             r = rows[-1]
             print(f"  done: {r['name']} ({r['wall']:.0f} s wall, load average before {r['load']:.2f})", flush=True)
     ref = rows[0]
@@ -103,12 +108,18 @@ def main() -> None:
     def ratio(x, y):
         return x / y if y and np.isfinite(y) else float("nan")
 
+    same_d = next(r for r in rows if r["name"] == f"lockstep, lookahead {d}")
     for r in rows:
         rt = f"{f(r['rt_p50'], '.0f')}/{f(r['rt_p99'], '.0f')}/{f(r['rt_max'], '.0f')}"
         print(f"{r['name']:34s} {r['load']:5.2f} {r['done']:3d}/{r['picks']:<2d} {r['rtf']:5.2f} "
               f"{f(r['starved_pct'], '9.3f')} {rt:>19s} {f(r['true_min'], '7.1f')} "
               f"{f(ratio(r['true_min'], ref['true_min']), '7.2f')} {f(r['fc_id2'], '8.2f')} "
               f"{f(ratio(r['fc_id2'], ref['fc_id2']), '7.2f')}")
+
+    print(f"realtime against lockstep with the same lookahead ({d} ticks): "
+          + "; ".join(f"{r['name']}: min f {f(ratio(r['true_min'], same_d['true_min']), '.2f')}x, "
+                      f"FC id2 {f(ratio(r['fc_id2'], same_d['fc_id2']), '.2f')}x"
+                      for r in rows if r["name"].startswith("realtime") and r["done"] == r["picks"]))
 
 
 if __name__ == "__main__":

@@ -68,10 +68,11 @@ def _set_params(sc: Scenario, name: str, **params) -> Scenario:
 def configure(sc: Scenario, picks: int | None = None, rate_per_min: float | None = None, mode: str | None = None,
               controller: str | None = None, seed: int | None = None, cycle_time_s: float | None = None,
               picks_file: str | None = None, sched_priority: int | None = None,
-              start_delay_s: float | None = None) -> Scenario:
+              start_delay_s: float | None = None, lookahead_ticks: int | None = None) -> Scenario:
     """The scenario with the demo's options applied. ``sched_priority`` (realtime mode): SCHED_FIFO
     priority of hw_sim and the controller, 0 = normal scheduling; None = DEFAULT_REALTIME_PRIORITY
-    where the OS allows it (a warning on stderr where it does not)."""
+    where the OS allows it (a warning on stderr where it does not). ``lookahead_ticks``: the
+    controller's d (None: its default, 0 in lockstep and the realtime default in realtime)."""
     if picks is not None and (isinstance(picks, bool) or int(picks) < 1):
         raise ScenarioError(f"picks must be >= 1, got {picks}")
     for name, v in (("rate", rate_per_min), ("cycle time", cycle_time_s)):
@@ -79,6 +80,10 @@ def configure(sc: Scenario, picks: int | None = None, rate_per_min: float | None
             raise ScenarioError(f"{name} must be a positive number, got {v}")
     if sched_priority is not None and (isinstance(sched_priority, bool) or not 0 <= int(sched_priority) <= 98):
         raise ScenarioError(f"sched priority must be 0..98, got {sched_priority}")
+    if lookahead_ticks is not None:
+        if isinstance(lookahead_ticks, bool) or not 0 <= int(lookahead_ticks) <= 20:
+            raise ScenarioError(f"lookahead must be 0..20 ticks, got {lookahead_ticks}")
+        sc = _set_params(sc, "hybrid_controller", lookahead_ticks=int(lookahead_ticks))
     if start_delay_s is not None:
         if not (math.isfinite(float(start_delay_s)) and float(start_delay_s) >= 0.0):
             raise ScenarioError(f"start delay must be a number >= 0, got {start_delay_s}")
