@@ -340,3 +340,15 @@ def test_demo_options_are_checked_before_any_node_starts(tmp_path, capsys):
     ]
     _check(cases, lambda argv: _run(argv, capsys), [tmp_path])
     assert not (tmp_path / "bag").exists()
+
+
+def test_the_demo_lookahead_option_is_bounded_and_reaches_the_controller():
+    from corhda_tools.demo import configure
+    from corhda_tools.launcher import ScenarioError, load_scenario
+
+    sc = load_scenario(ROOT / "scenarios" / "demo.yaml")
+    ctl = next(n for n in configure(sc, lookahead_ticks=3).nodes if n.name == "hybrid_controller")
+    assert ctl.parameters["lookahead_ticks"] == 3
+    for bad in (-1, 21, True):
+        with pytest.raises(ScenarioError, match="lookahead must be 0..20 ticks"):
+            configure(sc, lookahead_ticks=bad)
