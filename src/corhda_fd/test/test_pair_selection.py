@@ -87,6 +87,8 @@ def test_selector_from_robot_uses_the_index(corhda):
     sel = PairSelector.from_robot(corhda, grid_mm=40.0)
     low, high, _ = side_assignment(corhda, grid_mm=40.0)
     assert sel.low_pair == low and sel.high_pair == high
+    # the FD node takes the sides from the index, the controller its hold from the file: they agree
+    assert low == tuple(load_force_pairs(corhda).low_side_pair)
     assert sel.hysteresis_m == load_force_pairs(corhda).hysteresis_m
     yaml = PairSelector.from_robot(corhda, use_index=False)
     assert yaml.low_pair == tuple(load_force_pairs(corhda).low_side_pair)
