@@ -75,6 +75,7 @@ def drive() -> int:
     from corhda_msgs.msg import DriveState
 
     from corhda_ros import ros_contract as rc
+    from corhda_tools.testing import die_with_parent
 
     rclpy.init()
     node = rclpy.create_node("transport_drive")
@@ -93,7 +94,8 @@ def drive() -> int:
             if time.monotonic() - t0 >= at:
                 step += 1
                 if action == "start":
-                    readers.append(subprocess.Popen([sys.executable, __file__, "--reader"]))
+                    readers.append(subprocess.Popen([sys.executable, __file__, "--reader"],
+                                                    preexec_fn=die_with_parent))
                 elif action in ("kill", "stop") and readers:
                     readers.pop(0).send_signal(signal.SIGKILL if action == "kill" else signal.SIGINT)
                 continue
@@ -121,14 +123,14 @@ VARIANTS = {"reliable, UDP": (False, None), "best effort, UDP": (True, None),
 
 def run(domain: int, best_effort: bool, profile: str | None) -> np.ndarray:
     from corhda_ros.transport import PROFILES_ENV
-    from corhda_tools.testing import ros_env
+    from corhda_tools.testing import die_with_parent, ros_env
 
     env = ros_env(domain)                           # names the project's profile
     if profile is not None:
         env[PROFILES_ENV] = profile                 # "": Fast DDS's own defaults
     env["CORHDA_BENCH_BEST_EFFORT"] = "1" if best_effort else "0"
     done = subprocess.run([sys.executable, __file__, "--drive"], env=env, capture_output=True, text=True,
-                          timeout=120)
+                          timeout=120, preexec_fn=die_with_parent)
     if done.returncode != 0:
         raise SystemExit(f"drive process failed ({done.returncode}): {done.stderr[-2000:]}")
     line = next(ln for ln in done.stdout.splitlines() if ln.startswith("{"))
@@ -148,22 +150,16 @@ def main() -> None:
         sys.exit(drive())
     if a.rounds < 1 or not 0 <= a.busy <= 8:
         sys.exit("bench_drive_transport: --rounds >= 1 and --busy 0..8")
-    from corhda_tools.testing import reserved_domain_id
+    from corhda_tools.testing import busy_loops, reserved_domain_id
 
     joins = sum(1 for _, act in SCHEDULE if act == "start")
     leaves = sum(1 for _, act in SCHEDULE if act in ("kill", "stop"))
     la = os.getloadavg()
     rows = {}
-    busy = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(a.busy)]
-    try:
-        with reserved_domain_id() as dom:
-            for _ in range(a.rounds):                 # variants interleaved: the same machine state
-                for name, (be, profile) in VARIANTS.items():
-                    rows.setdefault(name, []).append(run(dom, be, profile))
-    finally:
-        for b in busy:
-            b.kill()
-            b.wait()
+    with busy_loops(a.busy), reserved_domain_id() as dom:
+        for _ in range(a.rounds):                 # variants interleaved: the same machine state
+            for name, (be, profile) in VARIANTS.items():
+                rows.setdefault(name, []).append(run(dom, be, profile))
     rows = {k: np.concatenate(v) for k, v in rows.items()}
     print(f"DriveState at 1 kHz, {a.rounds} round(s) of {joins} readers joining and {leaves} leaving each; "
           f"machine: {os.cpu_count()} CPUs, load average {la[0]:.2f} / {la[1]:.2f} (1 / 5 min) before the runs, "

@@ -21,8 +21,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -32,6 +30,7 @@ import numpy as np
 from corhda_control.params import DEFAULT_LOOKAHEAD_TICKS
 from corhda_tools.demo import configure, default_scenario_path, run_demo
 from corhda_tools.launcher import load_scenario
+from corhda_tools.testing import busy_loops
 
 
 def fc_id2(summary: dict) -> float:
@@ -51,18 +50,11 @@ def run_case(name: str, out: Path, picks: int, rate: float, mode: str, composed:
              busy: bool, lookahead: int | None = None) -> dict:
     sc = configure(load_scenario(default_scenario_path()), picks=picks, rate_per_min=rate, mode=mode,
                    sched_priority=fifo, lookahead_ticks=lookahead)
-    load = None
-    if busy:   # one core kept busy for the whole case
-        load = subprocess.Popen([sys.executable, "-c", "while True: pass"])
-    la = os.getloadavg()[0]
-    t0 = time.monotonic()
-    try:
+    with busy_loops(1 if busy else 0):       # one core kept busy for the whole case
+        la = os.getloadavg()[0]
+        t0 = time.monotonic()
         res = run_demo(sc, out / name.replace(" ", "_").replace(",", ""), composed=composed,
                        timeout_s=60.0 + 3.0 * picks * 60.0 / rate, progress=False, report=True)
-    finally:
-        if load is not None:
-            load.kill()
-            load.wait()
     s = res.summary or {}
     dr = s.get("drive", {})
     sv = dr.get("starved_ticks", {}).get("during_recording", float("nan"))

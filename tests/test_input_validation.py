@@ -349,6 +349,6 @@ def test_the_demo_lookahead_option_is_bounded_and_reaches_the_controller():
     sc = load_scenario(ROOT / "scenarios" / "demo.yaml")
     ctl = next(n for n in configure(sc, lookahead_ticks=3).nodes if n.name == "hybrid_controller")
     assert ctl.parameters["lookahead_ticks"] == 3
-    for bad in (-1, 21, True):
+    for bad in (-1, 21, True, "3", 2.5):
         with pytest.raises(ScenarioError, match="lookahead must be 0..20 ticks"):
             configure(sc, lookahead_ticks=bad)

@@ -297,6 +297,18 @@ def _number(v: Any, where: str) -> float:
     return v
 
 
+def _in_range(name: str, v: Any, where: str = "") -> float:
+    """``v`` if it is a finite number in the PARAMETER_SPECS range of ``name`` (the error names
+    ``where`` + ``name``)."""
+    _, lo, hi = PARAMETER_SPECS[name]
+    _number(v, f"{where}{name}")
+    if lo is not None and v < lo:
+        raise ControllerParamsError(f"{where}{name}: {v} below the allowed range (>= {lo})")
+    if hi is not None and v > hi:
+        raise ControllerParamsError(f"{where}{name}: {v} above the allowed range (<= {hi})")
+    return v
+
+
 def parse_controller_config(raw: Any, source: str = "<dict>") -> ControllerConfig:
     """Validate a parsed controller configuration (raises naming the first bad key)."""
     if not isinstance(raw, Mapping):
@@ -313,11 +325,8 @@ def parse_controller_config(raw: Any, source: str = "<dict>") -> ControllerConfi
     for ee, g in gains_raw.items():
         if not isinstance(g, Mapping) or set(g) != set(GAIN_FIELDS):
             raise ControllerParamsError(f"{source}: gains.{ee}: expected exactly {list(GAIN_FIELDS)}")
-        gains[str(ee)] = ControllerGains(**{k: float(_number(g[k], f"{source}: gains.{ee}.{k}")) for k in GAIN_FIELDS})
-        for k in GAIN_FIELDS:
-            lo, hi = PARAMETER_SPECS[k][1:]
-            if not lo <= getattr(gains[str(ee)], k) <= hi:
-                raise ControllerParamsError(f"{source}: gains.{ee}.{k}: outside [{lo}, {hi}]")
+        gains[str(ee)] = ControllerGains(**{k: float(_in_range(k, g[k], f"{source}: gains.{ee}."))
+                                            for k in GAIN_FIELDS})
         if gains[str(ee)].k_i_max < gains[str(ee)].k_i_min:
             raise ControllerParamsError(f"{source}: gains.{ee}.k_i_max: below k_i_min")
     base = raw.get("baseline_gains")
@@ -335,10 +344,7 @@ def parse_controller_config(raw: Any, source: str = "<dict>") -> ControllerConfi
     for key in CONFIG_PARAMETERS:
         if key not in params:
             raise ControllerParamsError(f"{source}: parameters.{key}: missing")
-        v = _number(params[key], f"{source}: parameters.{key}")
-        desc, lo, hi = PARAMETER_SPECS[key]
-        if (lo is not None and v < lo) or (hi is not None and v > hi):
-            raise ControllerParamsError(f"{source}: parameters.{key}: {v} outside [{lo}, {hi}] ({desc})")
+        v = _in_range(key, params[key], f"{source}: parameters.")
         if _FIELD_TYPES[key] == "int":
             if int(v) != v:
                 raise ControllerParamsError(f"{source}: parameters.{key}: expected an integer, got {v!r}")
@@ -438,14 +444,8 @@ def validate_params(p: ControllerParams) -> None:
     for name in ("use_friction", "elastic_correction", "fe_compensation", "fc_fe_feedforward", "slack_stop"):
         if not isinstance(getattr(p, name), bool):
             raise ControllerParamsError(f"{name}: expected true or false, got {getattr(p, name)!r}")
-    for name, (_, lo, hi) in PARAMETER_SPECS.items():
-        v = getattr(p, name)
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise ControllerParamsError(f"{name}: expected a finite number, got {v!r}")
-        if lo is not None and v < lo:
-            raise ControllerParamsError(f"{name}: {v} below the allowed range (>= {lo})")
-        if hi is not None and v > hi:
-            raise ControllerParamsError(f"{name}: {v} above the allowed range (<= {hi})")
+    for name in PARAMETER_SPECS:
+        _in_range(name, getattr(p, name))
     for name in ("limit_debounce_ticks", "slack_debounce_ticks", "watchdog_ticks", "tension_settle_ticks",
                  "status_fault_mask", "stuck_encoder_ticks"):
         if int(getattr(p, name)) != getattr(p, name):

@@ -48,7 +48,7 @@ def make_force_pairs(pairs: Sequence[Sequence[int]], split_axis: str, split_m: f
     for pr in prs:
         if any(not 1 <= i <= num_cables for i in pr) or len(set(pr)) != len(pr):
             raise ForcePairsError(f"{where}.pairs: distinct cable numbers in 1..{num_cables} expected, got {pr}")
-    if split_axis not in AXES or len(str(split_axis)) != 1:
+    if not isinstance(split_axis, str) or split_axis not in ("x", "y", "z"):
         raise ForcePairsError(f"{where}.split_axis: expected x, y or z, got {split_axis!r}")
     if low not in prs:
         raise ForcePairsError(f"{where}.low_side_pair: {low} is not one of the pairs {prs}")

@@ -28,6 +28,8 @@ def test_packaged_pairs_are_the_thesis_pairs():
     ("pairs", [[5, 5], [7, 8]], "force_pairs.pairs: distinct"),
     ("pairs", [[5, 6], [7]], "force_pairs.pairs: expected non-empty pairs of one size"),
     ("split_axis", "w", "force_pairs.split_axis: expected x, y or z"),
+    ("split_axis", 0, "force_pairs.split_axis: expected x, y or z"),
+    ("split_axis", "xy", "force_pairs.split_axis: expected x, y or z"),
     ("low_side_pair", [1, 2], "force_pairs.low_side_pair"),
     ("split_m", "far", "force_pairs.split_m: expected a finite length"),
     ("hysteresis_m", -0.01, "force_pairs.hysteresis_m"),

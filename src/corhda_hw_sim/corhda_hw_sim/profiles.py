@@ -34,7 +34,7 @@ from corhda_kinematics.robot import (
     EndEffector,
     RobotDescription,
     RobotDescriptionError,
-    has_key_path,
+    check_assumptions,
     parse_robot,
     resolve_robot_path,
 )
@@ -391,12 +391,7 @@ def parse_profile(raw: Mapping[str, Any], source: str = "<dict>") -> PlantProfil
         geometry_refresh_every_tick=_bool(sm, "geometry_refresh_every_tick", "sim", True),
     )
 
-    assumptions = dict(raw.get("assumptions") or {})
-    for key, reason in assumptions.items():
-        if not has_key_path(raw, key):
-            raise PlantProfileError(f"assumptions.{key}: names a key that does not exist in the profile")
-        if not isinstance(reason, str) or not reason.strip():
-            raise PlantProfileError(f"assumptions.{key}: needs a reason")
+    assumptions = check_assumptions(raw, PlantProfileError)
 
     return PlantProfile(
         name=name,

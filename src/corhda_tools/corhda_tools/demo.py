@@ -81,7 +81,7 @@ def configure(sc: Scenario, picks: int | None = None, rate_per_min: float | None
     if sched_priority is not None and (isinstance(sched_priority, bool) or not 0 <= int(sched_priority) <= 98):
         raise ScenarioError(f"sched priority must be 0..98, got {sched_priority}")
     if lookahead_ticks is not None:
-        if isinstance(lookahead_ticks, bool) or not 0 <= int(lookahead_ticks) <= 20:
+        if isinstance(lookahead_ticks, bool) or not isinstance(lookahead_ticks, int) or not 0 <= lookahead_ticks <= 20:
             raise ScenarioError(f"lookahead must be 0..20 ticks, got {lookahead_ticks}")
         sc = _set_params(sc, "hybrid_controller", lookahead_ticks=int(lookahead_ticks))
     if start_delay_s is not None:

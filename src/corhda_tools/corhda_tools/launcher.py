@@ -35,7 +35,7 @@ from typing import Any
 import yaml
 
 from corhda_ros import ros_contract as rc
-from corhda_tools.testing import ros_env
+from corhda_tools.testing import die_with_parent, ros_env
 
 
 class ScenarioError(ValueError):
@@ -229,24 +229,6 @@ class _Child:
         self._thread.join(timeout)
 
 
-def _find_prctl():
-    try:
-        import ctypes
-
-        return ctypes.CDLL("libc.so.6", use_errno=True).prctl
-    except (OSError, AttributeError):   # not Linux/glibc: the launcher's own signal handling remains
-        return None
-
-
-_PRCTL = _find_prctl()        # resolved here, not in the forked child
-
-
-def _die_with_parent() -> None:
-    """preexec_fn: PR_SET_PDEATHSIG = SIGTERM, so a child never outlives its launcher."""
-    if _PRCTL is not None:
-        _PRCTL(1, int(signal.SIGTERM))        # 1 = PR_SET_PDEATHSIG
-
-
 class GraphLauncher:
     """Run a scenario's nodes; usable as a context manager (tests) or from the CLI."""
 
@@ -330,7 +312,7 @@ class GraphLauncher:
         # own process group (the launcher signals each group), and SIGTERM from the kernel if the
         # launcher itself dies (even by SIGKILL): no node outlives the tool that started it
         proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                                start_new_session=True, bufsize=1, preexec_fn=_die_with_parent)
+                                start_new_session=True, bufsize=1, preexec_fn=die_with_parent)
         self.children.append(_Child(name, proc, self.log_dir / f"{name}.log", self.echo))
 
     def spawn_aux(self, name: str, cmd: list[str]) -> _Child:

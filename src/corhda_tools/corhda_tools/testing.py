@@ -8,7 +8,10 @@ from __future__ import annotations
 import contextlib
 import os
 import random
+import signal
 import socket
+import subprocess
+import sys
 import time
 from collections.abc import Callable, Iterator
 
@@ -268,3 +271,36 @@ class PickSender:
         msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = x, y, z
         msg.pose.orientation.w = 1.0
         self.pub.publish(msg)
+
+
+def _find_prctl():
+    try:
+        import ctypes
+
+        return ctypes.CDLL("libc.so.6", use_errno=True).prctl
+    except (OSError, AttributeError):   # not Linux/glibc: the parent's own signal handling remains
+        return None
+
+
+_PRCTL = _find_prctl()        # resolved here, not in the forked child
+
+
+def die_with_parent() -> None:
+    """preexec_fn: PR_SET_PDEATHSIG = SIGTERM, so a child never outlives the process that started it."""
+    if _PRCTL is not None:
+        _PRCTL(1, int(signal.SIGTERM))        # 1 = PR_SET_PDEATHSIG
+
+
+@contextlib.contextmanager
+def busy_loops(n: int) -> Iterator[list[subprocess.Popen]]:
+    """``n`` spin-loop processes (a loaded machine) for the block: killed when it ends, and by
+    the kernel when this process dies on a signal (PR_SET_PDEATHSIG)."""
+    procs = [subprocess.Popen([sys.executable, "-c", "while True: pass"], preexec_fn=die_with_parent)
+             for _ in range(n)]
+    try:
+        yield procs
+    finally:
+        for p in procs:
+            p.kill()
+        for p in procs:
+            p.wait()
