@@ -76,6 +76,9 @@ def graph(ros_domain, tmp_path):
 def test_a_restarted_drive_side_is_never_driven_by_the_old_reference(graph, tmp_path):
     g, probe = graph()
     _wait_active(probe)
+    # the old run's epoch as the probe sees it, before the motion (the probe's reader may match
+    # the drive side later than the controller's on a busy machine)
+    assert probe.spin_until(lambda: len(probe.drive_states) > 0, 30), "no drive state reached the probe"
     picks = PickSender(probe)
     picks.send()
     assert probe.spin_until(lambda: probe.controller_state() == STATE_EXECUTING, 60)
@@ -184,12 +187,14 @@ def test_after_a_fault_clear_and_enable_the_next_pick_runs_from_where_it_stopped
 
     g, probe = graph()
     _wait_active(probe)
+    # the service found before the motion starts: on a busy machine finding it took longer than
+    # the rest of the pick, and a fault after the plan's end aborts nothing
+    fault = probe.node.create_client(InjectFault, rc.resolve(rc.FAULT_SERVICE))
+    assert fault.wait_for_service(timeout_sec=30)
     picks = PickSender(probe)
     picks.send(0.45, 1.0, 0.6)
     assert probe.spin_until(lambda: probe.controller_state() == STATE_EXECUTING, 60)
     probe.spin_until(lambda: False, 0.3)
-    fault = probe.node.create_client(InjectFault, rc.resolve(rc.FAULT_SERVICE))
-    assert fault.wait_for_service(timeout_sec=30)
 
     def call(cli, req):
         fut = cli.call_async(req)
