@@ -85,7 +85,9 @@ class FaultLog:
 
 @dataclass(frozen=True)
 class ControllerStatus:
-    """Snapshot for the status message / diagnostics (arrays (m,), cables 0-based)."""
+    """Snapshot for the status message / diagnostics (arrays (m,), cables 0-based). As a
+    ControllerStatus row: plan, sample, modes, FE_set and desired tensions are of the command
+    just computed (tick k + d); fe_act and the estimate of the drive state it answered (tick k)."""
 
     state: str
     kind: str
@@ -513,7 +515,9 @@ class ControllerCore:
                 modes.append("FC" if h[i] >= 1.0 else "PC>FC")
             else:
                 modes.append("PC" if h[i] <= 0.0 else "FC>PC")
-        ref = self.ref or self.executor.hold
+        # the reference of the command just computed (tick k + d), as ControllerStatus rows are
+        # stamped; fe_act and the estimate are of the measured tick k (the row's lookahead)
+        ref = self.ref_command or self.ref or self.executor.hold
         z = self._zeros
         fe_set = ref.fe_set_counts if ref is not None else z
         cmd = self.last_command

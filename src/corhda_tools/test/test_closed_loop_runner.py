@@ -280,6 +280,28 @@ def test_lookahead_runs_the_reference_ahead_and_records_it_aligned():
     assert abs(d3.f_true[w3].min() - d0.f_true[w0].min()) < 3.0
 
 
+def test_status_rows_carry_the_reference_of_the_command_tick():
+    """ControllerStatus rows are stamped with the command's tick k + d (the node, the report), so
+    the snapshot gives that command's reference (plan sample, FE_set, desired tensions) and the FE
+    measured at tick k; the reference of tick k (what the FE is compared with) is d samples older."""
+    d = 3
+    loop = LockstepLoop(LoopSpec(kind="hce", truth_every_ticks=1, lookahead_ticks=d), start_pose=A)
+    loop.tension_up(settle_s=0.05)
+    loop.submit(Trajectory.waypoints([A, B], 0.4), "move")
+    seen = 0
+    for _ in range(600):
+        loop.step()
+        core = loop.core
+        st = core.status()
+        if core.ref_command.plan_id == "move" and core.ref.plan_id == "move" and core.ref_command.moving:
+            assert st.sample == core.ref_command.sample == core.ref.sample + d
+            np.testing.assert_array_equal(st.tension_des_n, core.ref_command.tensions_n)
+            np.testing.assert_array_equal(st.fe_set_counts, core.ref_command.fe_set_counts)
+            np.testing.assert_array_equal(st.fe_act_counts, core.fe_act)
+            seen += 1
+    assert seen > 300
+
+
 def test_late_commands_are_extrapolated_like_the_drive_side_does():
     """Latencies longer than the lookahead starve the drive: the queue extrapolates (and counts)."""
     sometimes_late = LatencyModel(np.r_[np.zeros(9), 2.5e-3], "0 ms, 1 in 10 at 2.5 ms")
