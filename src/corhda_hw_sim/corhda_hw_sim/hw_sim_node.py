@@ -219,6 +219,7 @@ class HwSimNode(LifecycleNode):
         self._publish_clock = bool(gp("publish_clock").value)
         self._clock_every = int(gp("clock_every_ticks").value)
         self.rejected_commands = 0
+        self._commands_received = 0          # every command message handled (the catch-up drain)
         self.dropped_states = 0
         self.resent_states = 0
         self.sim_overruns = 0
@@ -363,6 +364,7 @@ class HwSimNode(LifecycleNode):
             return None
 
     def _on_command(self, msg: DriveCommand) -> None:
+        self._commands_received += 1
         if not self._active:
             return                     # no drive cycle: commands are not for us to apply
         now = time.monotonic()
@@ -435,7 +437,23 @@ class HwSimNode(LifecycleNode):
                 self.dropped_states += 1
             else:
                 self._publish_state()
+            self._take_arrived_commands(executor)
             pending, self._applied = self._simulate_cycle()
+
+    def _take_arrived_commands(self, executor) -> None:
+        """Before a cycle takes its command: handle the commands already received (a drive reads
+        its mailbox every cycle). Behind its schedule (preempted) the loop runs cycles back to back
+        without waiting, so without this the commands sitting in the reader never reach the queue
+        and the drive starves with its mailbox full. Stops once the cycle's command is queued or
+        a spin handled no command (an empty spin costs ~70 us, so none is repeated)."""
+        tick = int(self.state.tick)
+        for _ in range(self.queue.capacity_ticks):
+            if self.queue.has(tick):
+                return
+            before = self._commands_received
+            executor.spin_once(timeout_sec=0.0)
+            if self._commands_received == before:
+                return
 
     # -- diagnostics ---------------------------------------------------------------------
     def _publish_diagnostics(self) -> None:
