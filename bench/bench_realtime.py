@@ -5,8 +5,9 @@ vision stand-in, the recorder in its own process) on an isolated localhost domai
 picks (seed), then reads the bag's report:
 
   lockstep, separate processes        the reference for force tracking; real-time factor
-  lockstep, lookahead d               the same with the realtime default lookahead d: what the
-                                      lookahead itself costs, apart from the transport
+  lockstep, lookahead d               the same with each realtime default lookahead d (SCHED_FIFO,
+                                      normal scheduling): what the lookahead itself costs, apart
+                                      from the transport
   lockstep, composed                  one process: RTF beside the separate one
   realtime, separate processes        picks done, starved drive ticks, round-trip percentiles,
                                       min true tension and FC id2 relative to lockstep
@@ -27,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from corhda_control.params import DEFAULT_LOOKAHEAD_TICKS
+from corhda_control.params import realtime_lookahead_ticks
 from corhda_tools.demo import configure, default_scenario_path, run_demo
 from corhda_tools.launcher import load_scenario
 from corhda_tools.testing import busy_loops
@@ -73,9 +74,11 @@ def main() -> None:
     ap.add_argument("--fifo", type=int, default=0, help="also run realtime with SCHED_FIFO at this priority")
     ap.add_argument("--skip-composed", action="store_true")
     a = ap.parse_args()
-    d = DEFAULT_LOOKAHEAD_TICKS
+    d_normal, d_fifo = realtime_lookahead_ticks(False), realtime_lookahead_ticks(True)
     cases = [("lockstep, separate", "lockstep", False, 0, False, None),
-             (f"lockstep, lookahead {d}", "lockstep", False, 0, False, d)]
+             (f"lockstep, lookahead {d_normal}", "lockstep", False, 0, False, d_normal)]
+    if a.fifo:
+        cases.append((f"lockstep, lookahead {d_fifo}", "lockstep", False, 0, False, d_fifo))
     if not a.skip_composed:
         cases.append(("lockstep, composed", "lockstep", True, 0, False, None))
     cases += [("realtime, separate", "realtime", False, 0, False, None),
@@ -100,7 +103,9 @@ def main() -> None:
     def ratio(x, y):
         return x / y if y and np.isfinite(y) else float("nan")
 
-    same_d = next(r for r in rows if r["name"] == f"lockstep, lookahead {d}")
+    def same_d(r: dict) -> dict:
+        d = realtime_lookahead_ticks(" FIFO " in f" {r['name']}")
+        return next(x for x in rows if x["name"] == f"lockstep, lookahead {d}")
     for r in rows:
         rt = f"{f(r['rt_p50'], '.0f')}/{f(r['rt_p99'], '.0f')}/{f(r['rt_max'], '.0f')}"
         print(f"{r['name']:34s} {r['load']:5.2f} {r['done']:3d}/{r['picks']:<2d} {r['rtf']:5.2f} "
@@ -108,9 +113,10 @@ def main() -> None:
               f"{f(ratio(r['true_min'], ref['true_min']), '7.2f')} {f(r['fc_id2'], '8.2f')} "
               f"{f(ratio(r['fc_id2'], ref['fc_id2']), '7.2f')}")
 
-    print(f"realtime against lockstep with the same lookahead ({d} ticks): "
-          + "; ".join(f"{r['name']}: min f {f(ratio(r['true_min'], same_d['true_min']), '.2f')}x, "
-                      f"FC id2 {f(ratio(r['fc_id2'], same_d['fc_id2']), '.2f')}x"
+    print(f"realtime against lockstep with the same lookahead ({d_normal} ticks with normal scheduling, "
+          f"{d_fifo} with SCHED_FIFO): "
+          + "; ".join(f"{r['name']}: min f {f(ratio(r['true_min'], same_d(r)['true_min']), '.2f')}x, "
+                      f"FC id2 {f(ratio(r['fc_id2'], same_d(r)['fc_id2']), '.2f')}x"
                       for r in rows if r["name"].startswith("realtime") and r["done"] == r["picks"]))
 
 

@@ -7,6 +7,7 @@ not on log lines.
 
 from __future__ import annotations
 
+import os
 import time
 from pathlib import Path
 
@@ -37,11 +38,15 @@ def _three_node_graph(extra_traj: dict | None = None) -> dict:
 
 
 def test_launcher_starts_and_stops_a_three_node_graph(ros_domain, tmp_path):
-    sc = parse_scenario(_three_node_graph())
+    raw = _three_node_graph()
+    raw["nodes"][2]["niceness"] = 7                  # the trajectory node started lower (nice +7)
+    sc = parse_scenario(raw)
     with GraphLauncher(sc, domain_id=ros_domain, log_dir=tmp_path, echo=False) as g:
         g.wait_ready(90.0)
         time.sleep(3.0)  # let the lockstep loop run
         assert g.poll() is None
+        nice = {c.name: os.getpriority(os.PRIO_PROCESS, c.proc.pid) - os.nice(0) for c in g.children}
+        assert nice == {"hw_sim": 0, "hybrid_controller": 0, "trajectory_node": 7}, nice
         codes = g.stop()
     assert codes == {"hw_sim": 0, "hybrid_controller": 0, "trajectory_node": 0}, codes
     assert (tmp_path / "hw_sim.log").read_text().count("lockstep plant") == 1
@@ -92,6 +97,30 @@ def test_pick_and_place_through_ros_in_lockstep(tmp_path):
     assert s["ee"]["position_error_mm"]["max"] < 10.0
     assert s["drive"]["late_commands"]["total"] == 0
     assert (res.report_dir / "tensions.png").stat().st_size > 10_000
+
+
+@pytest.mark.slow
+def test_realtime_demo_completes_every_pick_with_the_drives_fed(tmp_path):
+    """The whole demo graph in realtime mode (hw_sim paced by the wall clock, as a servo bridge is;
+    separate processes, recorder on) at 100 picks/min with the demo's scheduling (SCHED_FIFO where
+    the OS allows it): every pick done, the drives starved on at most 2 % of the ticks, no quick
+    stop, the round trip measured, cables taut."""
+    from corhda_ros.ros_qos import fifo_allowed
+
+    if not fifo_allowed():
+        pytest.skip("SCHED_FIFO is not allowed here (root or RLIMIT_RTPRIO): without it the realtime demo "
+                    "depends on the machine's load (docs/realtime.md, Status)")
+    sc = configure(load_scenario(DEMO), picks=5, mode="realtime")
+    res = run_demo(sc, tmp_path / "bag", timeout_s=240, progress=False)
+    assert res.dead_node is None and not res.timed_out, res
+    assert (res.done, res.rejected, res.aborted) == (5, 0, 0), res.controller_fault
+    dr = res.summary["drive"]
+    assert dr["starved_ticks"]["during_recording"] <= 0.02 * dr["n_samples"], dr
+    assert dr["quick_stop_ticks"] == 0, dr
+    assert dr["command_round_trip_us"]["n"] > 0.9 * dr["n_samples"], dr
+    assert 0 < dr["command_round_trip_us"]["p50"] <= dr["command_round_trip_us"]["max"], dr
+    per_cable = _executing_tensions(res.summary)
+    assert all(c["min_tension_n"] >= res.summary["tensions"]["f_min_n"] for c in per_cable), per_cable
 
 
 @pytest.mark.slow

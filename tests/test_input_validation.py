@@ -352,3 +352,32 @@ def test_the_demo_lookahead_option_is_bounded_and_reaches_the_controller():
     for bad in (-1, 21, True, "3", 2.5):
         with pytest.raises(ScenarioError, match="lookahead must be 0..20 ticks"):
             configure(sc, lookahead_ticks=bad)
+
+
+def test_realtime_without_fifo_gives_the_drive_pair_short_slices_and_lowers_the_other_nodes():
+    from corhda_tools.demo import BACKGROUND_NICENESS, ONE_KHZ_NODES, REALTIME_SLICE_US, configure
+    from corhda_tools.launcher import load_scenario
+
+    sc = load_scenario(ROOT / "scenarios" / "demo.yaml")
+    normal = {n.name: n for n in configure(sc, mode="realtime", sched_priority=0).nodes}
+    for name, n in normal.items():
+        if name in ONE_KHZ_NODES:
+            assert n.parameters["sched_slice_us"] == REALTIME_SLICE_US and n.niceness == 0, name
+            assert n.parameters.get("sched_priority", 0) == 0
+        else:
+            assert n.niceness == BACKGROUND_NICENESS and "sched_slice_us" not in n.parameters, name
+    fifo = {n.name: n for n in configure(sc, mode="realtime", sched_priority=50).nodes}
+    assert all(n.niceness == 0 and "sched_slice_us" not in n.parameters for n in fifo.values())
+    assert {fifo[name].parameters["sched_priority"] for name in ONE_KHZ_NODES} == {50}
+    lockstep = configure(sc, mode="lockstep").nodes
+    assert all(n.niceness == 0 and "sched_slice_us" not in n.parameters for n in lockstep)
+
+
+def test_a_node_niceness_outside_0_to_19_is_refused_by_name():
+    from corhda_tools.launcher import ScenarioError, parse_scenario
+
+    node = {"name": "hw_sim", "package": "corhda_hw_sim", "executable": "hw_sim"}
+    assert parse_scenario({"name": "ok", "nodes": [{**node, "niceness": 7}]}).nodes[0].niceness == 7
+    for bad in (-1, 20, True, "5", 2.5):
+        with pytest.raises(ScenarioError, match=r"niceness must be an integer 0..19"):
+            parse_scenario({"name": "bad", "nodes": [{**node, "niceness": bad}]})

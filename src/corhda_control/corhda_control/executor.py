@@ -57,6 +57,19 @@ def _arr(name: str, a, shape: tuple[int, ...], dtype=float) -> np.ndarray:
     return out
 
 
+def prepare_plan(ff: ModelFeedforward, period_s: float, tr: TrajectoryPlan, fp: ForcePlan
+                 ) -> tuple[ForcePlan, FeedforwardTerms]:
+    """The plan as it will run (:meth:`PlanExecutor.prepare`): a module-level function of picklable
+    arguments, so that it also runs in another process."""
+    p = ff.params
+    if p.pretension_margin_n > 0.0 or p.pretension_floor_n > 0.0:
+        lifted = scheduled_tensions(ff.robot, tr.poses, tr.accels_mps2, fp.tensions_n, p.pretension_margin_n,
+                                    p.pretension_accel_ref_mps2, p.pretension_smoothing_s, period_s,
+                                    floor_n=p.pretension_floor_n)
+        fp = dataclasses.replace(fp, tensions_n=lifted)
+    return fp, ff.compute(tr.lengths_m, tr.rates_mps, tr.accels_mps2, fp.tensions_n)
+
+
 @dataclass(frozen=True)
 class TrajectoryPlan:
     """Planned trajectory, one row per 1 ms sample; lengths are IK lengths (ik.lengths_m)."""
@@ -347,13 +360,7 @@ class PlanExecutor:
         batched. A pure function of the plan (no executor state is touched), so a caller may run it
         ahead of time, in another thread, and hand the result in through :attr:`prepared`; otherwise
         it runs when the plan starts."""
-        p = self.ff.params
-        if p.pretension_margin_n > 0.0 or p.pretension_floor_n > 0.0:
-            lifted = scheduled_tensions(self.ff.robot, tr.poses, tr.accels_mps2, fp.tensions_n, p.pretension_margin_n,
-                                        p.pretension_accel_ref_mps2, p.pretension_smoothing_s, self.period,
-                                        floor_n=p.pretension_floor_n)
-            fp = dataclasses.replace(fp, tensions_n=lifted)
-        return fp, self.ff.compute(tr.lengths_m, tr.rates_mps, tr.accels_mps2, fp.tensions_n)
+        return prepare_plan(self.ff, self.period, tr, fp)
 
     def _try_start(self) -> None:
         pid = self.queue[0]

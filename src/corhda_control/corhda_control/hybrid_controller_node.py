@@ -47,14 +47,17 @@ from rclpy.parameter import Parameter
 from std_srvs.srv import SetBool, Trigger
 
 from corhda_control.core import ControllerCore
+from corhda_control.executor import prepare_plan
 from corhda_control.homing import check_homing, reference_offsets
 from corhda_control.interfaces import DriveState as CoreDriveState
 from corhda_control.params import (
     DEFAULT_LOOKAHEAD_TICKS,
+    NORMAL_SCHEDULING_LOOKAHEAD_TICKS,
     PARAMETER_SPECS,
     ControllerParamsError,
     controller_params,
     load_controller_config,
+    realtime_lookahead_ticks,
     replace_params,
 )
 from corhda_control.plans import executable_plan, hold_reference, hold_tensions
@@ -74,14 +77,19 @@ from corhda_ros.msg_conv import (
     to_seq,
     trajectory_from_msg,
 )
+from corhda_ros.process import worker_process_pool
 from corhda_ros.ros_qos import (
     background_thread,
     declare_process_parameters,
+    fifo_allowed,
     freeze_heap,
     optional_parameter,
     qos_for,
     run_node,
 )
+
+#: what the plan-preparing worker process imports before its first plan
+_PREPARE_MODULES = ("corhda_control.executor", "corhda_control.hce", "corhda_control.pretension")
 
 # ROS parameter value of `controller` -> ControllerParams.kind
 KINDS = {"hc_e": "hce", "hc_e_thesis": "hce_thesis", "hc_e_no_friction": "hce_nofriction", "ikc": "ikc",
@@ -141,9 +149,13 @@ class HybridControllerNode(LifecycleNode):
             integer_range=[IntegerRange(from_value=1, to_value=1000)], read_only=True))
         d("lookahead_ticks", -1, ParameterDescriptor(
             description=f"d: the command computed from the drive state of tick k is for tick k + d; -1: "
-                        f"0 in lockstep (the plant waits), {DEFAULT_LOOKAHEAD_TICKS} in realtime "
-                        "(docs/controller.md, lookahead)",
+                        f"0 in lockstep (the plant waits); in realtime {DEFAULT_LOOKAHEAD_TICKS} under "
+                        f"SCHED_FIFO, {NORMAL_SCHEDULING_LOOKAHEAD_TICKS} without (docs/realtime.md)",
             integer_range=[IntegerRange(from_value=-1, to_value=20)], read_only=True))
+        d("prepare_niceness", 10, ParameterDescriptor(
+            description="realtime: how much lower (nice) the plan-preparing worker process runs than this "
+                        "one, so its bursts never take the CPU from the 1 kHz loops (0..19)",
+            integer_range=[IntegerRange(from_value=0, to_value=19)], read_only=True))
         d("state_timeout_s", 0.05, ParameterDescriptor(
             description="realtime: newest drive state older than this -> fault (liveness)",
             floating_point_range=[FloatingPointRange(from_value=0.002, to_value=10.0)]))
@@ -165,8 +177,11 @@ class HybridControllerNode(LifecycleNode):
         self.kind_name = kind_name
         # the core runs its reference lookahead_ticks ahead: the same d as the stamps of _send
         lookahead = int(gp("lookahead_ticks").value)
-        if lookahead < 0:
-            lookahead = 0 if bool(gp("lockstep").value) else DEFAULT_LOOKAHEAD_TICKS
+        if lookahead < 0 and bool(gp("lockstep").value):
+            lookahead = 0
+        elif lookahead < 0:
+            prio = int(gp("sched_priority").value)
+            lookahead = realtime_lookahead_ticks(prio > 0 and fifo_allowed(prio))
         base = controller_params(self.robot, KINDS[kind_name], ee=self._ee, config=config,
                                  status_fault_mask=int(DriveState.STATUS_FAULT | DriveState.STATUS_QUICK_STOP),
                                  lookahead_ticks=lookahead)
@@ -254,6 +269,7 @@ class HybridControllerNode(LifecycleNode):
         self._session: int | None = None           # the trajectory node session plans are taken from
         self._foreign_sessions: set[int] = set()
         self._session_future = None
+        self._incomplete_reported: set[int] = set()
         self._authority_timeout_s = 5.0
         self.refused_plans = 0
         self._pick_requests: dict[int, PlanStatus] = {}
@@ -266,9 +282,15 @@ class HybridControllerNode(LifecycleNode):
         self._active = False
         self._entities: list = []
         self.configure_error = ""
-        self._prep_pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="plan_prepare",
-                                             initializer=background_thread)
-        self._prep_pool.submit(int).result()     # the worker exists (and is background) before any plan
+        if self._lockstep:
+            self._prep_pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="plan_prepare",
+                                                 initializer=background_thread)
+            self._prep_pool.submit(int).result()     # the worker exists (and is background) before any plan
+        else:
+            # realtime: plans are prepared in a worker process (niced). A worker thread shares the
+            # GIL: preempted while holding it (normal scheduling, a busy machine), it stalls the loop
+            # for the time slices of whatever runs instead (measured 10-20 ms, the drives starved)
+            self._prep_pool = worker_process_pool(int(gp("prepare_niceness").value), _PREPARE_MODULES)
         self._prepared: queue.SimpleQueue = queue.SimpleQueue()
         sys.setswitchinterval(0.0005)       # the worker's Python never holds the GIL from the loop long
         self.get_logger().info(
@@ -596,9 +618,18 @@ class HybridControllerNode(LifecycleNode):
             throttle_duration_sec=1.0)
 
     def _expire_unauthorised(self) -> None:
-        """Accepted plans whose session could not be confirmed in time are refused."""
+        """Accepted plans whose session could not be confirmed in time are refused; an accepted plan
+        still incomplete here after a second is reported (which half never arrived)."""
         now = time.monotonic()
+        self._incomplete_reported &= self._accepted.keys()
         for pid, t in list(self._accepted.items()):
+            if now - t > 1.0 and pid not in self._incomplete_reported:
+                missing = [name for name, store in (("trajectory", self._trajectories),
+                                                    ("force plan", self._force_plans)) if pid not in store]
+                if missing:
+                    self._incomplete_reported.add(pid)
+                    self.get_logger().warning(f"plan {pid:#x} accepted {now - t:.1f} s ago: its "
+                                              f"{' and '.join(missing)} never arrived here")
             if rc.plan_session(pid) != self._session:
                 if now - t > self._authority_timeout_s:
                     self._refuse_plan(pid, rc.plan_session(pid))
@@ -631,10 +662,10 @@ class HybridControllerNode(LifecycleNode):
         if not (ok_t and ok_f):
             self.get_logger().warning(f"plan {plan_id} not queued")
             return
-        # the plan's pretension and model terms take tens of ms: computed beside the 1 kHz loop (a
-        # worker thread; the GIL is handed over every 0.5 ms), installed between ticks when ready
+        # the plan's pretension and model terms take ~6-15 ms: computed beside the 1 kHz loop (a
+        # worker thread in lockstep, a worker process in realtime), installed between ticks when ready
         executor = self.core.executor
-        future = self._prep_pool.submit(executor.prepare, tp, fp)
+        future = self._prep_pool.submit(prepare_plan, executor.ff, executor.period, tp, fp)
         future.add_done_callback(lambda f, pid=tp.plan_id, ex=executor: self._prepared.put((ex, pid, f)))
 
     def _install_prepared(self) -> None:

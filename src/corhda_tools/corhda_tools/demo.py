@@ -65,6 +65,25 @@ def _set_params(sc: Scenario, name: str, **params) -> Scenario:
     return replace(sc, nodes=tuple(nodes))
 
 
+#: realtime mode without SCHED_FIFO: the EEVDF time slice of the two 1 kHz processes [us] and
+#: how much lower (nice) every other node of the graph runs; neither needs a privilege
+REALTIME_SLICE_US = 100
+BACKGROUND_NICENESS = 10
+ONE_KHZ_NODES = ("hw_sim", "hybrid_controller")
+
+
+def normal_scheduling_for_realtime(sc: Scenario) -> Scenario:
+    """What an unprivileged user can do for the 1 kHz pair: a short EEVDF time slice for hw_sim and
+    the controller (a woken loop preempts a CPU-bound process instead of waiting for its slice),
+    and the other nodes started at nice +10 (their bursts, a force plan or a trajectory, never
+    take a CPU from the pair). The recorder keeps its priority (a reliable reader acknowledging
+    late would hold the drive pair's writers)."""
+    for name in ONE_KHZ_NODES:
+        sc = _set_params(sc, name, sched_slice_us=REALTIME_SLICE_US)
+    return replace(sc, nodes=tuple(n if n.name in ONE_KHZ_NODES else replace(n, niceness=BACKGROUND_NICENESS)
+                                   for n in sc.nodes))
+
+
 def configure(sc: Scenario, picks: int | None = None, rate_per_min: float | None = None, mode: str | None = None,
               controller: str | None = None, seed: int | None = None, cycle_time_s: float | None = None,
               picks_file: str | None = None, sched_priority: int | None = None,
@@ -111,7 +130,7 @@ def configure(sc: Scenario, picks: int | None = None, rate_per_min: float | None
             sched_priority = DEFAULT_REALTIME_PRIORITY if fifo_allowed() else 0
             if not sched_priority:
                 print("[demo] warning: realtime mode without real-time scheduling (SCHED_FIFO needs root or "
-                      "RLIMIT_RTPRIO): on a busy machine the drives will starve and quick stop",
+                      "RLIMIT_RTPRIO): on a busy machine the drives may starve and quick stop",
                       file=sys.stderr, flush=True)
         if realtime and sched_priority:
             # SCHED_FIFO, and the two 1 kHz processes on different CPUs: two real-time processes
@@ -119,6 +138,8 @@ def configure(sc: Scenario, picks: int | None = None, rate_per_min: float | None
             cpus = sorted(os.sched_getaffinity(0))
             sc = _set_params(sc, "hw_sim", sched_priority=int(sched_priority), cpu_affinity=[cpus[-1]])
             sc = _set_params(sc, "hybrid_controller", sched_priority=int(sched_priority), cpu_affinity=[cpus[0]])
+        elif realtime:
+            sc = normal_scheduling_for_realtime(sc)
         sc = replace(sc, nodes=tuple(replace(n, parameters={**n.parameters, "use_sim_time": False})
                                      if realtime or n.name == "hw_sim" else n for n in sc.nodes))
     if controller is not None:

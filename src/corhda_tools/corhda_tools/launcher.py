@@ -35,7 +35,8 @@ from typing import Any
 import yaml
 
 from corhda_ros import ros_contract as rc
-from corhda_tools.testing import die_with_parent, ros_env
+from corhda_ros.process import die_with_parent
+from corhda_tools.testing import ros_env
 
 
 class ScenarioError(ValueError):
@@ -73,6 +74,7 @@ class NodeSpec:
     prefix: tuple[str, ...] = ()   # command prefix (e.g. ip netns exec ns_a), like launch_ros's `prefix`
     env: dict[str, str] = field(default_factory=dict)   # extra environment of this node's process
     params_file: str = ""          # the bringup params file its base parameters came from
+    niceness: int = 0              # started this much lower (nice, 0..19; no privilege); not when composed
 
 
 @dataclass(frozen=True)
@@ -138,10 +140,13 @@ def parse_scenario(raw: dict[str, Any], source: str = "<dict>") -> Scenario:
         if not isinstance(env, dict) or not all(isinstance(k, str) and isinstance(v, (str, int, float))
                                                 for k, v in env.items()):
             raise ScenarioError(f"{where}: env must map names to strings")
+        niceness = n.get("niceness", 0)
+        if isinstance(niceness, bool) or not isinstance(niceness, int) or not 0 <= niceness <= 19:
+            raise ScenarioError(f"{where}: niceness must be an integer 0..19, got {niceness!r}")
         nodes.append(NodeSpec(name=nname, package=n["package"], executable=n["executable"], parameters=params,
                               wait_for=tuple(n.get("wait_for") or ()), required=bool(n.get("required", True)),
                               prefix=tuple(prefix), env={k: str(v) for k, v in env.items()},
-                              params_file=params_file))
+                              params_file=params_file, niceness=niceness))
     namespace = raw.get("namespace", rc.DEFAULT_NAMESPACE)
     if not isinstance(namespace, str):
         raise ScenarioError(f"{source}: namespace must be a string")
@@ -299,7 +304,7 @@ class GraphLauncher:
         cmd = [*n.prefix, str(exe), "--ros-args", "-r", f"__node:={n.name}",
                "-r", f"__ns:={rc.node_namespace(self.namespace)}",
                "--params-file", str(_params_file(n, self.log_dir))]
-        self._spawn(n.name, cmd, {**env, **n.env})
+        self._spawn(n.name, cmd, {**env, **n.env}, n.niceness)
 
     @staticmethod
     def _class_of(n: NodeSpec) -> str:
@@ -308,11 +313,16 @@ class GraphLauncher:
             raise GraphError(f"node {n.name}: {n.package}/{n.executable} cannot be composed")
         return COMPOSABLE[key]
 
-    def _spawn(self, name: str, cmd: list[str], env: dict[str, str]) -> None:
+    def _spawn(self, name: str, cmd: list[str], env: dict[str, str], niceness: int = 0) -> None:
         # own process group (the launcher signals each group), and SIGTERM from the kernel if the
         # launcher itself dies (even by SIGKILL): no node outlives the tool that started it
+        def preexec() -> None:
+            die_with_parent()
+            if niceness:
+                os.nice(niceness)
+
         proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                                start_new_session=True, bufsize=1, preexec_fn=die_with_parent)
+                                start_new_session=True, bufsize=1, preexec_fn=preexec)
         self.children.append(_Child(name, proc, self.log_dir / f"{name}.log", self.echo))
 
     def spawn_aux(self, name: str, cmd: list[str]) -> _Child:

@@ -8,13 +8,13 @@ from __future__ import annotations
 import contextlib
 import os
 import random
-import signal
 import socket
 import subprocess
 import sys
 import time
 from collections.abc import Callable, Iterator
 
+from corhda_ros.process import die_with_parent
 from corhda_ros.transport import with_transport_profile
 
 _PORT_BASE = 32768  # same reservation scheme as ament's domain_coordinator, on loopback only
@@ -271,24 +271,6 @@ class PickSender:
         msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = x, y, z
         msg.pose.orientation.w = 1.0
         self.pub.publish(msg)
-
-
-def _find_prctl():
-    try:
-        import ctypes
-
-        return ctypes.CDLL("libc.so.6", use_errno=True).prctl
-    except (OSError, AttributeError):   # not Linux/glibc: the parent's own signal handling remains
-        return None
-
-
-_PRCTL = _find_prctl()        # resolved here, not in the forked child
-
-
-def die_with_parent() -> None:
-    """preexec_fn: PR_SET_PDEATHSIG = SIGTERM, so a child never outlives the process that started it."""
-    if _PRCTL is not None:
-        _PRCTL(1, int(signal.SIGTERM))        # 1 = PR_SET_PDEATHSIG
 
 
 @contextlib.contextmanager
