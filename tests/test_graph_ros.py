@@ -117,7 +117,8 @@ def test_realtime_demo_completes_every_pick_with_the_drives_fed(tmp_path):
     dr = res.summary["drive"]
     assert dr["starved_ticks"]["during_recording"] <= 0.02 * dr["n_samples"], dr
     assert dr["quick_stop_ticks"] == 0, dr
-    assert dr["command_round_trip_us"]["n"] > 0.9 * dr["n_samples"], dr
+    active = res.summary["tensions"]["windows"]["active"]["n_samples"]     # ticks with the drives enabled
+    assert dr["command_round_trip_us"]["n"] >= 0.9 * active, (dr, active)
     assert 0 < dr["command_round_trip_us"]["p50"] <= dr["command_round_trip_us"]["max"], dr
     per_cable = _executing_tensions(res.summary)
     assert all(c["min_tension_n"] >= res.summary["tensions"]["f_min_n"] for c in per_cable), per_cable

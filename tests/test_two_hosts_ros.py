@@ -20,16 +20,17 @@ from pathlib import Path
 import pytest
 import yaml
 
+from corhda_ros.ros_qos import fifo_allowed
 from corhda_ros.transport import PROFILES_ENV, profile_xml
 from corhda_tools.testing import ros_env
 
 pytestmark = [
     pytest.mark.ros, pytest.mark.slow,
-    # opt-in: the realtime demo does not complete its picks cleanly on every run of these machines
-    # (docs/realtime.md, Status); a fresh-clone CI run on 2026-12-24 starved 8.5 % of its drive ticks
-    pytest.mark.skipif(not os.environ.get("CORHDA_REALTIME_TESTS"),
-                       reason="realtime graph tests are opt-in (CORHDA_REALTIME_TESTS=1): the realtime demo "
-                              "does not complete its picks cleanly on every run yet (docs/realtime.md, Status)"),
+    # the demo runs hw_sim and the controller under SCHED_FIFO where the OS allows it (root, which
+    # `ip netns` needs too); without it the realtime graph depends on the machine's load
+    pytest.mark.skipif(not fifo_allowed(), reason="SCHED_FIFO is not allowed here (root or RLIMIT_RTPRIO): the "
+                                                  "realtime graph without it depends on the machine's load "
+                                                  "(docs/realtime.md, Status)"),
 ]
 ROOT = Path(__file__).resolve().parents[1]
 

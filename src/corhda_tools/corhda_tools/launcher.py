@@ -8,6 +8,9 @@
 - A node's parameters: its `params_file` (a bringup params file, `package/path` in that package's
   share directory, the one the launch files load), then the scenario's `common_parameters`, then its
   own `parameters`.
+- A node's `prefix` (e.g. `ip netns exec ns_a`, like launch_ros's) and `env` go before its command
+  and into its environment; `niceness` (0..19) starts it that much lower (no privilege needed;
+  ignored when composed).
 - Waits until each node is ready: its name is visible in the graph and the topics it lists
   under `wait_for` have a publisher and a subscriber.
 - Forwards every child's output prefixed with the node name (and keeps per-node log files).

@@ -14,8 +14,10 @@ import pytest
 from corhda_tools.testing import busy_loops
 
 CHILD = """
-import sys, time
+import signal, sys, time
 from corhda_tools.testing import busy_loops
+for sig in (signal.SIGTERM, signal.SIGHUP):    # their default action, even under nohup
+    signal.signal(sig, signal.SIG_DFL)
 with busy_loops(2) as procs:
     print(" ".join(str(p.pid) for p in procs), flush=True)
     time.sleep(600)
