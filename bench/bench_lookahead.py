@@ -8,12 +8,13 @@ the FE error); then the largest stable K_i factor per d (stability margin).
 
 Part 2, CORHDA in the one lockstep harness with the drive-side SetpointQueue and round-trip
 latencies drawn from a distribution (default: the PROVISIONAL lognormal of the platform notes,
-``--latency FILE`` for measured round trips in seconds): the 100 picks/min benchmark cycle
+``--latency FILE`` for measured round trips in seconds, ``--measure`` for the round trips of realtime demo
+runs made by this invocation, SCHED_FIFO and normal scheduling with a busy core): the 100 picks/min benchmark cycle
 (EE-1) and a slow path (test 11, EE-2), d = 0..6 and 10, with and without compensation: FC id2, the
 minimum true tension, starved drive ticks. Prints tables; ``--markdown`` prints the section
 of docs/controller.md, ``--write-doc docs/controller.md`` rewrites it there.
 
-    . tools/env.sh && python bench/bench_lookahead.py [--quick] [--latency FILE] [--markdown]
+    . tools/env.sh && python bench/bench_lookahead.py [--quick] [--latency FILE | --measure] [--markdown]
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from corhda_control.params import NORMAL_SCHEDULING_LOOKAHEAD_TICKS
+from corhda_control.params import DEFAULT_LOOKAHEAD_TICKS, NORMAL_SCHEDULING_LOOKAHEAD_TICKS
 from corhda_tools.closed_loop import BenchLoop, ClosedLoopError, LatencyModel, LockstepLoop, LoopSpec
 from corhda_tools.metrics import masked_id2
 
@@ -107,25 +108,65 @@ def robot_case(scenario: str, d: int, comp: str, latency: LatencyModel) -> dict:
             "quick_stops": rec.transport.get("quick_stops", 0), "failed": ""}
 
 
-def recommend(rows: dict, latency: LatencyModel, starved_max: float = 0.005) -> int:
+def recommend(rows: dict, label: str, starved_max: float = 0.005) -> int:
     """Smallest d whose benchmark run (with compensation) starves the drive on <= 0.5 % of the ticks."""
     for d in DS:
-        r = rows.get(("benchmark", d, "smith"))
+        r = rows.get((label, "benchmark", d, "smith"))
         if r and not r["failed"] and r["starved"] <= starved_max * r["ticks"]:
             return d
     return DS[-1]
+
+
+#: --measure: the realtime demo runs whose round trips are drawn, (label, SCHED_FIFO, busy core)
+MEASURED_RUNS = (("SCHED_FIFO", True, False), ("normal scheduling, one busy core", False, True))
+
+
+def measured_latencies(picks: int = 20) -> list[tuple[str, LatencyModel]]:
+    """Round-trip distributions measured through ROS: the realtime demo graph (separate processes,
+    recorder on, 100 picks/min) once per MEASURED_RUNS case; SCHED_FIFO only where allowed."""
+    import tempfile
+
+    from corhda_kinematics.robot import load_robot
+    from corhda_ros.ros_qos import DEFAULT_REALTIME_PRIORITY, fifo_allowed
+    from corhda_tools.demo import configure, default_scenario_path, run_demo
+    from corhda_tools.launcher import load_scenario
+    from corhda_tools.testing import busy_loops
+
+    m = load_robot("corhda").num_cables
+    out = []
+    with tempfile.TemporaryDirectory(prefix="bench_lookahead_") as tmp:
+        for label, fifo, busy in MEASURED_RUNS:
+            if fifo and not fifo_allowed():
+                print(f"(skipped {label}: not allowed here)", flush=True)
+                continue
+            sc = configure(load_scenario(default_scenario_path()), picks=picks, mode="realtime",
+                           sched_priority=DEFAULT_REALTIME_PRIORITY if fifo else 0)
+            with busy_loops(1 if busy else 0):
+                la = os.getloadavg()[0]
+                res = run_demo(sc, Path(tmp) / f"run{len(out)}", progress=False, report=False)
+            lat = LatencyModel.from_bag(res.bag, m, source=f"measured: realtime demo, {label} ({res.done}/{picks} "
+                                                           f"picks, load average before {la:.2f})")
+            out.append((label, lat))
+    return out
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="d = 0, 3, 6 only")
     ap.add_argument("--latency", default=None, help="measured round-trip samples [s] (.npy or text)")
+    ap.add_argument("--measure", action="store_true",
+                    help="draw the round trips measured by realtime demo runs of this invocation (MEASURED_RUNS)")
     ap.add_argument("--markdown", action="store_true", help="print the docs/controller.md section only")
     ap.add_argument("--write-doc", default=None, help="replace the generated section of this file (docs/controller.md)")
     args = ap.parse_args()
     ds = (0, 3, 6) if args.quick else DS
-    latency = LatencyModel.from_file(args.latency) if args.latency else LatencyModel.provisional()
     t0 = time.perf_counter()
+    if args.measure:
+        latencies = measured_latencies()
+    elif args.latency:
+        latencies = [("file", LatencyModel.from_file(args.latency))]
+    else:
+        latencies = [("provisional", LatencyModel.provisional())]
     probe = {}
     for k_i in (200.0, 500.0):
         for comp in ("none", "smith"):
@@ -134,13 +175,12 @@ def main() -> None:
     mds = [d for d in MARGIN_DS if d in ds]
     margin = {(comp, d): stable_factor(d, comp) for comp in ("none", "smith") for d in mds}
     rows = {}
-    for scenario in ("benchmark", "slow"):
-        for comp in ("none", "smith"):
-            for d in ds:
-                rows[(scenario, d, comp)] = robot_case(scenario, d, comp, latency)
-    d_rec = recommend(rows, latency)
+    for i, (label, latency) in enumerate(latencies):
+        for scenario in ("benchmark", "slow"):
+            for comp in ("none", "smith") if i == 0 else ("smith",):     # the comparison once
+                for d in ds:
+                    rows[(label, scenario, d, comp)] = robot_case(scenario, d, comp, latency)
     wall = time.perf_counter() - t0
-    q = latency.percentiles_ms()
     L = ["| K_i | compensation | " + " | ".join(f"d = {d}" for d in ds) + " |",
          "|---|---|" + "---|" * len(ds)]
     for k_i in (200.0, 500.0):
@@ -153,31 +193,40 @@ def main() -> None:
     M = ["| compensation | " + " | ".join(f"d = {d}" for d in mds) + " |", "|---|" + "---|" * len(mds)]
     for comp in ("none", "smith"):
         M.append(f"| {comp} | " + " | ".join(f"{margin[(comp, d)]:g}" for d in mds) + " |")
-    R = ["| scenario | compensation | d | FC id2 [%] | min true tension [N] | starved ticks | late commands |",
-         "|---|---|---|---|---|---|---|"]
-    for (scenario, d, comp), r in rows.items():
-        if r["failed"]:
-            R.append(f"| {scenario} | {comp} | {d} | - | - | {r['starved']} of {r['ticks']} | {r['late']} "
-                     "(never tensioned: the drive side starved) |")
-            continue
-        R.append(f"| {scenario} | {comp} | {d} | {r['fc_id2']:.2f} | {r['min_n']:.1f} | {r['starved']} of "
-                 f"{r['ticks']} | {r['late']} |")
     text = ["Two-winch bench probe (plant thesis_like, FE noise 20 counts, 1 m up and down at 50 N in 0.5, "
             "1 and 2 s): the largest lower-cable FC id2 [%] over the moves; diverged = a cable below 5 N or "
             "id2 above 20 %.", "", *L, "",
             "Stability margin: the largest K_i / 200 (of " + ", ".join(f"{f:g}" for f in MARGIN_FACTORS)
-            + ") at which the 0.5 s probe does not diverge.", "", *M, "",
-            f"CORHDA, improved HC-e, plant thesis_like, round-trip latency {latency.source}: p50 "
-            f"{q['p50_ms']:.2f} ms, p99 {q['p99_ms']:.2f} ms, max {q['max_ms']:.2f} ms. Benchmark = two 0.6 s "
-            "cycles (EE-1); slow = test 11 (EE-2).", "", *R, "",
-            f"Recommended default: d = {d_rec} (the smallest d whose benchmark run with compensation starves "
-            "the drive on at most 0.5 % of the ticks under this latency distribution); without SCHED_FIFO "
-            f"the controller runs with d = {NORMAL_SCHEDULING_LOOKAHEAD_TICKS} (docs/realtime.md, Status)."]
+            + ") at which the 0.5 s probe does not diverge.", "", *M, ""]
+    recs = []
+    for label, latency in latencies:
+        q = latency.percentiles_ms()
+        R = ["| scenario | compensation | d | FC id2 [%] | min true tension [N] | starved ticks | late commands |",
+             "|---|---|---|---|---|---|---|"]
+        for (lab, scenario, d, comp), r in rows.items():
+            if lab != label:
+                continue
+            if r["failed"]:
+                R.append(f"| {scenario} | {comp} | {d} | - | - | {r['starved']} of {r['ticks']} | {r['late']} "
+                         "(never tensioned: the drive side starved) |")
+                continue
+            R.append(f"| {scenario} | {comp} | {d} | {r['fc_id2']:.2f} | {r['min_n']:.1f} | {r['starved']} of "
+                     f"{r['ticks']} | {r['late']} |")
+        d_rec = recommend(rows, label)
+        recs.append(f"{label}: d = {d_rec}")
+        text += [f"CORHDA, improved HC-e, plant thesis_like, round-trip latency {latency.source}: p50 "
+                 f"{q['p50_ms']:.2f} ms, p99 {q['p99_ms']:.2f} ms, max {q['max_ms']:.2f} ms. Benchmark = two "
+                 "0.6 s cycles (EE-1); slow = test 11 (EE-2).", "", *R, ""]
+    text += [f"Smallest d whose benchmark run with compensation starves the drive on at most 0.5 % of the "
+             f"ticks under each distribution: {'; '.join(recs)}. The controller's realtime defaults: "
+             f"d = {DEFAULT_LOOKAHEAD_TICKS} under SCHED_FIFO, d = {NORMAL_SCHEDULING_LOOKAHEAD_TICKS} without it "
+             "(docs/realtime.md, Status)."]
     load = os.getloadavg()
-    cmd = "python bench/bench_lookahead.py" + (" --quick" if args.quick else "")
+    cmd = "python bench/bench_lookahead.py" + (" --quick" if args.quick else "") + (
+        " --measure" if args.measure else "")
     text += ["", f"Generated by `{cmd}` in {wall / 60.0:.1f} min, load average {load[0]:.1f} / {load[1]:.1f} "
-             f"(last minute / five minutes) on {os.cpu_count()} cores (the numbers above do not depend on the "
-             "load: lockstep)."]
+             f"(last minute / five minutes) on {os.cpu_count()} cores (the harness's numbers do not depend on the "
+             "load: lockstep; a measured distribution does, its machine state is named with it)."]
     print("\n".join(text))
     if not args.markdown:
         print(f"\n(wall {wall:.0f} s)")

@@ -665,7 +665,13 @@ class HybridControllerNode(LifecycleNode):
         # the plan's pretension and model terms take ~6-15 ms: computed beside the 1 kHz loop (a
         # worker thread in lockstep, a worker process in realtime), installed between ticks when ready
         executor = self.core.executor
-        future = self._prep_pool.submit(prepare_plan, executor.ff, executor.period, tp, fp)
+        try:
+            future = self._prep_pool.submit(prepare_plan, executor.ff, executor.period, tp, fp)
+        except RuntimeError as exc:          # e.g. the worker process was killed: the plan is refused
+            executor.prepare_failed(tp.plan_id, f"{type(exc).__name__}: {exc}")
+            for ev in self.core.pop_events():
+                self._publish_plan_event(ev)
+            return
         future.add_done_callback(lambda f, pid=tp.plan_id, ex=executor: self._prepared.put((ex, pid, f)))
 
     def _install_prepared(self) -> None:

@@ -103,3 +103,21 @@ def _state(pid: int) -> str:
         return open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()[0]
     except OSError:
         return "gone"
+
+
+def test_a_killed_worker_makes_the_next_submit_fail_with_a_runtime_error():
+    """What the controller relies on to refuse a plan it cannot prepare (instead of waiting)."""
+    from concurrent.futures.process import BrokenProcessPool
+
+    from corhda_ros.process import worker_process_pool
+
+    pool = worker_process_pool()
+    try:
+        worker = pool.submit(os.getpid).result(timeout=60)
+        os.kill(worker, signal.SIGKILL)
+        with pytest.raises(BrokenProcessPool):
+            pool.submit(os.getpid).result(timeout=60)      # the pool notices the death
+        with pytest.raises(RuntimeError):
+            pool.submit(os.getpid)
+    finally:
+        pool.shutdown(wait=False, cancel_futures=True)

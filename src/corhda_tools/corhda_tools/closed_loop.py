@@ -242,6 +242,21 @@ class LatencyModel:
         return cls(a, f"measured round trips from {path.name} ({np.size(a)} samples)", seed)
 
     @classmethod
+    def from_bag(cls, bag, num_cables: int, seed: int = 0, source: str = "") -> LatencyModel:
+        """The round trips a run measured through ROS: DriveState.command_round_trip_us of every
+        tick whose command arrived (drive state published -> its command queued at the drive)."""
+        from pathlib import Path
+
+        from corhda_tools.report import load_run
+
+        run = load_run(bag, num_cables)
+        rt = np.asarray(run.ds_round_trip_us if run.ds_round_trip_us is not None else [], dtype=float)
+        rt = rt[rt > 0.0]
+        if rt.size == 0:
+            raise ValueError(f"latency samples {bag}: no measured round trip in its drive states")
+        return cls(rt * 1e-6, source or f"measured round trips of {Path(bag).name} ({rt.size} samples)", seed)
+
+    @classmethod
     def zero(cls) -> LatencyModel:
         return cls(np.zeros(1), "zero latency (lockstep)")
 

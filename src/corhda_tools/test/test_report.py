@@ -246,3 +246,17 @@ def test_report_of_a_bad_bag_is_a_clear_error(tmp_path, capsys):
     assert cli.main(["report", str(tmp_path / "junk")]) == 1
     err = capsys.readouterr().err
     assert "junk" in err and "metadata.yaml" in err and "Traceback" not in err
+
+
+def test_round_trips_of_a_bag_become_the_lookahead_harness_latency(full_report, tmp_path):
+    """bench_lookahead --measure: the harness draws the round trips a realtime run measured."""
+    from corhda_tools.closed_loop import LatencyModel
+
+    _, d = full_report
+    lat = LatencyModel.from_bag(d / "run", M)
+    kept = [k for k in range(N_TICKS) if k not in DROPPED_DRIVE_TICKS]
+    np.testing.assert_allclose(np.sort(lat.samples_s), np.sort([(700 + k % 10) * 1e-6 for k in kept]))
+    assert "measured round trips of run" in lat.source
+    bag = _write_bag(tmp_path / "no_drive", cb.typestore(), topics=("lc",))
+    with pytest.raises(ValueError, match="no measured round trip"):
+        LatencyModel.from_bag(bag, M)
