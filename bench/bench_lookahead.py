@@ -108,13 +108,14 @@ def robot_case(scenario: str, d: int, comp: str, latency: LatencyModel) -> dict:
             "quick_stops": rec.transport.get("quick_stops", 0), "failed": ""}
 
 
-def recommend(rows: dict, label: str, starved_max: float = 0.005) -> int:
-    """Smallest d whose benchmark run (with compensation) starves the drive on <= 0.5 % of the ticks."""
+def recommend(rows: dict, label: str, starved_max: float = 0.005) -> int | None:
+    """Smallest d whose benchmark run (with compensation) starves the drive on <= 0.5 % of the ticks
+    (None: no d of DS does)."""
     for d in DS:
         r = rows.get((label, "benchmark", d, "smith"))
         if r and not r["failed"] and r["starved"] <= starved_max * r["ticks"]:
             return d
-    return DS[-1]
+    return None
 
 
 #: --measure: the realtime demo runs whose round trips are drawn, (label, SCHED_FIFO, busy core)
@@ -213,14 +214,16 @@ def main() -> None:
             R.append(f"| {scenario} | {comp} | {d} | {r['fc_id2']:.2f} | {r['min_n']:.1f} | {r['starved']} of "
                      f"{r['ticks']} | {r['late']} |")
         d_rec = recommend(rows, label)
-        recs.append(f"{label}: d = {d_rec}")
+        recs.append(f"{label}: d = {d_rec}" if d_rec is not None else f"{label}: none of d = {ds[0]}..{ds[-1]}")
         text += [f"CORHDA, improved HC-e, plant thesis_like, round-trip latency {latency.source}: p50 "
                  f"{q['p50_ms']:.2f} ms, p99 {q['p99_ms']:.2f} ms, max {q['max_ms']:.2f} ms. Benchmark = two "
                  "0.6 s cycles (EE-1); slow = test 11 (EE-2).", "", *R, ""]
     text += [f"Smallest d whose benchmark run with compensation starves the drive on at most 0.5 % of the "
-             f"ticks under each distribution: {'; '.join(recs)}. The controller's realtime defaults: "
-             f"d = {DEFAULT_LOOKAHEAD_TICKS} under SCHED_FIFO, d = {NORMAL_SCHEDULING_LOOKAHEAD_TICKS} without it "
-             "(docs/realtime.md, Status)."]
+             f"ticks under each distribution: {'; '.join(recs)}. The harness draws each command's latency "
+             "independently, so a heavy tail starves more ticks here than in the graph, where long delays come "
+             "in runs (bench/bench_realtime.py measures the graph itself). The controller's realtime defaults: "
+             f"d = {DEFAULT_LOOKAHEAD_TICKS} under SCHED_FIFO (margin over the measured distribution for slower "
+             f"days), d = {NORMAL_SCHEDULING_LOOKAHEAD_TICKS} without it (docs/realtime.md, Status)."]
     load = os.getloadavg()
     cmd = "python bench/bench_lookahead.py" + (" --quick" if args.quick else "") + (
         " --measure" if args.measure else "")
