@@ -4,13 +4,11 @@ from __future__ import annotations
 
 import sys
 
-import rclpy
 from corhda_msgs.msg import DriveCommand, DriveState
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from corhda_ros import ros_contract as rc
-from corhda_ros.ros_qos import qos_for
+from corhda_ros.ros_qos import qos_for, run_node
 
 
 class DriveEcho(Node):
@@ -19,6 +17,7 @@ class DriveEcho(Node):
         self.pub = self.create_publisher(DriveState, rc.DRIVE_STATE.name, qos_for(rc.DRIVE_STATE))
         self.sub = self.create_subscription(DriveCommand, rc.DRIVE_COMMAND.name, self.on_cmd,
                                             qos_for(rc.DRIVE_COMMAND))
+        print("drive_echo ready", flush=True)
 
     def on_cmd(self, cmd: DriveCommand) -> None:
         st = DriveState()
@@ -35,18 +34,9 @@ class DriveEcho(Node):
 
 
 def main() -> int:
-    rclpy.init()
-    node = DriveEcho()
-    print("drive_echo ready", flush=True)
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return 0
+    # the project's node main: a signal sets a flag the spin loop checks between callbacks (rclpy's
+    # own SIGINT handling here left the peer hanging on SIGINT once in a CI run)
+    return run_node(DriveEcho)
 
 
 if __name__ == "__main__":
