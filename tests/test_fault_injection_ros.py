@@ -517,10 +517,14 @@ def test_the_trajectory_node_plans_only_for_a_holding_controller_and_reports_a_l
         g.wait_ready(120.0)
         with GraphProbe(ros_domain) as probe:
             plans: list = []
-            probe.node.create_subscription(TrajectoryChunk, rc.PLAN.name, plans.append, qos_for(rc.PLAN))
+            plan_sub = probe.node.create_subscription(TrajectoryChunk, rc.PLAN.name, plans.append,
+                                                      qos_for(rc.PLAN))
             status_pub = probe.node.create_publisher(ControllerStatus, rc.CONTROLLER_STATUS.name,
                                                      qos_for(rc.CONTROLLER_STATUS))
-            assert probe.spin_until(lambda: status_pub.get_subscription_count() > 0, 60)
+            # both matched before anything is sent: a plan published before this reader matched the
+            # trajectory node's writer is not delivered (failed so in a make test with a busy core)
+            assert probe.spin_until(lambda: status_pub.get_subscription_count() > 0
+                                    and plan_sub.get_publisher_count() > 0, 60)
             state = {"now": ControllerStatus.STATE_TENSIONING}
 
             def publish_status() -> None:
@@ -541,8 +545,9 @@ def test_the_trajectory_node_plans_only_for_a_holding_controller_and_reports_a_l
             assert not plans and not probe.plan_status, "planned for a controller that does not hold"
             state["now"] = ControllerStatus.STATE_HOLD
             assert spin(lambda: _statuses(probe, PlanStatus.ACCEPTED), 60), [m.reason for m in probe.plan_status]
-            assert len(plans) == 1
+            # the plan (~150 kB, fragments) may arrive after the small ACCEPTED status: no order across topics
             assert spin(lambda: _statuses(probe, PlanStatus.ABORTED), 30), [m.reason for m in probe.plan_status]
+            assert spin(lambda: len(plans) >= 1, 30) and len(plans) == 1, len(plans)
             (lost,) = _statuses(probe, PlanStatus.ABORTED)
             assert lost.plan_id == plans[0].plan_id and "plan never reached the controller" in lost.reason
     finally:
