@@ -381,3 +381,18 @@ def test_a_node_niceness_outside_0_to_19_is_refused_by_name():
     for bad in (-1, 20, True, "5", 2.5):
         with pytest.raises(ScenarioError, match=r"niceness must be an integer 0..19"):
             parse_scenario({"name": "bad", "nodes": [{**node, "niceness": bad}]})
+
+
+def test_docs_realtime_states_the_scheduling_settings_the_code_uses():
+    """docs/realtime.md names the unprivileged settings and the lookaheads by value: checked here."""
+    from corhda_control.params import DEFAULT_LOOKAHEAD_TICKS, NORMAL_SCHEDULING_LOOKAHEAD_TICKS
+    from corhda_ros.ros_qos import DEFAULT_REALTIME_PRIORITY
+    from corhda_tools.demo import BACKGROUND_NICENESS, REALTIME_SLICE_US
+
+    text = " ".join((ROOT / "docs" / "realtime.md").read_text().split())
+    for phrase in (f"a {REALTIME_SLICE_US} us time slice", f"every other node (FD, trajectory, vision, markers, TF) "
+                   f"at nice +{BACKGROUND_NICENESS}",
+                   f"the lookahead is {NORMAL_SCHEDULING_LOOKAHEAD_TICKS} ticks instead of {DEFAULT_LOOKAHEAD_TICKS}",
+                   f"{DEFAULT_LOOKAHEAD_TICKS}, under SCHED_FIFO and {NORMAL_SCHEDULING_LOOKAHEAD_TICKS} without it",
+                   f"(priority {DEFAULT_REALTIME_PRIORITY} where the OS allows it"):
+        assert phrase in text, phrase

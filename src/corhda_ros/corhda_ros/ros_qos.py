@@ -217,43 +217,44 @@ class _SchedAttr(ctypes.Structure):
                 ("deadline", ctypes.c_uint64), ("period", ctypes.c_uint64)]
 
 
-def _sched_attr_call(which: int, tid: int, attr=None):
-    """sched_getattr (which 1) into a new sched_attr, or sched_setattr (which 0) of ``attr``."""
+def _sched_attr_syscalls() -> tuple[int, int]:
     import platform
 
     calls = _SCHED_ATTR_SYSCALLS.get(platform.machine())
     if calls is None:
         raise OSError(f"sched_setattr: unknown system call number on {platform.machine()}")
-    libc = ctypes.CDLL(None, use_errno=True)
-    if which == 1:
-        attr = _SchedAttr()
-        rc = libc.syscall(calls[1], int(tid), ctypes.byref(attr), ctypes.sizeof(attr), 0)
-    else:
-        rc = libc.syscall(calls[0], int(tid), ctypes.byref(attr), 0)
-    if rc != 0:
+    return calls
+
+
+def _syscall(number: int, name: str, *args) -> None:
+    if ctypes.CDLL(None, use_errno=True).syscall(number, *args) != 0:
         err = ctypes.get_errno()
-        raise OSError(err, f"{'sched_getattr' if which == 1 else 'sched_setattr'}: {os.strerror(err)}")
+        raise OSError(err, f"{name}: {os.strerror(err)}")
+
+
+def _sched_getattr(tid: int) -> _SchedAttr:
+    attr = _SchedAttr()
+    _syscall(_sched_attr_syscalls()[1], "sched_getattr", int(tid), ctypes.byref(attr), ctypes.sizeof(attr), 0)
     return attr
 
 
 def time_slice_us(tid: int = 0) -> int:
     """The EEVDF time slice thread ``tid`` (0: the caller) runs with [us] (sched_attr.sched_runtime)."""
-    return int(_sched_attr_call(1, tid).runtime) // 1000
+    return int(_sched_getattr(tid).runtime) // 1000
 
 
 def set_time_slice(tid: int, slice_us: int) -> None:
     """Ask the kernel's EEVDF scheduler (Linux >= 6.12) for a time slice of ``slice_us`` for thread
     ``tid`` (0: the caller) under SCHED_OTHER: sched_attr.sched_runtime, no privilege needed. A
-    woken thread with a shorter slice than the running one preempts it, so a 1 kHz loop waits
-    about that long for a CPU a CPU-bound process holds, instead of that process's whole slice
-    (measured beside a spin loop on one CPU: worst wake-up 0.15 ms with 100 us, 4 ms with the
-    default). Threads under another policy are left alone; older kernels ignore the value.
+    woken thread with a shorter slice than the running one may preempt it, so a 1 kHz loop need
+    not wait for the whole slice of a CPU-bound process (bench/bench_time_slice.py measures it).
+    Threads under another policy are left alone; older kernels ignore the value.
     Raises OSError where the call is unavailable or refused."""
-    attr = _sched_attr_call(1, tid)
+    attr = _sched_getattr(tid)
     if attr.policy != os.SCHED_OTHER:
         return
     attr.size, attr.flags, attr.runtime = ctypes.sizeof(attr), 0, int(slice_us) * 1000
-    _sched_attr_call(0, tid, attr)
+    _syscall(_sched_attr_syscalls()[0], "sched_setattr", int(tid), ctypes.byref(attr), 0)
 
 
 def _live_tids() -> set[int]:
