@@ -301,16 +301,14 @@ class HybridControllerNode(LifecycleNode):
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         """Topics, services and timers; nothing is commanded until active."""
         keep = self._entities.append
-        drive_depth = rc.LOCKSTEP_DRIVE_DEPTH if self._lockstep else None
-        self._cmd_pub = self.create_publisher(DriveCommand, rc.DRIVE_COMMAND.topic,
-                                              qos_for(rc.DRIVE_COMMAND, depth=drive_depth))
+        self._cmd_pub = self.create_publisher(DriveCommand, rc.DRIVE_COMMAND.topic, qos_for(rc.DRIVE_COMMAND))
         self._status_pub = self.create_publisher(ControllerStatus, rc.CONTROLLER_STATUS.topic,
                                                  qos_for(rc.CONTROLLER_STATUS))
         self._plan_status_pub = self.create_publisher(PlanStatus, rc.PLAN_STATUS.topic, qos_for(rc.PLAN_STATUS))
         self._diag_pub = self.create_publisher(DiagnosticArray, rc.DIAGNOSTICS.topic, qos_for(rc.DIAGNOSTICS))
         for e in (self._cmd_pub, self._status_pub, self._plan_status_pub, self._diag_pub):
             keep(e)
-        state_qos = qos_for(rc.DRIVE_STATE, depth=drive_depth)
+        state_qos = qos_for(rc.DRIVE_STATE)
         if not self._lockstep:
             # realtime: only the newest state is worth answering. After a hiccup the controller must
             # not work through a backlog at the rate it arrives (every command late, for good): it

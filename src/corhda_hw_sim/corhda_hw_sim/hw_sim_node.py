@@ -248,16 +248,14 @@ class HwSimNode(LifecycleNode):
         self._activations = 0
         keep = self._entities.append
         self._clock_pub = self.create_publisher(ClockMsg, rc.CLOCK.topic, qos_for(rc.CLOCK))
-        drive_depth = rc.LOCKSTEP_DRIVE_DEPTH if self.mode == "lockstep" else None
-        self._state_pub = self.create_publisher(DriveState, rc.DRIVE_STATE.topic,
-                                                qos_for(rc.DRIVE_STATE, depth=drive_depth))
+        self._state_pub = self.create_publisher(DriveState, rc.DRIVE_STATE.topic, qos_for(rc.DRIVE_STATE))
         self._cells_pub = self.create_publisher(LoadCells, rc.LOAD_CELLS.topic, qos_for(rc.LOAD_CELLS))
         self._truth_pub = self.create_publisher(GroundTruth, rc.GROUND_TRUTH.topic, qos_for(rc.GROUND_TRUTH))
         self._diag_pub = self.create_publisher(DiagnosticArray, rc.DIAGNOSTICS.topic, qos_for(rc.DIAGNOSTICS))
         for e in (self._clock_pub, self._state_pub, self._cells_pub, self._truth_pub, self._diag_pub):
             keep(e)
         keep(self.create_subscription(DriveCommand, rc.DRIVE_COMMAND.topic, self._on_command,
-                                      qos_for(rc.DRIVE_COMMAND, depth=drive_depth)))
+                                      qos_for(rc.DRIVE_COMMAND)))
         keep(self.create_service(InjectFault, rc.FAULT_SERVICE, self._on_fault))
         wall = Clock(clock_type=ClockType.STEADY_TIME)
         keep(self.create_timer(1.0, self._publish_diagnostics, clock=wall))

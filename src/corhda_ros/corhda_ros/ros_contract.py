@@ -63,10 +63,6 @@ FORCE_PLAN = TopicSpec("force_plan", "corhda_msgs/msg/ForcePlanChunk", depth=20)
 PLAN_STATUS = TopicSpec("plan_status", "corhda_msgs/msg/PlanStatus", depth=50, keep_all=True)
 DRIVE_COMMAND = TopicSpec("drive/command", "corhda_msgs/msg/DriveCommand", depth=10)
 DRIVE_STATE = TopicSpec("drive/state", "corhda_msgs/msg/DriveState", depth=10)
-#: lockstep (simulation only): the plant runs up to the lookahead (<= 20) ticks ahead, so states and
-#: commands travel in bursts of that many; hw_sim and the controller keep this many of the drive pair
-#: there, or a burst overwrites unacknowledged samples and the plant waits for a resend
-LOCKSTEP_DRIVE_DEPTH = 48
 # <= 100 Hz, read by normally scheduled nodes: 1 s of unacknowledged messages before a writer waits
 CONTROLLER_STATUS = TopicSpec("controller/status", "corhda_msgs/msg/ControllerStatus", depth=100)
 LOAD_CELLS = TopicSpec("sim/load_cells", "corhda_msgs/msg/LoadCells", depth=100)

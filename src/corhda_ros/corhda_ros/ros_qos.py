@@ -10,11 +10,10 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from .ros_contract import TopicSpec
 
 
-def qos_for(spec: TopicSpec, depth: int | None = None) -> QoSProfile:
-    """The contract's QoS of ``spec``; ``depth`` replaces its history depth (e.g. LOCKSTEP_DRIVE_DEPTH)."""
+def qos_for(spec: TopicSpec) -> QoSProfile:
     return QoSProfile(
         history=HistoryPolicy.KEEP_ALL if spec.keep_all else HistoryPolicy.KEEP_LAST,
-        depth=spec.depth if depth is None else int(depth),
+        depth=spec.depth,
         reliability=ReliabilityPolicy.RELIABLE if spec.reliable else ReliabilityPolicy.BEST_EFFORT,
         durability=DurabilityPolicy.TRANSIENT_LOCAL if spec.transient_local else DurabilityPolicy.VOLATILE,
     )
