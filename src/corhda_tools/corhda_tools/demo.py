@@ -21,7 +21,7 @@ import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from corhda_tools.launcher import GraphError, GraphLauncher, Scenario, ScenarioError, load_scenario
+from corhda_tools.launcher import GraphError, GraphLauncher, Scenario, ScenarioError, load_scenario, say
 from corhda_tools.testing import reserved_domain_id
 
 
@@ -129,9 +129,8 @@ def configure(sc: Scenario, picks: int | None = None, rate_per_min: float | None
 
             sched_priority = DEFAULT_REALTIME_PRIORITY if fifo_allowed() else 0
             if not sched_priority:
-                print("[demo] warning: realtime mode without real-time scheduling (SCHED_FIFO needs root or "
-                      "RLIMIT_RTPRIO): on a busy machine the drives may starve and quick stop",
-                      file=sys.stderr, flush=True)
+                say("[demo] warning: realtime mode without real-time scheduling (SCHED_FIFO needs root or "
+                      "RLIMIT_RTPRIO): on a busy machine the drives may starve and quick stop")
         if realtime and sched_priority:
             # SCHED_FIFO, and the two 1 kHz processes on different CPUs: two real-time processes
             # sharing one CPU would hit the kernel's real-time throttling (95 % per CPU)
@@ -255,8 +254,7 @@ def run_demo(sc: Scenario, out: Path, composed: bool | None = None, timeout_s: f
             launcher.wait_ready(120.0, before_activate=recorder_matched)
             recorder_matched()
             if not any("[recorder] matched" in ln for ln in recorder.lines):
-                print("[demo] warning: the recorder did not match every topic; the bag may miss messages",
-                      file=sys.stderr, flush=True)
+                say("[demo] warning: the recorder did not match every topic; the bag may miss messages")
             t_wall0 = time.monotonic()
             last_tick[0] = last_tick[1]
             if replay_picks is not None:
@@ -264,8 +262,8 @@ def run_demo(sc: Scenario, out: Path, composed: bool | None = None, timeout_s: f
 
                 threading.Thread(target=play, args=(replay_picks,), daemon=True,
                                  kwargs={"topics": [rc.PICK_POSES.name], "context": ctx}).start()
-            print(f"[demo] graph ready on ROS_DOMAIN_ID={dom} ({'composed' if launcher.composed else 'processes'}),"
-                  f" {picks} picks requested; logs in {launcher.log_dir}", flush=True)
+            say(f"[demo] graph ready on ROS_DOMAIN_ID={dom} ({'composed' if launcher.composed else 'processes'}),"
+                  f" {picks} picks requested; logs in {launcher.log_dir}", sys.stdout)
             while True:
                 ex.spin_once(timeout_sec=0.05)
                 res.done = sum(1 for s in status.values() if s == PlanStatus.DONE)
@@ -275,9 +273,9 @@ def run_demo(sc: Scenario, out: Path, composed: bool | None = None, timeout_s: f
                 res.wall_time_s = time.monotonic() - t_wall0
                 if progress and res.wall_time_s - last_print >= 1.0:
                     last_print = res.wall_time_s
-                    print(f"[demo] picks done {res.done}/{picks} (rejected {res.rejected}, aborted {res.aborted})"
+                    say(f"[demo] picks done {res.done}/{picks} (rejected {res.rejected}, aborted {res.aborted})"
                           f"  sim {res.sim_time_s:6.1f} s  wall {res.wall_time_s:6.1f} s"
-                          f"  RTF {res.real_time_factor:4.2f}", flush=True)
+                          f"  RTF {res.real_time_factor:4.2f}", sys.stdout)
                 if picks and res.done + res.rejected + res.aborted >= picks:
                     # let the last cycle's tail (hold) and the status messages reach the bag
                     t_end = time.monotonic() + 0.5
@@ -286,26 +284,24 @@ def run_demo(sc: Scenario, out: Path, composed: bool | None = None, timeout_s: f
                     break
                 if stop["signal"]:
                     res.interrupted = signal.Signals(stop["signal"]).name
-                    print(f"[demo] {res.interrupted}: stopping every node, then closing the bag", file=sys.stderr,
-                          flush=True)
+                    say(f"[demo] {res.interrupted}: stopping every node, then closing the bag")
                     break
                 if fault["since"] is not None and time.monotonic() - fault["since"] > fault_s:
                     res.controller_fault = "; ".join(fault["reasons"]) or "controller fault"
-                    print(f"[demo] the controller stopped the robot: {res.controller_fault}; ending the demo "
-                          f"(fault for {fault_s:.0f} s, nobody clears it here)", file=sys.stderr, flush=True)
+                    say(f"[demo] the controller stopped the robot: {res.controller_fault}; ending the demo "
+                          f"(fault for {fault_s:.0f} s, nobody clears it here)")
                     break
                 dead = launcher.poll()
                 if dead:
                     res.dead_node = dead
-                    print(f"[demo] {dead[0]} died with exit code {dead[1]}:\n{launcher.tail(dead[0])}",
-                          file=sys.stderr, flush=True)
+                    say(f"[demo] {dead[0]} died with exit code {dead[1]}:\n{launcher.tail(dead[0])}")
                     break
                 if res.wall_time_s > timeout_s:
                     res.timed_out = True
-                    print(f"[demo] time-out after {timeout_s:.0f} s", file=sys.stderr, flush=True)
+                    say(f"[demo] time-out after {timeout_s:.0f} s")
                     break
         except GraphError as exc:
-            print(f"[demo] {exc}", file=sys.stderr, flush=True)
+            say(f"[demo] {exc}")
             res.dead_node = ("graph", 1)
         finally:
             res.exit_codes = launcher.stop()
@@ -320,10 +316,10 @@ def run_demo(sc: Scenario, out: Path, composed: bool | None = None, timeout_s: f
             import json
 
             summary = json.loads(line[len("[recorder] summary "):])
-            print(f"[demo] bag {out}: {summary['total']} messages on {len(summary['counts'])} topics", flush=True)
+            say(f"[demo] bag {out}: {summary['total']} messages on {len(summary['counts'])} topics", sys.stdout)
         else:
-            print(f"[demo] the recorder did not finish the bag {out} (exit code "
-                  f"{res.exit_codes.get('recorder')}):\n{launcher.tail('recorder')}", file=sys.stderr, flush=True)
+            say(f"[demo] the recorder did not finish the bag {out} (exit code "
+                f"{res.exit_codes.get('recorder')}):\n{launcher.tail('recorder')}")
             res.dead_node = res.dead_node or ("recorder", res.exit_codes.get("recorder", 1))
             report = False
     if report:
@@ -332,7 +328,7 @@ def run_demo(sc: Scenario, out: Path, composed: bool | None = None, timeout_s: f
         rep = write_report(out, robot=_robot_of(sc))
         res.report_dir = rep.out_dir
         res.summary = rep.summary
-        print(rep.markdown, flush=True)
+        say(rep.markdown, sys.stdout)
     return res
 
 

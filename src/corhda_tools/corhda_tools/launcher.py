@@ -41,6 +41,17 @@ from corhda_ros import ros_contract as rc
 from corhda_ros.process import die_with_parent
 from corhda_tools.testing import ros_env
 
+_OUTPUT_LOCK = threading.Lock()
+
+
+def say(text: str, stream: Any = None) -> None:
+    """Write one whole line (stderr by default): the children's forwarded output comes from other
+    threads, and print() writes the text and its newline separately, so lines could interleave."""
+    out = sys.stderr if stream is None else stream
+    with _OUTPUT_LOCK:
+        out.write(text + "\n")
+        out.flush()
+
 
 class ScenarioError(ValueError):
     pass
@@ -230,7 +241,7 @@ class _Child:
             self._log.write(line)
             self._log.flush()
             if self._echo:
-                sys.stderr.write(f"[{self.name}] {line}")
+                say(f"[{self.name}] {line.rstrip(chr(10))}")
         self._log.close()
 
     def join(self, timeout: float = 2.0) -> None:
@@ -471,13 +482,13 @@ class GraphLauncher:
                 try:
                     change_state(probe, ex, self.qualified(name), "deactivate", timeout_s)
                 except LifecycleError as exc:      # best effort: SIGINT follows anyway
-                    print(f"[launch] {exc}", file=sys.stderr, flush=True)
+                    say(f"[launch] {exc}")
 
         if self.managed_nodes():
             try:
                 self._with_probe(run)
             except Exception as exc:  # noqa: BLE001 - never keep the graph alive because of this
-                print(f"[launch] deactivating the managed nodes failed: {exc}", file=sys.stderr, flush=True)
+                say(f"[launch] deactivating the managed nodes failed: {exc}")
 
     # -- supervision ---------------------------------------------------------------------
     def poll(self) -> tuple[str, int] | None:
@@ -564,7 +575,7 @@ def run_scenario(scenario: Scenario, domain_id: int | None = None, duration_s: f
     try:
         launcher = GraphLauncher(scenario, domain_id=domain_id, composed=composed, namespace=namespace)
     except ScenarioError as exc:
-        print(f"[launch] {exc}", file=sys.stderr)
+        say(f"[launch] {exc}")
         return 2
     from corhda_ros.signal_flag import SignalFlag
 
@@ -574,27 +585,25 @@ def run_scenario(scenario: Scenario, domain_id: int | None = None, duration_s: f
     try:
         launcher.start()
         launcher.wait_ready(ready_timeout_s)
-        print(f"[launch] {scenario.name}: {len(launcher.nodes)} nodes ready in {rc.node_namespace(launcher.namespace)} "
+        say(f"[launch] {scenario.name}: {len(launcher.nodes)} nodes ready in {rc.node_namespace(launcher.namespace)} "
               f"on domain {launcher.domain_id} "
-              f"({'composed' if launcher.composed else 'separate processes'}); logs in {launcher.log_dir}",
-              file=sys.stderr)
+              f"({'composed' if launcher.composed else 'separate processes'}); logs in {launcher.log_dir}")
         t_end = time.monotonic() + duration_s if duration_s else None
         while not stop_flag.is_set():
             dead = launcher.poll()
             if dead:
-                print(f"[launch] node {dead[0]} died with exit code {dead[1]}; stopping the graph",
-                      file=sys.stderr)
+                say(f"[launch] node {dead[0]} died with exit code {dead[1]}; stopping the graph")
                 code = 1
                 break
             if t_end is not None and time.monotonic() >= t_end:
                 break
             time.sleep(0.1)
     except GraphError as exc:
-        print(f"[launch] {exc}", file=sys.stderr)
+        say(f"[launch] {exc}")
         code = 1
     finally:
         codes = launcher.stop()
         for s, h in old.items():
             signal.signal(s, h)
-        print(f"[launch] stopped: {codes}", file=sys.stderr)
+        say(f"[launch] stopped: {codes}")
     return code
