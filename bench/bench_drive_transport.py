@@ -75,7 +75,7 @@ def drive() -> int:
     from corhda_msgs.msg import DriveState
 
     from corhda_ros import ros_contract as rc
-    from corhda_tools.testing import die_with_parent
+    from corhda_ros.process import die_with_parent
 
     rclpy.init()
     node = rclpy.create_node("transport_drive")
@@ -122,8 +122,9 @@ VARIANTS = {"reliable, UDP": (False, None), "best effort, UDP": (True, None),
 
 
 def run(domain: int, best_effort: bool, profile: str | None) -> np.ndarray:
+    from corhda_ros.process import die_with_parent
     from corhda_ros.transport import PROFILES_ENV
-    from corhda_tools.testing import die_with_parent, ros_env
+    from corhda_tools.testing import ros_env
 
     env = ros_env(domain)                           # names the project's profile
     if profile is not None:

@@ -90,8 +90,16 @@ def main() -> int:
     from rclpy.serialization import serialize_message
 
     from corhda_ros import ros_contract as rc
+    from corhda_ros.process import die_with_parent
     from corhda_tools.testing import reserved_domain_id, ros_env
 
+    def interrupted(signum, _frame) -> None:
+        raise KeyboardInterrupt(signal.Signals(signum).name)
+
+    # SIGTERM/SIGHUP end the bench through its finally (the reader resumed, then stopped); the
+    # reader's PDEATHSIG covers a SIGKILL of the bench
+    for sig in (signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, interrupted)
     with reserved_domain_id() as dom:
         env = ros_env(dom)
         os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE",
@@ -99,7 +107,8 @@ def main() -> int:
         rclpy.init()
         node = rclpy.create_node("bench_plan_writer")
         pub = node.create_publisher(TrajectoryChunk, rc.PLAN.topic, plan_qos())
-        child = subprocess.Popen([sys.executable, __file__, "--reader"], env=env, stdout=subprocess.PIPE, text=True)
+        child = subprocess.Popen([sys.executable, __file__, "--reader"], env=env, stdout=subprocess.PIPE, text=True,
+                                 preexec_fn=die_with_parent)
         got: dict[int, float] = {}
         try:
             assert child.stdout is not None and child.stdout.readline().strip() == "ready"
@@ -156,7 +165,7 @@ def main() -> int:
                 except subprocess.TimeoutExpired:
                     child.kill()
             node.destroy_node()
-            rclpy.shutdown()
+            rclpy.try_shutdown()        # a SIGTERM may have shut the context down (rclpy handles it)
     med = {v: float(np.median(r)) * 1e3 if r else float("nan") for v, r in results.items()}
     worst = {v: max(r) * 1e3 if r else float("nan") for v, r in results.items()}
     print(f"{'variant':10s} {'rounds':>6s} {'median ms':>10s} {'worst ms':>9s} {'lost':>5s} {'RcvbufErrors':>13s}")
@@ -169,4 +178,10 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(reader() if sys.argv[1:] == ["--reader"] else main())
+    if sys.argv[1:] == ["--reader"]:
+        sys.exit(reader())
+    try:
+        sys.exit(main())
+    except KeyboardInterrupt as exc:
+        print(f"interrupted ({exc or 'SIGINT'}); the reader is stopped", file=sys.stderr)
+        sys.exit(130)
