@@ -130,7 +130,7 @@ def configure(sc: Scenario, picks: int | None = None, rate_per_min: float | None
             sched_priority = DEFAULT_REALTIME_PRIORITY if fifo_allowed() else 0
             if not sched_priority:
                 say("[demo] warning: realtime mode without real-time scheduling (SCHED_FIFO needs root or "
-                      "RLIMIT_RTPRIO): on a busy machine the drives may starve and quick stop")
+                    "RLIMIT_RTPRIO): on a busy machine the drives may starve and quick stop")
         if realtime and sched_priority:
             # SCHED_FIFO, and the two 1 kHz processes on different CPUs: two real-time processes
             # sharing one CPU would hit the kernel's real-time throttling (95 % per CPU)
@@ -263,7 +263,7 @@ def run_demo(sc: Scenario, out: Path, composed: bool | None = None, timeout_s: f
                 threading.Thread(target=play, args=(replay_picks,), daemon=True,
                                  kwargs={"topics": [rc.PICK_POSES.name], "context": ctx}).start()
             say(f"[demo] graph ready on ROS_DOMAIN_ID={dom} ({'composed' if launcher.composed else 'processes'}),"
-                  f" {picks} picks requested; logs in {launcher.log_dir}", sys.stdout)
+                f" {picks} picks requested; logs in {launcher.log_dir}", sys.stdout)
             while True:
                 ex.spin_once(timeout_sec=0.05)
                 res.done = sum(1 for s in status.values() if s == PlanStatus.DONE)
@@ -274,8 +274,8 @@ def run_demo(sc: Scenario, out: Path, composed: bool | None = None, timeout_s: f
                 if progress and res.wall_time_s - last_print >= 1.0:
                     last_print = res.wall_time_s
                     say(f"[demo] picks done {res.done}/{picks} (rejected {res.rejected}, aborted {res.aborted})"
-                          f"  sim {res.sim_time_s:6.1f} s  wall {res.wall_time_s:6.1f} s"
-                          f"  RTF {res.real_time_factor:4.2f}", sys.stdout)
+                        f"  sim {res.sim_time_s:6.1f} s  wall {res.wall_time_s:6.1f} s"
+                        f"  RTF {res.real_time_factor:4.2f}", sys.stdout)
                 if picks and res.done + res.rejected + res.aborted >= picks:
                     # let the last cycle's tail (hold) and the status messages reach the bag
                     t_end = time.monotonic() + 0.5
@@ -289,7 +289,7 @@ def run_demo(sc: Scenario, out: Path, composed: bool | None = None, timeout_s: f
                 if fault["since"] is not None and time.monotonic() - fault["since"] > fault_s:
                     res.controller_fault = "; ".join(fault["reasons"]) or "controller fault"
                     say(f"[demo] the controller stopped the robot: {res.controller_fault}; ending the demo "
-                          f"(fault for {fault_s:.0f} s, nobody clears it here)")
+                        f"(fault for {fault_s:.0f} s, nobody clears it here)")
                     break
                 dead = launcher.poll()
                 if dead:

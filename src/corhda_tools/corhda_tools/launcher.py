@@ -586,8 +586,8 @@ def run_scenario(scenario: Scenario, domain_id: int | None = None, duration_s: f
         launcher.start()
         launcher.wait_ready(ready_timeout_s)
         say(f"[launch] {scenario.name}: {len(launcher.nodes)} nodes ready in {rc.node_namespace(launcher.namespace)} "
-              f"on domain {launcher.domain_id} "
-              f"({'composed' if launcher.composed else 'separate processes'}); logs in {launcher.log_dir}")
+            f"on domain {launcher.domain_id} "
+            f"({'composed' if launcher.composed else 'separate processes'}); logs in {launcher.log_dir}")
         t_end = time.monotonic() + duration_s if duration_s else None
         while not stop_flag.is_set():
             dead = launcher.poll()
