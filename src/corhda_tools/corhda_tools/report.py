@@ -372,6 +372,14 @@ def drive_section(run: RunData) -> dict:
            "late_commands": mt.late_ticks(run.ds_late), "ticks_missing_in_bag": mt.missing_ticks(run.ds_tick)}
     if run.ds_starved is not None:
         out["starved_ticks"] = mt.late_ticks(run.ds_starved)
+        # DriveState.starved_ticks counts the cycles completed before its tick, so the counter's
+        # increase between the first and the last recorded state covers the drive cycles
+        # tick_first .. tick_last - 1: the run's drive ticks during the recording, however many of
+        # their states the bag holds (n_samples can be far smaller when the recorder dropped states)
+        drive_ticks = int(run.ds_tick[-1] - run.ds_tick[0]) if len(run.ds_tick) else 0
+        out["drive_ticks_during_recording"] = drive_ticks
+        out["starved_pct_during_recording"] = (100.0 * out["starved_ticks"]["during_recording"] / drive_ticks
+                                               if drive_ticks > 0 else math.nan)
         applied = run.ds_source == DRIVE_COMMAND_APPLIED
         out["command_round_trip_us"] = mt.percentiles(run.ds_round_trip_us[applied])
         out["command_margin_us"] = mt.percentiles(run.ds_margin_us[applied])
@@ -497,8 +505,9 @@ def format_markdown(s: dict) -> str:
         if "starved_ticks" in dr:
             sv, rt, mg = dr["starved_ticks"], dr["command_round_trip_us"], dr["command_margin_us"]
             lines.append(f"starved drive ticks: {sv['total']} in total, {sv['during_recording']} during the recording "
-                         f"({_fmt(100.0 * sv['during_recording'] / max(dr['n_samples'], 1), 3)} % of "
-                         f"{dr['n_samples']} ticks); quick-stop ticks {dr['quick_stop_ticks']}")
+                         f"({_fmt(dr['starved_pct_during_recording'], 3)} % of "
+                         f"{dr['drive_ticks_during_recording']} drive ticks; {dr['n_samples']} drive states in the "
+                         f"bag); quick-stop ticks {dr['quick_stop_ticks']}")
             lines.append(f"state -> command round trip: p50 {_fmt(rt['p50'], 0)} us, p99 {_fmt(rt['p99'], 0)} us, "
                          f"max {_fmt(rt['max'], 0)} us; command arrived before its tick by p1 {_fmt(mg['p1'], 0)} us, "
                          f"p50 {_fmt(mg['p50'], 0)} us (n = {rt['n']})")

@@ -13,7 +13,7 @@ from corhda_kinematics.robot import load_robot
 from corhda_ros import ros_contract as rc
 from corhda_tools import bag as cb
 from corhda_tools import cli
-from corhda_tools.report import write_report
+from corhda_tools.report import RunData, _clean, compute_summary, format_markdown, write_report
 
 M = 8
 N_TICKS = 1000
@@ -209,6 +209,8 @@ def test_summary_numbers(full_report):
     assert dr["late_commands"] == {"total": 3, "during_recording": 3}
     assert dr["ticks_missing_in_bag"] == len(DROPPED_DRIVE_TICKS)
     assert dr["starved_ticks"] == {"total": 2, "during_recording": 2}
+    assert dr["drive_ticks_during_recording"] == N_TICKS - 1     # ticks 0..999: the counter covers 999 cycles
+    assert dr["starved_pct_during_recording"] == pytest.approx(100.0 * 2 / (N_TICKS - 1))
     n_ds = N_TICKS - len(DROPPED_DRIVE_TICKS)
     assert dr["command_round_trip_us"]["n"] == n_ds and dr["command_round_trip_us"]["max"] == 709
     assert dr["command_margin_us"]["p50"] == 300 and dr["quick_stop_ticks"] == 0
@@ -260,3 +262,24 @@ def test_round_trips_of_a_bag_become_the_lookahead_harness_latency(full_report, 
     bag = _write_bag(tmp_path / "no_drive", cb.typestore(), topics=("lc",))
     with pytest.raises(ValueError, match="no measured round trip"):
         LatencyModel.from_bag(bag, M)
+
+
+def test_starved_percentage_is_of_the_drive_ticks_not_of_the_recorded_states():
+    """A recorder that kept only every 10th drive state: the starved counter (cumulative since the
+    drive started) rose by 150 over 990 drive ticks, 100 states in the bag. The share is 150 / 990,
+    not 150 / 100 (the report once printed '170.453 % of 3689 ticks')."""
+    ticks = np.arange(0, 1000, 10, dtype=np.int64)
+    n = len(ticks)
+    starved = 40 + (150 * (ticks - ticks[0]) // (ticks[-1] - ticks[0]))   # 40 before the recording
+    run = RunData(M, {rc.DRIVE_STATE.name: n}, ds_t=ticks / 1e3, ds_tick=ticks,
+                  ds_late=np.zeros(n, np.int64), ds_starved=starved.astype(np.int64),
+                  ds_source=np.ones(n, np.int64), ds_round_trip_us=np.full(n, 700, np.int64),
+                  ds_margin_us=np.full(n, 300, np.int64), ds_status=np.zeros(n, np.int64))
+    s = _clean(compute_summary(run, 20.0, 350.0, "b", "corhda"))
+    md = format_markdown(s)
+    assert "(15.152 % of 990 drive ticks; 100 drive states in the bag)" in md, md
+    dr = s["drive"]
+    assert dr["n_samples"] == 100 and dr["ticks_missing_in_bag"] == 891
+    assert dr["starved_ticks"] == {"total": 190, "during_recording": 150}
+    assert dr["drive_ticks_during_recording"] == 990
+    assert dr["starved_pct_during_recording"] == pytest.approx(100.0 * 150 / 990)
