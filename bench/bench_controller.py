@@ -5,7 +5,8 @@ evaluated per tick from the plan rows with the same corhda_kinematics.winch func
 measured in the same run on the same drive states.
 
 Both replay an identical, pre-generated drive-state sequence (a slow plan with a pair switch
-from 5,6 to 7,8 assembled as the nodes do, then a hold; FE = FE_set + noise), and the bench
+from 5,6 to 7,8 assembled as the nodes do, then a hold; FE = FE_set + noise, position =
+the set-point of the last command + FE), and the bench
 checks that the two produce the same commands and tension estimates before it reports times.
 Prints numbers; asserts nothing about speed.
 
@@ -183,20 +184,28 @@ def main() -> None:
     rng = np.random.default_rng(0)
     z = np.zeros(m)
 
-    def state(k, fe, vel):
-        return DriveState(tick=k, position_counts=z.copy(), following_error_counts=np.rint(fe),
+    def state(k, fe, vel, core):
+        """The state of tick k from a plausible drive: it followed the core's last command (the
+        set-point interpolated over the period with the velocity feed-forward, what the drive's FE
+        is taken against) and reports position = set-point + FE. A reading that stood still while
+        the commands moved would be, rightly, a stuck encoder to the core's monitor."""
+        fe = np.rint(fe)
+        cmd = core.last_command
+        setpoint = z if cmd is None else (np.asarray(cmd.position_counts, dtype=float)
+                                          + np.asarray(cmd.velocity_ff_counts_per_s, dtype=float) * params.period_s)
+        return DriveState(tick=k, position_counts=np.rint(setpoint + fe).astype(np.int64), following_error_counts=fe,
                           torque_nm=z.copy(), velocity_counts_per_s=vel, status_word=np.zeros(m, dtype=int))
 
     def new_core():
         core = ControllerCore(robot, params)
         core.set_hold(hold.pose, hold.lengths_m, hold.tensions_n, hold.fc_mask)
         core.set_homing(np.zeros(m))
-        core.tick(state(0, z, z.copy()))
+        core.tick(state(0, z, z.copy(), core))
         core.enable()
         j = 0
         while core.state is not State.ACTIVE:      # a well-behaved plant: FE = FE_set
             j += 1
-            core.tick(state(j, core.ref.fe_set_counts if core.ref is not None else z, z.copy()))
+            core.tick(state(j, core.ref.fe_set_counts if core.ref is not None else z, z.copy(), core))
             assert j < 5000, core.faults
         core.submit_trajectory(traj)
         core.submit_force_plan(force)
@@ -209,7 +218,7 @@ def main() -> None:
         k += 1
         fe = core.ref.fe_set_counts + rng.normal(0.0, 20.0, m)
         ff = np.asarray(core.last_command.velocity_ff_counts_per_s, dtype=float)
-        st = state(k, fe, ff + rng.normal(0.0, 2000.0, m))
+        st = state(k, fe, ff + rng.normal(0.0, 2000.0, m), core)
         states.append(st)
         core.tick(st)
         refs.append((core.ref.sample, core.ref.moving, core.ref.lengths_m, core.ref.rates_mps,
@@ -235,10 +244,12 @@ def main() -> None:
         w.ff_prev = 0.0
     ki_beta = 0.0
     d_ki = (math.pi / 2) * params.period_s / params.k_i_ramp_s
-    # the plan's tensions as the executor lifts them when it starts the plan (pretension scheduling,
+    # the plan's tensions as the executor lifts them when it starts the plan (pretension scheduling
+    # with its constant floor, as corhda_control.executor calls it;
     # a per-plan computation shared by both: the per-tick law is what is compared)
     lifted = scheduled_tensions(robot, traj.poses, traj.accels_mps2, force.tensions_n, params.pretension_margin_n,
-                                params.pretension_accel_ref_mps2, params.pretension_smoothing_s, params.period_s)
+                                params.pretension_accel_ref_mps2, params.pretension_smoothing_s, params.period_s,
+                                floor_n=params.pretension_floor_n)
     plan_rows = (traj.lengths_m.tolist(), lifted.tolist())
     out = np.zeros((len(states), m))
     est = np.zeros((len(states), m))
