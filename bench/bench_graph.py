@@ -41,10 +41,19 @@ def run(mode: str, composed: bool, duration: float) -> tuple[int, int, float]:
         finally:
             g.stop()
         text = "".join(c.lines and "".join(c.lines) or "" for c in g.children)
-    m = re.search(r"hw_sim: ticks=(\d+) late_commands=(\d+)", text)
-    if not m:
+    return (*hw_sim_counts(text), wall)
+
+
+def hw_sim_counts(text: str) -> tuple[int, int]:
+    """(ticks, late_commands) from the summary line hw_sim prints on the way out
+    (HwSimNode.summary(): 'hw_sim: ticks=N epoch=0x.. starved_ticks=.. late_commands=N ...')."""
+    lines = [ln for ln in text.splitlines() if re.match(r"\s*(\[[^]]*\]\s*)?hw_sim: ticks=", ln)]
+    if not lines:
         raise RuntimeError("hw_sim did not report its tick count:\n" + text[-2000:])
-    return int(m.group(1)), int(m.group(2)), wall
+    fields = dict(re.findall(r"(\w+)=(\S+)", lines[-1]))
+    if "late_commands" not in fields:
+        raise RuntimeError("hw_sim's summary has no late_commands:\n" + lines[-1])
+    return int(fields["ticks"]), int(fields["late_commands"])
 
 
 def main() -> None:
