@@ -1,5 +1,7 @@
 # Controller configuration of the two-winch test bench (thesis section 5.2): as CORHDA's
 # (corhda.yaml here, same winches and drives, L1413) with the bench's constant K_i = 200 (L1417).
+# The safety limits are bounded by the bench's physics as CORHDA's are (same f_min, f_max and drives:
+# the same bounds, listed in corhda.yaml; corhda_control/params.py safety_bounds).
 schema_version: 1
 robot: bench2
 gains:

@@ -18,7 +18,11 @@ parameters:
   k_i_ramp_s: 0.1                         # K_i transition K_iMin <-> K_iMax
   integrator_limit_counts: 40000          # anti-windup clamp on |delta_theta + FE_set|
   torque_filter_s: 0.005                  # HC-tau measured-torque filter (thesis: "filtered", L1193)
-  # safety layer (docs/safety.md): limits and their debounce
+  # safety layer (docs/safety.md): limits and their debounce, each chosen inside the bounds the
+  # robot's physics sets (corhda_control/params.py safety_bounds; refused outside): tension stops
+  # min in [f_min/20, f_min] = [1, 20] N, max in [f_max, min(1.5 f_max, tau_max/r_D)] = [350, 455] N,
+  # FE limit in [c'_f r_D f_min, c'_f tau_max] = [2058, 46817] counts, watchdog and debounces in
+  # [1, stop_time_s / 1 ms] ticks (stop_time_s <= 1 s)
   fe_error_limit_counts: 20579            # |FE_act - FE_set|: round(c'_f r 200 N), 200 N of cable force
   tension_stop_min_n: 5.0                 # estimated tension below: slack or broken cable
   tension_stop_max_n: 402.5               # halfway between f_max (350 N) and the motor's 9.1 N m / r

@@ -40,7 +40,11 @@ Assumptions (not in the thesis; each is also written next to the value below):
   trajectory), see docs/controller.md "Baseline gains"; values in the controller configuration.
 - Safety limits (FE error, slack/over-tension estimates, watchdog, stop time, stuck encoder) are
   engineering choices; the thesis describes no safety layer. Values and reasons: the controller
-  configuration (its ``assumptions``).
+  configuration (its ``assumptions``). The tension stops, the FE limit, the watchdog and the
+  debounces are chosen INSIDE bounds that the robot's physics sets (:func:`safety_bounds`, from
+  :class:`PhysicalLimits` of the robot description): a configuration, an override or a ROS
+  parameter update outside them is refused with one line naming the parameter, the value and the
+  bound, so a safety limit cannot be configured away (issue U1 item 4).
 """
 
 from __future__ import annotations
@@ -166,6 +170,28 @@ class ControllerConfig:
 
 
 @dataclass(frozen=True)
+class PhysicalLimits:
+    """What the robot description fixes about the safety limits (:func:`safety_bounds`): carried by
+    every :class:`ControllerParams` (field ``physics``), so a run-time update is checked against
+    the robot it was built for. Not a parameter: nothing overrides it."""
+
+    robot: str
+    period_s: float                       # the drive cycle: one tick [s]
+    f_min_n: float                        # true slack limit of the description
+    f_max_n: float                        # maximum admissible tension of the description
+    fe_per_newton_counts: float           # c'_f r_D: FE per N of cable tension (Eq. 3.8, tau = f r_D)
+    drive_fe_max_counts: float            # c'_f tau_max: the FE of the motor's peak torque
+    drive_tension_max_n: float            # tau_max / r_D: the most tension the motor can hold
+
+    @classmethod
+    def of(cls, robot: RobotDescription) -> PhysicalLimits:
+        cf, r, tau_max = robot.drive.fe_per_torque_counts_per_nm, robot.winch.drum_radius_m, robot.winch.torque_max_nm
+        return cls(robot=robot.name, period_s=float(robot.period_s), f_min_n=float(robot.tension.f_min_n),
+                   f_max_n=float(robot.tension.f_max_n), fe_per_newton_counts=float(cf * r),
+                   drive_fe_max_counts=float(cf * tau_max), drive_tension_max_n=float(tau_max / r))
+
+
+@dataclass(frozen=True)
 class ControllerParams:
     """All gains and limits of one controller instance (SI units, counts where named)."""
 
@@ -225,6 +251,8 @@ class ControllerParams:
     lookahead_ticks: int                  # d
     delay_compensation: str               # DELAY_COMPENSATIONS: FE error corrected by the set-points in flight
     delay_compensation_gain: float        # FE counts per count of correction in flight (1: counted in full)
+    # --- the robot's physics bounding the safety limits (safety_bounds; not a parameter) ---
+    physics: PhysicalLimits
 
     @property
     def delta_ki_rad(self) -> float:
@@ -252,15 +280,27 @@ PARAMETER_SPECS: dict[str, tuple[str, float | None, float | None]] = {
     "torque_filter_s": ("HC-tau measured-torque low-pass time constant [s]", 0.0, 1.0),
     "blend_delta_rad": ("h ramp step delta per tick [rad] (Eq. 3.9; 0.053 on CORHDA, L1587)",
                         1e-6, math.pi / 2),
-    "f_min_n": ("minimum admissible cable tension [N] (L667)", 0.0, 1e4),
-    "f_max_n": ("maximum admissible cable tension [N] (L923)", 0.0, 1e4),
-    "fe_error_limit_counts": ("|FE_act - FE_set| stop limit [counts]", 1.0, 1e7),
-    "tension_stop_min_n": ("estimated-tension stop limit, low (slack/broken cable) [N]", 0.0, 1e4),
-    "tension_stop_max_n": ("estimated-tension stop limit, high [N]", 0.0, 1e5),
-    "limit_debounce_ticks": ("ticks a limit must persist before the stop", 1, 10000),
-    "slack_debounce_ticks": ("ticks the low-tension estimate must persist before the slack stop", 1, 10000),
-    "watchdog_ticks": ("missing drive states tolerated before fault + hold", 1, 100000),
-    "stop_time_s": ("controlled-stop deceleration time along the path [s]", 1e-3, 10.0),
+    "f_min_n": ("minimum admissible cable tension [N] (L667); may be raised, not lowered below the robot's",
+                0.0, 1e4),
+    "f_max_n": ("maximum admissible cable tension [N] (L923); may be lowered, not raised above the robot's",
+                0.0, 1e4),
+    "fe_error_limit_counts": ("|FE_act - FE_set| stop limit [counts]; within [c'_f r_D f_min, c'_f tau_max] "
+                              "of the robot", 1.0, 1e7),
+    "tension_stop_min_n": ("estimated-tension stop limit, low (slack/broken cable) [N]; within "
+                           "[f_min / 20, f_min] of the robot", 0.0, 1e4),
+    "tension_stop_max_n": ("estimated-tension stop limit, high [N]; within [f_max, min(1.5 f_max, "
+                           "tau_max / r_D)] of the robot", 0.0, 1e5),
+    "limit_debounce_ticks": ("ticks a limit must persist before the stop; at most stop_time_s in ticks",
+                             1, 10000),
+    "slack_debounce_ticks": ("ticks the low-tension estimate must persist before the slack stop; at most "
+                             "stop_time_s in ticks", 1, 10000),
+    "watchdog_ticks": ("missing drive states tolerated before fault + hold; at most stop_time_s in ticks",
+                       1, 100000),
+    # hi: the stop runs along the path with ds/dt falling from 1 to 0, i.e. through stop_time_s / 2 of
+    # plan time; at 100 picks/min a pick cycle is 0.6 s (motions of ~0.3 s): a longer "stop" would
+    # run on through whole motions after a fault. It also caps the watchdog and the debounces
+    # (safety_bounds), which may not exceed it.
+    "stop_time_s": ("controlled-stop deceleration time along the path [s]", 1e-3, 1.0),
     "status_fault_mask": ("drive status-word bits meaning drive fault (corhda_hw_sim: 0x0002)", 0, 0xFFFF),
     "stuck_encoder_ticks": ("stuck encoder: consecutive moving ticks with a bit-identical encoder reading "
                             "before the stop", 2, 10000),
@@ -290,6 +330,84 @@ CHOICES: dict[str, tuple[str, ...]] = {
 }
 
 
+# ---- safety limits bounded by the robot's physics (issue U1 item 4) ----
+# The controller configuration and the ROS parameters choose each safety limit; these bounds,
+# derived from the robot description (PhysicalLimits) and the stop time, say where a choice stops
+# being a limit at all. Outside them a value is refused (validate_params, which controller_params
+# and replace_params -- the node's start-up overrides and its parameter updates -- both call).
+#
+# tension_stop_min_n (slack / broken-cable stop) in [SLACK_STOP_FLOOR_FRACTION f_min, f_min]:
+#   lo: a broken cable's estimate scatters around 0 N (Eq. 3.8 + Eq. 3.1 inverted, nothing on the
+#       drum but the modelled friction and inertia), so a threshold at or near 0 trips on a few of its
+#       samples, never for slack_debounce_ticks in a row: the stop would be gone. f_min / 20 (1 N on
+#       CORHDA = 103 FE counts, 2-5 sigma of the drives' 20-50 count FE noise, control.md 7.1) keeps
+#       it a threshold; how far above is the configuration's choice (5 N: a cable below is slack or
+#       broken).
+#   hi: f_min, the true slack limit: a higher threshold stops on admissible tensions.
+# tension_stop_max_n (over-tension stop) in [f_max, min(TENSION_STOP_MAX_FACTOR f_max, tau_max / r_D)]:
+#   lo: f_max: the force distribution plans up to f_max, a lower threshold stops on admissible plans.
+#   hi: tau_max / r_D (455 N on CORHDA, 1.3 f_max) is the most tension the motor can hold: above it
+#       the drive is saturated and the cable pulls out, the stop could not trip before. The robot
+#       description gives no breaking load (the cable's ~950 kg break is far beyond either), so the
+#       over-tension margin is also capped at 50 % over f_max. The packaged 402.5 N is the middle.
+# fe_error_limit_counts (|FE_act - FE_set|) in [c'_f r_D f_min, c'_f tau_max]:
+#   lo: the FE of a tension error of f_min (2058 counts on CORHDA): a cable held at f_min that goes
+#       slack shows just this error, and the slack stop covers that case; a smaller limit stops on
+#       errors below the slack margin, i.e. on tracking noise, not faults (normal tracking errors are
+#       larger still: the thesis's HC-e stays below 60 N = 6174 counts; the packaged limit is 200 N).
+#       (The FE the force controller itself uses at f_max, c'_f r_D f_max = 36013 counts, is no lower
+#       bound for an ERROR limit: the packaged 200 N of error, 20579 counts, is far below it.)
+#   hi: c'_f tau_max (46817 counts), the FE of the motor's peak torque: a drive still in control
+#       never shows a larger FE, so a larger error limit trips only once the drive has saturated.
+# watchdog_ticks, limit_debounce_ticks, slack_debounce_ticks in [1, stop_time_s / period]:
+#   lo: 1 tick, the shortest wait there is.
+#   hi: while drive states are missing the controller commands blind (no FE, no tension estimate:
+#       every other limit is off), and a debounced limit is blind to a fault for its debounce. That
+#       wait comes on top of the controlled stop; longer than the stop itself (100 ticks on CORHDA),
+#       the reaction is dominated by the wait and the limit is configured away (stop_time_s <= 1 s).
+# f_min_n, f_max_n (the controller's copy of the tension band) in [f_min, f_max] of the description:
+#   the band may be narrowed, never widened; the bounds above use the description's, not these.
+SLACK_STOP_FLOOR_FRACTION = 0.05
+TENSION_STOP_MAX_FACTOR = 1.5
+#: the parameters safety_bounds bounds, in the order they are checked
+SAFETY_BOUNDED = ("f_min_n", "f_max_n", "tension_stop_min_n", "tension_stop_max_n", "fe_error_limit_counts",
+                  "watchdog_ticks", "limit_debounce_ticks", "slack_debounce_ticks")
+
+
+def safety_bounds(physics: PhysicalLimits, stop_time_s: float) -> dict[str, tuple[float, float, str, str]]:
+    """name -> (lo, hi, why lo, why hi) of every SAFETY_BOUNDED parameter for a robot's physics and
+    a stop time (reasons above; the whys carry the unit and the robot)."""
+    ph = physics
+    robot = f"robot {ph.robot}"
+    floor = SLACK_STOP_FLOOR_FRACTION * ph.f_min_n
+    over = min(TENSION_STOP_MAX_FACTOR * ph.f_max_n, ph.drive_tension_max_n)
+    if over < ph.drive_tension_max_n:
+        over_why = f"N, {TENSION_STOP_MAX_FACTOR:g} f_max of {robot}: the most over-tension margin allowed"
+    else:
+        over_why = f"N, tau_max / r_D of {robot}: above it the stop could not trip before the drive saturates"
+    ticks = int(stop_time_s / ph.period_s + 1e-9)
+    tick_why = (f"ticks, stop_time_s {stop_time_s:g} s / period {ph.period_s:g} s: a longer wait than the "
+                "controlled stop configures the limit away")
+    return {
+        "f_min_n": (ph.f_min_n, ph.f_max_n, f"N, f_min of {robot}: the band may be narrowed, not widened",
+                    f"N, f_max of {robot}"),
+        "f_max_n": (ph.f_min_n, ph.f_max_n, f"N, f_min of {robot}",
+                    f"N, f_max of {robot}: the band may be narrowed, not widened"),
+        "tension_stop_min_n": (floor, ph.f_min_n,
+                               f"N, f_min / {1 / SLACK_STOP_FLOOR_FRACTION:g} of {robot}: nearer 0 N a slack or "
+                               "broken cable never trips the stop",
+                               f"N, f_min of {robot}: a higher threshold stops on admissible tensions"),
+        "tension_stop_max_n": (ph.f_max_n, over, f"N, f_max of {robot}: a lower threshold stops on admissible "
+                               "tensions", over_why),
+        "fe_error_limit_counts": (ph.fe_per_newton_counts * ph.f_min_n, ph.drive_fe_max_counts,
+                                  f"counts, c'_f r_D f_min of {robot}: a smaller limit stops on tracking noise",
+                                  f"counts, c'_f tau_max of {robot}: a drive in control never shows more"),
+        "watchdog_ticks": (1, ticks, "ticks", tick_why),
+        "limit_debounce_ticks": (1, ticks, "ticks", tick_why),
+        "slack_debounce_ticks": (1, ticks, "ticks", tick_why),
+    }
+
+
 class ControllerParamsError(ValueError):
     """Bad controller parameter (the message names it)."""
 
@@ -317,6 +435,22 @@ def _in_range(name: str, v: Any, where: str = "") -> float:
     if hi is not None and v > hi:
         raise ControllerParamsError(f"{where}{name}: {v} above the allowed range (<= {hi})")
     return v
+
+
+def check_safety_bounds(values: Mapping[str, Any], physics: PhysicalLimits, where: str = "") -> None:
+    """Raise :class:`ControllerParamsError` for the first SAFETY_BOUNDED entry of ``values``
+    outside :func:`safety_bounds` (the stop time is ``values``' own ``stop_time_s``). One line:
+    ``where`` + name, the value, the bound and its reason."""
+    bounds = safety_bounds(physics, float(values["stop_time_s"]))
+    for name in SAFETY_BOUNDED:
+        if name not in values:
+            continue
+        v = values[name]
+        lo, hi, why_lo, why_hi = bounds[name]
+        if v < lo:
+            raise ControllerParamsError(f"{where}{name}: {v} below its physical bound {lo:.6g} {why_lo}")
+        if v > hi:
+            raise ControllerParamsError(f"{where}{name}: {v} above its physical bound {hi:.6g} {why_hi}")
 
 
 def parse_controller_config(raw: Any, source: str = "<dict>") -> ControllerConfig:
@@ -394,6 +528,9 @@ def controller_params(robot: RobotDescription, kind: str = "hce", ee: str | None
     if kind not in _PRESETS:
         raise ControllerParamsError(f"kind: unknown controller kind {kind!r}; expected one of {KINDS}")
     cfg = config or load_controller_config(robot)
+    physics = PhysicalLimits.of(robot)
+    # the configuration's own values first, so that the error names its file
+    check_safety_bounds(cfg.parameters, physics, f"{cfg.source}: parameters.")
     g = cfg.gains_for(ee or robot.default_ee)
     base: dict[str, Any] = dict(
         kind=kind,
@@ -416,6 +553,7 @@ def controller_params(robot: RobotDescription, kind: str = "hce", ee: str | None
         lookahead_ticks=DEFAULT_LOOKAHEAD_TICKS,
         delay_compensation="smith",
         delay_compensation_gain=1.0,
+        physics=physics,
     )
     base.update(_PRESETS[kind])
     if kind in BASELINE_KINDS:
@@ -425,7 +563,7 @@ def controller_params(robot: RobotDescription, kind: str = "hce", ee: str | None
     for key in overrides:
         if key not in names:
             raise ControllerParamsError(f"{key}: not a controller parameter")
-        if key in ("kind", "num_cables"):
+        if key in ("kind", "num_cables", "physics"):
             raise ControllerParamsError(f"{key}: cannot be overridden")
     base.update(overrides)
     params = ControllerParams(**base)
@@ -439,6 +577,8 @@ def replace_params(params: ControllerParams, **changes: Any) -> ControllerParams
     for key in changes:
         if key not in names:
             raise ControllerParamsError(f"{key}: not a controller parameter")
+        if key == "physics":
+            raise ControllerParamsError(f"{key}: fixed by the robot description, cannot be changed")
     out = dataclasses.replace(params, **changes)
     validate_params(out)
     return out
@@ -472,3 +612,6 @@ def validate_params(p: ControllerParams) -> None:
         raise ControllerParamsError("tension_stop_max_n: must exceed tension_stop_min_n")
     if p.num_cables < 1:
         raise ControllerParamsError("num_cables: must be >= 1")
+    if not isinstance(p.physics, PhysicalLimits):
+        raise ControllerParamsError(f"physics: expected the robot's PhysicalLimits, got {p.physics!r}")
+    check_safety_bounds({name: getattr(p, name) for name in (*SAFETY_BOUNDED, "stop_time_s")}, p.physics)
