@@ -3,7 +3,8 @@
 Offline (no DDS): serialise (rosbags vs rclpy, the baseline), write raw CDR (mcap vs sqlite3),
 read raw, read + deserialise, in messages/s.
 Live (DDS, isolated domain): a publisher process sends DriveState, DriveCommand, LoadCells and
-GroundTruth at 1 kHz each (4 kHz aggregate, what the demo graph produces); this process records
+GroundTruth at 1 kHz each (4 kHz aggregate; the demo graph batches LoadCells and GroundTruth
+10 ticks per message, so it sends fewer messages); this process records
 them with BagRecorder, and - as the baseline - with bare raw subscriptions that only count.
 Reports received/sent and the CPU of this process per second of traffic.
 
@@ -29,6 +30,12 @@ from corhda_ros import ros_contract as rc
 LIVE_TOPICS = (rc.DRIVE_STATE, rc.DRIVE_COMMAND, rc.LOAD_CELLS, rc.GROUND_TRUTH)
 
 
+# DriveState's scalar fields besides the header, tick and arrays (message contract): one drive
+# run, commands applied, values like the demo's; both serialisers get the same
+DRIVE_COUNTERS = dict(epoch=1, command_source=1, command_round_trip_us=700, command_margin_us=300, queue_depth=1,
+                      starved_ticks=0, late_commands=0, rejected_commands=0)
+
+
 def _rosbags_drive_states(n: int, store):
     T = store.types
     rng = np.random.default_rng(0)
@@ -38,7 +45,8 @@ def _rosbags_drive_states(n: int, store):
         position_counts=rng.integers(-2**40, 2**40, 8),
         following_error_counts=rng.integers(-9000, 9000, 8).astype(np.int32),
         torque_nm=rng.normal(size=8), velocity_counts_per_s=rng.normal(size=8), status_word=np.zeros(8, np.uint16),
-        late_commands=0) for k in range(n)]
+        **DRIVE_COUNTERS) for k in range(n)]
+
 
 
 def _rate(n: int, dt: float) -> str:
@@ -66,6 +74,8 @@ def offline(n: int, tmp: Path) -> None:
         r.following_error_counts = m.following_error_counts.tolist()
         r.torque_nm, r.velocity_counts_per_s = m.torque_nm.tolist(), m.velocity_counts_per_s.tolist()
         r.status_word = m.status_word.tolist()
+        for f in DRIVE_COUNTERS:
+            setattr(r, f, int(getattr(m, f)))
         ros.append(r)
     t = time.perf_counter()
     for r in ros:
@@ -114,6 +124,9 @@ def publisher(seconds: float) -> int:
     ds.position_counts, ds.following_error_counts = [1 << 30] * 8, [1234] * 8
     ds.torque_nm, ds.velocity_counts_per_s, ds.status_word = [0.5] * 8, [1e5] * 8, [0] * 8
     dc.position_counts, dc.velocity_ff_counts_per_s = [1 << 30] * 8, [1e5] * 8
+    # one tick per LoadCells / GroundTruth message, each topic at 1 kHz (hw_sim batches these two,
+    # truth_batch_ticks = 10 by default: this traffic has more messages than the demo's)
+    lc.num_ticks = gt.num_ticks = 1
     lc.tension_n, lc.slack = [50.0] * 8, [False] * 8
     gt.true_tension_n = [50.0] * 8
     n = int(seconds * 1000)
@@ -122,8 +135,8 @@ def publisher(seconds: float) -> int:
         target = t0 + k * 1e-3
         while (d := target - time.monotonic()) > 0:
             time.sleep(d if d > 3e-4 else 0)
-        for m in (ds, dc, lc, gt):
-            m.tick = k
+        ds.tick = dc.tick = k
+        lc.first_tick = gt.first_tick = k
         pubs[rc.DRIVE_STATE].publish(ds)
         pubs[rc.DRIVE_COMMAND].publish(dc)
         pubs[rc.LOAD_CELLS].publish(lc)
