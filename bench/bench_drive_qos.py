@@ -105,6 +105,7 @@ def drive(reliable: bool, depth: int, executor: str, seconds: float, domain: int
         tick = 0
 
     s, msg = _S(), DriveState()
+    echo_out = ""
     try:
         assert wait_until(lambda: pub.get_subscription_count() > 0, 60, lambda: ex.spin_once(timeout_sec=0.02))
         wait_until(lambda: False, 0.5, lambda: ex.spin_once(timeout_sec=0.02))   # discovery settles
@@ -122,15 +123,20 @@ def drive(reliable: bool, depth: int, executor: str, seconds: float, domain: int
             ex.spin_once(timeout_sec=0.01)
     finally:
         peer.send_signal(2)
-        peer.communicate(timeout=30)
+        echo_out, _ = peer.communicate(timeout=30)
         ex.remove_node(node)
         node.destroy_node()
         rclpy.shutdown(context=ctx)
     rtt = (got - sent)[1000:] * 1e6               # the first second is discovery and warm-up
     ok = rtt[np.isfinite(rtt)]
-    return {"p50": np.percentile(ok, 50), "p99": np.percentile(ok, 99), "p999": np.percentile(ok, 99.9),
-            "max": ok.max(), "lost": int(np.count_nonzero(~np.isfinite(rtt))), "n": rtt.size,
-            "over2ms": 100.0 * np.count_nonzero(ok > 2000) / rtt.size}
+    if ok.size == 0:            # every command lost: no percentiles; the echo's output says why
+        p50 = p99 = p999 = mx = float("nan")
+    else:
+        p50, p99, p999 = np.percentile(ok, [50, 99, 99.9])
+        mx = ok.max()
+    return {"p50": p50, "p99": p99, "p999": p999, "max": mx, "lost": int(np.count_nonzero(~np.isfinite(rtt))),
+            "n": rtt.size, "over2ms": 100.0 * np.count_nonzero(ok > 2000) / rtt.size,
+            "echo_output": echo_out if ok.size == 0 else ""}
 
 
 def main() -> None:
@@ -157,6 +163,10 @@ def main() -> None:
     for executor, reliable, depth, la, r in rows:
         print(f"{executor:14s} {'reliable' if reliable else 'best effort':12s} {depth:5d} {la:5.2f} {r['p50']:7.0f} "
               f"{r['p99']:7.0f} {r['p999']:8.0f} {r['max']:7.0f} {r['lost']:5d} {r['over2ms']:8.3f}")
+    for executor, reliable, depth, _, r in rows:
+        if r["echo_output"]:
+            print(f"{executor} {'reliable' if reliable else 'best effort'} depth {depth}: no command came back; "
+                  f"the echo printed:\n{r['echo_output'].strip()[-1500:]}")
 
 
 if __name__ == "__main__":
