@@ -10,6 +10,7 @@ find_package(geometry_msgs REQUIRED)
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/DriveCommand.msg"
   "msg/DriveState.msg"
+  "msg/DrivePath.msg"
   "msg/TrajectoryChunk.msg"
   "msg/ForcePlanChunk.msg"
   "msg/ControllerStatus.msg"

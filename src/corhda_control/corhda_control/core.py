@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from corhda_kinematics.drive_io import DrivePath
 from corhda_kinematics.robot import RobotDescription
 
 from .baselines import make_controller
@@ -151,6 +152,9 @@ class ControllerCore:
         self.k_pos = float(robot.drive.position_gain_per_s)
         self.ref_command: Reference | None = None
         self._stamp: int | None = None
+        self._path_bound = None          # the executing plan whose drive path was issued
+        self._path_id = 0
+        self._new_paths: list[DrivePath] = []
         self._reset_histories(None)
 
     # ------------------------------------------------------------------ set-up
@@ -260,6 +264,36 @@ class ControllerCore:
 
     def pop_events(self) -> list[PlanEvent]:
         return self.executor.pop_events()
+
+    def pop_drive_paths(self) -> list[DrivePath]:
+        """The drive paths issued since the last call (one per started plan), for the drive side:
+        it brakes along them when the set-point stream ends (msgs README, bridge rule 4)."""
+        out, self._new_paths = self._new_paths, []
+        return out
+
+    def _drive_path(self, b) -> DrivePath:
+        """The executing plan as drive set-points: everything but feedback, at the plan's speed and
+        at rest (the FE_set of the same tensions without dynamic terms)."""
+        t = b.terms
+        fe_static = t.fe_static_counts if t.fe_static_counts is not None \
+            else self.ff.static_fe_set_counts(b.force.tensions_n)
+        comp = bool(self.params.fe_compensation)
+        pos = t.theta_counts - (t.fe_set_counts if comp else 0.0) + self.offset
+        static = t.theta_counts - (fe_static if comp else 0.0) + self.offset
+        self._path_id = self._path_id % 0xFFFFFFFF + 1
+        return DrivePath.make(self._path_id, np.rint(pos).astype(np.int64), np.rint(static).astype(np.int64),
+                              t.ff_counts_per_s, self.params.stop_time_s, m=self.m)
+
+    def _path_of_command(self) -> tuple[int, float, float]:
+        """(path id, sample, rate) of this tick's command: the executing plan's drive path."""
+        b = self.executor.active
+        if b is None or self.offset is None:
+            return 0, 0.0, 0.0
+        if b is not self._path_bound:
+            self._path_bound = b
+            self._new_paths.append(self._drive_path(b))
+        sample, rate = self.executor.path_position()
+        return self._path_id, sample, rate
 
     # ------------------------------------------------------------------ enable / disable
     def enable(self) -> None:
@@ -473,7 +507,9 @@ class ControllerCore:
             ff = ref_cmd.ff_counts_per_s
         self._sent_ff.append(np.asarray(ff, dtype=float))
         self._sent_pos.append(np.asarray(position, dtype=float))
-        self.last_command = DriveCommand(position, ff, self.state is not State.DISABLED, self._stamp)
+        path_id, sample, rate = (0, 0.0, 0.0) if ref_cmd is self._frozen else self._path_of_command()
+        self.last_command = DriveCommand(position, ff, self.state is not State.DISABLED, self._stamp, path_id,
+                                         sample, rate)
         return self.last_command
 
     def _estimate(self, state: DriveState, ref: Reference) -> np.ndarray:

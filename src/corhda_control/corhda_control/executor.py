@@ -67,7 +67,8 @@ def prepare_plan(ff: ModelFeedforward, period_s: float, tr: TrajectoryPlan, fp: 
                                     p.pretension_accel_ref_mps2, p.pretension_smoothing_s, period_s,
                                     floor_n=p.pretension_floor_n)
         fp = dataclasses.replace(fp, tensions_n=lifted)
-    return fp, ff.compute(tr.lengths_m, tr.rates_mps, tr.accels_mps2, fp.tensions_n)
+    terms = ff.compute(tr.lengths_m, tr.rates_mps, tr.accels_mps2, fp.tensions_n)
+    return fp, dataclasses.replace(terms, fe_static_counts=ff.static_fe_set_counts(fp.tensions_n))
 
 
 @dataclass(frozen=True)
@@ -266,6 +267,20 @@ class PlanExecutor:
     @property
     def stopping(self) -> bool:
         return self._stopping
+
+    @property
+    def active(self) -> _Bound | None:
+        """The executing plan (trajectory, force plan as it runs, model terms), None when holding."""
+        return self._active
+
+    def path_position(self) -> tuple[float, float]:
+        """Where the reference of this tick is on the active plan: (sample, fractional; rate, plan
+        samples per tick: 1 along the plan, falling to 0 in a controlled stop). (0, 0) when holding."""
+        if self._active is None:
+            return 0.0, 0.0
+        if self._stopping:
+            return self._phase, self._rate
+        return float(self._k), 1.0
 
     # ------------------------------------------------------------------ plan input
     def _event(self, plan_id: str, status: str, reason: str = "") -> None:

@@ -72,6 +72,9 @@ class FeedforwardTerms:
     # corrected by the velocity-loop term, see ControllerCore)
     est_offset_n: np.ndarray
     est_per_count_n: np.ndarray
+    # FE_set of the same tensions at rest (ModelFeedforward.static_fe_set_counts): the drive path's
+    # static set-points; filled by prepare_plan (None: computed when needed)
+    fe_static_counts: np.ndarray | None = None
 
 
 class ModelFeedforward:
@@ -91,6 +94,12 @@ class ModelFeedforward:
         self.friction = robot.friction if params.use_friction else None
         self.drive = robot.drive
         self.m = robot.num_cables
+
+    def static_fe_set_counts(self, tensions_n: np.ndarray) -> np.ndarray:
+        """FE_set of the tensions at rest (v = a = 0): Eq. 3.8 of Eq. 3.1 without its dynamic terms."""
+        f = np.asarray(tensions_n, dtype=float)
+        z = np.zeros_like(f)
+        return following_error_counts(self.drive, motor_torque(self.winch, self.friction, f, z, z))
 
     def compute(self, ik_lengths_m: np.ndarray, rates_mps: np.ndarray, accels_mps2: np.ndarray,
                 tensions_n: np.ndarray, along_plan: bool = True) -> FeedforwardTerms:

@@ -32,6 +32,7 @@ import numpy as np
 from corhda_msgs.msg import (
     ControllerStatus,
     DriveCommand,
+    DrivePath,
     DriveState,
     ForcePlanChunk,
     LoadCells,
@@ -73,6 +74,7 @@ from corhda_ros.msg_conv import (
     TickBatch,
     drive_state_from_msg,
     fill_drive_command_msg,
+    fill_drive_path_msg,
     force_plan_from_msg,
     to_seq,
     trajectory_from_msg,
@@ -302,11 +304,12 @@ class HybridControllerNode(LifecycleNode):
         """Topics, services and timers; nothing is commanded until active."""
         keep = self._entities.append
         self._cmd_pub = self.create_publisher(DriveCommand, rc.DRIVE_COMMAND.topic, qos_for(rc.DRIVE_COMMAND))
+        self._path_pub = self.create_publisher(DrivePath, rc.DRIVE_PATH.topic, qos_for(rc.DRIVE_PATH))
         self._status_pub = self.create_publisher(ControllerStatus, rc.CONTROLLER_STATUS.topic,
                                                  qos_for(rc.CONTROLLER_STATUS))
         self._plan_status_pub = self.create_publisher(PlanStatus, rc.PLAN_STATUS.topic, qos_for(rc.PLAN_STATUS))
         self._diag_pub = self.create_publisher(DiagnosticArray, rc.DIAGNOSTICS.topic, qos_for(rc.DIAGNOSTICS))
-        for e in (self._cmd_pub, self._status_pub, self._plan_status_pub, self._diag_pub):
+        for e in (self._cmd_pub, self._path_pub, self._status_pub, self._plan_status_pub, self._diag_pub):
             keep(e)
         state_qos = qos_for(rc.DRIVE_STATE)
         if not self._lockstep:
@@ -446,16 +449,20 @@ class HybridControllerNode(LifecycleNode):
         if cmd is None:
             return
         args = (source_tick + self.lookahead, bool(cmd.enable), np.rint(cmd.position_counts),
-                np.asarray(cmd.velocity_ff_counts_per_s, dtype=float), max(source_tick, 0))
+                np.asarray(cmd.velocity_ff_counts_per_s, dtype=float), max(source_tick, 0),
+                (cmd.path_id, cmd.path_sample, cmd.path_rate))
         self._sent[args[0]] = args
         while len(self._sent) > 2 * (self.lookahead + 1):
             del self._sent[next(iter(self._sent))]
         self._publish_command(*args, state_msg)
 
     def _publish_command(self, tick: int, enable: bool, position, velocity, source_tick: int,
-                         state_msg: DriveState) -> None:
+                         path: tuple[int, float, float], state_msg: DriveState) -> None:
+        for p in self.core.pop_drive_paths():      # before the first command that lies on it
+            self._path_pub.publish(fill_drive_path_msg(DrivePath(), p, epoch=self.epoch or 0))
         out = fill_drive_command_msg(self._cmd_msg, tick, enable, position, velocity, epoch=self.epoch or 0,
-                                     source_tick=source_tick)
+                                     source_tick=source_tick, path_id=path[0], path_sample=path[1],
+                                     path_rate=path[2])
         out.header.stamp = state_msg.header.stamp
         self._cmd_pub.publish(out)
 

@@ -28,7 +28,7 @@ import time
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from corhda_msgs.msg import DriveCommand, DriveState, GroundTruth, LoadCells
+from corhda_msgs.msg import DriveCommand, DrivePath, DriveState, GroundTruth, LoadCells
 from corhda_msgs.srv import InjectFault
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
@@ -41,12 +41,20 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from corhda_hw_sim.drive import DriveCommandArrays, DriveCommandError
 from corhda_hw_sim.openloop import static_tensions
 from corhda_hw_sim.plant import Plant, PlantError
-from corhda_hw_sim.setpoint_queue import COMMAND_SOURCE, QUEUED, STATUS_BITS_OF_EVENT, SetpointQueue
+from corhda_hw_sim.setpoint_queue import (
+    COMMAND_SOURCE,
+    QUEUED,
+    STATUS_BITS_OF_EVENT,
+    STATUS_SETPOINT_REFUSED,
+    SetpointQueue,
+    plausibility_limits,
+)
 from corhda_ros import ros_contract as rc
 from corhda_ros.msg_conv import (
     MessageError,
     TickBatch,
     drive_command_from_msg,
+    drive_path_from_msg,
     fill_drive_state_msg,
     fill_ground_truth_msg,
     fill_load_cells_msg,
@@ -212,8 +220,15 @@ class HwSimNode(LifecycleNode):
         self.plant.step(self.plant.hold_command())     # loads/compiles the kernel now, not in tick 1
         self.state = self.plant.reset(pose, tensions)
         self.epoch = secrets.randbits(63) | 1
+        # the drive's plausibility check: the axis's speed and acceleration (nominal winch, f_max)
+        robot = self.plant.robot
+        step, dstep, start = plausibility_limits(robot.winch, self.period_s, robot.tension.f_max_n,
+                                                 robot.drive.fe_per_torque_counts_per_nm)
         self.queue = SetpointQueue(self.m, self.period_s, int(gp("extrapolate_ticks").value),
-                                   int(gp("hold_ticks").value), int(gp("queue_capacity_ticks").value))
+                                   int(gp("hold_ticks").value), int(gp("queue_capacity_ticks").value),
+                                   max_step_counts=step, max_step_change_counts=dstep, max_start_step_counts=start)
+        self._fault_logged = ""
+        self.rejected_paths = 0
         self.queue.reset(self.state.tick, self.plant.hold_command())
         self._max_ticks = int(gp("max_ticks").value)
         self._publish_clock = bool(gp("publish_clock").value)
@@ -256,6 +271,7 @@ class HwSimNode(LifecycleNode):
             keep(e)
         keep(self.create_subscription(DriveCommand, rc.DRIVE_COMMAND.topic, self._on_command,
                                       qos_for(rc.DRIVE_COMMAND)))
+        keep(self.create_subscription(DrivePath, rc.DRIVE_PATH.topic, self._on_path, qos_for(rc.DRIVE_PATH)))
         keep(self.create_service(InjectFault, rc.FAULT_SERVICE, self._on_fault))
         wall = Clock(clock_type=ClockType.STEADY_TIME)
         keep(self.create_timer(1.0, self._publish_diagnostics, clock=wall))
@@ -334,9 +350,14 @@ class HwSimNode(LifecycleNode):
         except PlantError as exc:
             self.get_logger().fatal(f"plant failed at tick {self.plant.tick}: {exc}")
             raise
-        bits = STATUS_BITS_OF_EVENT[event]
+        bits = STATUS_BITS_OF_EVENT[event] | (STATUS_SETPOINT_REFUSED if self.queue.fault else 0)
         if bits:
             state = _with_status(state, bits)
+        if self.queue.fault != self._fault_logged:
+            self._fault_logged = self.queue.fault
+            if self.queue.fault:
+                self.get_logger().error(f"drive fault: {self.queue.fault}; stopping "
+                                        + ("along the drive path" if self.queue.stopping_along_path else "per axis"))
         self.state = state
         self._record_truth()
         return state, (COMMAND_SOURCE[event], arrival[1] if arrival else 0, margin_us)
@@ -357,11 +378,24 @@ class HwSimNode(LifecycleNode):
             c = drive_command_from_msg(msg, self.m)
             if c.epoch != self.epoch:
                 raise MessageError(f"epoch {c.epoch:#x} is not this drive run's ({self.epoch:#x})")
-            return DriveCommandArrays.make(c.position_counts, c.velocity_ff_counts_per_s, c.enable, m=self.m)
+            return DriveCommandArrays.make(c.position_counts, c.velocity_ff_counts_per_s, c.enable, m=self.m,
+                                           path_id=c.path_id, path_sample=c.path_sample, path_rate=c.path_rate)
         except (MessageError, DriveCommandError) as exc:
             self.rejected_commands += 1
             self.get_logger().error(f"drive command for tick {msg.tick} refused: {exc}", throttle_duration_sec=1.0)
             return None
+
+    def _on_path(self, msg: DrivePath) -> None:
+        """A drive path from the controller: kept for the stop along it (bridge rule 4)."""
+        if not self._active:
+            return
+        try:
+            if int(msg.epoch) != self.epoch:
+                raise MessageError(f"epoch {int(msg.epoch):#x} is not this drive run's ({self.epoch:#x})")
+            self.queue.add_path(drive_path_from_msg(msg, self.m))
+        except (MessageError, ValueError) as exc:
+            self.rejected_paths += 1
+            self.get_logger().error(f"drive path {msg.path_id} refused: {exc}", throttle_duration_sec=1.0)
 
     def _on_command(self, msg: DriveCommand) -> None:
         self._commands_received += 1
@@ -466,12 +500,16 @@ class HwSimNode(LifecycleNode):
         ds.hardware_id = f"hw_sim/{self.plant.profile.name}"
         stopped = self.queue.in_quick_stop
         ds.level = DiagnosticStatus.ERROR if stopped else (DiagnosticStatus.WARN if c.starved else DiagnosticStatus.OK)
-        ds.message = ("quick stop latched (starved)" if stopped
+        how = "along the drive path" if self.queue.stopping_along_path else "per axis"
+        ds.message = (f"stop latched ({how}): {self.queue.fault or 'starved'}" if stopped
                       else f"{self.mode}, tick {self.state.tick}, {c.starved} starved ticks")
         values = {"epoch": f"{self.epoch:#x}", "tick": str(self.state.tick), "mode": self.mode,
                   "starved_ticks": str(c.starved), "extrapolated_ticks": str(c.extrapolated),
                   "held_ticks": str(c.held), "quick_stop_ticks": str(c.quick_stop_ticks),
-                  "quick_stops": str(c.quick_stops), "late_commands": str(c.late),
+                  "quick_stops": str(c.quick_stops), "path_stops": str(c.path_stops),
+                  "axis_stops": str(c.axis_stops), "refused_setpoints": str(c.refused),
+                  "drive_fault": self.queue.fault, "rejected_paths": str(self.rejected_paths),
+                  "late_commands": str(c.late),
                   "rejected_commands": str(self.rejected_commands + c.conflicts + c.too_early + c.ignored_in_stop),
                   "duplicate_commands": str(c.duplicates), "queue_depth": str(self.queue.depth),
                   "round_trip_p50_us": f"{p50:.0f}", "round_trip_p99_us": f"{p99:.0f}",
@@ -509,7 +547,8 @@ class HwSimNode(LifecycleNode):
         c = self.queue.counters
         return (f"hw_sim: ticks={self.state.tick} epoch={self.epoch:#x} starved_ticks={c.starved} "
                 f"late_commands={c.late} rejected_commands={self.rejected_commands + c.conflicts + c.too_early} "
-                f"duplicate_commands={c.duplicates} quick_stops={c.quick_stops} sim_overruns={self.sim_overruns}")
+                f"duplicate_commands={c.duplicates} quick_stops={c.quick_stops} path_stops={c.path_stops} "
+                f"axis_stops={c.axis_stops} refused_setpoints={c.refused} sim_overruns={self.sim_overruns}")
 
     @property
     def spin_loop(self):

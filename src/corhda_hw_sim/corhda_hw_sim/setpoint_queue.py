@@ -5,13 +5,30 @@ is for. The drive side keeps the commands in a short queue and, every cycle, app
 stamped for that cycle. When none is there the drive is *starved* and follows the documented
 CSP behaviour (src/corhda_msgs/README.md, docs/realtime.md):
 
-1. ``extrapolate_ticks`` cycles: extrapolate the last applied set-point with its velocity
-   feed-forward (position += v_ff T per cycle, v_ff kept). A command arriving in time for a
-   later cycle is applied again at once: nothing latches.
-2. then ``hold_ticks`` cycles: hold at zero velocity (the last extrapolated position, v_ff = 0,
-   torque on): the drives' position loop brings the motors to rest within their torque limit.
-   This is the start of a quick stop and it latches.
-3. then quick stop with brakes: ``enable`` false (torque off, holding brakes closed).
+1. ``extrapolate_ticks`` cycles: continue the motion. When the last applied command lies on a
+   :class:`~corhda_kinematics.drive_io.DrivePath` the controller sent (its ``path_id``), the
+   set-points follow that path at the command's path rate (the plan's own feed-forward, all
+   axes consistent); otherwise the last set-point is extrapolated with its velocity
+   feed-forward (position += v_ff T per cycle). A command arriving in time for a later cycle
+   is applied again at once: nothing latches.
+2. then the stop, which latches. **Along the path** when there is one (a controlled stop, IEC
+   60204-1 category 2, the controller's own stop law): the path rate falls linearly to 0 in
+   the path's ``stop_time_s`` while the set-points follow the path, the dynamic part of the
+   FE_set shrinking with the rate (:meth:`DrivePath.setpoint`), the closed-loop correction of
+   the last applied command kept; the EE comes to rest on its planned path with the cables
+   consistent and the force-controlled ones pulled. **Per axis** only without a path (the EE at
+   rest: hold, tensioning; or a path that never arrived, counted in ``axis_stops``): the
+   set-point is frozen where extrapolation left it.
+3. then ``hold_ticks`` cycles at rest (v_ff = 0, torque on), then the brakes: ``enable`` false
+   (torque off, holding brakes closed).
+
+Plausibility (as a CiA 402 drive checks its set-points): an enabling command whose step from
+the drive's previous set-point exceeds ``max_step_counts`` (the axis's speed) or whose step
+changes by more than ``max_step_change_counts`` (its acceleration and torque), or, from rest
+(the first enabling command after a disabled or idle drive), that starts more than
+``max_start_step_counts`` from the drive's set-point, is refused (``refused``,
+:attr:`SetpointQueue.fault`, status bit 7) and the stop latches at once: nothing moves towards it.
+:func:`plausibility_limits` derives the limits from the robot's winch and drive.
 
 Starvation is counted only while the last applied command enables a drive: disabled drives
 (torque off, brakes closed) stay as they are, whatever arrives late.
@@ -32,9 +49,12 @@ implementation.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from corhda_kinematics.drive_io import DrivePath
 
 from .drive import DriveCommandArrays
 
@@ -52,14 +72,63 @@ IDLE = "idle"                  # no command and nothing enabled (start-up, or di
 EXTRAPOLATED = "extrapolated"  # starved: last set-point extrapolated with its feed-forward
 HELD = "held"                  # starved: holding at zero velocity (quick stop, torque on)
 QUICK_STOP = "quick_stop"      # latched quick stop, brakes closed
+STOPPING = "stopping"          # latched stop, braking along the drive path (all axes consistent)
 
-# Drive status bits the queue sets (DriveState.msg bits 5 and 6) and the DriveState.command_source
+# Drive status bits the queue sets (DriveState.msg bits 5-7) and the DriveState.command_source
 # code of each event (DriveState.COMMAND_*).
 STATUS_SETPOINT_EXTRAPOLATED = 1 << 5
 STATUS_QUICK_STOP = 1 << 6
+STATUS_SETPOINT_REFUSED = 1 << 7
 STATUS_BITS_OF_EVENT = {APPLIED: 0, IDLE: 0, EXTRAPOLATED: STATUS_SETPOINT_EXTRAPOLATED,
-                        HELD: STATUS_QUICK_STOP, QUICK_STOP: STATUS_QUICK_STOP}
-COMMAND_SOURCE = {IDLE: 0, APPLIED: 1, EXTRAPOLATED: 2, HELD: 3, QUICK_STOP: 4}
+                        HELD: STATUS_QUICK_STOP, QUICK_STOP: STATUS_QUICK_STOP, STOPPING: STATUS_QUICK_STOP}
+COMMAND_SOURCE = {IDLE: 0, APPLIED: 1, EXTRAPOLATED: 2, HELD: 3, QUICK_STOP: 4, STOPPING: 5}
+
+#: drive paths kept (by id, the newest): the active plan's, the next one's, and spares
+MAX_PATHS = 4
+#: margin of the plausibility limits over the axis's physics (:func:`plausibility_limits`)
+PLAUSIBILITY_MARGIN = 1.5
+
+
+def plausibility_limits(winch, period_s: float, f_max_n: float, fe_per_torque_counts_per_nm: float,
+                        margin: float = PLAUSIBILITY_MARGIN) -> tuple[float, float, float]:
+    """(max step, max change of step, max step from rest) [counts per tick] an axis can follow,
+    times ``margin``. The step at the motor's top speed (``speed_max_rpm``); the step change at the
+    acceleration its peak torque gives the drum against the largest cable force,
+    (tau_max + f_max r_D) / J_D, plus the set-point shift of a full torque step (c'_f tau_max: a
+    CSP set-point carries the FE the force control commands, Eq. 3.8); from rest (the first
+    enabling command after a disabled or idle drive) only the acceleration: such a command starts
+    at the drive's present set-point."""
+    cpr = float(winch.encoder_counts_per_rev) / (2.0 * math.pi)
+    omega_max = 2.0 * math.pi * float(winch.speed_max_rpm) / 60.0
+    alpha_max = (float(winch.torque_max_nm) + float(f_max_n) * float(winch.drum_radius_m)) / float(winch.inertia_kgm2)
+    accel = alpha_max * period_s**2 * cpr
+    torque = float(fe_per_torque_counts_per_nm) * float(winch.torque_max_nm)
+    return margin * omega_max * period_s * cpr, margin * (accel + torque), margin * accel
+
+
+class _Branch:
+    """The drive side's own continuation along a drive path from the last applied command."""
+
+    __slots__ = ("path", "sample", "rate", "delta", "enable", "at_rest", "period")
+
+    def __init__(self, path: DrivePath, cmd: DriveCommandArrays, period_s: float) -> None:
+        self.path, self.period = path, float(period_s)
+        self.sample, self.rate = float(cmd.path_sample), float(cmd.path_rate)
+        # the closed-loop part of the last command (FC corrections, bias): kept through the stop
+        self.delta = np.asarray(cmd.position_counts, dtype=float) - path.setpoint(self.sample, self.rate)
+        self.enable = cmd.enable
+        self.at_rest = False
+
+    def advance(self, braking: bool) -> DriveCommandArrays:
+        p = self.path
+        if braking:          # the executor's stop law: rate first, then the sample moves by it
+            self.rate = max(self.rate - self.period / p.stop_time_s, 0.0)
+        self.sample = min(self.sample + self.rate, p.num_samples - 1.0)
+        if braking and (self.rate <= 0.0 or self.sample >= p.num_samples - 1.0):
+            self.at_rest = True
+            self.rate = 0.0
+        pos = np.rint(p.setpoint(self.sample, self.rate) + self.delta).astype(np.int64)
+        return DriveCommandArrays(pos, p.velocity(self.sample, self.rate), self.enable)
 
 
 def _same(a: DriveCommandArrays, b: DriveCommandArrays) -> bool:
@@ -87,6 +156,10 @@ class QueueCounters:
     conflicts: int = 0
     too_early: int = 0
     ignored_in_stop: int = 0
+    path_stops: int = 0            # stops along a drive path (controlled, all axes consistent)
+    axis_stops: int = 0            # stops per axis (no path: the EE at rest, or the path missing)
+    stopping: int = 0              # ticks braking along a path
+    refused: int = 0               # commands refused by the plausibility check
 
     def as_dict(self) -> dict[str, int]:
         return dict(self.__dict__)
@@ -101,6 +174,9 @@ class SetpointQueue:
     extrapolate_ticks: int = 4
     hold_ticks: int = 200
     capacity_ticks: int = 32
+    max_step_counts: float | None = None          # plausibility: step per tick (None: unchecked)
+    max_step_change_counts: float | None = None   # plausibility: change of step per tick
+    max_start_step_counts: float | None = None    # plausibility: step from rest (first after disabled/idle)
     counters: QueueCounters = field(default_factory=QueueCounters)
 
     def __post_init__(self) -> None:
@@ -113,6 +189,11 @@ class SetpointQueue:
                 raise SetpointQueueError(f"{name} must be >= 0, got {getattr(self, name)}")
         if self.capacity_ticks < 1:
             raise SetpointQueueError(f"capacity_ticks must be >= 1, got {self.capacity_ticks}")
+        for name in ("max_step_counts", "max_step_change_counts", "max_start_step_counts"):
+            v = getattr(self, name)
+            if v is not None and not (v > 0.0):
+                raise SetpointQueueError(f"{name} must be > 0 or None, got {v}")
+        self._paths: dict[int, DrivePath] = {}
         self._pending: dict[int, DriveCommandArrays] = {}
         self._last: DriveCommandArrays | None = None
         self._last_tick = -1
@@ -121,6 +202,11 @@ class SetpointQueue:
         self._stopped = False
         self._stop_run = 0
         self._started = False
+        self._branch = None
+        self._out_pos: np.ndarray | None = None
+        self._out_step = np.zeros(self.num_cables)
+        self._stop_now = False
+        self.fault = ""
         self.tick = 0
         self.last_event = IDLE
 
@@ -135,6 +221,12 @@ class SetpointQueue:
         self._stopped = False
         self._stop_run = 0
         self._started = False
+        self._branch: _Branch | None = None
+        self._out_pos = np.asarray(hold.position_counts, dtype=np.int64)   # the drive's set-point
+        self._out_step = np.zeros(self.num_cables)                          # its last step
+        self._stop_now = False
+        self._paths.clear()
+        self.fault = ""               # the plausibility refusal that latched the stop ("" none)
         self.tick = int(tick)
         self.last_event = IDLE
         self.counters = QueueCounters()
@@ -155,8 +247,26 @@ class SetpointQueue:
         """Commands waiting for a future tick."""
         return len(self._pending)
 
+    @property
+    def stopping_along_path(self) -> bool:
+        """True while the latched stop brakes along a drive path (or holds where it ended)."""
+        return self._stopped and self._branch is not None
+
     def has(self, tick: int) -> bool:
         return int(tick) in self._pending
+
+    def add_path(self, path: DrivePath) -> None:
+        """Keep a drive path (the newest :data:`MAX_PATHS` by id) for the stops along it."""
+        if path.position_counts.shape[1] != self.num_cables:
+            raise SetpointQueueError(f"drive path {path.path_id}: {path.position_counts.shape[1]} cables, "
+                                     f"the drive has {self.num_cables}")
+        self._paths.pop(path.path_id, None)
+        self._paths[path.path_id] = path
+        while len(self._paths) > MAX_PATHS:
+            del self._paths[next(iter(self._paths))]
+
+    def has_path(self, path_id: int) -> bool:
+        return int(path_id) in self._paths
 
     def lead_ticks(self) -> int:
         """How far ahead the queue reaches: the largest queued tick minus the current tick (-1: empty)."""
@@ -204,49 +314,119 @@ class SetpointQueue:
         if self._stopped:
             if cmd is not None and not np.any(cmd.enable):
                 self._stopped = False     # acknowledged: the controller disabled the drives
-                return self._apply(tick, cmd)
+                self.fault = ""
+                return self._out(self._apply(tick, cmd))
             if cmd is not None:
                 c.ignored_in_stop += 1
-            return self._starve(tick)
+            return self._out(self._starve(tick))
         if cmd is not None:
-            return self._apply(tick, cmd)
+            why = self._implausible(cmd)
+            if not why:
+                return self._out(self._apply(tick, cmd))
+            c.refused += 1
+            self.fault = f"set-point for tick {tick} refused: {why}"
+            self._stop_now = True         # the stream is not to be trusted: stop at once
+            if not self._started or not np.any(self._last.enable):
+                self._started = True      # nothing was moving: the latched stop holds the brakes
+            return self._out(self._starve(tick))
         if not self._started or not np.any(self._last.enable):
             self.last_event = IDLE        # nothing enabled: nothing to keep fed
-            return self._last, IDLE
-        return self._starve(tick)
+            return self._out((self._last, IDLE))
+        return self._out(self._starve(tick))
+
+    def _out(self, result: tuple[DriveCommandArrays, str]) -> tuple[DriveCommandArrays, str]:
+        """Track the set-point the drive follows (the plausibility check's reference)."""
+        cmd, _ = result
+        pos = np.asarray(cmd.position_counts, dtype=np.int64)
+        if self._out_pos is None or not np.any(cmd.enable):
+            self._out_step = np.zeros(self.num_cables)
+        else:
+            self._out_step = (pos - self._out_pos).astype(float)
+        self._out_pos = pos
+        return result
+
+    def _implausible(self, cmd: DriveCommandArrays) -> str:
+        """Why an enabling command is beyond what the axes can follow ("" if it is not)."""
+        if self._out_pos is None or not np.any(cmd.enable):
+            return ""
+        step = np.asarray(cmd.position_counts, dtype=float) - self._out_pos
+        if self.max_step_counts is not None:
+            i = int(np.argmax(np.abs(step)))
+            if abs(step[i]) > self.max_step_counts:
+                return (f"cable {i + 1} steps {step[i]:.0f} counts in one cycle, beyond the axis's speed "
+                        f"({self.max_step_counts:.0f} counts per cycle)")
+        moving = bool(np.any(self._last.enable)) and self._started
+        limit = self.max_step_change_counts if moving else self.max_start_step_counts
+        if limit is not None:
+            dstep = step - (self._out_step if moving else 0.0)
+            i = int(np.argmax(np.abs(dstep)))
+            if abs(dstep[i]) > limit:
+                if not moving:
+                    return (f"cable {i + 1} starts {step[i]:.0f} counts from the drive's set-point, far beyond what "
+                            f"the axis can do from rest in one cycle ({limit:.0f} counts)")
+                return (f"cable {i + 1} step changes by {dstep[i]:.0f} counts in one cycle, beyond the axis's "
+                        f"acceleration and torque ({limit:.0f} counts per cycle)")
+        return ""
 
     def _apply(self, tick: int, cmd: DriveCommandArrays) -> tuple[DriveCommandArrays, str]:
         self._last, self._last_tick = cmd, tick
         self._applied = (tick, cmd)
         self._starved_run = 0
+        self._branch = None
         self._started = True
         self.counters.applied += 1
         self.last_event = APPLIED
         return cmd, APPLIED
 
+    def _new_branch(self) -> _Branch | None:
+        """The continuation along the last applied command's drive path, if the drive has it."""
+        last = self._applied[1] if self._applied is not None else None
+        if last is None or not last.path_id or not np.any(last.enable) or last is not self._last:
+            return None
+        path = self._paths.get(int(last.path_id))
+        return None if path is None else _Branch(path, last, self.period_s)
+
     def _starve(self, tick: int) -> tuple[DriveCommandArrays, str]:
         c = self.counters
         c.starved += 1
         self._starved_run += 1
+        if self._starved_run == 1 and not self._stopped:
+            self._branch = self._new_branch()
+        br = self._branch
         last = self._last
         n_ex, n_hold = self.extrapolate_ticks, self.hold_ticks
-        if self._starved_run <= n_ex and not self._stopped:
+        if self._starved_run <= n_ex and not self._stopped and not self._stop_now:
             c.extrapolated += 1
+            self.last_event = EXTRAPOLATED
+            if br is not None:
+                return br.advance(braking=False), EXTRAPOLATED
             steps = tick - self._last_tick
             pos = last.position_counts + np.rint(last.velocity_ff_counts_per_s * self.period_s * steps
                                                  ).astype(np.int64)
-            self.last_event = EXTRAPOLATED
             return DriveCommandArrays(pos, last.velocity_ff_counts_per_s, last.enable), EXTRAPOLATED
         if not self._stopped:
-            # freeze the set-point where extrapolation left it; the quick stop latches here
-            steps = min(tick - self._last_tick - 1, n_ex)
-            pos = last.position_counts + np.rint(last.velocity_ff_counts_per_s * self.period_s * steps
-                                                 ).astype(np.int64)
-            self._last = DriveCommandArrays(pos, np.zeros(self.num_cables), last.enable)
-            self._last_tick = tick
-            self._stopped = True
+            self._stopped = True          # the stop latches here
             self._stop_run = 0
             c.quick_stops += 1
+            if br is not None:
+                c.path_stops += 1
+            else:
+                c.axis_stops += 1
+                # freeze the set-point where extrapolation left it
+                steps = min(tick - self._last_tick - 1, n_ex) if not self._stop_now else 0
+                pos = last.position_counts + np.rint(last.velocity_ff_counts_per_s * self.period_s * steps
+                                                     ).astype(np.int64)
+                self._last = DriveCommandArrays(pos, np.zeros(self.num_cables), last.enable)
+                self._last_tick = tick
+            self._stop_now = False
+        if br is not None and not br.at_rest:
+            cmd = br.advance(braking=True)
+            c.stopping += 1
+            if br.at_rest:                # the EE is at rest on its path: hold there
+                self._last = DriveCommandArrays(cmd.position_counts, np.zeros(self.num_cables), last.enable)
+                self._last_tick = tick
+            self.last_event = STOPPING
+            return cmd, STOPPING
         self._stop_run += 1
         if self._stop_run <= n_hold and np.any(self._last.enable):
             c.held += 1

@@ -145,3 +145,112 @@ def test_a_resent_copy_of_the_applied_command_is_a_duplicate_not_late():
     q.take()                      # tick 1: starved (extrapolated), nothing applied for it
     assert q.push(1, cmd(5)) == LATE
     assert q.counters.duplicates == 1 and q.counters.late == 2
+
+
+# -- the stop along a drive path and the plausibility check (issue [U1]) ------------------
+
+def _path(n: int = 200, step: float = 300.0, dyn: float = 40.0, stop_time_s: float = 0.02):
+    """A path moving every axis at ``step`` counts per sample; the dynamic FE part is ``dyn``."""
+    from corhda_kinematics.drive_io import DrivePath
+
+    shape = np.array([1.0, -0.5, 2.0])[None, :M]
+    static = np.rint(np.arange(n, dtype=float)[:, None] * step * shape).astype(np.int64)
+    full = static - np.rint(dyn * shape).astype(np.int64)
+    return DrivePath.make(7, full, static, np.full((n, M), step / T), stop_time_s, m=M)
+
+
+def _on_path(path, k: int, delta: int = 0) -> DriveCommandArrays:
+    return DriveCommandArrays.make(path.position_counts[k] + delta, path.velocity_ff_counts_per_s[k], True, m=M,
+                                   path_id=path.path_id, path_sample=float(k), path_rate=1.0)
+
+
+def test_starved_on_a_path_follows_it_then_brakes_along_it_to_rest_and_holds():
+    from corhda_hw_sim.setpoint_queue import STOPPING
+
+    path = _path()
+    q = make(extrapolate_ticks=3, hold_ticks=5)
+    q.add_path(path)
+    for k in range(10):
+        q.push(k, _on_path(path, k, delta=11))
+        q.take()
+    out, events = [], []
+    for _ in range(60):
+        c, ev = q.take()
+        out.append(c.position_counts.astype(float))
+        events.append(ev)
+    out = np.array(out)
+    # extrapolated along the path at full rate: exactly the path's set-points (+ the kept correction)
+    assert events[:3] == [EXTRAPOLATED] * 3
+    np.testing.assert_array_equal(out[:3], path.position_counts[10:13] + 11)
+    assert events[3] == STOPPING and q.in_quick_stop and q.stopping_along_path
+    # every set-point lies on the path: the axes stay consistent (cable 3 = 2 x cable 1, -0.5 for cable 2)
+    moving = out[3:] - 11
+    np.testing.assert_allclose(moving[:, 2] - moving[0, 2], 2.0 * (moving[:, 0] - moving[0, 0]), atol=2.0)
+    # the steps shrink linearly to zero (rate 1 -> 0 in stop_time_s = 20 ticks), then it holds
+    steps = np.diff(out[:, 0])
+    assert np.all(np.diff(steps[3:22]) <= 1.0)
+    n_stop = q.counters.stopping
+    assert 18 <= n_stop <= 21
+    # at rest: the static set-point (the dynamic FE part gone) plus the kept correction
+    rest = out[3 + n_stop - 1]
+    np.testing.assert_allclose(out[3 + n_stop:3 + n_stop + 5], np.broadcast_to(rest, (5, M)))
+    assert events[3 + n_stop:3 + n_stop + 5] == [HELD] * 5
+    assert events[-1] == QUICK_STOP
+    assert q.counters.path_stops == 1 and q.counters.axis_stops == 0
+
+
+def test_a_path_that_never_arrived_stops_per_axis_and_says_so():
+    path = _path()
+    q = make(extrapolate_ticks=2, hold_ticks=3)
+    q.push(0, _on_path(path, 0))          # names path 7, which the drive never got
+    q.take()
+    evs = [q.take()[1] for _ in range(4)]
+    assert evs == [EXTRAPOLATED, EXTRAPOLATED, HELD, HELD]
+    assert q.counters.axis_stops == 1 and q.counters.path_stops == 0
+
+
+def test_a_set_point_beyond_the_axis_speed_is_refused_and_stops_along_the_path():
+    from corhda_hw_sim.setpoint_queue import STOPPING
+
+    path = _path()
+    q = make(extrapolate_ticks=5, hold_ticks=3, max_step_counts=2000.0, max_step_change_counts=1000.0,
+             max_start_step_counts=1000.0)
+    q.add_path(path)
+    for k in range(5):
+        q.push(k, _on_path(path, k))
+        assert q.take()[1] == APPLIED
+    forged = DriveCommandArrays.make(path.position_counts[5] + np.array([40000, 0, 0]), 0.0, True, m=M)
+    q.push(5, forged)
+    c, ev = q.take()
+    assert ev == STOPPING                      # no extrapolation: the stream is not trusted
+    assert abs(int(c.position_counts[0]) - int(path.position_counts[5][0])) < 400
+    assert q.counters.refused == 1 and "cable 1 steps 40" in q.fault and "speed" in q.fault
+    # later commands are ignored until the controller acknowledges with enable = False
+    q.push(6, _on_path(path, 6))
+    assert q.take()[1] == STOPPING and q.counters.ignored_in_stop == 1
+
+
+def test_a_first_command_far_from_the_held_set_point_is_refused_and_nothing_moves():
+    q = make(max_step_counts=40000.0, max_step_change_counts=50000.0, max_start_step_counts=3000.0)
+    q.push(0, cmd(0, enable=False))
+    q.take()
+    q.push(1, cmd(33000))                       # 16 mm of cable from where the drive is, at once
+    c, ev = q.take()
+    assert ev == QUICK_STOP and not np.any(c.enable) and int(c.position_counts[0]) == 0
+    assert "starts 33000 counts from the drive" in q.fault
+    q.push(2, cmd(0, enable=False))             # acknowledged: the latch and the fault clear
+    assert q.take()[1] == APPLIED and not q.in_quick_stop and q.fault == ""
+    q.push(3, cmd(1000))                        # a plausible first step from rest
+    assert q.take()[1] == APPLIED
+
+
+def test_plausibility_limits_follow_the_winch():
+    from corhda_hw_sim.setpoint_queue import plausibility_limits
+    from corhda_kinematics.robot import load_robot
+
+    r = load_robot("corhda")
+    step, dstep, start = plausibility_limits(r.winch, 1e-3, r.tension.f_max_n, 5144.71, margin=1.0)
+    cpr = r.winch.encoder_counts_per_rev / (2 * np.pi)
+    assert step == pytest.approx(9000 / 60 * 2 * np.pi * 1e-3 * cpr)
+    assert start == pytest.approx((9.1 + 350 * 0.02) / 195.3e-6 * 1e-6 * cpr)
+    assert dstep == pytest.approx(start + 5144.71 * 9.1)

@@ -9,6 +9,7 @@ under tension (Eq. 3.8). No rclpy, no message classes.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -65,16 +66,24 @@ class DriveCommand:
     (the drive interpolates the set-point inside the period with it; on CiA 402 drives it is
     the velocity offset 0x60B1); ``enable`` one flag or one per drive; ``tick`` the tick the
     command is FOR (None: the next one the drive applies, as without lookahead).
+
+    ``path_id`` / ``path_sample`` / ``path_rate`` say where on a :class:`DrivePath` the set-point
+    lies (sample index, fractional, and samples per tick: 1 along the plan, < 1 while the
+    controller itself stops); ``path_id`` 0: on no path (the EE at rest: hold, tensioning).
     """
 
     position_counts: np.ndarray                 # (m,)
     velocity_ff_counts_per_s: np.ndarray        # (m,)
     enable: np.ndarray | bool = True
     tick: int | None = None
+    path_id: int = 0
+    path_sample: float = 0.0
+    path_rate: float = 0.0
 
     @staticmethod
     def make(position_counts, velocity_ff_counts_per_s=None, enable=True, m: int | None = None,
-             tick: int | None = None) -> DriveCommand:
+             tick: int | None = None, path_id: int = 0, path_sample: float = 0.0,
+             path_rate: float = 0.0) -> DriveCommand:
         """Build and validate a command for a drive (integer positions; scalars broadcast)."""
         pos = np.asarray(position_counts)
         if pos.ndim != 1 or (m is not None and pos.shape != (m,)):
@@ -90,9 +99,87 @@ class DriveCommand:
             raise DriveCommandError(f"velocity_ff/enable: cannot broadcast to ({n},): {exc}") from None
         if not np.all(np.isfinite(vel)):
             raise DriveCommandError("velocity_ff_counts_per_s: not finite")
-        return DriveCommand(pos.astype(np.int64), vel, en, tick)
+        if path_id and not (math.isfinite(path_sample) and path_sample >= 0.0
+                            and math.isfinite(path_rate) and 0.0 <= path_rate <= 1.0):
+            raise DriveCommandError(f"path_sample {path_sample} / path_rate {path_rate}: expected a sample >= 0 "
+                                    "and a rate in [0, 1]")
+        return DriveCommand(pos.astype(np.int64), vel, en, tick, int(path_id), float(path_sample),
+                            float(path_rate))
 
     def rounded(self, m: int) -> DriveCommand:
         """What a drive receives: integer counts, one enable flag per drive."""
         return DriveCommand.make(np.rint(np.asarray(self.position_counts, dtype=float)).astype(np.int64),
-                                 self.velocity_ff_counts_per_s, self.enable, m, self.tick)
+                                 self.velocity_ff_counts_per_s, self.enable, m, self.tick, self.path_id,
+                                 self.path_sample, self.path_rate)
+
+
+class DrivePathError(ValueError):
+    """A drive path has the wrong shape, type or a non-finite value."""
+
+
+@dataclass(frozen=True)
+class DrivePath:
+    """The set-points of a planned motion, per 1 ms plan sample, that the drive side brakes along
+    when the set-point stream ends (the controlled stop of the msgs README, bridge rule 4).
+
+    ``position_counts`` (N, m): the controller's feed-forward set-point of each sample at the
+    plan's speed (model angle minus FE_set(f, v, a) plus homing offset: everything but feedback);
+    ``static_position_counts`` (N, m): the same with the FE_set of the sample's tensions at rest
+    (what the drives hold once the EE has stopped); ``velocity_ff_counts_per_s`` (N, m): the
+    feed-forward at the plan's speed; ``stop_time_s``: the path rate falls linearly from the
+    branch's rate to 0 in this time (the controller's own controlled stop, ``stop_time_s``).
+    """
+
+    path_id: int
+    position_counts: np.ndarray
+    static_position_counts: np.ndarray
+    velocity_ff_counts_per_s: np.ndarray
+    stop_time_s: float
+
+    @staticmethod
+    def make(path_id: int, position_counts, static_position_counts, velocity_ff_counts_per_s,
+             stop_time_s: float, m: int | None = None) -> DrivePath:
+        """Build and validate (integer positions, equal (N, m) shapes, N >= 1, stop time > 0)."""
+        pos = np.asarray(position_counts)
+        if pos.ndim != 2 or pos.shape[0] < 1 or (m is not None and pos.shape[1] != m):
+            raise DrivePathError(f"position_counts: expected shape (N, {m if m else 'm'}), got {pos.shape}")
+        arrays = [pos, np.asarray(static_position_counts), np.asarray(velocity_ff_counts_per_s, dtype=float)]
+        for name, a in zip(("position_counts", "static_position_counts", "velocity_ff_counts_per_s"), arrays,
+                           strict=True):
+            if a.shape != pos.shape:
+                raise DrivePathError(f"{name}: shape {a.shape}, expected {pos.shape}")
+            if name != "velocity_ff_counts_per_s" and a.dtype.kind not in "iu":
+                raise DrivePathError(f"{name}: expected integer counts, got dtype {a.dtype}")
+            if not np.all(np.isfinite(a)):
+                raise DrivePathError(f"{name}: not finite")
+        if not (int(path_id) > 0):
+            raise DrivePathError(f"path_id must be > 0, got {path_id}")
+        if not (math.isfinite(stop_time_s) and stop_time_s > 0.0):
+            raise DrivePathError(f"stop_time_s must be > 0, got {stop_time_s}")
+        return DrivePath(int(path_id), arrays[0].astype(np.int64), arrays[1].astype(np.int64), arrays[2],
+                         float(stop_time_s))
+
+    @property
+    def num_samples(self) -> int:
+        return self.position_counts.shape[0]
+
+    def setpoint(self, sample: float, rate: float) -> np.ndarray:
+        """The feed-forward set-point at fractional ``sample`` for a path rate ``rate`` in [0, 1]:
+        the static set-point plus ``rate`` times the dynamic part (FE_set's velocity and
+        acceleration terms shrink as the motion slows; at rate 0 the EE is at rest)."""
+        i0, i1, w = self._where(sample)
+        p, s = self.position_counts, self.static_position_counts
+        row0 = s[i0] + rate * (p[i0] - s[i0])
+        row1 = s[i1] + rate * (p[i1] - s[i1])
+        return (1.0 - w) * row0 + w * row1
+
+    def velocity(self, sample: float, rate: float) -> np.ndarray:
+        i0, i1, w = self._where(sample)
+        v = self.velocity_ff_counts_per_s
+        return rate * ((1.0 - w) * v[i0] + w * v[i1])
+
+    def _where(self, sample: float) -> tuple[int, int, float]:
+        s = min(max(float(sample), 0.0), self.num_samples - 1.0)
+        i0 = int(s)
+        i1 = min(i0 + 1, self.num_samples - 1)
+        return i0, i1, s - i0

@@ -14,3 +14,8 @@ bool enable                      # false: drives torque-free, holding brakes clo
 uint8 num_cables
 int64[] position_counts          # motor position set-point [counts], 262144 counts/rev
 float64[] velocity_ff_counts_per_s  # velocity feed-forward [counts/s] (CSP velocity offset, CiA 402 0x60B1)
+# Where this set-point lies on the drive path the controller published on drive/path (DrivePath):
+# the drive side brakes along that path when the stream ends (msgs README, bridge rule 4).
+uint32 path_id                   # DrivePath.path_id; 0: on no path (the EE at rest: hold, tensioning)
+float64 path_sample              # the path sample of this set-point (fractional)
+float64 path_rate                # path samples per tick: 1 along the plan, < 1 while the controller stops

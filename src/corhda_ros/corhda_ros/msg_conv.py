@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from corhda_kinematics.drive_io import DrivePath, DrivePathError
+
 
 class MessageError(ValueError):
     """A message violates the contract (sizes, finiteness, cable count)."""
@@ -255,6 +257,9 @@ class DriveCommandArrays:
     velocity_ff_counts_per_s: np.ndarray   # (m,)
     epoch: int = 0
     source_tick: int = 0
+    path_id: int = 0
+    path_sample: float = 0.0
+    path_rate: float = 0.0
 
 
 def drive_command_from_msg(msg: object, num_cables: int) -> DriveCommandArrays:
@@ -266,12 +271,14 @@ def drive_command_from_msg(msg: object, num_cables: int) -> DriveCommandArrays:
         position_counts=_arr(msg, "position_counts", np.int64, m),
         velocity_ff_counts_per_s=_arr(msg, "velocity_ff_counts_per_s", np.float64, m),
         epoch=int(msg.epoch), source_tick=int(msg.source_tick),
+        path_id=int(msg.path_id), path_sample=float(msg.path_sample), path_rate=float(msg.path_rate),
     )
 
 
 def fill_drive_command_msg(msg: object, tick: int, enable: bool, position_counts: np.ndarray,
                            velocity_ff_counts_per_s: np.ndarray, *, epoch: int = 0,
-                           source_tick: int | None = None) -> object:
+                           source_tick: int | None = None, path_id: int = 0, path_sample: float = 0.0,
+                           path_rate: float = 0.0) -> object:
     """Fill a DriveCommand for drive cycle ``tick``; positions are rounded to integer counts."""
     m = np.shape(position_counts)[0]
     msg.epoch = int(epoch)
@@ -281,6 +288,36 @@ def fill_drive_command_msg(msg: object, tick: int, enable: bool, position_counts
     msg.num_cables = int(m)
     msg.position_counts = to_seq(np.rint(position_counts), np.int64)
     msg.velocity_ff_counts_per_s = to_seq(velocity_ff_counts_per_s, np.float64)
+    msg.path_id = int(path_id)
+    msg.path_sample = float(path_sample)
+    msg.path_rate = float(path_rate)
+    return msg
+
+
+def drive_path_from_msg(msg: object, num_cables: int) -> DrivePath:
+    """The DrivePath a message carries (shapes, integers and finiteness checked: MessageError)."""
+    m, n = int(msg.num_cables), int(msg.num_samples)
+    if m != num_cables:
+        raise MessageError(f"num_cables = {m}, this robot has {num_cables}")
+    try:
+        return DrivePath.make(int(msg.path_id), _arr(msg, "position_counts", np.int64, n * m).reshape(n, m),
+                              _arr(msg, "static_position_counts", np.int64, n * m).reshape(n, m),
+                              _arr(msg, "velocity_ff_counts_per_s", np.float64, n * m).reshape(n, m),
+                              float(msg.stop_time_s), m=m)
+    except DrivePathError as exc:
+        raise MessageError(str(exc)) from None
+
+
+def fill_drive_path_msg(msg: object, path: DrivePath, *, epoch: int = 0) -> object:
+    n, m = path.position_counts.shape
+    msg.epoch = int(epoch)
+    msg.path_id = int(path.path_id)
+    msg.num_cables = int(m)
+    msg.num_samples = int(n)
+    msg.stop_time_s = float(path.stop_time_s)
+    msg.position_counts = to_seq(path.position_counts.ravel(), np.int64)
+    msg.static_position_counts = to_seq(path.static_position_counts.ravel(), np.int64)
+    msg.velocity_ff_counts_per_s = to_seq(path.velocity_ff_counts_per_s.ravel(), np.float64)
     return msg
 
 

@@ -63,6 +63,8 @@ FORCE_PLAN = TopicSpec("force_plan", "corhda_msgs/msg/ForcePlanChunk", depth=20)
 PLAN_STATUS = TopicSpec("plan_status", "corhda_msgs/msg/PlanStatus", depth=50, keep_all=True)
 DRIVE_COMMAND = TopicSpec("drive/command", "corhda_msgs/msg/DriveCommand", depth=10)
 DRIVE_STATE = TopicSpec("drive/state", "corhda_msgs/msg/DriveState", depth=10)
+# one per executed plan (~0.1 MB): the drive side keeps the newest few (setpoint_queue.MAX_PATHS)
+DRIVE_PATH = TopicSpec("drive/path", "corhda_msgs/msg/DrivePath", depth=4)
 # <= 100 Hz, read by normally scheduled nodes: 1 s of unacknowledged messages before a writer waits
 CONTROLLER_STATUS = TopicSpec("controller/status", "corhda_msgs/msg/ControllerStatus", depth=100)
 LOAD_CELLS = TopicSpec("sim/load_cells", "corhda_msgs/msg/LoadCells", depth=100)
@@ -74,7 +76,7 @@ MARKERS = TopicSpec("markers", "visualization_msgs/msg/MarkerArray", depth=2)
 TF = TopicSpec("/tf", "tf2_msgs/msg/TFMessage", depth=100)
 TF_STATIC = TopicSpec("/tf_static", "tf2_msgs/msg/TFMessage", transient_local=True, depth=1)
 
-ALL_TOPICS = (PICK_POSES, PLAN, FORCE_PLAN, PLAN_STATUS, DRIVE_COMMAND, DRIVE_STATE, CONTROLLER_STATUS,
+ALL_TOPICS = (PICK_POSES, PLAN, FORCE_PLAN, PLAN_STATUS, DRIVE_COMMAND, DRIVE_STATE, DRIVE_PATH, CONTROLLER_STATUS,
               LOAD_CELLS, GROUND_TRUTH, CLOCK, DIAGNOSTICS, MARKERS)
 
 

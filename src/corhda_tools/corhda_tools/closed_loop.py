@@ -100,7 +100,7 @@ PHASE_TENSIONING, PHASE_HOLD, PHASE_PLAN = 0, 1, 2
 STATE_CODES = tuple(s.value for s in State)
 HOMING_MODES = ("zero", "pretensioned")
 #: per-row drive-side events (index into this tuple), corhda_hw_sim.setpoint_queue
-DRIVE_EVENTS = (sq.APPLIED, sq.IDLE, sq.EXTRAPOLATED, sq.HELD, sq.QUICK_STOP)
+DRIVE_EVENTS = (sq.APPLIED, sq.IDLE, sq.EXTRAPOLATED, sq.HELD, sq.QUICK_STOP, sq.STOPPING)
 
 
 class ClosedLoopError(RuntimeError):
@@ -433,7 +433,7 @@ class LoopRecord:
         """Rows in ``mask`` whose period the drive side ran without its own command."""
         mask = np.ones(self.num_ticks, bool) if mask is None else np.asarray(mask, bool)
         starved = np.isin(self.drive_event, [DRIVE_EVENTS.index(e) for e in (sq.EXTRAPOLATED, sq.HELD,
-                                                                            sq.QUICK_STOP)])
+                                                                            sq.QUICK_STOP, sq.STOPPING)])
         return int(np.count_nonzero(starved & mask))
 
     def estimate_stop_row(self, threshold_n: float | None = None, debounce_ticks: int | None = None,
@@ -477,9 +477,15 @@ class _LoopBase:
         """Drive side: SetpointQueue (as hw_sim) fed by commands arriving after their latency."""
         self.latency = latency
         self._rng_latency = np.random.default_rng(0 if latency is None else latency.seed)
-        self.queue = sq.SetpointQueue(self.m, self.period) if drive_queue else None
+        r = self.robot
+        step, dstep, start = sq.plausibility_limits(r.winch, self.period, r.tension.f_max_n,
+                                                    r.drive.fe_per_torque_counts_per_nm)
+        self.queue = sq.SetpointQueue(self.m, self.period, max_step_counts=step, max_step_change_counts=dstep,
+                                      max_start_step_counts=start) if drive_queue else None
         self._in_flight: list[tuple[float, int, DriveCommand]] = []
         self._t = 0.0
+        #: False: the link to the drive side is down (commands and drive paths are lost; fault injection)
+        self.link_up = True
 
     def _reset_transport(self, state: DriveState, hold: DriveCommand) -> None:
         """(Re)start the drive side at the plant's present tick with the drives holding."""
@@ -493,6 +499,12 @@ class _LoopBase:
         out = cmd.rounded(self.m)
         if self.queue is None:
             return out, 0
+        paths = self.core.pop_drive_paths()
+        if not self.link_up:
+            applied, event = self.queue.take(tick)
+            return applied, DRIVE_EVENTS.index(event)
+        for path in paths:
+            self.queue.add_path(path)
         stamp = tick if out.tick is None else int(out.tick)
         delay = 0.0 if self.latency is None else float(self._rng_latency.choice(self.latency.samples_s))
         now = tick * self.period
