@@ -119,7 +119,7 @@ class ControllerCore:
     """HC-e (or a baseline, by ``params.kind``) with plans and the safety layer."""
 
     def __init__(self, robot: RobotDescription, params: ControllerParams, hold_fd: HoldFd | None = None,
-                 homing_offset_counts: np.ndarray | None = None) -> None:
+                 homing_offset_counts: np.ndarray | None = None, ee: str | None = None) -> None:
         self.robot = robot
         self.params = params
         self.m = robot.num_cables
@@ -128,6 +128,7 @@ class ControllerCore:
         self.fe_scale = 1.0 if self.feedback is None else float(self.feedback.fe_equivalent(robot))
         self.executor = PlanExecutor(self.ff, params.period_s, params.start_tolerance_m,
                                      params.force_plan_timeout_s, params.stop_time_s, hold_fd=hold_fd)
+        self.executor.ee = ee
         self.watchdog = Watchdog(params.watchdog_ticks)
         #: the least missing states that fault (set_watchdog_floor): realtime judges state age instead
         self.watchdog_floor_ticks = 0
@@ -215,7 +216,7 @@ class ControllerCore:
         self.params = new
         if structural:
             hold, hold_fd = self.executor.hold, self.executor.hold_fd
-            external_prepare = self.executor.external_prepare
+            external_prepare, ee = self.executor.external_prepare, self.executor.ee
             self.executor.cancel_queued("controller model changed")
             events = self.executor.pop_events()
             self.ff, self.law = make_controller(self.robot, new)
@@ -224,6 +225,7 @@ class ControllerCore:
             self.executor = PlanExecutor(self.ff, new.period_s, new.start_tolerance_m, new.force_plan_timeout_s,
                                          new.stop_time_s, hold_fd=hold_fd)
             self.executor.external_prepare = external_prepare
+            self.executor.ee = ee
             self.executor.events.extend(events)
             if hold is not None:
                 self.executor.set_hold(hold.pose, hold.lengths_m, hold.tensions_n, hold.fc_mask)
@@ -273,13 +275,15 @@ class ControllerCore:
 
     def _drive_path(self, b) -> DrivePath:
         """The executing plan as drive set-points: everything but feedback, at the plan's speed and
-        at rest (the FE_set of the same tensions without dynamic terms)."""
+        at rest (each pose with its hold FD, v = a = 0: executor.rest_terms)."""
         t = b.terms
-        fe_static = t.fe_static_counts if t.fe_static_counts is not None \
-            else self.ff.static_fe_set_counts(b.force.tensions_n)
+        if t.theta_rest_counts is not None:
+            theta_rest, fe_rest = t.theta_rest_counts, t.fe_rest_counts
+        else:       # not prepared by prepare_plan: the plan's own tensions at rest
+            theta_rest, fe_rest = t.theta_counts, self.ff.static_fe_set_counts(b.force.tensions_n)
         comp = bool(self.params.fe_compensation)
         pos = t.theta_counts - (t.fe_set_counts if comp else 0.0) + self.offset
-        static = t.theta_counts - (fe_static if comp else 0.0) + self.offset
+        static = theta_rest - (fe_rest if comp else 0.0) + self.offset
         self._path_id = self._path_id % 0xFFFFFFFF + 1
         return DrivePath.make(self._path_id, np.rint(pos).astype(np.int64), np.rint(static).astype(np.int64),
                               t.ff_counts_per_s, self.params.stop_time_s, m=self.m)

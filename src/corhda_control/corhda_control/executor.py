@@ -57,10 +57,38 @@ def _arr(name: str, a, shape: tuple[int, ...], dtype=float) -> np.ndarray:
     return out
 
 
-def prepare_plan(ff: ModelFeedforward, period_s: float, tr: TrajectoryPlan, fp: ForcePlan
+#: the rest FD of a plan's drive path is solved every this many samples (interpolated between)
+REST_FD_EVERY = 10
+
+
+def rest_terms(ff: ModelFeedforward, tr: TrajectoryPlan, tensions_n: np.ndarray, ee: str | None
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """(model angle, FE_set) of every plan pose at rest: the hold FD of the pose (gravity only,
+    lifted by the pretension floor like the hold), what the drive side's stop along the path
+    brakes towards (DrivePath.static_position_counts). Where the FD at rest is infeasible the
+    plan's own tensions are taken."""
+    from corhda_fd.force_distribution import plan_distribution
+
+    n = tr.num_samples
+    idx = np.unique(np.r_[np.arange(0, n, REST_FD_EVERY), n - 1])
+    fd = plan_distribution(ff.robot, tr.poses[idx], None, None, ee=ee)
+    rest = np.asarray(fd.tensions_n, dtype=float)
+    ok = np.asarray(fd.feasible, dtype=bool) & np.all(np.isfinite(rest), axis=1)
+    rest = np.where(ok[:, None], rest, tensions_n[idx])
+    f = np.stack([np.interp(np.arange(n), idx, rest[:, j]) for j in range(rest.shape[1])], axis=1)
+    p = ff.params
+    if p.pretension_floor_n > 0.0:
+        f = floor_lift(ff.robot, tr.poses, f, p.pretension_floor_n, p.pretension_margin_n)
+    z = np.zeros_like(f)
+    t = ff.compute(tr.lengths_m, z, z, f, along_plan=False)
+    return t.theta_counts, t.fe_set_counts
+
+
+def prepare_plan(ff: ModelFeedforward, period_s: float, tr: TrajectoryPlan, fp: ForcePlan, ee: str | None = None
                  ) -> tuple[ForcePlan, FeedforwardTerms]:
     """The plan as it will run (:meth:`PlanExecutor.prepare`): a module-level function of picklable
-    arguments, so that it also runs in another process."""
+    arguments, so that it also runs in another process. ``ee`` is the end-effector of the rest FD
+    of the drive path (:func:`rest_terms`)."""
     p = ff.params
     if p.pretension_margin_n > 0.0 or p.pretension_floor_n > 0.0:
         lifted = scheduled_tensions(ff.robot, tr.poses, tr.accels_mps2, fp.tensions_n, p.pretension_margin_n,
@@ -68,7 +96,8 @@ def prepare_plan(ff: ModelFeedforward, period_s: float, tr: TrajectoryPlan, fp: 
                                     floor_n=p.pretension_floor_n)
         fp = dataclasses.replace(fp, tensions_n=lifted)
     terms = ff.compute(tr.lengths_m, tr.rates_mps, tr.accels_mps2, fp.tensions_n)
-    return fp, dataclasses.replace(terms, fe_static_counts=ff.static_fe_set_counts(fp.tensions_n))
+    theta_rest, fe_rest = rest_terms(ff, tr, fp.tensions_n, ee)
+    return fp, dataclasses.replace(terms, theta_rest_counts=theta_rest, fe_rest_counts=fe_rest)
 
 
 @dataclass(frozen=True)
@@ -224,6 +253,8 @@ class PlanExecutor:
         #: the loop, the realtime node); it waits holding meanwhile, rejected after the force plan timeout
         #: (one wait for the force plan and the preparation)
         self.external_prepare = False
+        #: the end-effector of the rest FD of the drive paths (prepare_plan); None: the robot's default
+        self.ee: str | None = None
         self._hold: Reference | None = None
         self._current: Reference | None = None
 
@@ -375,7 +406,7 @@ class PlanExecutor:
         batched. A pure function of the plan (no executor state is touched), so a caller may run it
         ahead of time, in another thread, and hand the result in through :attr:`prepared`; otherwise
         it runs when the plan starts."""
-        return prepare_plan(self.ff, self.period, tr, fp)
+        return prepare_plan(self.ff, self.period, tr, fp, self.ee)
 
     def _try_start(self) -> None:
         pid = self.queue[0]

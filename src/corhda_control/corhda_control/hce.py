@@ -72,9 +72,10 @@ class FeedforwardTerms:
     # corrected by the velocity-loop term, see ControllerCore)
     est_offset_n: np.ndarray
     est_per_count_n: np.ndarray
-    # FE_set of the same tensions at rest (ModelFeedforward.static_fe_set_counts): the drive path's
-    # static set-points; filled by prepare_plan (None: computed when needed)
-    fe_static_counts: np.ndarray | None = None
+    # the same poses at rest (the hold FD of each pose, v = a = 0): model angle and FE_set of the
+    # drive path's static set-points (prepare_plan; None: the plan's own tensions at rest)
+    theta_rest_counts: np.ndarray | None = None
+    fe_rest_counts: np.ndarray | None = None
 
 
 class ModelFeedforward:

@@ -210,7 +210,7 @@ class HybridControllerNode(LifecycleNode):
         if self.home_pose.shape != (6,):
             raise ValueError("home_pose must have 6 values")
         self.selector = PairSelector.from_robot(self.robot, use_index=False, force_pairs=force_pairs)
-        self.core = ControllerCore(self.robot, self.params, hold_fd=self._hold_fd)
+        self.core = ControllerCore(self.robot, self.params, hold_fd=self._hold_fd, ee=self._ee)
         hold = hold_reference(self.robot, self._ee, self.selector, self.home_pose)
         self._hold_tensions = hold.tensions_n
         self.core.set_hold(hold.pose, hold.lengths_m, hold.tensions_n, hold.fc_mask)
@@ -673,7 +673,7 @@ class HybridControllerNode(LifecycleNode):
         # worker thread in lockstep, a worker process in realtime), installed between ticks when ready
         executor = self.core.executor
         try:
-            future = self._prep_pool.submit(prepare_plan, executor.ff, executor.period, tp, fp)
+            future = self._prep_pool.submit(prepare_plan, executor.ff, executor.period, tp, fp, executor.ee)
         except RuntimeError as exc:          # e.g. the worker process was killed: the plan is refused
             executor.prepare_failed(tp.plan_id, f"{type(exc).__name__}: {exc}")
             for ev in self.core.pop_events():
@@ -717,6 +717,8 @@ class HybridControllerNode(LifecycleNode):
         self._plan_status_pub.publish(st)
         if status == PlanStatus.ABORTED:
             self.get_logger().warning(f"plan {plan_id} aborted: {reason}")
+        elif status == PlanStatus.EXECUTING:
+            self.get_logger().info(f"plan {plan_id} executing")
 
     # -- status --------------------------------------------------------------------------
     def _add_status_row(self, st, command_tick: int, state_msg: DriveState) -> None:

@@ -14,8 +14,9 @@ CSP behaviour (src/corhda_msgs/README.md, docs/realtime.md):
 2. then the stop, which latches. **Along the path** when there is one (a controlled stop, IEC
    60204-1 category 2, the controller's own stop law): the path rate falls linearly to 0 in
    the path's ``stop_time_s`` while the set-points follow the path, the dynamic part of the
-   FE_set shrinking with the rate (:meth:`DrivePath.setpoint`), the closed-loop correction of
-   the last applied command kept; the EE comes to rest on its planned path with the cables
+   FE_set shrinking with the rate (:meth:`DrivePath.setpoint`: towards each pose's hold FD at
+   rest), the closed-loop correction of the last applied command fading out over the path's
+   ``correction_fade_ticks``; the EE comes to rest on its planned path with the cables
    consistent and the force-controlled ones pulled. **Per axis** only without a path (the EE at
    rest: hold, tensioning; or a path that never arrived, counted in ``axis_stops``): the
    set-point is frozen where extrapolation left it.
@@ -109,7 +110,7 @@ def plausibility_limits(winch, period_s: float, f_max_n: float, fe_per_torque_co
 class _Branch:
     """The drive side's own continuation along a drive path from the last applied command."""
 
-    __slots__ = ("path", "sample", "rate", "delta", "enable", "at_rest", "period")
+    __slots__ = ("path", "sample", "rate", "delta", "enable", "at_rest", "period", "ticks")
 
     def __init__(self, path: DrivePath, cmd: DriveCommandArrays, period_s: float) -> None:
         self.path, self.period = path, float(period_s)
@@ -118,6 +119,7 @@ class _Branch:
         self.delta = np.asarray(cmd.position_counts, dtype=float) - path.setpoint(self.sample, self.rate)
         self.enable = cmd.enable
         self.at_rest = False
+        self.ticks = 0
 
     def advance(self, braking: bool) -> DriveCommandArrays:
         p = self.path
@@ -127,7 +129,10 @@ class _Branch:
         if braking and (self.rate <= 0.0 or self.sample >= p.num_samples - 1.0):
             self.at_rest = True
             self.rate = 0.0
-        pos = np.rint(p.setpoint(self.sample, self.rate) + self.delta).astype(np.int64)
+        self.ticks += 1
+        fade = p.correction_fade_ticks
+        keep = max(1.0 - self.ticks / fade, 0.0) if fade > 0 else 1.0
+        pos = np.rint(p.setpoint(self.sample, self.rate) + keep * self.delta).astype(np.int64)
         return DriveCommandArrays(pos, p.velocity(self.sample, self.rate), self.enable)
 
 

@@ -149,14 +149,14 @@ def test_a_resent_copy_of_the_applied_command_is_a_duplicate_not_late():
 
 # -- the stop along a drive path and the plausibility check (issue [U1]) ------------------
 
-def _path(n: int = 200, step: float = 300.0, dyn: float = 40.0, stop_time_s: float = 0.02):
+def _path(n: int = 200, step: float = 300.0, dyn: float = 40.0, stop_time_s: float = 0.02, fade: int = 0):
     """A path moving every axis at ``step`` counts per sample; the dynamic FE part is ``dyn``."""
     from corhda_kinematics.drive_io import DrivePath
 
     shape = np.array([1.0, -0.5, 2.0])[None, :M]
     static = np.rint(np.arange(n, dtype=float)[:, None] * step * shape).astype(np.int64)
     full = static - np.rint(dyn * shape).astype(np.int64)
-    return DrivePath.make(7, full, static, np.full((n, M), step / T), stop_time_s, m=M)
+    return DrivePath.make(7, full, static, np.full((n, M), step / T), stop_time_s, m=M, correction_fade_ticks=fade)
 
 
 def _on_path(path, k: int, delta: int = 0) -> DriveCommandArrays:
@@ -197,6 +197,16 @@ def test_starved_on_a_path_follows_it_then_brakes_along_it_to_rest_and_holds():
     assert events[3 + n_stop:3 + n_stop + 5] == [HELD] * 5
     assert events[-1] == QUICK_STOP
     assert q.counters.path_stops == 1 and q.counters.axis_stops == 0
+
+
+def test_the_closed_loop_correction_fades_out_over_the_paths_fade_ticks():
+    path = _path(fade=4)
+    q = make(extrapolate_ticks=10, hold_ticks=5)
+    q.add_path(path)
+    q.push(0, _on_path(path, 0, delta=400))
+    q.take()
+    got = [int(q.take()[0].position_counts[0]) - int(path.position_counts[j][0]) for j in range(1, 7)]
+    assert got == [300, 200, 100, 0, 0, 0]
 
 
 def test_a_path_that_never_arrived_stops_per_axis_and_says_so():
@@ -254,3 +264,24 @@ def test_plausibility_limits_follow_the_winch():
     assert step == pytest.approx(9000 / 60 * 2 * np.pi * 1e-3 * cpr)
     assert start == pytest.approx((9.1 + 350 * 0.02) / 195.3e-6 * 1e-6 * cpr)
     assert dstep == pytest.approx(start + 5144.71 * 9.1)
+
+
+def test_the_drive_side_status_bits_and_sources_are_the_messages():
+    """One status-bit table: the queue's bits and command sources, the plant's drive bits and the
+    DriveState message constants agree."""
+    msg = pytest.importorskip("corhda_msgs.msg").DriveState
+    from corhda_hw_sim import drive
+    from corhda_hw_sim import setpoint_queue as sq
+
+    assert sq.STATUS_SETPOINT_EXTRAPOLATED == msg.STATUS_SETPOINT_EXTRAPOLATED
+    assert sq.STATUS_QUICK_STOP == msg.STATUS_QUICK_STOP
+    assert sq.STATUS_SETPOINT_REFUSED == msg.STATUS_SETPOINT_REFUSED
+    for name, bit in (("ENABLED", drive.STATUS_ENABLED), ("FAULT", drive.STATUS_FAULT),
+                      ("TORQUE_LIMIT", drive.STATUS_TORQUE_LIMIT), ("SPEED_LIMIT", drive.STATUS_SPEED_LIMIT),
+                      ("BRAKE_ENGAGED", drive.STATUS_BRAKE_ENGAGED),
+                      ("SIM_CABLE_BROKEN", drive.STATUS_SIM_CABLE_BROKEN),
+                      ("SIM_ENCODER_STUCK", drive.STATUS_SIM_ENCODER_STUCK),
+                      ("SIM_STATE_DROPPED", drive.STATUS_SIM_STATE_DROPPED)):
+        assert getattr(msg, f"STATUS_{name}") == bit, name
+    for event, code in sq.COMMAND_SOURCE.items():
+        assert getattr(msg, f"COMMAND_{event.upper()}") == code, event

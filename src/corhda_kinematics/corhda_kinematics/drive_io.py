@@ -127,7 +127,11 @@ class DrivePath:
     ``static_position_counts`` (N, m): the same with the FE_set of the sample's tensions at rest
     (what the drives hold once the EE has stopped); ``velocity_ff_counts_per_s`` (N, m): the
     feed-forward at the plan's speed; ``stop_time_s``: the path rate falls linearly from the
-    branch's rate to 0 in this time (the controller's own controlled stop, ``stop_time_s``).
+    branch's rate to 0 in this time (the controller's own controlled stop, ``stop_time_s``);
+    ``correction_fade_ticks``: the last command's closed-loop correction fades out linearly over
+    this many ticks of the branch (it answered the motion of that moment: friction and inertia
+    the model mismatched at that speed; kept through a stop it over-pulls the force-controlled
+    cables at rest, measured in corhda stop-suite).
     """
 
     path_id: int
@@ -135,10 +139,11 @@ class DrivePath:
     static_position_counts: np.ndarray
     velocity_ff_counts_per_s: np.ndarray
     stop_time_s: float
+    correction_fade_ticks: int = 10
 
     @staticmethod
     def make(path_id: int, position_counts, static_position_counts, velocity_ff_counts_per_s,
-             stop_time_s: float, m: int | None = None) -> DrivePath:
+             stop_time_s: float, m: int | None = None, correction_fade_ticks: int = 10) -> DrivePath:
         """Build and validate (integer positions, equal (N, m) shapes, N >= 1, stop time > 0)."""
         pos = np.asarray(position_counts)
         if pos.ndim != 2 or pos.shape[0] < 1 or (m is not None and pos.shape[1] != m):
@@ -156,8 +161,10 @@ class DrivePath:
             raise DrivePathError(f"path_id must be > 0, got {path_id}")
         if not (math.isfinite(stop_time_s) and stop_time_s > 0.0):
             raise DrivePathError(f"stop_time_s must be > 0, got {stop_time_s}")
+        if int(correction_fade_ticks) < 0:
+            raise DrivePathError(f"correction_fade_ticks must be >= 0, got {correction_fade_ticks}")
         return DrivePath(int(path_id), arrays[0].astype(np.int64), arrays[1].astype(np.int64), arrays[2],
-                         float(stop_time_s))
+                         float(stop_time_s), int(correction_fade_ticks))
 
     @property
     def num_samples(self) -> int:

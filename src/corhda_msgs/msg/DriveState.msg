@@ -10,11 +10,12 @@ uint16 STATUS_TORQUE_LIMIT = 4       # bit 2: torque saturated at tau_max during
 uint16 STATUS_SPEED_LIMIT = 8        # bit 3: velocity saturated during the cycle
 uint16 STATUS_BRAKE_ENGAGED = 16     # bit 4: holding brake closed (torque off)
 uint16 STATUS_SETPOINT_EXTRAPOLATED = 32  # bit 5: no command for the cycle: last set-point extrapolated
-uint16 STATUS_QUICK_STOP = 64        # bit 6: starved too long: quick stop latched (hold, then brakes)
+uint16 STATUS_QUICK_STOP = 64        # bit 6: the stream ended: stop latched (along the drive path, hold, brakes)
+uint16 STATUS_SETPOINT_REFUSED = 128 # bit 7: a set-point failed the plausibility check: refused, stop latched
 uint16 STATUS_SIM_CABLE_BROKEN = 256   # bit 8, simulation only: cable broken by fault injection
 uint16 STATUS_SIM_ENCODER_STUCK = 512  # bit 9, simulation only: reported position frozen
 uint16 STATUS_SIM_STATE_DROPPED = 1024 # bit 10, simulation only (such states are not published)
-# A real servo bridge maps its drive status word onto bits 0-4, sets 5-6 from its set-point
+# A real servo bridge maps its drive status word onto bits 0-4, sets 5-7 from its set-point
 # queue (the same rules as hw_sim) and leaves bits 8-10 at 0.
 
 uint8 COMMAND_IDLE = 0           # no command applied yet since start (drives as they were)
@@ -22,6 +23,7 @@ uint8 COMMAND_APPLIED = 1        # the command stamped for the cycle
 uint8 COMMAND_EXTRAPOLATED = 2   # starved: last set-point + v_ff T
 uint8 COMMAND_HELD = 3           # starved too long: held at zero velocity (quick stop, torque on)
 uint8 COMMAND_QUICK_STOP = 4     # quick stop with brakes (torque off)
+uint8 COMMAND_STOPPING = 5       # starved: braking along the drive path (DrivePath), all axes consistent
 
 std_msgs/Header header           # stamp: time of the sample (sim time in lockstep, wall time in realtime)
 uint64 epoch                     # run identity: random per drive start; changes on every restart

@@ -303,7 +303,7 @@ def drive_path_from_msg(msg: object, num_cables: int) -> DrivePath:
         return DrivePath.make(int(msg.path_id), _arr(msg, "position_counts", np.int64, n * m).reshape(n, m),
                               _arr(msg, "static_position_counts", np.int64, n * m).reshape(n, m),
                               _arr(msg, "velocity_ff_counts_per_s", np.float64, n * m).reshape(n, m),
-                              float(msg.stop_time_s), m=m)
+                              float(msg.stop_time_s), m=m, correction_fade_ticks=int(msg.correction_fade_ticks))
     except DrivePathError as exc:
         raise MessageError(str(exc)) from None
 
@@ -315,6 +315,7 @@ def fill_drive_path_msg(msg: object, path: DrivePath, *, epoch: int = 0) -> obje
     msg.num_cables = int(m)
     msg.num_samples = int(n)
     msg.stop_time_s = float(path.stop_time_s)
+    msg.correction_fade_ticks = int(path.correction_fade_ticks)
     msg.position_counts = to_seq(path.position_counts.ravel(), np.int64)
     msg.static_position_counts = to_seq(path.static_position_counts.ravel(), np.int64)
     msg.velocity_ff_counts_per_s = to_seq(path.velocity_ff_counts_per_s.ravel(), np.float64)

@@ -24,6 +24,7 @@ SUBCOMMAND_MODULES = (
     "corhda_tools.validation_cli",  # validate
     "corhda_tools.commission",  # commission
     "corhda_tools.robustness",  # robustness
+    "corhda_tools.stop_suite",  # stop-suite
 )
 
 

@@ -731,7 +731,7 @@ class LockstepLoop(_LoopBase):
         self.params = loop_params(robot, spec.kind, spec.ee, spec.tension_ramp_s, spec.slack_stop,
                                   spec.lookahead_ticks, spec.controller_overrides)
         ee = spec.ee
-        self.core = ControllerCore(robot, self.params, hold_fd=self._hold_fd)
+        self.core = ControllerCore(robot, self.params, hold_fd=self._hold_fd, ee=spec.ee)
         self._init_loop(spec.kind, ee, self.profile.name, spec.truth_every_ticks)
         self._init_transport(spec.latency, spec.drive_queue)
         self.last_pair: tuple[int, int] | None = None

@@ -50,6 +50,8 @@ from .bag import BagError, info, read_messages
 PERIOD_S = 1e-3          # the drive cycle of the batched topics' rows (DriveState ticks)
 DRIVE_COMMAND_APPLIED = 1          # DriveState.COMMAND_APPLIED
 DRIVE_STATUS_QUICK_STOP = 64       # DriveState.STATUS_QUICK_STOP
+DRIVE_COMMAND_STOPPING = 5         # DriveState.COMMAND_STOPPING: braking along the drive path
+DRIVE_COMMAND_HELD = 3             # DriveState.COMMAND_HELD: the stop holds (at rest), torque on
 
 # ControllerStatus constants (corhda_msgs/msg/ControllerStatus.msg)
 STATE_DISABLED, STATE_EXECUTING, STATE_FAULT = 0, 3, 5
@@ -384,6 +386,9 @@ def drive_section(run: RunData) -> dict:
         out["command_round_trip_us"] = mt.percentiles(run.ds_round_trip_us[applied])
         out["command_margin_us"] = mt.percentiles(run.ds_margin_us[applied])
         out["quick_stop_ticks"] = int(np.count_nonzero(run.ds_status & DRIVE_STATUS_QUICK_STOP))
+        # the drive side's own stop: ticks braking along the drive path, then holding at rest
+        out["stopping_along_path_ticks"] = int(np.count_nonzero(run.ds_source == DRIVE_COMMAND_STOPPING))
+        out["stop_held_ticks"] = int(np.count_nonzero(run.ds_source == DRIVE_COMMAND_HELD))
     return out
 
 
