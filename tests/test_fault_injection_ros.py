@@ -562,3 +562,59 @@ def test_the_trajectory_node_plans_only_for_a_holding_controller_and_reports_a_l
         codes = g.stop()
     assert codes.get("trajectory_node") == 0, codes
     assert "lost=1" in (tmp_path / "trajectory_node.log").read_text()
+
+
+# -- class 4: the link falters in realtime ---------------------------------------------------------
+
+def _pid_of(text: str) -> int | None:
+    found = _processes_mentioning(text)
+    return int(found[0].split(":", 1)[0]) if found else None
+
+
+@pytest.mark.slow
+def test_a_controller_stopped_mid_pick_in_realtime_leaves_every_cable_taut(tmp_path):
+    """The realtime demo with its controller SIGSTOPped while a pick moves the robot: the drive side
+    gets no more set-points, follows the drive path, brakes along it and holds; every cable stays
+    taut in truth; once resumed, the controller sees the stop, faults and the demo ends naming it."""
+    import json
+
+    from corhda_tools.testing import realtime_run_problems
+
+    bag = tmp_path / "bag"
+    env = ros_env(0)
+    env.pop("ROS_DOMAIN_ID")
+    proc = subprocess.Popen([sys.executable, "-m", "corhda_tools.cli", "demo", "--mode", "realtime", "--picks", "3",
+                             "--out", str(bag), "--timeout", "240"], env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    lines: list[str] = []
+    stopped = False
+    try:
+        assert wait_until(lambda: (lines.append(proc.stdout.readline()) or "logs in " in lines[-1]
+                                   or proc.poll() is not None), 120), "".join(lines[-30:])
+        log_dir = Path(next(ln.split("logs in ")[1].strip() for ln in lines if "logs in " in ln))
+        ctl_log = log_dir / "hybrid_controller.log"
+        assert wait_until(lambda: ctl_log.exists() and " executing" in ctl_log.read_text(errors="replace")
+                          or proc.poll() is not None, 180), "".join(lines[-30:])
+        pid = _pid_of(str(log_dir / "hybrid_controller.params.yaml"))
+        assert proc.poll() is None and pid is not None, "".join(lines[-30:])
+        time.sleep(0.1)                                   # into the motion (the cycle moves for ~0.5 s)
+        os.kill(pid, signal.SIGSTOP)
+        stopped = True
+        time.sleep(1.0)                                   # the drive's stop and hold happen meanwhile
+        os.kill(pid, signal.SIGCONT)
+        stopped = False
+        out, _ = proc.communicate(timeout=240)
+    finally:
+        if stopped:
+            os.kill(pid, signal.SIGCONT)
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    out = "".join(lines) + out
+    assert proc.returncode == 1, out[-3000:]              # the pick did not complete: a named fault
+    summary = json.loads((tmp_path / "bag_report" / "summary.json").read_text())
+    # the picks were aborted naming the drive side's stop (its quick-stop bit) or the silence while stopped
+    fault = "; ".join(str(r) for r in summary["cycles"]["reject_abort_reasons"])
+    assert "drive fault on cable" in fault or "liveness" in fault or "watchdog" in fault, out[-3000:]
+    assert not realtime_run_problems(summary, 3, 0, fault), realtime_run_problems(summary, 3, 0, fault)
+    assert summary["drive"]["stopping_along_path_ticks"] > 0, summary["drive"]

@@ -75,10 +75,10 @@ def rest_terms(ff: ModelFeedforward, tr: TrajectoryPlan, tensions_n: np.ndarray,
     rest = np.asarray(fd.tensions_n, dtype=float)
     ok = np.asarray(fd.feasible, dtype=bool) & np.all(np.isfinite(rest), axis=1)
     rest = np.where(ok[:, None], rest, tensions_n[idx])
-    f = np.stack([np.interp(np.arange(n), idx, rest[:, j]) for j in range(rest.shape[1])], axis=1)
     p = ff.params
     if p.pretension_floor_n > 0.0:
-        f = floor_lift(ff.robot, tr.poses, f, p.pretension_floor_n, p.pretension_margin_n)
+        rest = floor_lift(ff.robot, tr.poses[idx], rest, p.pretension_floor_n, p.pretension_margin_n)
+    f = np.stack([np.interp(np.arange(n), idx, rest[:, j]) for j in range(rest.shape[1])], axis=1)
     z = np.zeros_like(f)
     t = ff.compute(tr.lengths_m, z, z, f, along_plan=False)
     return t.theta_counts, t.fe_set_counts

@@ -91,7 +91,8 @@ from corhda_ros.ros_qos import (
 )
 
 #: what the plan-preparing worker process imports before its first plan
-_PREPARE_MODULES = ("corhda_control.executor", "corhda_control.hce", "corhda_control.pretension")
+_PREPARE_MODULES = ("corhda_control.executor", "corhda_control.hce", "corhda_control.pretension",
+                    "corhda_fd.force_distribution")
 
 # ROS parameter value of `controller` -> ControllerParams.kind
 KINDS = {"hc_e": "hce", "hc_e_thesis": "hce_thesis", "hc_e_no_friction": "hce_nofriction", "ikc": "ikc",
@@ -293,6 +294,9 @@ class HybridControllerNode(LifecycleNode):
             # GIL: preempted while holding it (normal scheduling, a busy machine), it stalls the loop
             # for the time slices of whatever runs instead (measured 10-20 ms, the drives starved)
             self._prep_pool = worker_process_pool(int(gp("prepare_niceness").value), _PREPARE_MODULES)
+            # the first FD in a fresh process builds its caches (~0.5 s): not in the first plan's preparation
+            # (a drive path's rest FD), which has force_plan_timeout_s
+            self._prep_pool.submit(hold_tensions, self.robot, self._ee, self.home_pose).result()
         self._prepared: queue.SimpleQueue = queue.SimpleQueue()
         sys.setswitchinterval(0.0005)       # the worker's Python never holds the GIL from the loop long
         self.get_logger().info(

@@ -286,3 +286,30 @@ def busy_loops(n: int) -> Iterator[list[subprocess.Popen]]:
             p.kill()
         for p in procs:
             p.wait()
+
+
+def realtime_run_problems(summary: dict, picks_requested: int, done: int, controller_fault: str) -> list[str]:
+    """What a realtime run must never show, on any machine and any day (empty: none): a cable
+    below f_min in truth (the drive side's stop along the path keeps them taut even when the
+    link starves), a run short of its picks with neither a named fault nor a named reason for each
+    pick not done, a starvation that was not counted. Whether every pick completed and how many ticks starved is a speed target, printed
+    by bench/bench_realtime.py, not asserted here."""
+    out = []
+    f_min = summary["tensions"]["f_min_n"]
+    true_min = summary.get("ee", {}).get("true_tension_min_n", {}).get("all")
+    if not true_min:
+        out.append("no ground-truth tension in the bag")
+    else:
+        low = [(i + 1, v) for i, v in enumerate(true_min) if v is None or v < f_min]
+        if low:
+            out.append(f"true tension below f_min = {f_min:g} N on cable(s) {low}")
+    dr = summary.get("drive", {})
+    if "starved_ticks" not in dr:
+        out.append("the drive states carry no starvation counter")
+    elif done < picks_requested:
+        reasons = summary.get("cycles", {}).get("reject_abort_reasons") or []
+        if not controller_fault and not reasons:
+            out.append(f"{done} of {picks_requested} picks done and no fault or abort reason named")
+        if dr.get("quick_stop_ticks", 0) and not dr["starved_ticks"]["total"]:
+            out.append("a drive stop without a starved tick counted")
+    return out
