@@ -58,11 +58,13 @@ def run_case(name: str, out: Path, picks: int, rate: float, mode: str, composed:
                        timeout_s=60.0 + 3.0 * picks * 60.0 / rate, progress=False, report=True)
     s = res.summary or {}
     dr = s.get("drive", {})
-    sv = dr.get("starved_ticks", {}).get("during_recording", float("nan"))
-    n = max(dr.get("n_samples", 0), 1)
+    # starved share of the drive ticks the recording spans (the report's field): the drive states in
+    # the bag (n_samples) undercount them when the recorder dropped states
+    starved_pct = dr.get("starved_pct_during_recording")
+    starved_pct = float("nan") if starved_pct is None else float(starved_pct)
     rt = dr.get("command_round_trip_us", {})
     return {"name": name, "load": la, "done": res.done, "aborted": res.aborted, "picks": picks,
-            "wall": time.monotonic() - t0, "rtf": res.real_time_factor, "starved_pct": 100.0 * sv / n,
+            "wall": time.monotonic() - t0, "rtf": res.real_time_factor, "starved_pct": starved_pct,
             "rt_p50": rt.get("p50"), "rt_p99": rt.get("p99"), "rt_max": rt.get("max"),
             "true_min": true_min(s) if s else float("nan"), "fc_id2": fc_id2(s) if s else float("nan")}
 

@@ -291,9 +291,9 @@ def busy_loops(n: int) -> Iterator[list[subprocess.Popen]]:
 def realtime_run_problems(summary: dict, picks_requested: int, done: int, controller_fault: str) -> list[str]:
     """What a realtime run must never show, on any machine and any day (empty: none): a cable
     below f_min in truth (the drive side's stop along the path keeps them taut even when the
-    link starves), a run short of its picks with neither a named fault nor a named reason for each
-    pick not done, a starvation that was not counted. Whether every pick completed and how many ticks starved is a speed target, printed
-    by bench/bench_realtime.py, not asserted here."""
+    link starves), a run short of its picks with neither a named fault nor a named reason for
+    each pick not done, a starvation that was not counted. Whether every pick completed and how
+    many ticks starved is a speed target, printed by bench/bench_realtime.py, not asserted here."""
     out = []
     f_min = summary["tensions"]["f_min_n"]
     true_min = summary.get("ee", {}).get("true_tension_min_n", {}).get("all")
