@@ -22,6 +22,7 @@ import time
 import numpy as np
 
 from corhda_hw_sim.drive import DriveCommandArrays
+from corhda_kinematics.drive_io import DriveState
 from corhda_tools.closed_loop import LockstepLoop, LoopSpec
 from corhda_tools.validation import SECTIONS, Log, SuiteOptions, run_suite
 
@@ -36,9 +37,8 @@ def bare_tick_rtf(ticks: int = 3000) -> tuple[float, float, float]:
     for _ in range(ticks):
         cmd = core.tick(state)
         s = plant.step(DriveCommandArrays(np.rint(cmd.position_counts).astype(np.int64),
-                                          np.asarray(cmd.velocity_counts_per_s, float), np.full(m, True)))
-        state = loop._state.__class__(s.position_counts, s.following_error_counts, s.torque_nm,
-                                      s.velocity_counts_per_s, s.status_word, None, s.tick)
+                                          np.asarray(cmd.velocity_ff_counts_per_s, float), np.full(m, True)))
+        state = DriveState.of(s)           # what the loop hands HC-e (no load cells)
     both = (time.perf_counter() - t0) / ticks
     hold = plant.hold_command()
     t0 = time.perf_counter()
