@@ -189,7 +189,11 @@ def test_a_dead_plant_is_a_liveness_fault_in_lockstep(graph):
 
 # -- class 5: recovery -----------------------------------------------------------------------
 
-def test_after_a_fault_clear_and_enable_the_next_pick_runs_from_where_it_stopped(graph):
+@pytest.mark.parametrize("injected", ["drive_fault", "drop_states"])
+def test_after_a_fault_clear_and_enable_the_next_pick_runs_from_where_it_stopped(graph, injected):
+    """drive_fault: the drive's fault bit, the controller's own stop. drop_states: 50 drive states lost
+    mid-pick, the drive side's own stop latches; the controller acknowledges it once at rest
+    (disabled drives) and enable re-homes from where the drives stopped."""
     from corhda_msgs.srv import InjectFault
     from std_srvs.srv import SetBool
 
@@ -209,7 +213,7 @@ def test_after_a_fault_clear_and_enable_the_next_pick_runs_from_where_it_stopped
         assert probe.spin_until(fut.done, 30)
         return fut.result()
 
-    assert call(fault, InjectFault.Request(fault=InjectFault.Request.FAULT_DRIVE, cable=1)).success
+    assert call(fault, InjectFault.Request(fault=injected, cable=1, count=50)).success
     assert probe.spin_until(lambda: _statuses(probe, 5), 30)          # ABORTED
     assert probe.spin_until(lambda: probe.controller_state() == STATE_FAULT, 30)
     assert call(fault, InjectFault.Request(fault=InjectFault.Request.FAULT_CLEAR)).success
@@ -217,6 +221,10 @@ def test_after_a_fault_clear_and_enable_the_next_pick_runs_from_where_it_stopped
     assert enable.wait_for_service(timeout_sec=30)
     probe.spin_until(lambda: False, 0.5)
     r = call(enable, SetBool.Request(data=True))
+    deadline = time.monotonic() + 30
+    while not r.success and "still latched" in r.message and time.monotonic() < deadline:
+        probe.spin_until(lambda: False, 0.2)        # the drive side's stop clears once acknowledged at rest
+        r = call(enable, SetBool.Request(data=True))
     assert r.success, r.message
     assert probe.spin_until(lambda: probe.controller_state() == STATE_HOLD, 60), probe.controller_faults()
     n_done = len(_statuses(probe, 4))

@@ -153,6 +153,9 @@ class ControllerCore:
         self.k_pos = float(robot.drive.position_gain_per_s)
         self.ref_command: Reference | None = None
         self._stamp: int | None = None
+        #: the drive side stopped on its own (quick-stop bit seen): in FAULT the controller acknowledges
+        #: with disabled commands (the drive accepts them once at rest) and enable re-homes the hold
+        self.drive_stopped = False
         self._path_bound = None          # the executing plan whose drive path was issued
         self._path_id = 0
         self._new_paths: list[DrivePath] = []
@@ -189,6 +192,7 @@ class ControllerCore:
         return offs
 
     STATUS_BRAKE_ENGAGED = 1 << 4    # DriveState.msg bit 4: holding brake closed (torque off)
+    STATUS_QUICK_STOP = 1 << 6       # DriveState.msg bit 6: the drive side's own stop latched
 
     STRUCTURAL = ("kind", "num_cables", "period_s", "use_friction", "elastic_correction", "fe_compensation",
                   "feedback", "axial_stiffness_n", "torque_filter_s", "velocity_feedforward", "inertia_feedforward",
@@ -311,11 +315,16 @@ class ControllerCore:
         if self.last_state is None or self.watchdog.tripped:
             raise ControllerStateError("no fresh drive state")
         bad = self._drive_faults(self.last_state)
+        if bad and self.drive_stopped and self._quick_stop_bits(self.last_state):
+            raise ControllerStateError(f"the drive side's stop is still latched ({bad}): it clears when the "
+                                       "disabled drives are at rest; enable again then")
         if bad:
             raise ControllerStateError(bad)
         if self.executor.moving:
             raise ControllerStateError("still stopping; enable once the robot holds")
         st = self.last_state
+        if self.drive_stopped:
+            self.rehome_hold(st)
         hold = self.executor.hold
         fe_act = np.asarray(st.following_error_counts, dtype=float)
         f_start = np.maximum(estimate_tension(self.robot, fe_act, self._zeros, self._zeros), 0.0)
@@ -331,6 +340,7 @@ class ControllerCore:
         self._tension_terms_at(0)     # the whole ramp now, while the drives are still disabled
         self.bias = bias0.copy()
         self._frozen = None
+        self.drive_stopped = False
         self.fault_log.clear()
         # the states that answer the commands still to come before the first one applies are
         # compared with the tensioning's starting reference (the tensions found at enable)
@@ -338,6 +348,52 @@ class ControllerCore:
                                         t0.est_offset_n, t0.est_per_count_n, f_start, hold.lengths_m, self._zeros,
                                         self._zeros, hold.fc_mask, hold.pose, None, 0, False))
         self.state = State.TENSIONING
+
+    def _quick_stop_bits(self, st: DriveState) -> bool:
+        return st.status_word is not None and bool(np.any(np.asarray(st.status_word, dtype=np.int64)
+                                                          & self.STATUS_QUICK_STOP))
+
+    def measured_pose(self, st: DriveState, iterations: int = 8) -> np.ndarray:
+        """The pose whose model angles (at its hold tensions) match the drives' measured positions:
+        forward kinematics through the controller's own model (stretch, pulleys, homing offsets),
+        Gauss-Newton from the held pose, least squares over the m cables."""
+        from corhda_kinematics.ik import inverse_kinematics
+
+        hold = self.executor.hold
+        target = np.asarray(st.position_counts, dtype=float) - self.offset
+        tensions = hold.tensions_n
+        z = np.zeros(self.m)
+
+        def theta(x: np.ndarray) -> np.ndarray:
+            lengths = inverse_kinematics(self.robot.geometry, x).lengths_m[0]
+            return self.ff.compute(lengths, z, z, tensions).theta_counts
+
+        x = np.asarray(hold.pose, dtype=float).copy()
+        steps = np.array([1e-5, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5])
+        for _ in range(int(iterations)):
+            r = theta(x) - target
+            jac = np.stack([(theta(x + np.eye(6)[j] * steps[j]) - theta(x)) / steps[j] for j in range(6)], axis=1)
+            dx = np.linalg.lstsq(jac, -r, rcond=None)[0]
+            x = x + dx
+            if np.max(np.abs(dx[:3])) < 1e-7:
+                break
+        return x
+
+    def rehome_hold(self, st: DriveState) -> bool:
+        """After a stop the controller did not drive (the drive side braked along its path): hold
+        where the drives are (:meth:`measured_pose`), with that pose's hold FD. Returns True when the
+        hold moved (more than ``start_tolerance_m`` on a cable)."""
+        from corhda_kinematics.ik import inverse_kinematics
+
+        hold = self.executor.hold
+        pose = self.measured_pose(st)
+        lengths = inverse_kinematics(self.robot.geometry, pose).lengths_m[0]
+        if np.max(np.abs(lengths - hold.lengths_m)) <= self.params.start_tolerance_m:
+            return False
+        hold_fd = self.executor.hold_fd
+        tensions = hold.tensions_n if hold_fd is None else np.asarray(hold_fd(pose), dtype=float)
+        self.executor.set_hold(pose, lengths, tensions, hold.fc_mask)
+        return True
 
     def _tension_terms_at(self, k: int) -> FeedforwardTerms:
         """Model terms of tensioning tick k: the whole ramp is evaluated once, batched (a per-tick
@@ -436,6 +492,8 @@ class ControllerCore:
             bad = self._drive_faults(state)
             if bad:
                 self._fault(bad)
+            if self.state is not State.DISABLED and self._quick_stop_bits(state):
+                self.drive_stopped = True
             if self.state is not State.DISABLED:
                 self._check_encoders(state)
             self._stamp = None if state.tick is None else int(state.tick) + p.lookahead_ticks
@@ -512,6 +570,12 @@ class ControllerCore:
         self._sent_ff.append(np.asarray(ff, dtype=float))
         self._sent_pos.append(np.asarray(position, dtype=float))
         path_id, sample, rate = (0, 0.0, 0.0) if ref_cmd is self._frozen else self._path_of_command()
+        if self.drive_stopped and self.state is State.FAULT and self.last_state is not None:
+            # acknowledge the drive side's own stop: drives disabled at the set-point they hold now (actual -
+            # FE: the brakes keep the tensions, and the next enable resumes that torque); the drive takes it
+            # once its stop has come to rest; enable re-homes from the measured state
+            self.last_command = DriveCommand(self.last_state.drive_setpoint_counts, self._zeros, False, self._stamp)
+            return self.last_command
         self.last_command = DriveCommand(position, ff, self.state is not State.DISABLED, self._stamp, path_id,
                                          sample, rate)
         return self.last_command

@@ -71,10 +71,15 @@ def rest_terms(ff: ModelFeedforward, tr: TrajectoryPlan, tensions_n: np.ndarray,
 
     n = tr.num_samples
     idx = np.unique(np.r_[np.arange(0, n, REST_FD_EVERY), n - 1])
-    fd = plan_distribution(ff.robot, tr.poses[idx], None, None, ee=ee)
-    rest = np.asarray(fd.tensions_n, dtype=float)
-    ok = np.asarray(fd.feasible, dtype=bool) & np.all(np.isfinite(rest), axis=1)
-    rest = np.where(ok[:, None], rest, tensions_n[idx])
+    rest = np.asarray(tensions_n, dtype=float)[idx]
+    try:
+        fd = plan_distribution(ff.robot, tr.poses[idx], None, None, ee=ee)
+    except ValueError:
+        fd = None       # no 6-DOF force distribution (the two-winch bench): the plan's tensions at rest
+    if fd is not None:
+        fd_rest = np.asarray(fd.tensions_n, dtype=float)
+        ok = np.asarray(fd.feasible, dtype=bool) & np.all(np.isfinite(fd_rest), axis=1)
+        rest = np.where(ok[:, None], fd_rest, rest)
     p = ff.params
     if p.pretension_floor_n > 0.0:
         rest = floor_lift(ff.robot, tr.poses[idx], rest, p.pretension_floor_n, p.pretension_margin_n)

@@ -301,7 +301,8 @@ PARAMETER_SPECS: dict[str, tuple[str, float | None, float | None]] = {
     # run on through whole motions after a fault. It also caps the watchdog and the debounces
     # (safety_bounds), which may not exceed it.
     "stop_time_s": ("controlled-stop deceleration time along the path [s]", 1e-3, 1.0),
-    "status_fault_mask": ("drive status-word bits meaning drive fault (corhda_hw_sim: 0x0002)", 0, 0xFFFF),
+    "status_fault_mask": ("drive status-word bits meaning drive fault (DriveState: 0x0042, fault and the drive "
+                          "side's own stop)", 0, 0xFFFF),
     "stuck_encoder_ticks": ("stuck encoder: consecutive moving ticks with a bit-identical encoder reading "
                             "before the stop", 2, 10000),
     "stuck_encoder_travel_counts": ("stuck encoder: set-point travel over those ticks needed to judge [counts]",
@@ -545,7 +546,8 @@ def controller_params(robot: RobotDescription, kind: str = "hce", ee: str | None
         # [ASSUMPTION] with the velocity-loop term in the estimate the estimate follows the true
         # tension through the fast cycles (docs/controller.md "Tension estimate")
         tension_estimate="fe_velocity",
-        status_fault_mask=0x0002,         # corhda_hw_sim STATUS_FAULT (bit 1); a bridge maps to it
+        status_fault_mask=0x0042,         # DriveState STATUS_FAULT (bit 1) | STATUS_QUICK_STOP (bit 6: the drive
+                                          # side stopped on its own); the node and the harness alike
         pretension_margin_n=0.0,
         pretension_floor_n=0.0,
         pretension_accel_ref_mps2=100.0,

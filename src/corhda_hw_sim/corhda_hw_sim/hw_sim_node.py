@@ -44,8 +44,6 @@ from corhda_hw_sim.plant import Plant, PlantError
 from corhda_hw_sim.setpoint_queue import (
     COMMAND_SOURCE,
     QUEUED,
-    STATUS_BITS_OF_EVENT,
-    STATUS_SETPOINT_REFUSED,
     SetpointQueue,
     plausibility_limits,
 )
@@ -350,9 +348,7 @@ class HwSimNode(LifecycleNode):
         except PlantError as exc:
             self.get_logger().fatal(f"plant failed at tick {self.plant.tick}: {exc}")
             raise
-        bits = STATUS_BITS_OF_EVENT[event] | (STATUS_SETPOINT_REFUSED if self.queue.fault else 0)
-        if bits:
-            state = _with_status(state, bits)
+        state = self.queue.with_status(state, event)
         if self.queue.fault != self._fault_logged:
             self._fault_logged = self.queue.fault
             if self.queue.fault:
@@ -562,13 +558,6 @@ class HwSimNode(LifecycleNode):
         except Exception:  # noqa: BLE001 - the context may already be shut down
             pass
         super().destroy_node()
-
-
-def _with_status(state, bits: int):
-    """The same drive state with extra status bits (the queue's) set on every drive."""
-    from dataclasses import replace
-
-    return replace(state, status_word=np.asarray(state.status_word) | int(bits))
 
 
 def main(args: list[str] | None = None) -> int:

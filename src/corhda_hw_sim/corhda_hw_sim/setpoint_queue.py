@@ -34,9 +34,11 @@ changes by more than ``max_step_change_counts`` (its acceleration and torque), o
 Starvation is counted only while the last applied command enables a drive: disabled drives
 (torque off, brakes closed) stay as they are, whatever arrives late.
 
-A latched quick stop ends only when the controller acknowledges it: a command with
-``enable = False`` is applied (the controller disabled the drives; it must re-home from measured
-state before it enables them again). Until then every command is ignored (counted).
+A latched stop ends only when the controller acknowledges it: a command with ``enable = False``
+is applied (the controller disabled the drives; it must re-home from measured state before it
+enables them again), and only once the EE is at rest (a disabling command while the stop still
+brakes along the path is ignored: torque off mid-motion would drop the cables). Until then every
+command is ignored (counted).
 
 Queue rules (one command per tick): a second command for a tick already queued is a
 *duplicate* when identical (ignored) and a *conflict* otherwise (the first one stays, counted);
@@ -50,6 +52,7 @@ implementation.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -273,6 +276,14 @@ class SetpointQueue:
     def has_path(self, path_id: int) -> bool:
         return int(path_id) in self._paths
 
+    def with_status(self, state, event: str):
+        """The drive state of the cycle that applied ``event``, with the queue's status bits (5-7) set on
+        every drive (bit 7 while a refused set-point's stop is latched); the same object if none."""
+        bits = STATUS_BITS_OF_EVENT[event] | (STATUS_SETPOINT_REFUSED if self.fault else 0)
+        if not bits or state.status_word is None:
+            return state
+        return dataclasses.replace(state, status_word=np.asarray(state.status_word) | int(bits))
+
     def lead_ticks(self) -> int:
         """How far ahead the queue reaches: the largest queued tick minus the current tick (-1: empty)."""
         return (max(self._pending) - self.tick) if self._pending else -1
@@ -317,8 +328,9 @@ class SetpointQueue:
         cmd = self._pending.pop(tick, None)
         c = self.counters
         if self._stopped:
-            if cmd is not None and not np.any(cmd.enable):
-                self._stopped = False     # acknowledged: the controller disabled the drives
+            braking = self._branch is not None and not self._branch.at_rest
+            if cmd is not None and not np.any(cmd.enable) and not braking:
+                self._stopped = False     # acknowledged at rest: the controller disabled the drives
                 self.fault = ""
                 return self._out(self._apply(tick, cmd))
             if cmd is not None:

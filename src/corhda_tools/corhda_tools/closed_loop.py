@@ -631,7 +631,10 @@ class _LoopBase:
                     if all(r != x for _, x in self._faults):
                         self._faults.append((self._row, r))
             self._row += 1
-            self._capture(self._plant_step(applied))
+            state = self._plant_step(applied)
+            if self.queue is not None:           # the drive side's status bits, as hw_sim sets them
+                state = self.queue.with_status(state, DRIVE_EVENTS[event])
+            self._capture(state)
 
     def tension_up(self, timeout_s: float = 12.0, settle_s: float = 0.1) -> None:
         """enable() and tick until ACTIVE (the start-up tensioning of the safety layer), then hold

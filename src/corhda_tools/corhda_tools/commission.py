@@ -555,7 +555,8 @@ def save_runs(runs: list[Run], directory: Path) -> Path:
                 cmd = T[rc.DRIVE_COMMAND.type_name](header=hdr, epoch=1, tick=tick, source_tick=tick, enable=True,
                                                     num_cables=n,
                                                     position_counts=np.rint(r.cmd_pos[k]).astype(np.int64),
-                                                    velocity_ff_counts_per_s=r.cmd_ff[k].astype(np.float64))
+                                                    velocity_ff_counts_per_s=r.cmd_ff[k].astype(np.float64),
+                                                    path_id=0, path_sample=0.0, path_rate=0.0)
                 st = T[rc.DRIVE_STATE.type_name](header=hdr, epoch=1, tick=tick, num_cables=n,
                                                  position_counts=np.rint(r.pos[k]).astype(np.int64),
                                                  following_error_counts=np.rint(r.fe[k]).astype(np.int32),

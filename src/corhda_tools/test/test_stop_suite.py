@@ -1,0 +1,124 @@
+"""The drive side's stop along the path in the one closed-loop harness (the stop suite's cases), the
+way back after it, and docs/safety.md's generated table."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from corhda_control.safety import State
+from corhda_hw_sim import setpoint_queue as sq
+from corhda_kinematics.robot import load_robot
+from corhda_tools import stop_suite as ss
+from corhda_tools.closed_loop import DRIVE_EVENTS, LockstepLoop, LoopSpec, Trajectory
+from corhda_tools.validation import benchmark_trajectories
+
+ROOT = Path(__file__).resolve().parents[3]
+
+
+@pytest.fixture(scope="module")
+def cycle() -> Trajectory:
+    trajs, _ = benchmark_trajectories(load_robot("corhda"), 1.0, 1)
+    return trajs[0]
+
+
+def _cut_at_peak_speed(cycle: Trajectory, profile: str = "thesis_like", **spec) -> tuple[LockstepLoop, int]:
+    loop = LockstepLoop(LoopSpec(kind="hce", ee="ee1", profile=profile, truth_every_ticks=1, **spec),
+                        start_pose=cycle.poses[0])
+    loop.tension_up()
+    loop.submit(cycle, "cut")
+    loop.step(ss.cut_sample("peak_speed", cycle, None))
+    row = loop._row
+    loop.link_up = False
+    loop.step(400)
+    return loop, row
+
+
+def test_the_link_lost_at_peak_speed_stops_the_ee_on_its_path_with_every_cable_taut(cycle):
+    loop, row = _cut_at_peak_speed(cycle)
+    rec = loop.record()
+    events = rec.drive_event[row:]
+    assert DRIVE_EVENTS.index(sq.STOPPING) in events                  # braked along the drive path
+    assert loop.queue.counters.path_stops == 1 and loop.queue.counters.axis_stops == 0
+    f = rec.f_true[row:]
+    assert f.min() >= loop.robot.tension.f_min_n, f.min(axis=0)
+    assert f.max() <= loop.robot.tension.f_max_n
+    pose = np.asarray(rec.pose_true)
+    assert np.linalg.norm(pose[-1, :3] - pose[-2, :3]) / loop.period < 1e-3          # at rest
+    assert ss.polyline_distance(cycle.poses[:, :3], pose[-1, :3]) < ss.PATH_BOUND_M
+
+
+def test_without_drive_paths_the_same_cut_drops_the_cables(cycle, monkeypatch):
+    """The baseline the stop replaces: the per-axis quick stop at 8.6 m/s slackens cables."""
+    monkeypatch.setattr("corhda_control.core.ControllerCore.pop_drive_paths", lambda self: [])
+    loop, row = _cut_at_peak_speed(cycle)
+    assert loop.queue.counters.axis_stops == 1
+    assert loop.record().f_true[row:].min() < 1.0
+
+
+def test_after_the_drive_sides_stop_enable_rehomes_where_it_stopped_and_the_next_pick_runs(cycle):
+    loop, _ = _cut_at_peak_speed(cycle)
+    core = loop.core
+    assert core.state is State.FAULT and core.drive_stopped
+    loop.link_up = True
+    loop.step(50)                       # the acknowledgment (disabled drives) reaches the drive at rest
+    assert not loop.queue.in_quick_stop
+    held_before = core.executor.hold.pose.copy()
+    loop.tension_up()
+    assert core.state is State.ACTIVE and not core.drive_stopped
+    # the hold moved to where the drives stopped, not where the controller's own stop ended
+    moved = np.linalg.norm(core.executor.hold.pose[:3] - held_before[:3])
+    truth = np.asarray(loop.record().pose_true)[-1, :3]
+    assert np.linalg.norm(core.executor.hold.pose[:3] - truth) < 3e-3, (moved, core.executor.hold.pose, truth)
+    row = loop._row
+    back = Trajectory.waypoints([core.executor.hold.pose, cycle.poses[0]], [0.8])
+    assert loop.run_trajectory(back, "back")[1] == "finished"
+    assert loop.run_trajectory(cycle, "next")[1] == "finished"
+    assert loop.record().f_true[row:].min() >= loop.robot.tension.f_min_n
+
+
+def test_enable_says_why_while_the_drive_sides_stop_is_still_latched(cycle):
+    from corhda_control.safety import ControllerStateError
+
+    loop, _ = _cut_at_peak_speed(cycle)
+    with pytest.raises(ControllerStateError, match="still latched"):
+        loop.core.enable()
+    assert loop.core.state is State.FAULT
+
+
+def test_a_suite_case_measures_the_cut_on_a_population_plant():
+    plant = ss.select_plants(1, 0)[0]
+    row = ss.run_case({"plant": plant, "moment": "max_speed", "mode": "lockstep"})
+    assert row["status"] == "ok" and row["path_stops"] == 1 and row["axis_stops"] == 0
+    assert row["path_dev_mm"] < 10.0 and row["rest_speed_mps"] < 1e-3
+    assert np.isfinite(row["min_true_n"]) and row["min_true_n"] > 0.0
+
+
+def test_polyline_distance_and_the_generated_section(tmp_path):
+    pts = np.array([[0.0, 0, 0], [1.0, 0, 0], [1.0, 1.0, 0]])
+    assert ss.polyline_distance(pts, np.array([0.5, 0.2, 0.0])) == pytest.approx(0.2)
+    assert ss.polyline_distance(pts, np.array([2.0, 0.5, 0.0])) == pytest.approx(1.0)
+    doc = tmp_path / "d.md"
+    doc.write_text(f"head\n{ss.BEGIN}\nold\n{ss.END}\ntail\n")
+    ss.write_section(doc, f"{ss.BEGIN}\nnew\n{ss.END}")
+    assert doc.read_text() == f"head\n{ss.BEGIN}\nnew\n{ss.END}\ntail\n"
+    with pytest.raises(ss.StopSuiteError, match="markers"):
+        ss.write_section(tmp_path / "d.md" if False else _no_markers(tmp_path), "x")
+
+
+def _no_markers(tmp_path: Path) -> Path:
+    p = tmp_path / "plain.md"
+    p.write_text("nothing generated here\n")
+    return p
+
+
+def test_docs_safety_holds_the_generated_stop_table():
+    """docs/safety.md's table is the stop suite's output (corhda stop-suite --write), not typed."""
+    text = (ROOT / "docs" / "safety.md").read_text()
+    section = text.split(ss.BEGIN, 1)[1].split(ss.END, 1)[0]
+    assert "Generated by `corhda stop-suite --plants 20" in section
+    for moment in ss.MOMENTS:
+        for mode in ss.MODES:
+            assert f"| {moment} | {mode} |" in section
