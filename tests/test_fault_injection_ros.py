@@ -389,6 +389,48 @@ def test_lifecycle_drives_enable_only_while_the_controller_is_active(ros_domain,
         g.stop()
 
 
+def test_an_invalid_lifecycle_transition_is_refused_and_a_finalized_node_exits(ros_domain, tmp_path):
+    """cleanup to the active controller, activate to an active hw_sim, deactivate to an unconfigured
+    node: refused (success false, a logged reason), nothing changes, no process dies. shutdown
+    finalizes the node and its process exits; the launcher notices it."""
+    from corhda_tools.lifecycle import LifecycleError, change_state, get_state
+
+    sc = _graph()
+    sc["nodes"] = sc["nodes"][:2]
+    g = GraphLauncher(parse_scenario(sc), domain_id=ros_domain, log_dir=tmp_path, echo=False)
+    g.start()
+    try:
+        with GraphProbe(ros_domain) as probe:
+            assert probe.spin_until(lambda: {"hw_sim", "hybrid_controller"} <= {
+                n for n, _ in probe.node.get_node_names_and_namespaces()}, 60)
+            ex = probe.executor
+            with pytest.raises(LifecycleError, match="deactivate failed"):
+                change_state(probe.node, ex, "hw_sim", "deactivate")
+            assert get_state(probe.node, ex, "hw_sim") == "unconfigured"
+            change_state(probe.node, ex, "hw_sim", "configure")
+            change_state(probe.node, ex, "hw_sim", "activate")
+            change_state(probe.node, ex, "hybrid_controller", "configure")
+            change_state(probe.node, ex, "hybrid_controller", "activate")
+            assert probe.spin_until(lambda: probe.controller_state() == STATE_HOLD, 90)
+            with pytest.raises(LifecycleError, match="cleanup failed"):
+                change_state(probe.node, ex, "hybrid_controller", "cleanup")
+            with pytest.raises(LifecycleError, match="activate failed"):
+                change_state(probe.node, ex, "hw_sim", "activate")
+            assert get_state(probe.node, ex, "hybrid_controller") == "active"
+            assert get_state(probe.node, ex, "hw_sim") == "active"
+            assert g.poll() is None, "a process died on an invalid transition"
+            change_state(probe.node, ex, "hybrid_controller", "deactivate")
+            change_state(probe.node, ex, "hybrid_controller", "shutdown")
+            exited = []
+            assert wait_until(lambda: exited.append(g.poll()) or exited[-1] is not None, 30), \
+                "the finalized controller's process stayed up"
+            assert exited[-1] == ("hybrid_controller", 0), exited[-1]
+        log = (tmp_path / "hybrid_controller.log").read_text()
+        assert "not valid from state 'active'" in log, log[-2000:]
+    finally:
+        g.stop()
+
+
 # -- class 3: stopping ---------------------------------------------------------------------------
 
 def _processes_mentioning(text: str) -> list[str]:

@@ -42,8 +42,8 @@ from corhda_msgs.msg import (
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
-from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from rclpy.lifecycle import State as LifecycleState
+from rclpy.lifecycle import TransitionCallbackReturn
 from rclpy.parameter import Parameter
 from std_srvs.srv import SetBool, Trigger
 
@@ -67,6 +67,7 @@ from corhda_fd.force_pair_parameters import declare_force_pair_parameters
 from corhda_fd.pair_selection import PairSelector
 from corhda_kinematics.robot import load_robot
 from corhda_ros import ros_contract as rc
+from corhda_ros.lifecycle import ManagedNode
 from corhda_ros.msg_conv import (
     STATUS_CABLE_FIELDS,
     STATUS_ROW_FIELDS,
@@ -117,7 +118,7 @@ def _keep(store: dict, key: int, value) -> None:
         del store[next(iter(store))]
 
 
-class HybridControllerNode(LifecycleNode):
+class HybridControllerNode(ManagedNode):
     def __init__(self, **kwargs) -> None:
         super().__init__(kwargs.pop("node_name", "hybrid_controller"), **kwargs)
         d = self.declare_parameter

@@ -33,8 +33,8 @@ from corhda_msgs.srv import InjectFault
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.clock import Clock, ClockType
-from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from rclpy.lifecycle import State as LifecycleState
+from rclpy.lifecycle import TransitionCallbackReturn
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
 
@@ -48,6 +48,7 @@ from corhda_hw_sim.setpoint_queue import (
     plausibility_limits,
 )
 from corhda_ros import ros_contract as rc
+from corhda_ros.lifecycle import ManagedNode
 from corhda_ros.msg_conv import (
     MessageError,
     TickBatch,
@@ -92,7 +93,7 @@ class LatencyWindow:
         return float(np.percentile(v, 50)), float(np.percentile(v, 99)), float(v.max()), n
 
 
-class HwSimNode(LifecycleNode):
+class HwSimNode(ManagedNode):
     """Managed node: configure builds the plant, activate starts the drive cycle (a new epoch each
     time), deactivate stops it (the simulated drives hold still with their brakes), cleanup drops
     the plant. `autostart` (default true) runs configure + activate at start-up."""

@@ -31,14 +31,14 @@ def make_executor():
         return SingleThreadedExecutor()
 
 
-def spin(executor, loop=None) -> None:
+def spin(executor, loop=None, done=None) -> None:
     """Spin until SIGINT/SIGTERM/SIGHUP or shutdown, handling one event at a time.
 
     EventsExecutor.spin() blocks Python signal handling in this rclpy, and rclpy's own SIGINT
     handler raises inside whatever callback is running; here a signal only sets a flag that
     the loop checks between callbacks, so nodes stop cleanly. ``loop(executor, stop)``, when
     given (a node's ``spin_loop``, e.g. hw_sim in realtime mode), replaces the plain loop; it
-    must return once ``stop()`` is true.
+    must return once ``stop()`` is true. ``done()``, when given, also ends it (a finalized managed node).
     """
     import signal
     import threading
@@ -54,7 +54,7 @@ def spin(executor, loop=None) -> None:
             previous[sig] = signal.signal(sig, flag.set)
 
     def stop() -> bool:
-        return flag.is_set() or not rclpy.ok(context=executor.context)
+        return flag.is_set() or not rclpy.ok(context=executor.context) or (done is not None and done())
 
     try:
         if loop is not None:
@@ -349,7 +349,7 @@ def run_node(factory, args: list[str] | None = None) -> int:
         executor = make_executor()
         executor.add_node(node)
         configure_scheduling(node)      # after the executor exists: its threads get the policy too
-        spin(executor, spin_loop_of([node]))
+        spin(executor, spin_loop_of([node]), done=lambda: bool(getattr(node, "finalized", False)))
         finish = getattr(node, "finish", None)
         if callable(finish):
             finish(executor)     # e.g. the controller brings the robot to a controlled stop first

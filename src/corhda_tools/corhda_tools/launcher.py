@@ -472,7 +472,7 @@ class GraphLauncher:
 
     def deactivate_managed(self, timeout_s: float = 5.0) -> None:
         """Deactivate the managed nodes in reverse order (the controller first: its controlled stop)."""
-        from corhda_tools.lifecycle import LifecycleError, change_state
+        from corhda_tools.lifecycle import LifecycleError, change_state, get_state
 
         def run(probe, ex) -> None:
             for name in reversed(self.managed_nodes()):
@@ -480,6 +480,10 @@ class GraphLauncher:
                 if c is None or c.proc.poll() is not None:
                     continue
                 try:
+                    # only the transition valid in the node's state: an unconfigured or inactive node has
+                    # nothing to deactivate (rclpy crashed on the invalid request before corhda_ros.lifecycle)
+                    if get_state(probe, ex, self.qualified(name), timeout_s) != "active":
+                        continue
                     change_state(probe, ex, self.qualified(name), "deactivate", timeout_s)
                 except LifecycleError as exc:      # best effort: SIGINT follows anyway
                     say(f"[launch] {exc}")

@@ -55,7 +55,10 @@ def change_state(node, executor, name: str, transition: str, timeout_s: float = 
     cli = node.create_client(ChangeState, f"{resolve(name)}/change_state")
     try:
         req = ChangeState.Request()
-        req.transition.id = TRANSITIONS[transition]
+        if transition in TRANSITIONS:
+            req.transition.id = TRANSITIONS[transition]
+        else:                   # e.g. "shutdown": its id depends on the state, the node resolves the label
+            req.transition.label = transition
         ok = _call(node, executor, cli, req, timeout_s).success
     finally:
         node.destroy_client(cli)
