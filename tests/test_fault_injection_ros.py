@@ -110,6 +110,30 @@ def test_a_restarted_drive_side_is_never_driven_by_the_old_reference(graph, tmp_
     # the new plant was never advanced by the controller that knew the old one: it is still at tick 0
     assert {t for e, t in probe.drive_states if e == new_epoch} == {0}
     assert probe.diag("hw_sim")["tick"] == "0"
+    # the way back without restarting the controller: enable adopts the new run (and says so, refusing),
+    # the next enable re-homes from where the drives are and tensions; then a pick completes
+    from std_srvs.srv import SetBool
+
+    enable = probe.node.create_client(SetBool, rc.resolve(rc.ENABLE_SERVICE))
+    assert enable.wait_for_service(timeout_sec=30)
+
+    def call(req):
+        fut = enable.call_async(req)
+        assert probe.spin_until(fut.done, 30)
+        return fut.result()
+
+    r = call(SetBool.Request(data=True))
+    assert not r.success and "adopted the restarted drive run" in r.message, r.message
+    deadline = time.monotonic() + 60
+    while not r.success and time.monotonic() < deadline:
+        probe.spin_until(lambda: False, 0.3)
+        r = call(SetBool.Request(data=True))
+    assert r.success, r.message
+    assert probe.spin_until(lambda: probe.controller_state() == STATE_HOLD, 60), probe.controller_faults()
+    n_done = len(_statuses(probe, 4))
+    picks.send(0.70, 0.95, 0.60)
+    assert probe.spin_until(lambda: len(_statuses(probe, 4)) > n_done or len(_statuses(probe, 5)) > 2, 90)
+    assert len(_statuses(probe, 4)) == n_done + 1, [(m.plan_id, m.status, m.reason) for m in probe.plan_status]
 
 
 def test_the_controller_refuses_to_enable_when_the_ee_is_not_at_home(graph):

@@ -265,6 +265,10 @@ class HybridControllerNode(ManagedNode):
         self.filled_ticks = 0
         self._liveness_fault = False
         self._pending_enable = False
+        #: the next drive state starts the command stream afresh (after a lifecycle re-activation or a
+        #: drive run adopted after a restart): no gap or jump judged, the queue primed, no re-homing
+        self._resync = False
+        self._newest_foreign: int | None = None   # the epoch of the newest state of a restarted drive run
         self._last_check = (0.0, False)
 
         self._trajectories: dict[int, TrajectoryChunk] = {}
@@ -340,9 +344,13 @@ class HybridControllerNode(ManagedNode):
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
         """Drive states are taken from now on: homing from the first one, then enable (auto_enable)."""
         self._active = True
-        if self._homed and self._auto_enable:
-            self._enable(True)
-        self.get_logger().info("active: homing from the next drive state" if not self._homed else "active")
+        if self._homed:
+            # states were not taken while inactive: the stream starts afresh with the next one, and
+            # enable follows with the one after it (as at start-up), from the measured state
+            self._resync = True
+            self._pending_enable = self._auto_enable
+        self.get_logger().info("active: homing from the next drive state" if not self._homed
+                               else "active: re-syncing with the next drive state")
         freeze_heap()              # no full garbage collection of what configure built, mid-cycle
         return TransitionCallbackReturn.SUCCESS
 
@@ -390,6 +398,8 @@ class HybridControllerNode(ManagedNode):
         if self.epoch is not None and s.epoch != self.epoch:
             self._on_foreign_state(s)
             return
+        if self._resync:
+            self.last_tick = None               # the stream starts afresh: no gap, no jump
         if self.last_tick is not None and s.tick <= self.last_tick:
             # a repeated or older state: its commands went out already. The drive re-sends its state
             # when it waits (lockstep): a lost command is sent again, identical (idempotent).
@@ -412,10 +422,14 @@ class HybridControllerNode(ManagedNode):
         self._implausible_run = 0
         self._last_state_wall = time.monotonic()
         state = CoreDriveState.of(s, load_cells_n=self._load_cells)
-        first = not self._homed
-        if first:
+        first = not self._homed or self._resync
+        if not self._homed:
             self.epoch = s.epoch
             self._home(state)
+        elif self._resync:
+            self._resync = False
+            self.core.watchdog.last_tick = None      # the silence while inactive is no missing state
+            self.core.watchdog.missed = 0
         elif s.tick > self.last_tick + 1:
             # states lost on the way: one watchdog tick (frozen integrators) per missing state keeps
             # exactly one command per drive tick and the plan time in step with the drive; the core
@@ -478,6 +492,7 @@ class HybridControllerNode(ManagedNode):
             self.get_logger().error(
                 f"drive state of epoch {s.epoch:#x} (tick {s.tick}) while controlling epoch {self.epoch:#x}: "
                 "the drive side restarted; commands stop. Restart the controller to home from measured state.")
+        self._newest_foreign = s.epoch
         if s.epoch not in self._foreign_epochs:
             self._foreign_epochs.add(s.epoch)
             self._fault_now(f"drive restarted (epoch {self.epoch:#x} -> {s.epoch:#x}): reference discarded")
@@ -806,6 +821,20 @@ class HybridControllerNode(ManagedNode):
     def _enable(self, on: bool) -> tuple[bool, str]:
         if on and not self._active:
             return False, "controller not active (lifecycle): activate it first"
+        if on and self._newest_foreign is not None:
+            # the drive side restarted: adopt its new run; its next states re-home the hold (the
+            # encoders are absolute: the homing offsets stay), then enable tensions from there
+            old, self.epoch = self.epoch, self._newest_foreign
+            self._newest_foreign = None
+            self._foreign_epochs.clear()
+            self._sent.clear()
+            self._resync = True
+            self.core.last_state = None
+            self.core.drive_stopped = True
+            msg = (f"adopted the restarted drive run (epoch {old or 0:#x} -> {self.epoch:#x}); enable again once "
+                   "its states arrive: it re-homes from where the drives are")
+            self.get_logger().warning(msg)
+            return False, msg
         if on and self._homing_refused:
             self.get_logger().error(f"enable refused: {self._homing_refused}", throttle_duration_sec=1.0)
             return False, self._homing_refused
