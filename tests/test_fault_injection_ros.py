@@ -4,6 +4,7 @@ was reported. Real processes on an isolated localhost domain, lockstep unless sa
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 import signal
@@ -381,9 +382,10 @@ def test_clear_after_a_cable_break_does_not_snap_the_ee(graph):
 
 # -- class 7: managed nodes ----------------------------------------------------------------------
 
-def test_lifecycle_drives_enable_only_while_the_controller_is_active(ros_domain, tmp_path):
-    from corhda_tools.lifecycle import change_state, get_state
-
+@contextlib.contextmanager
+def _managed_pair(ros_domain: int, tmp_path: Path):
+    """hw_sim and the controller, launched unconfigured (no autostart), with a probe that sees both:
+    (launcher, probe, its executor)."""
     sc = _graph()
     sc["nodes"] = sc["nodes"][:2]
     g = GraphLauncher(parse_scenario(sc), domain_id=ros_domain, log_dir=tmp_path, echo=False)
@@ -392,25 +394,31 @@ def test_lifecycle_drives_enable_only_while_the_controller_is_active(ros_domain,
         with GraphProbe(ros_domain) as probe:
             assert probe.spin_until(lambda: {"hw_sim", "hybrid_controller"} <= {
                 n for n, _ in probe.node.get_node_names_and_namespaces()}, 60)
-            ex = probe.executor
-            for name in ("hw_sim", "hybrid_controller"):
-                assert get_state(probe.node, ex, name) == "unconfigured"
-            change_state(probe.node, ex, "hw_sim", "configure")
-            change_state(probe.node, ex, "hw_sim", "activate")
-            change_state(probe.node, ex, "hybrid_controller", "configure")
-            probe.spin_for(1.0)
-            assert not probe.status, "an inactive controller published status"
-            assert probe.truth_rows <= 1, "the plant advanced without an active controller"
-            change_state(probe.node, ex, "hybrid_controller", "activate")
-            assert probe.spin_until(lambda: probe.controller_state() == STATE_HOLD, 90)
-            change_state(probe.node, ex, "hybrid_controller", "deactivate")
-            assert probe.spin_until(lambda: probe.controller_state() == STATE_DISABLED, 30)
-            n = probe.truth_rows
-            probe.spin_for(1.0)
-            assert probe.truth_rows - n < 50, "the lockstep plant kept being commanded after deactivation"
-            assert get_state(probe.node, ex, "hybrid_controller") == "inactive"
+            yield g, probe, probe.executor
     finally:
         g.stop()
+
+
+def test_lifecycle_drives_enable_only_while_the_controller_is_active(ros_domain, tmp_path):
+    from corhda_tools.lifecycle import change_state, get_state
+
+    with _managed_pair(ros_domain, tmp_path) as (g, probe, ex):
+        for name in ("hw_sim", "hybrid_controller"):
+            assert get_state(probe.node, ex, name) == "unconfigured"
+        change_state(probe.node, ex, "hw_sim", "configure")
+        change_state(probe.node, ex, "hw_sim", "activate")
+        change_state(probe.node, ex, "hybrid_controller", "configure")
+        probe.spin_for(1.0)
+        assert not probe.status, "an inactive controller published status"
+        assert probe.truth_rows <= 1, "the plant advanced without an active controller"
+        change_state(probe.node, ex, "hybrid_controller", "activate")
+        assert probe.spin_until(lambda: probe.controller_state() == STATE_HOLD, 90)
+        change_state(probe.node, ex, "hybrid_controller", "deactivate")
+        assert probe.spin_until(lambda: probe.controller_state() == STATE_DISABLED, 30)
+        n = probe.truth_rows
+        probe.spin_for(1.0)
+        assert probe.truth_rows - n < 50, "the lockstep plant kept being commanded after deactivation"
+        assert get_state(probe.node, ex, "hybrid_controller") == "inactive"
 
 
 def test_an_invalid_lifecycle_transition_is_refused_and_a_finalized_node_exits(ros_domain, tmp_path):
@@ -419,40 +427,30 @@ def test_an_invalid_lifecycle_transition_is_refused_and_a_finalized_node_exits(r
     finalizes the node and its process exits; the launcher notices it."""
     from corhda_tools.lifecycle import LifecycleError, change_state, get_state
 
-    sc = _graph()
-    sc["nodes"] = sc["nodes"][:2]
-    g = GraphLauncher(parse_scenario(sc), domain_id=ros_domain, log_dir=tmp_path, echo=False)
-    g.start()
-    try:
-        with GraphProbe(ros_domain) as probe:
-            assert probe.spin_until(lambda: {"hw_sim", "hybrid_controller"} <= {
-                n for n, _ in probe.node.get_node_names_and_namespaces()}, 60)
-            ex = probe.executor
-            with pytest.raises(LifecycleError, match="deactivate failed"):
-                change_state(probe.node, ex, "hw_sim", "deactivate")
-            assert get_state(probe.node, ex, "hw_sim") == "unconfigured"
-            change_state(probe.node, ex, "hw_sim", "configure")
+    with _managed_pair(ros_domain, tmp_path) as (g, probe, ex):
+        with pytest.raises(LifecycleError, match="deactivate failed"):
+            change_state(probe.node, ex, "hw_sim", "deactivate")
+        assert get_state(probe.node, ex, "hw_sim") == "unconfigured"
+        change_state(probe.node, ex, "hw_sim", "configure")
+        change_state(probe.node, ex, "hw_sim", "activate")
+        change_state(probe.node, ex, "hybrid_controller", "configure")
+        change_state(probe.node, ex, "hybrid_controller", "activate")
+        assert probe.spin_until(lambda: probe.controller_state() == STATE_HOLD, 90)
+        with pytest.raises(LifecycleError, match="cleanup failed"):
+            change_state(probe.node, ex, "hybrid_controller", "cleanup")
+        with pytest.raises(LifecycleError, match="activate failed"):
             change_state(probe.node, ex, "hw_sim", "activate")
-            change_state(probe.node, ex, "hybrid_controller", "configure")
-            change_state(probe.node, ex, "hybrid_controller", "activate")
-            assert probe.spin_until(lambda: probe.controller_state() == STATE_HOLD, 90)
-            with pytest.raises(LifecycleError, match="cleanup failed"):
-                change_state(probe.node, ex, "hybrid_controller", "cleanup")
-            with pytest.raises(LifecycleError, match="activate failed"):
-                change_state(probe.node, ex, "hw_sim", "activate")
-            assert get_state(probe.node, ex, "hybrid_controller") == "active"
-            assert get_state(probe.node, ex, "hw_sim") == "active"
-            assert g.poll() is None, "a process died on an invalid transition"
-            change_state(probe.node, ex, "hybrid_controller", "deactivate")
-            change_state(probe.node, ex, "hybrid_controller", "shutdown")
-            exited = []
-            assert wait_until(lambda: exited.append(g.poll()) or exited[-1] is not None, 30), \
-                "the finalized controller's process stayed up"
-            assert exited[-1] == ("hybrid_controller", 0), exited[-1]
-        log = (tmp_path / "hybrid_controller.log").read_text()
-        assert "not valid from state 'active'" in log, log[-2000:]
-    finally:
-        g.stop()
+        assert get_state(probe.node, ex, "hybrid_controller") == "active"
+        assert get_state(probe.node, ex, "hw_sim") == "active"
+        assert g.poll() is None, "a process died on an invalid transition"
+        change_state(probe.node, ex, "hybrid_controller", "deactivate")
+        change_state(probe.node, ex, "hybrid_controller", "shutdown")
+        exited = []
+        assert wait_until(lambda: exited.append(g.poll()) or exited[-1] is not None, 30), \
+            "the finalized controller's process stayed up"
+        assert exited[-1] == ("hybrid_controller", 0), exited[-1]
+    log = (tmp_path / "hybrid_controller.log").read_text()
+    assert "not valid from state 'active'" in log, log[-2000:]
 
 
 # -- class 3: stopping ---------------------------------------------------------------------------
