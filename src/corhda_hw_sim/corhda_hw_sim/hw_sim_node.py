@@ -43,6 +43,8 @@ from corhda_hw_sim.openloop import static_tensions
 from corhda_hw_sim.plant import Plant, PlantError
 from corhda_hw_sim.setpoint_queue import (
     COMMAND_SOURCE,
+    DEFAULT_EXTRAPOLATE_TICKS,
+    DEFAULT_HOLD_TICKS,
     QUEUED,
     SetpointQueue,
     plausibility_limits,
@@ -121,11 +123,12 @@ class HwSimNode(ManagedNode):
         d("clock_every_ticks", 10, ParameterDescriptor(
             description="/clock period in ticks (10: 100 Hz)",
             integer_range=[IntegerRange(from_value=1, to_value=1000)], read_only=True))
-        d("extrapolate_ticks", 10, ParameterDescriptor(
-            description="starved drive: cycles extrapolated with the last velocity feed-forward",
+        d("extrapolate_ticks", DEFAULT_EXTRAPOLATE_TICKS, ParameterDescriptor(
+            description="starved drive: cycles the motion is continued (along the drive path, else with the "
+                        "last velocity feed-forward) before the stop along the path latches",
             integer_range=[IntegerRange(from_value=0, to_value=100)], read_only=True))
-        d("hold_ticks", 200, ParameterDescriptor(
-            description="starved drive: then cycles held at zero velocity before the brakes close",
+        d("hold_ticks", DEFAULT_HOLD_TICKS, ParameterDescriptor(
+            description="starved drive: cycles held at rest after the stop before the brakes close",
             integer_range=[IntegerRange(from_value=0, to_value=10000)], read_only=True))
         d("queue_capacity_ticks", 32, ParameterDescriptor(
             description="commands accepted at most this many ticks ahead",

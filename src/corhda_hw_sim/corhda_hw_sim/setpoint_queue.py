@@ -87,6 +87,10 @@ STATUS_BITS_OF_EVENT = {APPLIED: 0, IDLE: 0, EXTRAPOLATED: STATUS_SETPOINT_EXTRA
                         HELD: STATUS_QUICK_STOP, QUICK_STOP: STATUS_QUICK_STOP, STOPPING: STATUS_QUICK_STOP}
 COMMAND_SOURCE = {IDLE: 0, APPLIED: 1, EXTRAPOLATED: 2, HELD: 3, QUICK_STOP: 4, STOPPING: 5}
 
+#: the drive side's defaults (hw_sim's parameters and the in-process harness alike): cycles the
+#: motion is continued without commands before the stop latches, then cycles held at rest before the brakes
+DEFAULT_EXTRAPOLATE_TICKS = 10
+DEFAULT_HOLD_TICKS = 200
 #: drive paths kept (by id, the newest): the active plan's, the next one's, and spares
 MAX_PATHS = 4
 #: margin of the plausibility limits over the axis's physics (:func:`plausibility_limits`)
@@ -179,8 +183,8 @@ class SetpointQueue:
 
     num_cables: int
     period_s: float
-    extrapolate_ticks: int = 4
-    hold_ticks: int = 200
+    extrapolate_ticks: int = DEFAULT_EXTRAPOLATE_TICKS
+    hold_ticks: int = DEFAULT_HOLD_TICKS
     capacity_ticks: int = 32
     max_step_counts: float | None = None          # plausibility: step per tick (None: unchecked)
     max_step_change_counts: float | None = None   # plausibility: change of step per tick
