@@ -31,6 +31,9 @@ from .interfaces import DriveCommand, DriveState
 from .params import ControllerParams
 from .safety import ControllerStateError, LimitMonitor, State, TensioningPhase, Watchdog
 
+#: re-homing from the measured positions (ControllerCore.measured_pose) refuses a pose that leaves
+#: a cable farther off than this: the 8 lengths then describe no pose (slack cable, encoder lost)
+MAX_REHOME_RESIDUAL_M = 0.005
 #: at most this many entries in :attr:`ControllerCore.faults` (status messages, diagnostics)
 MAX_FAULT_ENTRIES = 16
 
@@ -369,14 +372,21 @@ class ControllerCore:
             return self.ff.compute(lengths, z, z, tensions).theta_counts
 
         x = np.asarray(hold.pose, dtype=float).copy()
-        steps = np.array([1e-5, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5])
+        step = 1e-5
         for _ in range(int(iterations)):
-            r = theta(x) - target
-            jac = np.stack([(theta(x + np.eye(6)[j] * steps[j]) - theta(x)) / steps[j] for j in range(6)], axis=1)
-            dx = np.linalg.lstsq(jac, -r, rcond=None)[0]
+            base = theta(x)
+            jac = np.stack([(theta(x + step * e) - base) / step for e in np.eye(6)], axis=1)
+            dx = np.linalg.lstsq(jac, target - base, rcond=None)[0]
             x = x + dx
             if np.max(np.abs(dx[:3])) < 1e-7:
                 break
+        residual_m = np.abs(theta(x) - target) / self.robot.winch.counts_per_m
+        worst = int(np.argmax(residual_m))
+        if residual_m[worst] > MAX_REHOME_RESIDUAL_M:
+            raise ControllerStateError(
+                f"cannot locate the EE from the measured drive positions: cable {worst + 1} is "
+                f"{residual_m[worst] * 1e3:.1f} mm off every pose (limit {MAX_REHOME_RESIDUAL_M * 1e3:.0f} mm); "
+                "a cable slack or broken, or an encoder reference lost: re-commission before enabling")
         return x
 
     def rehome_hold(self, st: DriveState) -> bool:
@@ -391,7 +401,11 @@ class ControllerCore:
         if np.max(np.abs(lengths - hold.lengths_m)) <= self.params.start_tolerance_m:
             return False
         hold_fd = self.executor.hold_fd
-        tensions = hold.tensions_n if hold_fd is None else np.asarray(hold_fd(pose), dtype=float)
+        try:
+            tensions = hold.tensions_n if hold_fd is None else np.asarray(hold_fd(pose), dtype=float)
+        except (ValueError, RuntimeError) as exc:     # e.g. no force-feasible hold there
+            raise ControllerStateError(f"cannot hold at the measured pose {np.round(pose, 4).tolist()}: "
+                                       f"{exc}".splitlines()[0]) from None
         self.executor.set_hold(pose, lengths, tensions, hold.fc_mask)
         return True
 

@@ -36,9 +36,9 @@ Starvation is counted only while the last applied command enables a drive: disab
 
 A latched stop ends only when the controller acknowledges it: a command with ``enable = False``
 is applied (the controller disabled the drives; it must re-home from measured state before it
-enables them again), and only once the EE is at rest (a disabling command while the stop still
-brakes along the path is ignored: torque off mid-motion would drop the cables). Until then every
-command is ignored (counted).
+enables them again), and only once the drives have held at rest for ``ACK_AT_REST_TICKS`` (a
+disabling command while the stop still brakes along the path, or right after a per-axis stop, is
+ignored: torque off mid-motion would drop the cables). Until then every command is ignored (counted).
 
 Queue rules (one command per tick): a second command for a tick already queued is a
 *duplicate* when identical (ignored) and a *conflict* otherwise (the first one stays, counted);
@@ -91,6 +91,9 @@ COMMAND_SOURCE = {IDLE: 0, APPLIED: 1, EXTRAPOLATED: 2, HELD: 3, QUICK_STOP: 4, 
 #: motion is continued without commands before the stop latches, then cycles held at rest before the brakes
 DEFAULT_EXTRAPOLATE_TICKS = 10
 DEFAULT_HOLD_TICKS = 200
+#: a latched stop takes the controller's acknowledgment (a disabling command) only once the drives
+#: have held at rest this long (or hold_ticks, if shorter): brakes closed on moving drums drop cables
+ACK_AT_REST_TICKS = 50
 #: drive paths kept (by id, the newest): the active plan's, the next one's, and spares
 MAX_PATHS = 4
 #: margin of the plausibility limits over the axis's physics (:func:`plausibility_limits`)
@@ -122,7 +125,7 @@ class _Branch:
     def __init__(self, path: DrivePath, cmd: DriveCommandArrays, period_s: float) -> None:
         self.path, self.period = path, float(period_s)
         self.sample, self.rate = float(cmd.path_sample), float(cmd.path_rate)
-        # the closed-loop part of the last command (FC corrections, bias): kept through the stop
+        # the closed-loop part of the last command (FC corrections, bias): fades out over the branch
         self.delta = np.asarray(cmd.position_counts, dtype=float) - path.setpoint(self.sample, self.rate)
         self.enable = cmd.enable
         self.at_rest = False
@@ -277,9 +280,6 @@ class SetpointQueue:
         while len(self._paths) > MAX_PATHS:
             del self._paths[next(iter(self._paths))]
 
-    def has_path(self, path_id: int) -> bool:
-        return int(path_id) in self._paths
-
     def with_status(self, state, event: str):
         """The drive state of the cycle that applied ``event``, with the queue's status bits (5-7) set on
         every drive (bit 7 while a refused set-point's stop is latched); the same object if none."""
@@ -332,8 +332,9 @@ class SetpointQueue:
         cmd = self._pending.pop(tick, None)
         c = self.counters
         if self._stopped:
-            braking = self._branch is not None and not self._branch.at_rest
-            if cmd is not None and not np.any(cmd.enable) and not braking:
+            at_rest = (self._branch is None or self._branch.at_rest) and (
+                self._stop_run >= min(ACK_AT_REST_TICKS, self.hold_ticks) or not np.any(self._last.enable))
+            if cmd is not None and not np.any(cmd.enable) and at_rest:
                 self._stopped = False     # acknowledged at rest: the controller disabled the drives
                 self.fault = ""
                 return self._out(self._apply(tick, cmd))

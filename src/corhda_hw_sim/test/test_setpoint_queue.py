@@ -285,3 +285,18 @@ def test_the_drive_side_status_bits_and_sources_are_the_messages():
         assert getattr(msg, f"STATUS_{name}") == bit, name
     for event, code in sq.COMMAND_SOURCE.items():
         assert getattr(msg, f"COMMAND_{event.upper()}") == code, event
+
+
+def test_the_acknowledgment_is_taken_only_once_the_drives_held_at_rest():
+    from corhda_hw_sim.setpoint_queue import ACK_AT_REST_TICKS
+
+    q = make(extrapolate_ticks=0, hold_ticks=500)
+    q.push(0, cmd(0, vel=1.0e5))                # moving, no drive path: the stop is per axis
+    q.take()
+    assert q.take()[1] == HELD and q.in_quick_stop
+    q.push(2, cmd(0, enable=False))             # at once: the drums may still turn
+    assert q.take()[1] == HELD and q.in_quick_stop
+    for k in range(3, ACK_AT_REST_TICKS + 1):
+        q.take()
+    q.push(ACK_AT_REST_TICKS + 1, cmd(0, enable=False))
+    assert q.take()[1] == APPLIED and not q.in_quick_stop

@@ -122,3 +122,22 @@ def test_docs_safety_holds_the_generated_stop_table():
     for moment in ss.MOMENTS:
         for mode in ss.MODES:
             assert f"| {moment} | {mode} |" in section
+
+
+def test_enable_refuses_to_rehome_from_positions_that_describe_no_pose(cycle):
+    import dataclasses
+
+    from corhda_control.safety import ControllerStateError
+
+    loop, _ = _cut_at_peak_speed(cycle)
+    loop.link_up = True
+    loop.step(100)
+    st = loop.core.last_state
+    pos = np.asarray(st.position_counts, dtype=np.int64).copy()
+    for error_m, why in ((0.02, "cannot hold at the measured pose"), (0.10, "cannot locate the EE")):
+        bad = pos.copy()
+        bad[2] += int(error_m * loop.robot.winch.counts_per_m)      # cable 3 reads this much longer
+        loop.core.last_state = dataclasses.replace(st, position_counts=bad)
+        with pytest.raises(ControllerStateError, match=why):
+            loop.core.enable()
+        assert loop.core.state is State.FAULT
