@@ -48,6 +48,22 @@ def _statuses(probe: GraphProbe, status: int) -> list:
     return [m for m in probe.plan_status if m.status == status]
 
 
+def _enable_then_a_pick_runs(probe: GraphProbe, enable, picks, retry) -> None:
+    """Call ``enable`` (again while it refuses with a message ``retry`` accepts, up to 60 s) until it
+    succeeds, the controller holds, and the next pick completes."""
+    r = enable()
+    deadline = time.monotonic() + 60
+    while not r.success and retry(r.message) and time.monotonic() < deadline:
+        probe.spin_until(lambda: False, 0.3)
+        r = enable()
+    assert r.success, r.message
+    assert probe.spin_until(lambda: probe.controller_state() == STATE_HOLD, 60), probe.controller_faults()
+    n_done, n_aborted = len(_statuses(probe, 4)), len(_statuses(probe, 5))
+    picks.send(0.70, 0.95, 0.60)
+    assert probe.spin_until(lambda: len(_statuses(probe, 4)) > n_done or len(_statuses(probe, 5)) > n_aborted, 90)
+    assert len(_statuses(probe, 4)) == n_done + 1, [(m.plan_id, m.status, m.reason) for m in probe.plan_status]
+
+
 def _wait_active(probe: GraphProbe) -> None:
     assert probe.spin_until(lambda: probe.controller_state() == STATE_HOLD, 90), \
         f"controller never held (state {probe.controller_state()}, faults {probe.controller_faults()})"
@@ -125,16 +141,7 @@ def test_a_restarted_drive_side_is_never_driven_by_the_old_reference(graph, tmp_
 
     r = call(SetBool.Request(data=True))
     assert not r.success and "adopted the restarted drive run" in r.message, r.message
-    deadline = time.monotonic() + 60
-    while not r.success and time.monotonic() < deadline:
-        probe.spin_until(lambda: False, 0.3)
-        r = call(SetBool.Request(data=True))
-    assert r.success, r.message
-    assert probe.spin_until(lambda: probe.controller_state() == STATE_HOLD, 60), probe.controller_faults()
-    n_done = len(_statuses(probe, 4))
-    picks.send(0.70, 0.95, 0.60)
-    assert probe.spin_until(lambda: len(_statuses(probe, 4)) > n_done or len(_statuses(probe, 5)) > 2, 90)
-    assert len(_statuses(probe, 4)) == n_done + 1, [(m.plan_id, m.status, m.reason) for m in probe.plan_status]
+    _enable_then_a_pick_runs(probe, lambda: call(SetBool.Request(data=True)), picks, retry=lambda m: True)
 
 
 def test_the_controller_refuses_to_enable_when_the_ee_is_not_at_home(graph):
@@ -245,17 +252,9 @@ def test_after_a_fault_clear_and_enable_the_next_pick_runs_from_where_it_stopped
     enable = probe.node.create_client(SetBool, rc.resolve(rc.ENABLE_SERVICE))
     assert enable.wait_for_service(timeout_sec=30)
     probe.spin_until(lambda: False, 0.5)
-    r = call(enable, SetBool.Request(data=True))
-    deadline = time.monotonic() + 30
-    while not r.success and "still latched" in r.message and time.monotonic() < deadline:
-        probe.spin_until(lambda: False, 0.2)        # the drive side's stop clears once acknowledged at rest
-        r = call(enable, SetBool.Request(data=True))
-    assert r.success, r.message
-    assert probe.spin_until(lambda: probe.controller_state() == STATE_HOLD, 60), probe.controller_faults()
-    n_done = len(_statuses(probe, 4))
-    picks.send(0.70, 0.95, 0.60)
-    assert probe.spin_until(lambda: len(_statuses(probe, 4)) > n_done or len(_statuses(probe, 5)) > 1, 90)
-    assert len(_statuses(probe, 4)) == n_done + 1, [(m.plan_id, m.status, m.reason) for m in probe.plan_status]
+    # the drive side's stop clears once acknowledged at rest: enable says so until then
+    _enable_then_a_pick_runs(probe, lambda: call(enable, SetBool.Request(data=True)), picks,
+                             retry=lambda m: "still latched" in m)
     assert len(probe.status[-1].faults) <= 16
 
 

@@ -296,7 +296,7 @@ def test_the_acknowledgment_is_taken_only_once_the_drives_held_at_rest():
     assert q.take()[1] == HELD and q.in_quick_stop
     q.push(2, cmd(0, enable=False))             # at once: the drums may still turn
     assert q.take()[1] == HELD and q.in_quick_stop
-    for k in range(3, ACK_AT_REST_TICKS + 1):
+    for _ in range(3, ACK_AT_REST_TICKS + 1):
         q.take()
     q.push(ACK_AT_REST_TICKS + 1, cmd(0, enable=False))
     assert q.take()[1] == APPLIED and not q.in_quick_stop
