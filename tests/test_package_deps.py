@@ -34,6 +34,7 @@ IMPORT_KEYS: dict[str, str | None] = {
     "dask.distributed": "python3-distributed-pip",   # distributed pulls dask
     "compression": None,                     # compression.zstd: stdlib from Python 3.14
     "backports.zstd": "python3-backports-zstd-pip",
+    "urdf_parser_py": "urdfdom_py",          # ros/urdf_parser_py's package name
 }
 
 # declared keys no import shows, with the reason
@@ -46,6 +47,7 @@ RUNTIME_ONLY: dict[tuple[str, str], str] = {
     ("corhda_bringup", "corhda_fd"): "launch files start force_distribution_node",
     ("corhda_bringup", "corhda_trajectory"): "launch files start trajectory_node",
     ("corhda_bringup", "corhda_tools"): "launch files start the pick pose, TF and marker publishers",
+    ("corhda_tools", "urdfdom"): "test_urdf.py runs urdfdom's check_urdf on the URDFs",
 }
 
 EXEC_TAGS = ("depend", "exec_depend")
@@ -156,7 +158,8 @@ def test_nothing_declared_is_unused(pkg):
     lib, test = _used(pkg)
     unused = sorted(k for k in _declared(pkg, EXEC_TAGS) if k not in lib and (pkg, k) not in RUNTIME_ONLY)
     assert not unused, f"{pkg}/package.xml declares exec dependencies no import needs: {unused}"
-    unused = sorted(k for k in _declared(pkg, ("test_depend",)) if k not in test and k not in lib)
+    unused = sorted(k for k in _declared(pkg, ("test_depend",))
+                    if k not in test and k not in lib and (pkg, k) not in RUNTIME_ONLY)
     assert not unused, f"{pkg}/package.xml declares test dependencies no test needs: {unused}"
 
 

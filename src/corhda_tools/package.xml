@@ -21,6 +21,7 @@
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
   <exec_depend>tf2_msgs</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>rosidl_adapter</exec_depend>
@@ -34,7 +35,8 @@
   <exec_depend>python3-distributed-pip</exec_depend>
   <exec_depend>python3-backports-zstd-pip</exec_depend>
 
-  <test_depend>std_msgs</test_depend>
+  <test_depend>urdfdom</test_depend>
+  <test_depend>urdfdom_py</test_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

@@ -15,6 +15,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+# TF frames. Per robot, FIXED_FRAME and EE_FRAME carry the graph's frame prefix (frame_name: "" in the
+# default namespace, "robot_a/" in /robot_a); WORLD_FRAME is shared: every robot's
+# world -> <prefix>corhda_frame hangs off it (tf_publisher), so one RViz shows them all.
 FIXED_FRAME = "corhda_frame"
 WORLD_FRAME = "world"          # REP 103 (z up); world -> corhda_frame is a static transform (tf_publisher)
 EE_FRAME = "ee"
@@ -35,6 +38,32 @@ def node_namespace(namespace: str) -> str:
     """``namespace`` as rclpy/launch take it ("/corhda"; "" or "/" is the root)."""
     ns = namespace.strip("/")
     return f"/{ns}" if ns else "/"
+
+
+def default_frame_prefix(namespace: str) -> str:
+    """The TF frame prefix of a graph in ``namespace``: "" in the default namespace (/corhda) and the
+    root (today's frame names), else the namespace without its leading slash plus "/" (/robot_a:
+    "robot_a/"), as robot_state_publisher's frame_prefix is used for several robots."""
+    ns = namespace.strip("/")
+    return "" if ns in ("", DEFAULT_NAMESPACE) else ns + "/"
+
+
+def check_frame_prefix(prefix: str) -> str:
+    """``prefix`` normalised to end in "/" ("" stays ""); ValueError for one tf2 cannot take."""
+    if prefix == "":
+        return ""
+    p = prefix if prefix.endswith("/") else prefix + "/"
+    parts = p[:-1].split("/")
+    if p.startswith("/") or not all(part and all(c.isalnum() or c == "_" for c in part) for part in parts):
+        raise ValueError(f"frame_prefix {prefix!r}: expected names of letters, digits and '_' separated "
+                         "by '/', no leading '/' (e.g. 'robot_a/'), or '' for none")
+    return p
+
+
+def frame_name(frame: str, prefix: str = "") -> str:
+    """A robot's frame under its prefix: frame_name(FIXED_FRAME, "robot_a/") = "robot_a/corhda_frame".
+    WORLD_FRAME is shared and never prefixed."""
+    return frame if frame == WORLD_FRAME else check_frame_prefix(prefix) + frame
 
 
 @dataclass(frozen=True)
@@ -75,6 +104,10 @@ MARKERS = TopicSpec("markers", "visualization_msgs/msg/MarkerArray", depth=2)
 # TF with tf2's broadcaster QoS (dynamic: reliable, depth 100; static: transient local, depth 1)
 TF = TopicSpec("/tf", "tf2_msgs/msg/TFMessage", depth=100)
 TF_STATIC = TopicSpec("/tf_static", "tf2_msgs/msg/TFMessage", transient_local=True, depth=1)
+# The URDFs of the frame and of the EE (corhda_tools.robot_urdf), latched like robot_state_publisher's
+# robot_description; RViz RobotModel displays read them (Description Source: Topic)
+FRAME_DESCRIPTION = TopicSpec("robot_description/frame", "std_msgs/msg/String", transient_local=True, depth=1)
+EE_DESCRIPTION = TopicSpec("robot_description/ee", "std_msgs/msg/String", transient_local=True, depth=1)
 
 ALL_TOPICS = (PICK_POSES, PLAN, FORCE_PLAN, PLAN_STATUS, DRIVE_COMMAND, DRIVE_STATE, DRIVE_PATH, CONTROLLER_STATUS,
               LOAD_CELLS, GROUND_TRUTH, CLOCK, DIAGNOSTICS, MARKERS)

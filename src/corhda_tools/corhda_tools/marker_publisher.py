@@ -1,8 +1,10 @@
 """marker_publisher: RViz markers of the robot (frame, task boxes, cables, EE) from ground truth.
 
-For people who have RViz: add a MarkerArray display on /corhda/markers, fixed frame
-`corhda_frame`. Cables are drawn from their pulley exit points A_i to B_i (swivel-pulley IK of
-the measured pose), red when slack.
+For people who have RViz: add a MarkerArray display on /corhda/markers (share/corhda_tools/rviz/corhda.rviz
+has it). Markers are in `corhda_frame` under the parameter `frame_prefix` (default from the
+namespace: "" in /corhda, "robot_a/" in /robot_a). Cables are drawn from their pulley exit points
+A_i to B_i (swivel-pulley IK of the measured pose), red when slack; the EE box is the URDF's
+(robot_urdf.ee_box: the anchors' bounding box).
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from corhda_kinematics.robot import Box, load_robot
 from corhda_ros import ros_contract as rc
 from corhda_ros.msg_conv import MessageError, ground_truth_from_msg
 from corhda_ros.ros_qos import qos_for, run_node
+from corhda_tools.robot_urdf import ee_box
 
 
 def box_edges(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -42,7 +45,11 @@ class MarkerPublisher(Node):
         self.declare_parameter("rate_hz", 20.0, ParameterDescriptor(
             description="marker rate (ROS time)", floating_point_range=[FloatingPointRange(from_value=0.1,
                                                                                           to_value=100.0)]))
+        self.declare_parameter("frame_prefix", rc.default_frame_prefix(self.get_namespace()), ParameterDescriptor(
+            description="this robot's TF frame prefix (default from the namespace: '' in /corhda)"))
+        self.frame_id = rc.frame_name(rc.FIXED_FRAME, str(self.get_parameter("frame_prefix").value))
         self.robot = load_robot(self.get_parameter("robot").value)
+        self._ee_centre, self._ee_size = ee_box(self.robot.geometry)
         self._truth = None          # the newest ground-truth row: (pose (6,), true tensions (m,))
         self._pub = self.create_publisher(MarkerArray, rc.MARKERS.topic, qos_for(rc.MARKERS))
         self.create_subscription(GroundTruth, rc.GROUND_TRUTH.topic, self._on_truth, qos_for(rc.GROUND_TRUTH))
@@ -58,7 +65,7 @@ class MarkerPublisher(Node):
 
     def _marker(self, mid: int, kind: int, ns: str, rgba: tuple[float, float, float, float]) -> Marker:
         mk = Marker()
-        mk.header.frame_id = rc.FIXED_FRAME
+        mk.header.frame_id = self.frame_id
         mk.header.stamp = self.get_clock().now().to_msg()
         mk.ns, mk.id, mk.type, mk.action = ns, mid, kind, Marker.ADD
         mk.color.r, mk.color.g, mk.color.b, mk.color.a = rgba
@@ -88,11 +95,11 @@ class MarkerPublisher(Node):
                 arr.markers.append(c)
             ee = self._marker(200, Marker.CUBE, "ee", (0.9, 0.6, 0.1, 0.8))
             q = quaternion_from_matrix(ik.rotation[0])
-            centre = pose[:3] + ik.rotation[0] @ np.array([0.0, 0.05, 0.0])
+            centre = pose[:3] + ik.rotation[0] @ self._ee_centre
             ee.pose.position.x, ee.pose.position.y, ee.pose.position.z = (float(v) for v in centre)
             (ee.pose.orientation.x, ee.pose.orientation.y, ee.pose.orientation.z,
              ee.pose.orientation.w) = (float(v) for v in q)
-            ee.scale.x, ee.scale.y, ee.scale.z = 0.12, 0.10, 0.12
+            ee.scale.x, ee.scale.y, ee.scale.z = (float(v) for v in self._ee_size)
             arr.markers.append(ee)
         self._pub.publish(arr)
 

@@ -7,6 +7,12 @@
   (simulation: the batched GroundTruth, its newest row) or `controller` (otherwise: the
   controller's ControllerStatus.reference_pose). At most `rate_hz` (<= 100) transforms per second
   of ROS time, each stamped with the time of the row it carries.
+- Frames per robot: `corhda_frame` and `ee` carry the parameter `frame_prefix` (default from the
+  node's namespace: "" in /corhda, "robot_a/" in /robot_a; ros_contract.default_frame_prefix);
+  `world` is shared, so two robots on one domain are two subtrees of one TF tree.
+- robot_description/frame and robot_description/ee (latched std_msgs/String): the URDFs of the frame
+  and of the EE (corhda_tools.robot_urdf) for RViz's RobotModel displays (their TF Prefix: the
+  frame prefix). Parameter `publish_description` (default true).
 
 Pure maths in `static_world_transform` / `ee_transform` (numpy, used by the tests and the bag
 renderer); the node is a thin adapter.
@@ -73,17 +79,36 @@ def _tf_node_class():
                 description="most /tf transforms per second of ROS time (the drive loop is 1 kHz; RViz "
                             "needs far less)", floating_point_range=[FloatingPointRange(from_value=1.0,
                                                                                        to_value=100.0)]))
+            self.declare_parameter("frame_prefix", rc.default_frame_prefix(self.get_namespace()),
+                                   ParameterDescriptor(description="prefix of this robot's TF frames "
+                                                       "(default from the namespace; '' for none)"))
+            self.declare_parameter("publish_description", True, ParameterDescriptor(
+                description="latch the frame and EE URDFs on robot_description/frame and /ee"))
             source = str(self.get_parameter("source").value)
             if source not in SOURCES:
                 raise ValueError(f"parameter source must be one of {', '.join(SOURCES)}, got '{source}'")
-            self._num_cables = load_robot(self.get_parameter("robot").value).num_cables
+            prefix = str(self.get_parameter("frame_prefix").value)
+            self.fixed_frame = rc.frame_name(rc.FIXED_FRAME, prefix)      # ValueError: one line
+            self.ee_frame = rc.frame_name(rc.EE_FRAME, prefix)
+            robot = load_robot(self.get_parameter("robot").value)
+            self._num_cables = robot.num_cables
             self._min_period_ns = int(1e9 / float(self.get_parameter("rate_hz").value))
             self._last_ns: int | None = None
             self._tf = self.create_publisher(TFMessage, rc.TF.topic, qos_for(rc.TF))
             self._static = self.create_publisher(TFMessage, rc.TF_STATIC.topic, qos_for(rc.TF_STATIC))
             trans, quat = static_world_transform()
             self._static.publish(TFMessage(transforms=[_transform_msg(
-                rc.WORLD_FRAME, rc.FIXED_FRAME, self.get_clock().now().to_msg(), trans, quat)]))
+                rc.WORLD_FRAME, self.fixed_frame, self.get_clock().now().to_msg(), trans, quat)]))
+            if self.get_parameter("publish_description").value:
+                from std_msgs.msg import String
+
+                from corhda_tools.robot_urdf import ee_urdf, frame_urdf
+
+                self._descriptions = []
+                for spec, text in ((rc.FRAME_DESCRIPTION, frame_urdf(robot)), (rc.EE_DESCRIPTION, ee_urdf(robot))):
+                    pub = self.create_publisher(String, spec.topic, qos_for(spec))
+                    pub.publish(String(data=text))
+                    self._descriptions.append(pub)
             if source == "ground_truth":
                 self.create_subscription(type(self)._gt_type(), rc.GROUND_TRUTH.topic, self._on_truth,
                                          qos_for(rc.GROUND_TRUTH))
@@ -109,7 +134,7 @@ def _tf_node_class():
             self._last_ns = stamp_ns
             trans, quat = ee_transform(pose)
             self._tf.publish(TFMessage(transforms=[_transform_msg(
-                rc.FIXED_FRAME, rc.EE_FRAME, Time(nanoseconds=stamp_ns).to_msg(), trans, quat)]))
+                self.fixed_frame, self.ee_frame, Time(nanoseconds=stamp_ns).to_msg(), trans, quat)]))
 
         def _on_truth(self, msg) -> None:
             try:
