@@ -2,13 +2,17 @@
 robot_b (lockstep hw_sim, hybrid_controller, force distribution, trajectory node). Each gets its own
 pick; the test asserts that each graph's topics are its own, that each completes its pick, that
 the drive states of one plant never reach the other controller, and that each end effector went
-to its own pick (plant ground truth), not to the other's."""
+to its own pick (plant ground truth), not to the other's. Each graph's tf_publisher and
+marker_publisher put its frames under its own prefix (robot_a/corhda_frame -> robot_a/ee, both
+hanging off the shared world) on the one /tf, and its trajectory node refuses a pick in another
+robot's frame."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
+from corhda_kinematics.robot import load_robot
 from corhda_ros import ros_contract as rc
 from corhda_tools.launcher import GraphLauncher, parse_scenario
 from corhda_tools.testing import GraphProbe, PickSender
@@ -17,7 +21,7 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 STATE_HOLD = 2
 PICKS = {"robot_a": (0.45, 1.0, 0.6), "robot_b": (0.70, 0.95, 0.60)}
 PER_GRAPH_TOPICS = [rc.DRIVE_STATE, rc.DRIVE_COMMAND, rc.PLAN, rc.FORCE_PLAN, rc.PLAN_STATUS, rc.CONTROLLER_STATUS,
-                    rc.PICK_POSES, rc.GROUND_TRUTH]
+                    rc.PICK_POSES, rc.GROUND_TRUTH, rc.MARKERS, rc.FRAME_DESCRIPTION]
 
 
 def _scenario(namespace: str) -> dict:
@@ -33,7 +37,40 @@ def _scenario(namespace: str) -> dict:
                  "parameters": {"use_sim_time": False}},
                 {"name": "trajectory_node", "package": "corhda_trajectory", "executable": "trajectory_node",
                  "parameters": {"cycle_time_s": 1.5, "use_sim_time": False}, "wait_for": ["plan"]},
+                {"name": "tf_publisher", "package": "corhda_tools", "executable": "tf_publisher",
+                 "parameters": {"use_sim_time": False}},
+                {"name": "marker_publisher", "package": "corhda_tools", "executable": "marker_publisher",
+                 "parameters": {"use_sim_time": False, "rate_hz": 2.0}},
             ]}
+
+
+class TfProbe:
+    """/tf, /tf_static and each graph's markers, recorded by the probe's node: (parent, child) ->
+    translations, static (parent, child) pairs, the markers' frame ids per namespace."""
+
+    def __init__(self, node, namespaces) -> None:
+        from visualization_msgs.msg import MarkerArray
+
+        from corhda_ros.ros_qos import qos_for
+        from tf2_msgs.msg import TFMessage
+
+        self.tf: dict[tuple[str, str], list] = {}
+        self.static: set[tuple[str, str]] = set()
+        self.marker_frames: dict[str, set[str]] = {ns: set() for ns in namespaces}
+
+        def on_tf(msg) -> None:
+            for t in msg.transforms:
+                tr = t.transform.translation
+                self.tf.setdefault((t.header.frame_id, t.child_frame_id), []).append((tr.x, tr.y, tr.z))
+
+        node.create_subscription(TFMessage, rc.TF.name, on_tf, qos_for(rc.TF))
+        static_qos = qos_for(rc.TF_STATIC)
+        static_qos.depth = rc.TF_STATIC_READER_DEPTH          # one latched message per robot
+        node.create_subscription(TFMessage, rc.TF_STATIC.name, lambda m: self.static.update(
+            (t.header.frame_id, t.child_frame_id) for t in m.transforms), static_qos)
+        for ns in namespaces:
+            node.create_subscription(MarkerArray, rc.MARKERS.in_namespace(ns), lambda m, ns=ns: self.marker_frames[
+                ns].update(mk.header.frame_id for mk in m.markers), qos_for(rc.MARKERS))
 
 
 def _done(probe: GraphProbe) -> list:
@@ -67,6 +104,8 @@ def _pick_point_path(pose: np.ndarray) -> np.ndarray:
 
 
 def test_two_namespaced_graphs_run_side_by_side(ros_domain, tmp_path):
+    from corhda_msgs.msg import PlanStatus
+
     # one /clock for two lockstep plants would mix their times: both graphs run on the plants'
     # wall clock here (use_sim_time false everywhere, no /clock), still lockstep-paced
     launchers = {ns: GraphLauncher(parse_scenario(_scenario(ns)), domain_id=ros_domain, log_dir=tmp_path / ns,
@@ -99,8 +138,18 @@ def test_two_namespaced_graphs_run_side_by_side(ros_domain, tmp_path):
             # of another run on this domain may still subscribe there)
             assert not [s.name for s in PER_GRAPH_TOPICS if node.count_publishers(s.name)], \
                 sorted(n for n, _t in node.get_topic_names_and_types())
+            tfp = TfProbe(node, PICKS)
+            assert spin_until(lambda: len(tfp.static) == 2 and all(tfp.marker_frames.values()), 120), \
+                (tfp.static, tfp.marker_frames)
             senders = {ns: PickSender(p) for ns, p in probes.items()}
+            # a pick in the default robot's frame is not robot_a's: refused by name
+            senders["robot_a"].send(*PICKS["robot_a"])
+            assert spin_until(lambda: any(m.status == PlanStatus.REJECTED for m in pa.plan_status), 120), \
+                [(m.status, m.reason) for m in pa.plan_status]
+            rejected = [m.reason for m in pa.plan_status if m.status == PlanStatus.REJECTED]
+            assert "expected 'robot_a/corhda_frame'" in rejected[0], rejected
             for ns, s in senders.items():
+                s.frame = rc.frame_name(rc.FIXED_FRAME, rc.default_frame_prefix(ns))
                 s.send(*PICKS[ns])
             assert spin_until(lambda: both(lambda p: len(_done(p)) >= 1), 600), \
                 {ns: [(m.status, m.plan_id) for m in p.plan_status] for ns, p in probes.items()}
@@ -111,6 +160,7 @@ def test_two_namespaced_graphs_run_side_by_side(ros_domain, tmp_path):
             paths = {ns: _pick_point_path(p.truth_pose()) for ns, p in probes.items()}
             gaps = {ns: int(np.count_nonzero(np.diff(np.asarray(p.truth_ticks)) != 1)) for ns, p in probes.items()}
             stray = [s.name for s in PER_GRAPH_TOPICS if node.count_publishers(s.name)]
+            tf_pairs = {pair: np.asarray(rows) for pair, rows in tfp.tf.items()}
     finally:
         # generous: each controller makes its controlled stop against its running plant, two graphs on
         # a loaded machine
@@ -127,3 +177,13 @@ def test_two_namespaced_graphs_run_side_by_side(ros_domain, tmp_path):
         assert d_own < 0.02, (ns, d_own, "truth rows not contiguous at", gaps)   # it went to its own pick
         assert d_other > 0.1, (ns, d_other)       # and never to the other robot's
     assert not stray, stray
+    # TF: one tree, world shared, each robot's frames under its prefix, nothing unprefixed
+    assert tfp.static == {(rc.WORLD_FRAME, f"{ns}/{rc.FIXED_FRAME}") for ns in PICKS}, tfp.static
+    assert set(tf_pairs) == {(f"{ns}/{rc.FIXED_FRAME}", f"{ns}/{rc.EE_FRAME}") for ns in PICKS}, set(tf_pairs)
+    assert tfp.marker_frames == {ns: {f"{ns}/{rc.FIXED_FRAME}"} for ns in PICKS}, tfp.marker_frames
+    offset = np.asarray(load_robot("corhda").geometry.pick_offset_m, dtype=float)
+    for ns, pick in PICKS.items():
+        other = PICKS["robot_b" if ns == "robot_a" else "robot_a"]
+        path = tf_pairs[(f"{ns}/{rc.FIXED_FRAME}", f"{ns}/{rc.EE_FRAME}")]     # O' (the picks are upright)
+        assert np.min(np.linalg.norm(path + offset - np.asarray(pick), axis=1)) < 0.02, ns   # its own EE
+        assert np.min(np.linalg.norm(path + offset - np.asarray(other), axis=1)) > 0.1, ns

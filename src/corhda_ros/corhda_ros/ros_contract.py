@@ -104,6 +104,9 @@ MARKERS = TopicSpec("markers", "visualization_msgs/msg/MarkerArray", depth=2)
 # TF with tf2's broadcaster QoS (dynamic: reliable, depth 100; static: transient local, depth 1)
 TF = TopicSpec("/tf", "tf2_msgs/msg/TFMessage", depth=100)
 TF_STATIC = TopicSpec("/tf_static", "tf2_msgs/msg/TFMessage", transient_local=True, depth=1)
+# ... read as tf2_ros's StaticListenerQoS does: every robot's tf_publisher latches its own message on
+# the one keyless topic, and a depth-1 reader keeps only the last writer's
+TF_STATIC_READER_DEPTH = 100
 # The URDFs of the frame and of the EE (corhda_tools.robot_urdf), latched like robot_state_publisher's
 # robot_description; RViz RobotModel displays read them (Description Source: Topic)
 FRAME_DESCRIPTION = TopicSpec("robot_description/frame", "std_msgs/msg/String", transient_local=True, depth=1)

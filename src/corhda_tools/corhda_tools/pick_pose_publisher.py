@@ -40,7 +40,11 @@ class PickPosePublisher(Node):
         self.declare_parameter("max_tilt_rad", 0.0, ParameterDescriptor(
             description="max tilt of the EE y' axis for sampled picks [rad]",
             floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1.2)]))
-        self.declare_parameter("frame_id", rc.FIXED_FRAME, ParameterDescriptor(description="fixed frame id"))
+        self.declare_parameter("frame_prefix", rc.default_frame_prefix(self.get_namespace()), ParameterDescriptor(
+            description="this robot's TF frame prefix (default from the namespace: '' in /corhda)"))
+        fixed = rc.frame_name(rc.FIXED_FRAME, str(self.get_parameter("frame_prefix").value))
+        self.declare_parameter("frame_id", fixed, ParameterDescriptor(
+            description="frame id of the poses (default: the prefixed corhda_frame)"))
         self.declare_parameter("min_subscribers", 1, ParameterDescriptor(
             description="matched pick-pose subscriptions needed before the schedule starts",
             integer_range=[IntegerRange(from_value=0, to_value=1000)]))

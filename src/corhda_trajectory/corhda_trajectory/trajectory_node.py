@@ -87,7 +87,11 @@ class TrajectoryNode(Node):
         super().__init__(kwargs.pop("node_name", "trajectory_node"), **kwargs)
         d = self.declare_parameter
         d("robot", "corhda", ParameterDescriptor(description="robot description (name or YAML path)"))
-        d("frame_id", rc.FIXED_FRAME, ParameterDescriptor(description="required frame id of pick poses"))
+        d("frame_prefix", rc.default_frame_prefix(self.get_namespace()), ParameterDescriptor(
+            description="this robot's TF frame prefix (default from the namespace: '' in /corhda)"))
+        fixed = rc.frame_name(rc.FIXED_FRAME, str(self.get_parameter("frame_prefix").value))   # ValueError: one line
+        d("frame_id", fixed, ParameterDescriptor(description="required frame id of pick poses "
+                                                 "(default: the prefixed corhda_frame)"))
         d("home_pose", Parameter.Type.DOUBLE_ARRAY, ParameterDescriptor(
             description="O' pose [x y z ex ey ez] held at start (unset: the robot description's task.home_pose)"))
         d("place_pose", list(BENCHMARK_PLACE_P), ParameterDescriptor(
