@@ -48,6 +48,7 @@ from rclpy.parameter import Parameter
 from std_srvs.srv import SetBool, Trigger
 
 from corhda_control.core import ControllerCore
+from corhda_control.drive_link import DriveLink, LinkCommand
 from corhda_control.executor import prepare_plan
 from corhda_control.homing import check_homing, reference_offsets
 from corhda_control.interfaces import DriveState as CoreDriveState
@@ -106,8 +107,6 @@ _EVENTS = {"started": PlanStatus.EXECUTING, "finished": PlanStatus.DONE, "reject
            "aborted": PlanStatus.ABORTED, "stopped": PlanStatus.ABORTED}
 
 
-_MAX_TICK_JUMP = 1000          # a drive state this far ahead of the last one is implausible
-_IMPLAUSIBLE_FAULT_RUN = 20    # ... and this many in a row fault the controller
 _MAX_WAITING_HALVES = 64      # plan halves kept while their other half / verdict is missing
 
 
@@ -219,8 +218,6 @@ class HybridControllerNode(ManagedNode):
         self._homing_tensions = str(gp("homing_tensions").value)
         if self._homing_tensions not in ("hold", "zero"):
             raise ValueError("homing_tensions must be 'hold' or 'zero'")
-        self._homed = False
-        self._homing_refused = ""
         self._absolute = bool(gp("absolute_encoders").value)
         ref_pose = list(optional_parameter(self, "encoder_reference_pose", [])) or list(self.robot.home_pose)
         ref_counts = list(optional_parameter(self, "encoder_reference_counts", [])) or [0]
@@ -254,22 +251,12 @@ class HybridControllerNode(ManagedNode):
         self._status_stamp = None
         self._status_msg = ControllerStatus()
         self._cmd_msg = DriveCommand()
-        self.epoch: int | None = None          # the drive run we control (DriveState.epoch)
-        self.last_tick: int | None = None      # newest drive state processed
-        self.duplicate_states = 0
-        self.implausible_states = 0
-        self._implausible_run = 0
-        self._sent: dict[int, tuple] = {}      # the last commands by tick (re-sent on a repeated state)
-        self.foreign_states = 0
-        self._foreign_epochs: set[int] = set()
-        self.filled_ticks = 0
-        self._liveness_fault = False
-        self._pending_enable = False
-        #: the next drive state starts the command stream afresh (after a lifecycle re-activation or a
-        #: drive run adopted after a restart): no gap or jump judged, the queue primed, no re-homing
-        self._resync = False
-        self._newest_foreign: int | None = None   # the epoch of the newest state of a restarted drive run
-        self._last_check = (0.0, False)
+        self._path_msg = DrivePath()
+        # sequencing, liveness and recovery of the command stream: the pure drive link the harness runs too
+        self.link = DriveLink(self.core, lookahead, lockstep=self._lockstep, gap_limit=self._gap_limit,
+                              home=self._home, auto_enable=self._auto_enable, fault=self._fault_now,
+                              log=self._log, before_answer=self._install_prepared)
+        self.link.active = False
 
         self._trajectories: dict[int, TrajectoryChunk] = {}
         self._force_plans: dict[int, ForcePlanChunk] = {}
@@ -282,7 +269,6 @@ class HybridControllerNode(ManagedNode):
         self.refused_plans = 0
         self._pick_requests: dict[int, PlanStatus] = {}
         self._load_cells: np.ndarray | None = None
-        self._last_state_wall = time.monotonic()
         self._last_state_name = ""
         self._last_faults: tuple[str, ...] = ()
         self.ticks = 0
@@ -343,13 +329,11 @@ class HybridControllerNode(ManagedNode):
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
         """Drive states are taken from now on: homing from the first one, then enable (auto_enable)."""
-        self._active = True
-        if self._homed:
-            # states were not taken while inactive: the stream starts afresh with the next one, and
-            # enable follows with the one after it (as at start-up), from the measured state
-            self._resync = True
-            self._pending_enable = self._auto_enable
-        self.get_logger().info("active: homing from the next drive state" if not self._homed
+        self._active = self.link.active = True
+        # states were not taken while inactive: the stream starts afresh with the next one, and
+        # enable follows with the one after it (as at start-up), from the measured state
+        self.link.resync()
+        self.get_logger().info("active: homing from the next drive state" if not self.link.homed
                                else "active: re-syncing with the next drive state")
         freeze_heap()              # no full garbage collection of what configure built, mid-cycle
         return TransitionCallbackReturn.SUCCESS
@@ -357,7 +341,7 @@ class HybridControllerNode(ManagedNode):
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
         """Controlled stop along the path, FC cables to position control, then drives disabled; the
         states keep being answered until the controller is DISABLED, then no command goes out."""
-        self._active = False
+        self._active = self.link.active = False
         self.core.disable()
         for ev in self.core.pop_events():
             self._publish_plan_event(ev)
@@ -374,11 +358,11 @@ class HybridControllerNode(ManagedNode):
                 except Exception:  # noqa: BLE001 - wrong kind of entity: try the next
                     continue
         self._entities = []
-        self._homed, self.epoch, self.last_tick = False, None, None    # the next run re-homes
+        self.link.forget()                                             # the next run re-homes
         return TransitionCallbackReturn.SUCCESS
 
     def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
-        self._active = False
+        self._active = self.link.active = False
         return TransitionCallbackReturn.SUCCESS
 
     # -- model helpers -------------------------------------------------------------------
@@ -387,7 +371,7 @@ class HybridControllerNode(ManagedNode):
 
     # -- the 1 kHz cycle -----------------------------------------------------------------
     def _on_state(self, msg: DriveState) -> None:
-        if not self._active and (not self._homed or self.core.state is State.DISABLED):
+        if not self._active and (not self.link.homed or self.core.state is State.DISABLED):
             return          # inactive and stopped: no command goes out (drive enable tied to activation)
         try:
             s = drive_state_from_msg(msg, self.robot.num_cables)
@@ -395,123 +379,50 @@ class HybridControllerNode(ManagedNode):
             self.get_logger().error(f"malformed drive state (tick {msg.tick}) dropped: {exc}",
                                     throttle_duration_sec=1.0)
             return
-        if self.epoch is not None and s.epoch != self.epoch:
-            self._on_foreign_state(s)
-            return
-        if self._resync:
-            self.last_tick = None               # the stream starts afresh: no gap, no jump
-        if self.last_tick is not None and s.tick <= self.last_tick:
-            # a repeated or older state: its commands went out already. The drive re-sends its state
-            # when it waits (lockstep): a lost command is sent again, identical (idempotent).
-            self.duplicate_states += 1
-            for tick, args in self._sent.items():
-                if tick >= s.tick:
-                    self._publish_command(*args, msg)
-            return
-        if self.last_tick is not None and s.tick > self.last_tick + _MAX_TICK_JUMP:
-            # far ahead of the drive's own sequence: corrupt, not a state of this drive run. Ignored
-            # (no fault latches on one bad message); a drive that really jumped keeps sending such
-            # states and faults the controller after a few
-            self.implausible_states += 1
-            self._implausible_run += 1
-            self.get_logger().error(f"drive state with tick {s.tick} after tick {self.last_tick} ignored "
-                                    "(implausible jump)", throttle_duration_sec=1.0)
-            if self._implausible_run == _IMPLAUSIBLE_FAULT_RUN:
-                self._fault_now(f"drive tick jumped from {self.last_tick} to {s.tick}")
-            return
-        self._implausible_run = 0
-        self._last_state_wall = time.monotonic()
-        state = CoreDriveState.of(s, load_cells_n=self._load_cells)
-        first = not self._homed or self._resync
-        if not self._homed:
-            self.epoch = s.epoch
-            self._home(state)
-        elif self._resync:
-            self._resync = False
-            self.core.watchdog.last_tick = None      # the silence while inactive is no missing state
-            self.core.watchdog.missed = 0
-        elif s.tick > self.last_tick + 1:
-            # states lost on the way: one watchdog tick (frozen integrators) per missing state keeps
-            # exactly one command per drive tick and the plan time in step with the drive; the core
-            # faults once watchdog_ticks are missing in a row
-            gap = s.tick - self.last_tick - 1
-            if gap > self._gap_limit and self.core.state is not State.DISABLED:
-                self.core._fault(f"{gap} drive states lost (ticks {self.last_tick + 1}..{s.tick - 1})")
-            for k in range(max(self.last_tick + 1, s.tick - self._gap_limit), s.tick):
-                self.filled_ticks += 1
-                cmd = self.core.tick(None)
-                if self._lockstep or k + self.lookahead > s.tick:     # not already past at the drive
-                    self._send(cmd, k, msg)
-        self.last_tick = s.tick
-        if self._liveness_fault:
-            self._liveness_fault = False
-            self.core._fault("drive states resumed after a liveness fault")   # stop, do not carry on
-        self._install_prepared()
-        cmd = self.core.tick(state)
-        if first:
-            # prime the drive's queue for ticks k .. k+d-1 with what it follows now (disabled)
-            for k in range(s.tick, s.tick + self.lookahead):
-                self._send(cmd, k - self.lookahead, msg)
-            # enable with the next state, not this one: the first publishes of a writer can block
-            # (Fast DDS, up to ~0.33 s measured while it sets up the path to each reader), and the
-            # drives had better be disabled while they do
-            self._pending_enable = self._auto_enable
-        self._send(cmd, s.tick, msg)
-        if self._pending_enable and not first:
-            self._pending_enable = False
-            self._enable(True)
-        self.ticks += 1
-        self._after_tick(msg)
+        answered = self.link.on_state(CoreDriveState.of(s, load_cells_n=self._load_cells), s.epoch,
+                                      time.monotonic())
+        self._publish_outbox(msg)
+        if answered:
+            self.ticks += 1
+            self._after_tick(msg)
 
-    def _send(self, cmd, source_tick: int, state_msg: DriveState) -> None:
-        """Publish ``cmd`` (computed from the state of ``source_tick``) for tick source_tick + d."""
-        if cmd is None:
-            return
-        args = (source_tick + self.lookahead, bool(cmd.enable), np.rint(cmd.position_counts),
-                np.asarray(cmd.velocity_ff_counts_per_s, dtype=float), max(source_tick, 0),
-                (cmd.path_id, cmd.path_sample, cmd.path_rate))
-        self._sent[args[0]] = args
-        while len(self._sent) > 2 * (self.lookahead + 1):
-            del self._sent[next(iter(self._sent))]
-        self._publish_command(*args, state_msg)
+    def _publish_outbox(self, state_msg: DriveState) -> None:
+        """What the drive link sends, in order: each drive path before the first command on it."""
+        epoch = self.link.epoch or 0
+        for item in self.link.pop_outbox():
+            if isinstance(item, LinkCommand):
+                c = item.command
+                out = fill_drive_command_msg(self._cmd_msg, c.tick, bool(np.all(c.enable)), c.position_counts,
+                                             c.velocity_ff_counts_per_s, epoch=epoch, source_tick=item.source_tick,
+                                             path_id=c.path_id, path_sample=c.path_sample, path_rate=c.path_rate)
+                out.header.stamp = state_msg.header.stamp
+                self._cmd_pub.publish(out)
+            else:
+                self._path_pub.publish(fill_drive_path_msg(self._path_msg, item, epoch=epoch))
 
-    def _publish_command(self, tick: int, enable: bool, position, velocity, source_tick: int,
-                         path: tuple[int, float, float], state_msg: DriveState) -> None:
-        for p in self.core.pop_drive_paths():      # before the first command that lies on it
-            self._path_pub.publish(fill_drive_path_msg(DrivePath(), p, epoch=self.epoch or 0))
-        out = fill_drive_command_msg(self._cmd_msg, tick, enable, position, velocity, epoch=self.epoch or 0,
-                                     source_tick=source_tick, path_id=path[0], path_sample=path[1],
-                                     path_rate=path[2])
-        out.header.stamp = state_msg.header.stamp
-        self._cmd_pub.publish(out)
+    def _log(self, level: str, text: str) -> None:
+        log = self.get_logger()          # one call site per severity (rclpy refuses to mix them)
+        if level == "error":
+            log.error(text)
+        elif level == "warning":
+            log.warning(text)
+        else:
+            log.info(text)
 
-    def _on_foreign_state(self, s) -> None:
-        """A state of another drive run: the drive restarted under us. Never carry on."""
-        self.foreign_states += 1
-        if self.foreign_states == 1 or self.foreign_states % 1000 == 0:
-            self.get_logger().error(
-                f"drive state of epoch {s.epoch:#x} (tick {s.tick}) while controlling epoch {self.epoch:#x}: "
-                "the drive side restarted; commands stop. Restart the controller to home from measured state.")
-        self._newest_foreign = s.epoch
-        if s.epoch not in self._foreign_epochs:
-            self._foreign_epochs.add(s.epoch)
-            self._fault_now(f"drive restarted (epoch {self.epoch:#x} -> {s.epoch:#x}): reference discarded")
-
-    def _home(self, state: CoreDriveState) -> None:
+    def _home(self, state: CoreDriveState) -> str:
         """Homing from the measured state: offsets at the assumed home pose, checked against the
-        absolute encoder reference (homing.py); a disagreement refuses every enable."""
+        absolute encoder reference (homing.py); returns why every enable is refused ("" if not)."""
         tensions = self._hold_tensions if self._homing_tensions == "hold" else 0.0
         offs = self.core.home_from_state(state, tensions_n=tensions)
-        self._homed = True
         check = check_homing(self.robot, offs, self._reference_offsets, self._homing_tol)
         worst = float(np.max(np.abs(check.deviation_m)))
         if self._absolute and not check.ok:
-            self._homing_refused = check.reason()
-            self.get_logger().error(f"homing at tick {state.tick} refused: {self._homing_refused}")
-        else:
-            self.get_logger().info(f"homed at tick {state.tick} of drive epoch {self.epoch:#x} "
-                                   f"({worst * 1e3:.2f} mm from the encoder reference): offsets "
-                                   f"{np.round(offs).astype(int).tolist()}")
+            self.get_logger().error(f"homing at tick {state.tick} refused: {check.reason()}")
+            return check.reason()
+        self.get_logger().info(f"homed at tick {state.tick} of drive epoch {self.link.epoch:#x} "
+                               f"({worst * 1e3:.2f} mm from the encoder reference): offsets "
+                               f"{np.round(offs).astype(int).tolist()}")
+        return ""
 
     def _after_tick(self, state_msg: DriveState) -> None:
         for ev in self.core.pop_events():
@@ -534,21 +445,10 @@ class HybridControllerNode(ManagedNode):
         """Liveness: the newest drive state is too old (realtime), or the plant went silent (lockstep)."""
         if self._accepted:
             self._expire_unauthorised()
-        if not self._homed or self.ticks < 100:
-            return                      # armed once the drive states stream (start-up hiccups aside)
-        now = time.monotonic()
-        age = now - self._last_state_wall
         limit = self._liveness_s if self._lockstep else self._state_timeout_s
-        # two checks in a row, 5+ ms apart, must both see the silence: a check that ran late because
-        # this process was busy (states still waiting in our own queue) does not count
-        prev, self._last_check = self._last_check, (now, age > limit)
-        if age <= limit or self._liveness_fault or not prev[1] or now - prev[0] < 0.005:
-            return
-        self._liveness_fault = True
-        reason = (f"liveness: no drive state for {age * 1e3:.0f} ms (limit {limit * 1e3:.0f} ms) after tick "
-                  f"{self.last_tick}")
-        self.get_logger().error(reason)
-        self._fault_now(reason)
+        reason = self.link.check_liveness(time.monotonic(), limit)
+        if reason:
+            self.get_logger().error(reason)
 
     def _fault_now(self, reason: str) -> None:
         """A fault found between drive states (no tick to report it with): fault the core (its
@@ -562,7 +462,7 @@ class HybridControllerNode(ManagedNode):
         msg = self._status_msg
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.controller = self.kind_name
-        msg.first_tick = int(self.last_tick or 0) + self.lookahead + 1
+        msg.first_tick = int(self.link.last_tick or 0) + self.lookahead + 1
         msg.num_ticks = 0
         msg.lookahead_ticks = self.lookahead
         msg.num_cables = self.robot.num_cables
@@ -793,16 +693,14 @@ class HybridControllerNode(ManagedNode):
         ds = DiagnosticStatus()
         ds.name = f"{self.get_name()}: {self.kind_name}"
         ds.hardware_id = self.robot.name
-        ds.level = DiagnosticStatus.ERROR if st.state == "fault" or self._homing_refused else DiagnosticStatus.OK
+        refused = self.link.homing_refused
+        ds.level = DiagnosticStatus.ERROR if st.state == "fault" or refused else DiagnosticStatus.OK
         ds.message = st.state + (": " + "; ".join(st.faults) if st.faults else "") + \
-            (f"; homing refused: {self._homing_refused}" if self._homing_refused else "")
-        ds.values = [KeyValue(key="tick", value=str(self.last_tick)),
-                     KeyValue(key="drive_epoch", value=f"{self.epoch or 0:#x}"),
+            (f"; homing refused: {refused}" if refused else "")
+        ds.values = [KeyValue(key="tick", value=str(self.link.last_tick)),
+                     KeyValue(key="drive_epoch", value=f"{self.link.epoch or 0:#x}"),
                      KeyValue(key="lookahead_ticks", value=str(self.lookahead)),
-                     KeyValue(key="duplicate_states", value=str(self.duplicate_states)),
-                     KeyValue(key="foreign_states", value=str(self.foreign_states)),
-                     KeyValue(key="filled_ticks", value=str(self.filled_ticks)),
-                     KeyValue(key="implausible_states", value=str(self.implausible_states)),
+                     *[KeyValue(key=k, value=str(v)) for k, v in self.link.counters().items()],
                      KeyValue(key="refused_plans", value=str(self.refused_plans)),
                      KeyValue(key="plan_id", value=str(st.plan_id or 0)),
                      KeyValue(key="queued_plans", value=str(st.queued)),
@@ -818,41 +716,8 @@ class HybridControllerNode(ManagedNode):
         if vals.size == self.robot.num_cables and np.all(np.isfinite(vals)):
             self._load_cells = vals
 
-    def _enable(self, on: bool) -> tuple[bool, str]:
-        if on and not self._active:
-            return False, "controller not active (lifecycle): activate it first"
-        if on and self._newest_foreign is not None:
-            # the drive side restarted: adopt its new run; its next states re-home the hold (the
-            # encoders are absolute: the homing offsets stay), then enable tensions from there
-            old, self.epoch = self.epoch, self._newest_foreign
-            self._newest_foreign = None
-            self._foreign_epochs.clear()
-            self._sent.clear()
-            self._resync = True
-            self.core.last_state = None
-            self.core.drive_stopped = True
-            msg = (f"adopted the restarted drive run (epoch {old or 0:#x} -> {self.epoch:#x}); enable again once "
-                   "its states arrive: it re-homes from where the drives are")
-            self.get_logger().warning(msg)
-            return False, msg
-        if on and self._homing_refused:
-            self.get_logger().error(f"enable refused: {self._homing_refused}", throttle_duration_sec=1.0)
-            return False, self._homing_refused
-        try:
-            if on:
-                self.core.enable()
-            else:
-                self.core.disable()
-        except ControllerStateError as exc:
-            self.get_logger().error(f"{'enable' if on else 'disable'} refused: {exc}")
-            return False, str(exc)
-        return True, "tensioning" if on else "stopping"
-
     def _on_enable(self, req: SetBool.Request, resp: SetBool.Response) -> SetBool.Response:
-        if not self._homed:
-            resp.success, resp.message = False, "no drive state yet (not homed)"
-            return resp
-        resp.success, resp.message = self._enable(bool(req.data))
+        resp.success, resp.message = self.link.enable(bool(req.data))
         return resp
 
     def _on_set_parameters(self, params) -> SetParametersResult:
@@ -875,19 +740,21 @@ class HybridControllerNode(ManagedNode):
     def finish(self, executor, timeout_s: float | None = None) -> None:
         """On the way out (SIGINT/SIGTERM/SIGHUP): a controlled stop, answered state by state, until
         the drives are disabled (or the drive side is gone: then its own quick stop takes over)."""
-        if not self._homed or self.core.state is State.DISABLED:
+        if not self.link.homed or self.core.state is State.DISABLED:
             return
-        self._active = False
+        self._active = self.link.active = False
         self.core.disable()
         deadline = time.monotonic() + (timeout_s if timeout_s is not None else self.params.stop_time_s + 2.0)
         while self.core.state is not State.DISABLED and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.01)
-        self.get_logger().info(f"stopped: controller {self.core.state.value} at tick {self.last_tick}")
+        self.get_logger().info(f"stopped: controller {self.core.state.value} at tick {self.link.last_tick}")
 
     def summary(self) -> str:
-        return (f"hybrid_controller: ticks={self.ticks} epoch={self.epoch or 0:#x} state={self.core.state.value} "
-                f"duplicate_states={self.duplicate_states} foreign_states={self.foreign_states} "
-                f"filled_ticks={self.filled_ticks} refused_plans={self.refused_plans}")
+        c = self.link.counters()
+        return (f"hybrid_controller: ticks={self.ticks} epoch={self.link.epoch or 0:#x} "
+                f"state={self.core.state.value} duplicate_states={c['duplicate_states']} "
+                f"foreign_states={c['foreign_states']} filled_ticks={c['filled_ticks']} "
+                f"refused_plans={self.refused_plans}")
 
 
 def main(args: list[str] | None = None) -> int:

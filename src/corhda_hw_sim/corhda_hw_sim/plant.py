@@ -122,11 +122,9 @@ class Plant:
         self.dconst = DriveConstants.build(m, rb.winch, prof.drive, prof.period_s,
                                            prof.sim.substeps_per_drive_update)
         self.friction = PlantFriction(rb.friction, prof.friction, 1.3 * rb.winch.cable_speed_max_mps)
-        ss = np.random.SeedSequence(prof.noise.seed)
-        r_drive, r_cells, r_dist = (np.random.default_rng(s) for s in ss.spawn(3))
-        self._rng_cells = r_cells
-        self._rng_dist = r_dist
-        self.drives = DriveBank(self.dconst, self.friction, prof.noise, prof.encoder.offset_counts, r_drive)
+        self.drives = DriveBank(self.dconst, self.friction, prof.noise, prof.encoder.offset_counts,
+                                np.random.default_rng(0))
+        self._seed_noise()
         self._bG = np.ascontiguousarray((g.ee_anchors_m - self.body.com_m[None, :]).T)   # (3, m)
         self._ones3 = np.ones(3)
         self._onesm = np.ones(m)
@@ -143,6 +141,11 @@ class Plant:
     # ------------------------------------------------------------------------------------
     # set-up
 
+    def _seed_noise(self) -> None:
+        """The noise generators (drives, load cells, disturbance) from the profile's seed."""
+        ss = np.random.SeedSequence(self.profile.noise.seed)
+        self.drives.rng, self._rng_cells, self._rng_dist = (np.random.default_rng(s) for s in ss.spawn(3))
+
     def reset(self, pose, tensions_n=None, *, twist=None, slack_m: float = 0.0,
               enable: bool | np.ndarray = True) -> DriveStateArrays:
         """EE at ``pose`` (O' pose vector), cables at ``tensions_n`` [N] or slack.
@@ -155,6 +158,7 @@ class Plant:
         EE moves from the first step on. Faults are cleared. Returns the tick-0 state.
         """
         m = self.m
+        self._seed_noise()              # every run from reset on draws the same noise (profile seed)
         self._p, self._R = com_from_pose(pose, self.body.com_m)
         tw = np.zeros(6) if twist is None else np.asarray(twist, dtype=float)
         self._v, self._wb = com_twist_from_origin(tw, self._R, self.body.com_m)

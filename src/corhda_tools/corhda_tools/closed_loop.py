@@ -69,6 +69,7 @@ from typing import Any
 import numpy as np
 
 from corhda_control.core import ControllerCore
+from corhda_control.drive_link import DriveLink, LinkCommand
 from corhda_control.executor import ForcePlan, TrajectoryPlan
 from corhda_control.params import POSITION_ONLY_KINDS, ControllerParams, controller_params
 from corhda_control.plans import (
@@ -474,18 +475,33 @@ class _LoopBase:
     period: float
 
     def _init_transport(self, latency: LatencyModel | None, drive_queue: bool) -> None:
-        """Drive side: SetpointQueue (as hw_sim) fed by commands arriving after their latency."""
+        """Controller side: the node's DriveLink (sequencing, gap fill, priming); drive side:
+        SetpointQueue (as hw_sim) fed by the link's commands arriving after their latency."""
         self.latency = latency
         self._rng_latency = np.random.default_rng(0 if latency is None else latency.seed)
-        r = self.robot
-        step, dstep, start = sq.plausibility_limits(r.winch, self.period, r.tension.f_max_n,
-                                                    r.drive.fe_per_torque_counts_per_nm)
-        self.queue = sq.SetpointQueue(self.m, self.period, max_step_counts=step, max_step_change_counts=dstep,
-                                      max_start_step_counts=start) if drive_queue else None
+        self.queue = sq.SetpointQueue(self.m, self.period, **sq.drive_limits(self.robot, self.period)) \
+            if drive_queue else None
         self._in_flight: list[tuple[float, int, DriveCommand]] = []
         self._t = 0.0
         #: False: the link to the drive side is down (commands and drive paths are lost; fault injection)
         self.link_up = True
+        # lockstep (the plant waits for nothing but the harness does not lose states): gap limit as the node's
+        self.link = DriveLink(self.core, int(self.params.lookahead_ticks), lockstep=True,
+                              gap_limit=2 * int(self.params.watchdog_ticks), home=self._home_link, auto_enable=False)
+        self._answered: int | None = None       # the tick of the drive state the link last took
+        self._direct: DriveCommand | None = None  # drive_queue=False: the newest command, straight to the plant
+
+    def _home_link(self, state: DriveState) -> str:
+        """Homing of the link's first state (LoopSpec.homing "pretensioned": the node's homing with the
+        hold FD); the harness's other homings run before the link starts (:meth:`_link_homed`)."""
+        # the node's homing_tensions "hold": the hold FD itself (not the lifted hold reference)
+        self.core.home_from_state(state, self._hold_fd(self.core.executor.hold.pose))
+        return ""
+
+    def _link_homed(self) -> None:
+        """The harness homed the core itself: the link takes the next state as the stream's first
+        answered one (no homing, no priming)."""
+        self.link.homed, self.link.epoch = True, 0
 
     def _reset_transport(self, state: DriveState, hold: DriveCommand) -> None:
         """(Re)start the drive side at the plant's present tick with the drives holding."""
@@ -494,25 +510,37 @@ class _LoopBase:
         if self.queue is not None:
             self.queue.reset(int(state.tick), hold)
 
-    def _to_drive(self, cmd: DriveCommand, tick: int) -> tuple[DriveCommand, int]:
-        """Send the controller's command; return what the drive applies during ``tick``'s period."""
-        out = cmd.rounded(self.m)
+    def _answer(self, state: DriveState | None) -> None:
+        """The controller side of one period: the link takes the drive state (None: it was lost on
+        the way and never arrives; the link fills the gap with the next one)."""
+        if state is not None and state.tick != self._answered:
+            self.link.on_state(state)
+            self._answered = state.tick
+
+    def _to_drive(self, tick: int) -> tuple[DriveCommand, int]:
+        """Deliver what the link sent; return what the drive applies during ``tick``'s period."""
+        out = self.link.pop_outbox()
         if self.queue is None:
-            return out, 0
-        paths = self.core.pop_drive_paths()
+            for item in out:
+                if isinstance(item, LinkCommand):
+                    self._direct = item.command
+            if self._direct is None:
+                raise ClosedLoopError("controller sent no command (no drive state answered)")
+            return self._direct, 0
         if not self.link_up:
             applied, event = self.queue.take(tick)
             return applied, DRIVE_EVENTS.index(event)
-        for path in paths:
-            self.queue.add_path(path)
-        stamp = tick if out.tick is None else int(out.tick)
-        delay = 0.0 if self.latency is None else float(self._rng_latency.choice(self.latency.samples_s))
         now = tick * self.period
-        self._in_flight.append((now + delay, stamp, out))
-        if len(self._in_flight) == 1 and delay == 0.0:          # lockstep fast path
-            _, st, c = self._in_flight.pop()
-            self.queue.push(st, c)
-        else:
+        for item in out:
+            if not isinstance(item, LinkCommand):
+                self.queue.add_path(item)
+                continue
+            delay = 0.0 if self.latency is None else float(self._rng_latency.choice(self.latency.samples_s))
+            if delay == 0.0 and not self._in_flight:          # lockstep fast path
+                self.queue.push(item.tick, item.command)
+            else:
+                self._in_flight.append((now + delay, item.tick, item.command))
+        if self._in_flight:
             arrived = [x for x in self._in_flight if x[0] <= now + 1e-12]
             self._in_flight = [x for x in self._in_flight if x[0] > now + 1e-12]
             for _, st, c in sorted(arrived, key=lambda x: x[0]):
@@ -576,11 +604,11 @@ class _LoopBase:
         core, rec = self.core, self._rec
         rows = rec.rows
         for _ in range(int(n)):
-            cmd = core.tick(self._state)
-            if cmd is None:
+            self._answer(self._state)
+            if self.link.ticks == 0:
                 raise ClosedLoopError("controller returned no command (no drive state seen)")
-            applied, event = self._to_drive(cmd, self._plant_tick())
-            ref = core.ref
+            applied, event = self._to_drive(self._plant_tick())
+            ref = core.ref or core.executor.hold          # disabled before the first enable: the hold
             st = core.state
             f_true, cells, tau_meas = self._meas
             rec.tick.append(self._row)
@@ -747,9 +775,6 @@ class LockstepLoop(_LoopBase):
             f0 = static_tensions(self.plant.robot, self.plant.body, home)
             s0 = self.plant.reset(home, f0)
             self._set_hold(home)
-            st = _drive_state(s0, self.plant.load_cells())
-            self.core.tick(st)
-            self.core.home_from_state(st, self.core.executor.hold.tensions_n)
             fe_home = self.core.executor.hold.fe_set_counts.copy()
         else:
             s0 = self.plant.reset(home, None)
@@ -763,13 +788,17 @@ class LockstepLoop(_LoopBase):
                 self._set_hold(start)
                 st = _drive_state(s0, self.plant.load_cells())
                 self.core.tick(st)
+        self._capture(s0)
+        self._reset_transport(s0, self.plant.hold_command())
+        if spec.homing == "pretensioned":
+            self._answer(self._state)        # as the node: the link homes from the first drive state
+        else:
+            self._link_homed()
         if spec.ikc_homed_tensioned and not self.params.fe_compensation:
             # [ASSUMPTION] an IKC homed with the cables tensioned at the home pose: its offsets
             # hold the drive set-points there, i.e. they absorb the FE of the hold FD at home
             # (else the drive spring eats ~2/3 of every tension, see the module docstring).
             self.core.set_homing(self.core.offset - fe_home)
-        self._capture(s0)
-        self._reset_transport(s0, self.plant.hold_command())
         self.start_pose = start
 
     def _hold_fd(self, pose) -> np.ndarray:
@@ -946,6 +975,7 @@ class BenchLoop(_LoopBase):
         self.core.home_from_state(st, f0)       # homing at a known, pretensioned position
         self._capture(s0)
         self._reset_transport(s0, self.bench.hold_command())
+        self._link_homed()
         self.y0 = y_m
 
     def _plant_step(self, cmd):

@@ -115,7 +115,8 @@ def test_dropped_states_fault_and_hold_without_jump():
     for _ in range(6 * n):
         loop.step(1)
         cmds.append(np.asarray(loop.core.last_command.position_counts, dtype=float).copy())
-    assert loop.core.state.value == "fault" and "watchdog" in loop.core.faults[0]
+    # as in the node: the drive link fills the gap when states resume and faults a gap past 2 n
+    assert loop.core.state.value == "fault" and "drive states lost" in loop.core.faults[0], loop.core.faults
     assert np.abs(np.diff(np.array(cmds), axis=0)).max() < 50.0     # holds, no jump on recovery
     rec = loop.record()
     assert rec.f_true[~rec.window("tensioning")].min() >= loop.robot.tension.f_min_n
