@@ -31,6 +31,14 @@ changes by more than ``max_step_change_counts`` (its acceleration and torque), o
 :attr:`SetpointQueue.fault`, status bit 7) and the stop latches at once: nothing moves towards it.
 :func:`plausibility_limits` derives the limits from the robot's winch and drive.
 
+Following-error window (as a CiA 402 drive's 0x6065 / 0x6066): an enabled axis whose |FE| stays
+above ``fe_window_counts`` for ``fe_window_ticks`` cycles in a row is not following its set-points
+(blocked, runaway, a winch that slips); its drive faults (status bit 1 on that axis, named in
+:attr:`SetpointQueue.fault`) and the stop latches at once, along the path when there is one (a
+per-axis torque-off would drop the EE). :func:`fe_window_counts` sets the window above the largest FE
+the force control itself commands (the FE of a full torque, c'_f tau_max, Eq. 3.8), so HC-e never
+trips it. It is acknowledged as a latched stop is (below).
+
 Starvation is counted only while the last applied command enables a drive: disabled drives
 (torque off, brakes closed) stay as they are, whatever arrives late.
 
@@ -60,7 +68,7 @@ import numpy as np
 
 from corhda_kinematics.drive_io import DrivePath
 
-from .drive import DriveCommandArrays
+from .drive import STATUS_FAULT, DriveCommandArrays
 
 # What push() did with a command.
 QUEUED = "queued"
@@ -115,6 +123,26 @@ def plausibility_limits(winch, period_s: float, f_max_n: float, fe_per_torque_co
     accel = alpha_max * period_s**2 * cpr
     torque = float(fe_per_torque_counts_per_nm) * float(winch.torque_max_nm)
     return margin * omega_max * period_s * cpr, margin * (accel + torque), margin * accel
+
+
+#: following-error window: margin over c'_f tau_max, and the cycles in a row beyond it that fault
+FE_WINDOW_MARGIN = 2.0
+FE_WINDOW_TICKS = 10
+
+
+def fe_window_counts(winch, fe_per_torque_counts_per_nm: float, margin: float = FE_WINDOW_MARGIN) -> float:
+    """The following-error window [counts]: ``margin`` times the FE of the motor's peak torque (c'_f
+    tau_max, the largest FE the force control can ask for: HC-e's force signal at f_max is below it)."""
+    return float(margin) * float(fe_per_torque_counts_per_nm) * float(winch.torque_max_nm)
+
+
+def drive_limits(robot, period_s: float) -> dict[str, float]:
+    """The drive side's checks of a robot (nominal winch and drive, f_max) as SetpointQueue keywords:
+    the plausibility limits and the following-error window. hw_sim, the harness and a bridge use these."""
+    step, dstep, start = plausibility_limits(robot.winch, period_s, robot.tension.f_max_n,
+                                             robot.drive.fe_per_torque_counts_per_nm)
+    return {"max_step_counts": step, "max_step_change_counts": dstep, "max_start_step_counts": start,
+            "fe_window_counts": fe_window_counts(robot.winch, robot.drive.fe_per_torque_counts_per_nm)}
 
 
 class _Branch:
@@ -175,6 +203,7 @@ class QueueCounters:
     axis_stops: int = 0            # stops per axis (no path: the EE at rest, or the path missing)
     stopping: int = 0              # ticks braking along a path
     refused: int = 0               # commands refused by the plausibility check
+    fe_window_faults: int = 0      # axes faulted by the following-error window
 
     def as_dict(self) -> dict[str, int]:
         return dict(self.__dict__)
@@ -192,6 +221,8 @@ class SetpointQueue:
     max_step_counts: float | None = None          # plausibility: step per tick (None: unchecked)
     max_step_change_counts: float | None = None   # plausibility: change of step per tick
     max_start_step_counts: float | None = None    # plausibility: step from rest (first after disabled/idle)
+    fe_window_counts: float | None = None         # following-error window (None: unchecked)
+    fe_window_ticks: int = FE_WINDOW_TICKS
     counters: QueueCounters = field(default_factory=QueueCounters)
 
     def __post_init__(self) -> None:
@@ -204,7 +235,9 @@ class SetpointQueue:
                 raise SetpointQueueError(f"{name} must be >= 0, got {getattr(self, name)}")
         if self.capacity_ticks < 1:
             raise SetpointQueueError(f"capacity_ticks must be >= 1, got {self.capacity_ticks}")
-        for name in ("max_step_counts", "max_step_change_counts", "max_start_step_counts"):
+        if self.fe_window_ticks < 1:
+            raise SetpointQueueError(f"fe_window_ticks must be >= 1, got {self.fe_window_ticks}")
+        for name in ("max_step_counts", "max_step_change_counts", "max_start_step_counts", "fe_window_counts"):
             v = getattr(self, name)
             if v is not None and not (v > 0.0):
                 raise SetpointQueueError(f"{name} must be > 0 or None, got {v}")
@@ -221,6 +254,8 @@ class SetpointQueue:
         self._out_pos: np.ndarray | None = None
         self._out_step = np.zeros(self.num_cables)
         self._stop_now = False
+        self._fe_run = np.zeros(self.num_cables, dtype=np.int64)
+        self._fe_faulted = np.zeros(self.num_cables, dtype=bool)
         self.fault = ""
         self.tick = 0
         self.last_event = IDLE
@@ -241,7 +276,9 @@ class SetpointQueue:
         self._out_step = np.zeros(self.num_cables)                          # its last step
         self._stop_now = False
         self._paths.clear()
-        self.fault = ""               # the plausibility refusal that latched the stop ("" none)
+        self._fe_run = np.zeros(self.num_cables, dtype=np.int64)     # cycles in a row beyond the FE window
+        self._fe_faulted = np.zeros(self.num_cables, dtype=bool)     # axes faulted by it
+        self.fault = ""               # the refusal / FE-window fault that latched the stop ("" none)
         self.tick = int(tick)
         self.last_event = IDLE
         self.counters = QueueCounters()
@@ -282,11 +319,35 @@ class SetpointQueue:
 
     def with_status(self, state, event: str):
         """The drive state of the cycle that applied ``event``, with the queue's status bits (5-7) set on
-        every drive (bit 7 while a refused set-point's stop is latched); the same object if none."""
-        bits = STATUS_BITS_OF_EVENT[event] | (STATUS_SETPOINT_REFUSED if self.fault else 0)
-        if not bits or state.status_word is None:
+        every drive (bit 7 while a refused set-point's stop is latched) and bit 1 on an axis the FE
+        window faulted; the same object if none. Judges the FE window on this state first."""
+        self._check_fe_window(state)
+        refused = bool(self.fault) and not self._fe_faulted.any()
+        bits = STATUS_BITS_OF_EVENT[event] | (STATUS_SETPOINT_REFUSED if refused else 0)
+        if (not bits and not self._fe_faulted.any()) or state.status_word is None:
             return state
-        return dataclasses.replace(state, status_word=np.asarray(state.status_word) | int(bits))
+        words = np.asarray(state.status_word) | int(bits)
+        if self._fe_faulted.any():
+            words = np.where(self._fe_faulted, words | STATUS_FAULT, words)
+        return dataclasses.replace(state, status_word=words)
+
+    def _check_fe_window(self, state) -> None:
+        """The following-error window on the state that ends a cycle (module docstring)."""
+        if self.fe_window_counts is None or self._last is None or state.following_error_counts is None:
+            return
+        enabled = np.broadcast_to(np.asarray(self._last.enable, dtype=bool), (self.num_cables,))
+        over = enabled & (np.abs(np.asarray(state.following_error_counts, dtype=float)) > self.fe_window_counts)
+        self._fe_run = np.where(over, self._fe_run + 1, 0)
+        new = (self._fe_run >= self.fe_window_ticks) & ~self._fe_faulted
+        if not new.any() or self._fe_faulted.any():
+            return
+        i = int(np.argmax(new))
+        self._fe_faulted[i] = True
+        self.counters.fe_window_faults += 1
+        fe = float(np.asarray(state.following_error_counts, dtype=float)[i])
+        self.fault = (f"following error window on cable {i + 1}: |FE| {abs(fe):.0f} counts above "
+                      f"{self.fe_window_counts:.0f} for {self.fe_window_ticks} cycles (tick {state.tick})")
+        self._stop_now = True         # the axis is not following: stop at once, along the path
 
     def lead_ticks(self) -> int:
         """How far ahead the queue reaches: the largest queued tick minus the current tick (-1: empty)."""
@@ -337,7 +398,14 @@ class SetpointQueue:
             if cmd is not None and not np.any(cmd.enable) and at_rest:
                 self._stopped = False     # acknowledged at rest: the controller disabled the drives
                 self.fault = ""
+                self._fe_faulted[:] = False
+                self._fe_run[:] = 0
                 return self._out(self._apply(tick, cmd))
+            if cmd is not None:
+                c.ignored_in_stop += 1
+            return self._out(self._starve(tick))
+        if self._stop_now and self.fault:
+            # a drive-side fault between cycles (the FE window): no command is followed any more
             if cmd is not None:
                 c.ignored_in_stop += 1
             return self._out(self._starve(tick))

@@ -300,3 +300,70 @@ def test_the_acknowledgment_is_taken_only_once_the_drives_held_at_rest():
         q.take()
     q.push(ACK_AT_REST_TICKS + 1, cmd(0, enable=False))
     assert q.take()[1] == APPLIED and not q.in_quick_stop
+
+
+def _fe_state(tick: int, fe) -> object:
+    from corhda_hw_sim.drive import DriveStateArrays
+
+    fe = np.broadcast_to(np.asarray(fe, dtype=np.int64), (M,))
+    return DriveStateArrays(tick=tick, position_counts=np.zeros(M, np.int64), following_error_counts=fe.copy(),
+                            torque_nm=np.zeros(M), velocity_counts_per_s=np.zeros(M),
+                            status_word=np.zeros(M, np.int64))
+
+
+def test_an_axis_beyond_the_following_error_window_faults_and_stops_along_the_path():
+    from corhda_hw_sim.drive import STATUS_FAULT
+    from corhda_hw_sim.setpoint_queue import STOPPING
+
+    path = _path()
+    q = make(extrapolate_ticks=5, hold_ticks=3, fe_window_counts=1000.0, fe_window_ticks=4)
+    q.add_path(path)
+    for k in range(10):
+        q.push(k, _on_path(path, k))
+        c, ev = q.take()
+        assert ev == APPLIED
+        fe = [0, 5000, 0] if k >= 6 else [0, 900, 0]        # cable 2 stops following at tick 6
+        st = q.with_status(_fe_state(k, fe), ev)
+        if k < 9:
+            assert q.fault == "" and not np.any(st.status_word & STATUS_FAULT), k
+    # the 4th cycle in a row beyond the window (tick 9) faults cable 2 only, and names it
+    assert "following error window on cable 2" in q.fault and "5000 counts" in q.fault
+    assert list(st.status_word & STATUS_FAULT) == [0, STATUS_FAULT, 0]
+    assert q.counters.fe_window_faults == 1
+    # the next cycle brakes along the path (all axes), whatever the controller sends
+    q.push(10, _on_path(path, 10))
+    c, ev = q.take()
+    assert ev == STOPPING and q.in_quick_stop and q.counters.ignored_in_stop == 1
+    assert abs(int(c.position_counts[0]) - int(path.position_counts[10][0])) < 400   # on the path
+    # acknowledged at rest (enable false), the fault and the bit clear
+    for k in range(11, 80):
+        q.push(k, cmd(0, enable=False))
+        c, ev = q.take()
+        st = q.with_status(_fe_state(k, 0), ev)
+        if not q.in_quick_stop:
+            break
+    assert not q.in_quick_stop and q.fault == "" and not np.any(st.status_word & STATUS_FAULT)
+
+
+def test_a_following_error_below_the_window_or_on_a_disabled_drive_never_faults():
+    q = make(fe_window_counts=1000.0, fe_window_ticks=3)
+    for k in range(10):
+        q.push(k, cmd(0, enable=False))
+        c, ev = q.take()
+        q.with_status(_fe_state(k, 50000), ev)             # brakes closed: the FE means nothing
+    for k in range(10, 20):
+        q.push(k, cmd(0))
+        c, ev = q.take()
+        q.with_status(_fe_state(k, 999 if k % 2 else 1500), ev)   # never 3 cycles in a row beyond
+    assert q.fault == "" and q.counters.fe_window_faults == 0
+
+
+def test_the_following_error_window_is_above_what_force_control_commands():
+    from corhda_hw_sim.setpoint_queue import drive_limits, fe_window_counts
+    from corhda_kinematics.robot import load_robot
+
+    r = load_robot("corhda")
+    w = fe_window_counts(r.winch, r.drive.fe_per_torque_counts_per_nm)
+    fe_f_max = r.drive.fe_per_torque_counts_per_nm * r.tension.f_max_n * r.winch.drum_radius_m
+    assert w > 2.0 * fe_f_max                          # HC-e's FE_set at f_max, static: far inside
+    assert drive_limits(r, 1e-3)["fe_window_counts"] == w
