@@ -12,7 +12,9 @@ exit code 2), never ignored:
   ros2 pkg prefix <package>
 
 Where the real ros2cli is installed it shadows this (tools/setup.sh only writes the `ros2`
-wrapper when `import ros2cli` fails).
+wrapper when `import ros2cli` fails). Having no daemon, the graph verbs wait for discovery to
+complete and settle (settle_graph) rather than for --spin-time alone. `ros2 bag record|play` keep
+rosbag2's defaults where `corhda bag` differs (bag_parser).
 """
 
 from __future__ import annotations
@@ -47,6 +49,20 @@ USAGE = """usage: ros2 <verb> ...
 
 NODE_NAME_PREFIX = "_ros2cli"          # ros2cli's own prefix: its nodes are hidden
 DEFAULT_SPIN_TIME = 0.5                # ros2cli.node.direct.DEFAULT_TIMEOUT
+# Without ros2cli's daemon (a long-lived node that has seen the graph), a fixed spin time misses
+# participants still being discovered on a busy machine (1 `ros2 node list` in 5 came back empty).
+# After --spin-time the CLI node goes on spinning until the graph it sees is complete and settled:
+# - every DDS participant of the domain on this machine seen: as many participants (GUID prefixes of
+#   the endpoints; every rclpy node has a /parameter_events publisher) as RTPS metatraffic unicast
+#   ports are bound here for the domain (the RTPS well-known port mapping: 7400 + 250 d + 10 + 2 i;
+#   discovery is localhost-only here), where /proc/net/udp tells;
+# - every endpoint's node known (one whose participant has not sent its node list yet shows as
+#   UNKNOWN_NODE);
+# - nothing changed for GRAPH_SETTLE_S; at most GRAPH_MAX_S (then: what is there by then).
+GRAPH_SETTLE_S = 0.5
+GRAPH_MAX_S = 15.0
+UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"   # rmw_dds_common's name for such an endpoint's node
+RTPS_PORT_BASE, RTPS_DOMAIN_GAIN, RTPS_PARTICIPANT_GAIN, RTPS_META_UNICAST = 7400, 250, 2, 10
 
 
 class Ros2FallbackError(RuntimeError):
@@ -111,16 +127,75 @@ def cmd_run(argv: list[str]) -> int:
 def _add_node_arguments(parser: argparse.ArgumentParser) -> None:
     """ros2cli's NodeStrategy/DirectNode arguments (no daemon here: --no-daemon is what happens)."""
     parser.add_argument("--spin-time", type=float, default=DEFAULT_SPIN_TIME,
-                        help="Spin time in seconds to wait for discovery (default %(default)s)")
+                        help="Spin time in seconds to wait for discovery (default %(default)s; here at "
+                             "least that, then until the graph has settled)")
     parser.add_argument("-s", "--use-sim-time", action="store_true", help="Enable ROS simulation time")
     parser.add_argument("--no-daemon", action="store_true",
                         help="Do not spawn nor use an already running daemon (this fallback has none)")
 
 
+def local_participants(domain_id: int, proc_net: Sequence[str] = ("/proc/net/udp", "/proc/net/udp6")) -> int | None:
+    """DDS participants of `domain_id` on this machine: bound RTPS metatraffic unicast ports (each
+    participant binds its own, 7400 + 250 d + 10 + 2 i). None where no /proc/net/udp is readable."""
+    base = RTPS_PORT_BASE + RTPS_DOMAIN_GAIN * domain_id + RTPS_META_UNICAST
+    ports: set[int] = set()
+    readable = False
+    for path in proc_net:
+        try:
+            lines = Path(path).read_text().splitlines()[1:]
+        except OSError:
+            continue
+        readable = True
+        for ln in lines:
+            fields = ln.split()
+            if len(fields) > 1 and ":" in fields[1]:
+                port = int(fields[1].rsplit(":", 1)[1], 16)
+                if base <= port < base + RTPS_DOMAIN_GAIN - RTPS_META_UNICAST and \
+                        (port - base) % RTPS_PARTICIPANT_GAIN == 0:
+                    ports.add(port)
+    return len(ports) if readable else None
+
+
+def graph_snapshot(node, expected_participants: int | None = None) -> tuple:
+    """What the node sees of the graph: nodes, topics, services (with types), and how much is still
+    pending: endpoints whose node is not known yet plus participants not seen yet (of
+    `expected_participants`, this one included)."""
+    topics = sorted((n, tuple(t)) for n, t in node.get_topic_names_and_types())
+    unknown = 0
+    prefixes: set[bytes] = set()
+    for n, _t in topics:
+        for info in (*node.get_publishers_info_by_topic(n), *node.get_subscriptions_info_by_topic(n)):
+            unknown += info.node_name == UNKNOWN_NODE
+            prefixes.add(bytes(info.endpoint_gid[:12]))          # the GUID prefix: its participant
+    missing = max(0, expected_participants - len(prefixes)) if expected_participants is not None else 0
+    return (tuple(sorted(node.get_node_names_and_namespaces())), tuple(topics),
+            tuple(sorted((n, tuple(t)) for n, t in node.get_service_names_and_types())), unknown + missing)
+
+
+def settle_graph(spin_once, snapshot, min_s: float, settle_s: float = GRAPH_SETTLE_S,
+                 max_s: float = GRAPH_MAX_S, clock=time.monotonic) -> bool:
+    """Spin for `min_s`, then until `snapshot()` (its last item: what is still pending) has been
+    unchanged, with nothing pending, for `settle_s`; True if it settled within `max(max_s, min_s)`."""
+    t0 = clock()
+    t_min, t_max = t0 + max(0.0, min_s), t0 + max(max_s, min_s)
+    last, since = None, t0
+    while True:
+        now = clock()
+        snap = snapshot()
+        if snap != last:
+            last, since = snap, now
+        elif now >= t_min and now - since >= settle_s and not snap[-1]:
+            return True
+        if now >= t_max:
+            return False
+        spin_once(max(0.0, min(0.05, (t_min if now < t_min else t_max) - now)))
+
+
 @contextlib.contextmanager
 def cli_node(args: argparse.Namespace, name: str = "direct") -> Iterator[Any]:
     """A hidden rclpy node on its own context (ROS_DOMAIN_ID from the environment) that has spun
-    `--spin-time` seconds for discovery, like ros2cli's DirectNode."""
+    `--spin-time` seconds for discovery, like ros2cli's DirectNode, and then until the graph has
+    settled (settle_graph: there is no daemon here that would already know it)."""
     import rclpy
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
@@ -139,12 +214,20 @@ def cli_node(args: argparse.Namespace, name: str = "direct") -> Iterator[Any]:
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
         node.cli_executor = ex
-        t_end = time.monotonic() + max(0.0, float(getattr(args, "spin_time", DEFAULT_SPIN_TIME)))
-        while time.monotonic() < t_end:
-            ex.spin_once(timeout_sec=max(0.0, min(0.05, t_end - time.monotonic())))
+        domain = ctx.get_domain_id()
+
+        def snapshot() -> tuple:
+            return graph_snapshot(node, local_participants(domain))   # re-read: participants come and go
+
+        settle_graph(lambda t: ex.spin_once(timeout_sec=t), snapshot, float(getattr(args, "spin_time",
+                                                                                    DEFAULT_SPIN_TIME)))
         yield node
     finally:
+        # the executor first: collected after the context's shutdown, its guard condition printed an
+        # "Exception ignored ... InvalidHandle" traceback on stderr
         if node is not None:
+            with contextlib.suppress(Exception):
+                node.cli_executor.shutdown()
             with contextlib.suppress(Exception):
                 node.destroy_node()
         with contextlib.suppress(Exception):
@@ -326,8 +409,8 @@ def cmd_topic_echo(args: argparse.Namespace) -> int:
                 sub = getattr(sub, f)
             if hasattr(sub, "get_fields_and_field_types"):
                 text = message_to_yaml(sub, truncate, args.no_arr, args.no_str, args.flow_style)
-            else:
-                text = f"{_plain_value(sub, truncate, args.no_arr, args.no_str)}\n"
+            else:                       # ros2topic echo prints a non-message field as Python prints it
+                text = f"{sub}\n"
             sys.stdout.write(text + "---\n")
             sys.stdout.flush()
             if args.once:
@@ -591,6 +674,50 @@ def cmd_param_set(args: argparse.Namespace) -> int:
     return 0              # ros2param set reports the failure on stderr and exits 0
 
 
+# --------------------------------------------------------------------------- ros2 bag
+
+# rosbag2's ros2bag record refuses a command line that names nothing to record (record.py,
+# check_necessary_argument); `corhda bag record` keeps its default contract topics
+RECORD_NOTHING = ("[ERROR] [ros2bag]: Need to specify at least one option out of --all, --all-topics, "
+                  "--all-services, --services, --topics, --topic-types or --regex")
+
+
+def bag_parser() -> argparse.ArgumentParser:
+    """corhda_tools.bag's record|play|info|reindex parser with rosbag2's defaults where the CORHDA
+    tools differ: record needs topics or --all, play starts at once (no --wait-for-subscribers)."""
+    from corhda_tools.bag import add_bag_verbs
+
+    parser = argparse.ArgumentParser(prog="ros2 bag", description="rosbag2 verbs (CORHDA fallback on rosbags)")
+    add_bag_verbs(parser)
+    verbs = parser._subparsers._group_actions[0].choices
+    record, play = verbs["record"], verbs["play"]
+    record_handler = record.get_default("handler")
+
+    def record_something(args: argparse.Namespace) -> int:
+        if not (args.all or args.all_topics or args.topics or args.topics_positional):
+            return _fail(RECORD_NOTHING)
+        return record_handler(args)
+
+    record.set_defaults(handler=record_something)
+    for action in record._actions:
+        if action.dest == "topics":
+            action.help = "Space-delimited list of topics to record."
+    play.set_defaults(wait_for_subscribers=0.0)
+    for action in play._actions:
+        if action.dest == "wait_for_subscribers":
+            action.help = ("wait up to S seconds for every topic to have a subscriber (a CORHDA addition; "
+                           "default 0: rosbag2 plays at once)")
+    return parser
+
+
+def cmd_bag(argv: list[str]) -> int:
+    from corhda_tools.bag import ros2_bag_main
+
+    if argv and argv[0] in ("record", "play"):
+        return run_parser(bag_parser(), argv)
+    return ros2_bag_main(argv)
+
+
 # --------------------------------------------------------------------------- ros2 interface
 
 def interface_path(identifier: str) -> Path:
@@ -634,8 +761,9 @@ def interface_lines(identifier: str, show_comments: bool, nested_comments: bool,
                 continue
             trailing = (field.annotations.get("comment") if field is not None else None) or \
                        (const.annotations.get("comment") if const is not None else None)
-            if trailing:
-                text = text[:text.find(trailing[0]) - 1].strip()
+            if trailing:                 # cut at the '#' that opens the trailing comment
+                start = text.rfind(trailing[0])
+                text = text[:text.rfind("#", 0, start)].rstrip()
         out.append("\t" * indent + text if text else "")
         if field is not None and "/" in str(field.type):
             nested = str(field.type)
@@ -856,9 +984,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if verb == "run":
         return cmd_run(rest)
     if verb == "bag":
-        from corhda_tools.bag import ros2_bag_main
-
-        return ros2_bag_main(rest)
+        return cmd_bag(rest)
     if verb == "pkg" and len(rest) == 2 and rest[0] == "prefix":
         try:
             print(package_prefix(rest[1]))

@@ -75,6 +75,72 @@ def test_interface_show_as_ros2cli_prints_it(capsys):
     assert code == 1 and "Could not find the interface" in err
 
 
+def test_interface_show_no_comments_leaves_no_comment_marks(capsys):
+    """Trailing comments go with their '#' (ros2cli's cut kept it: 'uint16 STATUS_ENABLED = 1   #')."""
+    code, out, _ = run(capsys, "interface", "show", "corhda_msgs/msg/DriveState", "--no-comments")
+    assert code == 0 and "#" not in out, [ln for ln in out.splitlines() if "#" in ln]
+    lines = out.splitlines()
+    assert "uint16 STATUS_ENABLED = 1" in lines and "int64[] position_counts" in lines
+    assert all(ln == ln.rstrip() and ln for ln in lines)
+
+
+def test_bag_record_without_topics_is_refused_like_rosbag2(capsys, tmp_path):
+    code, _, err = run(capsys, "bag", "record", "-o", str(tmp_path / "b"))
+    assert code == 1 and err == r2.RECORD_NOTHING + "\n" and not (tmp_path / "b").exists()
+    code, _, err = run(capsys, "bag", "record", "-o", str(tmp_path / "b"), "-s", "sqlite3", "--stop-after", "1")
+    assert code == 1 and "Need to specify at least one option" in err
+
+
+def test_bag_play_starts_at_once_like_rosbag2():
+    import argparse
+
+    assert r2.bag_parser().parse_args(["play", "b"]).wait_for_subscribers == 0.0
+    assert r2.bag_parser().parse_args(["play", "b", "--wait-for-subscribers", "3"]).wait_for_subscribers == 3.0
+    corhda = argparse.ArgumentParser()
+    cb.add_bag_verbs(corhda)                      # `corhda bag play` keeps its wait
+    assert corhda.parse_args(["play", "b"]).wait_for_subscribers == 5.0
+
+
+class _FakeGraph:
+    """A clock and a snapshot sequence: (time, snapshot) steps, the graph as discovery fills it in."""
+
+    def __init__(self, steps: list[tuple[float, tuple]]) -> None:
+        self.t, self.steps = 0.0, steps
+
+    def clock(self) -> float:
+        return self.t
+
+    def snapshot(self) -> tuple:
+        return [snap for t, snap in self.steps if t <= self.t][-1]
+
+    def spin_once(self, timeout: float) -> None:
+        self.t += max(timeout, 0.01)
+
+
+def test_settle_graph_waits_until_discovery_stops_changing():
+    # nodes turn up late and one endpoint's node stays unknown for a while: no answer before both settle
+    g = _FakeGraph([(0.0, ((), 0)), (0.8, (("/a",), 0)), (1.6, (("/a", "/b"), 1)), (2.4, (("/a", "/b"), 0))])
+    assert r2.settle_graph(g.spin_once, g.snapshot, 0.5, settle_s=1.0, max_s=15.0, clock=g.clock)
+    assert 3.4 <= g.t < 3.6, g.t                                     # 1 s after the last change
+    g = _FakeGraph([(0.0, (("/a",), 0))])                             # settled at once: --spin-time still spun
+    assert r2.settle_graph(g.spin_once, g.snapshot, 2.0, settle_s=1.0, max_s=15.0, clock=g.clock)
+    assert 2.0 <= g.t < 2.1
+    g = _FakeGraph([(0.0, (("/a",), 1))])                             # never consistent: gives up at max_s
+    assert not r2.settle_graph(g.spin_once, g.snapshot, 0.5, settle_s=1.0, max_s=4.0, clock=g.clock)
+    assert 4.0 <= g.t < 4.1
+
+
+def test_local_participants_counts_the_domains_metatraffic_ports(tmp_path):
+    base = 7400 + 250 * 7 + 10
+    rows = [(0x0100007F, base), (0, base + 1), (0, base + 2), (0, base + 4), (0, base + 250), (0, base - 10)]
+    text = "  sl  local_address rem_address   st\n" + "".join(
+        f"   {k}: {a:08X}:{p:04X} 00000000:0000 07\n" for k, (a, p) in enumerate(rows))
+    (tmp_path / "udp").write_text(text)
+    # participants 0, 1, 2 of domain 7 (their user ports, domain 8's and domain 6's ports do not count)
+    assert r2.local_participants(7, [str(tmp_path / "udp"), str(tmp_path / "none")]) == 3
+    assert r2.local_participants(7, [str(tmp_path / "none")]) is None
+
+
 def test_topic_hz_window_statistics():
     hz = r2.TopicHz(window=10000)
     t = 10**9
@@ -174,6 +240,11 @@ def test_topic_and_node_verbs(probe, capsys):
     assert (code, out) == (0, "data: hello\n---\n"), err
     code, out, err = run(capsys, "topic", "echo", rc.DRIVE_STATE.name, "--once", "--field", "num_cables")
     assert (code, out) == (0, "2\n---\n"), err
+    # a non-message field as ros2topic prints it (print(submsg)), not a YAML/OrderedDict rendering
+    code, out, err = run(capsys, "topic", "echo", rc.DRIVE_STATE.name, "--once", "--field", "position_counts")
+    assert code == 0 and re.fullmatch(r"array\('q', \[(\d+), -\1\]\)\n---\n", out), (out, err)
+    code, out, err = run(capsys, "topic", "echo", rc.DRIVE_STATE.name, "--once", "--field", "header")
+    assert code == 0 and yaml.safe_load(out.split("---\n")[0])["frame_id"] == "", (out, err)
     code, out, _ = run(capsys, "topic", "echo", rc.DRIVE_STATE.name, rc.DRIVE_STATE.type_name, "--once")
     doc = yaml.safe_load(out.split("---\n")[0])
     assert code == 0 and doc["num_cables"] == 2 and doc["position_counts"] == [doc["tick"], -doc["tick"]]
@@ -303,6 +374,48 @@ def test_bag_record_cli_stop_after_and_compression(probe, capsys, tmp_path):
     assert code == 1 and f"Output folder '{out}' already exists." in err
     code, _, err = run(capsys, "bag", "info", str(out), "-s", "sqlite3")
     assert code == 1 and "stored as mcap, not sqlite3" in err
-    code, _, err = run(capsys, "bag", "record", "-o", str(tmp_path / "m"), "--compression-mode", "message",
+    code, _, err = run(capsys, "bag", "record", "-a", "-o", str(tmp_path / "m"), "--compression-mode", "message",
                        "--compression-format", "zstd")
     assert code == 1 and "MCAP storage plugin does not support message compression" in err
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_discovery_finds_every_node_of_a_graph_every_time_on_a_busy_machine(ros_domain, tmp_path):
+    """Five node processes and a spinning process on one of the two cores: `ros2 node list` names
+    every node 20 times out of 20, `ros2 param list` finds each node, `ros2 topic list` has every
+    topic, and stderr stays empty (no InvalidHandle traceback). Each call is a fresh process, as
+    from a shell: no daemon that knows the graph already."""
+    from corhda_tools.launcher import GraphLauncher, parse_scenario
+    from corhda_tools.testing import busy_loops
+
+    names = ["tf_publisher", "marker_publisher", "pick_pose_publisher", "trajectory_node", "force_distribution_node"]
+    pkgs = {"trajectory_node": "corhda_trajectory", "force_distribution_node": "corhda_fd"}
+    sc = parse_scenario({"name": "discovery", "common_parameters": {"robot": "corhda", "use_sim_time": False},
+                         "nodes": [{"name": n, "package": pkgs.get(n, "corhda_tools"), "executable": n,
+                                    "wait_for": []} for n in names]})
+    want = sorted(f"/{rc.DEFAULT_NAMESPACE}/{n}" for n in names)
+    g = GraphLauncher(sc, domain_id=ros_domain, log_dir=tmp_path / "log", echo=False)
+    env = ros_env(ros_domain)
+
+    def ros2(*argv: str) -> subprocess.CompletedProcess:
+        return subprocess.run([*ROS2, *argv], env=env, capture_output=True, text=True, timeout=120)
+
+    try:
+        g.start()
+        g.wait_ready(180.0)
+        with busy_loops(1):
+            lists = [ros2("node", "list") for _ in range(20)]
+            params = {n: ros2("param", "list", n) for n in want}
+            topics = [ros2("topic", "list") for _ in range(5)]
+    finally:
+        codes = g.stop(timeout_s=60.0)
+    found = [sorted(n for n in r.stdout.split() if n.startswith(f"/{rc.DEFAULT_NAMESPACE}/")) for r in lists]
+    assert sum(f == want for f in found) == 20, [f for f in found if f != want]
+    assert all(r.returncode == 0 and r.stderr == "" for r in lists), [r.stderr for r in lists if r.stderr][:1]
+    for n, r in params.items():
+        assert r.returncode == 0 and "  use_sim_time" in r.stdout.splitlines() and r.stderr == "", (n, r.stderr)
+    need = {rc.MARKERS.name, rc.PICK_POSES.name, rc.PLAN.name, rc.FORCE_PLAN.name, rc.TF_STATIC.name,
+            rc.FRAME_DESCRIPTION.name}
+    assert all(need <= set(r.stdout.split()) for r in topics), [sorted(need - set(r.stdout.split())) for r in topics]
+    assert all(c == 0 for c in codes.values()), codes
