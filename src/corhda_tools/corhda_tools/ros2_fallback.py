@@ -789,6 +789,20 @@ def cmd_interface_show(args: argparse.Namespace) -> int:
 
 # --------------------------------------------------------------------------- ros2 launch
 
+# corhda_bringup's launch files (launch_ros is not on PyPI) and the command that runs their graph here
+LAUNCH_EQUIVALENTS = {
+    "demo.launch.py": "corhda launch scenarios/demo.yaml [--namespace NS] (the same nodes and params files)",
+}
+
+
+def launch_equivalent(path: Path) -> str:
+    """What to run instead of a Python/XML launch file here (one clause for the refusal)."""
+    if path.name in LAUNCH_EQUIVALENTS:
+        return f"run its graph with: {LAUNCH_EQUIVALENTS[path.name]}"
+    return ("the CORHDA fallback runs scenario YAML files (corhda launch SCENARIO.yaml; scenarios/demo.yaml is "
+            "demo.launch.py's graph)")
+
+
 def cmd_launch(args: argparse.Namespace) -> int:
     from corhda_tools.launcher import ScenarioError, load_scenario, run_scenario
 
@@ -813,8 +827,8 @@ def cmd_launch(args: argparse.Namespace) -> int:
     else:
         path = Path(args.package_name)
     if path.suffix not in (".yaml", ".yml"):
-        print(f"ros2 launch: {unsupported(f'the launch file {path} (Python/XML)')}; it runs CORHDA scenario "
-              "YAML files through corhda_tools.launcher", file=sys.stderr)
+        print(f"ros2 launch: {unsupported(f'the launch file {path} (Python/XML)')}; {launch_equivalent(path)}",
+              file=sys.stderr)
         return 2
     try:
         sc = load_scenario(path)

@@ -75,6 +75,13 @@ def test_interface_show_as_ros2cli_prints_it(capsys):
     assert code == 1 and "Could not find the interface" in err
 
 
+def test_launch_of_a_bringup_launch_file_names_the_equivalent_command(capsys):
+    code, _, err = run(capsys, "launch", "corhda_bringup", "demo.launch.py")
+    assert code == 2 and len(err.strip().splitlines()) == 1, err
+    assert "demo.launch.py (Python/XML) is not supported by the CORHDA fallback" in err
+    assert "corhda launch scenarios/demo.yaml" in err
+
+
 def test_interface_show_no_comments_leaves_no_comment_marks(capsys):
     """Trailing comments go with their '#' (ros2cli's cut kept it: 'uint16 STATUS_ENABLED = 1   #')."""
     code, out, _ = run(capsys, "interface", "show", "corhda_msgs/msg/DriveState", "--no-comments")
@@ -355,6 +362,7 @@ def test_launch_runs_a_scenario_until_sigint(ros_domain, tmp_path):
     bad = subprocess.run([*ROS2, "launch", str(tmp_path / "x.launch.py")], env=ros_env(ros_domain),
                          capture_output=True, text=True, timeout=60)
     assert bad.returncode == 2 and "is not supported by the CORHDA fallback" in bad.stderr
+    assert "corhda launch SCENARIO.yaml" in bad.stderr and len(bad.stderr.strip().splitlines()) == 1
     args = subprocess.run([*ROS2, "launch", str(sc), "robot:=bench2"], env=ros_env(ros_domain),
                           capture_output=True, text=True, timeout=60)
     assert args.returncode == 2 and "launch arguments (robot:=bench2) is not supported" in args.stderr

@@ -106,3 +106,53 @@ def test_bag_view_renders_the_demo_bag(demo_bag, tmp_path):
     assert len(view["ee_path"]) > 10 and {mk.ns for mk in view["markers"].markers} >= {"frame", "task", "cables", "ee"}
     assert main([str(demo_bag), str(tmp_path / "v.png")]) == 0
     assert 10_000 < (tmp_path / "v.png").stat().st_size < 500_000
+
+
+def _two_robot_bag(path: Path) -> None:
+    """A bag of two robots on one /tf: the default one and robot_a (frames under 'robot_a/')."""
+    from geometry_msgs.msg import Point, TransformStamped
+    from rclpy.serialization import serialize_message
+    from visualization_msgs.msg import Marker, MarkerArray
+
+    from tf2_msgs.msg import TFMessage
+
+    def tf(parent: str, child: str, x: float) -> TransformStamped:
+        t = TransformStamped()
+        t.header.frame_id, t.child_frame_id = parent, child
+        t.transform.translation.x, t.transform.rotation.w = x, 1.0
+        return t
+
+    w = cb.open_writer(path, "mcap")
+    conn = {name: w.add_connection(name, spec.type_name, typestore=cb.typestore())
+            for name, spec in ((rc.TF_STATIC.name, rc.TF_STATIC), (rc.TF.name, rc.TF),
+                               (rc.MARKERS.name, rc.MARKERS), (rc.MARKERS.in_namespace("robot_a"), rc.MARKERS))}
+    t0 = 10**18
+    w.write(conn[rc.TF_STATIC.name], t0, serialize_message(TFMessage(transforms=[tf(rc.WORLD_FRAME, rc.FIXED_FRAME,
+                                                                                      0.0)])))
+    w.write(conn[rc.TF_STATIC.name], t0 + 1, serialize_message(TFMessage(transforms=[
+        tf(rc.WORLD_FRAME, "robot_a/corhda_frame", 5.0)])))
+    for k in range(3):
+        w.write(conn[rc.TF.name], t0 + 10 + k, serialize_message(TFMessage(transforms=[
+            tf(rc.FIXED_FRAME, rc.EE_FRAME, 0.1 * k), tf("robot_a/corhda_frame", "robot_a/ee", 1.0 + 0.1 * k)])))
+    for topic, frame in ((rc.MARKERS.name, rc.FIXED_FRAME),
+                         (rc.MARKERS.in_namespace("robot_a"), "robot_a/corhda_frame")):
+        mk = Marker(type=Marker.LINE_LIST, ns="frame", points=[Point(x=0.0), Point(x=1.0)])
+        mk.header.frame_id = frame
+        w.write(conn[topic], t0 + 20, serialize_message(MarkerArray(markers=[mk])))
+    w.close()
+
+
+def test_bag_view_reads_the_robot_of_a_namespace(tmp_path):
+    from corhda_tools.bag_view import main, read_view
+
+    _two_robot_bag(tmp_path / "b")
+    a = read_view(tmp_path / "b", namespace="robot_a")
+    assert a["fixed"] == "robot_a/corhda_frame" and a["static"][1][0] == 5.0
+    np.testing.assert_allclose(a["ee_path"][:, 0], [1.0, 1.1, 1.2])            # robot_a's EE only
+    assert [mk.header.frame_id for mk in a["markers"].markers] == ["robot_a/corhda_frame"]
+    d = read_view(tmp_path / "b")                                              # the default robot
+    assert d["fixed"] == rc.FIXED_FRAME and d["static"][1][0] == 0.0
+    np.testing.assert_allclose(d["ee_path"][:, 0], [0.0, 0.1, 0.2])
+    assert main([str(tmp_path / "b"), str(tmp_path / "a.png"), "--namespace", "robot_a"]) == 0
+    assert main([str(tmp_path / "b"), str(tmp_path / "x.png"), "--frame-prefix", "/bad"]) == 1
+    assert main([str(tmp_path / "b"), str(tmp_path / "x.png"), "--namespace", "robot_b"]) == 1
