@@ -48,9 +48,9 @@ def _statuses(probe: GraphProbe, status: int) -> list:
     return [m for m in probe.plan_status if m.status == status]
 
 
-def _enable_then_a_pick_runs(probe: GraphProbe, enable, picks, retry) -> None:
+def _enable_then_a_pick_runs(probe: GraphProbe, enable, picks, retry) -> int:
     """Call ``enable`` (again while it refuses with a message ``retry`` accepts, up to 60 s) until it
-    succeeds, the controller holds, and the next pick completes."""
+    succeeds, the controller holds, and the next pick completes. Returns the ground-truth row at HOLD."""
     r = enable()
     deadline = time.monotonic() + 60
     while not r.success and retry(r.message) and time.monotonic() < deadline:
@@ -58,10 +58,12 @@ def _enable_then_a_pick_runs(probe: GraphProbe, enable, picks, retry) -> None:
         r = enable()
     assert r.success, r.message
     assert probe.spin_until(lambda: probe.controller_state() == STATE_HOLD, 60), probe.controller_faults()
+    held = probe.truth_rows
     n_done, n_aborted = len(_statuses(probe, 4)), len(_statuses(probe, 5))
     picks.send(0.70, 0.95, 0.60)
     assert probe.spin_until(lambda: len(_statuses(probe, 4)) > n_done or len(_statuses(probe, 5)) > n_aborted, 90)
     assert len(_statuses(probe, 4)) == n_done + 1, [(m.plan_id, m.status, m.reason) for m in probe.plan_status]
+    return held
 
 
 def _wait_active(probe: GraphProbe) -> None:
@@ -377,6 +379,27 @@ def test_clear_after_a_cable_break_does_not_snap_the_ee(graph):
     assert speed[k] < 0.05 and speed[k] < STILL_MPS, why                              # no snap: still
     assert np.max(np.abs(np.diff(f, axis=0))) < 2.0                  # no tension jump on any cable
     assert f[:, 4].max() < 1.0 and np.max(np.abs(f[-1] - f_before)) < 2.0               # cable 5 slack
+    # the way back without a controller restart: the replaced cable's reference is re-taken (the EE
+    # located on the taut cables), enable tensions it, the next pick runs with every cable taut
+    from corhda_msgs.srv import ReReferenceCable
+    from std_srvs.srv import SetBool
+
+    reref = probe.node.create_client(ReReferenceCable, rc.resolve(rc.REREFERENCE_SERVICE))
+    enable = probe.node.create_client(SetBool, rc.resolve(rc.ENABLE_SERVICE))
+    assert reref.wait_for_service(timeout_sec=30) and enable.wait_for_service(timeout_sec=30)
+
+    def call(cli, req):
+        fut = cli.call_async(req)
+        assert probe.spin_until(fut.done, 30)
+        return fut.result()
+
+    r = call(reref, ReReferenceCable.Request(cable=9))
+    assert not r.success and "1..8" in r.message, r.message
+    r = call(reref, ReReferenceCable.Request(cable=5))
+    assert r.success and "re-referenced at the next enable" in r.message, r.message
+    held = _enable_then_a_pick_runs(probe, lambda: call(enable, SetBool.Request(data=True)), PickSender(probe),
+                                    retry=lambda m: "still latched" in m)
+    assert np.min(np.asarray(probe.truth_tensions[held:])) >= 20.0        # every cable taut again (f_min)
 
 
 # -- class 7: managed nodes ----------------------------------------------------------------------

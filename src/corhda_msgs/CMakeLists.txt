@@ -18,6 +18,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/GroundTruth.msg"
   "msg/PlanStatus.msg"
   "srv/InjectFault.srv"
+  "srv/ReReferenceCable.srv"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs
 )
 

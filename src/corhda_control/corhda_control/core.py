@@ -159,6 +159,7 @@ class ControllerCore:
         #: the drive side stopped on its own (quick-stop bit seen): in FAULT the controller acknowledges
         #: with disabled commands (the drive accepts them once at rest) and enable re-homes the hold
         self.drive_stopped = False
+        self._rereference = np.zeros(self.m, dtype=bool)   # cables whose encoder reference enable re-takes
         self._path_bound = None          # the executing plan whose drive path was issued
         self._path_id = 0
         self._new_paths: list[DrivePath] = []
@@ -326,7 +327,9 @@ class ControllerCore:
         if self.executor.moving:
             raise ControllerStateError("still stopping; enable once the robot holds")
         st = self.last_state
-        if self.drive_stopped:
+        if self._rereference.any():
+            self._rereference_cables(st)
+        elif self.drive_stopped:
             self.rehome_hold(st)
         hold = self.executor.hold
         fe_act = np.asarray(st.following_error_counts, dtype=float)
@@ -356,38 +359,107 @@ class ControllerCore:
         return st.status_word is not None and bool(np.any(np.asarray(st.status_word, dtype=np.int64)
                                                           & self.STATUS_QUICK_STOP))
 
-    def measured_pose(self, st: DriveState, iterations: int = 8) -> np.ndarray:
-        """The pose whose model angles (at its hold tensions) match the drives' measured positions:
-        forward kinematics through the controller's own model (stretch, pulleys, homing offsets),
-        Gauss-Newton from the held pose, least squares over the m cables."""
+    def measured_pose(self, st: DriveState, iterations: int = 8, exclude: np.ndarray | None = None,
+                      tensions_n: np.ndarray | None = None, start: np.ndarray | None = None,
+                      check: bool = True) -> np.ndarray:
+        """The pose whose model angles (at its hold tensions, or ``tensions_n``) match the drives' measured
+        positions: forward kinematics through the controller's own model (stretch, pulleys, homing
+        offsets), least squares over the m cables without the ``exclude`` mask's (at least 6 remain),
+        Levenberg-Marquardt from the held pose (or ``start``). ``check``: refuse a residual beyond
+        MAX_REHOME_RESIDUAL_M on any cable used (no pose describes the measurements)."""
         from corhda_kinematics.ik import inverse_kinematics
 
         hold = self.executor.hold
-        target = np.asarray(st.position_counts, dtype=float) - self.offset
-        tensions = hold.tensions_n
+        fit = np.ones(self.m, dtype=bool) if exclude is None else ~np.asarray(exclude, dtype=bool)
+        if int(fit.sum()) < 6:
+            raise ControllerStateError(f"cannot locate the EE on {int(fit.sum())} taut cables (6 needed)")
+        measured = np.asarray(st.position_counts, dtype=float) - self.offset
+        tensions = hold.tensions_n if tensions_n is None else np.asarray(tensions_n, dtype=float)
         z = np.zeros(self.m)
 
         def theta(x: np.ndarray) -> np.ndarray:
             lengths = inverse_kinematics(self.robot.geometry, x).lengths_m[0]
             return self.ff.compute(lengths, z, z, tensions).theta_counts
 
-        x = np.asarray(hold.pose, dtype=float).copy()
+        def residual(x: np.ndarray) -> np.ndarray:
+            return (measured - theta(x))[fit]
+
+        x = np.asarray(hold.pose if start is None else start, dtype=float).copy()
         step = 1e-5
-        for _ in range(int(iterations)):
-            base = theta(x)
-            jac = np.stack([(theta(x + step * e) - base) / step for e in np.eye(6)], axis=1)
-            dx = np.linalg.lstsq(jac, target - base, rcond=None)[0]
-            x = x + dx
-            if np.max(np.abs(dx[:3])) < 1e-7:
-                break
-        residual_m = np.abs(theta(x) - target) / self.robot.winch.counts_per_m
+        r = residual(x)
+        cost, lam = float(r @ r), 1e-6
+        # Levenberg-Marquardt: on the six cables left after a break plain Gauss-Newton diverged
+        for _ in range(4 * int(iterations)):
+            jac = np.stack([(r - residual(x + step * e)) / step for e in np.eye(6)], axis=1)
+            jtj, g = jac.T @ jac, jac.T @ r
+            dx = np.linalg.solve(jtj + lam * np.diag(np.diag(jtj)) + 1e-12 * np.eye(6), g)
+            r_try = residual(x + dx)
+            c = float(r_try @ r_try)
+            if c < cost:
+                x, r, cost, lam = x + dx, r_try, c, max(lam * 0.1, 1e-9)
+                if np.max(np.abs(dx[:3])) < 1e-7:
+                    break
+            else:
+                lam *= 10.0
+                if lam > 1e6:
+                    break
+        residual_m = np.zeros(self.m)
+        residual_m[fit] = np.abs(residual(x)) / self.robot.winch.counts_per_m
         worst = int(np.argmax(residual_m))
-        if residual_m[worst] > MAX_REHOME_RESIDUAL_M:
+        if check and residual_m[worst] > MAX_REHOME_RESIDUAL_M:
             raise ControllerStateError(
                 f"cannot locate the EE from the measured drive positions: cable {worst + 1} is "
                 f"{residual_m[worst] * 1e3:.1f} mm off every pose (limit {MAX_REHOME_RESIDUAL_M * 1e3:.0f} mm); "
                 "a cable slack or broken, or an encoder reference lost: re-commission before enabling")
         return x
+
+    def request_rereference(self, cable: int) -> str:
+        """After a cable was replaced (or re-attached, straight at 0 N): its encoder reference is
+        re-taken at the next :meth:`enable`, from the EE located on the other cables. Returns what
+        will happen; raises ControllerStateError while the controller drives the cables."""
+        if not 1 <= int(cable) <= self.m:
+            raise ControllerStateError(f"cable {cable}: expected 1..{self.m}")
+        if self.state in (State.TENSIONING, State.ACTIVE, State.DISABLING):
+            raise ControllerStateError(f"cable {cable} can be re-referenced only while stopped (fault or "
+                                       f"disabled), not {self.state.value}")
+        self._rereference[int(cable) - 1] = True
+        return (f"cable {cable} is re-referenced at the next enable (EE located on the other cables, the "
+                "cable taken as straight at its measured tension), then tensioned")
+
+    def _rereference_cables(self, st: DriveState) -> None:
+        """The pending re-references (:meth:`request_rereference`): locate the EE on the other (taut)
+        cables with their measured tensions, then each pending cable's offset from that pose and its
+        own measured tension (Eq. 3.1 inverted, >= 0); the hold moves to the located pose."""
+        from corhda_kinematics.ik import inverse_kinematics
+
+        pending = self._rereference.copy()
+        f = np.maximum(estimate_tension(self.robot, np.asarray(st.following_error_counts, dtype=float),
+                                        self._zeros, self._zeros), 0.0)
+        try:                # on every other cable: a nearly slack one still fits within a millimetre
+            pose = self.measured_pose(st, exclude=pending, tensions_n=f)
+        except ControllerStateError:
+            # one cable lost often leaves another slack (the EE hangs on six): located on the taut
+            # ones, from the fit over all (six cables admit mirror poses: start near the right one)
+            rough = self.measured_pose(st, exclude=pending, tensions_n=f, check=False)
+            slack = f < self.params.tension_stop_min_n
+            pose = self.measured_pose(st, exclude=pending | slack, tensions_n=f, start=rough)
+        lengths = inverse_kinematics(self.robot.geometry, pose).lengths_m[0]
+        offs = homing_offsets(self.robot, self.params, lengths, st.position_counts, f)
+        offset = np.asarray(self.offset, dtype=float).copy()
+        offset[pending] = offs[pending]
+        self.offset = offset        # inside enable: the tensioning's bias starts from the drives' set-points
+        self._rereference[:] = False
+        self._hold_at(pose, lengths)
+
+    def _hold_at(self, pose: np.ndarray, lengths: np.ndarray) -> None:
+        hold = self.executor.hold
+        hold_fd = self.executor.hold_fd
+        try:
+            tensions = hold.tensions_n if hold_fd is None else np.asarray(hold_fd(pose), dtype=float)
+        except (ValueError, RuntimeError) as exc:     # e.g. no force-feasible hold there
+            raise ControllerStateError(f"cannot hold at the measured pose {np.round(pose, 4).tolist()}: "
+                                       f"{exc}".splitlines()[0]) from None
+        self.executor.set_hold(pose, lengths, tensions, hold.fc_mask)
 
     def rehome_hold(self, st: DriveState) -> bool:
         """After a stop the controller did not drive (the drive side braked along its path): hold
@@ -400,13 +472,7 @@ class ControllerCore:
         lengths = inverse_kinematics(self.robot.geometry, pose).lengths_m[0]
         if np.max(np.abs(lengths - hold.lengths_m)) <= self.params.start_tolerance_m:
             return False
-        hold_fd = self.executor.hold_fd
-        try:
-            tensions = hold.tensions_n if hold_fd is None else np.asarray(hold_fd(pose), dtype=float)
-        except (ValueError, RuntimeError) as exc:     # e.g. no force-feasible hold there
-            raise ControllerStateError(f"cannot hold at the measured pose {np.round(pose, 4).tolist()}: "
-                                       f"{exc}".splitlines()[0]) from None
-        self.executor.set_hold(pose, lengths, tensions, hold.fc_mask)
+        self._hold_at(pose, lengths)
         return True
 
     def _tension_terms_at(self, k: int) -> FeedforwardTerms:

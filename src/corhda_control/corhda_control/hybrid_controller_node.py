@@ -39,6 +39,7 @@ from corhda_msgs.msg import (
     PlanStatus,
     TrajectoryChunk,
 )
+from corhda_msgs.srv import ReReferenceCable
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
@@ -62,6 +63,7 @@ from corhda_control.params import (
     realtime_lookahead_ticks,
     replace_params,
 )
+from corhda_control.plan_authority import PlanAuthority
 from corhda_control.plans import executable_plan, hold_reference, hold_tensions
 from corhda_control.safety import ControllerStateError, State
 from corhda_fd.force_pair_parameters import declare_force_pair_parameters
@@ -106,15 +108,6 @@ _STATE = {"disabled": ControllerStatus.STATE_DISABLED, "tensioning": ControllerS
 _EVENTS = {"started": PlanStatus.EXECUTING, "finished": PlanStatus.DONE, "rejected": PlanStatus.ABORTED,
            "aborted": PlanStatus.ABORTED, "stopped": PlanStatus.ABORTED}
 
-
-_MAX_WAITING_HALVES = 64      # plan halves kept while their other half / verdict is missing
-
-
-def _keep(store: dict, key: int, value) -> None:
-    """Insert into a bounded dict of waiting plan halves (the oldest go first: replays cannot fill memory)."""
-    store[key] = value
-    while len(store) > _MAX_WAITING_HALVES:
-        del store[next(iter(store))]
 
 
 class HybridControllerNode(ManagedNode):
@@ -258,15 +251,8 @@ class HybridControllerNode(ManagedNode):
                               log=self._log, before_answer=self._install_prepared)
         self.link.active = False
 
-        self._trajectories: dict[int, TrajectoryChunk] = {}
-        self._force_plans: dict[int, ForcePlanChunk] = {}
-        self._accepted: dict[int, float] = {}     # plan id -> wall time its ACCEPTED status arrived
-        self._session: int | None = None           # the trajectory node session plans are taken from
-        self._foreign_sessions: set[int] = set()
+        self.authority = PlanAuthority()           # which plans may move the robot
         self._session_future = None
-        self._incomplete_reported: set[int] = set()
-        self._authority_timeout_s = 5.0
-        self.refused_plans = 0
         self._pick_requests: dict[int, PlanStatus] = {}
         self._load_cells: np.ndarray | None = None
         self._last_state_name = ""
@@ -322,6 +308,7 @@ class HybridControllerNode(ManagedNode):
             keep(self.create_subscription(LoadCells, rc.LOAD_CELLS.topic, self._on_load_cells,
                                           qos_for(rc.LOAD_CELLS)))
         keep(self.create_service(SetBool, rc.ENABLE_SERVICE, self._on_enable))
+        keep(self.create_service(ReReferenceCable, rc.REREFERENCE_SERVICE, self._on_rereference))
         self._session_cli = self.create_client(Trigger, rc.TRAJECTORY_SESSION_SERVICE)
         keep(self._session_cli)
         keep(self.create_timer(0.01, self._wall_watchdog, clock=Clock(clock_type=ClockType.STEADY_TIME)))
@@ -443,7 +430,7 @@ class HybridControllerNode(ManagedNode):
 
     def _wall_watchdog(self) -> None:
         """Liveness: the newest drive state is too old (realtime), or the plant went silent (lockstep)."""
-        if self._accepted:
+        if self.authority.waiting:
             self._expire_unauthorised()
         limit = self._liveness_s if self._lockstep else self._state_timeout_s
         reason = self.link.check_liveness(time.monotonic(), limit)
@@ -479,31 +466,29 @@ class HybridControllerNode(ManagedNode):
 
     # -- plans ---------------------------------------------------------------------------
     def _on_trajectory(self, msg: TrajectoryChunk) -> None:
-        _keep(self._trajectories, int(msg.plan_id), msg)
+        self.authority.add_half("trajectory", int(msg.plan_id), msg)
         self._try_submit(int(msg.plan_id))
 
     def _on_force_plan(self, msg: ForcePlanChunk) -> None:
-        _keep(self._force_plans, int(msg.plan_id), msg)
+        self.authority.add_half("force plan", int(msg.plan_id), msg)
         self._try_submit(int(msg.plan_id))
 
     def _on_plan_status(self, msg: PlanStatus) -> None:
         if msg.status == PlanStatus.ACCEPTED and msg.plan_id:
             pid = int(msg.plan_id)
-            session = rc.plan_session(pid)
-            if session in self._foreign_sessions:
-                self._refuse_plan(pid, session)
+            verdict = self.authority.accept(pid, time.monotonic())
+            if verdict == "refused":
+                self._log_refused(pid, rc.plan_session(pid))
                 return
-            self._accepted[pid] = time.monotonic()
             self._pick_requests[pid] = msg
-            if session == self._session:
+            if verdict == "ok":
                 self._try_submit(pid)
             else:
                 self._ask_session()
         elif msg.status == PlanStatus.REJECTED and msg.plan_id:
-            self._trajectories.pop(int(msg.plan_id), None)
-            self._force_plans.pop(int(msg.plan_id), None)
+            self.authority.reject(int(msg.plan_id))
 
-    # -- plan authority: only this graph's trajectory node (its session, asked by service) -------
+    # -- plan authority (corhda_control.plan_authority): this graph's trajectory node session --------
     def _ask_session(self) -> None:
         """Ask the trajectory node for its session (answered later in _on_session_reply)."""
         if self._session_future is not None or not self._session_cli.service_is_ready():
@@ -520,57 +505,38 @@ class HybridControllerNode(ManagedNode):
             session = None
         if session is None:
             return
-        if session != self._session:
-            if self._session is not None:
-                self._foreign_sessions.add(self._session)     # the trajectory node restarted
-            self._session = session
+        changed, refused = self.authority.on_session(session)
+        if changed:
             self.get_logger().info(f"plans authorised from trajectory session {session:#x}")
-        for pid in list(self._accepted):
-            s = rc.plan_session(pid)
-            if s == self._session:
-                self._try_submit(pid)
-            else:
-                self._foreign_sessions.add(s)
-                self._refuse_plan(pid, s)
+        for pid, s in refused:
+            self._log_refused(pid, s)
+        for pid in self.authority.ready():
+            self._try_submit(pid)
 
-    def _refuse_plan(self, plan_id: int, session: int) -> None:
-        self._accepted.pop(plan_id, None)
+    def _log_refused(self, plan_id: int, session: int) -> None:
         self._pick_requests.pop(plan_id, None)
-        self._trajectories.pop(plan_id, None)
-        self._force_plans.pop(plan_id, None)
-        self.refused_plans += 1
         self.get_logger().error(
             f"plan {plan_id:#x} refused: session {session:#x} is not this graph's trajectory node "
-            f"(session {self._session or 0:#x}); a replayed or foreign plan never moves the robot",
+            f"(session {self.authority.session or 0:#x}); a replayed or foreign plan never moves the robot",
             throttle_duration_sec=1.0)
 
     def _expire_unauthorised(self) -> None:
         """Accepted plans whose session could not be confirmed in time are refused; an accepted plan
         still incomplete here after a second is reported (which half never arrived)."""
-        now = time.monotonic()
-        self._incomplete_reported &= self._accepted.keys()
-        for pid, t in list(self._accepted.items()):
-            if now - t > 1.0 and pid not in self._incomplete_reported:
-                missing = [name for name, store in (("trajectory", self._trajectories),
-                                                    ("force plan", self._force_plans)) if pid not in store]
-                if missing:
-                    self._incomplete_reported.add(pid)
-                    self.get_logger().warning(f"plan {pid:#x} accepted {now - t:.1f} s ago: its "
-                                              f"{' and '.join(missing)} never arrived here")
-            if rc.plan_session(pid) != self._session:
-                if now - t > self._authority_timeout_s:
-                    self._refuse_plan(pid, rc.plan_session(pid))
-                else:
-                    self._ask_session()
+        out = self.authority.expire(time.monotonic())
+        for pid, age, missing in out.incomplete:
+            self.get_logger().warning(f"plan {pid:#x} accepted {age:.1f} s ago: its "
+                                      f"{' and '.join(missing)} never arrived here")
+        for pid, s in out.refused:
+            self._log_refused(pid, s)
+        if out.ask_session:
+            self._ask_session()
 
     def _try_submit(self, plan_id: int) -> None:
-        if plan_id not in self._accepted or plan_id not in self._trajectories or plan_id not in self._force_plans:
+        halves = self.authority.take(plan_id)
+        if halves is None:
             return
-        if rc.plan_session(plan_id) != self._session:
-            return
-        tmsg = self._trajectories.pop(plan_id)
-        fmsg = self._force_plans.pop(plan_id)
-        self._accepted.pop(plan_id, None)
+        tmsg, fmsg = halves
         m = self.robot.num_cables
         try:
             traj = trajectory_from_msg(tmsg, m)
@@ -701,7 +667,7 @@ class HybridControllerNode(ManagedNode):
                      KeyValue(key="drive_epoch", value=f"{self.link.epoch or 0:#x}"),
                      KeyValue(key="lookahead_ticks", value=str(self.lookahead)),
                      *[KeyValue(key=k, value=str(v)) for k, v in self.link.counters().items()],
-                     KeyValue(key="refused_plans", value=str(self.refused_plans)),
+                     KeyValue(key="refused_plans", value=str(self.authority.refused)),
                      KeyValue(key="plan_id", value=str(st.plan_id or 0)),
                      KeyValue(key="queued_plans", value=str(st.queued)),
                      KeyValue(key="watchdog_total_missed", value=str(st.watchdog_total_missed)),
@@ -718,6 +684,15 @@ class HybridControllerNode(ManagedNode):
 
     def _on_enable(self, req: SetBool.Request, resp: SetBool.Response) -> SetBool.Response:
         resp.success, resp.message = self.link.enable(bool(req.data))
+        return resp
+
+    def _on_rereference(self, req: ReReferenceCable.Request, resp: ReReferenceCable.Response
+                        ) -> ReReferenceCable.Response:
+        try:
+            resp.success, resp.message = True, self.core.request_rereference(int(req.cable))
+            self.get_logger().warning(resp.message)
+        except ControllerStateError as exc:
+            resp.success, resp.message = False, str(exc)
         return resp
 
     def _on_set_parameters(self, params) -> SetParametersResult:
@@ -754,7 +729,7 @@ class HybridControllerNode(ManagedNode):
         return (f"hybrid_controller: ticks={self.ticks} epoch={self.link.epoch or 0:#x} "
                 f"state={self.core.state.value} duplicate_states={c['duplicate_states']} "
                 f"foreign_states={c['foreign_states']} filled_ticks={c['filled_ticks']} "
-                f"refused_plans={self.refused_plans}")
+                f"refused_plans={self.authority.refused}")
 
 
 def main(args: list[str] | None = None) -> int:

@@ -141,5 +141,6 @@ def plan_session(plan_id: int) -> int:
 
 # Services (relative like the topics: resolve(name, namespace) for a client outside the namespace)
 ENABLE_SERVICE = "controller/enable"        # std_srvs/srv/SetBool
+REREFERENCE_SERVICE = "controller/rereference_cable"   # corhda_msgs/srv/ReReferenceCable
 TRAJECTORY_SESSION_SERVICE = "trajectory/session"   # std_srvs/srv/Trigger: message = session id
 FAULT_SERVICE = "sim/inject_fault"           # corhda_msgs/srv/InjectFault

@@ -514,7 +514,7 @@ class _LoopBase:
         """The controller side of one period: the link takes the drive state (None: it was lost on
         the way and never arrives; the link fills the gap with the next one)."""
         if state is not None and state.tick != self._answered:
-            self.link.on_state(state)
+            self.link.on_state(state, now=float(state.tick) * self.period)   # sim time as the link's clock
             self._answered = state.tick
 
     def _to_drive(self, tick: int) -> tuple[DriveCommand, int]:
