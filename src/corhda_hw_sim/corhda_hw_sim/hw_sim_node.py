@@ -47,7 +47,7 @@ from corhda_hw_sim.setpoint_queue import (
     DEFAULT_HOLD_TICKS,
     QUEUED,
     SetpointQueue,
-    plausibility_limits,
+    drive_limits,
 )
 from corhda_ros import ros_contract as rc
 from corhda_ros.lifecycle import ManagedNode
@@ -69,6 +69,8 @@ from corhda_ros.ros_qos import (
 )
 
 _RING = 4096      # ticks of publish times kept for the round-trip measurement
+_HIST_US = 2      # per-tick cost histograms of the run: 2 us bins ...
+_HIST_BINS = 5000  # ... up to 10 ms (the last bin holds everything beyond)
 
 
 def _stamp(ns: int) -> Time:
@@ -93,6 +95,115 @@ class LatencyWindow:
         v = self._v[:n]
         self._n = 0
         return float(np.percentile(v, 50)), float(np.percentile(v, 99)), float(v.max()), n
+
+
+def _hist_quantiles(hist: np.ndarray, qs: tuple[float, ...]) -> list[float]:
+    """Quantiles [us] of a _HIST_US-bin histogram (the upper edge of the bin reaching each one)."""
+    n = int(hist.sum())
+    if n == 0:
+        return [float("nan")] * len(qs)
+    cum = np.cumsum(hist)
+    return [float((int(np.searchsorted(cum, q * n)) + 1) * _HIST_US) for q in qs]
+
+
+class CycleMonitor:
+    """The drive loop's own timing. Per cycle: its lateness against the schedule (a cycle starting
+    more than one period after it was due is late: the plant did not keep up; realtime only) and
+    its cost, the loop thread's CPU from one cycle start to the next (the cycle's own work and the
+    callbacks spun before the next one) and the wall time from its start until its state is
+    simulated. Windows (taken by the 1 Hz diagnostics) and run totals (the summary). A re-anchored
+    schedule (far behind: the sim clock slips against the wall clock) is counted with its slip."""
+
+    def __init__(self, period_s: float, window: int = 2048) -> None:
+        self.period_s = float(period_s)
+        self.cycles = 0
+        self.late_cycles = 0              # run total: started > one period behind schedule
+        self.max_lateness_s = 0.0
+        self.reanchors = 0
+        self.slip_s = 0.0                 # total time the schedule was moved back (sim clock slipped)
+        self.cpu_ns_total = 0             # loop-thread CPU of the measured cycles
+        self.cpu_cycles = 0
+        self._size = int(window)
+        self._cpu = np.zeros(self._size)      # this window's per-cycle CPU [us]
+        self._busy = np.zeros(self._size)     # ... and busy wall time [us]
+        self._n = 0
+        self._nb = 0
+        self._late_w = 0
+        self._max_late_w = 0.0
+        self._cpu_hist = np.zeros(_HIST_BINS + 1, dtype=np.int64)
+        self._busy_hist = np.zeros(_HIST_BINS + 1, dtype=np.int64)
+        self._cpu_prev = -1
+
+    def start(self, lateness_s: float, cpu_ns: int) -> None:
+        """A cycle starts ``lateness_s`` after it was due; ``cpu_ns``: the loop thread's CPU clock."""
+        self.cycles += 1
+        if lateness_s > self.period_s:
+            self.late_cycles += 1
+            self._late_w += 1
+            if lateness_s > self._max_late_w:
+                self._max_late_w = lateness_s
+                if lateness_s > self.max_lateness_s:
+                    self.max_lateness_s = lateness_s
+        prev, self._cpu_prev = self._cpu_prev, cpu_ns
+        if prev >= 0:
+            d = cpu_ns - prev
+            self.cpu_ns_total += d
+            self.cpu_cycles += 1
+            if self._n == self._size:
+                self._fold()
+            self._cpu[self._n] = d * 1e-3
+            self._n += 1
+
+    def done(self, busy_s: float) -> None:
+        """The cycle's state is simulated ``busy_s`` after the cycle started."""
+        if self._nb < self._size:
+            self._busy[self._nb] = busy_s * 1e6
+            self._nb += 1
+
+    def pause(self) -> None:
+        """No cycle for a while (deactivated): the next start measures no cost across the gap."""
+        self._cpu_prev = -1
+
+    def reanchored(self, slip_s: float) -> None:
+        self.reanchors += 1
+        self.slip_s += slip_s
+
+    def _fold(self) -> None:
+        """Move the window's samples into the run histograms."""
+        for v, h, n in ((self._cpu, self._cpu_hist, self._n), (self._busy, self._busy_hist, self._nb)):
+            if n:
+                idx = np.minimum((v[:n] / _HIST_US).astype(np.int64), _HIST_BINS)
+                h += np.bincount(idx, minlength=_HIST_BINS + 1)
+        self._n = self._nb = 0
+
+    def take_window(self) -> dict[str, float]:
+        """p50/p99/max [us] of the cycles since the last call, their late count and worst lateness."""
+        out: dict[str, float] = {"window_cycles": float(self._n), "window_late_cycles": float(self._late_w),
+                                 "window_max_lateness_us": self._max_late_w * 1e6}
+        for key, v, n in (("cpu", self._cpu, self._n), ("busy", self._busy, self._nb)):
+            if n:
+                p50, p99 = np.percentile(v[:n], (50.0, 99.0))
+                out |= {f"tick_{key}_p50_us": float(p50), f"tick_{key}_p99_us": float(p99),
+                        f"tick_{key}_max_us": float(v[:n].max())}
+            else:
+                out |= {f"tick_{key}_p50_us": float("nan"), f"tick_{key}_p99_us": float("nan"),
+                        f"tick_{key}_max_us": float("nan")}
+        self._fold()
+        self._late_w = 0
+        self._max_late_w = 0.0
+        return out
+
+    def run_stats(self) -> dict[str, float]:
+        """Run totals: late cycles, worst lateness, slip, and the per-cycle cost's mean/p50/p99/max [us]."""
+        self._fold()
+        out = {"cycles": float(self.cycles), "late_cycles": float(self.late_cycles),
+               "max_lateness_us": self.max_lateness_s * 1e6, "reanchors": float(self.reanchors),
+               "clock_slip_ms": self.slip_s * 1e3,
+               "tick_cpu_mean_us": self.cpu_ns_total / self.cpu_cycles * 1e-3 if self.cpu_cycles else float("nan")}
+        for key, h in (("cpu", self._cpu_hist), ("busy", self._busy_hist)):
+            p50, p99, mx = _hist_quantiles(h, (0.5, 0.99, 1.0))
+            out |= {f"tick_{key}_p50_us": p50, f"tick_{key}_p99_us": p99, f"tick_{key}_max_us": mx}
+        return out
 
 
 class HwSimNode(ManagedNode):
@@ -143,6 +254,8 @@ class HwSimNode(ManagedNode):
         d("max_ticks", 0, ParameterDescriptor(description="stop simulating after N ticks (0: never)",
                                               integer_range=[IntegerRange(from_value=0, to_value=2**62)]))
         self.mode = str(self.get_parameter("mode").value)
+        self._wall = time.monotonic            # the drive cycle's schedule (tests inject a fake one)
+        self._thread_cpu = time.thread_time_ns   # the loop thread's CPU time
         self.configure_error = ""
         self._active = False
         self._entities: list = []
@@ -177,8 +290,11 @@ class HwSimNode(ManagedNode):
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
         self._active = False
         self._flush_truth()
+        mon = self.cycle_monitor
+        late = (f"; {mon.late_cycles} of {mon.cycles} cycles started late (worst {mon.max_lateness_s * 1e3:.1f} ms, "
+                f"schedule slipped {mon.slip_s * 1e3:.0f} ms)" if mon.late_cycles else "")
         self.get_logger().warning(f"inactive: drive cycle stopped at tick {self.state.tick} "
-                                  "(drives hold still, brakes closed)")
+                                  f"(drives hold still, brakes closed){late}")
         return TransitionCallbackReturn.SUCCESS
 
     def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -222,13 +338,10 @@ class HwSimNode(ManagedNode):
         self.plant.step(self.plant.hold_command())     # loads/compiles the kernel now, not in tick 1
         self.state = self.plant.reset(pose, tensions)
         self.epoch = secrets.randbits(63) | 1
-        # the drive's plausibility check: the axis's speed and acceleration (nominal winch, f_max)
-        robot = self.plant.robot
-        step, dstep, start = plausibility_limits(robot.winch, self.period_s, robot.tension.f_max_n,
-                                                 robot.drive.fe_per_torque_counts_per_nm)
+        # the drive's checks: plausibility (the axis's speed and acceleration) and the following-error window
         self.queue = SetpointQueue(self.m, self.period_s, int(gp("extrapolate_ticks").value),
                                    int(gp("hold_ticks").value), int(gp("queue_capacity_ticks").value),
-                                   max_step_counts=step, max_step_change_counts=dstep, max_start_step_counts=start)
+                                   **drive_limits(self.plant.robot, self.period_s))
         self._fault_logged = ""
         self.rejected_paths = 0
         self.queue.reset(self.state.tick, self.plant.hold_command())
@@ -240,6 +353,8 @@ class HwSimNode(ManagedNode):
         self.dropped_states = 0
         self.resent_states = 0
         self.sim_overruns = 0
+        self.cycle_monitor = CycleMonitor(self.period_s)
+        self._late_logged = (0.0, 0)          # (clock, late cycles) of the last lateness warning
         self._latency = LatencyWindow()
         self._pub_wall = np.zeros(_RING)          # monotonic publish time of each state tick (ring)
         self._arrival: dict[int, tuple[float, int]] = {}   # tick -> (arrival, round trip us)
@@ -302,7 +417,7 @@ class HwSimNode(ManagedNode):
                                    rejected_commands=self.rejected_commands + c.conflicts + c.too_early
                                    + c.ignored_in_stop)
         msg.header.stamp = self._stamp_of(st.tick)
-        self._pub_wall[st.tick % _RING] = time.monotonic()
+        self._pub_wall[st.tick % _RING] = self._wall()
         self._state_pub.publish(msg)
         if self._publish_clock and st.tick % self._clock_every == 0:
             self._clock_pub.publish(ClockMsg(clock=msg.header.stamp))
@@ -366,6 +481,7 @@ class HwSimNode(ManagedNode):
         """Lockstep: simulate one cycle and publish its state; a dropped state (fault injection) is
         not published and the plant goes on to the next tick at once."""
         self._last_step_wall = time.monotonic()
+        self.cycle_monitor.start(0.0, self._thread_cpu())      # lockstep: cost only, no schedule
         state, applied = self._simulate_cycle()
         while state.dropped:
             self.dropped_states += 1
@@ -401,7 +517,7 @@ class HwSimNode(ManagedNode):
         self._commands_received += 1
         if not self._active:
             return                     # no drive cycle: commands are not for us to apply
-        now = time.monotonic()
+        now = self._wall()
         cmd = self._to_arrays(msg)
         if cmd is None:
             return
@@ -436,43 +552,71 @@ class HwSimNode(ManagedNode):
         """Realtime mode, paced like a fieldbus cycle: at the start of cycle k (wall time t0 + k T) the
         state of tick k is published and the command stamped k is taken; cycle k is then simulated
         and its resulting state waits for the start of cycle k+1. Between cycles the executor runs
-        (commands arrive). So the controller has exactly d cycles from state k to command k + d."""
+        (commands arrive). So the controller has exactly d cycles from state k to command k + d.
+
+        A plant that does not keep up says so: every cycle starting more than one period after it
+        was due is counted (late_cycles, the worst lateness; the catch-up cycles run back to back),
+        and far behind (50 periods) the schedule is moved to now, the slip counted (clock_slip_ms,
+        sim_overruns) and logged: the sim clock then runs behind the wall clock by that much."""
         while not stop() and not self._active:          # the cycle starts with activation
             executor.spin_once(timeout_sec=0.05)
         if stop():
             return
+        clock, cpu, mon = self._wall, self._thread_cpu, self.cycle_monitor     # built by configure
         limit = 50 * self.period_s
-        self._t0_wall = time.monotonic()
+        self._t0_wall = clock()
         self._k0 = int(self.state.tick)
         self._stamp0_ns = self.get_clock().now().nanoseconds
+        mon.start(0.0, cpu())
         self._publish_state()                 # tick k0, at t0
         pending, self._applied = self._simulate_cycle()
+        mon.done(clock() - self._t0_wall)
         while not stop():
             if not self._active:
                 # deactivated: no cycle; on re-activation the cycle goes on from the pending state
+                mon.pause()
                 executor.spin_once(timeout_sec=0.05)
                 if self._active:        # re-anchor the wall clock (and the stamps) at the pending tick
-                    self._t0_wall, self._k0 = time.monotonic(), int(pending.tick)
+                    self._t0_wall, self._k0 = clock(), int(pending.tick)
                     self._stamp0_ns = self.get_clock().now().nanoseconds
                 continue
             due = self._t0_wall + (int(pending.tick) - self._k0) * self.period_s
-            now = time.monotonic()
+            now = clock()
             if now < due:
                 executor.spin_once(timeout_sec=due - now)
                 continue
             if self._max_ticks and pending.tick >= self._max_ticks:
+                mon.pause()
                 executor.spin_once(timeout_sec=0.05)
                 continue
+            mon.start(now - due, cpu())
             if now - due > limit:
                 # the simulator itself fell behind (a real drive never does): re-anchor, count it
                 self.sim_overruns += 1
+                mon.reanchored(now - due)
                 self._t0_wall = now - (int(pending.tick) - self._k0) * self.period_s
+                self.get_logger().warning(
+                    f"the plant fell {(now - due) * 1e3:.0f} ms behind its 1 ms schedule at tick {pending.tick}: "
+                    f"schedule moved to now (sim clock {mon.slip_s * 1e3:.0f} ms behind the wall clock in all, "
+                    f"{mon.reanchors} times)", throttle_duration_sec=1.0)
             if pending.dropped:
                 self.dropped_states += 1
             else:
                 self._publish_state()
             self._take_arrived_commands(executor)
             pending, self._applied = self._simulate_cycle()
+            mon.done(clock() - now)
+            if mon.late_cycles != self._late_logged[1] and now - self._late_logged[0] >= 5.0:
+                self._log_lateness(now)
+
+    def _log_lateness(self, now: float) -> None:
+        """At most every 5 s while cycles start late: how many, and the worst lateness."""
+        mon = self.cycle_monitor
+        self.get_logger().warning(
+            f"plant behind its schedule: {mon.late_cycles - self._late_logged[1]} cycles started more than one "
+            f"period late since the last report ({mon.late_cycles} of {mon.cycles} in all, worst "
+            f"{mon.max_lateness_s * 1e3:.1f} ms)")
+        self._late_logged = (now, mon.late_cycles)
 
     def _take_arrived_commands(self, executor) -> None:
         """Before a cycle takes its command: handle the commands already received (a drive reads
@@ -493,16 +637,38 @@ class HwSimNode(ManagedNode):
     def _publish_diagnostics(self) -> None:
         if self.plant is None:
             return
-        c = self.queue.counters
-        p50, p99, mx, n = self._latency.take()
+        level, message, values = self._diagnostic_status()
         ds = DiagnosticStatus()
         ds.name = f"{self.get_name()}: drives"
         ds.hardware_id = f"hw_sim/{self.plant.profile.name}"
+        ds.level, ds.message = level, message
+        ds.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+        arr = DiagnosticArray()
+        arr.header.stamp = self._stamp_of(int(self.state.tick))
+        arr.status = [ds]
+        self._diag_pub.publish(arr)
+
+    def _diagnostic_status(self) -> tuple[bytes, str, dict[str, str]]:
+        """(level, message, key/values) of the 1 Hz diagnostics; takes the windows of the last second.
+        The drive loop's own timing: late cycles (run total and this window) with the worst lateness,
+        the schedule's slip, and the per-tick cost of the loop thread (tick_cpu_*: CPU from one cycle
+        start to the next; tick_busy_*: wall time from the start until the state is simulated) over
+        this window and over the run (run_tick_*)."""
+        c = self.queue.counters
+        p50, p99, mx, n = self._latency.take()
+        mon = self.cycle_monitor
+        win = mon.take_window()
+        run = mon.run_stats()
         stopped = self.queue.in_quick_stop
-        ds.level = DiagnosticStatus.ERROR if stopped else (DiagnosticStatus.WARN if c.starved else DiagnosticStatus.OK)
+        late = int(win["window_late_cycles"])
+        level = DiagnosticStatus.ERROR if stopped else (
+            DiagnosticStatus.WARN if c.starved or late else DiagnosticStatus.OK)
         how = "along the drive path" if self.queue.stopping_along_path else "per axis"
-        ds.message = (f"stop latched ({how}): {self.queue.fault or 'starved'}" if stopped
-                      else f"{self.mode}, tick {self.state.tick}, {c.starved} starved ticks")
+        message = (f"stop latched ({how}): {self.queue.fault or 'starved'}" if stopped
+                   else f"{self.mode}, tick {self.state.tick}, {c.starved} starved ticks")
+        if late:
+            message += (f"; plant behind its schedule: {late} cycles started late in the last second "
+                        f"(worst {win['window_max_lateness_us'] / 1e3:.1f} ms)")
         values = {"epoch": f"{self.epoch:#x}", "tick": str(self.state.tick), "mode": self.mode,
                   "starved_ticks": str(c.starved), "extrapolated_ticks": str(c.extrapolated),
                   "held_ticks": str(c.held), "quick_stop_ticks": str(c.quick_stop_ticks),
@@ -515,12 +681,12 @@ class HwSimNode(ManagedNode):
                   "round_trip_p50_us": f"{p50:.0f}", "round_trip_p99_us": f"{p99:.0f}",
                   "round_trip_max_us": f"{mx:.0f}", "round_trip_samples": str(n),
                   "sim_overruns": str(self.sim_overruns), "dropped_states": str(self.dropped_states),
-                  "resent_states": str(self.resent_states)}
-        ds.values = [KeyValue(key=k, value=v) for k, v in values.items()]
-        arr = DiagnosticArray()
-        arr.header.stamp = self._stamp_of(int(self.state.tick))
-        arr.status = [ds]
-        self._diag_pub.publish(arr)
+                  "resent_states": str(self.resent_states),
+                  "late_cycles": str(mon.late_cycles), "max_lateness_us": f"{run['max_lateness_us']:.0f}",
+                  "clock_slip_ms": f"{run['clock_slip_ms']:.1f}", "cycles": str(mon.cycles)}
+        values |= {k: (str(int(v)) if k.endswith("cycles") else f"{v:.1f}") for k, v in win.items()}
+        values |= {f"run_{k}": f"{run[k]:.1f}" for k in run if k.startswith("tick_")}
+        return level, message, values
 
     # -- faults --------------------------------------------------------------------------
     def _on_fault(self, req: InjectFault.Request, resp: InjectFault.Response) -> InjectFault.Response:
@@ -548,7 +714,17 @@ class HwSimNode(ManagedNode):
         return (f"hw_sim: ticks={self.state.tick} epoch={self.epoch:#x} starved_ticks={c.starved} "
                 f"late_commands={c.late} rejected_commands={self.rejected_commands + c.conflicts + c.too_early} "
                 f"duplicate_commands={c.duplicates} quick_stops={c.quick_stops} path_stops={c.path_stops} "
-                f"axis_stops={c.axis_stops} refused_setpoints={c.refused} sim_overruns={self.sim_overruns}")
+                f"axis_stops={c.axis_stops} refused_setpoints={c.refused} sim_overruns={self.sim_overruns} "
+                + self._timing_summary())
+
+    def _timing_summary(self) -> str:
+        """The drive loop's own timing over the run, key=value (the summary line's tail)."""
+        r = self.cycle_monitor.run_stats()
+        return " ".join([f"late_cycles={int(r['late_cycles'])}", f"max_lateness_us={r['max_lateness_us']:.0f}",
+                         f"clock_slip_ms={r['clock_slip_ms']:.1f}"]
+                        + [f"{k}={r[k]:.0f}" for k in ("tick_cpu_mean_us", "tick_cpu_p50_us", "tick_cpu_p99_us",
+                                                        "tick_cpu_max_us", "tick_busy_p50_us", "tick_busy_p99_us",
+                                                        "tick_busy_max_us")])
 
     @property
     def spin_loop(self):
