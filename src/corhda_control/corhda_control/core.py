@@ -496,6 +496,12 @@ class ControllerCore:
         """Controlled stop, FC cables ramp to position control, then DISABLED."""
         if self.state is State.DISABLED:
             return
+        if self.state is State.FAULT and self.drive_stopped:
+            # the drive side stopped on its own and is acknowledged with disabled drives: they are
+            # off already. A controlled stop now would enable them again from rest (refused by the
+            # drive side's plausibility check, seen at a demo's end after a starvation)
+            self.state = State.DISABLED
+            return
         if self.state is State.TENSIONING and self.ref_command is not None:
             self._frozen = self.ref_command
         self.executor.stop("disable requested")

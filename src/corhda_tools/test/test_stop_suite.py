@@ -141,3 +141,16 @@ def test_enable_refuses_to_rehome_from_positions_that_describe_no_pose(cycle):
         with pytest.raises(ControllerStateError, match=why):
             loop.core.enable()
         assert loop.core.state is State.FAULT
+
+
+def test_disable_after_the_drive_sides_stop_keeps_the_drives_off(cycle):
+    """A lifecycle deactivate (the demo's end) after the drive side stopped on its own: the drives
+    are acknowledged disabled already; the controller must not enable them again to stop."""
+    loop, _ = _cut_at_peak_speed(cycle)
+    loop.link_up = True
+    loop.step(60)
+    assert not loop.queue.in_quick_stop and loop.core.state is State.FAULT
+    loop.core.disable()
+    loop.step(300)
+    assert loop.core.state is State.DISABLED and loop.queue.counters.refused == 0, loop.queue.fault
+    assert loop.core.drive_stopped              # the next enable still re-homes where the drives stopped
