@@ -25,6 +25,7 @@ SUBCOMMAND_MODULES = (
     "corhda_tools.commission",  # commission
     "corhda_tools.robustness",  # robustness
     "corhda_tools.stop_suite",  # stop-suite
+    "corhda_tools.calibrate",  # calibrate
 )
 
 
