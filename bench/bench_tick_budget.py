@@ -34,7 +34,7 @@ import sys
 import tempfile
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -392,6 +392,21 @@ def running_window(samples: list[Sample]) -> tuple[Sample, Sample] | None:
     return run[0], run[-1]
 
 
+# the node's own entry script under cProfile, timed by the thread's CPU clock (wall time would put
+# the loop's waiting into spin_once); the stats are written however the script ends
+_PROFILE_MAIN = """
+import cProfile, runpy, sys, time
+out, sys.argv = sys.argv[1], sys.argv[2:]
+prof = cProfile.Profile(time.thread_time)
+try:
+    prof.runcall(runpy.run_path, sys.argv[0], run_name="__main__")
+except SystemExit:
+    pass
+finally:
+    prof.dump_stats(out)
+"""
+
+
 # -- the run and the table ----------------------------------------------------------------------
 class _Stop(Exception):
     pass
@@ -419,6 +434,8 @@ def main() -> int:
                     "(default: the demo's, 50 where the OS allows it; 0: normal scheduling)")
     ap.add_argument("--mode", choices=("realtime", "lockstep"), default="realtime")
     ap.add_argument("--no-bridge", action="store_true", help="no bridge stand-in beside the graph")
+    ap.add_argument("--profile-hw-sim", metavar="FILE", help="run hw_sim under cProfile (stats to FILE, the top "
+                    "functions printed; the profiler's overhead inflates every number of that run)")
     a = ap.parse_args()
 
     import corhda_msgs.msg  # noqa: F401 - imported here, not by the monitor thread while the launcher forks
@@ -442,6 +459,10 @@ def main() -> int:
     sc = configure(load_scenario(default_scenario_path()), picks=a.picks, rate_per_min=a.rate, mode=a.mode,
                    sched_priority=fifo if a.mode == "realtime" else None)
     d = realtime_lookahead_ticks(fifo > 0) if a.mode == "realtime" else 0
+    if a.profile_hw_sim:
+        prof = os.path.abspath(a.profile_hw_sim)
+        sc = replace(sc, nodes=tuple(replace(n, prefix=(sys.executable, "-c", _PROFILE_MAIN, prof))
+                                     if n.name == "hw_sim" else n for n in sc.nodes))
     t_start = time.monotonic()
     res = None
     with reserved_domain_id() as dom, tempfile.TemporaryDirectory(prefix="bench_tick_budget_") as tmp:
@@ -548,6 +569,11 @@ def main() -> int:
             shares.append((mon.names.get(p, "?"), 100.0 * dcpu / wall))
     shares.sort(key=lambda x: -x[1])
     print("CPU share over the window (% of a core): " + ", ".join(f"{n} {s:.1f}" for n, s in shares if s >= 0.5))
+    if a.profile_hw_sim and os.path.exists(a.profile_hw_sim):
+        import pstats
+
+        print(f"\nhw_sim under cProfile ({a.profile_hw_sim}), by own time:")
+        pstats.Stats(a.profile_hw_sim).sort_stats("tottime").print_stats(25)
     return 0
 
 
