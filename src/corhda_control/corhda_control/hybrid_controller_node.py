@@ -284,10 +284,11 @@ class HybridControllerNode(ManagedNode):
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         """Topics, services and timers; nothing is commanded until active."""
         keep = self._entities.append
-        self._cmd_pub = self.create_publisher(DriveCommand, rc.DRIVE_COMMAND.topic, qos_for(rc.DRIVE_COMMAND))
+        self._cmd_pub = self.create_publisher(DriveCommand, rc.DRIVE_COMMAND.topic,
+                                              qos_for(rc.DRIVE_COMMAND, writer=True))
         self._path_pub = self.create_publisher(DrivePath, rc.DRIVE_PATH.topic, qos_for(rc.DRIVE_PATH))
         self._status_pub = self.create_publisher(ControllerStatus, rc.CONTROLLER_STATUS.topic,
-                                                 qos_for(rc.CONTROLLER_STATUS))
+                                                 qos_for(rc.CONTROLLER_STATUS, writer=True))
         self._plan_status_pub = self.create_publisher(PlanStatus, rc.PLAN_STATUS.topic, qos_for(rc.PLAN_STATUS))
         self._diag_pub = self.create_publisher(DiagnosticArray, rc.DIAGNOSTICS.topic, qos_for(rc.DIAGNOSTICS))
         for e in (self._cmd_pub, self._path_pub, self._status_pub, self._plan_status_pub, self._diag_pub):

@@ -74,6 +74,10 @@ class TopicSpec:
     transient_local: bool = False
     depth: int = 10
     keep_all: bool = False          # KEEP_ALL history: nothing dropped, the writer is slowed instead
+    #: the publishers' history depth when deeper than ``depth``: what a reliable reader that stalls
+    #: (a recorder starved of CPU) still gets re-sent; a stall longer than writer_depth / rate loses
+    #: messages, which the recorder hears of (DDS SAMPLE_LOST) and the report names
+    writer_depth: int | None = None
 
     @property
     def name(self) -> str:
@@ -90,14 +94,14 @@ PICK_POSES = TopicSpec("pick_poses", "geometry_msgs/msg/PoseStamped", depth=50, 
 PLAN = TopicSpec("plan", "corhda_msgs/msg/TrajectoryChunk", depth=20)
 FORCE_PLAN = TopicSpec("force_plan", "corhda_msgs/msg/ForcePlanChunk", depth=20)
 PLAN_STATUS = TopicSpec("plan_status", "corhda_msgs/msg/PlanStatus", depth=50, keep_all=True)
-DRIVE_COMMAND = TopicSpec("drive/command", "corhda_msgs/msg/DriveCommand", depth=10)
-DRIVE_STATE = TopicSpec("drive/state", "corhda_msgs/msg/DriveState", depth=10)
+DRIVE_COMMAND = TopicSpec("drive/command", "corhda_msgs/msg/DriveCommand", depth=10, writer_depth=1000)
+DRIVE_STATE = TopicSpec("drive/state", "corhda_msgs/msg/DriveState", depth=10, writer_depth=1000)
 # one per executed plan (~0.1 MB): the drive side keeps the newest few (setpoint_queue.MAX_PATHS)
 DRIVE_PATH = TopicSpec("drive/path", "corhda_msgs/msg/DrivePath", depth=4)
 # <= 100 Hz, read by normally scheduled nodes: 1 s of unacknowledged messages before a writer waits
-CONTROLLER_STATUS = TopicSpec("controller/status", "corhda_msgs/msg/ControllerStatus", depth=100)
-LOAD_CELLS = TopicSpec("sim/load_cells", "corhda_msgs/msg/LoadCells", depth=100)
-GROUND_TRUTH = TopicSpec("sim/ground_truth", "corhda_msgs/msg/GroundTruth", depth=100)
+CONTROLLER_STATUS = TopicSpec("controller/status", "corhda_msgs/msg/ControllerStatus", depth=100, writer_depth=1000)
+LOAD_CELLS = TopicSpec("sim/load_cells", "corhda_msgs/msg/LoadCells", depth=100, writer_depth=1000)
+GROUND_TRUTH = TopicSpec("sim/ground_truth", "corhda_msgs/msg/GroundTruth", depth=100, writer_depth=1000)
 CLOCK = TopicSpec("/clock", "rosgraph_msgs/msg/Clock", reliable=False, depth=1)
 DIAGNOSTICS = TopicSpec("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", depth=10)
 MARKERS = TopicSpec("markers", "visualization_msgs/msg/MarkerArray", depth=2)

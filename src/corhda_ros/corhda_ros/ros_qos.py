@@ -10,10 +10,11 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from .ros_contract import TopicSpec
 
 
-def qos_for(spec: TopicSpec) -> QoSProfile:
+def qos_for(spec: TopicSpec, writer: bool = False) -> QoSProfile:
+    """The contract's QoS of a topic; ``writer``: a publisher's (its history ``writer_depth`` deep)."""
     return QoSProfile(
         history=HistoryPolicy.KEEP_ALL if spec.keep_all else HistoryPolicy.KEEP_LAST,
-        depth=spec.depth,
+        depth=max(spec.depth, spec.writer_depth or 0) if writer else spec.depth,
         reliability=ReliabilityPolicy.RELIABLE if spec.reliable else ReliabilityPolicy.BEST_EFFORT,
         durability=DurabilityPolicy.TRANSIENT_LOCAL if spec.transient_local else DurabilityPolicy.VOLATILE,
     )

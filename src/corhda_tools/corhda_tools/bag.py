@@ -603,6 +603,9 @@ class RecordSummary:
     counts: dict[str, int] = field(default_factory=dict)
     types: dict[str, str] = field(default_factory=dict)
     duration_s: float = 0.0
+    #: messages the middleware reported lost between the topic's writers and this recorder (DDS
+    #: SAMPLE_LOST: gone from the writer's history before the recorder got them): recorder-side loss
+    lost: dict[str, int] = field(default_factory=dict)
 
     @property
     def total(self) -> int:
@@ -610,7 +613,23 @@ class RecordSummary:
 
     def as_dict(self) -> dict:
         return {"path": self.path, "storage": self.storage, "total": self.total,
-                "duration_s": self.duration_s, "counts": dict(self.counts), "types": dict(self.types)}
+                "duration_s": self.duration_s, "counts": dict(self.counts), "types": dict(self.types),
+                "lost": dict(self.lost)}
+
+
+#: written beside metadata.yaml by the recorder: what it received and what the middleware reported lost
+RECORDING_FILE = "corhda_recording.json"
+
+
+def recording_losses(bag: str | os.PathLike) -> dict[str, int] | None:
+    """Per topic, the messages the recorder was told it lost (None: no record of it in the bag)."""
+    f = Path(bag) / RECORDING_FILE
+    if not f.is_file():
+        return None
+    try:
+        return {str(k): int(v) for k, v in json.loads(f.read_text()).get("lost", {}).items()}
+    except (ValueError, TypeError, AttributeError):
+        return None
 
 
 def default_output_name() -> str:
@@ -843,6 +862,7 @@ class BagRecorder:
         self._subs: dict[str, Any] = {}
         self._pending: dict[str, tuple[str, Any]] = {}    # subscribed, not yet in the bag: (type, fallback QoS)
         self._counts: dict[str, int] = {}
+        self._lost: dict[str, int] = {}
         self._first_ns: int | None = None
         self._last_ns: int | None = None
         self._error: BaseException | None = None
@@ -956,7 +976,14 @@ class BagRecorder:
                     self._first_ns = ts
                 self._last_ns = ts
 
-        sub = self._node.create_subscription(cls, topic, callback, qos, raw=True)
+        from rclpy.event_handler import SubscriptionEventCallbacks
+
+        def lost(info, topic=topic) -> None:      # the middleware's SAMPLE_LOST for this reader
+            with self._lock:
+                self._lost[topic] = self._lost.get(topic, 0) + int(info.total_count_change)
+
+        sub = self._node.create_subscription(cls, topic, callback, qos, raw=True,
+                                             event_callbacks=SubscriptionEventCallbacks(message_lost=lost))
         with self._lock:
             self._subs[topic] = sub
 
@@ -1028,12 +1055,16 @@ class BagRecorder:
         with self._lock:
             self._summary = RecordSummary(str(self.path), self.storage, dict(self._counts),
                                           dict(writer.msgtypes) if writer else {},
-                                          ((self._last_ns or 0) - (self._first_ns or 0)) / 1e9)
+                                          ((self._last_ns or 0) - (self._first_ns or 0)) / 1e9,
+                                          {t: n for t, n in self._lost.items() if n})
         if writer is not None:
             try:
                 writer.close()   # drains the queue, writes metadata.yaml
             except Exception as exc:
                 raise BagError(f"bag '{self.path}': closing failed: {exc}") from None
+            with contextlib.suppress(OSError):
+                (self.path / RECORDING_FILE).write_text(json.dumps(
+                    {"counts": self._summary.counts, "lost": self._summary.lost}, indent=1, sort_keys=True))
             if writer.error is not None and self._error is None:
                 self._error = writer.error
 

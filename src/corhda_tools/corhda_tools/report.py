@@ -45,7 +45,7 @@ from corhda_ros.msg_conv import (
 )
 
 from . import metrics as mt
-from .bag import BagError, info, read_messages
+from .bag import BagError, info, read_messages, recording_losses
 
 PERIOD_S = 1e-3          # the drive cycle of the batched topics' rows (DriveState ticks)
 DRIVE_COMMAND_APPLIED = 1          # DriveState.COMMAND_APPLIED
@@ -392,12 +392,41 @@ def drive_section(run: RunData) -> dict:
     return out
 
 
-def compute_summary(run: RunData, f_min: float, f_max: float, bag: str = "", robot: str = "") -> dict:
+def recording_section(run: RunData, lost: dict[str, int] | None) -> dict:
+    """Per tick-indexed stream: ticks in the bag, ticks missing between its first and last, and where
+    they went. ``lost``: what the middleware reported lost to the recorder (bag.recording_losses;
+    None: the bag has no record of it)."""
+    streams = {"drive_state": run.ds_tick, "load_cells": run.lc_tick, "status": run.st_tick,
+               "ground_truth": run.gt_tick}
+    out: dict[str, dict] = {}
+    for key, ticks in streams.items():
+        if ticks is None:
+            continue
+        topic = TOPICS[key]
+        missing = mt.missing_ticks(ticks)
+        reported = None if lost is None else int(lost.get(topic, 0))
+        if missing == 0:
+            where = "nothing lost"
+        elif reported:
+            where = (f"recorder side: the middleware reported {reported} messages lost between the publisher and "
+                     "the recorder (they left the writer's history before the recorder took them)")
+        elif reported == 0:
+            where = ("not reported lost to the recorder: never published (publisher side), e.g. ticks the drive "
+                     "side skipped")
+        else:
+            where = "unknown: the bag has no recording record (corhda_recording.json)"
+        out[key] = {"topic": topic, "ticks_in_bag": int(np.unique(ticks).size), "ticks_missing": missing,
+                    "messages_reported_lost": reported, "where": where}
+    return out
+
+
+def compute_summary(run: RunData, f_min: float, f_max: float, bag: str = "", robot: str = "",
+                    lost: dict[str, int] | None = None) -> dict:
     ee, _, _ = ee_section(run)
     return {"bag": bag, "robot": robot, "num_cables": run.m, "time_base": run.time_base,
             "topics": dict(run.topic_counts), "rows_with_wrong_cable_count": dict(run.bad_rows),
             "tensions": tension_section(run, f_min, f_max), "fe_tracking": fe_section(run), "ee": ee,
-            "cycles": cycle_section(run), "drive": drive_section(run)}
+            "cycles": cycle_section(run), "drive": drive_section(run), "recording": recording_section(run, lost)}
 
 
 # --------------------------------------------------------------------------- output
@@ -516,6 +545,11 @@ def format_markdown(s: dict) -> str:
             lines.append(f"state -> command round trip: p50 {_fmt(rt['p50'], 0)} us, p99 {_fmt(rt['p99'], 0)} us, "
                          f"max {_fmt(rt['max'], 0)} us; command arrived before its tick by p1 {_fmt(mg['p1'], 0)} us, "
                          f"p50 {_fmt(mg['p50'], 0)} us (n = {rt['n']})")
+    rec = s.get("recording") or {}
+    if rec:
+        lines += ["", "## Recording", "", "| topic | ticks in the bag | ticks missing | where they went |",
+                  "|---|---|---|---|"]
+        lines += [f"| {v['topic']} | {v['ticks_in_bag']} | {v['ticks_missing']} | {v['where']} |" for v in rec.values()]
     if s.get("plots"):
         lines += ["", "## Plots", ""] + [f"- {Path(p).name}" for p in s["plots"]]
     for sk in s.get("plots_skipped", []):
@@ -555,7 +589,7 @@ def write_report(bag: str | Path, out_dir: str | Path | None = None, robot: str 
     bag = Path(bag)
     out = Path(out_dir) if out_dir is not None else bag.with_name(bag.name.rstrip("/") + "_report")
     run = load_run(bag, r.num_cables)
-    summary = compute_summary(run, r.tension.f_min_n, r.tension.f_max_n, str(bag), r.name)
+    summary = compute_summary(run, r.tension.f_min_n, r.tension.f_max_n, str(bag), r.name, recording_losses(bag))
     out.mkdir(parents=True, exist_ok=True)
     if plots:
         summary["plots"], summary["plots_skipped"] = _plots(run, out, r.tension.f_min_n, r.tension.f_max_n)

@@ -283,3 +283,21 @@ def test_starved_percentage_is_of_the_drive_ticks_not_of_the_recorded_states():
     assert dr["starved_ticks"] == {"total": 190, "during_recording": 150}
     assert dr["drive_ticks_during_recording"] == 990
     assert dr["starved_pct_during_recording"] == pytest.approx(100.0 * 150 / 990)
+
+
+def test_the_recording_section_names_where_missing_ticks_went(tmp_path):
+    from types import SimpleNamespace
+
+    from corhda_tools.bag import RECORDING_FILE, recording_losses
+    from corhda_tools.report import TOPICS, recording_section
+
+    run = SimpleNamespace(ds_tick=np.r_[0:50, 60:100], lc_tick=np.arange(100), st_tick=np.r_[0:30, 40:100],
+                          gt_tick=None)
+    assert recording_losses(tmp_path) is None
+    (tmp_path / RECORDING_FILE).write_text(json.dumps({"lost": {TOPICS["drive_state"]: 10}}))
+    sec = recording_section(run, recording_losses(tmp_path))
+    assert set(sec) == {"drive_state", "load_cells", "status"}
+    assert sec["drive_state"]["ticks_missing"] == 10 and sec["drive_state"]["where"].startswith("recorder side")
+    assert sec["load_cells"]["where"] == "nothing lost"
+    assert sec["status"]["where"].startswith("not reported lost to the recorder")
+    assert recording_section(run, None)["status"]["where"].startswith("unknown")
