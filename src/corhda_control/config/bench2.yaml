@@ -20,6 +20,7 @@ parameters:
   slack_debounce_ticks: 5
   watchdog_ticks: 10
   stop_time_s: 0.1
+  correction_fade_ticks: 10                # the drive side's stop: the last command's FC correction fades out
   stuck_encoder_ticks: 20
   stuck_encoder_travel_counts: 200.0
   tension_ramp_s: 1.0

@@ -294,7 +294,8 @@ class ControllerCore:
         static = theta_rest - (fe_rest if comp else 0.0) + self.offset
         self._path_id = self._path_id % 0xFFFFFFFF + 1
         return DrivePath.make(self._path_id, np.rint(pos).astype(np.int64), np.rint(static).astype(np.int64),
-                              t.ff_counts_per_s, self.params.stop_time_s, m=self.m)
+                              t.ff_counts_per_s, self.params.stop_time_s, m=self.m,
+                              correction_fade_ticks=self.params.correction_fade_ticks)
 
     def _path_of_command(self) -> tuple[int, float, float]:
         """(path id, sample, rate) of this tick's command: the executing plan's drive path."""

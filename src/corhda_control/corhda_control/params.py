@@ -133,7 +133,8 @@ BASELINE_KINDS = ("hcf", "hctau")
 CONFIG_PARAMETERS = (
     "blend_delta_rad", "k_i_ramp_s", "integrator_limit_counts", "torque_filter_s",
     "fe_error_limit_counts", "tension_stop_min_n", "tension_stop_max_n", "limit_debounce_ticks",
-    "slack_debounce_ticks", "watchdog_ticks", "stop_time_s", "stuck_encoder_ticks", "stuck_encoder_travel_counts",
+    "slack_debounce_ticks", "watchdog_ticks", "stop_time_s", "correction_fade_ticks", "stuck_encoder_ticks",
+    "stuck_encoder_travel_counts",
     "tension_ramp_s", "tension_tolerance_counts", "tension_settle_ticks", "tension_timeout_s",
     "start_tolerance_m", "force_plan_timeout_s",
 )
@@ -236,6 +237,7 @@ class ControllerParams:
     slack_stop: bool                      # low-tension stop armed (False: position-only comparisons)
     watchdog_ticks: int                   # drive states missing this many ticks -> fault + hold
     stop_time_s: float                    # controlled stop: deceleration time along the path
+    correction_fade_ticks: int            # drive side's stop: the last command's FC correction fades over these
     status_fault_mask: int                # drive status-word bits that mean "drive fault"
     stuck_encoder_ticks: int              # identical encoder readings in motion -> stuck-encoder stop
     stuck_encoder_travel_counts: float    # ... while the set-point travelled more than this [counts]
@@ -301,6 +303,8 @@ PARAMETER_SPECS: dict[str, tuple[str, float | None, float | None]] = {
     # run on through whole motions after a fault. It also caps the watchdog and the debounces
     # (safety_bounds), which may not exceed it.
     "stop_time_s": ("controlled-stop deceleration time along the path [s]", 1e-3, 1.0),
+    "correction_fade_ticks": ("the drive side's stop along the path: ticks over which the last command's closed-loop "
+                              "correction fades out (DrivePath.correction_fade_ticks; 0: kept)", 0, 1000),
     "status_fault_mask": ("drive status-word bits meaning drive fault (DriveState: 0x0042, fault and the drive "
                           "side's own stop)", 0, 0xFFFF),
     "stuck_encoder_ticks": ("stuck encoder: consecutive moving ticks with a bit-identical encoder reading "

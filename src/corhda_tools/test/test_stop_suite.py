@@ -154,3 +154,16 @@ def test_disable_after_the_drive_sides_stop_keeps_the_drives_off(cycle):
     loop.step(300)
     assert loop.core.state is State.DISABLED and loop.queue.counters.refused == 0, loop.queue.fault
     assert loop.core.drive_stopped              # the next enable still re-homes where the drives stopped
+
+
+def test_the_drive_path_carries_the_configured_stop(cycle):
+    """stop_time_s and correction_fade_ticks are controller parameters (YAML, ROS) that each DrivePath
+    carries to the drive side."""
+    loop = LockstepLoop(LoopSpec(kind="hce", ee="ee1", controller_overrides={"stop_time_s": 0.08,
+                                                                            "correction_fade_ticks": 4}),
+                        start_pose=cycle.poses[0])
+    loop.tension_up()
+    loop.submit(cycle, "p")
+    loop.step(5)
+    path = next(iter(loop.queue._paths.values()))
+    assert (path.stop_time_s, path.correction_fade_ticks) == (0.08, 4)
