@@ -153,8 +153,9 @@ class HybridControllerNode(ManagedNode):
                         "one, so its bursts never take the CPU from the 1 kHz loops (0..19)",
             integer_range=[IntegerRange(from_value=0, to_value=19)], read_only=True))
         d("state_timeout_s", 0.05, ParameterDescriptor(
-            description="realtime: newest drive state older than this -> fault (liveness)",
-            floating_point_range=[FloatingPointRange(from_value=0.002, to_value=10.0)]))
+            description="realtime: newest drive state older than this -> fault (liveness); at most stop_time_s "
+                        "(a longer silence could not be told from a drive side that stopped)",
+            floating_point_range=[FloatingPointRange(from_value=0.002, to_value=1.0)], read_only=True))
         d("lockstep_liveness_s", 5.0, ParameterDescriptor(
             description="lockstep: no new drive state for this long after our commands -> fault (plant gone)",
             floating_point_range=[FloatingPointRange(from_value=0.1, to_value=600.0)]))
@@ -227,6 +228,9 @@ class HybridControllerNode(ManagedNode):
         self.core.executor.external_prepare = not self._lockstep
         self.lookahead = lookahead
         self._state_timeout_s = float(gp("state_timeout_s").value)
+        if self._state_timeout_s > self.params.stop_time_s:
+            raise ValueError(f"state_timeout_s {self._state_timeout_s:g} s: at most stop_time_s "
+                             f"({self.params.stop_time_s:g} s), the liveness limit may not outlast the stop")
         self._liveness_s = float(gp("lockstep_liveness_s").value)
         # states missing in a row before the controller faults: in lockstep watchdog_ticks (the
         # plant waits for us, a missing state is a lost one); in realtime the drive side is fed

@@ -206,3 +206,11 @@ def test_the_node_refuses_a_start_up_override_outside(ros_context):
     ctx, _ = ros_context
     with pytest.raises(ControllerParamsError, match=_message("tension_stop_max_n", 99999.0, "above", 455.0)):
         HybridControllerNode(context=ctx, parameter_overrides=[Parameter("tension_stop_max_n", value=99999.0)])
+
+
+def test_the_liveness_limit_may_not_outlast_the_stop(ros_context):
+    from corhda_control.hybrid_controller_node import HybridControllerNode
+
+    ctx, _ = ros_context
+    with pytest.raises(ValueError, match=r"state_timeout_s 0.5 s: at most stop_time_s \(0.1 s\)"):
+        HybridControllerNode(context=ctx, parameter_overrides=[Parameter("state_timeout_s", value=0.5)])
