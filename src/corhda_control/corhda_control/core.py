@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from corhda_kinematics.drive_io import DrivePath
+from corhda_kinematics.drive_io import STATUS_BRAKE_ENGAGED, STATUS_QUICK_STOP, DrivePath
 from corhda_kinematics.robot import RobotDescription
 
 from .baselines import make_controller
@@ -195,8 +195,8 @@ class ControllerCore:
         self.set_homing(offs)
         return offs
 
-    STATUS_BRAKE_ENGAGED = 1 << 4    # DriveState.msg bit 4: holding brake closed (torque off)
-    STATUS_QUICK_STOP = 1 << 6       # DriveState.msg bit 6: the drive side's own stop latched
+    STATUS_BRAKE_ENGAGED = STATUS_BRAKE_ENGAGED    # holding brake closed (torque off)
+    STATUS_QUICK_STOP = STATUS_QUICK_STOP          # the drive side's own stop latched
 
     STRUCTURAL = ("kind", "num_cables", "period_s", "use_friction", "elastic_correction", "fe_compensation",
                   "feedback", "axial_stiffness_n", "torque_filter_s", "velocity_feedforward", "inertia_feedforward",

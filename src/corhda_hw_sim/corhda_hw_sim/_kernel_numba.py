@@ -14,8 +14,8 @@ import math
 import numpy as np
 from numba import njit
 
-_SPEED_LIMIT = 1 << 3
-_TORQUE_LIMIT = 1 << 2
+from corhda_kinematics.drive_io import STATUS_SPEED_LIMIT as _SPEED_LIMIT
+from corhda_kinematics.drive_io import STATUS_TORQUE_LIMIT as _TORQUE_LIMIT
 
 
 @njit(cache=True, fastmath=False)
@@ -137,3 +137,37 @@ def advance_period(p, rot, v, wb, theta, omega, tau, tau_cmd,
             tau[i] += lag_alpha * (tau_cmd[i] - tau[i])
     for i in range(m):
         f_out[i] = f[i]
+
+
+@njit(cache=True, fastmath=False)
+def cable_truth(p, rot, v, wb, theta, omega, a_pts, arcspan, b_g, l_home, k_axial, beta, r_d, f_out, slack_out):
+    """Tension and slack of every cable at the present state: plant.py's _cable_state and cable.py's
+    cable_tension, the same formulas per cable (equal to rounding). The per-tick truth of hw_sim
+    without the ~20 small numpy calls of the reference path."""
+    m = theta.shape[0]
+    wx, wy, wz = wb[0], wb[1], wb[2]
+    for i in range(m):
+        bx, by, bz = b_g[0, i], b_g[1, i], b_g[2, i]
+        r0 = rot[0, 0] * bx + rot[0, 1] * by + rot[0, 2] * bz
+        r1 = rot[1, 0] * bx + rot[1, 1] * by + rot[1, 2] * bz
+        r2 = rot[2, 0] * bx + rot[2, 1] * by + rot[2, 2] * bz
+        h0 = a_pts[0, i] - p[0] - r0
+        h1 = a_pts[1, i] - p[1] - r1
+        h2 = a_pts[2, i] - p[2] - r2
+        c0 = wy * bz - wz * by
+        c1 = wz * bx - wx * bz
+        c2 = wx * by - wy * bx
+        vb0 = rot[0, 0] * c0 + rot[0, 1] * c1 + rot[0, 2] * c2 + v[0]
+        vb1 = rot[1, 0] * c0 + rot[1, 1] * c1 + rot[1, 2] * c2 + v[1]
+        vb2 = rot[2, 0] * c0 + rot[2, 1] * c1 + rot[2, 2] * c2 + v[2]
+        inv = 1.0 / math.sqrt(h0 * h0 + h1 * h1 + h2 * h2)
+        straight = 1.0 / inv
+        ldot = -(h0 * vb0 + h1 * vb1 + h2 * vb2) * inv
+        l0 = l_home[i] + r_d * theta[i]
+        stretch = straight + arcspan[i] - l0
+        rate = ldot - r_d * omega[i]
+        kl = k_axial[i] / l0
+        taut = stretch > 0.0 and kl > 0.0
+        fi = kl * (stretch + beta * rate)
+        f_out[i] = max(fi, 0.0) if taut else 0.0
+        slack_out[i] = not taut

@@ -31,7 +31,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from corhda_kinematics.drive_io import DriveCommand, DriveCommandError, DriveState  # noqa: F401 (re-exported)
+from corhda_kinematics.drive_io import (  # noqa: F401 (re-exported)  # the one status-bit table, named here for the plant
+    STATUS_BRAKE_ENGAGED,
+    STATUS_ENABLED,
+    STATUS_FAULT,
+    STATUS_SIM_CABLE_BROKEN,
+    STATUS_SIM_ENCODER_STUCK,
+    STATUS_SIM_STATE_DROPPED,
+    STATUS_SPEED_LIMIT,
+    STATUS_TORQUE_LIMIT,
+    DriveCommand,
+    DriveCommandError,
+    DriveState,
+)
 from corhda_kinematics.robot import FrictionModel, Winch
 from corhda_kinematics.winch import friction_torque
 
@@ -40,15 +52,6 @@ from .profiles import DriveTruth, FrictionTruth, NoiseTruth
 # ----------------------------------------------------------------------------------------
 # status word (one bit per condition; bits >= 8 are simulator diagnostics a real drive
 # does not have: a controller may read them in tests, a real servo bridge leaves them 0)
-
-STATUS_ENABLED = 1 << 0          #: operation enabled, torque on
-STATUS_FAULT = 1 << 1            #: drive fault latched, torque off (reset by clearing the fault)
-STATUS_TORQUE_LIMIT = 1 << 2     #: torque command saturated at tau_max during the period
-STATUS_SPEED_LIMIT = 1 << 3      #: velocity command saturated at omega_max during the period
-STATUS_BRAKE_ENGAGED = 1 << 4    #: holding brake closed (torque off and brake_on_disable)
-STATUS_SIM_CABLE_BROKEN = 1 << 8     #: [sim] this cable was broken by fault injection
-STATUS_SIM_ENCODER_STUCK = 1 << 9    #: [sim] reported position frozen by fault injection
-STATUS_SIM_STATE_DROPPED = 1 << 10   #: [sim] this state is marked dropped (not to be published)
 
 STATUS_BITS = {
     "enabled": STATUS_ENABLED,

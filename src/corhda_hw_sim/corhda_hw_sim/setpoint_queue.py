@@ -66,9 +66,21 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from corhda_kinematics.drive_io import DrivePath
+from corhda_kinematics.drive_io import (
+    COMMAND_APPLIED,
+    COMMAND_EXTRAPOLATED,
+    COMMAND_HELD,
+    COMMAND_IDLE,
+    COMMAND_QUICK_STOP,
+    COMMAND_STOPPING,
+    STATUS_FAULT,
+    STATUS_QUICK_STOP,
+    STATUS_SETPOINT_EXTRAPOLATED,
+    STATUS_SETPOINT_REFUSED,
+    DrivePath,
+)
 
-from .drive import STATUS_FAULT, DriveCommandArrays
+from .drive import DriveCommandArrays
 
 # What push() did with a command.
 QUEUED = "queued"
@@ -88,12 +100,10 @@ STOPPING = "stopping"          # latched stop, braking along the drive path (all
 
 # Drive status bits the queue sets (DriveState.msg bits 5-7) and the DriveState.command_source
 # code of each event (DriveState.COMMAND_*).
-STATUS_SETPOINT_EXTRAPOLATED = 1 << 5
-STATUS_QUICK_STOP = 1 << 6
-STATUS_SETPOINT_REFUSED = 1 << 7
 STATUS_BITS_OF_EVENT = {APPLIED: 0, IDLE: 0, EXTRAPOLATED: STATUS_SETPOINT_EXTRAPOLATED,
                         HELD: STATUS_QUICK_STOP, QUICK_STOP: STATUS_QUICK_STOP, STOPPING: STATUS_QUICK_STOP}
-COMMAND_SOURCE = {IDLE: 0, APPLIED: 1, EXTRAPOLATED: 2, HELD: 3, QUICK_STOP: 4, STOPPING: 5}
+COMMAND_SOURCE = {IDLE: COMMAND_IDLE, APPLIED: COMMAND_APPLIED, EXTRAPOLATED: COMMAND_EXTRAPOLATED,
+                  HELD: COMMAND_HELD, QUICK_STOP: COMMAND_QUICK_STOP, STOPPING: COMMAND_STOPPING}
 
 #: the drive side's defaults (hw_sim's parameters and the in-process harness alike): cycles the
 #: motion is continued without commands before the stop latches, then cycles held at rest before the brakes

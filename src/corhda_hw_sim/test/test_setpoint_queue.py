@@ -266,27 +266,6 @@ def test_plausibility_limits_follow_the_winch():
     assert dstep == pytest.approx(start + 5144.71 * 9.1)
 
 
-def test_the_drive_side_status_bits_and_sources_are_the_messages():
-    """One status-bit table: the queue's bits and command sources, the plant's drive bits and the
-    DriveState message constants agree."""
-    msg = pytest.importorskip("corhda_msgs.msg").DriveState
-    from corhda_hw_sim import drive
-    from corhda_hw_sim import setpoint_queue as sq
-
-    assert sq.STATUS_SETPOINT_EXTRAPOLATED == msg.STATUS_SETPOINT_EXTRAPOLATED
-    assert sq.STATUS_QUICK_STOP == msg.STATUS_QUICK_STOP
-    assert sq.STATUS_SETPOINT_REFUSED == msg.STATUS_SETPOINT_REFUSED
-    for name, bit in (("ENABLED", drive.STATUS_ENABLED), ("FAULT", drive.STATUS_FAULT),
-                      ("TORQUE_LIMIT", drive.STATUS_TORQUE_LIMIT), ("SPEED_LIMIT", drive.STATUS_SPEED_LIMIT),
-                      ("BRAKE_ENGAGED", drive.STATUS_BRAKE_ENGAGED),
-                      ("SIM_CABLE_BROKEN", drive.STATUS_SIM_CABLE_BROKEN),
-                      ("SIM_ENCODER_STUCK", drive.STATUS_SIM_ENCODER_STUCK),
-                      ("SIM_STATE_DROPPED", drive.STATUS_SIM_STATE_DROPPED)):
-        assert getattr(msg, f"STATUS_{name}") == bit, name
-    for event, code in sq.COMMAND_SOURCE.items():
-        assert getattr(msg, f"COMMAND_{event.upper()}") == code, event
-
-
 def test_the_acknowledgment_is_taken_only_once_the_drives_held_at_rest():
     from corhda_hw_sim.setpoint_queue import ACK_AT_REST_TICKS
 

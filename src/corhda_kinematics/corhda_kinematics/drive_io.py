@@ -14,6 +14,27 @@ from dataclasses import dataclass
 
 import numpy as np
 
+# -- DriveState.msg's status bits and command sources: the one table (hw_sim's drives and set-point
+# queue, the controller, the report and a bridge import these; test_drive_io checks them against the
+# message). Bits >= 8 are simulator diagnostics a real drive does not have (a bridge leaves them 0).
+STATUS_ENABLED = 1 << 0                #: operation enabled, torque on
+STATUS_FAULT = 1 << 1                  #: drive fault latched, torque off
+STATUS_TORQUE_LIMIT = 1 << 2           #: torque saturated at tau_max during the cycle
+STATUS_SPEED_LIMIT = 1 << 3            #: velocity saturated during the cycle
+STATUS_BRAKE_ENGAGED = 1 << 4          #: holding brake closed (torque off)
+STATUS_SETPOINT_EXTRAPOLATED = 1 << 5  #: no command for the cycle: the motion continued
+STATUS_QUICK_STOP = 1 << 6             #: the stream ended: the drive side's stop latched
+STATUS_SETPOINT_REFUSED = 1 << 7       #: a set-point failed the plausibility check
+STATUS_SIM_CABLE_BROKEN = 1 << 8       #: [sim] cable broken by fault injection
+STATUS_SIM_ENCODER_STUCK = 1 << 9      #: [sim] reported position frozen
+STATUS_SIM_STATE_DROPPED = 1 << 10     #: [sim] state marked dropped (not published)
+COMMAND_IDLE = 0                       #: no command applied yet since start
+COMMAND_APPLIED = 1                    #: the command stamped for the cycle
+COMMAND_EXTRAPOLATED = 2               #: starved: the motion continued
+COMMAND_HELD = 3                       #: starved too long: held at rest, torque on
+COMMAND_QUICK_STOP = 4                 #: brakes closed, torque off
+COMMAND_STOPPING = 5                   #: starved: braking along the drive path
+
 
 class DriveCommandError(ValueError):
     """A drive command has the wrong shape, type or a non-finite value."""

@@ -36,6 +36,10 @@ from pathlib import Path
 
 import numpy as np
 
+from corhda_kinematics.drive_io import COMMAND_APPLIED as DRIVE_COMMAND_APPLIED
+from corhda_kinematics.drive_io import COMMAND_HELD as DRIVE_COMMAND_HELD
+from corhda_kinematics.drive_io import COMMAND_STOPPING as DRIVE_COMMAND_STOPPING
+from corhda_kinematics.drive_io import STATUS_QUICK_STOP as DRIVE_STATUS_QUICK_STOP
 from corhda_ros import ros_contract as rc
 from corhda_ros.msg_conv import (
     MessageError,
@@ -48,10 +52,6 @@ from . import metrics as mt
 from .bag import BagError, info, read_messages, recording_losses
 
 PERIOD_S = 1e-3          # the drive cycle of the batched topics' rows (DriveState ticks)
-DRIVE_COMMAND_APPLIED = 1          # DriveState.COMMAND_APPLIED
-DRIVE_STATUS_QUICK_STOP = 64       # DriveState.STATUS_QUICK_STOP
-DRIVE_COMMAND_STOPPING = 5         # DriveState.COMMAND_STOPPING: braking along the drive path
-DRIVE_COMMAND_HELD = 3             # DriveState.COMMAND_HELD: the stop holds (at rest), torque on
 
 # ControllerStatus constants (corhda_msgs/msg/ControllerStatus.msg)
 STATE_DISABLED, STATE_EXECUTING, STATE_FAULT = 0, 3, 5
