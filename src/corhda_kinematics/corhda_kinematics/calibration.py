@@ -8,12 +8,14 @@ Measurement model (one row per pose n and cable i; the caller's unstretched-leng
 affine in the geometric length, corhda_control.hce.unstretched_length(free_cable_length(l)),
 so it arrives as a per-row scale s and bias b):
 
-    y_ni = (s_ni l_i(x_n; theta) + b_ni + c_i) / (1 + kappa)
+    y_ni = ((s_ni + q ds_ni) l_i(x_n; theta) + b_ni + q db_ni + c_i) / (1 + kappa)
 
 ``y`` the encoder reading as cable length (counts / xi), ``l`` the swivel-pulley IK length of
 :func:`corhda_kinematics.ik.inverse_kinematics` (the one the controller uses), ``c_i`` the
-encoder reference of cable i (a nuisance: the homing offset), ``kappa`` the relative drum
-radius error (group ``drum_radius``, off by default: the transmission ratio sets the scale).
+encoder reference of cable i (a nuisance: the homing offset), ``q`` the relative change of the
+cable compliance (group ``cable_compliance``: EA -> EA / (1 + q), with ds, db the stretch terms
+the caller's model gives), ``kappa`` the relative drum radius error (group ``drum_radius``, off
+by default: the transmission ratio sets the scale).
 External rows measure O' (laser tracker) and optionally the orientation (camera) of some
 poses; a homing reading is a pose measurement of the home pose (the controller assumes it).
 
@@ -25,7 +27,8 @@ dl/dr = alpha - sin alpha (the exit point is stationary, Eq. 2.8), dl/dx = [J_p,
 Gauge. The lengths do not change under a rigid motion of the frame anchors that keeps the
 swivel axes vertical (3 translations, the rotation about y) with the poses moved alike, nor
 under a rigid change of the EE frame (6) with the poses re-expressed: 10 directions without
-external data (11 with the drum radius: the scale). Pose measurements remove some. The
+external data (the tilts about x and z too when the swivel tilts are free; the scale when the
+drum radius is, but for the stretch of the drum-to-pulley span). Pose measurements remove some. The
 null space of the weighted Jacobian is found by SVD, named by the rigid-motion generators
 (:func:`gauge_generators`), and fixed explicitly: the geometry correction is kept orthogonal
 (in the prior metric) to the null directions, i.e. the free-network, minimum-norm placement,
@@ -488,7 +491,9 @@ def gauge_generators(model: Model, u: Unknowns, obs: Observations) -> tuple[list
             # dj/dt_k = (I - j j^T) e_k / |raw|: solve dj/dt dt = w x j (2 unknowns per cable)
             djdt = (basis - np.einsum("md,mkd->mk", j, basis)[..., None] * j[:, None, :]) / norm[:, None, None]
             target = np.cross(w, j)
-            dt = np.stack([np.linalg.lstsq(djdt[i].T, target[i], rcond=None)[0] for i in range(m)])
+            # least squares per cable, batched: (A A^T) dt = A target with A = djdt (2 x 3)
+            dt = np.linalg.solve(np.einsum("mkd,mld->mkl", djdt, djdt),
+                                 np.einsum("mkd,md->mk", djdt, target)[..., None])[..., 0]
             g[sl["swivel_tilt"]] = dt.ravel()
         put_poses(g, np.cross(w, pos - centre), euler_rates_from_omega(eps, np.broadcast_to(w, (n, 3))))
         names.append(f"frame_rotation_{AXES[k]}")
@@ -533,8 +538,11 @@ class Direction:
     named: bool
 
     def label(self) -> str:
-        return " + ".join(f"{c:.2g} {n}" if abs(abs(c) - 1.0) > 5e-3 else (n if c > 0 else f"-{n}")
-                          for n, c in self.terms)
+        def term(n: str, c: float) -> str:
+            t = f"{c:.2g}"
+            return n if t == "1" else f"-{n}" if t == "-1" else f"{t} {n}"
+
+        return " + ".join(term(n, c) for n, c in self.terms)
 
 
 @dataclass(frozen=True)
@@ -824,7 +832,8 @@ def pose_information(model: Model, poses: np.ndarray, sigma_m: float) -> np.ndar
     js = jac * scale[None, :]
     p_size = lay.size
     jt = js[:, :p_size + m].reshape(n, m, p_size + m)
-    jx = np.stack([js[i * m:(i + 1) * m, p_size + m + 6 * i:p_size + m + 6 * i + 6] for i in range(n)])
+    k = np.arange(n)
+    jx = js[:, p_size + m:].reshape(n, m, n, 6)[k, :, k, :]                # (N, m, 6) each pose's own block
     uu, _, _ = np.linalg.svd(jx, full_matrices=True)                 # (N, m, m)
     left_null = uu[:, :, 6:]                                          # (N, m, m - 6)
     return np.einsum("nmk,nmp->nkp", left_null, jt)
