@@ -1,0 +1,147 @@
+"""The bridge core: the set-points it gives are SetpointQueue's (the class hw_sim runs) through the
+axis mapping, the feedback comes back as the contract's DriveState with the status word complete."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from corhda_bridge.core import BridgeCore, BridgeError, Feedback
+
+from corhda_bridge import cia402 as c
+from corhda_hw_sim.setpoint_queue import (
+    COMMAND_SOURCE,
+    EXTRAPOLATED,
+    STATUS_QUICK_STOP,
+    STATUS_SETPOINT_EXTRAPOLATED,
+    STOPPING,
+    SetpointQueue,
+    drive_limits,
+)
+from corhda_kinematics.drive_io import DriveCommand, DrivePath
+from corhda_kinematics.robot import load_robot
+
+M = 8
+ROBOT = load_robot("corhda")
+
+
+def _mapping() -> c.AxisMapping:
+    axes = [{"cable": i + 1, "axis": M - i, "direction": 1 if i % 2 else -1, "encoder_reference_counts": 1000 * i,
+             "rated_torque_nm": 2.1} for i in range(M)]
+    return c.parse_axis_mapping({"axes": axes}, "test")
+
+
+def _path(pid: int = 7, n: int = 400) -> DrivePath:
+    s = np.arange(n)[:, None] * 50 + np.arange(M)[None, :] * 10
+    pos = (s * np.where(np.arange(M) % 2, 1, -1)).astype(np.int64)
+    vel = np.gradient(pos.astype(float), axis=0) * 1000.0
+    return DrivePath.make(pid, pos, pos - 30, vel, 0.2, M)
+
+
+def _cmd(path: DrivePath, k: int) -> DriveCommand:
+    return DriveCommand.make(path.position_counts[k], path.velocity_ff_counts_per_s[k], True, M, path_id=path.path_id,
+                             path_sample=float(k), path_rate=1.0)
+
+
+def _back(core: BridgeCore, sp) -> np.ndarray:
+    return core.mapping.position_counts(sp.target_position)
+
+
+def test_set_points_are_the_queues_through_the_mapping_also_when_starved():
+    path = _path()
+    core = BridgeCore(_mapping(), ROBOT)
+    ref = SetpointQueue(M, 0.001, **drive_limits(ROBOT, 0.001))
+    hold = DriveCommand.make(path.position_counts[0], None, False, M)
+    core.queue.reset(0, hold)
+    ref.reset(0, hold)
+    drive = core.add_path(path)
+    ref.add_path(path)
+    assert drive.position_counts.shape == path.position_counts.shape
+    events = []
+    for k in range(200):
+        if k < 60:                          # the stream ends at tick 60: extrapolation, then the stop
+            core.push(k, _cmd(path, k))
+            ref.push(k, _cmd(path, k))
+        sp = core.take(k)
+        want, event = ref.take(k)
+        assert sp.event == event
+        assert np.array_equal(_back(core, sp), want.position_counts)
+        assert np.allclose(core.mapping.velocity_counts_per_s(sp.velocity_offset),
+                           np.rint(want.velocity_ff_counts_per_s))
+        assert sp.enable.tolist() == core.mapping.per_axis(np.asarray(want.enable)).tolist()
+        events.append(event)
+    assert EXTRAPOLATED in events and STOPPING in events and core.queue.counters.path_stops == 1
+
+
+def test_the_drive_path_goes_to_the_plc_in_axis_order_and_drive_units():
+    mp = _mapping()
+    path = _path()
+    d = BridgeCore(mp, ROBOT).add_path(path)
+    for k in (0, 123, 399):
+        assert np.array_equal(mp.position_counts(d.position_counts[k]), path.position_counts[k])
+        assert np.array_equal(mp.position_counts(d.static_position_counts[k]), path.static_position_counts[k])
+    assert d.stop_time_s == path.stop_time_s and d.path_id == path.path_id
+
+
+def _feedback(mp: c.AxisMapping, tick: int, state: c.State, **kw) -> Feedback:
+    pos = np.arange(M, dtype=np.int64) * 100 + 5000
+    fe = np.full(M, 40, dtype=np.int64)
+    fields = dict(statusword=np.full(M, c.statusword_of(state)), position_actual=mp.target_position(pos),
+                  velocity_actual=mp.velocity_offset(np.full(M, 1000.0)), torque_actual=mp.torque_offset(np.ones(M)),
+                  following_error=mp.following_error_actual(fe), error_code=np.zeros(M, dtype=np.uint16))
+    fields.update(kw)
+    return Feedback(tick, **fields)
+
+
+def test_feedback_becomes_the_contracts_drive_state():
+    mp = _mapping()
+    core = BridgeCore(mp, ROBOT)
+    fb = _feedback(mp, 5, c.State.OPERATION_ENABLED)
+    core.reset(5, fb)
+    assert np.array_equal(core.queue._out_pos, np.arange(M) * 100 + 5000 - 40)    # holds the drives' set-point
+    st, source = core.state(fb)
+    assert st.tick == 5 and np.array_equal(st.position_counts, np.arange(M) * 100 + 5000)
+    assert np.array_equal(st.following_error_counts, np.full(M, 40))
+    assert np.allclose(st.torque_nm, 1.0, atol=2e-3) and np.allclose(st.velocity_counts_per_s, 1000.0)
+    assert np.all(st.status_word == 1) and source == COMMAND_SOURCE["idle"]
+    # a faulted axis 3 (the mapping's cable 6), the PLC queue extrapolating on every axis
+    words = np.full(M, c.statusword_of(c.State.OPERATION_ENABLED))
+    words[2] = c.statusword_of(c.State.FAULT)
+    fb = _feedback(mp, 6, c.State.OPERATION_ENABLED, statusword=words,
+                   queue_bits=np.full(M, STATUS_SETPOINT_EXTRAPOLATED, dtype=np.uint16), queue_source=2)
+    st, source = core.state(fb)
+    assert source == 2
+    assert st.status_word[5] & 2 and st.status_word[5] & 16 and not st.status_word[0] & 2
+    assert np.all(st.status_word & STATUS_SETPOINT_EXTRAPOLATED)
+
+
+def test_the_queues_own_bits_reach_the_state_of_the_tick_after():
+    mp = _mapping()
+    path = _path()
+    core = BridgeCore(mp, ROBOT)
+    core.queue.reset(0, DriveCommand.make(path.position_counts[0], None, False, M))
+    core.add_path(path)
+    for k in range(3):
+        core.push(k, _cmd(path, k))
+        core.take(k)
+    for k in range(3, 3 + 12):              # starved: 10 extrapolated, then the stop latches
+        core.take(k)
+    st, source = core.state(_feedback(mp, 4, c.State.OPERATION_ENABLED))
+    assert st.status_word[0] & STATUS_SETPOINT_EXTRAPOLATED and source == COMMAND_SOURCE[EXTRAPOLATED]
+    st, source = core.state(_feedback(mp, 14, c.State.OPERATION_ENABLED))
+    assert st.status_word[0] & STATUS_QUICK_STOP and source == COMMAND_SOURCE[STOPPING]
+
+
+def test_what_the_drives_cannot_take_is_a_one_line_error():
+    core = BridgeCore(_mapping(), None)
+    core.queue.reset(0, DriveCommand.make(np.zeros(M, dtype=np.int64), None, False, M))
+    core.push(0, DriveCommand.make(np.full(M, 2**40), None, False, M))
+    with pytest.raises(BridgeError, match=r"set-point of tick 0 .*cable 1: .*0x607A"):
+        core.take(0)
+    far = DrivePath.make(3, np.full((2, M), 2**33), np.zeros((2, M), dtype=np.int64), np.zeros((2, M)), 0.2, M)
+    with pytest.raises(BridgeError, match=r"drive path 3 not given to the PLC: path 3 set-point, cable 1 \(sample 0\)"):
+        core.add_path(far)
+    assert 3 in core.queue._paths         # the bridge's own queue still stops along it
+    with pytest.raises(BridgeError, match="8 axes, robot six 6 cables"):
+        BridgeCore(_mapping(), SimpleNamespace(name="six", num_cables=6))
