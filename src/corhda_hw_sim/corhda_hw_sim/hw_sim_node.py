@@ -54,7 +54,6 @@ from corhda_ros.lifecycle import ManagedNode
 from corhda_ros.msg_conv import (
     MessageError,
     TickBatch,
-    drive_command_from_msg,
     drive_path_from_msg,
     fill_drive_state_msg,
     fill_ground_truth_msg,
@@ -427,7 +426,8 @@ class HwSimNode(ManagedNode):
         tick = int(self.state.tick)
         if not self._cells.follows(tick):
             self._flush_truth()
-        p, rot, v, wb, tensions, slack = self.plant.truth_rows()     # raw rows; poses at flush, batched
+        # raw rows (the plant's arrays: the batch copies them); poses at flush, batched
+        p, rot, v, wb, tensions, slack = self.plant.truth_rows(copy=False)
         full = self._cells.append(tick, tension_n=self.plant.load_cells(), slack=slack)
         self._truth.append(tick, p=p, rot=rot, v=v, wb=wb, true_tension_n=tensions)
         if full:
@@ -490,12 +490,17 @@ class HwSimNode(ManagedNode):
         self._publish_state()
 
     def _to_arrays(self, msg: DriveCommand) -> DriveCommandArrays | None:
+        """The command's arrays, checked once by the drive's own rules (DriveCommandArrays.make: shapes,
+        integer counts, finite feed-forward, path fields); the cable count and the epoch here. (Not
+        through msg_conv.drive_command_from_msg first: the same checks twice, ~5 us per tick.)"""
         try:
-            c = drive_command_from_msg(msg, self.m)
-            if c.epoch != self.epoch:
-                raise MessageError(f"epoch {c.epoch:#x} is not this drive run's ({self.epoch:#x})")
-            return DriveCommandArrays.make(c.position_counts, c.velocity_ff_counts_per_s, c.enable, m=self.m,
-                                           path_id=c.path_id, path_sample=c.path_sample, path_rate=c.path_rate)
+            if int(msg.num_cables) != self.m:
+                raise MessageError(f"num_cables = {msg.num_cables}, this robot has {self.m}")
+            if int(msg.epoch) != self.epoch:
+                raise MessageError(f"epoch {int(msg.epoch):#x} is not this drive run's ({self.epoch:#x})")
+            return DriveCommandArrays.make(np.asarray(msg.position_counts), msg.velocity_ff_counts_per_s,
+                                           bool(msg.enable), m=self.m, path_id=int(msg.path_id),
+                                           path_sample=float(msg.path_sample), path_rate=float(msg.path_rate))
         except (MessageError, DriveCommandError) as exc:
             self.rejected_commands += 1
             self.get_logger().error(f"drive command for tick {msg.tick} refused: {exc}", throttle_duration_sec=1.0)
@@ -583,7 +588,10 @@ class HwSimNode(ManagedNode):
             due = self._t0_wall + (int(pending.tick) - self._k0) * self.period_s
             now = clock()
             if now < due:
-                executor.spin_once(timeout_sec=due - now)
+                # wait for the cycle, handling what arrives; stop() is asked once per cycle (a few us)
+                while now < due and self._active:
+                    executor.spin_once(timeout_sec=due - now)
+                    now = clock()
                 continue
             if self._max_ticks and pending.tick >= self._max_ticks:
                 mon.pause()

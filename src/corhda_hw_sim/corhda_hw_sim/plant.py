@@ -98,10 +98,12 @@ class Plant:
         if backend not in BACKENDS:
             raise ValueError(f"backend {backend!r}: expected one of {BACKENDS}")
         self._kernel = None
+        self._truth_kernel = None
         if backend in ("auto", "numba"):
             try:
                 from . import _kernel_numba
                 self._kernel = _kernel_numba.advance_period
+                self._truth_kernel = _kernel_numba.cable_truth
             except ImportError:
                 if backend == "numba":
                     raise
@@ -129,6 +131,11 @@ class Plant:
         self._ones3 = np.ones(3)
         self._onesm = np.ones(m)
         self._f_last = np.zeros(m)
+        self._f_end = np.zeros(m)                  # truth at the end of tick _end_tick (compiled path)
+        self._slack_end = np.zeros(m, dtype=bool)
+        self._end_tick = -1
+        self._any_broken = False
+        self._ext_const = None                     # _external() while it is constant (no random part)
         self._pulleys = PulleySolver(g)
         home = inverse_kinematics(g, prof.encoder.home_pose)
         self.L_home_m = home.lengths_m[0] + self.span_m
@@ -166,6 +173,7 @@ class Plant:
         self._wb = self._wb.copy()
         self._refresh_geometry()
         self._broken = np.zeros(m, dtype=bool)
+        self._any_broken = False
         self._k = np.full(m, self.axial_stiffness_n)
         self._l_zero = self.L_home_m.copy()      # L0 at theta = 0 (moves only when a cable is re-attached)
         self._drop_pending = 0
@@ -194,6 +202,7 @@ class Plant:
         d.set_state(theta, drum_speed, np.where(d.torque_on, cs[6] * rd, 0.0), enable)
         self.tick = 0
         self._cache_tick = -1
+        self._end_tick = -1
         self._rand_force[:] = 0.0
         self._rand_moment[:] = 0.0
         return d.end_period(0, t_ref=0.0)
@@ -206,6 +215,7 @@ class Plant:
             raise ValueError("set_external_wrench: force_n and moment_nm must be 3 finite numbers each")
         self._ext_force = f
         self._ext_moment = mo
+        self._ext_const = None
 
     # ------------------------------------------------------------------------------------
     # geometry
@@ -273,7 +283,7 @@ class Plant:
         if dropped:
             self._drop_pending -= 1
         state = d.end_period(self.tick, dropped=dropped)
-        if np.any(self._broken):
+        if self._any_broken:
             state.status_word[self._broken] |= STATUS_SIM_CABLE_BROKEN
         return state
 
@@ -286,10 +296,15 @@ class Plant:
             self._rand_moment = rho * self._rand_moment + q * dist.random_moment_nm * self._rng_dist.normal(size=3)
 
     def _external(self):
+        if self._ext_const is not None:
+            return self._ext_const
         dist = self.profile.disturbance
         f_ext = self._ext_force + dist.force_n + self._rand_force
         m_ext = self._ext_moment + dist.moment_nm + self._rand_moment
-        return self.dconst.dt_s * (self.gravity + f_ext / self.body.mass_kg), m_ext
+        out = self.dconst.dt_s * (self.gravity + f_ext / self.body.mass_kg), m_ext
+        if not (dist.random_force_n > 0.0 or dist.random_moment_nm > 0.0):
+            self._ext_const = out           # the same every period until set_external_wrench
+        return out
 
     def _advance_kernel(self) -> None:
         """All sub-steps of one period in the compiled kernel (_kernel_numba.py)."""
@@ -350,15 +365,30 @@ class Plant:
             self._cache_tick = self.tick
         return self._cache
 
+    def _tension_slack(self) -> tuple[np.ndarray, np.ndarray]:
+        """True tensions and slack mask now (not copies): the compiled cable_truth where numba is
+        there (once per tick, only when asked), else the reference _cable_state."""
+        if self._truth_kernel is None:
+            cs = self._truth_cache()
+            return cs[6], cs[7]
+        if self._end_tick != self.tick:
+            d = self.drives
+            self._R = np.ascontiguousarray(self._R)
+            self._truth_kernel(self._p, self._R, self._v, self._wb, d.theta, d.omega, self._A, self._arcspan,
+                               self._bG, self._l_zero, self._k, self.damping_time_s, self.dconst.drum_radius_m,
+                               self._f_end, self._slack_end)
+            self._end_tick = self.tick
+        return self._f_end, self._slack_end
+
     @property
     def tensions_n(self) -> np.ndarray:
         """True cable tensions at the end of the last period."""
-        return self._truth_cache()[6].copy()
+        return self._tension_slack()[0].copy()
 
     @property
     def slack(self) -> np.ndarray:
         """(m,) bool: cable not stretched (tension 0) or broken."""
-        return self._truth_cache()[7].copy()
+        return self._tension_slack()[1].copy()
 
     def load_cells(self) -> np.ndarray:
         """Load cells at the EE attachments: true tension + N(0, noise.load_cell_n) [N]."""
@@ -368,12 +398,16 @@ class Plant:
             f = f + self._rng_cells.normal(0.0, sigma, self.m)
         return f
 
-    def truth_rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """The raw CoM state and cable truth of this tick, cheap to take every tick (copies):
+    def truth_rows(self, copy: bool = True
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The raw CoM state and cable truth of this tick, cheap to take every tick:
         (p_G (3,), R (3, 3), v_G (3,), omega_body (3,), true tensions (m,), slack (m,)).
-        :func:`truth_pose_twist` turns batches of them into O' poses and twists."""
-        cs = self._truth_cache()
-        return self._p.copy(), self._R.copy(), self._v.copy(), self._wb.copy(), cs[6].copy(), cs[7].copy()
+        :func:`truth_pose_twist` turns batches of them into O' poses and twists. ``copy=False``:
+        the plant's own arrays, valid until the next step (for a caller that copies them anyway)."""
+        f, slack = self._tension_slack()
+        if not copy:
+            return self._p, self._R, self._v, self._wb, f, slack
+        return self._p.copy(), self._R.copy(), self._v.copy(), self._wb.copy(), f.copy(), slack.copy()
 
     def truth_pose_twist(self, p_g, rot, v_g, w_b) -> tuple[np.ndarray, np.ndarray]:
         """Batched O' pose (N, 6) and twist (N, 6) from rows of :meth:`truth_rows` (as in ground_truth)."""
@@ -382,6 +416,7 @@ class Plant:
 
     def ground_truth(self) -> GroundTruth:
         cs = self._truth_cache()
+        f, slack = self._tension_slack()
         com = self.body.com_m
         d = self.drives
         return GroundTruth(
@@ -390,8 +425,8 @@ class Plant:
             pose=pose_of_origin(self._p, self._R, com),
             twist=twist_of_origin(self._v, self._R, self._wb, com),
             rotation=self._R.copy(),
-            tensions_n=cs[6].copy(),
-            slack=cs[7].copy(),
+            tensions_n=f.copy(),
+            slack=slack.copy(),
             broken=self._broken.copy(),
             motor_angle_rad=d.theta.copy(),
             motor_speed_radps=d.omega.copy(),
@@ -441,9 +476,11 @@ class Plant:
                 l_now = self._cable_state()[3][i]
                 self._l_zero[i] = l_now - self.dconst.drum_radius_m * self.drives.theta[i]    # L0 = l
             self._broken[i] = active
+            self._any_broken = bool(np.any(self._broken))
             self._k[i] = 0.0 if active else self.axial_stiffness_n
         elif kind == "drive_fault":
             self.drives.set_fault(i, active)
         else:
             self.drives.set_stuck(i, active)
         self._cache_tick = -1
+        self._end_tick = -1

@@ -42,3 +42,28 @@ def test_numba_saturation_flags(nominal):
         big = DriveCommandArrays(cmd.position_counts + 400000, np.zeros(8), cmd.enable)
         out[backend] = [pl.step(big).status_word for _ in range(3)]
     np.testing.assert_array_equal(np.array(out["numba"]), np.array(out["numpy"]))
+
+
+def test_compiled_truth_equals_the_reference_cable_state(thesis_like, cycle):
+    """The per-tick truth (cable_truth, compiled) is plant.py's _cable_state to rounding, every tick,
+    after a fault (no stale tick) and after a reset; truth_rows(copy=False) gives the same values."""
+    pl = Plant(thesis_like, backend="numba")
+    pl.reset(cycle.trajectory.poses[0], cycle.tensions_n[0])
+    en = np.ones(8, bool)
+    for k in range(0, 400):
+        pl.step(DriveCommandArrays(cycle.position_counts[k], cycle.velocity_ff_counts_per_s[k], en))
+        if k == 200:
+            assert pl.tensions_n[2] > 0.0                  # this tick's truth taken, then ...
+            pl.inject_fault("cable_break", 3)          # ... the tensions change without a step
+        ref = pl._cable_state()
+        rows = pl.truth_rows(copy=False)
+        np.testing.assert_allclose(rows[4], ref[6], rtol=1e-12, atol=1e-9)
+        np.testing.assert_array_equal(rows[5], ref[7])
+        np.testing.assert_array_equal(pl.tensions_n, rows[4])
+        copied = pl.truth_rows()
+        for a, b in zip(copied, rows, strict=True):
+            np.testing.assert_array_equal(a, b)
+    assert pl.slack[2] and pl.tensions_n[2] == 0.0
+    pose = cycle.trajectory.poses[0]
+    pl.reset(pose, _hold(pl, pose))                     # a reset: no stale truth
+    np.testing.assert_allclose(pl.tensions_n, pl._cable_state()[6], rtol=1e-12, atol=1e-9)
