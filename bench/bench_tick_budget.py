@@ -172,7 +172,7 @@ def standin_main(namespace: str, lookahead: int) -> int:
     from corhda_kinematics.drive_io import DriveCommand as DriveCommandArrays
     from corhda_kinematics.robot import load_robot
     from corhda_ros import ros_contract as rc
-    from corhda_ros.msg_conv import MessageError, drive_command_from_msg, drive_path_from_msg, fill_drive_state_msg
+    from corhda_ros.msg_conv import MessageError, drive_path_from_msg, fill_drive_state_msg
     from corhda_ros.ros_qos import apply_scheduling, make_executor, qos_for, single_threaded_blas
 
     @dataclass
@@ -193,29 +193,28 @@ def standin_main(namespace: str, lookahead: int) -> int:
                                              robot.drive.fe_per_torque_counts_per_nm)
     q = SetpointQueue(m, period, max_step_counts=step, max_step_change_counts=dstep, max_start_step_counts=start)
     mon = CycleMonitor(period)
-    st = {"k": -1, "newest": -1, "resyncs": 0, "received": 0, "epoch": 0}
+    st = {"k": -1, "resyncs": 0, "received": 0, "epoch": 0, "anchor": None}
     drive = IdealDrive(0, np.zeros(m, np.int64), np.zeros(m, np.int64), np.zeros(m), np.zeros(m),
                        np.zeros(m, np.int64))
     msg = DriveState()
 
     def on_command(cmd_msg: DriveCommand) -> None:
         st["received"] += 1
-        try:
-            c = drive_command_from_msg(cmd_msg, m)
-            cmd = DriveCommandArrays.make(c.position_counts, c.velocity_ff_counts_per_s, c.enable, m=m,
-                                          path_id=c.path_id, path_sample=c.path_sample, path_rate=c.path_rate)
-        except (MessageError, ValueError):
+        try:                                          # as hw_sim takes it (HwSimNode._to_arrays)
+            if int(cmd_msg.num_cables) != m:
+                return
+            cmd = DriveCommandArrays.make(np.asarray(cmd_msg.position_counts), cmd_msg.velocity_ff_counts_per_s,
+                                          bool(cmd_msg.enable), m=m, path_id=int(cmd_msg.path_id),
+                                          path_sample=float(cmd_msg.path_sample), path_rate=float(cmd_msg.path_rate))
+        except ValueError:
             return
         tick = int(cmd_msg.tick)
-        st["newest"] = max(st["newest"], tick)
         if st["k"] < 0 or q.in_quick_stop:
-            # (re)align with the graph's drive cycle: the commands come `lookahead` ticks early (a
-            # stop latched here is nobody's to acknowledge: the controller talks to hw_sim)
-            if st["k"] >= 0:
-                st["resyncs"] += 1
-            st["k"], st["epoch"] = tick - lookahead, int(c.epoch)
-            st["t0"], st["k0"] = time.monotonic(), st["k"]
-            q.reset(st["k"], DriveCommandArrays.make(cmd.position_counts, 0.0, cmd.enable, m=m))
+            # (re)align with the graph's drive cycle at the next cycle start (not inside the cycle's
+            # mailbox read): the commands come `lookahead` ticks early; a stop latched here is
+            # nobody's to acknowledge (the controller talks to hw_sim)
+            st["anchor"] = (tick, cmd, int(cmd_msg.epoch))
+            return
         q.push(tick, cmd)
 
     def on_path(path_msg: DrivePath) -> None:
@@ -254,6 +253,14 @@ def standin_main(namespace: str, lookahead: int) -> int:
     next_diag = time.monotonic() + 1.0
     try:
         while not stop["now"]:
+            if st["anchor"] is not None:
+                tick, cmd, epoch = st["anchor"]
+                st["anchor"] = None
+                st["resyncs"] += st["k"] >= 0
+                st["k"] = st["k0"] = tick - lookahead
+                st["t0"], st["epoch"] = time.monotonic(), epoch
+                q.reset(st["k"], DriveCommandArrays.make(cmd.position_counts, 0.0, cmd.enable, m=m))
+                q.push(tick, cmd)
             if st["k"] < 0:                              # no command yet: nothing to cycle
                 ex.spin_once(timeout_sec=0.05)
                 continue
@@ -469,8 +476,7 @@ def main() -> int:
         mon = Monitor(dom, bridge)
         # the stand-in through the project's launcher (its process handling: own group, SIGINT ->
         # SIGTERM -> SIGKILL, PR_SET_PDEATHSIG), on the graph's domain
-        aux = GraphLauncher(Scenario(name="bench_tick_budget", nodes=()), domain_id=dom, echo=False,
-                            log_dir=Path(tmp) / "aux")
+        aux = GraphLauncher(Scenario(name="bench_tick_budget", nodes=()), domain_id=dom, echo=False)
         try:
             mon.start()
             if bridge:
@@ -551,8 +557,9 @@ def main() -> int:
         if bw is None:
             print(f"{'bridge stand-in':22s} (no running cycle seen); its output:\n" + "".join(standin_tail))
         else:
-            row("bridge stand-in", bw[0], bw[1], by_name(bw[1], "bridge_standin"), bw[1].tick - bw[0].tick,
-                bw[1].values)
+            # per cycle run (its tick jumps when it re-aligns with the graph's drive cycle)
+            cycles = int(bw[1].values.get("cycles", 0)) - int(bw[0].values.get("cycles", 0))
+            row("bridge stand-in", bw[0], bw[1], by_name(bw[1], "bridge_standin"), max(cycles, 1), bw[1].values)
             print(f"  stand-in: {mon.standin_states} states received by the bench; {standin_summary}")
     print("loop CPU: the loop thread's CPU from one cycle start to the next (its diagnostics' run histogram, "
           "2 us bins); busy: wall time from the cycle start until its state is simulated; CPU/tick: the whole "

@@ -114,3 +114,13 @@ def test_the_busy_time_model_and_the_reference_are_well_formed():
     ref = cpu_reference(samples=3, units=2)
     assert all(math.isfinite(v) and v > 0.0 for v in (ref.us, ref.median_us, ref.py_us, ref.np_us))
     assert ref.us <= ref.median_us and "reference" in ref.line()
+
+
+def test_docs_realtime_names_the_hogs_settings_the_code_uses():
+    from pathlib import Path
+
+    from corhda_tools.slow_day import DEFAULT_PERIOD_MS, HOG_PRIORITY
+
+    root = Path(__file__).resolve().parents[3]
+    text = " ".join((root / "docs" / "realtime.md").read_text().split())
+    assert f"busy X ms of every {DEFAULT_PERIOD_MS:g} ms (SCHED_FIFO {HOG_PRIORITY} where the OS allows it" in text
