@@ -234,10 +234,14 @@ def lockstep_rtf(picks: int) -> float:
 def calibrate(target_rtf: float, period_ms: float, priority: int | None, picks: int, tries: int) -> float:
     """Search the busy time for which the lockstep demo's RTF is <= target (and not far below);
     prints every step with the CPU-speed reference under that load. Returns busy_ms."""
+    load = os.getloadavg()
+    if load[0] > 1.0:
+        print(f"[slow_day] warning: load average {load[0]:.2f} / {load[1]:.2f} / {load[2]:.2f}: other processes run, "
+              "and their load counts as part of the slow day calibrated here", flush=True)
     ref0 = cpu_reference()
-    print(f"[slow_day] idle: {ref0.line()}", flush=True)
+    print(f"[slow_day] without hogs: {ref0.line()}", flush=True)
     rtf0 = lockstep_rtf(picks)
-    print(f"[slow_day] idle: lockstep demo RTF {rtf0:.2f} ({picks} picks)", flush=True)
+    print(f"[slow_day] without hogs: lockstep demo RTF {rtf0:.2f} ({picks} picks)", flush=True)
     if rtf0 <= target_rtf:
         print(f"[slow_day] today is a slow day already (RTF {rtf0:.2f} <= {target_rtf}): no load needed", flush=True)
         return 0.0
@@ -248,7 +252,7 @@ def calibrate(target_rtf: float, period_ms: float, priority: int | None, picks: 
         with SlowDay(busy, period_ms, priority) as day:
             ref = cpu_reference()
             rtf = lockstep_rtf(picks)
-        print(f"[slow_day] try {i + 1}: {day.describe()}: reference {ref.us:.1f} us ({ref.us / ref0.us:.2f}x idle), "
+        print(f"[slow_day] try {i + 1}: {day.describe()}: reference {ref.us:.1f} us ({ref.us / ref0.us:.2f}x), "
               f"lockstep RTF {rtf:.2f}", flush=True)
         if rtf <= target_rtf and (best is None or busy < best[0]):
             best = (busy, ref.us / ref0.us, rtf)
@@ -258,7 +262,7 @@ def calibrate(target_rtf: float, period_ms: float, priority: int | None, picks: 
     if best is None:
         print(f"[slow_day] no try reached RTF <= {target_rtf}; use a larger --busy-ms", flush=True)
         return busy_ms_for_slowdown(slowdown, period_ms)
-    print(f"[slow_day] chosen: --busy-ms {best[0]:.2f} --period-ms {period_ms:g} (reference {best[1]:.2f}x idle, "
+    print(f"[slow_day] chosen: --busy-ms {best[0]:.2f} --period-ms {period_ms:g} (reference {best[1]:.2f}x, "
           f"lockstep RTF {best[2]:.2f})", flush=True)
     return best[0]
 
@@ -271,7 +275,7 @@ def busy_ms_for_reference(slowdown: float, period_ms: float, priority: int | Non
     for _ in range(3):
         with SlowDay(busy, period_ms, priority):
             ratio = cpu_reference().us / ref0.us
-        print(f"[slow_day] busy {busy:.2f} ms of {period_ms:g}: reference {ratio:.2f}x idle", flush=True)
+        print(f"[slow_day] busy {busy:.2f} ms of {period_ms:g}: reference {ratio:.2f}x without hogs", flush=True)
         if abs(ratio - slowdown) < 0.05 * slowdown:
             break
         busy = busy_ms_for_slowdown(slowdown * slowdown / max(ratio, 1.0), period_ms) if ratio > 1.0 \
@@ -331,8 +335,8 @@ def main(argv: list[str] | None = None) -> int:
             idle = cpu_reference()
             with day:
                 loaded = cpu_reference()
-            print(f"[slow_day] idle:   {idle.line()}\n[slow_day] loaded: {loaded.line()}\n"
-                  f"[slow_day] loaded / idle: {loaded.us / idle.us:.2f}x", flush=True)
+            print(f"[slow_day] without hogs: {idle.line()}\n[slow_day] with hogs:    {loaded.line()}\n"
+                  f"[slow_day] with / without: {loaded.us / idle.us:.2f}x", flush=True)
             return 0
         with day:
             if cmd:
