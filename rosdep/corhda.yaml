@@ -48,3 +48,15 @@ python3-backports-zstd-pip:
   ubuntu:
     pip:
       packages: [backports.zstd]
+# foxglove-sdk (Python): the Foxglove WebSocket server of corhda_tools' live view (foxglove_live);
+# ros/rosdistro has none (it releases the C++ foxglove_bridge and foxglove_msgs only)
+python3-foxglove-sdk-pip:
+  debian:
+    pip:
+      packages: [foxglove-sdk]
+  osx:
+    pip:
+      packages: [foxglove-sdk]
+  ubuntu:
+    pip:
+      packages: [foxglove-sdk]

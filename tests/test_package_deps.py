@@ -35,6 +35,8 @@ IMPORT_KEYS: dict[str, str | None] = {
     "compression": None,                     # compression.zstd: stdlib from Python 3.14
     "backports.zstd": "python3-backports-zstd-pip",
     "urdf_parser_py": "urdfdom_py",          # ros/urdf_parser_py's package name
+    "foxglove": "python3-foxglove-sdk-pip",  # PyPI foxglove-sdk (rosdistro releases only its C++ bridge)
+    "websockets": "python3-websockets",
 }
 
 # declared keys no import shows, with the reason

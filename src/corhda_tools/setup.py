@@ -14,6 +14,7 @@ setup(
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/urdf', glob('urdf/*.urdf')),
         ('share/' + package_name + '/rviz', glob('rviz/*.rviz')),
+        ('share/' + package_name + '/foxglove', glob('foxglove/*.json')),
 
     ],
     install_requires=['setuptools'],
@@ -29,6 +30,7 @@ setup(
             'pick_pose_publisher = corhda_tools.pick_pose_publisher:main',
             'marker_publisher = corhda_tools.marker_publisher:main',
             'tf_publisher = corhda_tools.tf_publisher:main',
+            'foxglove_live = corhda_tools.foxglove_live:main',
         ],
     },
 )

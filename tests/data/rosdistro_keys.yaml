@@ -1,6 +1,7 @@
 # rosdep keys CORHDA declares that ros/rosdistro defines, each checked in its repository at the commit
 # below: system keys in rosdep/python.yaml, ROS packages released in jazzy/distribution.yaml. Keys
-# rosdistro does not define (daqp, quadprog, distributed, backports.zstd) are in rosdep/corhda.yaml.
+# rosdistro does not define (daqp, quadprog, distributed, backports.zstd, foxglove-sdk) are in
+# rosdep/corhda.yaml.
 rosdistro_commit: 8468e88ccd523427f9131e39d2af0938f1c298b2   # 2026-08-22
 system_keys:
   - python3-matplotlib
@@ -12,6 +13,7 @@ system_keys:
   - python3-rosbags-pip
   - python3-ruamel.yaml
   - python3-scipy
+  - python3-websockets
   - python3-yaml
 jazzy_packages:
   - ament_cmake

@@ -21,7 +21,7 @@ import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from corhda_tools.launcher import GraphError, GraphLauncher, Scenario, ScenarioError, load_scenario, say
+from corhda_tools.launcher import GraphError, GraphLauncher, NodeSpec, Scenario, ScenarioError, load_scenario, say
 from corhda_tools.testing import reserved_domain_id
 
 
@@ -159,6 +159,56 @@ def without_node(sc: Scenario, name: str) -> Scenario:
     return replace(sc, nodes=tuple(n for n in sc.nodes if n.name != name))
 
 
+#: the live view's node (corhda_tools.foxglove_live), added by --foxglove
+FOXGLOVE_NODE = "foxglove_live"
+
+
+def with_foxglove(sc: Scenario, port: int) -> Scenario:
+    """The scenario with the Foxglove live view: a node of its own process, niced like the other
+    non-loop nodes, on the scenario's clock (before configure(): realtime mode sets it to wall time),
+    serving on 127.0.0.1:``port`` (0: a free one)."""
+    from corhda_tools.foxglove_live import check_port
+
+    try:
+        check_port(port)
+    except ValueError as exc:
+        raise ScenarioError(f"--foxglove: {exc}") from None
+    sim = next((n.parameters.get("use_sim_time", True) for n in sc.nodes if n.name == "tf_publisher"), True)
+    spec = NodeSpec(name=FOXGLOVE_NODE, package="corhda_tools", executable="foxglove_live",
+                    parameters={"port": int(port), "use_sim_time": bool(sim)}, niceness=BACKGROUND_NICENESS)
+    return replace(sc, nodes=(*without_node(sc, FOXGLOVE_NODE).nodes, spec))
+
+
+def _port_free(port: int) -> str:
+    """'' if 127.0.0.1:``port`` can be bound now, else why not (0: always free)."""
+    import socket
+
+    if port == 0:
+        return ""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            s.bind(("127.0.0.1", port))
+        except OSError as exc:
+            return f"127.0.0.1:{port} is in use ({exc.strerror})"
+    return ""
+
+
+def _live_view_url(launcher: GraphLauncher, wait_s: float = 10.0) -> str | None:
+    """The URL the live view printed (its first line), None if it printed none in ``wait_s``."""
+    import re
+
+    child = launcher.child(FOXGLOVE_NODE)
+    deadline = time.monotonic() + wait_s
+    while child is not None:
+        m = next((m for m in (re.search(r"foxglove_live: serving (ws://\S+)", ln) for ln in list(child.lines)) if m),
+                 None)
+        if m or time.monotonic() > deadline or child.proc.poll() is not None:
+            return m.group(1) if m else None
+        time.sleep(0.05)
+    return None
+
+
 def run_demo(sc: Scenario, out: Path, composed: bool | None = None, timeout_s: float | None = None,
              report: bool = True, echo_logs: bool = False, progress: bool = True,
              domain_id: int | None = None, replay_picks: Path | None = None) -> DemoResult:
@@ -264,6 +314,12 @@ def run_demo(sc: Scenario, out: Path, composed: bool | None = None, timeout_s: f
                                  kwargs={"topics": [rc.PICK_POSES.name], "context": ctx}).start()
             say(f"[demo] graph ready on ROS_DOMAIN_ID={dom} ({'composed' if launcher.composed else 'processes'}),"
                 f" {picks} picks requested; logs in {launcher.log_dir}", sys.stdout)
+            if any(n.name == FOXGLOVE_NODE for n in sc.nodes):
+                from corhda_tools.foxglove_layout import installed_layout
+
+                url = _live_view_url(launcher)
+                say(f"[demo] live view: {url} (Foxglove: Open connection -> Foxglove WebSocket; layout "
+                    f"{installed_layout()})" if url else "[demo] warning: the live view printed no URL", sys.stdout)
             while True:
                 ex.spin_once(timeout_sec=0.05)
                 res.done = sum(1 for s in status.values() if s == PlanStatus.DONE)
@@ -370,6 +426,14 @@ def default_scenario_path() -> Path:
 def cmd_demo(args: argparse.Namespace) -> int:
     try:
         sc = load_scenario(args.scenario or default_scenario_path())
+        if args.foxglove is not None:
+            if args.composed:
+                raise ScenarioError("--foxglove: the live view is a process of its own; it cannot be composed "
+                                    "(--composed)")
+            sc = with_foxglove(sc, args.foxglove)
+            busy = _port_free(args.foxglove)
+            if busy:
+                raise ScenarioError(f"--foxglove {args.foxglove}: {busy}")
         sc = configure(sc, args.picks, args.rate, args.mode, args.controller, args.seed, args.cycle_time,
                        args.picks_file, sched_priority=args.sched_priority, start_delay_s=args.start_delay)
     except ScenarioError as exc:
@@ -428,4 +492,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", help="bag directory (default bags/demo_<time>)")
     p.add_argument("--no-report", action="store_true")
     p.add_argument("--verbose", action="store_true", help="forward every node's log lines")
+    p.add_argument("--foxglove", type=int, nargs="?", const=8765, default=None, metavar="PORT",
+                   help="serve the running graph to Foxglove (WebSocket on 127.0.0.1:PORT, default 8765; 0: a "
+                        "free one): open ws://localhost:PORT in Foxglove (docs/visualisation.md)")
     p.set_defaults(handler=cmd_demo)
