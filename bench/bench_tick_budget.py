@@ -496,7 +496,7 @@ def main() -> int:
         standin_summary = next((ln.strip() for ln in standin_lines if "summary" in ln), "")
         standin_tail = standin_lines[-15:]
     ref1 = cpu_reference()
-    ref = min(ref0.us, ref1.us)
+    ref = min(ref0.cpu_us, ref1.cpu_us)          # CPU per tick is CPU time: against the reference's
 
     hw = running_window(mon.samples["hw_sim"])
     sched = f"SCHED_FIFO {fifo}" if fifo else "normal scheduling"
@@ -504,8 +504,10 @@ def main() -> int:
           f"{sched}, lookahead {d}); {time.strftime('%Y-%m-%d %H:%M')}")
     for ln in ms.lines():
         print(ln)
-    print(f"before the run: {ref0.line()}\nafter the run:  {ref1.line()}\n  (ratios below use the faster, "
-          f"{ref:.1f} us)")
+    print(f"before the run: {ref0.line()}\nafter the run:  {ref1.line()}\n  (us/ref below: CPU per tick over the "
+          f"reference's CPU time, the faster, {ref:.1f} us; where the reference's wall time is much above its CPU "
+          "time, CPU is taken away from this process, e.g. by corhda_tools.slow_day's hogs, and the loops' busy "
+          "times grow rather than their CPU)")
     if res is not None:
         print(f"run: {res.done}/{res.picks_requested} picks, RTF {res.real_time_factor:.2f}, "
               f"{time.monotonic() - t_start:.0f} s wall"

@@ -47,19 +47,23 @@ DEFAULT_PERIOD_MS = 2.0
 # -- the CPU-speed reference -----------------------------------------------------------------
 @dataclass(frozen=True)
 class CpuReference:
-    """One unit of the reference workload [us]: ``us`` is the fastest sample (the CPU's speed for
-    this process now), ``median_us`` the median (contention shows there); ``py_us``/``np_us`` the
-    pure-Python and the numpy part of the fastest sample."""
+    """One unit of the reference workload [us]: ``us`` is the fastest sample in wall time (the speed
+    this process gets now), ``median_us`` the median (contention shows there); ``py_us``/``np_us``
+    the pure-Python and the numpy part of the fastest sample; ``cpu_us`` the fastest sample in
+    this thread's CPU time. A slower CPU raises both ``us`` and ``cpu_us``; CPU time taken away by
+    other processes (a higher-priority hog, preemption) raises ``us`` only. Compare a process's
+    CPU time per tick with ``cpu_us``, wall times with ``us``."""
 
     us: float
     median_us: float
     py_us: float
     np_us: float
     samples: int
+    cpu_us: float
 
     def line(self) -> str:
         return (f"CPU-speed reference: {self.us:.1f} us per unit (Python {self.py_us:.1f} + numpy {self.np_us:.1f}; "
-                f"median {self.median_us:.1f} over {self.samples} samples)")
+                f"median {self.median_us:.1f} over {self.samples} samples), CPU time {self.cpu_us:.1f} us")
 
 
 def _py_unit() -> float:
@@ -93,8 +97,9 @@ def cpu_reference(samples: int = 15, units: int = 60) -> CpuReference:
     a, b, out = rng.random((3, 3)), rng.random((3, 8)), np.empty((3, 8))
     _py_unit()
     _np_unit(a, b, out)
-    py, nm, tot = [], [], []
+    py, nm, tot, cpu = [], [], [], []
     for _ in range(samples):
+        c0 = time.thread_time_ns()
         t0 = time.perf_counter_ns()
         for _ in range(units):
             _py_unit()
@@ -102,12 +107,13 @@ def cpu_reference(samples: int = 15, units: int = 60) -> CpuReference:
         for _ in range(units):
             _np_unit(a, b, out)
         t2 = time.perf_counter_ns()
+        cpu.append((time.thread_time_ns() - c0) / units / 1e3)
         py.append((t1 - t0) / units / 1e3)
         nm.append((t2 - t1) / units / 1e3)
         tot.append((t2 - t0) / units / 1e3)
     best = int(np.argmin(tot))
     return CpuReference(us=tot[best], median_us=float(np.median(tot)), py_us=py[best], np_us=nm[best],
-                        samples=samples)
+                        samples=samples, cpu_us=float(min(cpu)))
 
 
 # -- the hogs --------------------------------------------------------------------------------
