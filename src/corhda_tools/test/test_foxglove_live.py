@@ -437,10 +437,11 @@ def test_live_view_is_off_the_loops_budget_and_bound_to_loopback(live_demo):
     assert qos[rc.TF_STATIC.name] == ["RELIABLE"] and qos[rc.DRIVE_STATE.name] == []    # 1 kHz: not read
     assert live_demo["nice"] >= 10
     assert live_demo["listening"] and all(c.laddr.ip == "127.0.0.1" for c in live_demo["listening"])
-    # SIGINT to the demo stopped the view with the graph, and its summary counts the decimation
+    # SIGINT to the demo stopped the view with the graph, and its summary counts what it forwarded (how
+    # many it dropped depends on the run's real-time factor: the rate bound is checked at the client)
     assert not live_demo["viewer"].is_running()
     with socket.socket() as s:
         assert s.connect_ex(("127.0.0.1", int(live_demo["url"].rsplit(":", 1)[1]))) != 0
     log = (Path(live_demo["log_dir"]) / "foxglove_live.log").read_text()
     m = re.search(rf"{re.escape(rc.GROUND_TRUTH.name)} (\d+)/(\d+)", log)
-    assert m and 0 < int(m.group(1)) < int(m.group(2)), log[-2000:]
+    assert m and 0 < int(m.group(1)) <= int(m.group(2)), log[-2000:]
