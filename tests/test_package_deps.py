@@ -35,6 +35,7 @@ IMPORT_KEYS: dict[str, str | None] = {
     "compression": None,                     # compression.zstd: stdlib from Python 3.14
     "backports.zstd": "python3-backports-zstd-pip",
     "urdf_parser_py": "urdfdom_py",          # ros/urdf_parser_py's package name
+    "pyads": "python3-pyads-pip",            # Beckhoff's ADS library with pyads (rosdistro: pip)
     "foxglove": "python3-foxglove-sdk-pip",  # PyPI foxglove-sdk (rosdistro releases only its C++ bridge)
     "websockets": "python3-websockets",
 }

@@ -7,11 +7,15 @@
   <maintainer email="corhda@example.com">CORHDA developers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>corhda_msgs</exec_depend>
   <exec_depend>corhda_kinematics</exec_depend>
   <exec_depend>corhda_hw_sim</exec_depend>
+  <exec_depend>corhda_ros</exec_depend>
+  <exec_depend>rclpy</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-pyads-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -8,6 +8,7 @@ system_keys:
   - python3-numba
   - python3-numpy
   - python3-psutil
+  - python3-pyads-pip
   - python3-pytest
   - python3-qpsolvers-pip
   - python3-rosbags-pip

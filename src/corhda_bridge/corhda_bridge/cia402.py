@@ -287,11 +287,12 @@ class DriveStateMachine:
 
     def _holds(self, cmd: Command) -> bool:
         """``cmd`` keeps the present state (e.g. Enable operation while enabled): not a refusal."""
-        keeps = {State.SWITCH_ON_DISABLED: (Command.DISABLE_VOLTAGE, Command.QUICK_STOP),
-                 State.READY_TO_SWITCH_ON: (Command.SHUTDOWN,), State.SWITCHED_ON: (Command.SWITCH_ON,),
-                 State.OPERATION_ENABLED: (Command.ENABLE_OPERATION,),
-                 State.QUICK_STOP_ACTIVE: (Command.QUICK_STOP,)}
-        return cmd in keeps.get(self.state, ())
+        return cmd in _KEEPS.get(self.state, ())
+
+
+_KEEPS = {State.SWITCH_ON_DISABLED: (Command.DISABLE_VOLTAGE, Command.QUICK_STOP),
+          State.READY_TO_SWITCH_ON: (Command.SHUTDOWN,), State.SWITCHED_ON: (Command.SWITCH_ON,),
+          State.OPERATION_ENABLED: (Command.ENABLE_OPERATION,), State.QUICK_STOP_ACTIVE: (Command.QUICK_STOP,)}
 
 
 class Cia402Master:
@@ -422,29 +423,21 @@ class AxisMapping:
     brake: bool = True               # holding brakes close with the torque off (DriveState bit 4)
     source: str = ""
 
+    def __post_init__(self) -> None:
+        def vec(name: str, dtype=float) -> np.ndarray:
+            v = np.array([getattr(a, name) for a in self.axes], dtype=dtype)
+            v.setflags(write=False)
+            return v
+
+        # the per-axis arrays, once (the conversions run every 1 ms cycle)
+        object.__setattr__(self, "axis_of_cable", vec("axis", np.int64) - 1)   # plc[axis_of_cable] = contract
+        object.__setattr__(self, "direction", vec("direction", np.int64))
+        object.__setattr__(self, "reference", vec("encoder_reference_counts", np.int64))
+        object.__setattr__(self, "rated_torque_nm", vec("rated_torque_nm"))
+
     @property
     def num_axes(self) -> int:
         return len(self.axes)
-
-    def _vec(self, name: str, dtype=float) -> np.ndarray:
-        return np.array([getattr(a, name) for a in self.axes], dtype=dtype)
-
-    @property
-    def axis_of_cable(self) -> np.ndarray:
-        """0-based PLC axis of each cable: plc[axis_of_cable] = contract."""
-        return self._vec("axis", np.int64) - 1
-
-    @property
-    def direction(self) -> np.ndarray:
-        return self._vec("direction", np.int64)
-
-    @property
-    def reference(self) -> np.ndarray:
-        return self._vec("encoder_reference_counts", np.int64)
-
-    @property
-    def rated_torque_nm(self) -> np.ndarray:
-        return self._vec("rated_torque_nm")
 
     # contract (cable order) -> PLC (axis order)
     def _to_axes(self, v: np.ndarray) -> np.ndarray:

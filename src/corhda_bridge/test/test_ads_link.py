@@ -1,0 +1,251 @@
+"""The ADS transport against the PLC emulator (pyads' ADS test server in this process, real ADS over
+loopback): the protocol, the emulated drives end to end, and each link fault ending in the PLC's own
+stop along the drive path with a fault that names it. No ROS."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pyads")
+
+from corhda_bridge.ads_transport import AdsLink, AdsLinkError  # noqa: E402
+from corhda_bridge.bridge_loop import BridgeLoop, feedback_of  # noqa: E402
+from corhda_bridge.core import BridgeCore  # noqa: E402
+from corhda_bridge.plc_emulator import (  # noqa: E402
+    INJECT_STALL_RING,
+    EmulatorError,
+    PlcEmulator,
+    bind_free_address,
+)
+
+from corhda_bridge import cia402  # noqa: E402
+from corhda_bridge import plc_layout as pl  # noqa: E402
+from corhda_kinematics.drive_io import DriveCommand, DrivePath  # noqa: E402
+from corhda_kinematics.robot import load_robot  # noqa: E402
+
+M = 8
+ROBOT = load_robot("corhda")
+
+
+@pytest.fixture(scope="module")
+def mapping():
+    return cia402.load_axis_mapping("corhda", M)
+
+
+def _emulator(**kw) -> PlcEmulator:
+    kw.setdefault("wait_s", 0.2)
+    return bind_free_address(lambda address: PlcEmulator(address, **kw)).start()
+
+
+@pytest.fixture
+def plc():
+    emu = _emulator()
+    yield emu
+    emu.close()
+
+
+def _loop(plc: PlcEmulator, mapping, mode: str = "deterministic", **kw) -> BridgeLoop:
+    link = AdsLink(plc.address, timeout_ms=200)
+    loop = BridgeLoop(BridgeCore(mapping, ROBOT), link, mode=mode, **kw)
+    loop.start(epoch=0x1234)
+    return loop
+
+
+class Motion:
+    """A small motion of every cable along a drive path from the drives' hold (a stand-in controller)."""
+
+    def __init__(self, hold: np.ndarray, start: int, n: int = 1500, amplitude: float = 4000.0) -> None:
+        s = np.arange(n)
+        shape = amplitude * (1.0 - np.cos(np.pi * s / (n - 1))) / 2.0
+        signs = np.where(np.arange(M) % 2, 1.0, -1.0)
+        pos = np.rint(hold[None, :] + shape[:, None] * signs[None, :]).astype(np.int64)
+        vel = np.gradient(shape)[:, None] * signs[None, :] * 1000.0
+        self.path = DrivePath.make(11, pos, pos, vel, 0.3, M)
+        self.hold, self.start, self.n = hold, start, n
+
+    def command(self, tick: int) -> DriveCommand:
+        j = tick - self.start
+        if j < 0:
+            return DriveCommand.make(self.hold, None, True, M)
+        j = min(j, self.n - 1)
+        return DriveCommand.make(self.path.position_counts[j], self.path.velocity_ff_counts_per_s[j], True, M,
+                                 path_id=self.path.path_id, path_sample=float(j), path_rate=1.0)
+
+
+def _drive(loop: BridgeLoop, ticks: int, command, lookahead: int = 0, timeout_s: float = 60.0) -> list:
+    """Answer each state k with the command for k + lookahead (as the controller does) for ``ticks``
+    states or until the loop faults; the states seen."""
+    seen: list = []
+    deadline = time.monotonic() + timeout_s
+    if lookahead:
+        for t in range(loop.next_write, loop.next_write + lookahead):
+            loop.push(t, command(t), t, time.monotonic())
+    while len(seen) < ticks and time.monotonic() < deadline:
+        got = loop.poll()
+        for s in got:
+            loop.note_published(s.state.tick, time.monotonic())
+            t = s.state.tick + lookahead
+            loop.push(t, command(t), s.state.tick, time.monotonic())
+        seen += got
+        loop.pump()
+        if loop.fault:
+            break
+        if not got:
+            time.sleep(0.0002)
+    return seen
+
+
+def _hold_of(loop: BridgeLoop) -> np.ndarray:
+    header, rows = loop.link.read(loop.next_state, 1)
+    return loop.core.hold_of(feedback_of(rows[0])).position_counts
+
+
+def test_the_link_reads_the_layout_and_refuses_what_does_not_fit(plc):
+    link = AdsLink(plc.address, timeout_ms=200)
+    link.connect()
+    assert link.symbol_version == 1
+    assert set(link.symbols) == set(pl.make_layout(M).symbols)
+    header, rows = link.read(0, 3)
+    assert int(header["nCycle"]) == 0 and int(rows[0]["nTick"]) == 0
+    link.close()
+    with pytest.raises(AdsLinkError, match="only loopback addresses") as e:
+        AdsLink("10.0.0.1")
+    assert e.value.kind == "connection"
+
+
+def test_a_wrong_ams_address_is_refused_by_name(plc):
+    link = AdsLink(plc.address, ams_net_id="5.6.7.8.1.1", timeout_ms=200)
+    want = r"5\.6\.7\.8\.1\.1:851 at 127\.0\.0\.\d+ refused .*Target machine not found"
+    with pytest.raises(AdsLinkError, match=want) as e:
+        link.connect()
+    assert e.value.kind == "ams_address" and "\n" not in str(e.value)
+    link = AdsLink(plc.address, ams_port=852, timeout_ms=200)
+    with pytest.raises(AdsLinkError, match="Target port not found"):
+        link.connect()
+
+
+def test_emulator_addresses_are_loopback_only():
+    with pytest.raises(EmulatorError, match="loopback addresses only"):
+        PlcEmulator("192.168.1.5")
+    with pytest.raises(EmulatorError, match="six numbers"):
+        PlcEmulator("127.0.0.1", "1.2.3")
+
+
+def test_set_points_reach_the_drives_and_their_states_come_back(plc, mapping):
+    loop = _loop(plc, mapping)
+    hold = _hold_of(loop)
+    motion = Motion(hold, start=20, n=400)
+    loop.add_path(motion.path)                      # ~77 kB in pieces: far beyond one 4096-byte recv
+    seen = _drive(loop, 480, motion.command)
+    assert not loop.fault, loop.fault
+    assert [s.state.tick for s in seen] == list(range(len(seen))) and len(seen) == 480
+    assert plc.queue.counters.starved == 0 and plc.queue.counters.applied >= 470
+    assert int(plc.header["aPathLoaded"][0]) == 11 and 11 in plc.queue._paths   # the PLC holds the path
+    assert np.array_equal(plc.queue._paths[11].position_counts, mapping.drive_path(motion.path).position_counts)
+    last = seen[-1].state
+    assert np.all(last.status_word & 1)             # enabled through the CiA 402 sequence
+    # the contract's state is the plant's (through the mapping and the 32-bit process data)
+    plant = plc.history[last.tick]
+    assert np.array_equal(last.position_counts, plant.position_counts)
+    assert np.array_equal(last.following_error_counts, plant.following_error_counts)
+    assert np.allclose(last.torque_nm, plant.torque_nm, atol=2.1e-3)              # 1 per mille of 2.1 N m
+    assert np.allclose(last.velocity_counts_per_s, plant.velocity_counts_per_s, atol=0.5)
+    assert np.abs(last.position_counts - last.following_error_counts - motion.command(479).position_counts).max() < 5
+
+
+def _move_then(plc: PlcEmulator, mapping, fault, **loop_kw) -> BridgeLoop:
+    """Enable and move along a path; at mid-motion apply ``fault(loop)``; then keep the stand-in controller
+    going until the bridge faults. Returns the loop."""
+    loop = _loop(plc, mapping, **loop_kw)
+    motion = Motion(_hold_of(loop), start=20, n=1500)
+    loop.add_path(motion.path)
+    _drive(loop, 400, motion.command)
+    assert not loop.fault, loop.fault
+    assert not loop.uploading and int(plc.header["aPathLoaded"][0]) == 11
+    fault(loop)
+    _drive(loop, 5000, motion.command, timeout_s=20.0)
+    return loop
+
+
+def _stopped_along_the_path(plc: PlcEmulator, timeout_s: float = 30.0) -> None:
+    """The PLC's own queue stops along the drive path, holds, then closes the brakes."""
+    q = plc.queue
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline and q.counters.quick_stop_ticks == 0:
+        time.sleep(0.05)
+    assert q.counters.path_stops == 1 and q.counters.axis_stops == 0, q.counters
+    assert q.counters.quick_stop_ticks > 0, "the brakes never closed"
+    assert np.all(np.abs(plc.plant.drives.omega) < 1e-6)          # drums at rest (brakes)
+    assert np.min(plc.plant.tensions_n) > 5.0                      # and every cable still pulled
+
+
+def test_the_link_cut_ends_in_the_plcs_stop_along_the_path(plc, mapping):
+    loop = _move_then(plc, mapping, lambda lp: plc.server.drop_clients(refuse_s=60.0))
+    assert loop.fault_kind == "connection" and "lost" in loop.fault, loop.fault
+    _stopped_along_the_path(plc)
+    # the PLC's side of the heartbeat: it names the bridge's silence
+    assert int(plc.header["nFaultCode"]) == pl.PLC_FAULT_BRIDGE_HEARTBEAT
+    assert bytes(plc.header["sFault"]).startswith(b"bridge heartbeat lost")
+
+
+def test_plc_stop_is_named_and_the_drives_stop_along_the_path(plc, mapping):
+    import pyads
+
+    def stop(lp: BridgeLoop) -> None:
+        ctl = pyads.Connection(plc.ams_net_id, pl.AMS_PORT_PLC, plc.address)    # as TwinCAT's tools do it
+        ctl.open()
+        ctl.write_control(pyads.ADSSTATE_STOP, 0, 0, pyads.PLCTYPE_INT)
+        ctl.close()
+
+    loop = _move_then(plc, mapping, stop, deterministic_timeout_s=0.5)
+    assert loop.fault_kind == "plc_stop" and "STOP" in loop.fault, loop.fault
+    _stopped_along_the_path(plc)
+
+
+def test_a_changed_symbol_version_is_named_and_the_drives_stop_along_the_path(plc, mapping):
+    loop = _move_then(plc, mapping, lambda lp: plc.change_symbol_version())
+    assert loop.fault_kind == "symbol_version" and "from 1 to 2" in loop.fault, loop.fault
+    _stopped_along_the_path(plc)
+
+
+def test_a_stalled_ring_overruns_and_the_drives_stop_along_the_path(plc, mapping):
+    def stall(lp: BridgeLoop) -> None:
+        plc.inject[:] = (INJECT_STALL_RING, 1)         # as a test in another process writes it over ADS
+
+    loop = _move_then(plc, mapping, stall)
+    assert loop.fault_kind in ("ring_overrun", "ring_stalled") and "ring buffer" in loop.fault, loop.fault
+    _stopped_along_the_path(plc)
+
+
+def test_a_hung_plc_task_is_a_lost_plc_heartbeat(mapping):
+    plc = _emulator(mode="realtime", heartbeat_timeout_ticks=10**6)   # this machine: the bridge side only
+    try:
+        loop = _loop(plc, mapping, mode="realtime", plc_timeout_s=0.1)
+        hold = _hold_of(loop)
+        _drive(loop, 100, lambda t: DriveCommand.make(hold, None, False, M), lookahead=5)
+        assert not loop.fault, loop.fault
+        plc.paused.set()
+        t0 = time.monotonic()
+        while not loop.fault and time.monotonic() - t0 < 5.0:
+            loop.poll()
+            loop.pump()
+            time.sleep(0.001)
+        assert loop.fault_kind == "plc_heartbeat" and "PLC heartbeat lost" in loop.fault, loop.fault
+    finally:
+        plc.close()
+
+
+def test_a_dead_plc_is_a_lost_connection(mapping):
+    plc = _emulator()
+    loop = _loop(plc, mapping)
+    _drive(loop, 50, lambda t: DriveCommand.make(_hold_of(loop), None, False, M))
+    plc.close()
+    t0 = time.monotonic()
+    while not loop.fault and time.monotonic() - t0 < 5.0:
+        loop.poll()
+        loop.pump()
+    assert loop.fault_kind == "connection", loop.fault
+    assert loop.poll() == [] and loop.pump() == 0        # nothing more is read or written
