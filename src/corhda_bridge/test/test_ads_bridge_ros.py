@@ -1,0 +1,106 @@
+"""hybrid_controller against ads_bridge and the PLC emulator: the graph of the demo with the drive side
+over real ADS traffic on loopback (deterministic: the emulated PLC waits for each set-point, as hw_sim's
+lockstep). Real processes on an isolated localhost domain; waits for matching and states, never for time."""
+
+from __future__ import annotations
+
+import contextlib
+import re
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from corhda_ros.process import die_with_parent
+from corhda_tools.launcher import GraphLauncher, parse_scenario
+from corhda_tools.testing import GraphProbe, PickSender, ros_env
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+STATE_HOLD, STATE_FAULT = 2, 5
+F_MIN_N = 20.0
+
+
+def _exe(name: str) -> str:
+    from corhda_tools.ros2_fallback import resolve_executable
+
+    return str(resolve_executable("corhda_bridge", name))
+
+
+@contextlib.contextmanager
+def emulator(domain_id: int, log_dir: Path, *args: str):
+    """The PLC emulator as its own process (truth on ROS for the probe): yields (address, process).
+    Stopped at the end (SIGINT, then SIGKILL), and by the kernel if this process dies."""
+    log = (log_dir / "plc_emulator.log").open("w+")
+    proc = subprocess.Popen([_exe("plc_emulator"), "--truth-namespace", "corhda", *args], env=ros_env(domain_id),
+                            stdout=log, stderr=subprocess.STDOUT, text=True, start_new_session=True,
+                            preexec_fn=die_with_parent)
+    try:
+        deadline = time.monotonic() + 60
+        address = None
+        while address is None and time.monotonic() < deadline and proc.poll() is None:
+            log.seek(0)
+            found = re.search(r"ADS on (127\.\d+\.\d+\.\d+):", log.read())
+            address = found.group(1) if found else None
+            time.sleep(0.05)
+        assert address, f"emulator did not start: {(log_dir / 'plc_emulator.log').read_text()}"
+        yield address, proc
+    finally:
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+            try:
+                proc.wait(10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+        log.close()
+
+
+def _scenario(address: str, bridge: dict | None = None) -> dict:
+    return {"name": "ads", "common_parameters": {"robot": "corhda", "ee": "ee1", "use_sim_time": True},
+            "nodes": [
+                {"name": "ads_bridge", "package": "corhda_bridge", "executable": "ads_bridge",
+                 "parameters": {"use_sim_time": False, "mode": "deterministic", "plc_address": address,
+                                "publish_clock": True, **(bridge or {})},
+                 "wait_for": ["/corhda/drive/state"]},
+                {"name": "hybrid_controller", "package": "corhda_control", "executable": "hybrid_controller",
+                 "parameters": {"lockstep_liveness_s": 2.0}, "wait_for": ["/corhda/drive/command"]},
+                {"name": "force_distribution_node", "package": "corhda_fd", "executable": "force_distribution_node"},
+                {"name": "trajectory_node", "package": "corhda_trajectory", "executable": "trajectory_node",
+                 "parameters": {"cycle_time_s": 1.5}, "wait_for": ["/corhda/plan"]},
+            ]}
+
+
+def _done(probe: GraphProbe) -> int:
+    return sum(1 for m in probe.plan_status if m.status == 4)
+
+
+def test_the_controller_picks_through_ads_bridge_and_the_emulated_plc(ros_domain, tmp_path):
+    with emulator(ros_domain, tmp_path) as (address, plc):
+        g = GraphLauncher(parse_scenario(_scenario(address)), domain_id=ros_domain, log_dir=tmp_path, echo=False)
+        try:
+            g.start()
+            g.wait_ready(120.0)
+            with GraphProbe(ros_domain) as probe:
+                assert probe.spin_until(lambda: probe.controller_state() == STATE_HOLD, 120), \
+                    (probe.controller_faults(), g.tail("ads_bridge"), g.tail("hybrid_controller"))
+                held = probe.truth_rows
+                picks = PickSender(probe)
+                picks.send(0.70, 0.95, 0.60)
+                assert probe.spin_until(lambda: _done(probe) >= 1 or probe.controller_state() == STATE_FAULT, 180), \
+                    [(m.plan_id, m.status, m.reason) for m in probe.plan_status]
+                assert _done(probe) == 1, (probe.controller_faults(), g.tail("ads_bridge"))
+                tensions = np.asarray(probe.truth_tensions[held:])
+                assert tensions.size and tensions.min() >= F_MIN_N, tensions.min()
+                diag = probe.diag("ads_bridge")
+                assert probe.spin_until(lambda: bool(probe.diag("ads_bridge")), 5)
+                diag = probe.diag("ads_bridge")
+                assert diag["link_fault"] == "" and int(diag["starved_ticks"]) == 0, diag
+        finally:
+            codes = g.stop()
+        assert plc.poll() is None, "the emulator died"
+    assert codes.get("ads_bridge") == 0, g.tail("ads_bridge")
+    text = (tmp_path / "ads_bridge.log").read_text()
+    assert "ads_bridge: epoch=" in text and "fault=" not in text.split("ads_bridge: epoch=")[-1], text[-2000:]
