@@ -731,8 +731,10 @@ def main(argv: list[str] | None = None) -> int:
                 break
     if truth is not None:
         truth.close()
-    print(f"plc_emulator: stopped at tick {plc.tick}, {plc.queue.counters.starved} starved ticks, "
-          f"{plc.late_cycles} late cycles" + (f", error: {plc.error}" if plc.error else ""), flush=True)
+    c = plc.queue.counters
+    print(f"plc_emulator: stopped at tick {plc.tick}: starved_ticks={c.starved} path_stops={c.path_stops} "
+          f"axis_stops={c.axis_stops} refused_setpoints={c.refused} late_cycles={plc.late_cycles}"
+          + (f", error: {plc.error}" if plc.error else ""), flush=True)
     return 1 if plc.error else 0
 
 

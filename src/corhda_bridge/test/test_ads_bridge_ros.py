@@ -101,6 +101,100 @@ def test_the_controller_picks_through_ads_bridge_and_the_emulated_plc(ros_domain
         finally:
             codes = g.stop()
         assert plc.poll() is None, "the emulator died"
+    assert "starved_ticks=0 path_stops=0" in (tmp_path / "plc_emulator.log").read_text()
     assert codes.get("ads_bridge") == 0, g.tail("ads_bridge")
     text = (tmp_path / "ads_bridge.log").read_text()
     assert "ads_bridge: epoch=" in text and "fault=" not in text.split("ads_bridge: epoch=")[-1], text[-2000:]
+
+
+def test_a_wrong_ams_address_stops_the_bridge_at_start_with_one_line(ros_domain, tmp_path):
+    with emulator(ros_domain, tmp_path) as (address, _):
+        r = subprocess.run([_exe("ads_bridge"), "--ros-args", "-p", f"plc_address:={address}",
+                            "-p", "ams_net_id:=9.9.9.9.1.1"], env=ros_env(ros_domain), capture_output=True,
+                           text=True, timeout=120)
+    assert r.returncode == 2, r.stdout + r.stderr
+    line = [ln for ln in r.stderr.splitlines() if ln.startswith("ads_bridge:")]
+    assert len(line) == 1 and "9.9.9.9.1.1:851" in line[0] and "Target machine not found" in line[0], r.stderr
+
+
+def _inject(address: str, what: int, argument: int = 0) -> None:
+    """Fault injection in the emulator, over ADS (its emulator-only symbols)."""
+    import pyads
+
+    conn = pyads.Connection(f"{address}.1.1", 851, address)
+    conn.open()
+    try:
+        conn.write_by_name("GVL_Emulator.nArgument", argument, pyads.PLCTYPE_UDINT)
+        conn.write_by_name("GVL_Emulator.nInject", what, pyads.PLCTYPE_UDINT)
+    finally:
+        conn.close()
+
+
+def _plc_stop(address: str) -> None:
+    import pyads
+
+    conn = pyads.Connection(f"{address}.1.1", 851, address)
+    conn.open()
+    try:
+        conn.write_control(pyads.ADSSTATE_STOP, 0, 0, pyads.PLCTYPE_INT)
+    finally:
+        conn.close()
+
+
+def _speed(probe: GraphProbe, rows: int = 1) -> float:
+    tw = np.asarray(probe.truth_twists[-rows:]).reshape(-1, 6)
+    return float(np.max(np.linalg.norm(tw[:, :3], axis=1))) if len(tw) else 0.0
+
+
+@pytest.mark.parametrize("fault,kind", [("plc_stop", "plc_stop"), ("symbol_version", "symbol_version"),
+                                        ("ring_stall", "ring_")])
+def test_an_ads_fault_mid_pick_ends_in_the_stop_along_the_path_and_names_it(ros_domain, tmp_path, fault, kind):
+    from corhda_bridge.plc_emulator import INJECT_STALL_RING, INJECT_SYMBOL_VERSION
+
+    with emulator(ros_domain, tmp_path) as (address, plc):
+        g = GraphLauncher(parse_scenario(_scenario(address)), domain_id=ros_domain, log_dir=tmp_path, echo=False)
+        try:
+            g.start()
+            g.wait_ready(120.0)
+            with GraphProbe(ros_domain) as probe:
+                assert probe.spin_until(lambda: probe.controller_state() == STATE_HOLD, 120), probe.controller_faults()
+                PickSender(probe).send(0.70, 0.95, 0.60)
+                assert probe.spin_until(lambda: _speed(probe) > 0.5, 180), "the pick never got under way"
+                cut = probe.truth_rows
+                {"plc_stop": lambda: _plc_stop(address),
+                 "symbol_version": lambda: _inject(address, INJECT_SYMBOL_VERSION),
+                 "ring_stall": lambda: _inject(address, INJECT_STALL_RING, 1)}[fault]()
+                assert probe.spin_until(lambda: probe.diag("ads_bridge").get("link_fault_kind", "").startswith(kind),
+                                        60), probe.diag("ads_bridge")
+                assert probe.spin_until(lambda: probe.controller_state() == STATE_FAULT, 60), probe.controller_faults()
+                # the emulated PLC's own queue brings the EE to rest along its path; nothing moves after
+                assert probe.spin_until(lambda: probe.truth_rows - cut > 2000 and _speed(probe, 300) < 1e-3, 120), \
+                    _speed(probe, 300)
+                tensions = np.asarray(probe.truth_tensions[cut:])
+                diag = probe.diag("ads_bridge")
+        finally:
+            g.stop()
+        assert plc.poll() is None, "the emulator died"
+    assert "path_stops=1 axis_stops=0" in (tmp_path / "plc_emulator.log").read_text()   # the PLC's own stop
+    assert tensions.min() > 5.0, f"a cable went slack in the stop: {tensions.min():.1f} N"
+    print(f"{fault}: {diag['message']}; min true tension from the fault on {tensions.min():.1f} N")
+
+
+def test_the_plc_killed_mid_pick_is_a_named_link_fault_and_a_controller_fault(ros_domain, tmp_path):
+    with emulator(ros_domain, tmp_path) as (address, plc):
+        g = GraphLauncher(parse_scenario(_scenario(address)), domain_id=ros_domain, log_dir=tmp_path, echo=False)
+        try:
+            g.start()
+            g.wait_ready(120.0)
+            with GraphProbe(ros_domain) as probe:
+                assert probe.spin_until(lambda: probe.controller_state() == STATE_HOLD, 120), probe.controller_faults()
+                PickSender(probe).send(0.70, 0.95, 0.60)
+                assert probe.spin_until(lambda: _speed(probe) > 0.5, 180), "the pick never got under way"
+                plc.kill()
+                plc.wait()
+                assert probe.spin_until(lambda: probe.diag("ads_bridge").get("link_fault_kind") == "connection", 60), \
+                    probe.diag("ads_bridge")
+                assert "lost" in probe.diag("ads_bridge")["message"]
+                assert probe.spin_until(lambda: probe.controller_state() == STATE_FAULT, 60), probe.controller_faults()
+        finally:
+            g.stop()
