@@ -249,8 +249,9 @@ def test_ros2_bag_record_survives_sigint_and_cli_play_filters(ros_context, tmp_p
     node.create_subscription(PlanStatus, rc.PLAN_STATUS.name, got_ps.append, qos_for(rc.PLAN_STATUS))
     stop, th, ex = _spin_thread(ctx, node)
     try:
+        # rosbag2's play starts at once; the CORHDA option waits for this subscriber (matching, not time)
         player = subprocess.run([*_ros2_cmd(), "bag", "play", str(out), "-r", "4", "--topics", rc.DRIVE_STATE.name,
-                                 "--start-offset", f"{offset_s:.6f}"],
+                                 "--start-offset", f"{offset_s:.6f}", "--wait-for-subscribers", "30"],
                                 env=ros_env(domain), capture_output=True, text=True, timeout=60)
         assert player.returncode == 0, player.stdout + player.stderr
         assert wait_until(lambda: len(received) >= 20, 5.0)
