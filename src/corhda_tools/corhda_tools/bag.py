@@ -603,8 +603,7 @@ class RecordSummary:
     counts: dict[str, int] = field(default_factory=dict)
     types: dict[str, str] = field(default_factory=dict)
     duration_s: float = 0.0
-    #: messages the middleware reported lost between the topic's writers and this recorder (DDS
-    #: SAMPLE_LOST: gone from the writer's history before the recorder got them): recorder-side loss
+    #: messages known lost on the way to this recorder, per topic (none counted yet: see _subscribe)
     lost: dict[str, int] = field(default_factory=dict)
 
     @property
@@ -617,12 +616,12 @@ class RecordSummary:
                 "lost": dict(self.lost)}
 
 
-#: written beside metadata.yaml by the recorder: what it received and what the middleware reported lost
+#: written beside metadata.yaml by the recorder: what it received, per topic
 RECORDING_FILE = "corhda_recording.json"
 
 
 def recording_losses(bag: str | os.PathLike) -> dict[str, int] | None:
-    """Per topic, the messages the recorder was told it lost (None: no record of it in the bag)."""
+    """Per topic, the messages the recorder knows it lost (None: the bag has no recorder's record)."""
     f = Path(bag) / RECORDING_FILE
     if not f.is_file():
         return None
@@ -976,14 +975,9 @@ class BagRecorder:
                     self._first_ns = ts
                 self._last_ns = ts
 
-        from rclpy.event_handler import SubscriptionEventCallbacks
-
-        def lost(info, topic=topic) -> None:      # the middleware's SAMPLE_LOST for this reader
-            with self._lock:
-                self._lost[topic] = self._lost.get(topic, 0) + int(info.total_count_change)
-
-        sub = self._node.create_subscription(cls, topic, callback, qos, raw=True,
-                                             event_callbacks=SubscriptionEventCallbacks(message_lost=lost))
+        # no message_lost event handler: with rclpy's EventsExecutor it hung the recorder of a realtime
+        # graph (nothing written, SIGKILLed at stop); the report names a loss from the tick numbers
+        sub = self._node.create_subscription(cls, topic, callback, qos, raw=True)
         with self._lock:
             self._subs[topic] = sub
 

@@ -392,10 +392,14 @@ def drive_section(run: RunData) -> dict:
     return out
 
 
+def _writer_depth(topic: str) -> int:
+    spec = rc.spec_for(topic)
+    return int(max(spec.depth, spec.writer_depth or 0)) if spec is not None else 0
+
+
 def recording_section(run: RunData, lost: dict[str, int] | None) -> dict:
     """Per tick-indexed stream: ticks in the bag, ticks missing between its first and last, and where
-    they went. ``lost``: what the middleware reported lost to the recorder (bag.recording_losses;
-    None: the bag has no record of it)."""
+    they went. ``lost``: the recorder's record (bag.recording_losses; None: the bag has none)."""
     streams = {"drive_state": run.ds_tick, "load_cells": run.lc_tick, "status": run.st_tick,
                "ground_truth": run.gt_tick}
     out: dict[str, dict] = {}
@@ -407,14 +411,13 @@ def recording_section(run: RunData, lost: dict[str, int] | None) -> dict:
         reported = None if lost is None else int(lost.get(topic, 0))
         if missing == 0:
             where = "nothing lost"
-        elif reported:
-            where = (f"recorder side: the middleware reported {reported} messages lost between the publisher and "
-                     "the recorder (they left the writer's history before the recorder took them)")
-        elif reported == 0:
-            where = ("not reported lost to the recorder: never published (publisher side), e.g. ticks the drive "
-                     "side skipped")
+        elif reported is None:
+            where = "unknown: no recorder's record in the bag (corhda_recording.json)"
         else:
-            where = "unknown: the bag has no recording record (corhda_recording.json)"
+            # hw_sim and the controller publish one message per tick (batched: per 10); a drive side
+            # that drops a state on purpose (fault injection drop_states) counts it in its diagnostics
+            where = ("recorder side: published (one per tick) but not recorded; the publishers keep "
+                     f"{_writer_depth(topic)} messages for a stalled recorder")
         out[key] = {"topic": topic, "ticks_in_bag": int(np.unique(ticks).size), "ticks_missing": missing,
                     "messages_reported_lost": reported, "where": where}
     return out

@@ -299,5 +299,5 @@ def test_the_recording_section_names_where_missing_ticks_went(tmp_path):
     assert set(sec) == {"drive_state", "load_cells", "status"}
     assert sec["drive_state"]["ticks_missing"] == 10 and sec["drive_state"]["where"].startswith("recorder side")
     assert sec["load_cells"]["where"] == "nothing lost"
-    assert sec["status"]["where"].startswith("not reported lost to the recorder")
+    assert sec["status"]["where"].startswith("recorder side") and "1000 messages" in sec["status"]["where"]
     assert recording_section(run, None)["status"]["where"].startswith("unknown")
