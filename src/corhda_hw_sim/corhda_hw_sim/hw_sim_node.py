@@ -379,9 +379,10 @@ class HwSimNode(ManagedNode):
         self._activations = 0
         keep = self._entities.append
         self._clock_pub = self.create_publisher(ClockMsg, rc.CLOCK.topic, qos_for(rc.CLOCK))
-        self._state_pub = self.create_publisher(DriveState, rc.DRIVE_STATE.topic, qos_for(rc.DRIVE_STATE))
-        self._cells_pub = self.create_publisher(LoadCells, rc.LOAD_CELLS.topic, qos_for(rc.LOAD_CELLS))
-        self._truth_pub = self.create_publisher(GroundTruth, rc.GROUND_TRUTH.topic, qos_for(rc.GROUND_TRUTH))
+        self._state_pub = self.create_publisher(DriveState, rc.DRIVE_STATE.topic, qos_for(rc.DRIVE_STATE, writer=True))
+        self._cells_pub = self.create_publisher(LoadCells, rc.LOAD_CELLS.topic, qos_for(rc.LOAD_CELLS, writer=True))
+        self._truth_pub = self.create_publisher(GroundTruth, rc.GROUND_TRUTH.topic,
+                                                qos_for(rc.GROUND_TRUTH, writer=True))
         self._diag_pub = self.create_publisher(DiagnosticArray, rc.DIAGNOSTICS.topic, qos_for(rc.DIAGNOSTICS))
         for e in (self._clock_pub, self._state_pub, self._cells_pub, self._truth_pub, self._diag_pub):
             keep(e)
