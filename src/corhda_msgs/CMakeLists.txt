@@ -11,6 +11,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/DriveCommand.msg"
   "msg/DriveState.msg"
   "msg/DrivePath.msg"
+  "msg/DriveRecord.msg"
   "msg/TrajectoryChunk.msg"
   "msg/ForcePlanChunk.msg"
   "msg/ControllerStatus.msg"

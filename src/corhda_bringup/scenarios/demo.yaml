@@ -49,6 +49,7 @@ record:                            # relative names: in the graph's namespace
     - plan_status
     - drive/command
     - drive/state
+    - drive/record                 # the drive side's batched record: every cycle, lossless (the report's drives)
     - controller/status
     - sim/load_cells
     - sim/ground_truth

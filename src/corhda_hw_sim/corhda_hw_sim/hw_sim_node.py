@@ -28,7 +28,7 @@ import time
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from corhda_msgs.msg import DriveCommand, DrivePath, DriveState, GroundTruth, LoadCells
+from corhda_msgs.msg import DriveCommand, DrivePath, DriveRecord, DriveState, GroundTruth, LoadCells
 from corhda_msgs.srv import InjectFault
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
@@ -55,6 +55,9 @@ from corhda_ros.msg_conv import (
     MessageError,
     TickBatch,
     drive_path_from_msg,
+    drive_record_row,
+    drive_record_rows,
+    fill_drive_record_msg,
     fill_drive_state_msg,
     fill_ground_truth_msg,
     fill_load_cells_msg,
@@ -372,6 +375,8 @@ class HwSimNode(ManagedNode):
                                         "v": ((3,), np.float64), "wb": ((3,), np.float64),
                                         "true_tension_n": ((m,), np.float64)})
         self._state_msg = DriveState()
+        self._drive_rec = drive_record_rows(m, batch)      # every published state, batched for recorders
+        self._drive_rec_msg = DriveRecord()
         self._cells_msg = LoadCells()
         self._truth_msg = GroundTruth()
         self._truth_msg.header.frame_id = rc.FIXED_FRAME
@@ -383,8 +388,11 @@ class HwSimNode(ManagedNode):
         self._cells_pub = self.create_publisher(LoadCells, rc.LOAD_CELLS.topic, qos_for(rc.LOAD_CELLS, writer=True))
         self._truth_pub = self.create_publisher(GroundTruth, rc.GROUND_TRUTH.topic,
                                                 qos_for(rc.GROUND_TRUTH, writer=True))
+        self._record_pub = self.create_publisher(DriveRecord, rc.DRIVE_RECORD.topic,
+                                                 qos_for(rc.DRIVE_RECORD, writer=True))
         self._diag_pub = self.create_publisher(DiagnosticArray, rc.DIAGNOSTICS.topic, qos_for(rc.DIAGNOSTICS))
-        for e in (self._clock_pub, self._state_pub, self._cells_pub, self._truth_pub, self._diag_pub):
+        for e in (self._clock_pub, self._state_pub, self._cells_pub, self._truth_pub, self._record_pub,
+                  self._diag_pub):
             keep(e)
         keep(self.create_subscription(DriveCommand, rc.DRIVE_COMMAND.topic, self._on_command,
                                       qos_for(rc.DRIVE_COMMAND)))
@@ -419,6 +427,11 @@ class HwSimNode(ManagedNode):
         msg.header.stamp = self._stamp_of(st.tick)
         self._pub_wall[st.tick % _RING] = self._wall()
         self._state_pub.publish(msg)
+        rec = self._drive_rec
+        if not rec.follows(st.tick):
+            self._flush_drive_record()
+        if rec.append(st.tick, **drive_record_row(msg)):
+            self._flush_drive_record()
         if self._publish_clock and st.tick % self._clock_every == 0:
             self._clock_pub.publish(ClockMsg(clock=msg.header.stamp))
 
@@ -434,7 +447,17 @@ class HwSimNode(ManagedNode):
         if full:
             self._flush_truth()
 
+    def _flush_drive_record(self) -> None:
+        rec = self._drive_rec
+        if rec.n == 0:
+            return
+        out = fill_drive_record_msg(self._drive_rec_msg, rec, self.epoch, self.m)
+        out.header.stamp = self._stamp_of(rec.first_tick)
+        self._record_pub.publish(out)
+        rec.clear()
+
     def _flush_truth(self) -> None:
+        self._flush_drive_record()        # its last partial batch too (deactivation, exit)
         if self._cells.n == 0:
             return
         stamp = self._stamp_of(self._cells.first_tick)

@@ -249,6 +249,36 @@ def fill_drive_state_msg(msg: object, state: object, *, epoch: int = 0, late_com
     return msg
 
 
+#: the rows of a DriveRecord (per cycle: per-cable arrays, then scalars), for the drive side's batch
+DRIVE_RECORD_CABLE_FIELDS: dict[str, type] = {"position_counts": np.int64, "following_error_counts": np.int32,
+                                              "torque_nm": np.float64, "velocity_counts_per_s": np.float64,
+                                              "status_word": np.uint16}
+DRIVE_RECORD_ROW_FIELDS: dict[str, type] = {"command_source": np.uint8, "command_round_trip_us": np.uint32,
+                                            "command_margin_us": np.int32, "late_commands": np.uint32,
+                                            "starved_ticks": np.uint32}
+
+
+def drive_record_rows(m: int, capacity: int) -> TickBatch:
+    """The batch behind a DriveRecord of m drives, ``capacity`` cycles per message."""
+    return TickBatch(capacity, {**{f: ((m,), dt) for f, dt in DRIVE_RECORD_CABLE_FIELDS.items()},
+                                **{f: ((), dt) for f, dt in DRIVE_RECORD_ROW_FIELDS.items()}})
+
+
+def drive_record_row(msg: object) -> dict[str, object]:
+    """One DriveState message (filled) as a DriveRecord row."""
+    return {f: getattr(msg, f) for f in (*DRIVE_RECORD_CABLE_FIELDS, *DRIVE_RECORD_ROW_FIELDS)}
+
+
+def fill_drive_record_msg(msg: object, rows: TickBatch, epoch: int, num_cables: int) -> object:
+    msg.epoch = int(epoch)
+    msg.first_tick = int(rows.first_tick)
+    msg.num_ticks = int(rows.n)
+    msg.num_cables = int(num_cables)
+    for f, dt in {**DRIVE_RECORD_CABLE_FIELDS, **DRIVE_RECORD_ROW_FIELDS}.items():
+        setattr(msg, f, to_seq(rows[f], dt))
+    return msg
+
+
 @dataclass(frozen=True)
 class DriveCommandArrays:
     tick: int

@@ -98,6 +98,8 @@ DRIVE_COMMAND = TopicSpec("drive/command", "corhda_msgs/msg/DriveCommand", depth
 DRIVE_STATE = TopicSpec("drive/state", "corhda_msgs/msg/DriveState", depth=10, writer_depth=1000)
 # one per executed plan (~0.1 MB): the drive side keeps the newest few (setpoint_queue.MAX_PATHS)
 DRIVE_PATH = TopicSpec("drive/path", "corhda_msgs/msg/DrivePath", depth=4)
+# the drive side's batched record of its cycles (for recorders: 100 Hz, nothing lost to a stall)
+DRIVE_RECORD = TopicSpec("drive/record", "corhda_msgs/msg/DriveRecord", depth=100, writer_depth=1000)
 # <= 100 Hz, read by normally scheduled nodes: 1 s of unacknowledged messages before a writer waits
 CONTROLLER_STATUS = TopicSpec("controller/status", "corhda_msgs/msg/ControllerStatus", depth=100, writer_depth=1000)
 LOAD_CELLS = TopicSpec("sim/load_cells", "corhda_msgs/msg/LoadCells", depth=100, writer_depth=1000)
@@ -116,8 +118,8 @@ TF_STATIC_READER_DEPTH = 100
 FRAME_DESCRIPTION = TopicSpec("robot_description/frame", "std_msgs/msg/String", transient_local=True, depth=1)
 EE_DESCRIPTION = TopicSpec("robot_description/ee", "std_msgs/msg/String", transient_local=True, depth=1)
 
-ALL_TOPICS = (PICK_POSES, PLAN, FORCE_PLAN, PLAN_STATUS, DRIVE_COMMAND, DRIVE_STATE, DRIVE_PATH, CONTROLLER_STATUS,
-              LOAD_CELLS, GROUND_TRUTH, CLOCK, DIAGNOSTICS, MARKERS)
+ALL_TOPICS = (PICK_POSES, PLAN, FORCE_PLAN, PLAN_STATUS, DRIVE_COMMAND, DRIVE_STATE, DRIVE_PATH, DRIVE_RECORD,
+              CONTROLLER_STATUS, LOAD_CELLS, GROUND_TRUTH, CLOCK, DIAGNOSTICS, MARKERS)
 
 
 def spec_for(name: str) -> TopicSpec | None:

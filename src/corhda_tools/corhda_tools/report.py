@@ -66,6 +66,7 @@ TOPICS = {
     "force_plan": rc.FORCE_PLAN.name,
     "plan_status": rc.PLAN_STATUS.name,
     "drive_state": rc.DRIVE_STATE.name,
+    "drive_record": rc.DRIVE_RECORD.name,
 }
 
 
@@ -112,6 +113,8 @@ class RunData:
     ds_starved: np.ndarray | None = None
     ds_source: np.ndarray | None = None          # DriveState.COMMAND_* per tick
     ds_round_trip_us: np.ndarray | None = None
+    ds_topic: str = ""                          # where the ds_* rows come from (the drive record first)
+    ds_state_tick: np.ndarray | None = None     # the ticks of the 1 kHz drive states in the bag
     ds_margin_us: np.ndarray | None = None
     ds_status: np.ndarray | None = None          # OR of the drives' status words per tick
     bad_rows: dict[str, int] = field(default_factory=dict)
@@ -218,7 +221,32 @@ def load_run(bag: str | Path, num_cables: int) -> RunData:
         run.ps_reasons = [x.reason for _, x in ps]
     ds = raw.get(TOPICS["drive_state"])
     if ds:
-        run.ds_t, run.ds_tick = rel(TOPICS["drive_state"]), np.array([x.tick for _, x in ds], np.int64)
+        run.ds_state_tick = np.array([x.tick for _, x in ds], np.int64)
+    rec = raw.get(TOPICS["drive_record"])
+    if rec:         # the drive side's batched record: every cycle, where the 1 kHz states may miss some
+        cols: dict[str, list] = {k: [] for k in ("tick", "t", "late", "starved", "source", "rtt", "margin", "status")}
+        for (_ts, x), t_msg in zip(rec, times(TOPICS["drive_record"]), strict=True):
+            n = int(x.num_ticks)
+            if int(x.num_cables) != m or len(x.command_source) != n or len(x.status_word) != n * m:
+                run.bad_rows["drive_record"] = run.bad_rows.get("drive_record", 0) + 1
+                continue
+            cols["tick"].append(int(x.first_tick) + np.arange(n, dtype=np.int64))
+            cols["t"].append((t_msg - t0 + np.arange(n, dtype=np.int64) * period_ns) / 1e9)
+            cols["late"].append(np.asarray(x.late_commands, np.int64))
+            cols["starved"].append(np.asarray(x.starved_ticks, np.int64))
+            cols["source"].append(np.asarray(x.command_source, np.int64))
+            cols["rtt"].append(np.asarray(x.command_round_trip_us, np.int64))
+            cols["margin"].append(np.asarray(x.command_margin_us, np.int64))
+            cols["status"].append(np.bitwise_or.reduce(np.asarray(x.status_word, np.int64).reshape(n, m), axis=1))
+        if cols["tick"]:
+            c = {k: np.concatenate(v) for k, v in cols.items()}
+            run.ds_topic, run.ds_tick, run.ds_t = TOPICS["drive_record"], c["tick"], c["t"]
+            run.ds_late, run.ds_starved, run.ds_source = c["late"], c["starved"], c["source"]
+            run.ds_round_trip_us, run.ds_margin_us, run.ds_status = c["rtt"], c["margin"], c["status"]
+            return run
+    if ds:
+        run.ds_topic = TOPICS["drive_state"]
+        run.ds_t, run.ds_tick = rel(TOPICS["drive_state"]), run.ds_state_tick
         run.ds_late = np.array([x.late_commands for _, x in ds], np.int64)
         run.ds_starved = np.array([x.starved_ticks for _, x in ds], np.int64)
         run.ds_source = np.array([x.command_source for _, x in ds], np.int64)
@@ -370,7 +398,7 @@ def cycle_section(run: RunData) -> dict:
 def drive_section(run: RunData) -> dict:
     if run.ds_late is None:
         return {"unavailable": "late ticks " + _missing("drive_state")}
-    out = {"source": TOPICS["drive_state"], "n_samples": int(len(run.ds_tick)),
+    out = {"source": run.ds_topic or TOPICS["drive_state"], "n_samples": int(len(run.ds_tick)),
            "late_commands": mt.late_ticks(run.ds_late), "ticks_missing_in_bag": mt.missing_ticks(run.ds_tick)}
     if run.ds_starved is not None:
         out["starved_ticks"] = mt.late_ticks(run.ds_starved)
@@ -400,11 +428,12 @@ def _writer_depth(topic: str) -> int:
 def recording_section(run: RunData, lost: dict[str, int] | None) -> dict:
     """Per tick-indexed stream: ticks in the bag, ticks missing between its first and last, and where
     they went. ``lost``: the recorder's record (bag.recording_losses; None: the bag has none)."""
-    streams = {"drive_state": run.ds_tick, "load_cells": run.lc_tick, "status": run.st_tick,
-               "ground_truth": run.gt_tick}
+    streams = {"drive_state": run.ds_state_tick, "load_cells": run.lc_tick, "status": run.st_tick,
+               "ground_truth": run.gt_tick,
+               "drive_record": run.ds_tick if run.ds_topic == TOPICS["drive_record"] else None}
     out: dict[str, dict] = {}
     for key, ticks in streams.items():
-        if ticks is None:
+        if ticks is None or len(ticks) == 0:
             continue
         topic = TOPICS[key]
         missing = mt.missing_ticks(ticks)
@@ -538,7 +567,7 @@ def format_markdown(s: dict) -> str:
     else:
         lc = dr["late_commands"]
         lines.append(f"late commands: {lc['total']} in total, {lc['during_recording']} during the recording; "
-                     f"{dr['ticks_missing_in_bag']} drive ticks missing from the bag")
+                     f"{dr['ticks_missing_in_bag']} drive ticks missing from the bag (from {dr['source']})")
         if "starved_ticks" in dr:
             sv, rt, mg = dr["starved_ticks"], dr["command_round_trip_us"], dr["command_margin_us"]
             lines.append(f"starved drive ticks: {sv['total']} in total, {sv['during_recording']} during the recording "
