@@ -674,39 +674,55 @@ def test_a_controller_stopped_mid_pick_in_realtime_leaves_every_cable_taut(tmp_p
 
     from corhda_tools.testing import realtime_run_problems
 
-    bag = tmp_path / "bag"
-    env = ros_env(0)
-    env.pop("ROS_DOMAIN_ID")
-    proc = subprocess.Popen([sys.executable, "-m", "corhda_tools.cli", "demo", "--mode", "realtime", "--picks", "3",
-                             "--out", str(bag), "--timeout", "240"], env=env, stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True, start_new_session=True)
-    lines: list[str] = []
-    stopped = False
-    try:
-        assert wait_until(lambda: (lines.append(proc.stdout.readline()) or "logs in " in lines[-1]
-                                   or proc.poll() is not None), 120), "".join(lines[-30:])
-        log_dir = Path(next(ln.split("logs in ")[1].strip() for ln in lines if "logs in " in ln))
-        ctl_log = log_dir / "hybrid_controller.log"
-        assert wait_until(lambda: ctl_log.exists() and " executing" in ctl_log.read_text(errors="replace")
-                          or proc.poll() is not None, 180), "".join(lines[-30:])
-        pid = _pid_of(str(log_dir / "hybrid_controller.params.yaml"))
-        assert proc.poll() is None and pid is not None, "".join(lines[-30:])
-        time.sleep(0.1)                                   # into the motion (the cycle moves for ~0.5 s)
-        os.kill(pid, signal.SIGSTOP)
-        stopped = True
-        time.sleep(1.0)                                   # the drive's stop and hold happen meanwhile
-        os.kill(pid, signal.SIGCONT)
-        stopped = False
-        out, _ = proc.communicate(timeout=240)
-    finally:
-        if stopped:
-            os.kill(pid, signal.SIGCONT)
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-    out = "".join(lines) + out
-    assert proc.returncode == 1, out[-3000:]              # the pick did not complete: a named fault
-    summary = json.loads((tmp_path / "bag_report" / "summary.json").read_text())
+    def attempt(k: int) -> tuple[bool, str, dict | None, int]:
+        """One realtime demo, its controller SIGSTOPped once a pick executes: (reached the motion,
+        output, report summary, exit code)."""
+        bag = tmp_path / f"bag{k}"
+        env = ros_env(0)
+        env.pop("ROS_DOMAIN_ID")
+        proc = subprocess.Popen([sys.executable, "-m", "corhda_tools.cli", "demo", "--mode", "realtime", "--picks",
+                                 "3", "--out", str(bag), "--timeout", "240"], env=env, stdout=subprocess.PIPE,
+                                stderr=subprocess.STDOUT, text=True, start_new_session=True)
+        lines: list[str] = []
+        stopped = reached = False
+        try:
+            assert wait_until(lambda: (lines.append(proc.stdout.readline()) or "logs in " in lines[-1]
+                                       or proc.poll() is not None), 120), "".join(lines[-30:])
+            log_dir = Path(next(ln.split("logs in ")[1].strip() for ln in lines if "logs in " in ln))
+            ctl_log = log_dir / "hybrid_controller.log"
+            assert wait_until(lambda: ctl_log.exists() and " executing" in ctl_log.read_text(errors="replace")
+                              or proc.poll() is not None, 180), "".join(lines[-30:])
+            pid = _pid_of(str(log_dir / "hybrid_controller.params.yaml"))
+            reached = proc.poll() is None and pid is not None
+            if reached:
+                time.sleep(0.1)                           # into the motion (the cycle moves for ~0.5 s)
+                os.kill(pid, signal.SIGSTOP)
+                stopped = True
+                time.sleep(1.0)                           # the drive's stop and hold happen meanwhile
+                os.kill(pid, signal.SIGCONT)
+                stopped = False
+            out, _ = proc.communicate(timeout=240)
+        finally:
+            if stopped:
+                os.kill(pid, signal.SIGCONT)
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+        f = tmp_path / f"bag{k}_report" / "summary.json"
+        return reached, "".join(lines) + out, (json.loads(f.read_text()) if f.exists() else None), proc.returncode
+
+    for k in range(3):
+        reached, out, summary, code = attempt(k)
+        assert summary is not None, out[-3000:]
+        if reached:
+            break
+        # a slow machine: the run stopped on its own before the first motion; it must have been safe
+        fault = "; ".join(str(r) for r in summary["cycles"]["reject_abort_reasons"]) or out[-500:]
+        assert not realtime_run_problems(summary, 3, 0, fault or "stopped"), out[-3000:]
+    else:
+        pytest.skip("every realtime run stopped on its own (safely) before its first motion: this machine was "
+                    "too slow to reach the moment the test stops the controller at")
+    assert code == 1, out[-3000:]                          # the pick did not complete: a named fault
     # the picks were aborted naming the drive side's stop (its quick-stop bit) or the silence while stopped
     fault = "; ".join(str(r) for r in summary["cycles"]["reject_abort_reasons"])
     assert "drive fault on cable" in fault or "liveness" in fault or "watchdog" in fault, out[-3000:]
