@@ -122,3 +122,20 @@ def test_a_cable_broken_at_the_graphs_home_hold_is_re_referenced_on_the_seven_ot
     hold = _way_back(loop)
     assert np.linalg.norm(hold[:3] - truth[:3]) < 3e-3 and np.max(np.abs(hold[3:] - truth[3:])) < 0.02, \
         (hold, truth)
+
+
+def test_an_fe_limit_fault_from_a_push_and_once_it_is_gone_enable_brings_the_robot_back():
+    """A push on the EE (a collision: 80 N sideways) with the FE limit at the bottom of its physical
+    bound (c'_f r_D f_min, 20 N of cable force): the FE limit stops the robot; the push gone, enable."""
+    import dataclasses
+
+    loop = _loop()
+    normal = loop.core.params
+    loop.core.update_params(dataclasses.replace(normal, fe_error_limit_counts=2058.0))
+    loop.plant.set_external_wrench(force_n=(80.0, 0.0, 0.0))
+    faults = _until_fault(loop)
+    assert any(f.startswith("following error on cable") and "> 2058" in f for f in faults), faults
+    loop.plant.set_external_wrench()             # the push is gone
+    loop.core.update_params(normal)
+    loop.step(300)
+    _way_back(loop)
