@@ -5,7 +5,9 @@ the drive states of one plant never reach the other controller, and that each en
 to its own pick (plant ground truth), not to the other's. Each graph's tf_publisher and
 marker_publisher put its frames under its own prefix (robot_a/corhda_frame -> robot_a/ee, both
 hanging off the shared world) on the one /tf, and its trajectory node refuses a pick in another
-robot's frame."""
+robot's frame. Each graph runs on its own sim clock (/robot_a/clock, /robot_b/clock: the launcher's
+remap of /clock), started at different sim times: every controller, trajectory and marker stamp
+(their nodes' now()) follows its own plant's clock, never the other's."""
 
 from __future__ import annotations
 
@@ -20,8 +22,16 @@ from corhda_tools.testing import GraphProbe, PickSender
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 STATE_HOLD = 2
 PICKS = {"robot_a": (0.45, 1.0, 0.6), "robot_b": (0.70, 0.95, 0.60)}
+# each plant's sim time of tick 0: far apart, so a stamp tells whose clock a node ran on
+START_S = {"robot_a": 1000.0, "robot_b": 500000.0}
+SIM_SPAN_S = 10000.0          # far more sim time than the test runs, far less than the gap
 PER_GRAPH_TOPICS = [rc.DRIVE_STATE, rc.DRIVE_COMMAND, rc.PLAN, rc.FORCE_PLAN, rc.PLAN_STATUS, rc.CONTROLLER_STATUS,
                     rc.PICK_POSES, rc.GROUND_TRUTH, rc.MARKERS, rc.FRAME_DESCRIPTION]
+
+
+# the nodes that take their time from the graph's clock (use_sim_time): all but the plant
+SIM_TIME_NODES = ("hybrid_controller", "force_distribution_node", "trajectory_node", "tf_publisher",
+                  "marker_publisher")
 
 
 def _scenario(namespace: str) -> dict:
@@ -29,19 +39,91 @@ def _scenario(namespace: str) -> dict:
             "common_parameters": {"robot": "corhda", "ee": "ee1", "use_sim_time": True},
             "nodes": [
                 {"name": "hw_sim", "package": "corhda_hw_sim", "executable": "hw_sim",
-                 "parameters": {"use_sim_time": False, "profile": "thesis_like", "publish_clock": False},
+                 "parameters": {"use_sim_time": False, "profile": "thesis_like", "publish_clock": True,
+                                "start_time_s": START_S[namespace]},
                  "wait_for": ["drive/state"]},
                 {"name": "hybrid_controller", "package": "corhda_control", "executable": "hybrid_controller",
-                 "parameters": {"use_sim_time": False}, "wait_for": ["drive/command"]},
-                {"name": "force_distribution_node", "package": "corhda_fd", "executable": "force_distribution_node",
-                 "parameters": {"use_sim_time": False}},
+                 "wait_for": ["drive/command"]},
+                {"name": "force_distribution_node", "package": "corhda_fd", "executable": "force_distribution_node"},
                 {"name": "trajectory_node", "package": "corhda_trajectory", "executable": "trajectory_node",
-                 "parameters": {"cycle_time_s": 1.5, "use_sim_time": False}, "wait_for": ["plan"]},
-                {"name": "tf_publisher", "package": "corhda_tools", "executable": "tf_publisher",
-                 "parameters": {"use_sim_time": False}},
+                 "parameters": {"cycle_time_s": 1.5}, "wait_for": ["plan"]},
+                {"name": "tf_publisher", "package": "corhda_tools", "executable": "tf_publisher"},
                 {"name": "marker_publisher", "package": "corhda_tools", "executable": "marker_publisher",
-                 "parameters": {"use_sim_time": False, "rate_hz": 2.0}},
+                 "parameters": {"rate_hz": 2.0}},
             ]}
+
+
+def _seconds(stamp) -> float:
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def _off_clock(stamps: list[float], namespace: str) -> list[float]:
+    """The stamps of a graph's node not on that graph's clock (0: no clock received yet, allowed)."""
+    lo = START_S[namespace]
+    return [t for t in stamps if t != 0.0 and not lo <= t <= lo + SIM_SPAN_S]
+
+
+def test_clock_per_graph_command_lines(tmp_path):
+    """/clock stays /clock in /corhda and the root; any other graph's nodes, composed or not, get the
+    remap to /<ns>/clock (no ROS needed: the command lines)."""
+    assert rc.clock_topic("corhda") == rc.clock_topic("/corhda") == rc.clock_topic("") == "/clock"
+    assert rc.clock_topic("robot_a") == "/robot_a/clock" and rc.clock_topic("/a/b") == "/a/b/clock"
+    sc = parse_scenario(_scenario("robot_a"))
+    assert GraphLauncher(sc, domain_id=0, log_dir=tmp_path / "a", echo=False).clock_remap() == \
+        ["-r", "/clock:=/robot_a/clock"]
+    for ns in ("corhda", "/"):
+        assert GraphLauncher(sc, domain_id=0, log_dir=tmp_path / "b", echo=False, namespace=ns).clock_remap() == []
+
+
+def test_composed_graph_takes_its_namespace_clock(ros_domain, tmp_path):
+    """A composed graph in /robot_a: the process's global remap rule reaches every composed node (its
+    markers are stamped with the clock published on /robot_a/clock, /clock never read)."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.time import Time
+    from rosgraph_msgs.msg import Clock
+    from visualization_msgs.msg import MarkerArray
+
+    from corhda_ros.ros_qos import qos_for
+
+    sc = parse_scenario({"name": "composed_clock", "namespace": "robot_a", "composed": True,
+                         "common_parameters": {"robot": "corhda", "use_sim_time": True},
+                         "nodes": [{"name": "marker_publisher", "package": "corhda_tools",
+                                    "executable": "marker_publisher", "parameters": {"rate_hz": 20.0}}]})
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=ros_domain)
+    stamps: list[float] = []
+    try:
+        node = rclpy.create_node("clock_probe", context=ctx)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        own = node.create_publisher(Clock, "/robot_a/clock", qos_for(rc.CLOCK))
+        shared = node.create_publisher(Clock, rc.CLOCK.topic, qos_for(rc.CLOCK))
+        node.create_subscription(MarkerArray, rc.MARKERS.in_namespace("robot_a"), lambda m: stamps.extend(
+            _seconds(mk.header.stamp) for mk in m.markers), qos_for(rc.MARKERS))
+        from corhda_tools.testing import wait_until
+
+        with GraphLauncher(sc, domain_id=ros_domain, log_dir=tmp_path, echo=False) as g:
+            g.wait_ready(120.0)
+            t = [0.0]
+
+            def tick() -> None:
+                # two clocks: robot_a's at 7000 s and on, the shared one far off
+                t[0] += 0.01
+                own.publish(Clock(clock=Time(seconds=7000.0 + t[0]).to_msg()))
+                shared.publish(Clock(clock=Time(seconds=90000.0 + t[0]).to_msg()))
+                ex.spin_once(timeout_sec=0.01)
+
+            assert wait_until(lambda: node.count_subscribers("/robot_a/clock") >= 1, 60.0, tick), \
+                node.get_topic_names_and_types()
+            assert wait_until(lambda: sum(s > 0 for s in stamps) >= 5, 120.0, tick), (stamps[-5:], g.tail("composed"))
+            subs_shared = node.count_subscribers(rc.CLOCK.topic)
+        nonzero = [s for s in stamps if s > 0]
+        assert all(7000.0 <= s < 8000.0 for s in nonzero), nonzero[:10]
+        assert subs_shared == 0, subs_shared
+    finally:
+        rclpy.shutdown(context=ctx)
 
 
 class TfProbe:
@@ -57,6 +139,7 @@ class TfProbe:
         self.tf: dict[tuple[str, str], list] = {}
         self.static: set[tuple[str, str]] = set()
         self.marker_frames: dict[str, set[str]] = {ns: set() for ns in namespaces}
+        self.marker_stamps: dict[str, list[float]] = {ns: [] for ns in namespaces}
 
         def on_tf(msg) -> None:
             for t in msg.transforms:
@@ -68,9 +151,13 @@ class TfProbe:
         static_qos.depth = rc.TF_STATIC_READER_DEPTH          # one latched message per robot
         node.create_subscription(TFMessage, rc.TF_STATIC.name, lambda m: self.static.update(
             (t.header.frame_id, t.child_frame_id) for t in m.transforms), static_qos)
+        def on_markers(msg, ns: str) -> None:
+            self.marker_frames[ns].update(mk.header.frame_id for mk in msg.markers)
+            self.marker_stamps[ns].extend(_seconds(mk.header.stamp) for mk in msg.markers)
+
         for ns in namespaces:
-            node.create_subscription(MarkerArray, rc.MARKERS.in_namespace(ns), lambda m, ns=ns: self.marker_frames[
-                ns].update(mk.header.frame_id for mk in m.markers), qos_for(rc.MARKERS))
+            node.create_subscription(MarkerArray, rc.MARKERS.in_namespace(ns), lambda m, ns=ns: on_markers(m, ns),
+                                     qos_for(rc.MARKERS))
 
 
 def _done(probe: GraphProbe) -> list:
@@ -106,8 +193,8 @@ def _pick_point_path(pose: np.ndarray) -> np.ndarray:
 def test_two_namespaced_graphs_run_side_by_side(ros_domain, tmp_path):
     from corhda_msgs.msg import PlanStatus
 
-    # one /clock for two lockstep plants would mix their times: both graphs run on the plants'
-    # wall clock here (use_sim_time false everywhere, no /clock), still lockstep-paced
+    # both lockstep plants publish their clocks (each graph's /clock remapped under its namespace),
+    # every other node on sim time
     launchers = {ns: GraphLauncher(parse_scenario(_scenario(ns)), domain_id=ros_domain, log_dir=tmp_path / ns,
                                    echo=False) for ns in PICKS}
     try:
@@ -138,6 +225,12 @@ def test_two_namespaced_graphs_run_side_by_side(ros_domain, tmp_path):
             # of another run on this domain may still subscribe there)
             assert not [s.name for s in PER_GRAPH_TOPICS if node.count_publishers(s.name)], \
                 sorted(n for n, _t in node.get_topic_names_and_types())
+            # each graph's clock: one publisher (its plant), read by its sim-time nodes; nobody on /clock
+            clocks = {ns: rc.clock_topic(ns) for ns in PICKS}
+            assert spin_until(lambda: all(node.count_publishers(t) == 1 and node.count_subscribers(t) >= len(
+                SIM_TIME_NODES) for t in clocks.values()), 120), \
+                {t: (node.count_publishers(t), node.count_subscribers(t)) for t in clocks.values()}
+            clock_pubs_shared = node.count_publishers(rc.CLOCK.topic)
             tfp = TfProbe(node, PICKS)
             assert spin_until(lambda: len(tfp.static) == 2 and all(tfp.marker_frames.values()), 120), \
                 (tfp.static, tfp.marker_frames)
@@ -161,6 +254,11 @@ def test_two_namespaced_graphs_run_side_by_side(ros_domain, tmp_path):
             gaps = {ns: int(np.count_nonzero(np.diff(np.asarray(p.truth_ticks)) != 1)) for ns, p in probes.items()}
             stray = [s.name for s in PER_GRAPH_TOPICS if node.count_publishers(s.name)]
             tf_pairs = {pair: np.asarray(rows) for pair, rows in tfp.tf.items()}
+            # the nodes' now(): the controller's status, the trajectory node's and the controller's plan
+            # statuses, the markers
+            stamps = {ns: {"controller/status": [_seconds(m.header.stamp) for m in p.status],
+                           "plan_status": [_seconds(m.header.stamp) for m in p.plan_status],
+                           "markers": list(tfp.marker_stamps[ns])} for ns, p in probes.items()}
     finally:
         # generous: each controller makes its controlled stop against its running plant, two graphs on
         # a loaded machine
@@ -177,6 +275,14 @@ def test_two_namespaced_graphs_run_side_by_side(ros_domain, tmp_path):
         assert d_own < 0.02, (ns, d_own, "truth rows not contiguous at", gaps)   # it went to its own pick
         assert d_other > 0.1, (ns, d_other)       # and never to the other robot's
     assert not stray, stray
+    # each graph on its own clock: every stamp of its nodes in its plant's sim time, and that time ran
+    assert clock_pubs_shared == 0, clock_pubs_shared
+    for ns, per in stamps.items():
+        for what, ts in per.items():
+            assert not _off_clock(ts, ns), (ns, what, _off_clock(ts, ns)[:5])
+            assert any(ts), (ns, what, "no stamp from its clock")
+        running = [t for t in per["controller/status"] if t]
+        assert running[-1] - running[0] > 1.0, (ns, running[0], running[-1])      # its now() followed the plant
     # TF: one tree, world shared, each robot's frames under its prefix, nothing unprefixed
     assert tfp.static == {(rc.WORLD_FRAME, f"{ns}/{rc.FIXED_FRAME}") for ns in PICKS}, tfp.static
     assert set(tf_pairs) == {(f"{ns}/{rc.FIXED_FRAME}", f"{ns}/{rc.EE_FRAME}") for ns in PICKS}, set(tf_pairs)

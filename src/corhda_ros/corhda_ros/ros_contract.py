@@ -6,8 +6,9 @@ DRIVE_STATE and subscribes to DRIVE_COMMAND with exactly these QoS settings.
 
 Nodes use the relative names (``spec.topic``, e.g. "drive/state"), resolved in the namespace they
 are started in (``__ns:=``, launch's ``namespace``; the project's launcher: ``corhda`` unless told
-otherwise), so two robots run side by side as /robot_a/... and /robot_b/.... /clock, /diagnostics,
-/tf and /tf_static stay global (ROS conventions). Tools outside the namespace use ``spec.name``
+otherwise), so two robots run side by side as /robot_a/... and /robot_b/.... /diagnostics, /tf and
+/tf_static stay global (ROS conventions); /clock too in the default namespace, per graph elsewhere
+(clock_topic). Tools outside the namespace use ``spec.name``
 (the name in the default namespace, the one bags carry) or ``spec.in_namespace(ns)``.
 """
 
@@ -46,6 +47,16 @@ def default_frame_prefix(namespace: str) -> str:
     "robot_a/"), as robot_state_publisher's frame_prefix is used for several robots."""
     ns = namespace.strip("/")
     return "" if ns in ("", DEFAULT_NAMESPACE) else ns + "/"
+
+
+def clock_topic(namespace: str) -> str:
+    """The sim-time clock of a graph in ``namespace``: "/clock" in the default namespace (/corhda) and
+    the root (one robot: every ROS tool's default), else "/<ns>/clock" (/robot_a: "/robot_a/clock"), so
+    two lockstep graphs on one domain keep their times apart. Nodes read it as /clock under the remap
+    rule ``/clock:=<clock_topic>`` (rclpy's TimeSource subscribes to the absolute /clock), which the
+    project's launcher gives every node of such a graph, hw_sim's publisher included."""
+    ns = namespace.strip("/")
+    return CLOCK.topic if ns in ("", DEFAULT_NAMESPACE) else f"/{ns}{CLOCK.topic}"
 
 
 def check_frame_prefix(prefix: str) -> str:

@@ -11,6 +11,9 @@
 - A node's `prefix` (e.g. `ip netns exec ns_a`, like launch_ros's) and `env` go before its command
   and into its environment; `niceness` (0..19) starts it that much lower (no privilege needed;
   ignored when composed).
+- A graph outside the default namespace runs on its own clock: every node (hw_sim, which publishes
+  it, included) gets the remap rule ``/clock:=/<ns>/clock`` (ros_contract.clock_topic), so two
+  lockstep graphs on one domain never take each other's sim time; in /corhda it stays /clock.
 - Waits until each node is ready: its name is visible in the graph and the topics it lists
   under `wait_for` have a publisher and a subscriber.
 - Forwards every child's output prefixed with the node name (and keeps per-node log files).
@@ -300,6 +303,11 @@ class GraphLauncher:
             spec_path = self.log_dir / "composed.json"
             spec_path.write_text(json.dumps(spec, indent=1))
             cmd = [sys.executable, "-m", "corhda_tools.composed", str(spec_path)]
+            if self.clock_remap():
+                # global remap rules of the process's context (rclpy.init reads sys.argv): every
+                # composed node's; composed.main itself takes only the spec
+                cmd = [sys.executable, "-c", "import sys; from corhda_tools.composed import main; "
+                       "sys.exit(main(sys.argv[1:2]))", str(spec_path), "--ros-args", *self.clock_remap()]
             self._spawn("composed", cmd, env)
             return
         for n in self.nodes:
@@ -317,8 +325,14 @@ class GraphLauncher:
             n = replace(n, parameters={**n.parameters, "autostart": False})   # we drive its lifecycle
         cmd = [*n.prefix, str(exe), "--ros-args", "-r", f"__node:={n.name}",
                "-r", f"__ns:={rc.node_namespace(self.namespace)}",
-               "--params-file", str(_params_file(n, self.log_dir))]
+               *self.clock_remap(), "--params-file", str(_params_file(n, self.log_dir))]
         self._spawn(n.name, cmd, {**env, **n.env}, n.niceness)
+
+    def clock_remap(self) -> list[str]:
+        """The remap rule putting this graph's /clock under its namespace (ros_contract.clock_topic):
+        ``["-r", "/clock:=/robot_a/clock"]``; none in the default namespace and the root."""
+        topic = rc.clock_topic(self.namespace)
+        return [] if topic == rc.CLOCK.topic else ["-r", f"{rc.CLOCK.topic}:={topic}"]
 
     @staticmethod
     def _class_of(n: NodeSpec) -> str:
