@@ -479,6 +479,8 @@ def report_lines(result: cal.Calibration, model: RobotDescription) -> list[str]:
         unit = 1e6 if grp in ("frame_anchors", "ee_anchors", "pulley_radius") else 1e2
         lines.append(f"  posterior sigma {grp}: rms {v['rms'] * unit:.2f}, max {v['max'] * unit:.2f} "
                      f"{'um' if unit == 1e6 else '%'} (prior {v['prior'] * unit:.0f})")
+    lines.append(f"  encoder references: posterior sigma rms {_rms(ob.offsets_sigma_m) * 1e6:.2f} um "
+                 "(estimated alongside; the controller's homing re-derives them)")
     lines.append(f"  unobservable ({ob.null_dimension}, fixed at the minimum-norm placement): "
                  + ("; ".join(d.label() for d in ob.null_directions) or "none"))
     if ob.weak_directions:
@@ -530,19 +532,24 @@ def held_errors(profile, robot: RobotDescription, ee: str, poses: np.ndarray, se
     return out
 
 
-def executing_errors(profile, robot: RobotDescription, ee: str, trajs) -> np.ndarray:
-    """|p_true - p_plan| of O' [mm] at every truth sample while the trajectories execute."""
+def executing_errors(profile, robot: RobotDescription, ee: str, trajs) -> tuple[np.ndarray, np.ndarray]:
+    """|p_true - p_plan| of O' [mm] at every truth sample while the trajectories execute, in the world frame
+    and gauge-free (after the best rigid motion of the planned onto the true positions). The slack stop is
+    disarmed, as in the robustness sweep: the pose error is measured, not the tensions."""
     from corhda_tools.closed_loop import LockstepLoop, LoopSpec
 
-    loop = LockstepLoop(LoopSpec(kind="hce", ee=ee, profile=profile, robot=robot, truth_every_ticks=5),
-                        start_pose=trajs[0].poses[0])
+    loop = LockstepLoop(LoopSpec(kind="hce", ee=ee, profile=profile, robot=robot, truth_every_ticks=5,
+                                 slack_stop=False), start_pose=trajs[0].poses[0])
     loop.tension_up()
     res = loop.run_sequence(trajs, prefix="pick")
     rec = loop.record()
     bad = sorted({v[0] for v in res.values()} - {"finished"})
     if bad:
         raise CalibrateError(f"the evaluation run did not finish: {bad}")
-    return rec.pose_error_mm(rec.window("plan"))
+    w = rec.window("plan")
+    j = rec.truth_rows(w)
+    free = rigid_residual(rec.pose_plan[rec.truth_index[j], :3], rec.pose_true[j, :3])
+    return rec.pose_error_mm(w), np.linalg.norm(free, axis=1) * 1e3
 
 
 def test_poses(robot: RobotDescription, count: int = 15) -> np.ndarray:
@@ -654,16 +661,29 @@ def observability_table(rows: Sequence[Mapping[str, Any]], command: str) -> str:
 # the proof on the population
 
 
-VARIANTS = ("nominal", "commissioned", "self", "tracker", "camera")
+VARIANTS = ("nominal", "commissioned", "encoders", "self", "tracker", "camera")
 VARIANT_LABELS = {"nominal": "nominal model (corhda.yaml)", "commissioned": "commissioned (corhda commission)",
+                  "encoders": "self-calibrated, encoders only (--no-homing)",
                   "self": "self-calibrated (encoders + homing pose)", "tracker": "+ 3 laser-tracker poses",
                   "camera": "+ camera at every pose"}
-VARIANT_EXTERNAL = {"self": {}, "tracker": {"tracker": 3}, "camera": {"camera": 10_000}}
+VARIANT_EXTERNAL = {"encoders": {"homing": False}, "self": {}, "tracker": {"tracker": 3},
+                    "camera": {"camera": 10_000}}
 
 
 def proof_plant(task: Mapping[str, Any]) -> dict[str, Any]:
     """One plant of the proof (a Dask task: plain data in, plain data out): commission, collect the holds,
-    calibrate each variant, and evaluate every model against the plant's truth."""
+    calibrate each variant, and evaluate every model against the plant's truth. A plant whose commissioning
+    or calibration run fails comes back with its ``error`` (listed in the document, not in the figures)."""
+    t0 = time.perf_counter()
+    try:
+        return _proof_plant(task)
+    except (CalibrateError, cal.CalibrationError, RuntimeError, ValueError) as exc:
+        label = "thesis_like" if task["plant"] == "thesis_like" else f"population_{task['plant']['index']:04d}"
+        return {"plant": label, "error": str(exc).splitlines()[0][:200], "wall_s": time.perf_counter() - t0}
+
+
+def _proof_plant(task: Mapping[str, Any]) -> dict[str, Any]:
+    from corhda_tools.closed_loop import ClosedLoopError
     from corhda_tools.commission import commission_profile
     from corhda_tools.commission import overlay as comm_overlay
     from corhda_tools.robustness import plant_profile
@@ -699,18 +719,26 @@ def proof_plant(task: Mapping[str, Any]) -> dict[str, Any]:
             fits[v] = {"residual_rms_um": res.residual_rms_m * 1e6, "null": len(res.observability.null_directions)}
         for v in VARIANTS:
             rb = models[v]
-            held = held_errors(prof, rb, ee, tests)
+            try:
+                held = held_errors(prof, rb, ee, tests)
+            except (CalibrateError, ClosedLoopError) as exc:
+                held, out.setdefault("errors", {})[f"{v}/held"] = np.full((len(tests), 3), np.nan), str(exc)[:200]
             ok = np.all(np.isfinite(held), axis=1)
             free = np.full_like(held, np.nan)
             if ok.sum() >= 3:
                 free[ok] = rigid_residual(tests[ok, :3] + held[ok], tests[ok, :3])
-            ex = executing_errors(prof, rb, ee, trajs)
+            try:
+                ex, ex_free = executing_errors(prof, rb, ee, trajs)
+            except (CalibrateError, ClosedLoopError) as exc:
+                ex = ex_free = np.full(1, np.nan)
+                out.setdefault("errors", {})[f"{v}/executing"] = str(exc)[:200]
             out["variants"][v] = {
                 "geometry": geometry_errors(rb.geometry, truth.geometry),
                 "ea_rel": rb.cable.axial_stiffness_n / truth.cable.axial_stiffness_n - 1.0,
                 "held_mm": (held * 1e3).tolist(), "held_free_mm": (free * 1e3).tolist(),
-                "exec_rms_mm": float(np.sqrt(np.mean(ex * ex))), "exec_max_mm": float(ex.max()),
-                "exec_mean_mm": float(ex.mean()), **fits.get(v, {})}
+                "exec_rms_mm": float(np.sqrt(np.mean(ex * ex))), "exec_max_mm": float(np.max(ex)),
+                "exec_mean_mm": float(np.mean(ex)), "exec_free_rms_mm": float(np.sqrt(np.mean(ex_free * ex_free))),
+                **fits.get(v, {})}
     out["wall_s"] = time.perf_counter() - t0
     return out
 
@@ -763,11 +791,13 @@ def per_plant(data: Mapping[str, Any]) -> dict[str, dict[str, list[float]]]:
     """Per variant, per plant: the scalar figures of the tables (rms over test poses / cables)."""
     out: dict[str, dict[str, list[float]]] = {v: {} for v in VARIANTS}
     for r in data["results"]:
+        if "error" in r:
+            continue
         for v in VARIANTS:
             x = r["variants"][v]
             g = x["geometry"]
             figs = {"held": _rms(x["held_mm"]), "held_free": _rms(x["held_free_mm"]), "exec": x["exec_rms_mm"],
-                    "exec_max": x["exec_max_mm"], "frame": _rms(g["frame"]) * 1e3,
+                    "exec_free": x["exec_free_rms_mm"], "exec_max": x["exec_max_mm"], "frame": _rms(g["frame"]) * 1e3,
                     "frame_free": _rms(g["frame_free"]) * 1e3, "ee_free": _rms(g["ee_free"]) * 1e3,
                     "radius": _rms(g["radius"]) * 1e6, "ea": abs(x["ea_rel"]) * 100.0}
             for k, val in figs.items():
@@ -783,23 +813,24 @@ TARGET_SHARE = 0.95
 def proof_text(data: Mapping[str, Any], command: str) -> str:
     """The markdown of docs/calibration.md's generated proof section (from the stored results only)."""
     pp = per_plant(data)
-    res = data["results"]
+    failed = [r for r in data["results"] if "error" in r]
+    res = [r for r in data["results"] if "error" not in r]
     n = len(res)
     lines = [BEGIN, "", f"Generated by `{command}` from `docs/calibration/results.json`: the thesis-like plant "
              f"(`make demo`'s) and the first {data['plants']} plants of the robustness population (seed "
              f"{data['seed']}, corhda_tools/robustness.py), {n} plants. Per plant: `corhda commission`, then "
              f"{data['poses']} held poses (D-optimal in the wrench-feasible workspace, EE {data['ee']}) calibrated "
-             f"three ways, then every model evaluated in the closed-loop harness against the plant's truth: held at "
+             f"four ways, then every model evaluated in the closed-loop harness against the plant's truth: held at "
              f"{data['tests']} poses of the thesis's accuracy grid (R = I; O' averaged over {AVERAGE_S:g} s after "
              f"{SETTLE_S:g} s) and executing the demo's {data['picks']} picks at 100 picks/min. World frame: as a user "
              "meets it; gauge-free: after the best rigid motion of the commanded onto the reached positions (the "
              "frame's placement taken out). Median / p95 / worst over the plants.", "",
              "| model | held O' error rms [mm] | held, gauge-free [mm] | executing rms [mm] "
-             "| executing max, worst [mm] |", "|---|---|---|---|---|"]
+             "| executing, gauge-free [mm] | executing max, worst [mm] |", "|---|---|---|---|---|---|"]
     for v in VARIANTS:
         p = pp[v]
         lines.append(f"| {VARIANT_LABELS[v]} | {_stats(p['held'])} | {_stats(p['held_free'])} | {_stats(p['exec'])} "
-                     f"| {np.nanmax(p['exec_max']):.3f} |")
+                     f"| {_stats(p['exec_free'])} | {np.nanmax(p['exec_max']):.3f} |")
     lines += ["", "Identified against true geometry (rms over the cables of |identified - true|; gauge-free: after "
               "the best rigid motion of the frame anchors, and of the EE anchors in the EE frame), median / p95 / "
               "worst:", "",
@@ -821,16 +852,23 @@ def proof_text(data: Mapping[str, Any], command: str) -> str:
             ea = " -> ".join(f"{np.linalg.norm(g[v]['ee_free'][i]) * 1e3:.2f}" for v in g)
             rr = " -> ".join(f"{abs(g[v]['radius'][i]) * 1e6:.0f}" for v in g)
             lines.append(f"| {i + 1} | {fa} | {ea} | {rr} |")
-    held_ok = np.asarray(pp["tracker"]["held"]) <= STATIC_TARGET_MM
-    exec_ok = np.asarray(pp["self"]["exec"]) <= EXEC_TARGET_MM
+    n_all = len(data["results"])
+    held_ok = np.asarray(pp["tracker"].get("held", []), float) <= STATIC_TARGET_MM
+    exec_ok = np.asarray(pp["self"].get("exec", []), float) <= EXEC_TARGET_MM
     verdict = {True: "met", False: "not met"}
     lines += ["", f"Targets (issue U4, on >= {TARGET_SHARE:.0%} of the plants): held O' error <= "
-              f"{STATIC_TARGET_MM:g} mm rms after self-calibration + 3 tracker poses: {int(held_ok.sum())} of {n} "
-              f"plants ({verdict[bool(held_ok.mean() >= TARGET_SHARE)]}); executing <= {EXEC_TARGET_MM:g} mm rms with "
-              f"self-calibration alone: {int(exec_ok.sum())} of {n} ({verdict[bool(exec_ok.mean() >= TARGET_SHARE)]}). "
+              f"{STATIC_TARGET_MM:g} mm rms after self-calibration + 3 tracker poses: {int(held_ok.sum())} of {n_all} "
+              f"plants ({verdict[bool(held_ok.sum() >= TARGET_SHARE * n_all)]}); executing <= {EXEC_TARGET_MM:g} mm "
+              f"rms with self-calibration alone: {int(exec_ok.sum())} of {n_all} "
+              f"({verdict[bool(exec_ok.sum() >= TARGET_SHARE * n_all)]}). "
               f"Wall time {data['wall_s'] / 60.0:.1f} min on {data['workers']} worker(s), "
               f"median {np.median([r['wall_s'] for r in res]):.0f} s per plant "
-              f"({np.median([r['collect_s'] for r in res]):.0f} s of it collecting the holds).", "", END]
+              f"({np.median([r['collect_s'] for r in res]):.0f} s of it collecting the holds)."]
+    runs_failed = [f"{r['plant']} {k}: {why}" for r in res for k, why in sorted(r.get("errors", {}).items())]
+    if failed or runs_failed:
+        lines += ["", "Not in the figures (a failed run counts against the targets): "
+                  + "; ".join([f"{r['plant']}: {r['error']}" for r in failed] + runs_failed) + "."]
+    lines += ["", END]
     return "\n".join(lines)
 
 
@@ -945,15 +983,30 @@ def _cmd_population(args: argparse.Namespace, mode: str) -> int:
     data = run_proof(args.population, args.seed, args.workers, args.scheduler, args.ee or "ee1", args.poses)
     command = (f"corhda calibrate --population {args.population} --seed {args.seed}"
                + (f" --write {args.write}" if args.write else ""))
+    data = compact(dict(data, command=command))      # the document is rendered from what is stored
     text = proof_text(data, command)
     print(text)
     if args.write:
         doc = Path(args.write)
         rp = results_path(doc)
         rp.parent.mkdir(parents=True, exist_ok=True)
-        rp.write_text(json.dumps(dict(data, command=command), indent=1))
+        rp.write_text(json.dumps(data, separators=(",", ":")) + "\n")
         write_section(doc, text)
     return 0
+
+
+def compact(obj: Any, digits: int = 6) -> Any:
+    """``obj`` with every float rounded to ``digits`` significant digits (the stored results), as JSON reads it."""
+    def walk(x: Any) -> Any:
+        if isinstance(x, float):
+            return float(f"{x:.{digits}g}") if math.isfinite(x) else x
+        if isinstance(x, Mapping):
+            return {k: walk(v) for k, v in x.items()}
+        if isinstance(x, (list, tuple)):
+            return [walk(v) for v in x]
+        return x
+
+    return json.loads(json.dumps(walk(obj)))
 
 
 def register(sub: argparse._SubParsersAction) -> None:
