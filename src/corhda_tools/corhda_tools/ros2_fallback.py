@@ -8,7 +8,7 @@ exit code 2), never ignored:
   ros2 topic list|echo|hz|info ...             ros2 node list
   ros2 param list|get|set ...                  (the nodes' rcl_interfaces parameter services)
   ros2 interface show <type>                   (the .msg/.srv text from share/<pkg>/)
-  ros2 launch <scenario.yaml> | <package> <scenario.yaml>   (corhda_tools.launcher.run_scenario)
+  ros2 launch <file> | <package> <file>       (refused: the command that runs its graph here)
   ros2 pkg prefix <package>
 
 Where the real ros2cli is installed it shadows this (tools/setup.sh only writes the `ros2`
@@ -43,7 +43,7 @@ USAGE = """usage: ros2 <verb> ...
   node list
   param {list,get,set} ...
   interface show <type>
-  launch <scenario.yaml> | <package> <scenario.yaml>
+  launch <file> | <package> <file>   (refused, naming the command that runs it here)
   pkg prefix <package>
 (CORHDA fallback for ros2cli: only these verbs exist here)"""
 
@@ -799,20 +799,27 @@ def launch_equivalent(path: Path) -> str:
     """What to run instead of a Python/XML launch file here (one clause for the refusal)."""
     if path.name in LAUNCH_EQUIVALENTS:
         return f"run its graph with: {LAUNCH_EQUIVALENTS[path.name]}"
-    return ("the CORHDA fallback runs scenario YAML files (corhda launch SCENARIO.yaml; scenarios/demo.yaml is "
-            "demo.launch.py's graph)")
+    return ("a CORHDA graph runs with: corhda launch SCENARIO.yaml (scenarios/demo.yaml is demo.launch.py's "
+            "graph)")
+
+
+def is_scenario(path: Path) -> bool:
+    """A CORHDA scenario YAML (a mapping with ``nodes:``), not a launch_yaml file (``launch:``)."""
+    import yaml
+
+    try:
+        raw = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError):
+        return False
+    return isinstance(raw, dict) and "nodes" in raw and "launch" not in raw
 
 
 def cmd_launch(args: argparse.Namespace) -> int:
-    from corhda_tools.launcher import ScenarioError, load_scenario, run_scenario
-
+    """Refuse every file with one line naming the command that runs its graph here: launch_ros is not
+    on PyPI, and a scenario YAML is not a launch file (a real ros2cli would read it as launch_yaml)."""
     if args.launch_file_name and Path(args.package_name).is_file():   # `ros2 launch FILE args...`
         args.launch_arguments = [args.launch_file_name, *args.launch_arguments]
         args.launch_file_name = None
-    if args.launch_arguments:
-        print(f"ros2 launch: {unsupported('launch arguments (' + ' '.join(args.launch_arguments) + ')')}",
-              file=sys.stderr)
-        return 2
     if args.launch_file_name:
         try:
             path = package_prefix(args.package_name) / "share" / args.package_name / args.launch_file_name
@@ -826,15 +833,21 @@ def cmd_launch(args: argparse.Namespace) -> int:
             path = matches[0]
     else:
         path = Path(args.package_name)
-    if path.suffix not in (".yaml", ".yml"):
-        print(f"ros2 launch: {unsupported(f'the launch file {path} (Python/XML)')}; {launch_equivalent(path)}",
+        if not path.is_file():
+            return _fail(f"ros2 launch: file '{path}' not found (the CORHDA fallback takes a file, or a package "
+                         "and a file in its share directory)")
+    if path.suffix in (".yaml", ".yml") and is_scenario(path):
+        print(f"ros2 launch: {path} is a CORHDA scenario, not a launch file (ros2 launch would read it as "
+              f"launch_yaml): run it with: corhda launch {shlex.quote(str(path))}", file=sys.stderr)
+        return 2
+    if args.launch_arguments:
+        print(f"ros2 launch: {unsupported('launch arguments (' + ' '.join(args.launch_arguments) + ')')}",
               file=sys.stderr)
         return 2
-    try:
-        sc = load_scenario(path)
-    except ScenarioError as exc:
-        return _fail(f"ros2 launch: {exc}")
-    return run_scenario(sc)
+    kind = "launch_yaml" if path.suffix in (".yaml", ".yml") else "Python/XML"
+    print(f"ros2 launch: {unsupported(f'the launch file {path} ({kind})')}; {launch_equivalent(path)}",
+          file=sys.stderr)
+    return 2
 
 
 # --------------------------------------------------------------------------- parsers
@@ -970,9 +983,10 @@ def interface_parser() -> argparse.ArgumentParser:
 
 
 def launch_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="ros2 launch", description="Run a CORHDA scenario (the fallback's launch files)")
-    p.add_argument("package_name", help="a scenario YAML path, or the package whose share/ holds launch_file_name")
-    p.add_argument("launch_file_name", nargs="?", help="scenario YAML file in the package's share directory")
+    p = argparse.ArgumentParser(prog="ros2 launch", description="Refuses a launch file (launch_ros is not here) or "
+                                "a CORHDA scenario, naming the command that runs its graph (corhda launch)")
+    p.add_argument("package_name", help="a launch file's path, or the package whose share/ holds launch_file_name")
+    p.add_argument("launch_file_name", nargs="?", help="launch file in the package's share directory")
     p.add_argument("launch_arguments", nargs="*", help="'<name>:=<value>' (not supported by the CORHDA fallback)")
     refuse_flags(p, ((("-n", "--noninteractive"), False), (("-d", "--debug"), False), (("-p", "--print",
                      "--print-description"), False), (("-s", "--show-args", "--show-arguments"), False),

@@ -340,32 +340,38 @@ def test_bag_play_clock_publishes_the_bag_time(ros_context, tmp_path):
     assert np.all(np.diff(arr) >= 0) and arr[0] >= t0 and arr[-1] <= t0 + 59 * 20_000_000 + 10**9, got
 
 
-@pytest.mark.ros
-def test_launch_runs_a_scenario_until_sigint(ros_domain, tmp_path):
+def test_launch_of_a_scenario_is_refused_naming_corhda_launch(capsys, tmp_path, monkeypatch):
+    """Scenario YAML only under `corhda launch`: a real ros2cli would read it as launch_yaml. One line,
+    exit 2, nothing started (with launch arguments too; a launch_yaml file or a .launch.py is a launch
+    file the fallback cannot run)."""
+    import corhda_tools.launcher as launcher
+
+    monkeypatch.setattr(launcher, "run_scenario", lambda *a, **k: pytest.fail("a scenario was started"))
     sc = tmp_path / "probe.yaml"
-    sc.write_text(yaml.safe_dump({
-        "name": "probe", "composed": False, "common_parameters": {"use_sim_time": False},
-        "nodes": [{"name": "marker_publisher", "package": "corhda_tools", "executable": "marker_publisher",
-                   "wait_for": []}]}))
-    proc = subprocess.Popen([*ROS2, "launch", str(sc)], env=ros_env(ros_domain), stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True)
-    lines: list[str] = []
-    reader = threading.Thread(target=lambda: lines.extend(iter(proc.stdout.readline, "")), daemon=True)
-    reader.start()
-    try:
-        assert wait_until(lambda: any("[launch] probe: 1 nodes ready" in ln for ln in lines)
-                          or proc.poll() is not None, 120.0), lines
-    finally:
-        code, _ = stop_process(proc)
-    reader.join(timeout=5)
-    assert any("[launch] probe: 1 nodes ready" in ln for ln in lines) and code == 0, lines
-    bad = subprocess.run([*ROS2, "launch", str(tmp_path / "x.launch.py")], env=ros_env(ros_domain),
-                         capture_output=True, text=True, timeout=60)
-    assert bad.returncode == 2 and "is not supported by the CORHDA fallback" in bad.stderr
-    assert "corhda launch SCENARIO.yaml" in bad.stderr and len(bad.stderr.strip().splitlines()) == 1
-    args = subprocess.run([*ROS2, "launch", str(sc), "robot:=bench2"], env=ros_env(ros_domain),
-                          capture_output=True, text=True, timeout=60)
-    assert args.returncode == 2 and "launch arguments (robot:=bench2) is not supported" in args.stderr
+    sc.write_text(yaml.safe_dump({"name": "probe", "nodes": [{"package": "corhda_tools",
+                                                              "executable": "marker_publisher"}]}))
+    for argv in ([str(sc)], [str(sc), "robot:=bench2"]):
+        code, out, err = run(capsys, "launch", *argv)
+        assert code == 2 and not out and len(err.strip().splitlines()) == 1, err
+        assert f"{sc} is a CORHDA scenario, not a launch file" in err and "launch_yaml" in err, err
+        assert err.strip().endswith(f"run it with: corhda launch {sc}"), err
+    # a packaged scenario by package and file name: the installed path
+    code, _, err = run(capsys, "launch", "corhda_bringup", "demo.yaml")
+    assert code == 2 and "is a CORHDA scenario" in err and "corhda launch /" in err and "demo.yaml" in err, err
+    ly = tmp_path / "x.launch.yaml"
+    ly.write_text(yaml.safe_dump({"launch": [{"node": {"pkg": "demo_nodes_py", "exec": "talker"}}]}))
+    code, _, err = run(capsys, "launch", str(ly))
+    assert code == 2 and len(err.strip().splitlines()) == 1, err
+    assert f"{ly} (launch_yaml) is not supported by the CORHDA fallback" in err and "corhda launch SCENARIO.yaml" in err
+    py = tmp_path / "x.launch.py"
+    py.write_text("")
+    code, _, err = run(capsys, "launch", str(py))
+    assert code == 2 and "(Python/XML) is not supported by the CORHDA fallback" in err, err
+    assert "corhda launch SCENARIO.yaml" in err and len(err.strip().splitlines()) == 1
+    code, _, err = run(capsys, "launch", str(py), "robot:=bench2")
+    assert code == 2 and "launch arguments (robot:=bench2) is not supported" in err
+    code, _, err = run(capsys, "launch", str(tmp_path / "nosuch.yaml"))
+    assert code == 1 and "not found" in err and len(err.strip().splitlines()) == 1, err
 
 
 @pytest.mark.ros
