@@ -12,6 +12,7 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         (f'share/{package_name}/config', sorted(glob.glob('config/*'))),
+        (f'share/{package_name}/scenarios', sorted(glob.glob('scenarios/*.yaml'))),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

@@ -16,6 +16,7 @@ import secrets
 import sys
 import time
 
+import numpy as np
 from builtin_interfaces.msg import Time
 from corhda_msgs.msg import DriveCommand, DrivePath, DriveState
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -30,7 +31,6 @@ from corhda_bridge.ads_transport import AdsLink, AdsLinkError
 from corhda_bridge.bridge_loop import BridgeLoop
 from corhda_bridge.core import BridgeCore, BridgeError
 from corhda_hw_sim.drive import DriveCommandArrays, DriveCommandError
-from corhda_hw_sim.hw_sim_node import LatencyWindow
 from corhda_hw_sim.setpoint_queue import DEFAULT_EXTRAPOLATE_TICKS, DEFAULT_HOLD_TICKS
 from corhda_kinematics.robot import load_robot
 from corhda_ros import ros_contract as rc
@@ -41,6 +41,27 @@ from corhda_ros.ros_qos import declare_process_parameters, freeze_heap, qos_for,
 
 def _stamp(ns: int) -> Time:
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+class _Window:
+    """The last samples [us] of a figure for the 1 Hz diagnostics: (p50, p99, max, n), then cleared."""
+
+    def __init__(self, size: int = 4096) -> None:
+        self._v = np.zeros(size)
+        self._n = 0
+
+    def add(self, us: float) -> None:
+        self._v[self._n % self._v.size] = us
+        self._n += 1
+
+    def take(self) -> tuple[float, float, float, int]:
+        n = min(self._n, self._v.size)
+        self._n = 0
+        if n == 0:
+            return float("nan"), float("nan"), float("nan"), 0
+        v = self._v[:n]
+        p50, p99 = np.percentile(v, (50.0, 99.0))
+        return float(p50), float(p99), float(v.max()), n
 
 
 class AdsBridgeNode(ManagedNode):
@@ -63,6 +84,10 @@ class AdsBridgeNode(ManagedNode):
         d("mode", "realtime", ParameterDescriptor(
             description="realtime (the PLC's 1 ms cycle runs on its own) | deterministic (the PLC waits for its "
                         "set-point, as hw_sim's lockstep: the emulator)", **ro))
+        d("connect_timeout_s", 10.0, ParameterDescriptor(
+            description="configure: keep trying an unreachable PLC this long (a PLC or emulator still starting); a "
+                        "wrong AMS address or layout fails at once",
+            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=600.0)], **ro))
         d("ads_timeout_ms", 100, ParameterDescriptor(description="ADS request timeout",
                                                      integer_range=[IntegerRange(from_value=5, to_value=10000)], **ro))
         d("extrapolate_ticks", DEFAULT_EXTRAPOLATE_TICKS, ParameterDescriptor(
@@ -176,21 +201,29 @@ class AdsBridgeNode(ManagedNode):
                           int(gp("hold_ticks").value), int(gp("queue_capacity_ticks").value))
         self.link = AdsLink(str(gp("plc_address").value), str(gp("ams_net_id").value), int(gp("ams_port").value),
                             int(gp("ads_timeout_ms").value), self.m)
-        self.link.connect()
+        deadline = time.monotonic() + float(gp("connect_timeout_s").value)
+        while True:
+            try:
+                self.link.connect()
+                break
+            except AdsLinkError as exc:
+                if exc.kind != "connection" or time.monotonic() >= deadline:
+                    raise
+                time.sleep(0.2)
         self.loop = BridgeLoop(core, self.link, mode=self.mode, period_s=self.period_s,
                                lead_ticks=int(gp("lead_ticks").value), plc_timeout_s=float(gp("plc_timeout_s").value),
                                deterministic_timeout_s=float(gp("deterministic_timeout_s").value))
         self._resend_s = float(gp("lockstep_resend_s").value)
         self._publish_clock = bool(gp("publish_clock").value)
         self._clock_every = int(gp("clock_every_ticks").value)
-        self._latency = LatencyWindow()
-        self._busy = LatencyWindow()
+        self._latency = _Window()
+        self._busy = _Window()
         self._cpu_ns = 0
         self._cycles = 0
         self._commands_received = 0
         self._state_msg = DriveState()
         keep = self._entities.append
-        self._state_pub = self.create_publisher(DriveState, rc.DRIVE_STATE.topic, qos_for(rc.DRIVE_STATE))
+        self._state_pub = self.create_publisher(DriveState, rc.DRIVE_STATE.topic, qos_for(rc.DRIVE_STATE, writer=True))
         self._clock_pub = self.create_publisher(ClockMsg, rc.CLOCK.topic, qos_for(rc.CLOCK))
         self._diag_pub = self.create_publisher(DiagnosticArray, rc.DIAGNOSTICS.topic, qos_for(rc.DIAGNOSTICS))
         for e in (self._state_pub, self._clock_pub, self._diag_pub):

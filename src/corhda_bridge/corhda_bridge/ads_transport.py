@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import ipaddress
 import os
+import socket
 import struct
 from dataclasses import dataclass
 
@@ -30,6 +31,7 @@ from .core import Setpoint
 #: ADS error codes -> the fault they mean (pyads.errorcodes)
 ERR_TARGET_PORT, ERR_TARGET_MACHINE = 6, 7
 ERR_TIMEOUT = 1861
+ADS_TCP_PORT = 48898        # the AMS router's TCP port (0xBF02)
 
 
 class AdsLinkError(RuntimeError):
@@ -87,6 +89,12 @@ class AdsLink:
         from pyads import pyads_ex
 
         self.close()
+        # the ADS library reports an unreachable router as "target port not found": ask TCP first
+        try:
+            socket.create_connection((self.address, ADS_TCP_PORT), timeout=max(self.timeout_ms / 1000.0, 0.05)).close()
+        except OSError as exc:
+            raise AdsLinkError("connection", f"connect: the ADS router at {self.address}:{ADS_TCP_PORT} is not "
+                                             f"reachable ({exc.strerror or exc})") from None
         try:
             self.conn = pyads.Connection(self.ams_net_id, self.ams_port, self.address)
         except (ValueError, TypeError) as exc:

@@ -21,12 +21,15 @@ class TruthPublisher:
     """Publishes the plant's truth of every cycle, batched; ``on_cycle`` is the emulator's callback."""
 
     def __init__(self, namespace: str, batch_ticks: int = 10, stamp0_ns: int | None = None,
-                 period_ns: int = 1_000_000) -> None:
+                 period_ns: int = 1_000_000, ros_args: list[str] = ()) -> None:
         self.context = Context()
-        rclpy.init(context=self.context)
-        self.node = Node("plc_emulator_truth", namespace=rc.node_namespace(namespace), context=self.context)
-        self._cells_pub = self.node.create_publisher(LoadCells, rc.LOAD_CELLS.topic, qos_for(rc.LOAD_CELLS))
-        self._truth_pub = self.node.create_publisher(GroundTruth, rc.GROUND_TRUTH.topic, qos_for(rc.GROUND_TRUTH))
+        rclpy.init(args=["plc_emulator", *ros_args], context=self.context)
+        # started by a launcher: its remaps name the node and its namespace ("-": the remapped one)
+        ns = {} if namespace == "-" else {"namespace": rc.node_namespace(namespace)}
+        self.node = Node("plc_emulator", context=self.context, **ns)
+        pub = self.node.create_publisher
+        self._cells_pub = pub(LoadCells, rc.LOAD_CELLS.topic, qos_for(rc.LOAD_CELLS, writer=True))
+        self._truth_pub = pub(GroundTruth, rc.GROUND_TRUTH.topic, qos_for(rc.GROUND_TRUTH, writer=True))
         self._batch = int(batch_ticks)
         self._stamp0_ns = int(1e9) if stamp0_ns is None else int(stamp0_ns)     # lockstep: hw_sim's start_time_s
         self._period_ns = int(period_ns)

@@ -387,7 +387,7 @@ class PlcEmulator:
     ``on_cycle(tick, plant)``, when given, is called after every cycle (e.g. the truth publisher)."""
 
     def __init__(self, address: str = "127.0.0.1", ams_net_id: str | None = None, *, profile: str = "thesis_like",
-                 mapping: str = "corhda", mode: str = "deterministic", wait_s: float = 1.0,
+                 ee: str | None = None, mapping: str = "corhda", mode: str = "deterministic", wait_s: float = 1.0,
                  start_enabled: bool = False, initial_pose=None, extrapolate_ticks: int | None = None,
                  hold_ticks: int | None = None, heartbeat_timeout_ticks: int = 50,
                  on_cycle: Callable[[int, Plant], None] | None = None) -> None:
@@ -397,7 +397,7 @@ class PlcEmulator:
         self.ams_net_id = ams_net_id or f"{address}.1.1"
         self.net_id = net_id_bytes(self.ams_net_id)
         self.mode, self.wait_s = mode, float(wait_s)
-        self.plant = Plant(profile)
+        self.plant = Plant(profile, ee=ee or None)      # the truth robot's EE (as hw_sim's `ee`)
         m = self.m = self.plant.m
         self.period_s = float(self.plant.profile.period_s)
         self.mapping = cia402.load_axis_mapping(mapping, m)
@@ -686,18 +686,57 @@ def bind_free_address(make: Callable[[str], PlcEmulator], tries: int = 40) -> Pl
     raise EmulatorError(f"no free loopback address for the ADS port {ADS_PORT}: {last}")
 
 
+_PARAMS = {"address": str, "ams_net_id": str, "profile": str, "ee": str, "axes": str, "mode": str, "wait_s": float,
+           "start_enabled": bool, "truth": bool}
+
+
+def _ros_parameters(ros_args: list[str]) -> dict:
+    """The emulator's settings among a launcher's ``--ros-args`` (its --params-file and -p name:=value); the
+    graph's common parameters it has no use for are ignored."""
+    import yaml
+
+    out: dict = {}
+    for i, arg in enumerate(ros_args[:-1]):
+        nxt = ros_args[i + 1]
+        if arg == "--params-file":
+            try:
+                raw = yaml.safe_load(open(nxt).read()) or {}
+            except (OSError, yaml.YAMLError) as exc:
+                raise EmulatorError(f"params file {nxt}: {exc}".splitlines()[0]) from None
+            for section in raw.values():
+                out.update((section or {}).get("ros__parameters", {}))
+        elif arg in ("-p", "--param") and ":=" in nxt:
+            key, value = nxt.split(":=", 1)
+            out[key] = yaml.safe_load(value)
+    return {k: _PARAMS[k](v) for k, v in out.items() if k in _PARAMS}
+
+
 def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    ros_args: list[str] = []
+    if "--ros-args" in argv:          # started as a scenario node (corhda launch): settings as ROS parameters
+        i = argv.index("--ros-args")
+        argv, ros_args = argv[:i], argv[i:]
     ap = argparse.ArgumentParser(prog="plc_emulator", description="The bridge's PLC emulated over ADS on loopback.")
     ap.add_argument("--address", default="auto", help="loopback address to serve (auto: a free 127.0.0.x)")
     ap.add_argument("--ams-net-id", default="", help="AMS net id to answer (default: <address>.1.1)")
     ap.add_argument("--profile", default="thesis_like", help="hw_sim plant profile (truth)")
+    ap.add_argument("--ee", default="", help="end-effector of the truth robot (empty: the profile's; as hw_sim)")
     ap.add_argument("--axes", default="corhda", help="per-axis mapping: robot name or YAML")
     ap.add_argument("--mode", default="deterministic", choices=("deterministic", "realtime"))
     ap.add_argument("--wait-s", type=float, default=1.0, help="deterministic: longest wait for a set-point")
     ap.add_argument("--start-enabled", action="store_true", help="drives in Operation enabled at start (as hw_sim)")
     ap.add_argument("--truth-namespace", default="",
                     help="publish sim/ground_truth and sim/load_cells in this ROS namespace (evaluation only)")
+    try:
+        params = _ros_parameters(ros_args)
+    except EmulatorError as exc:
+        print(f"plc_emulator: {exc}", file=sys.stderr, flush=True)
+        return 2
+    ap.set_defaults(**params)
     args = ap.parse_args(argv)
+    if ros_args and params.get("truth", True):
+        args.truth_namespace = args.truth_namespace or "-"     # the remapped namespace of the scenario
     stop = threading.Event()
 
     def on_signal(signum, frame) -> None:  # noqa: ARG001 - signal handler signature
@@ -710,10 +749,10 @@ def main(argv: list[str] | None = None) -> int:
         if args.truth_namespace:
             from .emulator_truth import TruthPublisher
 
-            truth = TruthPublisher(args.truth_namespace)
+            truth = TruthPublisher(args.truth_namespace, ros_args=ros_args)
 
         def make(address: str) -> PlcEmulator:
-            return PlcEmulator(address, args.ams_net_id or None, profile=args.profile, mapping=args.axes,
+            return PlcEmulator(address, args.ams_net_id or None, profile=args.profile, ee=args.ee, mapping=args.axes,
                                mode=args.mode, wait_s=args.wait_s, start_enabled=args.start_enabled,
                                on_cycle=truth.on_cycle if truth else None)
 

@@ -34,9 +34,9 @@ def emulator(domain_id: int, log_dir: Path, *args: str):
     """The PLC emulator as its own process (truth on ROS for the probe): yields (address, process).
     Stopped at the end (SIGINT, then SIGKILL), and by the kernel if this process dies."""
     log = (log_dir / "plc_emulator.log").open("w+")
-    proc = subprocess.Popen([_exe("plc_emulator"), "--truth-namespace", "corhda", *args], env=ros_env(domain_id),
-                            stdout=log, stderr=subprocess.STDOUT, text=True, start_new_session=True,
-                            preexec_fn=die_with_parent)
+    cmd = [_exe("plc_emulator"), "--truth-namespace", "corhda", "--ee", "ee1", *args]    # the controller's EE
+    proc = subprocess.Popen(cmd, env=ros_env(domain_id), stdout=log, stderr=subprocess.STDOUT, text=True,
+                            start_new_session=True, preexec_fn=die_with_parent)
     try:
         deadline = time.monotonic() + 60
         address = None
