@@ -159,3 +159,64 @@ def plot_modes(path, t, blend_h, mode, state) -> Path:
     fig.suptitle("Hybrid control: blend factor h, cable modes, controller state")
     fig.tight_layout()
     return _save(fig, path)
+
+
+def pick_cycles(plan_id, state, executing_state: int) -> list[tuple[int, np.ndarray]]:
+    """The pick cycles of a run's controller status rows (in tick order): (plan id, row indices) per
+    executed plan, from its first row in ``executing_state`` through its last row; plans in the
+    order they started. A plan with no executing row is no cycle."""
+    pid = np.asarray(plan_id, np.int64)
+    executing = np.asarray(state) == executing_state
+    out = []
+    for p in np.unique(pid[executing & (pid != 0)]):
+        rows = np.flatnonzero(pid == p)
+        start = rows[np.argmax(executing[rows])]           # its first EXECUTING row
+        out.append((int(p), rows[rows >= start]))
+    return sorted(out, key=lambda c: int(c[1][0]))
+
+
+def plot_fe_cycles(path, t, fe_set, fe_act, force_mask, cycles: list[tuple[int, np.ndarray]]) -> Path:
+    """FE set-point vs actual of the force-controlled cables, one panel per cable, every pick cycle
+    overlaid on a time axis from its EXECUTING start (colour: cycle order); shaded where the cable
+    was force-controlled in any cycle. ``cycles``: pick_cycles' output, rows of t / fe_* / mask."""
+    plt = _plt()
+    t = np.asarray(t, float)
+    fe_set, fe_act = np.asarray(fe_set, float), np.asarray(fe_act, float)
+    mask = np.asarray(force_mask, bool)
+    cables = [i for i in range(fe_set.shape[1]) if any(mask[rows, i].any() for _p, rows in cycles)]
+    if not cables:
+        raise ValueError("no cable was force-controlled in a pick cycle")
+    rows_n, cols = _grid(len(cables))
+    fig, axes = plt.subplots(rows_n, cols, figsize=(11, 2.4 * rows_n + 0.8), sharex=True, squeeze=False)
+    cmap = plt.get_cmap("viridis")
+    for k in range(rows_n * cols):
+        ax = axes[k // cols][k % cols]
+        if k >= len(cables):
+            ax.set_visible(False)
+            continue
+        i = cables[k]
+        err, n, span = [], 0, [np.inf, -np.inf]
+        for c, (_pid, rows) in enumerate(cycles):
+            fc = mask[rows, i]
+            if not fc.any():
+                continue
+            n += 1
+            tc = t[rows] - t[rows[0]]
+            colour = cmap(c / max(len(cycles) - 1, 1))
+            ax.plot(tc, fe_set[rows, i], lw=0.8, ls="--", color=colour)
+            ax.plot(tc, fe_act[rows, i], lw=0.8, color=colour)
+            span = [min(span[0], tc[fc].min()), max(span[1], tc[fc].max())]
+            d = (fe_act[rows, i] - fe_set[rows, i])[fc]
+            err.append(d[np.isfinite(d)])
+        ax.axvspan(*span, color="0.85", zorder=0)
+        e = np.concatenate(err) if err else np.zeros(0)
+        stats = f"|act - set| rms {np.sqrt(np.mean(e ** 2)):.0f}, max {np.abs(e).max():.0f}" if e.size else "no FE"
+        ax.set_title(f"cable {i + 1}: {n} cycles; {stats} counts (force-controlled)", fontsize=8)
+        ax.set_ylabel("FE [counts]")
+        ax.grid(alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("t from the cycle's EXECUTING start [s]")
+    fig.suptitle(f"Following error per pick cycle ({len(cycles)} cycles overlaid; dashed: FE set, solid: FE "
+                 "actual; colour: first (dark) to last (light); grey: force-controlled)", fontsize=9)
+    fig.tight_layout()
+    return _save(fig, path)

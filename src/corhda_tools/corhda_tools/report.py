@@ -479,6 +479,19 @@ def _plots(run: RunData, out_dir: Path, f_min: float, f_max: float) -> tuple[lis
                                       np.nan_to_num(run.st_mode, nan=0).astype(int), run.st_state))
     else:
         skipped.append(f"fe_tracking.png, modes.png: {_missing('status')}")
+    # one pick cycle at a glance: every cycle overlaid from its EXECUTING start, per force-controlled cable
+    if run.st_fe_set is None:
+        skipped.append(f"fe_cycles.png: {_missing('status')}")
+    else:
+        cycles = plots.pick_cycles(run.st_plan_id, run.st_state, STATE_EXECUTING)
+        force = run.st_mode == MODE_FORCE
+        if not cycles:
+            skipped.append(f"fe_cycles.png: no pick cycle in {TOPICS['status']} (no row of an EXECUTING plan)")
+        elif not any(force[rows].any() for _p, rows in cycles):
+            skipped.append("fe_cycles.png: no cable was force-controlled (MODE_FORCE) in a pick cycle")
+        else:
+            files.append(plots.plot_fe_cycles(out_dir / "fe_cycles.png", run.st_t, run.st_fe_set, run.st_fe_act,
+                                              force, cycles))
     if run.gt_pose is not None:
         _, t_err, err = ee_section(run)
         planned = np.concatenate(list(run.plans.values()))[:, :3] if run.plans else None

@@ -219,7 +219,7 @@ def test_summary_numbers(full_report):
 def test_plots_and_markdown_written(full_report):
     rep, _ = full_report
     names = sorted(p.split("/")[-1] for p in rep.summary["plots"])
-    assert names == ["ee.png", "fe_tracking.png", "modes.png", "tensions.png"]
+    assert names == ["ee.png", "fe_cycles.png", "fe_tracking.png", "modes.png", "tensions.png"]
     for n in names:
         data = (rep.out_dir / n).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5000
@@ -240,7 +240,8 @@ def test_missing_topics_are_reported_not_fatal(tmp_path, capsys):
     assert "/corhda/plan_status" in s["cycles"]["unavailable"]
     assert "/corhda/drive/state" in s["drive"]["unavailable"]
     assert [p.split("/")[-1] for p in s["plots"]] == ["tensions.png"]
-    assert len(s["plots_skipped"]) == 2
+    assert len(s["plots_skipped"]) == 3
+    assert "fe_cycles.png: needs /corhda/controller/status (not in the bag)" in s["plots_skipped"], s["plots_skipped"]
 
 
 def test_report_of_a_bad_bag_is_a_clear_error(tmp_path, capsys):
@@ -302,3 +303,86 @@ def test_the_recording_section_names_where_missing_ticks_went(tmp_path):
     assert sec["load_cells"]["where"] == "nothing lost"
     assert sec["status"]["where"].startswith("recorder side") and "1000 messages" in sec["status"]["where"]
     assert recording_section(run, None)["status"]["where"].startswith("unknown")
+
+
+# --------------------------------------------------------------------------- the per-cycle FE plot
+
+CYCLES = ((11, 100, (0, 1)), (12, 350, (2, 3)), (13, 600, (0, 1)))   # (plan id, first EXECUTING tick, FC cables)
+CYCLE_TICKS = 200
+
+
+def _cycles_bag(path, store, executing: bool = True):
+    """Controller status only: three pick cycles of 200 ticks (HOLD between), each preceded by 5 rows
+    of its plan still in HOLD (its plan id taken before it executes), FC cables per cycle; FE_set
+    a ramp from the cycle's start, FE_act 3 counts above it."""
+    T = store.types
+    Header, Time = T["std_msgs/msg/Header"], T["builtin_interfaces/msg/Time"]
+    n_ticks = 900
+    state, pid, mode = np.full(n_ticks, 2), np.zeros(n_ticks, np.int64), np.zeros((n_ticks, M), np.uint8)
+    fe_set = np.full((n_ticks, M), 500.0)
+    for p, k0, fc in CYCLES:
+        pid[k0 - 5:k0 + CYCLE_TICKS] = p
+        if executing:
+            state[k0:k0 + CYCLE_TICKS] = 3
+        mode[k0 + 20:k0 + 180, list(fc)] = 1
+        fe_set[k0:k0 + CYCLE_TICKS, list(fc)] = 500.0 + 10.0 * np.arange(CYCLE_TICKS)[:, None]
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        conn = w.add_connection(rc.CONTROLLER_STATUS.name, rc.CONTROLLER_STATUS.type_name, typestore=store)
+        for k0 in range(0, n_ticks, BATCH):
+            ks = slice(k0, k0 + BATCH)
+            ns = T0_NS + k0 * 1_000_000
+            msg = T[rc.CONTROLLER_STATUS.type_name](
+                header=Header(stamp=Time(sec=ns // 10**9, nanosec=ns % 10**9), frame_id=rc.FIXED_FRAME),
+                controller="hc_e", first_tick=k0, num_ticks=BATCH, lookahead_ticks=0, num_cables=M,
+                state=int(state[k0]), active_plan_id=int(pid[k0]), queued_plans=0, reference_pose=np.zeros(6),
+                faults=[], row_state=state[ks].astype(np.uint8), plan_id=pid[ks].astype(np.uint64),
+                plan_sample=np.zeros(BATCH, np.uint32), integral_gain=np.zeros(BATCH), mode=mode[ks].ravel(),
+                blend_h=mode[ks].ravel().astype(float), fe_set_counts=fe_set[ks].ravel(),
+                fe_actual_counts=(fe_set[ks] + 3.0).ravel().astype(np.int32),
+                desired_tension_n=np.zeros(M * BATCH), estimated_tension_n=np.zeros(M * BATCH),
+                delta_theta_counts=np.zeros(M * BATCH))
+            w.write(conn, ns, store.serialize_cdr(msg, rc.CONTROLLER_STATUS.type_name))
+    return path
+
+
+def test_fe_per_cycle_plot_overlays_the_cycles_from_their_executing_start(tmp_path, monkeypatch):
+    from corhda_tools import plots
+    from corhda_tools.report import STATE_EXECUTING, load_run
+
+    bag = _cycles_bag(tmp_path / "cycles", cb.typestore())
+    run = load_run(bag, M)
+    cycles = plots.pick_cycles(run.st_plan_id, run.st_state, STATE_EXECUTING)
+    # one cycle per plan, in start order, each from its first EXECUTING row (not its first row)
+    assert [p for p, _r in cycles] == [11, 12, 13]
+    assert [int(run.st_tick[r[0]]) for _p, r in cycles] == [k0 for _p, k0, _fc in CYCLES]
+    assert all(len(r) == CYCLE_TICKS for _p, r in cycles)
+    rep = write_report(bag, tmp_path / "out")
+    names = [p.split("/")[-1] for p in rep.summary["plots"]]
+    assert "fe_cycles.png" in names and "- fe_cycles.png" in (rep.out_dir / "summary.md").read_text()
+    data = (rep.out_dir / "fe_cycles.png").read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5000
+    # the panels: the four cables force-controlled in some cycle, each cycle on the time from its start
+    import matplotlib.pyplot as plt
+
+    drawn = []          # the figure, kept instead of saved
+    monkeypatch.setattr(plots, "_save", lambda fig, path: drawn.append(fig) or path)
+    plots.plot_fe_cycles(tmp_path / "x.png", run.st_t, run.st_fe_set, run.st_fe_act, run.st_mode == 1, cycles)
+    panels = [ax for ax in drawn[-1].axes if ax.get_visible()]
+    assert [ax.get_title().split(":")[0] for ax in panels] == ["cable 1", "cable 2", "cable 3", "cable 4"]
+    assert all("rms 3, max 3 counts" in ax.get_title() for ax in panels), [ax.get_title() for ax in panels]
+    lines = panels[0].get_lines()          # cable 1: cycles 11 and 13, set and actual each
+    assert len(lines) == 4
+    for ln in lines:
+        x = ln.get_xdata()
+        assert x[0] == 0.0 and x[-1] == pytest.approx((CYCLE_TICKS - 1) * 1e-3)
+    np.testing.assert_allclose(lines[0].get_ydata(), lines[2].get_ydata())   # aligned: the same ramp
+    plt.close(drawn[-1])
+
+
+def test_fe_per_cycle_plot_skipped_by_name(tmp_path):
+    bag = _cycles_bag(tmp_path / "held", cb.typestore(), executing=False)
+    rep = write_report(bag, tmp_path / "out")
+    assert "fe_cycles.png" not in [p.split("/")[-1] for p in rep.summary["plots"]]
+    assert "fe_cycles.png: no pick cycle in /corhda/controller/status (no row of an EXECUTING plan)" in \
+        rep.summary["plots_skipped"], rep.summary["plots_skipped"]
+    assert "_skipped fe_cycles.png: no pick cycle" in (rep.out_dir / "summary.md").read_text()
