@@ -213,6 +213,44 @@ def test_duplicated_and_lost_states_keep_one_command_per_tick(graph):
     assert probe.max_speed_mps(1) < 0.01
 
 
+def test_a_forged_far_set_point_is_refused_and_nothing_moves(graph):
+    """A DriveCommand with the live epoch for ticks ahead of the controller's (the first command for a
+    tick wins), 100 mm of cable beyond the drive's set-point in one cycle: the drive side refuses it
+    (plausibility), latches its stop and names it; the EE does not move, every cable stays taut."""
+    from corhda_msgs.msg import DriveCommand, DriveState
+
+    from corhda_kinematics.robot import load_robot
+    from corhda_ros.msg_conv import fill_drive_command_msg
+    from corhda_ros.ros_qos import qos_for
+
+    g, probe = graph()
+    _wait_active(probe)
+    last: list = []
+    probe.node.create_subscription(DriveState, rc.DRIVE_STATE.name, last.append, qos_for(rc.DRIVE_STATE))
+    pub = probe.node.create_publisher(DriveCommand, rc.DRIVE_COMMAND.name, qos_for(rc.DRIVE_COMMAND))
+    assert probe.spin_until(lambda: last and pub.get_subscription_count() >= 1 and probe.truth_rows > 0, 30)
+    s = last[-1]
+    held = np.asarray(s.position_counts, float) - np.asarray(s.following_error_counts, float)
+    far = held + 0.1 * load_robot("corhda").winch.counts_per_m
+    n0 = probe.truth_rows
+
+    def forge() -> bool:
+        # a few ticks ahead of the newest state seen (the probe may see it late: a span of ticks)
+        t = int(last[-1].tick)
+        for k in range(3, 30):
+            pub.publish(fill_drive_command_msg(DriveCommand(), t + k, True, far, np.zeros(8), epoch=int(s.epoch)))
+        return probe.spin_until(refused, 2.0)
+
+    def refused() -> bool:        # DriveState bit 7: a set-point failed the plausibility check
+        return any(np.any(np.asarray(m.status_word, np.int64) & DriveState.STATUS_SETPOINT_REFUSED) for m in last)
+
+    assert any(forge() for _ in range(30)), probe.diag("hw_sim")
+    assert probe.spin_until(lambda: probe.controller_state() == STATE_FAULT, 30), probe.controller_faults()
+    assert probe.spin_until(lambda: probe.truth_rows > n0 + 500, 60)
+    assert probe.max_displacement_m(n0) < 1e-3                         # nothing moved towards it
+    assert np.min(np.asarray(probe.truth_tensions[n0:])) >= 20.0       # every cable taut
+
+
 def test_a_dead_plant_is_a_liveness_fault_in_lockstep(graph):
     g, probe = graph()
     _wait_active(probe)

@@ -130,6 +130,21 @@ def test_composed_graph_completes_a_cycle(tmp_path):
 
 
 @pytest.mark.slow
+def test_the_composed_realtime_demo_is_safe(tmp_path):
+    """Every node in one process, realtime (the issue's case: no command reached the drives for 10 s,
+    then one 16 mm beyond the drum slackened every cable). Whatever the machine's speed: the run ends,
+    every cable stays taut in truth, a pick not done is named (the drive side refuses an implausible
+    set-point and stops along the path)."""
+    from corhda_tools.testing import realtime_run_problems
+
+    sc = configure(load_scenario(DEMO), picks=1, mode="realtime")
+    res = run_demo(sc, tmp_path / "bag", composed=True, timeout_s=240, progress=False)
+    assert not res.timed_out and res.summary is not None, res
+    problems = realtime_run_problems(res.summary, 1, res.done, res.controller_fault)
+    assert not problems, (problems, res.controller_fault, res.summary["drive"])
+
+
+@pytest.mark.slow
 def test_infeasible_pick_is_rejected_and_causes_no_motion(tmp_path):
     """A pick outside the bins is rejected with a reason before any motion; the next one runs."""
     import numpy as np
