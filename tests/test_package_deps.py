@@ -204,3 +204,124 @@ def test_the_checker_sees_a_missing_and_an_unused_dependency(tmp_path, monkeypat
     (pkg / "corhda_fake" / "b.py").write_text("import somethingunknown\n")
     with pytest.raises(AssertionError, match="no rosdep key"):
         _used("corhda_fake")
+
+
+# --------------------------------------------------------------------------- rosdep resolution
+
+INSTALLERS = {"apt", "pip", "source"}
+PLATFORMS = (("ubuntu", "noble"), ("debian", "bookworm"))
+
+
+def _overrides() -> dict:
+    return yaml.safe_load((ROOT / "rosdep" / "corhda-overrides.yaml").read_text())
+
+
+def _rosdistro_rules() -> dict:
+    return yaml.safe_load((ROOT / "tests" / "data" / "rosdistro_rules.yaml").read_text())
+
+
+def _view(sources: list[dict]) -> dict:
+    """rosdep's merge of its sources in sources.list order: a key's rules for an OS come from the
+    first source that has that OS; later sources only add other OSes (RosdepDefinition.reverse_merge)."""
+    view: dict[str, dict] = {}
+    for data in sources:
+        for key, rules in data.items():
+            merged = view.setdefault(key, {})
+            for os_name, rule in rules.items():
+                merged.setdefault(os_name, rule)
+    return view
+
+
+def _rosdep_resolve(view: dict, key: str, os_name: str, version: str) -> tuple[str, list[str]]:
+    """(installer, packages) of ``key`` on os_name:version, as rosdep's get_rule_for_platform picks it
+    (per-version rules by codename or '*', then the installer; a plain list is the OS's default, apt);
+    LookupError where rosdep says 'No definition of [key] for OS version'."""
+    if key in _rosdistro()["jazzy_packages"]:          # a released ROS package: jazzy's apt package
+        return "apt", [f"ros-jazzy-{key.replace('_', '-')}"]
+    if key not in view:
+        raise LookupError(f"cannot locate rosdep definition for [{key}]")
+    rule = view[key].get(os_name)
+    if isinstance(rule, dict) and not set(rule) & INSTALLERS:
+        rule = rule.get(version, rule.get("*"))
+    if rule is None:
+        raise LookupError(f"no definition of [{key}] for OS version [{os_name}:{version}]")
+    if isinstance(rule, dict):
+        (installer,) = set(rule) & INSTALLERS
+        rule = rule[installer]
+        return installer, list(rule["packages"] if isinstance(rule, dict) else rule)
+    return "apt", list(rule)
+
+
+def _declared_keys() -> set[str]:
+    return {k for pkg in PACKAGES for k in _declared(pkg, ALL_TAGS) if k not in PACKAGES}
+
+
+def test_every_key_resolves_for_ubuntu_noble_and_debian_bookworm():
+    """The sources as README lists them (10-corhda.list, rosdistro's 20-default.list, 50-corhda.list):
+    every key any package declares resolves on both platforms, with no --skip-keys."""
+    view = _view([_overrides(), _rosdistro_rules(), yaml.safe_load((ROOT / "rosdep" / "corhda.yaml").read_text())])
+    failed = []
+    for os_name, version in PLATFORMS:
+        for key in sorted(_declared_keys()):
+            try:
+                _installer, packages = _rosdep_resolve(view, key, os_name, version)
+                assert packages, (key, os_name)
+            except LookupError as exc:
+                failed.append(str(exc))
+    assert not failed, failed
+    assert _rosdep_resolve(view, "python3-ruamel.yaml", "debian", "bookworm") == ("apt", ["python3-ruamel.yaml"])
+    assert _rosdep_resolve(view, "python3-ruamel.yaml", "ubuntu", "noble") == ("apt", ["python3-ruamel.yaml"])
+    # without our overrides, bookworm is what rosdep said (the key only: everything else resolves)
+    bare = _view([_rosdistro_rules(), yaml.safe_load((ROOT / "rosdep" / "corhda.yaml").read_text())])
+    with pytest.raises(LookupError, match=r"python3-ruamel.yaml\] for OS version \[debian:bookworm"):
+        _rosdep_resolve(bare, "python3-ruamel.yaml", "debian", "bookworm")
+    # listed after rosdistro, the overrides would be ignored for debian (first source per OS wins)
+    late = _view([_rosdistro_rules(), _overrides()])
+    with pytest.raises(LookupError):
+        _rosdep_resolve(late, "python3-ruamel.yaml", "debian", "bookworm")
+
+
+def test_overrides_keep_rosdistro_rules_and_are_listed_before_it():
+    rules, distro = _overrides(), _rosdistro_rules()
+    assert set(rules) <= set(_rosdistro()["system_keys"]) and set(rules) <= _declared_keys(), set(rules)
+    for key, per_os in rules.items():
+        for os_name, rule in per_os.items():
+            old = distro[key].get(os_name)
+            if isinstance(old, dict):        # per version: rosdistro's versions kept, the same packages
+                assert all(rule.get(v) == r for v, r in old.items()), (key, os_name)
+            else:
+                assert old is None, (key, os_name, "rosdistro's rule for every version would be replaced")
+    # README's source lists: the overrides before rosdistro's 20-default.list, corhda.yaml after it
+    readme = (ROOT / "README.md").read_text()
+    import re
+
+    lists = dict((f, n) for f, n in re.findall(r"rosdep/([\w.-]+\.yaml).*?sources\.list\.d/([\w.-]+\.list)", readme))
+    assert lists.get("corhda-overrides.yaml", "~") < "20-default.list" < lists.get("corhda.yaml", ""), lists
+    assert "--skip-keys" not in readme
+
+
+def test_vendored_tf2_msgs_builds_nothing_where_one_is_installed(tmp_path):
+    """src/tf2_msgs's CMakeLists with a prefix holding tf2_msgs in its ament index on AMENT_PREFIX_PATH
+    (a stock install): configure says so and install puts nothing in place (the real one is found)."""
+    import os
+    import shutil
+    import subprocess
+
+    cmake = shutil.which("cmake")
+    if cmake is None:
+        pytest.skip("cmake not on PATH")
+    stock = tmp_path / "opt_ros_jazzy"
+    (stock / "share/ament_index/resource_index/packages").mkdir(parents=True)
+    (stock / "share/ament_index/resource_index/packages/tf2_msgs").write_text("")
+    env = {**os.environ, "AMENT_PREFIX_PATH": f"{stock}:{os.environ.get('AMENT_PREFIX_PATH', '')}"}
+    out = subprocess.run([cmake, "-S", str(SRC / "tf2_msgs"), "-B", str(tmp_path / "build"),
+                          f"-DCMAKE_INSTALL_PREFIX={tmp_path / 'install'}"], env=env, capture_output=True, text=True,
+                         timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert f"tf2_msgs is provided by {stock.resolve()}: this fallback builds nothing" in out.stdout, out.stdout
+    inst = subprocess.run([cmake, "--install", str(tmp_path / "build")], capture_output=True, text=True, timeout=120)
+    assert inst.returncode == 0, inst.stderr
+    assert not (tmp_path / "install").exists() or not any((tmp_path / "install").rglob("*"))
+    # tools/build.sh leaves the package out of colcon's build the same way
+    build_sh = (ROOT / "tools" / "build.sh").read_text()
+    assert "resource_index/packages/tf2_msgs" in build_sh and "--packages-skip tf2_msgs" in build_sh
