@@ -142,3 +142,71 @@ def make_layout(m: int = NUM_AXES) -> Layout:
         symbols[name] = Symbol(name, offset, size, plc_type, ads_type)
         offset += size
     return Layout(m, hd, sp, fb, br, ph, symbols)
+
+
+# ---------------------------------------------------------------------------------------------
+# the same layout as IEC 61131-3 Structured Text (plc/*.st: generated, checked equal by a test)
+
+_ST_TYPES = {"<u8": "ULINT", "<u4": "UDINT", "<u2": "UINT", "<i4": "DINT", "<i2": "INT", "<f8": "LREAL"}
+_BOOLS = {"aEnable", "bValid"}
+_COMMENTS = {
+    "nCycle": "tick of the newest feedback slot", "nReadTick": "next set-point tick the PLC takes",
+    "nHeartbeat": "+1 every PLC cycle", "nBridgeHeartbeat": "the bridge heartbeat seen last",
+    "nUnderruns": "cycles without their set-point while streaming", "nLateSlots": "slots for ticks already past",
+    "nFaultCode": "PLC_FAULT_* (0: none)", "aPathLoaded": "path ids the PLC holds",
+    "nTick": "the tick this slot is for", "nPathId": "DrivePath id (0: on no path)",
+    "fPathSample": "sample on that path", "fPathRate": "path samples per tick", "aEnable": "axis wanted enabled",
+    "aTargetPosition": "0x607A", "aVelocityOffset": "0x60B1 [counts/s]", "aTorqueOffset": "0x60B2 [per mille]",
+    "nQueueSource": "the PLC queue's DriveState.command_source", "nPlcStarved": "the PLC queue's starved ticks",
+    "aStatusword": "0x6041", "aErrorCode": "0x603F", "aControlword": "0x6040 sent", "aQueueBits":
+    "DriveState bits 1, 5-7 of the PLC queue", "aPositionActual": "0x6064", "aVelocityActual": "0x606C",
+    "aTorqueActual": "0x6077 [per mille]", "aFollowingError": "0x60F4", "nEpoch": "the bridge's drive run",
+    "nSamples": "N", "fStopTime": "stop_time_s", "nFadeTicks": "correction_fade_ticks",
+    "bValid": "TRUE once the arrays are written", "ST_BridgeControl.nHeartbeat": "+1 with every write of the bridge",
+}
+
+
+def _st_type(name: str, base: np.dtype, shape: tuple[int, ...]) -> str:
+    if base.kind == "S":
+        t = f"STRING({base.itemsize - 1})"
+    elif base.itemsize == 1:
+        t = "BOOL" if name in _BOOLS else "USINT"
+    else:
+        t = _ST_TYPES[base.str]
+    if not shape:
+        return t
+    lo = 1 if name.startswith("a") and shape[0] != MAX_PATHS else 0      # axes 1..m; path slots 0..3
+    return f"ARRAY [{lo}..{lo + shape[0] - 1}] OF {t}"
+
+
+def structured_text(m: int = NUM_AXES) -> dict[str, str]:
+    """The PLC's data types and global variables for this layout, as Structured Text files."""
+    lay = make_layout(m)
+    head = (f"(* generated from corhda_bridge.plc_layout (LAYOUT_VERSION {LAYOUT_VERSION}, {m} axes): do not edit, "
+            "regenerate *)\n")
+    types = [head]
+    for name, dt in (("ST_PlcHeader", lay.header), ("ST_Setpoint", lay.setpoint), ("ST_Feedback", lay.feedback),
+                     ("ST_BridgeControl", lay.bridge), ("ST_PathHeader", lay.path_header)):
+        fields = []
+        for field in dt.names:
+            base, _ = dt.fields[field][:2]
+            sub, shape = (base.subdtype if base.subdtype else (base, ()))
+            text = _COMMENTS.get(f"{name}.{field}", _COMMENTS.get(field, ""))
+            comment = f" (* {text} *)" if text else ""
+            fields.append(f"        {field} : {_st_type(field, sub, shape)};{comment}\n")
+        types.append("{attribute 'pack_mode' := '1'}\nTYPE " + name + " :\n    STRUCT\n" + "".join(fields)
+                     + "    END_STRUCT\nEND_TYPE\n")
+    glob = [head, "{attribute 'qualified_only'}\nVAR_GLOBAL CONSTANT\n",
+            f"    LAYOUT_VERSION : UDINT := {LAYOUT_VERSION};\n    NUM_AXES : INT := {m};\n",
+            f"    RING_SLOTS : UDINT := {RING_SLOTS};\n    FEEDBACK_SLOTS : UDINT := {FEEDBACK_SLOTS};\n",
+            f"    MAX_PATHS : UDINT := {MAX_PATHS};\n    PATH_MAX_SAMPLES : UDINT := {PATH_MAX_SAMPLES};\n",
+            f"    PLC_FAULT_BRIDGE_HEARTBEAT : UDINT := {PLC_FAULT_BRIDGE_HEARTBEAT};\n",
+            f"    PLC_FAULT_RING_OVERRUN : UDINT := {PLC_FAULT_RING_OVERRUN};\n",
+            f"    PLC_FAULT_PATH : UDINT := {PLC_FAULT_PATH};\nEND_VAR\n",
+            "{attribute 'qualified_only'}\nVAR_GLOBAL\n"]
+    for sym in lay.symbols.values():
+        short = sym.name.split(".", 1)[1]
+        init = " := LAYOUT_VERSION" if short == "nLayoutVersion" else ""
+        glob.append(f"    {short} : {sym.plc_type}{init}; (* {sym.size} bytes *)\n")
+    glob.append("END_VAR\n")
+    return {"corhda_bridge_types.st": "\n".join(types), "GVL_Bridge.st": "".join(glob)}
