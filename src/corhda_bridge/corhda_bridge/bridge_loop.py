@@ -120,10 +120,11 @@ class BridgeLoop:
     # -- start --------------------------------------------------------------------------------------
     def start(self, epoch: int) -> None:
         """A new drive run: (re)connect, take the PLC's present tick and drives as the queue's start."""
+        stale = bool(self.fault)            # after a fault the link is opened again (symbols, version)
         self.fault = self.fault_kind = ""
         self.epoch = int(epoch)
         try:
-            if self.link.conn is None:
+            if self.link.conn is None or stale:
                 self.link.connect()
             header, _ = self.link.read(0, 0)
             tick = int(header["nCycle"])

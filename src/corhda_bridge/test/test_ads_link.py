@@ -249,3 +249,17 @@ def test_a_dead_plc_is_a_lost_connection(mapping):
         loop.pump()
     assert loop.fault_kind == "connection", loop.fault
     assert loop.poll() == [] and loop.pump() == 0        # nothing more is read or written
+
+
+def test_a_new_run_after_a_fault_reconnects_and_the_disabled_stream_acknowledges_the_plcs_stop(plc, mapping):
+    loop = _move_then(plc, mapping, lambda lp: plc.change_symbol_version())
+    assert loop.fault_kind == "symbol_version"
+    _stopped_along_the_path(plc)
+    assert plc.queue.in_quick_stop
+    loop.start(epoch=0x5678)                    # what an activation does: the link opened again, version 2 taken
+    assert not loop.fault and loop.link.symbol_version == 2
+    hold = _hold_of(loop)
+    seen = _drive(loop, 300, lambda t: DriveCommand.make(hold, None, False, M))
+    assert not loop.fault, loop.fault
+    assert len(seen) == 300 and not plc.queue.in_quick_stop       # acknowledged at rest, drives disabled
+    assert np.all(seen[-1].state.status_word & 16) and not np.any(seen[-1].state.status_word & 0x40)
