@@ -11,6 +11,8 @@ import pytest
 
 pytest.importorskip("pyads")
 
+from corhda_bridge import cia402  # noqa: E402
+from corhda_bridge import plc_layout as pl  # noqa: E402
 from corhda_bridge.ads_transport import AdsLink, AdsLinkError  # noqa: E402
 from corhda_bridge.bridge_loop import BridgeLoop, feedback_of  # noqa: E402
 from corhda_bridge.core import BridgeCore  # noqa: E402
@@ -20,9 +22,6 @@ from corhda_bridge.plc_emulator import (  # noqa: E402
     PlcEmulator,
     bind_free_address,
 )
-
-from corhda_bridge import cia402  # noqa: E402
-from corhda_bridge import plc_layout as pl  # noqa: E402
 from corhda_kinematics.drive_io import DriveCommand, DrivePath  # noqa: E402
 from corhda_kinematics.robot import load_robot  # noqa: E402
 

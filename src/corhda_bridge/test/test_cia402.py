@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from corhda_bridge.cia402 import Command, State
 
 from corhda_bridge import cia402 as c
+from corhda_bridge.cia402 import Command, State
 
 CW = c.CONTROLWORD
 # the shortest command path from Switch on disabled to each state

@@ -7,9 +7,9 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from corhda_bridge.core import BridgeCore, BridgeError, Feedback
 
 from corhda_bridge import cia402 as c
+from corhda_bridge.core import BridgeCore, BridgeError, Feedback
 from corhda_hw_sim.setpoint_queue import (
     COMMAND_SOURCE,
     EXTRAPOLATED,

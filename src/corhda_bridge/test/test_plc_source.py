@@ -11,6 +11,7 @@ import sys
 from pathlib import Path
 
 import pytest
+
 from corhda_bridge.plc_layout import structured_text
 
 PLC = Path(__file__).resolve().parents[1] / "plc"
