@@ -16,7 +16,6 @@ import secrets
 import sys
 import time
 
-import numpy as np
 from builtin_interfaces.msg import Time
 from corhda_msgs.msg import DriveCommand, DrivePath, DriveState
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -37,31 +36,11 @@ from corhda_ros import ros_contract as rc
 from corhda_ros.lifecycle import ManagedNode
 from corhda_ros.msg_conv import MessageError, drive_command_from_msg, drive_path_from_msg, fill_drive_state_msg
 from corhda_ros.ros_qos import declare_process_parameters, freeze_heap, qos_for, run_node
+from corhda_ros.sample_window import SampleWindow
 
 
 def _stamp(ns: int) -> Time:
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
-
-
-class _Window:
-    """The last samples [us] of a figure for the 1 Hz diagnostics: (p50, p99, max, n), then cleared."""
-
-    def __init__(self, size: int = 4096) -> None:
-        self._v = np.zeros(size)
-        self._n = 0
-
-    def add(self, us: float) -> None:
-        self._v[self._n % self._v.size] = us
-        self._n += 1
-
-    def take(self) -> tuple[float, float, float, int]:
-        n = min(self._n, self._v.size)
-        self._n = 0
-        if n == 0:
-            return float("nan"), float("nan"), float("nan"), 0
-        v = self._v[:n]
-        p50, p99 = np.percentile(v, (50.0, 99.0))
-        return float(p50), float(p99), float(v.max()), n
 
 
 class AdsBridgeNode(ManagedNode):
@@ -216,8 +195,8 @@ class AdsBridgeNode(ManagedNode):
         self._resend_s = float(gp("lockstep_resend_s").value)
         self._publish_clock = bool(gp("publish_clock").value)
         self._clock_every = int(gp("clock_every_ticks").value)
-        self._latency = _Window()
-        self._busy = _Window()
+        self._latency = SampleWindow()
+        self._busy = SampleWindow()
         self._cpu_ns = 0
         self._cycles = 0
         self._commands_received = 0

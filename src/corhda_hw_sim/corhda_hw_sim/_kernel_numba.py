@@ -18,6 +18,37 @@ from corhda_kinematics.drive_io import STATUS_SPEED_LIMIT as _SPEED_LIMIT
 from corhda_kinematics.drive_io import STATUS_TORQUE_LIMIT as _TORQUE_LIMIT
 
 
+@njit(cache=True, fastmath=False, inline="always")
+def _cable(i, p, rot, v, wb, theta, omega, a_pts, arcspan, b_g, l_home, k_axial, beta, r_d):
+    """Cable i at the present state (plant.py's _cable_state, cable.py's cable_tension): its tension,
+    whether it is taut, the vector h from B_i to A_i with 1/|h|, and R b'_i."""
+    wx, wy, wz = wb[0], wb[1], wb[2]
+    bx, by, bz = b_g[0, i], b_g[1, i], b_g[2, i]
+    r0 = rot[0, 0] * bx + rot[0, 1] * by + rot[0, 2] * bz
+    r1 = rot[1, 0] * bx + rot[1, 1] * by + rot[1, 2] * bz
+    r2 = rot[2, 0] * bx + rot[2, 1] * by + rot[2, 2] * bz
+    h0 = a_pts[0, i] - p[0] - r0
+    h1 = a_pts[1, i] - p[1] - r1
+    h2 = a_pts[2, i] - p[2] - r2
+    # omega_b x b' then R: velocity of B relative to G
+    c0 = wy * bz - wz * by
+    c1 = wz * bx - wx * bz
+    c2 = wx * by - wy * bx
+    vb0 = rot[0, 0] * c0 + rot[0, 1] * c1 + rot[0, 2] * c2 + v[0]
+    vb1 = rot[1, 0] * c0 + rot[1, 1] * c1 + rot[1, 2] * c2 + v[1]
+    vb2 = rot[2, 0] * c0 + rot[2, 1] * c1 + rot[2, 2] * c2 + v[2]
+    inv = 1.0 / math.sqrt(h0 * h0 + h1 * h1 + h2 * h2)
+    straight = 1.0 / inv
+    ldot = -(h0 * vb0 + h1 * vb1 + h2 * vb2) * inv
+    l0 = l_home[i] + r_d * theta[i]
+    stretch = straight + arcspan[i] - l0
+    rate = ldot - r_d * omega[i]
+    kl = k_axial[i] / l0
+    taut = stretch > 0.0 and kl > 0.0
+    fi = max(kl * (stretch + beta * rate), 0.0) if taut else 0.0
+    return fi, taut, h0, h1, h2, inv, r0, r1, r2
+
+
 @njit(cache=True, fastmath=False)
 def advance_period(p, rot, v, wb, theta, omega, tau, tau_cmd,
                    a_pts, arcspan, b_g, l_home, k_axial, beta, r_d, j_d, mass, inertia, inertia_inv,
@@ -48,35 +79,11 @@ def advance_period(p, rot, v, wb, theta, omega, tau, tau_cmd,
         my = 0.0
         mz = 0.0
         for i in range(m):                                   # cables (plant.py: _cable_state)
-            bx, by, bz = b_g[0, i], b_g[1, i], b_g[2, i]
-            r0 = rot[0, 0] * bx + rot[0, 1] * by + rot[0, 2] * bz
-            r1 = rot[1, 0] * bx + rot[1, 1] * by + rot[1, 2] * bz
-            r2 = rot[2, 0] * bx + rot[2, 1] * by + rot[2, 2] * bz
+            fi, _taut, h0, h1, h2, inv, r0, r1, r2 = _cable(i, p, rot, v, wb, theta, omega, a_pts, arcspan, b_g,
+                                                            l_home, k_axial, beta, r_d)
             rb[0, i] = r0
             rb[1, i] = r1
             rb[2, i] = r2
-            h0 = a_pts[0, i] - p[0] - r0
-            h1 = a_pts[1, i] - p[1] - r1
-            h2 = a_pts[2, i] - p[2] - r2
-            # omega_b x b' then R: velocity of B relative to G
-            c0 = wy * bz - wz * by
-            c1 = wz * bx - wx * bz
-            c2 = wx * by - wy * bx
-            vb0 = rot[0, 0] * c0 + rot[0, 1] * c1 + rot[0, 2] * c2 + v[0]
-            vb1 = rot[1, 0] * c0 + rot[1, 1] * c1 + rot[1, 2] * c2 + v[1]
-            vb2 = rot[2, 0] * c0 + rot[2, 1] * c1 + rot[2, 2] * c2 + v[2]
-            inv = 1.0 / math.sqrt(h0 * h0 + h1 * h1 + h2 * h2)
-            straight = 1.0 / inv
-            ldot = -(h0 * vb0 + h1 * vb1 + h2 * vb2) * inv
-            l0 = l_home[i] + r_d * theta[i]
-            stretch = straight + arcspan[i] - l0
-            rate = ldot - r_d * omega[i]
-            kl = k_axial[i] / l0
-            fi = kl * (stretch + beta * rate)
-            if stretch > 0.0 and kl > 0.0:                   # cable.py: cable_tension
-                fi = max(fi, 0.0)
-            else:
-                fi = 0.0
             f[i] = fi
             s = fi * inv
             px, py, pz = h0 * s, h1 * s, h2 * s
@@ -144,30 +151,8 @@ def cable_truth(p, rot, v, wb, theta, omega, a_pts, arcspan, b_g, l_home, k_axia
     """Tension and slack of every cable at the present state: plant.py's _cable_state and cable.py's
     cable_tension, the same formulas per cable (equal to rounding). The per-tick truth of hw_sim
     without the ~20 small numpy calls of the reference path."""
-    m = theta.shape[0]
-    wx, wy, wz = wb[0], wb[1], wb[2]
-    for i in range(m):
-        bx, by, bz = b_g[0, i], b_g[1, i], b_g[2, i]
-        r0 = rot[0, 0] * bx + rot[0, 1] * by + rot[0, 2] * bz
-        r1 = rot[1, 0] * bx + rot[1, 1] * by + rot[1, 2] * bz
-        r2 = rot[2, 0] * bx + rot[2, 1] * by + rot[2, 2] * bz
-        h0 = a_pts[0, i] - p[0] - r0
-        h1 = a_pts[1, i] - p[1] - r1
-        h2 = a_pts[2, i] - p[2] - r2
-        c0 = wy * bz - wz * by
-        c1 = wz * bx - wx * bz
-        c2 = wx * by - wy * bx
-        vb0 = rot[0, 0] * c0 + rot[0, 1] * c1 + rot[0, 2] * c2 + v[0]
-        vb1 = rot[1, 0] * c0 + rot[1, 1] * c1 + rot[1, 2] * c2 + v[1]
-        vb2 = rot[2, 0] * c0 + rot[2, 1] * c1 + rot[2, 2] * c2 + v[2]
-        inv = 1.0 / math.sqrt(h0 * h0 + h1 * h1 + h2 * h2)
-        straight = 1.0 / inv
-        ldot = -(h0 * vb0 + h1 * vb1 + h2 * vb2) * inv
-        l0 = l_home[i] + r_d * theta[i]
-        stretch = straight + arcspan[i] - l0
-        rate = ldot - r_d * omega[i]
-        kl = k_axial[i] / l0
-        taut = stretch > 0.0 and kl > 0.0
-        fi = kl * (stretch + beta * rate)
-        f_out[i] = max(fi, 0.0) if taut else 0.0
+    for i in range(theta.shape[0]):
+        fi, taut, _h0, _h1, _h2, _inv, _r0, _r1, _r2 = _cable(i, p, rot, v, wb, theta, omega, a_pts, arcspan, b_g,
+                                                              l_home, k_axial, beta, r_d)
+        f_out[i] = fi
         slack_out[i] = not taut

@@ -69,6 +69,7 @@ from corhda_ros.ros_qos import (
     qos_for,
     run_node,
 )
+from corhda_ros.sample_window import SampleWindow
 
 _RING = 4096      # ticks of publish times kept for the round-trip measurement
 _HIST_US = 2      # per-tick cost histograms of the run: 2 us bins ...
@@ -77,26 +78,6 @@ _HIST_BINS = 5000  # ... up to 10 ms (the last bin holds everything beyond)
 
 def _stamp(ns: int) -> Time:
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
-
-
-class LatencyWindow:
-    """Round trips [us] of the applied commands, for the 1 Hz diagnostics (p50/p99/max)."""
-
-    def __init__(self, size: int = 2048) -> None:
-        self._v = np.zeros(size)
-        self._n = 0
-
-    def add(self, us: float) -> None:
-        self._v[self._n % self._v.size] = us
-        self._n += 1
-
-    def take(self) -> tuple[float, float, float, int]:
-        n = min(self._n, self._v.size)
-        if n == 0:
-            return (float("nan"),) * 3 + (0,)
-        v = self._v[:n]
-        self._n = 0
-        return float(np.percentile(v, 50)), float(np.percentile(v, 99)), float(v.max()), n
 
 
 def _hist_quantiles(hist: np.ndarray, qs: tuple[float, ...]) -> list[float]:
@@ -357,7 +338,7 @@ class HwSimNode(ManagedNode):
         self.sim_overruns = 0
         self.cycle_monitor = CycleMonitor(self.period_s)
         self._late_logged = (0.0, 0)          # (clock, late cycles) of the last lateness warning
-        self._latency = LatencyWindow()
+        self._latency = SampleWindow(2048)   # round trips [us] of the applied commands
         self._pub_wall = np.zeros(_RING)          # monotonic publish time of each state tick (ring)
         self._arrival: dict[int, tuple[float, int]] = {}   # tick -> (arrival, round trip us)
         self._applied = (0, 0, 0)                 # (source, round trip us, margin us) of the last cycle
