@@ -346,3 +346,8 @@ def test_the_following_error_window_is_above_what_force_control_commands():
     fe_f_max = r.drive.fe_per_torque_counts_per_nm * r.tension.f_max_n * r.winch.drum_radius_m
     assert w > 2.0 * fe_f_max                          # HC-e's FE_set at f_max, static: far inside
     assert drive_limits(r, 1e-3)["fe_window_counts"] == w
+    # docs/safety.md states both figures
+    from pathlib import Path
+
+    doc = (Path(__file__).resolve().parents[3] / "docs" / "safety.md").read_text()
+    assert f"{round(w / 1000)}k counts on CORHDA" in doc and f"at f_max at rest is {round(fe_f_max / 1000)}k" in doc

@@ -40,3 +40,11 @@ def test_a_publishers_history_is_writer_depth_deep():
     assert qos_for(rc.DRIVE_STATE, writer=True).depth == 1000
     assert qos_for(rc.DRIVE_STATE).depth == rc.DRIVE_STATE.depth
     assert qos_for(rc.PLAN, writer=True).depth == rc.PLAN.depth
+
+
+def test_the_bags_doc_states_the_publishers_history():
+    doc = (Path(__file__).resolve().parents[3] / "docs" / "bags_and_reports.md").read_text()
+    d = rc.DRIVE_STATE.writer_depth
+    assert rc.GROUND_TRUTH.writer_depth == rc.CONTROLLER_STATUS.writer_depth == rc.DRIVE_RECORD.writer_depth == d
+    # 1 kHz for the drive pair, 100 Hz for the batches
+    assert f"{d}-message history" in doc and f"up to {d // 1000} s (drive pair) or {d // 100} s" in doc

@@ -167,3 +167,14 @@ def test_the_drive_path_carries_the_configured_stop(cycle):
     loop.step(5)
     path = next(iter(loop.queue._paths.values()))
     assert (path.stop_time_s, path.correction_fade_ticks) == (0.08, 4)
+
+
+def test_the_benchmark_cycle_stays_inside_half_the_following_error_window(cycle):
+    """HC-e never trips the drive side's FE window: the 100 picks/min cycle at 8.6 m/s (thesis_like)
+    keeps every cable's |FE| below half of it, and the window never faulted (docs/safety.md)."""
+    loop = LockstepLoop(LoopSpec(kind="hce", ee="ee1", truth_every_ticks=100), start_pose=cycle.poses[0])
+    loop.tension_up()
+    assert loop.run_trajectory(cycle, "cycle")[1] == "finished"
+    window = loop.queue.fe_window_counts
+    assert np.abs(loop.record().fe_act).max() < 0.5 * window
+    assert loop.queue.counters.fe_window_faults == 0
