@@ -603,30 +603,26 @@ class RecordSummary:
     counts: dict[str, int] = field(default_factory=dict)
     types: dict[str, str] = field(default_factory=dict)
     duration_s: float = 0.0
-    #: messages known lost on the way to this recorder, per topic (none counted yet: see _subscribe)
-    lost: dict[str, int] = field(default_factory=dict)
-
     @property
     def total(self) -> int:
         return sum(self.counts.values())
 
     def as_dict(self) -> dict:
         return {"path": self.path, "storage": self.storage, "total": self.total,
-                "duration_s": self.duration_s, "counts": dict(self.counts), "types": dict(self.types),
-                "lost": dict(self.lost)}
+                "duration_s": self.duration_s, "counts": dict(self.counts), "types": dict(self.types)}
 
 
 #: written beside metadata.yaml by the recorder: what it received, per topic
 RECORDING_FILE = "corhda_recording.json"
 
 
-def recording_losses(bag: str | os.PathLike) -> dict[str, int] | None:
-    """Per topic, the messages the recorder knows it lost (None: the bag has no recorder's record)."""
+def recording_counts(bag: str | os.PathLike) -> dict[str, int] | None:
+    """Per topic, the messages the recorder received (None: the bag has no recorder's record)."""
     f = Path(bag) / RECORDING_FILE
     if not f.is_file():
         return None
     try:
-        return {str(k): int(v) for k, v in json.loads(f.read_text()).get("lost", {}).items()}
+        return {str(k): int(v) for k, v in json.loads(f.read_text()).get("counts", {}).items()}
     except (ValueError, TypeError, AttributeError):
         return None
 
@@ -861,7 +857,6 @@ class BagRecorder:
         self._subs: dict[str, Any] = {}
         self._pending: dict[str, tuple[str, Any]] = {}    # subscribed, not yet in the bag: (type, fallback QoS)
         self._counts: dict[str, int] = {}
-        self._lost: dict[str, int] = {}
         self._first_ns: int | None = None
         self._last_ns: int | None = None
         self._error: BaseException | None = None
@@ -1049,8 +1044,7 @@ class BagRecorder:
         with self._lock:
             self._summary = RecordSummary(str(self.path), self.storage, dict(self._counts),
                                           dict(writer.msgtypes) if writer else {},
-                                          ((self._last_ns or 0) - (self._first_ns or 0)) / 1e9,
-                                          {t: n for t, n in self._lost.items() if n})
+                                          ((self._last_ns or 0) - (self._first_ns or 0)) / 1e9)
         if writer is not None:
             try:
                 writer.close()   # drains the queue, writes metadata.yaml
@@ -1058,7 +1052,7 @@ class BagRecorder:
                 raise BagError(f"bag '{self.path}': closing failed: {exc}") from None
             with contextlib.suppress(OSError):
                 (self.path / RECORDING_FILE).write_text(json.dumps(
-                    {"counts": self._summary.counts, "lost": self._summary.lost}, indent=1, sort_keys=True))
+                    {"counts": self._summary.counts}, indent=1, sort_keys=True))
             if writer.error is not None and self._error is None:
                 self._error = writer.error
 

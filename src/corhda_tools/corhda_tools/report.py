@@ -49,7 +49,7 @@ from corhda_ros.msg_conv import (
 )
 
 from . import metrics as mt
-from .bag import BagError, info, read_messages, recording_losses
+from .bag import BagError, info, read_messages, recording_counts
 
 PERIOD_S = 1e-3          # the drive cycle of the batched topics' rows (DriveState ticks)
 
@@ -425,9 +425,9 @@ def _writer_depth(topic: str) -> int:
     return int(max(spec.depth, spec.writer_depth or 0)) if spec is not None else 0
 
 
-def recording_section(run: RunData, lost: dict[str, int] | None) -> dict:
+def recording_section(run: RunData, recorded: dict[str, int] | None) -> dict:
     """Per tick-indexed stream: ticks in the bag, ticks missing between its first and last, and where
-    they went. ``lost``: the recorder's record (bag.recording_losses; None: the bag has none)."""
+    they went. ``recorded``: the recorder's record (bag.recording_counts; None: the bag has none)."""
     streams = {"drive_state": run.ds_state_tick, "load_cells": run.lc_tick, "status": run.st_tick,
                "ground_truth": run.gt_tick,
                "drive_record": run.ds_tick if run.ds_topic == TOPICS["drive_record"] else None}
@@ -437,10 +437,9 @@ def recording_section(run: RunData, lost: dict[str, int] | None) -> dict:
             continue
         topic = TOPICS[key]
         missing = mt.missing_ticks(ticks)
-        reported = None if lost is None else int(lost.get(topic, 0))
         if missing == 0:
             where = "nothing lost"
-        elif reported is None:
+        elif recorded is None:
             where = "unknown: no recorder's record in the bag (corhda_recording.json)"
         else:
             # hw_sim and the controller publish one message per tick (batched: per 10); a drive side
@@ -448,17 +447,17 @@ def recording_section(run: RunData, lost: dict[str, int] | None) -> dict:
             where = ("recorder side: published (one per tick) but not recorded; the publishers keep "
                      f"{_writer_depth(topic)} messages for a stalled recorder")
         out[key] = {"topic": topic, "ticks_in_bag": int(np.unique(ticks).size), "ticks_missing": missing,
-                    "messages_reported_lost": reported, "where": where}
+                    "where": where}
     return out
 
 
 def compute_summary(run: RunData, f_min: float, f_max: float, bag: str = "", robot: str = "",
-                    lost: dict[str, int] | None = None) -> dict:
+                    recorded: dict[str, int] | None = None) -> dict:
     ee, _, _ = ee_section(run)
     return {"bag": bag, "robot": robot, "num_cables": run.m, "time_base": run.time_base,
             "topics": dict(run.topic_counts), "rows_with_wrong_cable_count": dict(run.bad_rows),
             "tensions": tension_section(run, f_min, f_max), "fe_tracking": fe_section(run), "ee": ee,
-            "cycles": cycle_section(run), "drive": drive_section(run), "recording": recording_section(run, lost)}
+            "cycles": cycle_section(run), "drive": drive_section(run), "recording": recording_section(run, recorded)}
 
 
 # --------------------------------------------------------------------------- output
@@ -634,7 +633,7 @@ def write_report(bag: str | Path, out_dir: str | Path | None = None, robot: str 
     bag = Path(bag)
     out = Path(out_dir) if out_dir is not None else bag.with_name(bag.name.rstrip("/") + "_report")
     run = load_run(bag, r.num_cables)
-    summary = compute_summary(run, r.tension.f_min_n, r.tension.f_max_n, str(bag), r.name, recording_losses(bag))
+    summary = compute_summary(run, r.tension.f_min_n, r.tension.f_max_n, str(bag), r.name, recording_counts(bag))
     out.mkdir(parents=True, exist_ok=True)
     if plots:
         summary["plots"], summary["plots_skipped"] = _plots(run, out, r.tension.f_min_n, r.tension.f_max_n)

@@ -162,7 +162,7 @@ def test_record_info_play_rerecord_round_trip(ros_context, tmp_path):
         sum_a = rec_a.stop()
     node.destroy_node()
     assert {t: c for t, c in sum_a.counts.items() if c} == want
-    assert sum_a.lost == {} and cb.recording_losses(tmp_path / "a") == {}     # its record beside the bag
+    assert cb.recording_counts(tmp_path / "a") == sum_a.counts              # its record beside the bag
 
     # info + the on-disk layout: rosbag2 v9, mcap, RIHS01 hashes
     bi = cb.info(tmp_path / "a")

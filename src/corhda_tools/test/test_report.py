@@ -289,14 +289,14 @@ def test_starved_percentage_is_of_the_drive_ticks_not_of_the_recorded_states():
 def test_the_recording_section_names_where_missing_ticks_went(tmp_path):
     from types import SimpleNamespace
 
-    from corhda_tools.bag import RECORDING_FILE, recording_losses
+    from corhda_tools.bag import RECORDING_FILE, recording_counts
     from corhda_tools.report import TOPICS, recording_section
 
     run = SimpleNamespace(ds_state_tick=np.r_[0:50, 60:100], lc_tick=np.arange(100), st_tick=np.r_[0:30, 40:100],
                           gt_tick=None, ds_tick=np.arange(100), ds_topic=TOPICS["drive_record"])
-    assert recording_losses(tmp_path) is None
-    (tmp_path / RECORDING_FILE).write_text(json.dumps({"lost": {TOPICS["drive_state"]: 10}}))
-    sec = recording_section(run, recording_losses(tmp_path))
+    assert recording_counts(tmp_path) is None
+    (tmp_path / RECORDING_FILE).write_text(json.dumps({"counts": {TOPICS["drive_state"]: 90}}))
+    sec = recording_section(run, recording_counts(tmp_path))
     assert set(sec) == {"drive_state", "load_cells", "status", "drive_record"}
     assert sec["drive_record"]["where"] == "nothing lost"
     assert sec["drive_state"]["ticks_missing"] == 10 and sec["drive_state"]["where"].startswith("recorder side")
