@@ -6,6 +6,11 @@ launcher reads for `corhda launch` and `make demo`), in the namespace given by t
 hybrid_controller) start with ``autostart: false`` and are driven like the project's launcher
 drives them: configure hw_sim, configure the controller, activate hw_sim, activate the controller
 (the controller homes from a running drive).
+
+Each node also gets the remap rule ``/clock:=<clock>`` with ``<clock>`` the graph's clock
+(ros_contract.clock_topic of the namespace, as the project's launcher gives it): ``/robot_b/clock``
+in ``namespace:=robot_b``, so two simulated robots on one domain keep their times apart; in the
+default namespace the rule is ``/clock:=/clock``, which changes nothing (the launcher adds none).
 """
 
 from __future__ import annotations
@@ -13,15 +18,17 @@ from __future__ import annotations
 import os
 
 from ament_index_python.packages import get_package_share_directory
-from launch import LaunchDescription
+from launch import LaunchContext, LaunchDescription, Substitution
 from launch.actions import DeclareLaunchArgument, EmitEvent, RegisterEventHandler, SetEnvironmentVariable
 from launch.events import matches_action
 from launch.substitutions import LaunchConfiguration
+from launch.utilities import normalize_to_list_of_substitutions, perform_substitutions
 from launch_ros.actions import LifecycleNode, Node
 from launch_ros.event_handlers import OnStateTransition
 from launch_ros.events.lifecycle import ChangeState
 from lifecycle_msgs.msg import Transition
 
+from corhda_ros import ros_contract as rc
 from corhda_ros.transport import PROFILES_ENV, default_profile_path
 
 DEFAULT_NAMESPACE = "corhda"
@@ -38,6 +45,20 @@ NODES = {
 }
 
 
+class ClockTopic(Substitution):
+    """The clock topic of the graph in ``namespace`` (a substitution, resolved when the node starts)."""
+
+    def __init__(self, namespace) -> None:
+        super().__init__()
+        self.namespace = normalize_to_list_of_substitutions(namespace)
+
+    def describe(self) -> str:
+        return f"ClockTopic({' + '.join(s.describe() for s in self.namespace)})"
+
+    def perform(self, context: LaunchContext) -> str:
+        return rc.clock_topic(perform_substitutions(context, self.namespace))
+
+
 def params_file(node_name: str) -> str:
     return os.path.join(get_package_share_directory("corhda_bringup"), "config", f"{node_name}.yaml")
 
@@ -51,7 +72,7 @@ def _node(name: str, namespace, overrides: dict):
         parameters.append(overrides)
     cls = LifecycleNode if managed else Node
     return cls(package=package, executable=executable, name=name, namespace=namespace, parameters=parameters,
-               output="screen")
+               remappings=[(rc.CLOCK.topic, ClockTopic(namespace))], output="screen")
 
 
 def _transition(node, transition_id: int):

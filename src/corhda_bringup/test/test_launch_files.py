@@ -3,8 +3,11 @@
 Each launch file runs against small stand-ins of launch/launch_ros that record the actions it
 builds; the test then checks the node set, that each executable is a console script of its
 package, that every params file exists and each of its parameters is declared by that node (the
-real node class, constructed with those values: names and types), the namespace argument, and the
-lifecycle sequence of the managed nodes. And that the project's launcher reads the same files.
+real node class, constructed with those values: names and types), the namespace argument, the
+lifecycle sequence of the managed nodes and each node's /clock remap rule. And that the project's
+launcher reads the same files and puts /clock where they do. Where the real launch and launch_ros
+import (a stock Jazzy install, or their sources on PYTHONPATH), the remap rules are also checked
+as launch_ros expands them into each node's command line.
 """
 
 from __future__ import annotations
@@ -45,8 +48,17 @@ def _fake_launch_modules() -> dict[str, types.ModuleType]:
             setattr(m, cls_name, lambda *a, _k=kind, **kw: Recorded(_k, *a, **kw))
         return m
 
+    class Substitution:        # graph.ClockTopic derives from it
+        def __init__(self) -> None:
+            pass
+
+    def perform_substitutions(context: dict, subs: list) -> str:
+        """The stand-in's LaunchConfiguration reads the context's launch arguments, text is text."""
+        return "".join(context[s.args[0]] if isinstance(s, Recorded) else s for s in subs)
+
     mods = {
-        "launch": module("launch", LaunchDescription="LaunchDescription"),
+        "launch": module("launch", LaunchDescription="LaunchDescription", LaunchContext="LaunchContext"),
+        "launch.utilities": module("launch.utilities"),
         "launch.actions": module("launch.actions", DeclareLaunchArgument="DeclareLaunchArgument",
                                  EmitEvent="EmitEvent", RegisterEventHandler="RegisterEventHandler",
                                  SetEnvironmentVariable="SetEnvironmentVariable"),
@@ -58,6 +70,9 @@ def _fake_launch_modules() -> dict[str, types.ModuleType]:
         "launch_ros.events": module("launch_ros.events"),
         "launch_ros.events.lifecycle": module("launch_ros.events.lifecycle", ChangeState="ChangeState"),
     }
+    mods["launch"].Substitution = Substitution
+    mods["launch.utilities"].normalize_to_list_of_substitutions = lambda s: list(s) if isinstance(s, list) else [s]
+    mods["launch.utilities"].perform_substitutions = perform_substitutions
     return mods
 
 
@@ -250,3 +265,77 @@ def test_the_graph_sends_user_data_over_udp_unless_told_otherwise(load_launch, m
     assert default_profile_path().read_text() == profile_xml()
     monkeypatch.setenv(PROFILES_ENV, "/elsewhere/profiles.xml")
     assert not [e for e in load_launch("demo.launch.py") if e.kind == "SetEnvironmentVariable"]
+
+
+# namespace argument -> where the launcher puts /clock (its rule; [] keeps /clock)
+NAMESPACES = ("corhda", "/corhda", "robot_b", "/robot_a", "lab/robot_c")
+
+
+def _launcher_clock(namespace: str, tmp_path: Path) -> str:
+    """The topic the project's launcher gives a graph's /clock in ``namespace``."""
+    from corhda_tools.launcher import GraphLauncher, load_scenario
+
+    sc = load_scenario(ROOT / "scenarios" / "demo.yaml")
+    rule = GraphLauncher(sc, domain_id=0, log_dir=tmp_path, echo=False, namespace=namespace).clock_remap()
+    if not rule:
+        return "/clock"
+    assert rule[0] == "-r" and rule[1].startswith("/clock:="), rule
+    return rule[1].split(":=", 1)[1]
+
+
+def test_every_node_remaps_clock_like_the_launcher(load_launch, tmp_path):
+    """Each node of each launch file maps /clock to the graph's clock: /<ns>/clock outside the
+    default namespace, /clock (an identity rule) in it, the topic the launcher gives the same graph."""
+    for file_name in sorted(EXPECTED):
+        for name, node in _nodes(load_launch(file_name)).items():
+            ((src, dst),) = node.kwargs["remappings"]
+            assert src == "/clock", (file_name, name)
+            for ns in NAMESPACES:
+                assert dst.perform({"namespace": ns}) == _launcher_clock(ns, tmp_path), (file_name, name, ns)
+    assert _launcher_clock("robot_b", tmp_path) == "/robot_b/clock"      # the check can fail
+    assert _launcher_clock("corhda", tmp_path) == "/clock"
+
+
+def _real_launch():
+    """The real launch and launch_ros, or a skip naming what is missing."""
+    for mod in ("launch", "launch_ros.actions"):
+        try:
+            importlib.import_module(mod)
+        except ImportError as exc:
+            pytest.skip(f"the real {mod} does not import here ({exc}): a stock Jazzy install has it, or put "
+                        "ros2/launch and ros2/launch_ros (jazzy) on PYTHONPATH")
+    if getattr(sys.modules["launch"], "__file__", None) is None:
+        pytest.skip("'launch' here is a namespace package, not ros2/launch")
+
+
+def test_real_launch_ros_expands_the_clock_remap(tmp_path):
+    """The launch files loaded by the real launch/launch_ros: each node's expanded remap rules and its
+    command line carry ``-r /clock:=<the launcher's clock>`` for each namespace argument."""
+    _real_launch()
+    from launch import LaunchContext
+    from launch.utilities import perform_substitutions
+    from launch_ros.actions import Node
+
+    from corhda_ros.ros_contract import node_namespace as rc_namespace
+
+    sys.modules.pop("corhda_bringup.graph", None)      # never the stand-ins' import
+    seen = 0
+    for file_name in sorted(EXPECTED):
+        for ns in NAMESPACES:
+            ld = runpy.run_path(str(LAUNCH / file_name))["generate_launch_description"]()
+            context = LaunchContext()
+            context.launch_configurations["namespace"] = ns
+            nodes = [e for e in ld.entities if isinstance(e, Node)]
+            for n in nodes:
+                n._perform_substitutions(context)      # what Node.execute does before it starts the process
+            assert {n.node_name for n in nodes} == {f"{rc_namespace(ns)}/{x}" for x in EXPECTED[file_name]}
+            clock = _launcher_clock(ns, tmp_path)
+            for n in nodes:
+                assert n.expanded_remapping_rules == [("/clock", clock)], (file_name, ns, n.node_name)
+                context.extend_locals({"ros_specific_arguments": {      # as Node.execute sets them
+                    "name": f"__node:={n.node_name.rsplit('/', 1)[1]}", "ns": f"__ns:={n.expanded_node_namespace}"}})
+                cmd = [perform_substitutions(context, part) for part in n.cmd]
+                i = cmd.index(f"/clock:={clock}")
+                assert cmd[i - 1] == "-r" and cmd.index("--ros-args") < i, cmd
+                seen += 1
+    assert seen == len(NAMESPACES) * sum(len(v) for v in EXPECTED.values())
