@@ -5,4 +5,5 @@ set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
 . tools/env.sh
+bash tools/setup_blark.sh   # blark in its own venv: the PLC source parse (never fails; the test skips without it)
 python -m pytest "$@"

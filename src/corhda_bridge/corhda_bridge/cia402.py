@@ -97,7 +97,8 @@ TORQUE_STATES = frozenset({State.OPERATION_ENABLED, State.QUICK_STOP_ACTIVE, Sta
 
 
 def decode_state(statusword: int) -> State:
-    """The state a statusword reports; Cia402Error for a pattern the standard does not define."""
+    """The state a statusword reports; Cia402Error for a pattern the standard does not define.
+    ST: F_Cia402State (plc/FB_Cia402Master.st; Unknown there instead of the error)."""
     sw = int(statusword)
     if not 0 <= sw <= 0xFFFF:
         raise Cia402Error(f"statusword {statusword!r}: expected a 16-bit value")
@@ -312,6 +313,7 @@ class Cia402Master:
         self._last_cw = 0
 
     def controlword(self, statusword: int, enable: bool) -> int:
+        # ST: FB_Cia402Master (plc/FB_Cia402Master.st)
         state = decode_state(statusword)
         want = bool(enable)
         if want and not self._want_before and state in (State.FAULT, State.FAULT_REACTION_ACTIVE):

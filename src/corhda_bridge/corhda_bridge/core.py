@@ -91,7 +91,8 @@ class BridgeCore:
 
     # -- set-up -----------------------------------------------------------------------------
     def hold_of(self, fb: Feedback | None) -> DriveCommand:
-        """What the drives follow now: their set-point (actual - FE), at rest, enabled as they are."""
+        """What the drives follow now: their set-point (actual - FE), at rest, enabled as they are.
+        ST (per axis, the PLC queue's start): FB_Ax8000Axis.M_Hold."""
         if fb is None:
             return DriveCommand.make(np.zeros(self.m, dtype=np.int64), None, False, self.m)
         mp = self.mapping

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import ipaddress
+import os
 import random
 import select
 import signal
@@ -350,7 +351,7 @@ class EmulatedDrives:
                          for i, d in enumerate(self.drives)], dtype=np.uint16)
 
     def record(self, st: DriveState) -> None:
-        """The feedback (drive units, axis order) of a plant state."""
+        """The feedback (drive units, axis order) of a plant state. ST: FB_Ax8000Axis.M_Feedback."""
         mp = self.mapping
         limit = mp.per_axis((np.asarray(st.status_word) & (STATUS_TORQUE_LIMIT | STATUS_SPEED_LIMIT)) != 0)
         self.feedback = {"aStatusword": self.statuswords(limit),
@@ -363,7 +364,8 @@ class EmulatedDrives:
 
     def cycle(self, cmd: DriveCommand) -> DriveState:
         """One cycle: controlwords from the wanted enables, the drives' transitions, the plant under the
-        set-points (torque only where the drive is in a torque state); returns the plant's state."""
+        set-points (torque only where the drive is in a torque state); returns the plant's state.
+        ST: FB_Ax8000Axis.M_Command (the master's part, per axis; the drive and the plant are the cell's)."""
         want = np.broadcast_to(np.asarray(cmd.enable, dtype=bool), (self.m,))
         for i, (d, master) in enumerate(zip(self.drives, self.masters, strict=True)):
             self.controlword[i] = master.controlword(d.statusword, bool(want[i]))
@@ -389,7 +391,8 @@ class PlcEmulator:
     def __init__(self, address: str = "127.0.0.1", ams_net_id: str | None = None, *, profile: str = "thesis_like",
                  ee: str | None = None, mapping: str = "corhda", mode: str = "deterministic", wait_s: float = 1.0,
                  start_enabled: bool = False, initial_pose=None, extrapolate_ticks: int | None = None,
-                 hold_ticks: int | None = None, heartbeat_timeout_ticks: int = 50,
+                 hold_ticks: int | None = None,
+                 heartbeat_timeout_ticks: int = pl.BRIDGE_HEARTBEAT_TIMEOUT_TICKS,
                  on_cycle: Callable[[int, Plant], None] | None = None) -> None:
         if mode not in ("deterministic", "realtime"):
             raise EmulatorError(f"mode {mode!r}: expected 'deterministic' or 'realtime'")
@@ -430,7 +433,7 @@ class PlcEmulator:
         self.queue.reset(0, DriveCommand.make(self.mapping.target_position(hold.position_counts).astype(np.int64),
                                               None, self.mapping.enable_axes(hold.enable), m))
         self.program = PlcProgram(self, heartbeat_timeout_ticks)
-        self.program.publish(0)
+        self.program.publish(0)         # ST: FB_PlcProgram.M_Start (the queue's reset, publish(0))
         self.on_cycle = on_cycle
         self.tick = 0
         self.late_cycles = 0
@@ -502,6 +505,7 @@ class PlcEmulator:
             print(f"plc_emulator: cycle failed at tick {self.tick}: {self.error}", file=sys.stderr, flush=True)
 
     def _loop(self) -> None:
+        # ST: MAIN (the 1 ms task; deterministic mode waits for the set-point, the real task cannot)
         t0 = time.monotonic()
         k0 = self.tick
         free = self.mode == "realtime"
@@ -540,7 +544,8 @@ class PlcEmulator:
 
 
 class PlcProgram:
-    """The PLC program's logic per cycle (the Structured Text's Python mirror)."""
+    """The PLC program's logic per cycle (the Structured Text's Python mirror: plc/MAIN.st; every unit
+    and its mirror in corhda_bridge.plc_source.MIRRORS)."""
 
     def __init__(self, plc: PlcEmulator, heartbeat_timeout_ticks: int) -> None:
         self.plc = plc
@@ -553,12 +558,14 @@ class PlcProgram:
         self.read_tick = 0
 
     def _fault(self, code: int, text: str) -> None:
+        # ST: FB_PlcProgram.M_Fault
         h = self.plc.header
         if int(h["nFaultCode"]) == pl.PLC_FAULT_NONE:
             h["nFaultCode"] = code
             h["sFault"] = text.encode()[:pl.FAULT_TEXT_BYTES - 1]
 
     def _take_paths(self) -> None:
+        # ST: FB_PlcProgram.M_TakePaths (DrivePath.make's checks, then FB_SetpointQueue.M_AddPath)
         plc = self.plc
         for j in range(pl.MAX_PATHS):
             ph = plc.path_headers[j]
@@ -600,6 +607,8 @@ class PlcProgram:
         plc.inject[:] = 0
 
     def cycle(self, k: int) -> None:
+        # ST: FB_PlcProgram (its body); the queue's push + take: FB_SetpointQueue.M_Take, with_status:
+        # FB_SetpointQueue.M_StatusBits (judged there at the start of the next task cycle: the same order)
         plc = self.plc
         q = plc.queue
         with plc.lock:
@@ -653,7 +662,8 @@ class PlcProgram:
             plc.cond.notify_all()
 
     def publish(self, tick: int, bits: np.ndarray | None = None, source: int = 0) -> None:
-        """The feedback of ``tick`` into its slot, then the header (the bridge reads the header first)."""
+        """The feedback of ``tick`` into its slot, then the header (the bridge reads the header first).
+        ST: FB_PlcProgram.M_Publish."""
         plc = self.plc
         slot = plc.feedback[tick % pl.FEEDBACK_SLOTS]
         for name, values in plc.drives.feedback.items():
@@ -675,8 +685,17 @@ class PlcProgram:
 
 def bind_free_address(make: Callable[[str], PlcEmulator], tries: int = 40) -> PlcEmulator:
     """An emulator on a free loopback address 127.0.0.x (the ADS port is fixed: parallel tests each
-    take their own address)."""
-    candidates = random.sample(range(2, 255), min(tries, 253))
+    take their own address); x from CORHDA_ADS_HOSTS ("40-59": the hosts a session keeps to) if set."""
+    lo, hi = 2, 254
+    hosts = os.environ.get("CORHDA_ADS_HOSTS", "")
+    if hosts:
+        try:
+            lo, hi = (int(v) for v in hosts.split("-", 1))
+        except ValueError:
+            lo = hi = -1
+        if not 1 <= lo <= hi <= 254:
+            raise EmulatorError(f"CORHDA_ADS_HOSTS={hosts!r}: expected a range of hosts like 40-59")
+    candidates = random.sample(range(lo, hi + 1), min(tries, hi + 1 - lo))
     last = None
     for x in candidates:
         try:

@@ -43,6 +43,8 @@ PLC_FAULT_NONE = 0
 PLC_FAULT_BRIDGE_HEARTBEAT = 1           # the bridge's heartbeat stopped while it streamed
 PLC_FAULT_RING_OVERRUN = 2               # a slot for a tick RING_SLOTS or more ahead overwrote one not taken
 PLC_FAULT_PATH = 3                       # a drive path the PLC could not take (its text says why)
+#: the PLC faults (PLC_FAULT_BRIDGE_HEARTBEAT) after this many cycles without a new bridge heartbeat
+BRIDGE_HEARTBEAT_TIMEOUT_TICKS = 50
 
 
 def header_dtype() -> np.dtype:

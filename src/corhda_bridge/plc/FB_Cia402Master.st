@@ -2,7 +2,11 @@
    (docs/bridge.md). Enable sequence Switch on disabled -> Ready to switch on -> Switched on ->
    Operation enabled; a drive not wanted enabled is kept in Switched on (torque off, brake closed);
    a fault is reset (bit 7 for one cycle, after a cycle without) only on a rising edge of the enable
-   request; the drive's own Quick stop active is taken to Switch on disabled, never re-enabled. *)
+   request; the drive's own Quick stop active is taken to Switch on disabled, never re-enabled.
+
+   Python mirror (test_plc_source.py; corhda_bridge.plc_source.MIRRORS):
+     F_Cia402State     corhda_bridge.cia402.decode_state
+     FB_Cia402Master   corhda_bridge.cia402.Cia402Master.controlword *)
 TYPE E_Cia402State :
 (
     NotReadyToSwitchOn := 0,
