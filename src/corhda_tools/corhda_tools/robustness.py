@@ -10,6 +10,13 @@ controller kind in the in-process lockstep harness (corhda_tools.closed_loop), a
 - ``DIR/results.csv``: all rows; ``DIR/summary.json``: pass rates and distributions;
 - ``DIR/*.png`` and the report (``DIR/robustness.md``, or ``--doc``): generated, nothing typed.
 
+Robustness II (issue U4): the population draws a random disturbance wrench on the EE (sigma and
+correlation time, their own random stream); ``--hard-corner`` runs the population's hard corner
+instead (the worst ``hard_corner.share`` of the plants by a composite score of the corner's
+parameters, weighted by the rank correlations a normal sweep computed, read from its summary,
+``--corner-weights``); ``--calibrate`` adds the kind ``hce_calibrated`` (corhda calibrate over
+the commissioning); every row carries the run's cost (peak and RMS motor torque, peak tension).
+
 It runs on Dask distributed: an embedded LocalCluster on the machine's cores by default,
 ``--scheduler tcp://HOST:8786`` for an existing cluster (for SLURM: start one with
 dask-jobqueue, e.g. ``SLURMCluster(cores=1, memory="2GB").scale(jobs=50)``, and pass its
@@ -37,14 +44,26 @@ import numpy as np
 import yaml
 
 SCENARIOS = ("benchmark", "paths", "max_dynamics")
-KINDS = ("hce_commissioned", "hce", "hce_thesis", "ikc")
-CONTROLLER_KIND = {"hce_commissioned": "hce", "hce": "hce", "hce_thesis": "hce_thesis", "ikc": "ikc"}
+KINDS = ("hce_calibrated", "hce_commissioned", "hce_commissioned_floor0", "hce", "hce_thesis", "ikc")
+CONTROLLER_KIND = {"hce_calibrated": "hce", "hce_commissioned": "hce", "hce_commissioned_floor0": "hce", "hce": "hce",
+                   "hce_thesis": "hce_thesis", "ikc": "ikc"}
+#: the model each kind's controller runs: nominal (corhda.yaml), commissioned, or commissioned + self-calibrated
+KIND_MODEL = {"hce_calibrated": "calibrated", "hce_commissioned": "commissioned",
+              "hce_commissioned_floor0": "commissioned"}
+#: controller parameters a kind changes (docs/controller.md "Pretension scheduling": the floor's cost)
+KIND_OVERRIDES: dict[str, dict[str, Any]] = {"hce_commissioned_floor0": {"pretension_floor_n": 0.0}}
+#: the kinds run by default (the others on request, --kinds)
+DEFAULT_KINDS = ("hce_commissioned", "hce", "hce_thesis", "ikc")
+POPULATIONS = ("normal", "hard-corner")
 PARAM_COLUMNS = ("cable_ea_factor", "cable_damping_s", "winch_inertia_kgm2", "friction_scale", "stiction_nm",
                  "fe_gain_factor", "pulley_radius_offset_m", "frame_anchor_sigma_m", "ee_anchor_sigma_m",
-                 "ee_mass_factor", "torque_noise_nm", "fe_noise_counts", "current_time_constant_s")
+                 "ee_mass_factor", "torque_noise_nm", "fe_noise_counts", "current_time_constant_s",
+                 "disturbance_force_n", "disturbance_moment_nm", "disturbance_correlation_s")
+#: the cost of a run (cost_metrics): peak and RMS motor torque, peak true tension, over its plan rows
+COST_COLUMNS = ("peak_torque_nm", "rms_torque_nm", "peak_tension_n")
 RESULT_COLUMNS = ("plant", "scenario", "kind", "status", "passed", "min_true_n", "fc_id2_pct", "fc_id2_any_pct",
                   "pc_id2_pct",
-                  "below_fmin_ms", "armed_stop_would_trip", "starved_ticks", "wall_s")
+                  "below_fmin_ms", "armed_stop_would_trip", "starved_ticks", *COST_COLUMNS, "corner_score", "wall_s")
 
 
 class RobustnessError(ValueError):
@@ -74,12 +93,20 @@ def load_config(path: Path | None = None) -> dict[str, Any]:
 
 def sample_population(cfg: Mapping[str, Any], n: int, seed: int) -> list[dict[str, Any]]:
     """N plants: for each the sampled values (one per population entry, per-cable arrays where
-    the entry says so) and its own noise seed. Plant k depends only on (seed, k)."""
+    the entry says so) and its own noise seed. Plant k depends only on (seed, k). An entry with
+    ``stream: s`` (s >= 1) draws from its own generator (seed, k, s): entries added that way leave
+    every other draw of a plant as it was."""
     plants = []
     for k in range(int(n)):
         rng = np.random.default_rng(np.random.SeedSequence([int(seed), k]))
+        streams: dict[int, np.random.Generator] = {}
         values: dict[str, Any] = {}
         for name, spec in cfg["population"].items():
+            s = spec.get("stream", 0)
+            if not isinstance(s, int) or isinstance(s, bool) or s < 0:
+                raise RobustnessError(f"population.{name}.stream: expected an integer >= 0, got {s!r}")
+            gen = rng if s == 0 else streams.setdefault(s, np.random.default_rng(
+                np.random.SeedSequence([int(seed), k, s])))
             shape: Any = ()
             if spec.get("per_cable") is True:
                 shape = (8,)
@@ -87,11 +114,11 @@ def sample_population(cfg: Mapping[str, Any], n: int, seed: int) -> list[dict[st
                 shape = (8, int(spec["per_cable"]))
             d = spec["dist"]
             if d == "uniform":
-                v = rng.uniform(spec["low"], spec["high"], shape)
+                v = gen.uniform(spec["low"], spec["high"], shape)
             elif d == "loguniform":
-                v = np.exp(rng.uniform(math.log(spec["low"]), math.log(spec["high"]), shape))
+                v = np.exp(gen.uniform(math.log(spec["low"]), math.log(spec["high"]), shape))
             elif d == "normal_sigma":
-                v = rng.normal(0.0, spec["value"], shape)
+                v = gen.normal(0.0, spec["value"], shape)
             else:
                 raise RobustnessError(f"population.{name}.dist: unknown distribution {d!r}")
             values[name] = np.asarray(v).tolist()
@@ -116,6 +143,12 @@ def plant_changes(values: Mapping[str, Any], model) -> dict[str, Any]:
         "noise.fe_counts": float(values["fe_noise_counts"]),
         "drive.current_time_constant_s": float(values["current_time_constant_s"]),
     }
+    # the EE's random disturbance wrench (plant: first-order Gauss-Markov per axis, sigma and correlation time)
+    for name, key in (("disturbance_force_n", "disturbance.random_force_n"),
+                      ("disturbance_moment_nm", "disturbance.random_moment_nm"),
+                      ("disturbance_correlation_s", "disturbance.correlation_time_s")):
+        if name in values:
+            ch[key] = float(values[name])
     u = float(values["fe_gain_factor"])
     a = float(values["drive_split"])
     kv = model.drive.velocity_gain / u ** (1.0 - a)
@@ -143,6 +176,9 @@ def flat_values(plant: Mapping[str, Any]) -> dict[str, float]:
     v = plant["values"]
     out = {}
     for name in PARAM_COLUMNS:
+        if name not in v:                       # a population file without this entry
+            out[name] = float("nan")
+            continue
         a = np.asarray(v[name], dtype=float)
         if a.ndim == 0:
             out[name] = float(a)
@@ -151,6 +187,82 @@ def flat_values(plant: Mapping[str, Any]) -> dict[str, float]:
         else:
             out[name] = float(np.sqrt(np.mean(a * a)))
     return out
+
+
+# ----------------------------------------------------------------------------------------
+# the hard corner
+
+
+def quantile(spec: Mapping[str, Any], x: float) -> float:
+    """Where ``x`` lies in its entry's distribution, 0..1 (the CDF: the plant's expected rank)."""
+    d = spec["dist"]
+    if d == "uniform":
+        q = (float(x) - spec["low"]) / (spec["high"] - spec["low"])
+    elif d == "loguniform":
+        q = math.log(float(x) / spec["low"]) / math.log(spec["high"] / spec["low"])
+    else:
+        raise RobustnessError(f"hard corner: a {d} entry has no rank of its own (use a uniform or loguniform one)")
+    return min(max(q, 0.0), 1.0)
+
+
+def corner_weights(cfg: Mapping[str, Any], summary: Mapping[str, Any], source: str = "summary") -> dict[str, float]:
+    """The hard corner's weights: the rank correlations of the minimum true tension with each of the
+    corner's parameters (``hard_corner.parameters``) that a normal sweep computed (its summary's
+    ``rank_correlation_min_tension``, target kind and scenario)."""
+    hc = cfg.get("hard_corner") or {}
+    names = list(hc.get("parameters") or [])
+    if not names:
+        raise RobustnessError("the population file has no hard_corner.parameters")
+    rc = summary.get("rank_correlation_min_tension") or {}
+    missing = [n for n in names if n not in rc]
+    if missing:
+        raise RobustnessError(f"{source}: no rank correlation for {', '.join(missing)} (a normal sweep's summary.json "
+                              "with the target kind computes them)")
+    for n in names:
+        spec = cfg["population"].get(n)
+        if spec is None or spec.get("per_cable"):
+            raise RobustnessError(f"hard_corner.parameters: {n} is not a scalar population entry")
+    return {n: float(rc[n]) for n in names}
+
+
+def corner_score(plant: Mapping[str, Any], cfg: Mapping[str, Any], weights: Mapping[str, float]) -> float:
+    """Composite score, higher = harder: -sum_p rho_p (q_p - 1/2), q_p the plant's quantile of p.
+    A parameter whose rank correlates positively with the minimum tension scores where it is low."""
+    return float(-sum(w * (quantile(cfg["population"][n], plant["values"][n]) - 0.5) for n, w in weights.items()))
+
+
+def hard_corner_population(cfg: Mapping[str, Any], n: int, seed: int,
+                           weights: Mapping[str, float]) -> list[dict[str, Any]]:
+    """The hard corner of N plants: the N of the normal population's first N / share plants (seed
+    ``seed``, the same plants a normal sweep of that size runs) with the highest corner score, in
+    index order (a plant keeps its index: population_0137 is the same plant in both)."""
+    share = float((cfg.get("hard_corner") or {}).get("share", 0.1))
+    if not 0.0 < share <= 1.0:
+        raise RobustnessError(f"hard_corner.share: {share} must be in (0, 1]")
+    pool = sample_population(cfg, int(math.ceil(int(n) / share - 1e-9)), seed)
+    for p in pool:
+        p["corner_score"] = corner_score(p, cfg, weights)
+    worst = sorted(pool, key=lambda p: (-p["corner_score"], p["index"]))[:int(n)]
+    return sorted(worst, key=lambda p: p["index"])
+
+
+def default_weights_path() -> Path:
+    from corhda_tools.validation import repo_root
+
+    return repo_root() / "docs" / "robustness" / "summary.json"
+
+
+def load_weights(cfg: Mapping[str, Any], path: Path | None = None) -> tuple[dict[str, float], str]:
+    """(weights, their source) from a normal sweep's summary.json (default: docs/robustness/summary.json)."""
+    p = Path(path) if path else default_weights_path()
+    try:
+        summary = json.loads(p.read_text())
+    except (OSError, ValueError) as exc:
+        raise RobustnessError(f"--corner-weights {p}: cannot read a sweep summary ({exc})") from exc
+    if summary.get("population", "normal") != "normal":
+        raise RobustnessError(f"--corner-weights {p}: the summary of a {summary['population']} sweep, "
+                              "not of the normal population")
+    return corner_weights(cfg, summary, str(p)), str(p)
 
 
 # ----------------------------------------------------------------------------------------
@@ -189,8 +301,20 @@ def _scenario_runs(name: str, cfg: Mapping[str, Any]):
     raise RobustnessError(f"scenario {name!r}: expected one of {SCENARIOS}")
 
 
+def cost_metrics(torque_nm: np.ndarray, tension_n: np.ndarray) -> dict[str, float]:
+    """The cost of a run from its rows (K, m): the peak |motor torque| of any motor, the RMS torque of
+    the hottest motor (the thermal load against the rating), the peak cable tension [N m, N m, N]."""
+    tau = np.asarray(torque_nm, dtype=float)
+    f = np.asarray(tension_n, dtype=float)
+    if tau.size == 0 or f.size == 0:
+        return {"peak_torque_nm": float("nan"), "rms_torque_nm": float("nan"), "peak_tension_n": float("nan")}
+    return {"peak_torque_nm": float(np.max(np.abs(tau))),
+            "rms_torque_nm": float(np.sqrt(np.mean(tau * tau, axis=0)).max()), "peak_tension_n": float(np.max(f))}
+
+
 def run_metrics(rec, pass_cfg: Mapping[str, Any]) -> dict[str, Any]:
-    """Pass/fail and the indices of one run over its plan rows."""
+    """Pass/fail, the indices and the cost of one run over its plan rows (the cost from the plant's
+    noise-free motor torque at the record's truth rows, LoopRecord.motor_torque_nm)."""
     from corhda_tools.metrics import masked_id2
 
     w = rec.window("plan")
@@ -204,7 +328,8 @@ def run_metrics(rec, pass_cfg: Mapping[str, Any]) -> dict[str, Any]:
     fc_max = float(np.nanmax(fc_id2[counted])) if np.any(np.isfinite(fc_id2[counted])) else float("nan")
     fc_all = float(np.nanmax(fc_id2)) if np.any(np.isfinite(fc_id2)) else float("nan")
     below = float(((ft < float(pass_cfg["f_min_n"])).any(axis=1)).sum() * rec.period_s * 1e3)
-    return {"min_true_n": min_true, "fc_id2_pct": fc_max, "fc_id2_any_pct": fc_all,
+    cost = cost_metrics(rec.motor_torque_nm[rec.truth_rows(w)], ft)
+    return {**cost, "min_true_n": min_true, "fc_id2_pct": fc_max, "fc_id2_any_pct": fc_all,
             "pc_id2_pct": float(np.nanmax(pc_id2)) if np.any(np.isfinite(pc_id2)) else float("nan"),
             "below_fmin_ms": below, "armed_stop_would_trip": rec.estimate_stop_row(mask=w) is not None,
             "starved_ticks": rec.starved_ticks(w),
@@ -222,33 +347,40 @@ def run_plant(task: Mapping[str, Any]) -> dict[str, Any]:
     model = load_robot("corhda")
     prof = plant_profile(plant, cfg, model)
     kinds = list(task["kinds"])
-    robots = {k: model for k in kinds}
+    models = {"nominal": model}
     comm: dict[str, Any] = {}
-    if "hce_commissioned" in kinds:
+    cal_info: dict[str, Any] = {}
+    if any(KIND_MODEL.get(k) for k in kinds):
         from corhda_tools.commission import commission_profile, overlay
 
         t0 = time.perf_counter()
         result, _ = commission_profile(prof, model, ee=cfg["scenarios"]["benchmark"]["ee"])
+        comm_wall = time.perf_counter() - t0
         with tempfile.TemporaryDirectory() as tmp:
-            path = Path(tmp) / "calibrated.yaml"
+            path = Path(tmp) / "commissioned.yaml"
             path.write_text(yaml.safe_dump(overlay(result, "corhda"), sort_keys=False))
-            robots["hce_commissioned"] = load_robot(path)
+            models["commissioned"] = load_robot(path)
+            if any(KIND_MODEL.get(k) == "calibrated" for k in kinds):
+                cal_info = _calibrate(prof, models, path, task, f"population_{plant['index']:04d}")
         truth = {"drive.fe_per_torque_counts_per_nm": prof.drive.fe_per_torque_counts_per_nm,
                  "drive.position_gain_per_s": prof.drive.position_gain_per_s,
                  "winch.inertia_kgm2": prof.robot.winch.inertia_kgm2,
                  "cable.axial_stiffness_n": prof.robot.cable.axial_stiffness_n,
                  f"end_effectors.{cfg['scenarios']['benchmark']['ee']}.mass_kg":
                      prof.robot.ee(cfg["scenarios"]["benchmark"]["ee"]).mass_kg}
-        comm = {"wall_s": time.perf_counter() - t0,
+        comm = {"wall_s": comm_wall,
                 "relative_error": {k: (result.get(k).value - v) / v for k, v in truth.items()}}
     rows = []
     for scenario in task["scenarios"]:
         for label, trajs, ee in _scenario_runs(scenario, cfg):
             for kind in kinds:
                 t0 = time.perf_counter()
-                spec = LoopSpec(kind=CONTROLLER_KIND[kind], ee=ee, profile=prof, robot=robots[kind], slack_stop=False,
-                                truth_every_ticks=100)
-                row = {"plant": plant["index"], "scenario": label, "kind": kind}
+                # truth every tick: the cost columns' motor torque (noise-free) at every period
+                spec = LoopSpec(kind=CONTROLLER_KIND[kind], ee=ee, profile=prof,
+                                robot=models[KIND_MODEL.get(kind, "nominal")], slack_stop=False, truth_every_ticks=1,
+                                controller_overrides=KIND_OVERRIDES.get(kind, {}))
+                row = {"plant": plant["index"], "scenario": label, "kind": kind,
+                       "corner_score": plant.get("corner_score", float("nan"))}
                 try:
                     loop = LockstepLoop(spec, start_pose=trajs[0].poses[0])
                     loop.tension_up()
@@ -261,13 +393,40 @@ def run_plant(task: Mapping[str, Any]) -> dict[str, Any]:
                 except (ClosedLoopError, RuntimeError, ValueError) as exc:
                     row.update(status=f"error: {exc}"[:120], passed=False, min_true_n=float("nan"),
                                fc_id2_pct=float("nan"), fc_id2_any_pct=float("nan"), pc_id2_pct=float("nan"),
-                               below_fmin_ms=float("nan"),
-                               armed_stop_would_trip=False, starved_ticks=0)
+                               below_fmin_ms=float("nan"), armed_stop_would_trip=False, starved_ticks=0,
+                               **dict.fromkeys(COST_COLUMNS, float("nan")))
                 row["wall_s"] = time.perf_counter() - t0
                 row.update(flat_values(plant))
                 rows.append(row)
-    return {"index": plant["index"], "rows": rows, "commissioning": comm, "wall_s": time.perf_counter() - t_plant,
-            "pid": os.getpid()}
+    return {"index": plant["index"], "rows": rows, "commissioning": comm, "calibration": cal_info,
+            "wall_s": time.perf_counter() - t_plant, "pid": os.getpid()}
+
+
+def _calibrate(prof, models: dict[str, Any], commissioned: Path, task: Mapping[str, Any], label: str
+               ) -> dict[str, Any]:
+    """``corhda calibrate`` on the plant over its commissioning (self-calibration: encoders at the held
+    poses + the homing pose, corhda_tools.calibrate); adds ``models["calibrated"]``. A failed calibration
+    leaves the kind on the commissioned model and says so (``error``)."""
+    from corhda_tools import calibrate as calib
+
+    t0 = time.perf_counter()
+    ee = task["calibration"]["ee"]
+    poses = np.asarray(task["calibration"]["poses"], dtype=float)
+    try:
+        runs = calib.collect_profile(prof, models["commissioned"], ee, poses)
+        obs = calib.observations(models["commissioned"], runs, ee)
+        res = calib.fit(models["commissioned"], obs)
+        models["calibrated"] = calib.write_overlay(res, models["commissioned"], str(commissioned), label,
+                                                   commissioned.parent / "calibrated.yaml")
+    except (calib.CalibrateError, RuntimeError, ValueError) as exc:
+        models["calibrated"] = models["commissioned"]
+        return {"wall_s": time.perf_counter() - t0, "error": str(exc).splitlines()[0][:200]}
+    geo = {}
+    for m in ("commissioned", "calibrated"):
+        e = calib.geometry_errors(models[m].geometry, prof.robot.geometry)
+        geo[m] = {k: float(np.sqrt(np.mean(np.square(e[k])))) * 1e3 for k in ("frame", "frame_free", "radius")}
+    return {"wall_s": time.perf_counter() - t0, "holds": len(runs.holds), "skipped": len(runs.skipped),
+            "residual_rms_um": res.residual_rms_m * 1e6, "geometry_rms_mm": geo}
 
 
 # ----------------------------------------------------------------------------------------
@@ -284,8 +443,12 @@ def warm_kernels() -> None:
 
 def _manifest(options: Mapping[str, Any], cfg: Mapping[str, Any]) -> dict[str, Any]:
     digest = hashlib.sha256(json.dumps(cfg, sort_keys=True, default=str).encode()).hexdigest()[:16]
-    return {"plants": int(options["plants"]), "seed": int(options["seed"]),
-            "scenarios": list(options["scenarios"]), "kinds": list(options["kinds"]), "population_sha": digest}
+    man = {"plants": int(options["plants"]), "seed": int(options["seed"]),
+           "scenarios": list(options["scenarios"]), "kinds": list(options["kinds"]), "population_sha": digest,
+           "population": options.get("population", "normal")}
+    if options.get("weights"):
+        man["corner_weights"] = dict(options["weights"])
+    return man
 
 
 def _plant_file(out: Path, index: int) -> Path:
@@ -302,7 +465,8 @@ def _write_plant(out: Path, result: Mapping[str, Any]) -> None:
         for r in result["rows"]:
             w.writerow(r)
     (out / "plants" / f"plant_{result['index']:04d}.json").write_text(json.dumps(
-        {"commissioning": result["commissioning"], "wall_s": result["wall_s"], "pid": result["pid"]}))
+        {"commissioning": result["commissioning"], "calibration": result.get("calibration") or {},
+         "wall_s": result["wall_s"], "pid": result["pid"]}))
     tmp.replace(path)                    # atomic: a plant file is complete or absent
 
 
@@ -394,9 +558,15 @@ def map_tasks(fn: Callable[[Any], Any], tasks: Sequence[Any], workers: int = 2, 
 
 def run_sweep(out: Path, plants: int, seed: int, scenarios: Sequence[str], kinds: Sequence[str],
               workers: int = 2, scheduler: str | None = None, cfg: Mapping[str, Any] | None = None,
-              stream=sys.stderr, on_result: Callable[[dict], None] | None = None) -> dict[str, Any]:
-    """Run (or resume) a sweep into ``out``; returns timing of this invocation."""
+              stream=sys.stderr, on_result: Callable[[dict], None] | None = None, population: str = "normal",
+              weights: Mapping[str, float] | None = None) -> dict[str, Any]:
+    """Run (or resume) a sweep into ``out``; returns timing of this invocation. ``population``
+    "hard-corner" runs the hard corner (hard_corner_population) with the rank-correlation ``weights``."""
     cfg = dict(cfg or load_config())
+    if population not in POPULATIONS:
+        raise RobustnessError(f"population {population!r} is not one of {', '.join(POPULATIONS)}")
+    if population == "hard-corner" and not weights:
+        raise RobustnessError("the hard corner needs the rank-correlation weights of a normal sweep")
     for s in scenarios:
         if s not in SCENARIOS:
             raise RobustnessError(f"--scenarios: {s!r} is not one of {', '.join(SCENARIOS)}")
@@ -406,7 +576,8 @@ def run_sweep(out: Path, plants: int, seed: int, scenarios: Sequence[str], kinds
     if plants < 1:
         raise RobustnessError("--plants: must be >= 1")
     out = Path(out)
-    man = _manifest({"plants": plants, "seed": seed, "scenarios": scenarios, "kinds": kinds}, cfg)
+    man = _manifest({"plants": plants, "seed": seed, "scenarios": scenarios, "kinds": kinds, "population": population,
+                     "weights": weights if population == "hard-corner" else None}, cfg)
     mpath = out / "manifest.json"
     if mpath.exists():
         old = json.loads(mpath.read_text())
@@ -414,9 +585,19 @@ def run_sweep(out: Path, plants: int, seed: int, scenarios: Sequence[str], kinds
             raise RobustnessError(f"--out {out}: holds a sweep with other options ({old}); use another directory")
     (out / "plants").mkdir(parents=True, exist_ok=True)
     mpath.write_text(json.dumps(man, indent=1))
-    population = sample_population(cfg, plants, seed)
-    todo = [p for p in population if not _plant_file(out, p["index"]).exists()]
-    tasks = [{"plant": p, "cfg": cfg, "scenarios": list(scenarios), "kinds": list(kinds)} for p in todo]
+    drawn = sample_population(cfg, plants, seed) if population == "normal" else \
+        hard_corner_population(cfg, plants, seed, weights or {})
+    todo = [p for p in drawn if not _plant_file(out, p["index"]).exists()]
+    base: dict[str, Any] = {"cfg": cfg, "scenarios": list(scenarios), "kinds": list(kinds)}
+    if todo and any(KIND_MODEL.get(k) == "calibrated" for k in kinds):
+        from corhda_kinematics.robot import load_robot
+        from corhda_tools.calibrate import plan_poses
+
+        cc = cfg.get("calibration") or {}
+        ee = str(cc.get("ee", "ee1"))
+        poses = plan_poses(load_robot("corhda"), ee, int(cc.get("poses", 60)))
+        base["calibration"] = {"ee": ee, "poses": poses.tolist()}
+    tasks = [dict(base, plant=p) for p in todo]
     t0 = time.perf_counter()
     done = plants - len(todo)
     if stream is not None:
@@ -436,7 +617,7 @@ def run_sweep(out: Path, plants: int, seed: int, scenarios: Sequence[str], kinds
         done += 1
         (out / "timing.json").write_text(json.dumps(      # kept current: an interrupted sweep still has it
             {"wall_s": time.perf_counter() - t0, "plants_run": len(walls), "plant_wall_s": walls,
-             "peak_rss_bytes": int(peak[0]), "load_avg_max": load[0], "cpus": os.cpu_count(),
+             "peak_rss_bytes": int(peak[0]), "load_avg_max": load[0], "cpus": os.cpu_count(), "nice": os.nice(0),
              "workers": "serial" if workers == 0 and scheduler is None
              else (scheduler or int(workers)), "interrupted": True}))
         if on_result is not None:
@@ -454,7 +635,7 @@ def run_sweep(out: Path, plants: int, seed: int, scenarios: Sequence[str], kinds
     if stream is not None:
         stream.write("\n")
     timing = {"wall_s": time.perf_counter() - t0, "plants_run": len(tasks), "plant_wall_s": walls,
-              "peak_rss_bytes": int(peak[0]), "load_avg_max": load[0], "cpus": os.cpu_count(),
+              "peak_rss_bytes": int(peak[0]), "load_avg_max": load[0], "cpus": os.cpu_count(), "nice": os.nice(0),
               "workers": "serial" if workers == 0 and scheduler is None else (scheduler or int(workers))}
     if tasks:
         timing["interrupted"] = False
@@ -492,14 +673,31 @@ def summarize(rows: Sequence[Mapping[str, Any]], cfg: Mapping[str, Any],
                                                and r["status"] == "finished" for r in rs])),
             "armed_stop_would_trip": int(sum(r["armed_stop_would_trip"] for r in rs)),
             "errors": int(sum(str(r["status"]).startswith("error") for r in rs)),
+            **_cost_stats(rs),
         }
     tg = cfg["targets"]
     key = f"{tg['scenario']}/{tg['kind']}"
-    if key in out["by"]:
-        rate = out["by"][key]["pass_rate"]
-        out["target"] = {"key": key, "pass_rate": rate, "required": float(tg["pass_rate_min"]),
-                         "met": bool(rate >= float(tg["pass_rate_min"])),
-                         "plants": out["by"][key]["runs"]}
+    for name, k in (("target", key), ("target_calibrated", f"{tg['scenario']}/hce_calibrated")):
+        if k in out["by"]:
+            rate = out["by"][k]["pass_rate"]
+            out[name] = {"key": k, "pass_rate": rate, "required": float(tg["pass_rate_min"]),
+                         "met": bool(rate >= float(tg["pass_rate_min"])), "plants": out["by"][k]["runs"]}
+    from corhda_kinematics.robot import load_robot
+
+    model = load_robot("corhda")
+    out["cost_limits"] = {"torque_nominal_nm": float(model.winch.torque_nominal_nm),
+                          "torque_max_nm": float(model.winch.torque_max_nm), "f_max_n": float(model.tension.f_max_n)}
+    cals = [e["calibration"] for e in extra if e.get("calibration")]
+    if cals:
+        ok = [c for c in cals if "error" not in c]
+        out["calibration"] = {"plants": len(cals), "failed": len(cals) - len(ok),
+                              "wall_s_p50": float(np.median([c["wall_s"] for c in cals]))}
+        for m in ("commissioned", "calibrated"):
+            for g in ("frame", "frame_free", "radius"):
+                v = [c["geometry_rms_mm"][m][g] for c in ok]
+                if v:
+                    out["calibration"][f"{m}_{g}_rms_mm_p50"] = float(np.median(v))
+                    out["calibration"][f"{m}_{g}_rms_mm_p95"] = float(np.percentile(v, 95))
     errs = [e["commissioning"]["relative_error"] for e in extra if e.get("commissioning")]
     if errs:
         keys = sorted(errs[0])
@@ -523,6 +721,17 @@ def summarize(rows: Sequence[Mapping[str, Any]], cfg: Mapping[str, Any],
                 rx, ry = np.argsort(np.argsort(x[ok])), np.argsort(np.argsort(mins[ok]))
                 corr[p] = float(np.corrcoef(rx, ry)[0, 1])
         out["rank_correlation_min_tension"] = dict(sorted(corr.items(), key=lambda kv: -abs(kv[1])))
+    return out
+
+
+def _cost_stats(rs: Sequence[Mapping[str, Any]]) -> dict[str, float]:
+    """p50 / p95 / max over the runs of each cost column (nan when no run has it)."""
+    out = {}
+    for c in COST_COLUMNS:
+        v = np.array([r.get(c, float("nan")) for r in rs], dtype=float)
+        v = v[np.isfinite(v)]
+        for q, name in ((50, "p50"), (95, "p95"), (100, "max")):
+            out[f"{c}_{name}"] = float(np.percentile(v, q)) if v.size else float("nan")
     return out
 
 
@@ -618,8 +827,30 @@ def write_report(summary: Mapping[str, Any], cfg: Mapping[str, Any], plots: Sequ
         if spec.get("per_cable"):
             dist += ", per cable"
         L.append(f"| `{name}` | {dist} | `{spec['key']}` | {spec['reason']} |")
+    streams = [n for n, spec in cfg["population"].items() if spec.get("stream")]
     L += ["", "Fixed: " + ", ".join(f"`{k}` = {v}" for k, v in (cfg.get("fixed") or {}).items()) + ". "
-          "Each plant has its own noise seed.", ""]
+          "Each plant has its own noise seed."
+          + (f" {', '.join(f'`{n}`' for n in streams)} come from their own random stream per plant, so that "
+             "every other draw of a plant is the one it had before they were added." if streams else ""), ""]
+    corner = summary.get("corner")
+    if corner:
+        L += ["### The hard corner", "",
+              f"These {summary['plants']} plants are the population's hard corner: of the first {corner['pool']} "
+              f"plants of the population above (seed {corner['seed']}, the plants a normal sweep of that size runs, "
+              f"each keeping its index), the {_pct(corner['share'])} with the highest composite score "
+              "-sum_p rho_p (q_p - 1/2), q_p the plant's quantile of parameter p in its distribution (its expected "
+              "rank) and rho_p the Spearman rank correlation of the minimum true tension with p that the normal "
+              f"sweep computed (target kind, `{corner['weights_source']}`; the tool reads it, nothing is typed): "
+              "a parameter that correlates positively with the minimum tension scores where it is low. Selected: "
+              f"score >= {corner['score_min']:.3f} (pool median {corner['pool_score_p50']:.3f}).", "",
+              "| parameter | rho (normal sweep) | the corner's side | corner: min / p50 / max | population range |",
+              "|---|---|---|---|---|"]
+        for n, w in corner["weights"].items():
+            spec = cfg["population"][n]
+            r = corner["ranges"][n]
+            L.append(f"| `{n}` | {w:+.2f} | {'low' if w > 0 else 'high'} | {r[0]:.4g} / {r[1]:.4g} / {r[2]:.4g} | "
+                     f"{spec['low']:g} - {spec['high']:g} |")
+        L.append("")
     L += ["## Pass rule and kinds", "",
           f"A run passes when every true tension of its plan stays at or above {cfg['pass']['f_min_n']:g} N "
           f"and the FC id2 (Eq. 5.2 per cable over the samples where that cable is force-controlled, the "
@@ -628,26 +859,54 @@ def write_report(summary: Mapping[str, Any], cfg: Mapping[str, Any], plots: Sequ
           f"{cfg['pass']['fc_id2_max_pct']:g} %, and the plan finished. {cfg['pass']['fc_min_share_reason']} "
           "The column \"pass rate, every FC cable\" counts instead every cable that was force-controlled at "
           "any sample.", ""]
-    L += [f"- `{k}`: {v}" for k, v in cfg["kinds"].items()]
-    L += ["", "## Pass rates", "", "| scenario | kind | plants | pass rate | pass rate, every FC cable | "
+    ran = {b["kind"] for b in summary["by"].values()}
+    L += [f"- `{k}`: {v}" for k, v in cfg["kinds"].items() if k in ran]
+    lim = summary.get("cost_limits") or {}
+    L += ["", "## Pass rates and cost", "",
+          "Cost columns, over the plan's rows, from the plant's noise-free motor torque at every period: the peak "
+          "|torque| of any motor and the RMS torque of the hottest motor (its thermal load), against the rated "
+          f"{_f(lim.get('torque_nominal_nm'), 1)} N m (peak {_f(lim.get('torque_max_nm'), 1)} N m); the peak true "
+          f"tension against f_max = {_f(lim.get('f_max_n'), 0)} N. p50 / max over the plants.", "",
+          "| scenario | kind | plants | pass rate | pass rate, every FC cable | "
           "min tension p05 / p50 / worst [N] | FC id2 p50 / p95 [%] | fails on tension / on id2 | "
-          "armed stop would trip |", "|---|---|---|---|---|---|---|---|---|"]
+          "armed stop would trip | peak torque [N m] | RMS torque [N m] | peak tension [N] |",
+          "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for _, b in summary["by"].items():
         L.append(f"| {b['scenario']} | `{b['kind']}` | {b['runs']} | {_pct(b['pass_rate'])} | "
                  f"{_pct(b['pass_rate_any_fc'])} | "
                  f"{_f(b['min_true_p05_n'])} / {_f(b['min_true_p50_n'])} / {_f(b['min_true_worst_n'])} | "
                  f"{_f(b['fc_id2_p50_pct'])} / {_f(b['fc_id2_p95_pct'])} | {b['fail_min_tension']} / "
-                 f"{b['fail_fc_id2']} | {b['armed_stop_would_trip']} |")
-    tg = summary.get("target")
-    if tg:
-        L += ["", f"Target (issue R3): `{tg['key']}` passes at least {_pct(tg['required'])} of the population. "
-              f"Measured on {tg['plants']} plants: {_pct(tg['pass_rate'])}, target "
-              f"{'met' if tg['met'] else 'NOT met'}.", ""]
+                 f"{b['fail_fc_id2']} | {b['armed_stop_would_trip']} | "
+                 f"{_f(b.get('peak_torque_nm_p50'), 2)} / {_f(b.get('peak_torque_nm_max'), 2)} | "
+                 f"{_f(b.get('rms_torque_nm_p50'), 2)} / {_f(b.get('rms_torque_nm_max'), 2)} | "
+                 f"{_f(b.get('peak_tension_n_p50'), 0)} / {_f(b.get('peak_tension_n_max'), 0)} |")
+    L.append("")
+    for name in ("target", "target_calibrated"):
+        tg = summary.get(name)
+        if tg:
+            L += [f"Target (issues R3, U4): `{tg['key']}` passes at least {_pct(tg['required'])} of the "
+                  f"{'hard corner' if corner else 'population'}. Measured on {tg['plants']} plants: "
+                  f"{_pct(tg['pass_rate'])}, target {'met' if tg['met'] else 'NOT met'}.", ""]
     rc = summary.get("rank_correlation_min_tension")
     if rc:
         L += ["Spearman rank correlation of the target kind's minimum true tension with each sampled parameter "
               "(the strongest first):", "", "| parameter | rank correlation |", "|---|---|"]
         L += [f"| `{k}` | {v:+.2f} |" for k, v in rc.items()]
+        L.append("")
+    ca = summary.get("calibration")
+    if ca:
+        L += ["## Self-calibration over the population", "",
+              f"`hce_calibrated` runs on the commissioning overlay self-calibrated on the plant (`corhda calibrate`: "
+              f"{ca.get('poses', '?')} held poses, encoders + the homing pose, no external instrument; "
+              f"docs/calibration.md): {ca['plants']} plants, {ca['failed']} failed (those run on the commissioned "
+              f"model), median {_f(ca['wall_s_p50'], 0)} s per plant. Geometry error against the plant's truth, rms "
+              "over the cables, p50 / p95:", "",
+              "| model | frame anchors, world [mm] | frame anchors, gauge-free [mm] | pulley radii [mm] |",
+              "|---|---|---|---|"]
+        for m in ("commissioned", "calibrated"):
+            L.append(f"| {m} | " + " | ".join(
+                f"{_f(ca.get(f'{m}_{g}_rms_mm_p50'), 3)} / {_f(ca.get(f'{m}_{g}_rms_mm_p95'), 3)}"
+                for g in ("frame", "frame_free", "radius")) + " |")
         L.append("")
     if summary.get("commissioning"):
         L += ["## Commissioning accuracy over the population", "",
@@ -660,8 +919,9 @@ def write_report(summary: Mapping[str, Any], cfg: Mapping[str, Any], plots: Sequ
         L.append("")
     L += ["## Plots", ""] + [f"![{Path(p).stem}]({p})" for p in rel] + [""]
     L += ["## Run", "",
-          "`corhda robustness --plants N --seed S --scenarios benchmark,paths,max_dynamics --commission --out DIR "
-          "[--doc docs/robustness.md]` runs on an embedded Dask LocalCluster (`--workers`, one thread per worker "
+          "`corhda robustness --plants N --seed S --scenarios benchmark,paths,max_dynamics --commission [--calibrate] "
+          "[--hard-corner [--corner-weights SUMMARY]] --out DIR [--doc docs/robustness.md]` runs on an embedded Dask "
+          "LocalCluster (`--workers`, one thread per worker "
           "process; `--workers 0`: a serial loop). For an existing cluster pass `--scheduler tcp://HOST:8786`. On "
           "SLURM start the workers with dask-jobqueue (`pip install dask-jobqueue`, not a dependency of the "
           "project): `cluster = SLURMCluster(cores=1, processes=1, memory=...); cluster.scale(jobs=...)`, then "
@@ -681,6 +941,8 @@ def write_report(summary: Mapping[str, Any], cfg: Mapping[str, Any], plots: Sequ
                     else ", peak memory not recorded by this sweep (bench/bench_robustness.py measures it)")
                  + (f"; machine load average (1 min) at most {_f(timing['load_avg_max'], 2)} on "
                     f"{timing.get('cpus')} cores during the sweep" if timing.get("load_avg_max") is not None else "")
+                 + (f" (a shared machine; the sweep at nice {timing['nice']})" if timing.get("nice") is not None
+                    else "")
                  + (f"; {timing['note']}" if timing.get("note") else ""))
     L.append("")
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -688,7 +950,24 @@ def write_report(summary: Mapping[str, Any], cfg: Mapping[str, Any], plots: Sequ
     return path
 
 
-def finalize(out: Path, cfg: Mapping[str, Any], doc: Path | None, timing=None, command: str = "") -> dict:
+def corner_summary(rows: Sequence[Mapping[str, Any]], cfg: Mapping[str, Any], plants: int, seed: int,
+                   weights: Mapping[str, float], source: str) -> dict[str, Any]:
+    """How the hard corner was selected, and where its plants lie on the corner's axes."""
+    share = float((cfg.get("hard_corner") or {}).get("share", 0.1))
+    pool = sample_population(cfg, int(math.ceil(plants / share - 1e-9)), seed)
+    scores = np.array([corner_score(p, cfg, weights) for p in pool])
+    chosen = {int(r["plant"]): r for r in rows}
+    ranges = {}
+    for n in weights:
+        v = np.array([r[n] for r in chosen.values()], dtype=float)
+        ranges[n] = [float(v.min()), float(np.median(v)), float(v.max())]
+    sel = np.array([r["corner_score"] for r in chosen.values()], dtype=float)
+    return {"weights": dict(weights), "weights_source": source, "share": share, "pool": len(pool), "seed": int(seed),
+            "score_min": float(np.nanmin(sel)), "pool_score_p50": float(np.median(scores)), "ranges": ranges}
+
+
+def finalize(out: Path, cfg: Mapping[str, Any], doc: Path | None, timing=None, command: str = "",
+             weights_source: str = "") -> dict:
     rows, extra = read_results(out)
     if not rows:
         raise RobustnessError(f"{out}: no results")
@@ -700,11 +979,22 @@ def finalize(out: Path, cfg: Mapping[str, Any], doc: Path | None, timing=None, c
             w.writerow(r)
     summary = summarize(rows, cfg, extra)
     man = out / "manifest.json"
+    summary["population"] = "normal"
     if man.exists():
-        summary["planned_plants"] = int(json.loads(man.read_text())["plants"])
+        mf = json.loads(man.read_text())
+        summary["planned_plants"] = int(mf["plants"])
+        summary["population"] = mf.get("population", "normal")
+        if summary["population"] == "hard-corner":
+            summary["corner"] = corner_summary(rows, cfg, int(mf["plants"]), int(mf["seed"]), mf["corner_weights"],
+                                               weights_source or "a normal sweep's summary.json")
+    if summary.get("calibration"):
+        summary["calibration"]["poses"] = int((cfg.get("calibration") or {}).get("poses", 60))
     (out / "summary.json").write_text(json.dumps(summary, indent=1))
     report = doc or (out / "robustness.md")
     plots_dir = report.parent / (report.stem if doc else "plots")
+    if doc:                                  # beside the document: the hard corner's weights come from here
+        plots_dir.mkdir(parents=True, exist_ok=True)
+        (plots_dir / "summary.json").write_text(json.dumps(summary, indent=1, sort_keys=True))
     plots = plot(rows, cfg, plots_dir)
     write_report(summary, cfg, plots, report, timing, command)
     return summary
@@ -718,6 +1008,12 @@ def _command(args: argparse.Namespace) -> str:
     parts.append("--scheduler ADDRESS" if args.scheduler else f"--workers {args.workers}")
     if args.commission:
         parts.append("--commission")
+    if getattr(args, "calibrate", False):
+        parts.append("--calibrate")
+    if getattr(args, "hard_corner", False):
+        parts.append("--hard-corner")
+        if getattr(args, "corner_weights", None):
+            parts.append("--corner-weights " + _relative(args.corner_weights))
     parts.append(f"--scenarios {args.scenarios}")
     if args.kinds:
         parts.append(f"--kinds {args.kinds}")
@@ -725,32 +1021,50 @@ def _command(args: argparse.Namespace) -> str:
         parts.append("--population FILE")
     parts.append("--out DIR")
     if args.doc:
-        doc = Path(args.doc).resolve()
-        try:
-            doc = doc.relative_to(Path.cwd().resolve())
-        except ValueError:
-            doc = Path("FILE")
-        parts.append(f"--doc {doc.as_posix()}")
+        parts.append(f"--doc {_relative(args.doc)}")
     return " ".join(parts)
+
+
+def _relative(path: str | Path) -> str:
+    """A path as the report quotes it: relative to the working directory when below it, else FILE."""
+    p = Path(path).resolve()
+    try:
+        return p.relative_to(Path.cwd().resolve()).as_posix()
+    except ValueError:
+        return "FILE"
 
 
 def _cmd(args: argparse.Namespace) -> int:
     try:
         scen = [s.strip() for s in args.scenarios.split(",") if s.strip()]
+        if args.calibrate and not args.commission:
+            raise RobustnessError("--calibrate calibrates over the commissioning: give --commission too")
         kinds = [k.strip() for k in args.kinds.split(",") if k.strip()] if args.kinds else \
-            (list(KINDS) if args.commission else [k for k in KINDS if k != "hce_commissioned"])
-        if "hce_commissioned" in kinds and not args.commission:
-            raise RobustnessError("kind hce_commissioned needs --commission")
+            ([k for k in KINDS if k in DEFAULT_KINDS or (k == "hce_calibrated" and args.calibrate)]
+             if args.commission else [k for k in DEFAULT_KINDS if k not in KIND_MODEL])
+        for k in kinds:
+            if KIND_MODEL.get(k) == "calibrated" and not args.calibrate:
+                raise RobustnessError(f"kind {k} needs --commission --calibrate")
+            if KIND_MODEL.get(k) and not args.commission:
+                raise RobustnessError(f"kind {k} needs --commission")
         cfg = load_config(Path(args.population) if args.population else None)
+        weights, source = (None, "")
+        if args.hard_corner:
+            weights, source = load_weights(cfg, Path(args.corner_weights) if args.corner_weights else None)
+            source = _relative(source)
         timing = run_sweep(Path(args.out), args.plants, args.seed, scen, kinds, workers=args.workers,
-                           scheduler=args.scheduler, cfg=cfg)
-        summary = finalize(Path(args.out), cfg, Path(args.doc) if args.doc else None, timing, _command(args))
+                           scheduler=args.scheduler, cfg=cfg, weights=weights,
+                           population="hard-corner" if args.hard_corner else "normal")
+        summary = finalize(Path(args.out), cfg, Path(args.doc) if args.doc else None, timing, _command(args),
+                           weights_source=source)
     except (RobustnessError, OSError) as exc:
         print(f"corhda robustness: {exc}", file=sys.stderr)
         return 2
     for key, b in summary["by"].items():
         print(f"{key}: pass {b['passed']}/{b['runs']} ({_pct(b['pass_rate'])}), min tension p05 "
-              f"{_f(b['min_true_p05_n'])} N, FC id2 p95 {_f(b['fc_id2_p95_pct'])} %")
+              f"{_f(b['min_true_p05_n'])} N, FC id2 p95 {_f(b['fc_id2_p95_pct'])} %, peak / RMS torque max "
+              f"{_f(b['peak_torque_nm_max'], 2)} / {_f(b['rms_torque_nm_max'], 2)} N m, peak tension max "
+              f"{_f(b['peak_tension_n_max'], 0)} N")
     return 0
 
 
@@ -762,6 +1076,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--kinds", default=None, help=f"comma-separated subset of {','.join(KINDS)}")
     p.add_argument("--commission", action="store_true",
                    help="commission every plant (corhda commission) and add the kind hce_commissioned")
+    p.add_argument("--calibrate", action="store_true",
+                   help="self-calibrate every plant over its commissioning (corhda calibrate): kind hce_calibrated")
+    p.add_argument("--hard-corner", action="store_true",
+                   help="run the population's hard corner (the worst share by the composite score) instead")
+    p.add_argument("--corner-weights", default=None,
+                   help="a normal sweep's summary.json, its rank correlations (default docs/robustness/summary.json)")
     p.add_argument("--workers", type=int, default=2, help="LocalCluster workers (0: serial, in this process)")
     p.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler (tcp://HOST:8786)")
     p.add_argument("--population", default=None, help="population YAML (default scenarios/validation/robustness.yaml)")

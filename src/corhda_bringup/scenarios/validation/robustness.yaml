@@ -32,6 +32,13 @@ population:                      # ... and changes these (independent draws per 
                           reason: "FE noise 20-50 counts, cleaner than torque (L710, control.md 7.1)"}
   current_time_constant_s: {dist: uniform, low: 1.0e-4, high: 4.0e-4, key: drive.current_time_constant_s,
                           reason: "current loop not given; 0.1-0.4 ms first-order lag"}
+  # the EE's random disturbance wrench (hw_sim: first-order Gauss-Markov per axis, stationary sigma; issue U4)
+  disturbance_force_n:   {dist: uniform, low: 0.0, high: 3.0, key: disturbance.random_force_n, stream: 1,
+                          reason: "EE-2's power cable pulls on the EE (thesis L1581); sigma per axis 0-3 N (issue U4)"}
+  disturbance_moment_nm: {dist: uniform, low: 0.0, high: 0.3, key: disturbance.random_moment_nm, stream: 1,
+                          reason: "the same cable's moment about G: sigma per axis 0-0.3 N m (issue U4)"}
+  disturbance_correlation_s: {dist: loguniform, low: 0.01, high: 1.0, key: disturbance.correlation_time_s, stream: 1,
+                          reason: "no data: from a cable's swing within a pick stroke (10 ms) to a slow drag over cycles (1 s)"}
 fixed:                           # the same for every plant
   noise.load_cell_n: 0.5
 scenarios:
@@ -55,8 +62,16 @@ targets:                         # issue R3
   kind: hce_commissioned
   scenario: benchmark
   pass_rate_min: 0.95
+hard_corner:                     # corhda robustness --hard-corner (issue U4)
+  parameters: [cable_damping_s, winch_inertia_kgm2, friction_scale]   # low cable damping, heavy winches, friction
+  share: 0.1                     # the worst 10 % of the population by the composite score
+calibration:                     # kind hce_calibrated (--calibrate): corhda calibrate over the commissioning
+  ee: ee1
+  poses: 60                      # held poses (corhda calibrate's default)
 kinds:                           # reported side by side
+  hce_calibrated: "improved HC-e on the commissioned and self-calibrated model (corhda commission, corhda calibrate)"
   hce_commissioned: "improved HC-e on the commissioned model (corhda commission)"
+  hce_commissioned_floor0: "hce_commissioned without the constant pretension floor (pretension_floor_n 0; the dynamic margin kept)"
   hce: "improved HC-e on the nominal model"
   hce_thesis: "HC-e as written in the thesis, nominal model"
   ikc: "IKC with the elastic model, nominal model"
