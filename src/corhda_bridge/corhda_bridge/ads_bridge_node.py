@@ -8,6 +8,13 @@ and the axis mapping (corhda_bridge.cia402). Managed node like hw_sim: configure
 PLC and checks its symbols (a wrong AMS address, an unreachable PLC or another layout fail it with
 one line), activate starts a drive run (a new epoch), deactivate ends the stream (the PLC's own
 queue then stops along the drive path if the drives are still enabled). docs/bridge.md.
+
+Stop order (docs/safety.md): the drive side stops after the controller's controlled stop, never
+with it. A deactivation or a SIGINT/SIGTERM/SIGHUP while the drives are enabled does not cut the
+stream: the bridge keeps answering the controller (which makes its controlled stop on its own
+deactivation or signal) until the drives are disabled, the controller is gone (no publisher of
+drive/command), no command came for ``drain_silence_s``, the link faulted, or ``drain_timeout_s``
+passed; then the stream ends (and with drives still enabled, the PLC's queue stops along the path).
 """
 
 from __future__ import annotations
@@ -95,6 +102,13 @@ class AdsBridgeNode(ManagedNode):
             description="publish /clock from the PLC's ticks (deterministic graphs on sim time only)", **ro))
         d("clock_every_ticks", 10, ParameterDescriptor(
             description="/clock period in ticks", integer_range=[IntegerRange(from_value=1, to_value=1000)], **ro))
+        d("drain_timeout_s", 10.0, ParameterDescriptor(
+            description="deactivate / signal with the drives enabled: answer the controller's controlled stop at most "
+                        "this long before the stream ends (docs/safety.md's stop order)",
+            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=120.0)], **ro))
+        d("drain_silence_s", 0.5, ParameterDescriptor(
+            description="while draining: no command for this long ends the stream (the controller stopped sending)",
+            floating_point_range=[FloatingPointRange(from_value=0.01, to_value=60.0)], **ro))
         d("start_time_s", 1.0, ParameterDescriptor(
             description="deterministic: sim time of tick 0 (as hw_sim's lockstep)",
             floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1e6)], **ro))
@@ -109,6 +123,10 @@ class AdsBridgeNode(ManagedNode):
         self.resent_states = 0
         self._fault_logged = ""
         self._path_fault_logged = ""
+        self._drain_until = 0.0         # > 0: draining (deactivated or signalled, the stream still answered)
+        self._last_command = 0.0
+        self._drain_checked = 0.0
+        self.drain_end = ""             # why the last drain ended
 
     # -- lifecycle -------------------------------------------------------------------------------
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -143,10 +161,64 @@ class AdsBridgeNode(ManagedNode):
         return TransitionCallbackReturn.SUCCESS
 
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
-        self._active = False
-        self.get_logger().warning(f"inactive: set-point stream ended at tick {self.loop.next_write} "
-                                  "(the PLC's queue stops along the drive path if the drives were enabled)")
+        if self._active and self._drives_enabled():
+            self._start_drain("inactive")
+        else:
+            self._end_stream("inactive")
         return TransitionCallbackReturn.SUCCESS
+
+    # -- the stop order: drain, then end the stream -----------------------------------------------
+    def _drives_enabled(self) -> bool:
+        msg = self._last_state_msg if self._active else None
+        return msg is not None and any(int(w) & 1 for w in msg.status_word)
+
+    def _start_drain(self, why: str) -> None:
+        if self._drain_until:
+            return
+        now = self._wall()
+        self._drain_until = now + float(self.get_parameter("drain_timeout_s").value)
+        self._last_command = max(self._last_command, now)
+        self.get_logger().warning(f"{why}: the drives are enabled: answering the controller's controlled stop "
+                                  "before the set-point stream ends")
+
+    def _end_stream(self, why: str) -> None:
+        self._active = False
+        self._drain_until = 0.0
+        tick = self.loop.next_write if self.loop is not None else 0
+        self.get_logger().warning(f"{why}: set-point stream ended at tick {tick} "
+                                  "(the PLC's queue stops along the drive path if the drives were enabled)")
+
+    def _drain_done(self) -> str:
+        """Why the drain ends now ("" while it goes on); checked every cycle, the graph every 50 ms."""
+        now = self._wall()
+        if self.loop is None or self.loop.fault or not self.loop.reading:
+            return f"the link faulted ({self.loop.fault if self.loop else 'no link'})"
+        if not self._drives_enabled():
+            return "the drives are disabled (the controller's stop ended)"
+        if now - self._last_command > float(self.get_parameter("drain_silence_s").value):
+            return f"no command for {now - self._last_command:.2f} s"
+        if now > self._drain_until:
+            return f"drain_timeout_s ({float(self.get_parameter('drain_timeout_s').value):.1f} s) passed"
+        if now - self._drain_checked > 0.05:
+            self._drain_checked = now
+            if self.count_publishers(rc.DRIVE_COMMAND.topic) == 0:
+                return "the controller is gone (no publisher of drive/command)"
+        return ""
+
+    def finish(self, executor, timeout_s: float | None = None) -> None:
+        """On the way out (SIGINT/SIGTERM/SIGHUP): with the drives enabled, answer the controller's
+        controlled stop first (the drain), then end the stream."""
+        if not self._active:
+            return
+        if not self._drives_enabled():
+            self._end_stream("stopping")
+            return
+        self._start_drain("stopping")
+        if timeout_s is not None:
+            self._drain_until = min(self._drain_until, self._wall() + timeout_s)
+        import rclpy
+
+        self.spin_bridge(executor, lambda: not self._active or not rclpy.ok(context=executor.context))
 
     def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
         self._teardown()
@@ -220,6 +292,7 @@ class AdsBridgeNode(ManagedNode):
         if not self._active:
             return
         now = self._wall()
+        self._last_command = now
         try:
             c = drive_command_from_msg(msg, self.m)
             if c.epoch != self.epoch:
@@ -295,6 +368,12 @@ class AdsBridgeNode(ManagedNode):
                 if loop is not None and self._active:
                     self._log_fault()
                 continue
+            if self._drain_until:
+                why = self._drain_done()
+                if why:
+                    self.drain_end = why
+                    self._end_stream(f"drained: {why}")
+                    continue
             t0, c0 = clock(), cpu()
             states = loop.poll(t0)
             self._publish(states)
@@ -374,7 +453,8 @@ class AdsBridgeNode(ManagedNode):
             return f"ads_bridge: not configured{': ' + self.configure_error if self.configure_error else ''}"
         cpu = self._cpu_ns / max(self._cycles, 1) / 1e3
         return (f"ads_bridge: epoch={self.epoch:#x} {self.loop.summary()} resent_states={self.resent_states} "
-                f"cycles={self._cycles} cycle_cpu_mean_us={cpu:.0f}")
+                f"cycles={self._cycles} cycle_cpu_mean_us={cpu:.0f}"
+                + (f" drained: {self.drain_end}" if self.drain_end else ""))
 
     def destroy_node(self) -> None:
         if self.loop is not None:

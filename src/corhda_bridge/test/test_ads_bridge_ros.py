@@ -5,6 +5,7 @@ lockstep). Real processes on an isolated localhost domain; waits for matching an
 from __future__ import annotations
 
 import contextlib
+import os
 import re
 import signal
 import subprocess
@@ -198,3 +199,35 @@ def test_the_plc_killed_mid_pick_is_a_named_link_fault_and_a_controller_fault(ro
                 assert probe.spin_until(lambda: probe.controller_state() == STATE_FAULT, 60), probe.controller_faults()
         finally:
             g.stop()
+
+
+def test_signalled_with_the_controller_the_bridge_answers_its_controlled_stop_first(ros_domain, tmp_path):
+    """docs/safety.md's stop order as ros2 launch's Ctrl-C gives it (SIGINT to every node at once): the
+    bridge keeps answering the controller until its controlled stop has disabled the drives, so the
+    PLC's own queue never has to stop them; nothing moves after."""
+    with emulator(ros_domain, tmp_path) as (address, plc):
+        g = GraphLauncher(parse_scenario(_scenario(address)), domain_id=ros_domain, log_dir=tmp_path, echo=False)
+        try:
+            g.start()
+            g.wait_ready(120.0)
+            with GraphProbe(ros_domain) as probe:
+                assert probe.spin_until(lambda: probe.controller_state() == STATE_HOLD, 120), probe.controller_faults()
+                PickSender(probe).send(0.70, 0.95, 0.60)
+                assert probe.spin_until(lambda: _speed(probe) > 0.3, 180), "the pick never got under way"
+                cut = probe.truth_rows
+                for name in ("hybrid_controller", "ads_bridge"):
+                    os.killpg(g.child(name).proc.pid, signal.SIGINT)
+                codes = {name: g.child(name).proc.wait(60) for name in ("hybrid_controller", "ads_bridge")}
+                assert probe.spin_until(lambda: probe.truth_rows - cut > 500 and _speed(probe, 300) < 1e-3, 120), \
+                    _speed(probe, 300)
+                tensions = np.asarray(probe.truth_tensions[cut:])
+        finally:
+            g.stop()
+        assert plc.poll() is None, "the emulator died"
+    assert codes == {"hybrid_controller": 0, "ads_bridge": 0}, codes
+    bridge = (tmp_path / "ads_bridge.log").read_text()
+    assert "drained: the drives are disabled (the controller's stop ended)" in bridge, bridge[-2000:]
+    assert "stopped: controller disabled" in (tmp_path / "hybrid_controller.log").read_text()
+    # the PLC's queue was never starved with the drives enabled: no stop of its own
+    assert "path_stops=0 axis_stops=0" in (tmp_path / "plc_emulator.log").read_text()
+    assert tensions.min() > F_MIN_N, f"{tensions.min():.1f} N"

@@ -77,7 +77,7 @@ COMPOSABLE = {
 
 
 # managed (lifecycle) executables: started with autostart false, driven by the launcher
-MANAGED = {("corhda_hw_sim", "hw_sim"), ("corhda_control", "hybrid_controller")}
+MANAGED = {("corhda_hw_sim", "hw_sim"), ("corhda_bridge", "ads_bridge"), ("corhda_control", "hybrid_controller")}
 
 
 @dataclass(frozen=True)
