@@ -36,6 +36,7 @@ DEFAULT_NAMESPACE = "corhda"
 # node name -> (package, executable, managed)
 NODES = {
     "hw_sim": ("corhda_hw_sim", "hw_sim", True),
+    "ads_bridge": ("corhda_bridge", "ads_bridge", True),
     "hybrid_controller": ("corhda_control", "hybrid_controller", True),
     "force_distribution_node": ("corhda_fd", "force_distribution_node", False),
     "trajectory_node": ("corhda_trajectory", "trajectory_node", False),

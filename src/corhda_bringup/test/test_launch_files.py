@@ -61,7 +61,7 @@ def _fake_launch_modules() -> dict[str, types.ModuleType]:
         "launch.utilities": module("launch.utilities"),
         "launch.actions": module("launch.actions", DeclareLaunchArgument="DeclareLaunchArgument",
                                  EmitEvent="EmitEvent", RegisterEventHandler="RegisterEventHandler",
-                                 SetEnvironmentVariable="SetEnvironmentVariable"),
+                                 SetEnvironmentVariable="SetEnvironmentVariable", OpaqueFunction="OpaqueFunction"),
         "launch.events": module("launch.events", matches_action="matches_action"),
         "launch.substitutions": module("launch.substitutions", LaunchConfiguration="LaunchConfiguration"),
         "launch_ros": module("launch_ros"),
@@ -83,11 +83,28 @@ def load_launch(monkeypatch):
         monkeypatch.setitem(sys.modules, name, mod)
     monkeypatch.delitem(sys.modules, "corhda_bringup.graph", raising=False)
 
-    def load(file_name: str) -> list[Recorded]:
+    def load(file_name: str, **launch_args: str) -> list[Recorded]:
+        """The entities, an OpaqueFunction's (and a nested LaunchDescription's) in its place, run with the
+        declared arguments' defaults and ``launch_args``."""
         ns = runpy.run_path(str(LAUNCH / file_name))
         ld = ns["generate_launch_description"]()
         assert ld.kind == "LaunchDescription"
-        return list(ld.args[0])
+        context = {"namespace": "corhda"}
+        out: list[Recorded] = []
+
+        def visit(entities) -> None:
+            for e in entities:
+                if e.kind == "DeclareLaunchArgument":
+                    context.setdefault(e.args[0], e.kwargs.get("default_value", ""))
+                if e.kind == "LaunchDescription":
+                    visit(e.args[0])
+                elif e.kind == "OpaqueFunction":
+                    visit(e.kwargs["function"]({**context, **launch_args}))
+                else:
+                    out.append(e)
+
+        visit(ld.args[0])
+        return out
 
     yield load
     sys.modules.pop("corhda_bringup.graph", None)
@@ -126,8 +143,8 @@ def test_node_set_executables_and_namespace(load_launch, file_name):
     entities = load_launch(file_name)
     nodes = _nodes(entities)
     assert set(nodes) == EXPECTED[file_name]
-    (arg,) = [e for e in entities if e.kind == "DeclareLaunchArgument"]
-    assert arg.args == ("namespace",) and arg.kwargs["default_value"] == "corhda"
+    (arg,) = [e for e in entities if e.kind == "DeclareLaunchArgument" and e.args == ("namespace",)]
+    assert arg.kwargs["default_value"] == "corhda"
     for name, node in nodes.items():
         pkg, exe = node.kwargs["package"], node.kwargs["executable"]
         assert exe in _console_scripts(pkg), f"{name}: {pkg} has no console script {exe}"
@@ -177,6 +194,43 @@ def test_lifecycle_sequence_is_the_launchers(load_launch):
                                              ("hw_sim", "activate"), ("hybrid_controller", "activate")]
     assert _sequence(load_launch("hardware.launch.py")) == [("hybrid_controller", "configure"),
                                                            ("hybrid_controller", "activate")]
+    # bridge:=ads: the bridge is the drive side, configured and activated before the controller
+    assert _sequence(load_launch("hardware.launch.py", bridge="ads")) == [
+        ("ads_bridge", "configure"), ("hybrid_controller", "configure"), ("ads_bridge", "activate"),
+        ("hybrid_controller", "activate")]
+
+
+def test_hardware_launch_with_the_ads_bridge(load_launch):
+    nodes = _nodes(load_launch("hardware.launch.py", bridge="ads", plc_address="127.0.0.41"))
+    assert set(nodes) == EXPECTED["hardware.launch.py"] | {"ads_bridge"}
+    bridge = nodes["ads_bridge"]
+    assert bridge.kind == "LifecycleNode" and "ads_bridge" in _console_scripts("corhda_bridge")
+    params = _parameters(bridge)
+    assert params["autostart"] is False and params["mode"] == "realtime" and params["use_sim_time"] is False
+    assert params["plc_address"] == "127.0.0.41" and params["ams_net_id"] == ""
+    assert params["drain_timeout_s"] < 5.0          # its drain ends before ros2 launch's SIGTERM
+    default = _parameters(_nodes(load_launch("hardware.launch.py", bridge="ads"))["ads_bridge"])
+    assert default["plc_address"] == "127.0.0.1"      # no plc_address:=: the params file's
+    with pytest.raises(ValueError, match="bridge:=sim"):
+        load_launch("hardware.launch.py", bridge="sim")
+
+
+@pytest.mark.ros
+def test_the_ads_bridges_parameters_are_declared_by_it(load_launch, ros_context):
+    from rclpy.parameter import Parameter
+
+    from corhda_bridge.ads_bridge_node import AdsBridgeNode
+
+    ctx, _dom = ros_context
+    params = _parameters(_nodes(load_launch("hardware.launch.py", bridge="ads"))["ads_bridge"])
+    inst = AdsBridgeNode(context=ctx, namespace="/corhda_params_check", enable_rosout=False,
+                         parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
+    try:
+        declared = set(inst.list_parameters([], 0).names)
+        assert set(params) <= declared, sorted(set(params) - declared)
+        assert all(inst.get_parameter(k).value == v for k, v in params.items())
+    finally:
+        inst.destroy_node()
 
 
 def _node_class(package: str, executable: str):
@@ -308,6 +362,26 @@ def _real_launch():
         pytest.skip("'launch' here is a namespace package, not ros2/launch")
 
 
+def _real_entities(entities, context) -> list:
+    """The entities as launch runs them: an OpaqueFunction's (with the declared defaults) and a nested
+    LaunchDescription's in its place."""
+    from launch import LaunchDescription
+    from launch.actions import DeclareLaunchArgument, OpaqueFunction
+    from launch.utilities import perform_substitutions
+
+    out = []
+    for e in entities:
+        if isinstance(e, DeclareLaunchArgument):
+            context.launch_configurations.setdefault(e.name, perform_substitutions(context, e.default_value))
+        if isinstance(e, LaunchDescription):
+            out += _real_entities(e.entities, context)
+        elif isinstance(e, OpaqueFunction):
+            out += _real_entities(e.execute(context) or [], context)
+        else:
+            out.append(e)
+    return out
+
+
 def test_real_launch_ros_expands_the_clock_remap(tmp_path):
     """The launch files loaded by the real launch/launch_ros: each node's expanded remap rules and its
     command line carry ``-r /clock:=<the launcher's clock>`` for each namespace argument."""
@@ -325,7 +399,7 @@ def test_real_launch_ros_expands_the_clock_remap(tmp_path):
             ld = runpy.run_path(str(LAUNCH / file_name))["generate_launch_description"]()
             context = LaunchContext()
             context.launch_configurations["namespace"] = ns
-            nodes = [e for e in ld.entities if isinstance(e, Node)]
+            nodes = [e for e in _real_entities(ld.entities, context) if isinstance(e, Node)]
             for n in nodes:
                 n._perform_substitutions(context)      # what Node.execute does before it starts the process
             assert {n.node_name for n in nodes} == {f"{rc_namespace(ns)}/{x}" for x in EXPECTED[file_name]}
