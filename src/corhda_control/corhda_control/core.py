@@ -161,7 +161,10 @@ class ControllerCore:
         self.drive_stopped = False
         self._rereference = np.zeros(self.m, dtype=bool)   # cables whose encoder reference enable re-takes
         self._path_bound = None          # the executing plan whose drive path was issued
-        self._path_id = 0
+        self._path_id = 0                # the last path id given out
+        self._active_path_id = 0         # the executing plan's drive path
+        # the drive path issued ahead for the plan queued behind the executing one: (plan id, offset, path)
+        self._next_path: tuple[str, np.ndarray, DrivePath] | None = None
         self._new_paths: list[DrivePath] = []
         self._reset_histories(None)
 
@@ -281,14 +284,14 @@ class ControllerCore:
         out, self._new_paths = self._new_paths, []
         return out
 
-    def _drive_path(self, b) -> DrivePath:
-        """The executing plan as drive set-points: everything but feedback, at the plan's speed and
-        at rest (each pose with its hold FD, v = a = 0: executor.rest_terms)."""
-        t = b.terms
+    def _drive_path(self, t, tensions_n: np.ndarray) -> DrivePath:
+        """A plan (its model terms ``t`` and planned tensions) as drive set-points: everything but
+        feedback, at the plan's speed and at rest (each pose with its hold FD, v = a = 0:
+        executor.rest_terms)."""
         if t.theta_rest_counts is not None:
             theta_rest, fe_rest = t.theta_rest_counts, t.fe_rest_counts
         else:       # not prepared by prepare_plan: the plan's own tensions at rest
-            theta_rest, fe_rest = t.theta_counts, self.ff.static_fe_set_counts(b.force.tensions_n)
+            theta_rest, fe_rest = t.theta_counts, self.ff.static_fe_set_counts(tensions_n)
         comp = bool(self.params.fe_compensation)
         pos = t.theta_counts - (t.fe_set_counts if comp else 0.0) + self.offset
         static = theta_rest - (fe_rest if comp else 0.0) + self.offset
@@ -297,16 +300,38 @@ class ControllerCore:
                               t.ff_counts_per_s, self.params.stop_time_s, m=self.m,
                               correction_fade_ticks=self.params.correction_fade_ticks)
 
-    def _path_of_command(self) -> tuple[int, float, float]:
-        """(path id, sample, rate) of this tick's command: the executing plan's drive path."""
+    def _path_of_command(self) -> tuple[int, float, float, int]:
+        """(path id, sample, rate, next path id) of this tick's command: the executing plan's drive
+        path, and the drive path of the plan queued behind it (issued ahead, before the seam, so
+        that a drive side extrapolating past the end of this plan carries on along the next one as
+        the executor does; bridge rule 4)."""
         b = self.executor.active
         if b is None or self.offset is None:
-            return 0, 0.0, 0.0
+            self._next_path = None
+            return 0, 0.0, 0.0, 0
         if b is not self._path_bound:
             self._path_bound = b
-            self._new_paths.append(self._drive_path(b))
+            ahead = self._next_path
+            if ahead is not None and ahead[0] == b.traj.plan_id and np.array_equal(ahead[1], self.offset):
+                self._active_path_id = ahead[2].path_id        # issued already
+            else:
+                path = self._drive_path(b.terms, b.force.tensions_n)
+                self._new_paths.append(path)
+                self._active_path_id = path.path_id
+            self._next_path = None
         sample, rate = self.executor.path_position()
-        return self._path_id, sample, rate
+        nxt = 0
+        if not self.executor.stopping:
+            queued = self.executor.next_prepared()
+            if queued is not None:
+                pid, fp, terms = queued
+                ahead = self._next_path
+                if ahead is None or ahead[0] != pid or not np.array_equal(ahead[1], self.offset):
+                    path = self._drive_path(terms, fp.tensions_n)
+                    self._new_paths.append(path)
+                    self._next_path = ahead = (pid, self.offset.copy(), path)
+                nxt = ahead[2].path_id
+        return self._active_path_id, sample, rate, nxt
 
     # ------------------------------------------------------------------ enable / disable
     def enable(self) -> None:
@@ -656,7 +681,7 @@ class ControllerCore:
             ff = ref_cmd.ff_counts_per_s
         self._sent_ff.append(np.asarray(ff, dtype=float))
         self._sent_pos.append(np.asarray(position, dtype=float))
-        path_id, sample, rate = (0, 0.0, 0.0) if ref_cmd is self._frozen else self._path_of_command()
+        path_id, sample, rate, next_path = (0, 0.0, 0.0, 0) if ref_cmd is self._frozen else self._path_of_command()
         if self.drive_stopped and self.state is State.FAULT and self.last_state is not None:
             # acknowledge the drive side's own stop: drives disabled at the set-point they hold now (actual -
             # FE: the brakes keep the tensions, and the next enable resumes that torque); the drive takes it
@@ -664,7 +689,7 @@ class ControllerCore:
             self.last_command = DriveCommand(self.last_state.drive_setpoint_counts, self._zeros, False, self._stamp)
             return self.last_command
         self.last_command = DriveCommand(position, ff, self.state is not State.DISABLED, self._stamp, path_id,
-                                         sample, rate)
+                                         sample, rate, next_path)
         return self.last_command
 
     def _estimate(self, state: DriveState, ref: Reference) -> np.ndarray:

@@ -8,7 +8,10 @@ the force-distribution node). Rules:
 - plans start in arrival order, each one right after the previous (back to back);
 - sample 0 of a plan is its initial state: it must equal the held reference (within
   ``start_tolerance_m`` on every cable length) and is not replayed; the tick that starts a
-  plan outputs its sample 1;
+  plan from hold outputs its sample 1. A plan queued behind another starts on the tick that
+  outputs the other's last sample (the same pose: its sample 0, :meth:`PlanExecutor.path_position`
+  (0, 1)) and outputs its sample 1 on the next, so no tick between two plans is off a plan (the
+  drive side, extrapolating there, carries on along the plans' drive paths, not along a hold);
 - a plan never starts without its force plan: a missing force plan is waited for
   ``force_plan_timeout_s`` (holding) and the plan is then rejected; an infeasible force plan
   rejects the plan at once, with the FD's reason and the first infeasible samples;
@@ -406,6 +409,21 @@ class PlanExecutor:
         self.prepared.clear()
 
     # ------------------------------------------------------------------ execution
+    def next_prepared(self) -> tuple[str, ForcePlan, FeedforwardTerms] | None:
+        """(plan id, force plan as it will run, model terms) of the plan queued next, once it is
+        prepared (both halves here); None otherwise. Without external preparation it is prepared
+        here, ahead of its start (a pure function of the plan: the same result as at the start)."""
+        if not self.queue:
+            return None
+        pid = self.queue[0]
+        pre = self.prepared.get(pid)
+        if pre is None and not self.external_prepare:
+            tr, fp = self.trajectories.get(pid), self.force_plans.get(pid)
+            if tr is None or fp is None:
+                return None
+            pre = self.prepared[pid] = self.prepare(tr, fp)
+        return None if pre is None else (pid, pre[0], pre[1])
+
     def prepare(self, tr: TrajectoryPlan, fp: ForcePlan) -> tuple[ForcePlan, FeedforwardTerms]:
         """The plan as it will run: the force plan with its scheduled pretension and the model terms,
         batched. A pure function of the plan (no executor state is touched), so a caller may run it
@@ -519,6 +537,8 @@ class PlanExecutor:
             ref = b.row(self._k, True)
             self._finish("finished")
             self._current = ref
+            if allow_start and self.queue:
+                self._try_start()             # back to back: the next plan starts here, at its sample 0
             return ref
         self._current = b.row(self._k, True)
         return self._current

@@ -386,7 +386,8 @@ class HybridControllerNode(ManagedNode):
                 c = item.command
                 out = fill_drive_command_msg(self._cmd_msg, c.tick, bool(np.all(c.enable)), c.position_counts,
                                              c.velocity_ff_counts_per_s, epoch=epoch, source_tick=item.source_tick,
-                                             path_id=c.path_id, path_sample=c.path_sample, path_rate=c.path_rate)
+                                             path_id=c.path_id, path_sample=c.path_sample, path_rate=c.path_rate,
+                                             next_path_id=c.next_path_id)
                 out.header.stamp = state_msg.header.stamp
                 self._cmd_pub.publish(out)
             else:

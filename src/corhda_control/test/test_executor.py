@@ -57,6 +57,51 @@ def test_back_to_back_playback(ex):
     assert not ex.moving
 
 
+def test_a_plan_queued_behind_another_is_on_its_path_from_the_others_last_sample(ex):
+    """No tick between two plans back to back is off a plan: the tick of a's last sample is b's
+    sample 0 on b's path, so a drive side extrapolating there carries on along b (the slow-day
+    finding of issue [U1]: a hold tick there let the drives rest while b's commands moved on)."""
+    p1 = line_plan("a", 1.0, 0.1, 50)
+    p2 = line_plan("b", p1.lengths_m[-1], -0.05, 30)
+    for tp, fp in ((p1, force_plan("a", 50)), (p2, force_plan("b", 30))):
+        ex.submit_trajectory(tp)
+        ex.submit_force_plan(fp)
+    rows = []
+    for _ in range(49 + 29):
+        r = ex.tick()
+        rows.append((r.plan_id, r.sample, ex.active_plan_id, ex.path_position()))
+    assert rows[47] == ("a", 48, "a", (48.0, 1.0))
+    assert rows[48] == ("a", 49, "b", (0.0, 1.0))            # a's last sample: b started, at its sample 0
+    assert rows[49] == ("b", 1, "b", (1.0, 1.0))
+    assert all(active is not None for _, _, active, _ in rows[:-1]) and rows[-1][2] is None   # b ends: hold
+    ev = [(e.plan_id, e.status) for e in ex.pop_events()]
+    assert ev[-3:] == [("a", "finished"), ("b", "started"), ("b", "finished")]
+
+
+def test_the_next_plan_is_prepared_ahead_and_given_with_its_terms(ex):
+    p1 = line_plan("a", 1.0, 0.1, 50)
+    p2 = line_plan("b", p1.lengths_m[-1], -0.05, 30)
+    assert ex.next_prepared() is None
+    ex.submit_trajectory(p1)
+    ex.submit_force_plan(force_plan("a", 50))
+    ex.tick()                                               # a runs
+    ex.submit_trajectory(p2)
+    assert ex.next_prepared() is None                       # b's force plan missing
+    ex.submit_force_plan(force_plan("b", 30))
+    pid, fp, terms = ex.next_prepared()
+    assert pid == "b" and terms.theta_counts.shape == (30, M) and fp.tensions_n.shape == (30, M)
+    assert ex.next_prepared()[2] is terms                   # once: the executor starts b with these terms
+    for _ in range(49):
+        ex.tick()
+    assert ex.active_plan_id == "b" and ex.active.terms is terms
+    ex2 = PlanExecutor(ex.ff, 1e-3, 1e-3, 0.05, 0.05)       # realtime: only what the worker delivered
+    ex2.external_prepare = True
+    ex2.set_hold(np.zeros(6), np.full(M, 1.0), np.full(M, 40.0), fc_mask_from_pairs([0], ((5, 6), (7, 8)), M)[0])
+    ex2.submit_trajectory(p1)
+    ex2.submit_force_plan(force_plan("a", 50))
+    assert ex2.next_prepared() is None
+
+
 def test_rejects_infeasible_and_missing_force_plans(ex):
     p = line_plan("x", 1.0, 0.1, 20)
     ex.submit_trajectory(p)

@@ -505,7 +505,8 @@ class HwSimNode(ManagedNode):
                 raise MessageError(f"epoch {int(msg.epoch):#x} is not this drive run's ({self.epoch:#x})")
             return DriveCommandArrays.make(np.asarray(msg.position_counts), msg.velocity_ff_counts_per_s,
                                            bool(msg.enable), m=self.m, path_id=int(msg.path_id),
-                                           path_sample=float(msg.path_sample), path_rate=float(msg.path_rate))
+                                           path_sample=float(msg.path_sample), path_rate=float(msg.path_rate),
+                                           next_path_id=int(msg.next_path_id))
         except (MessageError, DriveCommandError) as exc:
             self.rejected_commands += 1
             self.get_logger().error(f"drive command for tick {msg.tick} refused: {exc}", throttle_duration_sec=1.0)

@@ -8,7 +8,9 @@ CSP behaviour (src/corhda_msgs/README.md, docs/realtime.md):
 1. ``extrapolate_ticks`` cycles: continue the motion. When the last applied command lies on a
    :class:`~corhda_kinematics.drive_io.DrivePath` the controller sent (its ``path_id``), the
    set-points follow that path at the command's path rate (the plan's own feed-forward, all
-   axes consistent); otherwise the last set-point is extrapolated with its velocity
+   axes consistent), and past its last sample along the path the command names next
+   (``next_path_id``: the next plan, queued back to back, from its sample 0), as the controller
+   itself goes on; otherwise the last set-point is extrapolated with its velocity
    feed-forward (position += v_ff T per cycle). A command arriving in time for a later cycle
    is applied again at once: nothing latches.
 2. then the stop, which latches. **Along the path** when there is one (a controlled stop, IEC
@@ -156,12 +158,14 @@ def drive_limits(robot, period_s: float) -> dict[str, float]:
 
 
 class _Branch:
-    """The drive side's own continuation along a drive path from the last applied command."""
+    """The drive side's own continuation along a drive path from the last applied command (and,
+    extrapolating past its end, along the path the command names next: plans back to back)."""
 
-    __slots__ = ("path", "sample", "rate", "delta", "enable", "at_rest", "period", "ticks")
+    __slots__ = ("path", "sample", "rate", "delta", "enable", "at_rest", "period", "ticks", "next_path")
 
-    def __init__(self, path: DrivePath, cmd: DriveCommandArrays, period_s: float) -> None:
-        self.path, self.period = path, float(period_s)
+    def __init__(self, path: DrivePath, cmd: DriveCommandArrays, period_s: float,
+                 next_path: DrivePath | None = None) -> None:
+        self.path, self.period, self.next_path = path, float(period_s), next_path
         self.sample, self.rate = float(cmd.path_sample), float(cmd.path_rate)
         # the closed-loop part of the last command (FC corrections, bias): fades out over the branch
         self.delta = np.asarray(cmd.position_counts, dtype=float) - path.setpoint(self.sample, self.rate)
@@ -173,7 +177,14 @@ class _Branch:
         p = self.path
         if braking:          # the executor's stop law: rate first, then the sample moves by it
             self.rate = max(self.rate - self.period / p.stop_time_s, 0.0)
-        self.sample = min(self.sample + self.rate, p.num_samples - 1.0)
+        end = p.num_samples - 1.0
+        if not braking and self.next_path is not None and self.rate >= 1.0 and self.sample + self.rate > end:
+            # the controller's next plan starts where this one ends (its sample 0): carry on along it,
+            # as the controller does; a stop brakes along it from there
+            p, self.path, self.next_path = self.next_path, self.next_path, None
+            self.sample -= end
+            end = p.num_samples - 1.0
+        self.sample = min(self.sample + self.rate, end)
         if braking and (self.rate <= 0.0 or self.sample >= p.num_samples - 1.0):
             self.at_rest = True
             self.rate = 0.0
@@ -484,7 +495,8 @@ class SetpointQueue:
         if last is None or not last.path_id or not np.any(last.enable) or last is not self._last:
             return None
         path = self._paths.get(int(last.path_id))
-        return None if path is None else _Branch(path, last, self.period_s)
+        nxt = self._paths.get(int(last.next_path_id)) if last.next_path_id else None
+        return None if path is None else _Branch(path, last, self.period_s, nxt)
 
     def _starve(self, tick: int) -> tuple[DriveCommandArrays, str]:
         c = self.counters

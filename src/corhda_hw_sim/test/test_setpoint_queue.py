@@ -209,6 +209,59 @@ def test_the_closed_loop_correction_fades_out_over_the_paths_fade_ticks():
     assert got == [300, 200, 100, 0, 0, 0]
 
 
+def _shifted(path, path_id: int, offset):
+    """A path that starts where ``path`` ends (the next plan, back to back)."""
+    from corhda_kinematics.drive_io import DrivePath
+
+    shift = path.position_counts[-1] - path.position_counts[0] + np.asarray(offset, dtype=np.int64)
+    return DrivePath.make(path_id, path.position_counts + shift, path.static_position_counts + shift,
+                          path.velocity_ff_counts_per_s, path.stop_time_s, m=M,
+                          correction_fade_ticks=path.correction_fade_ticks)
+
+
+def test_extrapolation_past_a_paths_end_carries_on_along_the_next_path_and_brakes_there():
+    from corhda_hw_sim.setpoint_queue import STOPPING
+
+    a = _path(n=20)
+    b = _shifted(a, 8, [0, 0, 0])
+    q = make(extrapolate_ticks=6, hold_ticks=5)
+    q.add_path(a)
+    q.add_path(b)
+    for k in range(17):                         # the last applied command: sample 16 of 19, next path b
+        c = _on_path(a, k, delta=11)
+        q.push(k, DriveCommandArrays.make(c.position_counts, c.velocity_ff_counts_per_s, True, m=M,
+                                          path_id=a.path_id, path_sample=float(k), path_rate=1.0,
+                                          next_path_id=b.path_id))
+        q.take()
+    out = [q.take() for _ in range(8)]
+    pos = np.array([c.position_counts for c, _ in out])
+    assert [ev for _, ev in out[:6]] == [EXTRAPOLATED] * 6 and out[6][1] == STOPPING
+    # samples 17, 18, 19 of a, then 1, 2, 3 of b (b's 0 is a's 19): no step at the seam
+    np.testing.assert_array_equal(pos[:3], a.position_counts[17:20] + 11)
+    np.testing.assert_array_equal(pos[3:6], b.position_counts[1:4] + 11)
+    # and the stop brakes along b (its steps shrink), not at a's end
+    assert np.all(np.abs(np.diff(pos[5:, 0])) > 0)
+    assert q.counters.path_stops == 1 and q.counters.axis_stops == 0
+
+
+def test_without_a_next_path_or_while_the_controller_stops_the_branch_ends_at_the_paths_end():
+    a = _path(n=20)
+    b = _shifted(a, 8, [0, 0, 0])
+    for next_id, rate in ((0, 1.0), (b.path_id, 0.9)):
+        q = make(extrapolate_ticks=6, hold_ticks=5)
+        q.add_path(a)
+        q.add_path(b)
+        q.push(0, DriveCommandArrays.make(a.position_counts[17], a.velocity_ff_counts_per_s[17], True, m=M,
+                                          path_id=a.path_id, path_sample=17.0, path_rate=rate,
+                                          next_path_id=next_id))
+        q.take()
+        pos = np.array([q.take()[0].position_counts for _ in range(6)])
+        # it stays at a's end (within the dynamic FE part of the path): nothing of b
+        np.testing.assert_array_equal(pos[-3:], np.broadcast_to(pos[-1], (3, M)))
+        assert np.all(np.abs(pos[-1] - a.position_counts[-1]) <= np.abs(a.position_counts[-1]
+                                                                        - a.static_position_counts[-1]))
+
+
 def test_a_path_that_never_arrived_stops_per_axis_and_says_so():
     path = _path()
     q = make(extrapolate_ticks=2, hold_ticks=3)

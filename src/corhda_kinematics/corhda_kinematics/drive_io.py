@@ -91,6 +91,8 @@ class DriveCommand:
     ``path_id`` / ``path_sample`` / ``path_rate`` say where on a :class:`DrivePath` the set-point
     lies (sample index, fractional, and samples per tick: 1 along the plan, < 1 while the
     controller itself stops); ``path_id`` 0: on no path (the EE at rest: hold, tensioning).
+    ``next_path_id``: the path that follows ``path_id`` at its end (the next plan, queued back to
+    back; 0: none), which the drive side's extrapolation carries on along.
     """
 
     position_counts: np.ndarray                 # (m,)
@@ -100,11 +102,12 @@ class DriveCommand:
     path_id: int = 0
     path_sample: float = 0.0
     path_rate: float = 0.0
+    next_path_id: int = 0
 
     @staticmethod
     def make(position_counts, velocity_ff_counts_per_s=None, enable=True, m: int | None = None,
              tick: int | None = None, path_id: int = 0, path_sample: float = 0.0,
-             path_rate: float = 0.0) -> DriveCommand:
+             path_rate: float = 0.0, next_path_id: int = 0) -> DriveCommand:
         """Build and validate a command for a drive (integer positions; scalars broadcast)."""
         pos = np.asarray(position_counts)
         if pos.ndim != 1 or (m is not None and pos.shape != (m,)):
@@ -124,14 +127,17 @@ class DriveCommand:
                             and math.isfinite(path_rate) and 0.0 <= path_rate <= 1.0):
             raise DriveCommandError(f"path_sample {path_sample} / path_rate {path_rate}: expected a sample >= 0 "
                                     "and a rate in [0, 1]")
+        if next_path_id and (not path_id or int(next_path_id) == int(path_id)):
+            raise DriveCommandError(f"next_path_id {next_path_id}: follows a path only (path_id {path_id}), "
+                                    "and another one")
         return DriveCommand(pos.astype(np.int64), vel, en, tick, int(path_id), float(path_sample),
-                            float(path_rate))
+                            float(path_rate), int(next_path_id))
 
     def rounded(self, m: int) -> DriveCommand:
         """What a drive receives: integer counts, one enable flag per drive."""
         return DriveCommand.make(np.rint(np.asarray(self.position_counts, dtype=float)).astype(np.int64),
                                  self.velocity_ff_counts_per_s, self.enable, m, self.tick, self.path_id,
-                                 self.path_sample, self.path_rate)
+                                 self.path_sample, self.path_rate, self.next_path_id)
 
 
 class DrivePathError(ValueError):

@@ -290,6 +290,7 @@ class DriveCommandArrays:
     path_id: int = 0
     path_sample: float = 0.0
     path_rate: float = 0.0
+    next_path_id: int = 0
 
 
 def drive_command_from_msg(msg: object, num_cables: int) -> DriveCommandArrays:
@@ -302,13 +303,14 @@ def drive_command_from_msg(msg: object, num_cables: int) -> DriveCommandArrays:
         velocity_ff_counts_per_s=_arr(msg, "velocity_ff_counts_per_s", np.float64, m),
         epoch=int(msg.epoch), source_tick=int(msg.source_tick),
         path_id=int(msg.path_id), path_sample=float(msg.path_sample), path_rate=float(msg.path_rate),
+        next_path_id=int(msg.next_path_id),
     )
 
 
 def fill_drive_command_msg(msg: object, tick: int, enable: bool, position_counts: np.ndarray,
                            velocity_ff_counts_per_s: np.ndarray, *, epoch: int = 0,
                            source_tick: int | None = None, path_id: int = 0, path_sample: float = 0.0,
-                           path_rate: float = 0.0) -> object:
+                           path_rate: float = 0.0, next_path_id: int = 0) -> object:
     """Fill a DriveCommand for drive cycle ``tick``; positions are rounded to integer counts."""
     m = np.shape(position_counts)[0]
     msg.epoch = int(epoch)
@@ -321,6 +323,7 @@ def fill_drive_command_msg(msg: object, tick: int, enable: bool, position_counts
     msg.path_id = int(path_id)
     msg.path_sample = float(path_sample)
     msg.path_rate = float(path_rate)
+    msg.next_path_id = int(next_path_id)
     return msg
 
 

@@ -178,3 +178,38 @@ def test_the_benchmark_cycle_stays_inside_half_the_following_error_window(cycle)
     window = loop.queue.fe_window_counts
     assert np.abs(loop.record().fe_act).max() < 0.5 * window
     assert loop.queue.counters.fe_window_faults == 0
+
+
+def test_a_starved_plan_seam_carries_on_along_the_next_plan_and_every_cable_stays_taut(cycle):
+    """The slow-day finding of issue [U1] (realtime demo under `corhda_tools.slow_day`: 1.6 N true on
+    cable 7 after 9 starved ticks at the start of a pick): the set-point stream misses 9 ticks at the
+    seam of two plans back to back and then resumes. Before the fix the drives rested at the first
+    plan's end (its seam command was off any path) while the controller's commands moved on, and
+    met them again as a step of the second plan's first samples: cable 7 went to 0 N here."""
+    loop = LockstepLoop(LoopSpec(kind="hce", ee="ee1", profile="thesis_like", slack_stop=False, truth_every_ticks=1),
+                        start_pose=cycle.poses[0])
+    loop.tension_up()
+    loop.submit(cycle, "a")
+    loop.submit(cycle, "b")
+    n = cycle.num_samples
+    loop.step(n // 2)
+    # the next plan's drive path went out ahead, and a's commands name it as their successor
+    cmd = loop.core.last_command
+    assert cmd.path_id and cmd.next_path_id and cmd.next_path_id in loop.queue._paths
+    next_id = cmd.next_path_id
+    loop.step(n - 1 - n // 2)
+    row = loop._row
+    loop.link_up = False
+    loop.step(9)
+    loop.link_up = True
+    loop.step(20)
+    assert loop.core.last_command.path_id == next_id          # b bound to the path issued ahead
+    loop.step(n + 30)
+    rec = loop.record()
+    events = [DRIVE_EVENTS[e] for e in rec.drive_event[row:row + 12]]
+    assert sq.EXTRAPOLATED in events and sq.STOPPING not in events
+    f = rec.f_true[row:]
+    f_min, f_max = loop.robot.tension.f_min_n, loop.robot.tension.f_max_n
+    assert f.min() >= f_min and f.max() <= f_max, (f.min(), f.max())
+    assert [loop._status_by_plan[p][0] for p in ("a", "b")] == ["finished", "finished"]
+    assert not loop.core.faults
