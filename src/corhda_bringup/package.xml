@@ -18,6 +18,7 @@
   <exec_depend>corhda_trajectory</exec_depend>
   <exec_depend>corhda_tools</exec_depend>
 
+  <test_depend>corhda_bridge</test_depend>
   <test_depend>rclpy</test_depend>
   <test_depend>python3-yaml</test_depend>
   <test_depend>python3-pytest</test_depend>

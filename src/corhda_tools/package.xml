@@ -35,11 +35,11 @@
   <exec_depend>python3-distributed-pip</exec_depend>
   <exec_depend>python3-backports-zstd-pip</exec_depend>
   <exec_depend>python3-foxglove-sdk-pip</exec_depend>
+  <exec_depend>python3-websockets</exec_depend>
 
   <test_depend>urdfdom</test_depend>
   <test_depend>urdfdom_py</test_depend>
   <test_depend>python3-pytest</test_depend>
-  <test_depend>python3-websockets</test_depend>
 
   <export>
     <build_type>ament_python</build_type>
