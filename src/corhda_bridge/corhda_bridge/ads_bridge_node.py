@@ -298,7 +298,8 @@ class AdsBridgeNode(ManagedNode):
             if c.epoch != self.epoch:
                 raise MessageError(f"epoch {c.epoch:#x} is not this drive run's ({self.epoch:#x})")
             cmd = DriveCommandArrays.make(c.position_counts, c.velocity_ff_counts_per_s, c.enable, m=self.m,
-                                          path_id=c.path_id, path_sample=c.path_sample, path_rate=c.path_rate)
+                                          path_id=c.path_id, path_sample=c.path_sample, path_rate=c.path_rate,
+                                          next_path_id=c.next_path_id)
         except (MessageError, DriveCommandError) as exc:
             self.loop.rejected += 1
             self.get_logger().error(f"drive command for tick {msg.tick} refused: {exc}", throttle_duration_sec=1.0)

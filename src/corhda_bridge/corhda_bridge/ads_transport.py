@@ -194,7 +194,7 @@ class AdsLink:
     def pack_setpoints(self, setpoints: list[Setpoint]) -> np.ndarray:
         arr = np.zeros(len(setpoints), dtype=self.layout.setpoint)
         for row, sp in zip(arr, setpoints, strict=True):
-            row["nTick"], row["nPathId"] = sp.tick, sp.path_id
+            row["nTick"], row["nPathId"], row["nNextPathId"] = sp.tick, sp.path_id, sp.next_path_id
             row["fPathSample"], row["fPathRate"] = sp.path_sample, sp.path_rate
             row["aEnable"] = sp.enable
             row["aTargetPosition"], row["aVelocityOffset"] = sp.target_position, sp.velocity_offset

@@ -52,6 +52,7 @@ class Setpoint:
     path_id: int
     path_sample: float
     path_rate: float
+    next_path_id: int                # the path that follows path_id at its end (plans back to back; 0: none)
     event: str                       # what the queue did for this tick (setpoint_queue.APPLIED, ...)
 
 
@@ -126,7 +127,8 @@ class BridgeCore:
         try:
             sp = Setpoint(int(tick), mp.enable_axes(cmd.enable), mp.target_position(cmd.position_counts),
                           mp.velocity_offset(cmd.velocity_ff_counts_per_s), np.zeros(self.m, dtype=np.int16),
-                          int(cmd.path_id), float(cmd.path_sample), float(cmd.path_rate), event)
+                          int(cmd.path_id), float(cmd.path_sample), float(cmd.path_rate), int(cmd.next_path_id),
+                          event)
         except Cia402Error as exc:
             raise BridgeError(f"set-point of tick {tick} not given to the drives: {exc}") from None
         self._events[int(tick)] = event

@@ -637,7 +637,8 @@ class PlcProgram:
                                                 slot["aVelocityOffset"].astype(float), slot["aEnable"].astype(bool),
                                                 plc.m, path_id=int(slot["nPathId"]),
                                                 path_sample=float(slot["fPathSample"]),
-                                                path_rate=float(slot["fPathRate"]))
+                                                path_rate=float(slot["fPathRate"]),
+                                                next_path_id=int(slot["nNextPathId"]))
                         q.push(k, cmd)
                         self.streaming = True
                     elif self.streaming:

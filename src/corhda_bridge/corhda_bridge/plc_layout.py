@@ -10,7 +10,8 @@ Symbols (``GVL_Bridge.``):
 * ``stHeader`` (ST_PlcHeader, read each batch): the newest feedback tick, the next ring tick the
   PLC takes, its heartbeat, the bridge heartbeat it saw last, underruns, late slots, its fault;
 * ``aSetpoint`` (ARRAY[0..RING_SLOTS-1] OF ST_Setpoint, written ahead): the CSP set-points of
-  tick k in slot k mod RING_SLOTS, stamped with k;
+  tick k in slot k mod RING_SLOTS, stamped with k, and where they lie on the drive paths (the path,
+  the sample, the rate, and the path that follows it at its end: DriveCommand.next_path_id);
 * ``aFeedback`` (ARRAY[0..FEEDBACK_SLOTS-1] OF ST_Feedback, read in batches): the drive feedback of
   tick k in slot k mod FEEDBACK_SLOTS;
 * ``stBridge`` (ST_BridgeControl, written): the bridge's heartbeat and run (epoch);
@@ -25,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-LAYOUT_VERSION = 1
+LAYOUT_VERSION = 2            # 2: ST_Setpoint.nNextPathId (plans back to back)
 NUM_AXES = 8                 # ARRAY[1..8] in the PLC program (one AX8000 channel per cable)
 RING_SLOTS = 64              # set-point ring: > the queue's capacity (32 ticks) + the write-ahead
 FEEDBACK_SLOTS = 64          # feedback ring: 64 ms of states the bridge can fall behind by
@@ -55,7 +56,8 @@ def header_dtype() -> np.dtype:
 
 
 def setpoint_dtype(m: int = NUM_AXES) -> np.dtype:
-    return np.dtype([("nTick", "<u8"), ("nPathId", "<u4"), ("fPathSample", "<f8"), ("fPathRate", "<f8"),
+    return np.dtype([("nTick", "<u8"), ("nPathId", "<u4"), ("nNextPathId", "<u4"), ("fPathSample", "<f8"),
+                     ("fPathRate", "<f8"),
                      ("aEnable", "u1", (m,)), ("aTargetPosition", "<i4", (m,)), ("aVelocityOffset", "<i4", (m,)),
                      ("aTorqueOffset", "<i2", (m,))])
 
@@ -157,6 +159,7 @@ _COMMENTS = {
     "nUnderruns": "cycles without their set-point while streaming", "nLateSlots": "slots for ticks already past",
     "nFaultCode": "PLC_FAULT_* (0: none)", "aPathLoaded": "path ids the PLC holds",
     "nTick": "the tick this slot is for", "nPathId": "DrivePath id (0: on no path)",
+    "nNextPathId": "the path that follows nPathId at its end (plans back to back; 0: none)",
     "fPathSample": "sample on that path", "fPathRate": "path samples per tick", "aEnable": "axis wanted enabled",
     "aTargetPosition": "0x607A", "aVelocityOffset": "0x60B1 [counts/s]", "aTorqueOffset": "0x60B2 [per mille]",
     "nQueueSource": "the PLC queue's DriveState.command_source", "nPlcStarved": "the PLC queue's starved ticks",

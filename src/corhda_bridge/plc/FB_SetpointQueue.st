@@ -11,8 +11,9 @@
      FB_SetpointQueue.M_Take        SetpointQueue.take (push of the ring's slot of this tick + take)
      FB_SetpointQueue.M_Implausible SetpointQueue._implausible (plausibility: speed, acceleration, far start)
      FB_SetpointQueue.M_Apply       SetpointQueue._apply
-     FB_SetpointQueue.M_NewBranch   SetpointQueue._new_branch (+ _Branch.__init__)
-     FB_SetpointQueue.M_Advance     _Branch.advance (the extrapolation and the stop along the drive path)
+     FB_SetpointQueue.M_NewBranch   SetpointQueue._new_branch (+ _Branch.__init__, with its next_path)
+     FB_SetpointQueue.M_Advance     _Branch.advance (the extrapolation and the stop along the drive path;
+                                    past its last sample at rate 1, on along the next path: back to back)
      FB_SetpointQueue.M_Setpoint    DrivePath.setpoint / DrivePath.velocity (+ DrivePath._where)
      FB_SetpointQueue.M_Starve      SetpointQueue._starve (extrapolation, the stop, hold, brakes)
      FB_SetpointQueue.M_Out         SetpointQueue._out
@@ -40,6 +41,7 @@ TYPE ST_QueueCommand :     (* corhda_hw_sim.drive.DriveCommandArrays in drive un
         aVelocity : ARRAY [1..8] OF LREAL;      (* 0x60B1 [counts/s] *)
         aEnable : ARRAY [1..8] OF BOOL;
         nPathId : UDINT;                        (* 0: on no drive path *)
+        nNextPathId : UDINT;                    (* the path that follows nPathId at its end (0: none) *)
         fPathSample : LREAL;
         fPathRate : LREAL;
     END_STRUCT
@@ -115,21 +117,23 @@ VAR
     aOutStep : ARRAY [1..8] OF LREAL;       (* its last step (_out_step) *)
     aFeRun : ARRAY [1..8] OF UDINT;
     aFeFaulted : ARRAY [1..8] OF BOOL;
-    (* the drive paths: MAX_PATHS kept (bKept, the newest by nOrder) + one more the running branch may
-       still use after it left them (the Python branch holds its own reference to the path) *)
-    aPathId : ARRAY [0..4] OF UDINT;
-    aPathSamples : ARRAY [0..4] OF UDINT;
-    aPathStopTime : ARRAY [0..4] OF LREAL;
-    aPathFade : ARRAY [0..4] OF UDINT;
-    aPathKept : ARRAY [0..4] OF BOOL;
-    aPathOrder : ARRAY [0..4] OF ULINT;
+    (* the drive paths: MAX_PATHS kept (bKept, the newest by nOrder) + two more the running branch may
+       still use after they left them, the path it runs on and the one it carries on along (the Python
+       branch holds its own references to both) *)
+    aPathId : ARRAY [0..5] OF UDINT;
+    aPathSamples : ARRAY [0..5] OF UDINT;
+    aPathStopTime : ARRAY [0..5] OF LREAL;
+    aPathFade : ARRAY [0..5] OF UDINT;
+    aPathKept : ARRAY [0..5] OF BOOL;
+    aPathOrder : ARRAY [0..5] OF ULINT;
     nPathOrder : ULINT;
-    aPathPos : ARRAY [0..4, 0..3999, 1..8] OF DINT;
-    aPathStatic : ARRAY [0..4, 0..3999, 1..8] OF DINT;
-    aPathVel : ARRAY [0..4, 0..3999, 1..8] OF DINT;
+    aPathPos : ARRAY [0..5, 0..3999, 1..8] OF DINT;
+    aPathStatic : ARRAY [0..5, 0..3999, 1..8] OF DINT;
+    aPathVel : ARRAY [0..5, 0..3999, 1..8] OF DINT;
     (* the branch (_Branch): the drive side's own continuation along a drive path *)
     bBranch : BOOL;
     nBrPath : INT;                          (* index into the path store *)
+    nBrNext : INT;                          (* the path it carries on along past nBrPath's end (-1: none) *)
     fBrSample : LREAL;
     fBrRate : LREAL;
     aBrDelta : ARRAY [1..8] OF LREAL;       (* the last command's closed-loop part: fades out *)
@@ -165,7 +169,8 @@ FOR i := 1 TO GVL_Bridge.NUM_AXES DO
     aFeFaulted[i] := FALSE;
 END_FOR
 bStopNow := FALSE;
-FOR j := 0 TO 4 DO
+nBrNext := -1;
+FOR j := 0 TO 5 DO
     aPathKept[j] := FALSE;
     aPathId[j] := 0;
 END_FOR
@@ -199,7 +204,7 @@ VAR
     nBytes : UDINT;
 END_VAR
 (* the same id again: it leaves the kept ones (pop) and comes in as the newest *)
-FOR j := 0 TO 4 DO
+FOR j := 0 TO 5 DO
     IF aPathKept[j] AND aPathId[j] = GVL_Bridge.aPathHeader[nSlot].nPathId THEN
         aPathKept[j] := FALSE;
     END_IF
@@ -207,7 +212,7 @@ END_FOR
 (* more than MAX_PATHS: the oldest leaves (evicted before the new one comes in: the same set) *)
 nKept := 0;
 nOldest := -1;
-FOR j := 0 TO 4 DO
+FOR j := 0 TO 5 DO
     IF aPathKept[j] THEN
         nKept := nKept + 1;
         IF nOldest < 0 THEN
@@ -220,10 +225,11 @@ END_FOR
 IF nKept >= UDINT_TO_INT(GVL_Bridge.MAX_PATHS) THEN
     aPathKept[nOldest] := FALSE;
 END_IF
-(* a free entry: neither kept nor the one the branch runs on (there is always one of five) *)
+(* a free entry: neither kept nor one the branch uses (there is always one of six: at most three kept
+   here, two the branch's) *)
 nFree := -1;
-FOR j := 0 TO 4 DO
-    IF nFree < 0 AND NOT aPathKept[j] AND NOT (bBranch AND nBrPath = j) THEN
+FOR j := 0 TO 5 DO
+    IF nFree < 0 AND NOT aPathKept[j] AND NOT (bBranch AND (nBrPath = j OR nBrNext = j)) THEN
         nFree := j;
     END_IF
 END_FOR
@@ -288,13 +294,22 @@ VAR
 END_VAR
 M_NewBranch := FALSE;
 bBranch := FALSE;
+nBrNext := -1;
 IF NOT bLastIsApplied OR stLast.nPathId = 0 THEN
     RETURN;
 END_IF
 IF NOT F_AnyEnabled(aEnable := stLast.aEnable) THEN
     RETURN;
 END_IF
-FOR j := 0 TO 4 DO
+(* the path the last command names next (plans back to back), if the drive has it *)
+IF stLast.nNextPathId <> 0 THEN
+    FOR j := 0 TO 5 DO
+        IF aPathKept[j] AND aPathId[j] = stLast.nNextPathId THEN
+            nBrNext := j;
+        END_IF
+    END_FOR
+END_IF
+FOR j := 0 TO 5 DO
     IF aPathKept[j] AND aPathId[j] = stLast.nPathId THEN
         nBrPath := j;
         fBrSample := stLast.fPathSample;
@@ -311,9 +326,11 @@ FOR j := 0 TO 4 DO
         RETURN;
     END_IF
 END_FOR
+nBrNext := -1;
 END_METHOD
 
-METHOD M_Advance   (* _Branch.advance: one tick along the path; braking: the rate falls to 0 in the stop time *)
+METHOD M_Advance   (* _Branch.advance: one tick along the path; braking: the rate falls to 0 in the stop time;
+                      extrapolating past its last sample at rate 1: on along the next path, from its sample 0 *)
 VAR_INPUT
     bBraking : BOOL;
 END_VAR
@@ -325,6 +342,14 @@ END_VAR
 fLastSample := UDINT_TO_LREAL(aPathSamples[nBrPath]) - 1.0;
 IF bBraking THEN                (* the executor's stop law: rate first, then the sample moves by it *)
     fBrRate := MAX(fBrRate - fPeriod / aPathStopTime[nBrPath], 0.0);
+END_IF
+IF NOT bBraking AND nBrNext >= 0 AND fBrRate >= 1.0 AND fBrSample + fBrRate > fLastSample THEN
+    (* the controller's next plan starts where this one ends (its sample 0): carry on along it, as the
+       controller does; a stop brakes along it from there *)
+    nBrPath := nBrNext;
+    nBrNext := -1;
+    fBrSample := fBrSample - fLastSample;
+    fLastSample := UDINT_TO_LREAL(aPathSamples[nBrPath]) - 1.0;
 END_IF
 fBrSample := MIN(fBrSample + fBrRate, fLastSample);
 IF bBraking AND (fBrRate <= 0.0 OR fBrSample >= fLastSample) THEN
@@ -344,6 +369,7 @@ FOR i := 1 TO GVL_Bridge.NUM_AXES DO
     stOut.aEnable[i] := aBrEnable[i];
 END_FOR
 stOut.nPathId := 0;
+stOut.nNextPathId := 0;
 END_METHOD
 
 METHOD M_Apply : E_QueueEvent      (* SetpointQueue._apply *)
@@ -476,6 +502,7 @@ IF nStarvedRun <= nExtrapolateTicks AND NOT bStopped AND NOT bStopNow THEN
             stOut.aEnable[i] := stLast.aEnable[i];
         END_FOR
         stOut.nPathId := 0;
+        stOut.nNextPathId := 0;
     END_IF
     M_Starve := E_QueueEvent.Extrapolated;
     RETURN;
@@ -500,6 +527,7 @@ IF NOT bStopped THEN
             stLast.aVelocity[i] := 0.0;
         END_FOR
         stLast.nPathId := 0;
+        stLast.nNextPathId := 0;
         bLastIsApplied := FALSE;
         nLastTick := ULINT_TO_LINT(nAtTick);
     END_IF
@@ -514,6 +542,7 @@ IF bBranch AND NOT bBrAtRest THEN
             stLast.aVelocity[i] := 0.0;
         END_FOR
         stLast.nPathId := 0;
+        stLast.nNextPathId := 0;
         bLastIsApplied := FALSE;
         nLastTick := ULINT_TO_LINT(nAtTick);
     END_IF
@@ -538,6 +567,7 @@ FOR i := 1 TO GVL_Bridge.NUM_AXES DO
     stOut.aEnable[i] := FALSE;
 END_FOR
 stOut.nPathId := 0;
+stOut.nNextPathId := 0;
 eLastEvent := E_QueueEvent.QuickStop;
 M_Starve := E_QueueEvent.QuickStop;
 END_METHOD

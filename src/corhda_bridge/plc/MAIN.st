@@ -93,6 +93,7 @@ IF bHave THEN
         stCmd.aEnable[i] := stSlot.aEnable[i];
     END_FOR
     stCmd.nPathId := stSlot.nPathId;
+    stCmd.nNextPathId := stSlot.nNextPathId;
     stCmd.fPathSample := stSlot.fPathSample;
     stCmd.fPathRate := stSlot.fPathRate;
     bStreaming := TRUE;
@@ -130,6 +131,7 @@ FOR i := 1 TO GVL_Bridge.NUM_AXES DO
     aNone[i] := 0;
 END_FOR
 stHold.nPathId := 0;
+stHold.nNextPathId := 0;
 FOR i := 0 TO UDINT_TO_INT(GVL_Bridge.RING_SLOTS) - 1 DO
     GVL_Bridge.aSetpoint[i].nTick := GVL_DriveSide.NO_TICK;     (* no slot written yet *)
     GVL_Bridge.aFeedback[i].nTick := GVL_DriveSide.NO_TICK;

@@ -1,4 +1,4 @@
-(* generated from corhda_bridge.plc_layout (LAYOUT_VERSION 1, 8 axes): do not edit, regenerate *)
+(* generated from corhda_bridge.plc_layout (LAYOUT_VERSION 2, 8 axes): do not edit, regenerate *)
 
 {attribute 'pack_mode' := '1'}
 TYPE ST_PlcHeader :
@@ -21,6 +21,7 @@ TYPE ST_Setpoint :
     STRUCT
         nTick : ULINT; (* the tick this slot is for *)
         nPathId : UDINT; (* DrivePath id (0: on no path) *)
+        nNextPathId : UDINT; (* the path that follows nPathId at its end (plans back to back; 0: none) *)
         fPathSample : LREAL; (* sample on that path *)
         fPathRate : LREAL; (* path samples per tick *)
         aEnable : ARRAY [1..8] OF BOOL; (* axis wanted enabled *)

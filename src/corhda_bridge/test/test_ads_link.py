@@ -22,6 +22,7 @@ from corhda_bridge.plc_emulator import (  # noqa: E402
     PlcEmulator,
     bind_free_address,
 )
+from corhda_hw_sim.setpoint_queue import SetpointQueue, drive_limits  # noqa: E402
 from corhda_kinematics.drive_io import DriveCommand, DrivePath  # noqa: E402
 from corhda_kinematics.robot import load_robot  # noqa: E402
 
@@ -262,3 +263,102 @@ def test_a_new_run_after_a_fault_reconnects_and_the_disabled_stream_acknowledges
     assert not loop.fault, loop.fault
     assert len(seen) == 300 and not plc.queue.in_quick_stop       # acknowledged at rest, drives disabled
     assert np.all(seen[-1].state.status_word & 16) and not np.any(seen[-1].state.status_word & 0x40)
+
+
+class BackToBack:
+    """Two plans back to back from the drives' hold, at speed at their seam (a stand-in controller that
+    does what corhda_control.executor does: a's commands name b next; the tick of a's last sample is b's
+    sample 0 on b's path)."""
+
+    def __init__(self, hold: np.ndarray, start: int, n: int = 400, seam: int = 200, amplitude: float = 4000.0,
+                 next_path: bool = True) -> None:
+        s = np.arange(n)
+        shape = amplitude * (1.0 - np.cos(np.pi * s / (n - 1))) / 2.0
+        signs = np.where(np.arange(M) % 2, 1.0, -1.0)
+        pos = np.rint(hold[None, :] + shape[:, None] * signs[None, :]).astype(np.int64)
+        vel = np.gradient(shape)[:, None] * signs[None, :] * 1000.0
+        self.a = DrivePath.make(11, pos[:seam + 1], pos[:seam + 1], vel[:seam + 1], 0.3, M)
+        self.b = DrivePath.make(12, pos[seam:], pos[seam:], vel[seam:], 0.3, M)
+        self.hold, self.start, self.seam = hold, start, seam
+        self.next_id = self.b.path_id if next_path else 0
+
+    def command(self, tick: int) -> DriveCommand:
+        j = tick - self.start
+        if j < 0:
+            return DriveCommand.make(self.hold, None, True, M)
+        if j < self.seam:
+            a = self.a
+            return DriveCommand.make(a.position_counts[j], a.velocity_ff_counts_per_s[j], True, M, path_id=a.path_id,
+                                     path_sample=float(j), path_rate=1.0, next_path_id=self.next_id)
+        b, i = self.b, min(j - self.seam, self.b.num_samples - 1)
+        return DriveCommand.make(b.position_counts[i], b.velocity_ff_counts_per_s[i], True, M, path_id=b.path_id,
+                                 path_sample=float(i), path_rate=1.0)
+
+
+@pytest.mark.parametrize("next_path", [True, False], ids=["next_path", "without"])
+def test_a_9_tick_gap_at_the_seam_the_plcs_queue_carries_on_along_the_next_path(mapping, next_path):
+    """The slow-day finding of issue [U1] at the PLC: its ring runs dry for 9 cycles at the seam of two plans
+    back to back (3 before a's end, 6 after; deterministic, so exactly those 9). The slots carry
+    nNextPathId over ADS and the PLC's queue carries on along b, as the controller does: what the drives
+    follow through the gap is SetpointQueue's continuation, the very commands the PLC missed (in drive
+    units), no stop, and the stream goes on. Without next_path_id the drives rest at a's end."""
+    start, seam, gap = 40, 200, 9
+    stall: dict[int, bool] = {}
+
+    def on_cycle(tick: int, plant) -> None:      # the PLC thread: its ring stalled for the cycles of the gap
+        if tick in stall:
+            plc.ring_stalled = stall[tick]
+
+    plc = _emulator(on_cycle=on_cycle)
+    took: dict[int, tuple[np.ndarray, str]] = {}
+    take = plc.queue.take
+
+    def recorded(tick=None):
+        cmd, event = take(tick)
+        took[plc.queue.tick - 1] = (np.asarray(cmd.position_counts).copy(), event)
+        return cmd, event
+
+    plc.queue.take = recorded
+    try:
+        loop = _loop(plc, mapping)
+        start += loop.next_write
+        plan = BackToBack(_hold_of(loop), start=start, seam=seam, next_path=next_path)
+        first = start + seam - 3            # b's sample 0 (a's last) at start + seam: 3 ticks before it, 6 after
+        stall.update({first: True, first + gap: False})
+        for p in (plan.a, plan.b):
+            loop.add_path(p)
+        seen = _drive(loop, 2 * seam + 60, plan.command)
+        assert not loop.fault, loop.fault
+        assert {11, 12} <= set(plc.queue._paths), "the PLC never held both paths"
+    finally:
+        plc.close()
+    ticks = list(range(first, first + gap))
+    assert [took[k][1] for k in ticks] == ["extrapolated"] * gap, [took[k][1] for k in ticks]
+    through = np.array([took[k][0] for k in ticks])
+    missed = np.array([mapping.target_position(plan.command(k).position_counts) for k in ticks])
+    # the reference: SetpointQueue (the class hw_sim runs) given the same slots in drive units
+    ref = SetpointQueue(M, plc.period_s, **drive_limits(plc.plant.robot, plc.period_s))
+
+    def in_drive_units(c: DriveCommand) -> DriveCommand:
+        return DriveCommand.make(mapping.target_position(c.position_counts),
+                                 mapping.velocity_offset(c.velocity_ff_counts_per_s).astype(float), True, M,
+                                 path_id=c.path_id, path_sample=c.path_sample, path_rate=c.path_rate,
+                                 next_path_id=c.next_path_id)
+
+    ref.reset(first - 5, in_drive_units(plan.command(first - 6)))
+    for p in (plan.a, plan.b):
+        ref.add_path(mapping.drive_path(p))
+    for k in range(first - 5, first + gap):
+        if k < first:
+            ref.push(k, in_drive_units(plan.command(k)))
+        want, event = ref.take(k)
+        if k >= first:
+            assert event == "extrapolated" and np.array_equal(want.position_counts, took[k][0]), k
+    c = plc.queue.counters
+    if next_path:
+        np.testing.assert_array_equal(through, missed)
+        assert c.quick_stops == 0 and c.refused == 0 and c.starved == gap, c
+        assert len(seen) == 2 * seam + 60 and np.all(seen[-1].state.status_word & 1)
+    else:
+        np.testing.assert_array_equal(through[3:], np.broadcast_to(through[3], (gap - 3, M)))
+        assert np.abs(through[-1] - missed[-1]).max() > 50

@@ -145,3 +145,72 @@ def test_what_the_drives_cannot_take_is_a_one_line_error():
     assert 3 in core.queue._paths         # the bridge's own queue still stops along it
     with pytest.raises(BridgeError, match="8 axes, robot six 6 cables"):
         BridgeCore(_mapping(), SimpleNamespace(name="six", num_cables=6))
+
+
+def _back_to_back(n: int = 400, seam: int = 200) -> tuple[DrivePath, DrivePath]:
+    """Two plans back to back at speed: one path cut at ``seam`` (b's sample 0 is a's last)."""
+    s = np.arange(n, dtype=float)
+    shape = 6000.0 * (1.0 - np.cos(np.pi * s / (n - 1))) / 2.0          # rest to rest, fastest at the seam
+    pos = np.rint(shape[:, None] * np.where(np.arange(M) % 2, 1.0, -1.0)[None, :]
+                  + np.arange(M)[None, :] * 100).astype(np.int64)
+    vel = np.gradient(pos.astype(float), axis=0) * 1000.0
+    a = DrivePath.make(7, pos[:seam + 1], pos[:seam + 1] - 30, vel[:seam + 1], 0.2, M)
+    b = DrivePath.make(8, pos[seam:], pos[seam:] - 30, vel[seam:], 0.2, M)
+    return a, b
+
+
+def _seam_commands(a: DrivePath, b: DrivePath, start: int, next_path: bool) -> dict[int, DriveCommand]:
+    """The controller's commands (corhda_control.executor): a from ``start``, a's commands naming b next;
+    the tick of a's last sample is b's sample 0 on b's path; then b."""
+    out = {}
+    nxt = b.path_id if next_path else 0
+    for j in range(a.num_samples - 1):
+        out[start + j] = DriveCommand.make(a.position_counts[j], a.velocity_ff_counts_per_s[j], True, M,
+                                           path_id=a.path_id, path_sample=float(j), path_rate=1.0, next_path_id=nxt)
+    for j in range(b.num_samples):
+        out[start + a.num_samples - 1 + j] = DriveCommand.make(b.position_counts[j], b.velocity_ff_counts_per_s[j],
+                                                               True, M, path_id=b.path_id, path_sample=float(j),
+                                                               path_rate=1.0)
+    return out
+
+
+@pytest.mark.parametrize("next_path", [True, False], ids=["next_path", "without"])
+def test_a_9_tick_gap_at_the_seam_of_two_plans_carries_on_along_the_next_path(next_path):
+    """The slow-day finding of issue [U1] at the bridge: the command stream misses 9 ticks at the seam of
+    two plans back to back (3 before a's end, 6 after). The bridge's queue carries on along b as the
+    controller does: its set-points through the gap are the very commands it missed (the queue's, through
+    the mapping), and the commands after it go on without a step. Without next_path_id it rests at a's end."""
+    a, b = _back_to_back()
+    start, gap = 5, 9
+    cmds = _seam_commands(a, b, start, next_path)
+    first_missed = start + a.num_samples - 1 - 3
+    missed = set(range(first_missed, first_missed + gap))
+    core = BridgeCore(_mapping(), ROBOT)
+    ref = SetpointQueue(M, 0.001, **drive_limits(ROBOT, 0.001))
+    hold = DriveCommand.make(a.position_counts[0], None, False, M)
+    for q in (core.queue, ref):
+        q.reset(0, hold)
+    for p in (a, b):
+        core.add_path(p)
+        ref.add_path(p)
+    got = {}
+    for k in range(start, start + 300):
+        if k not in missed:
+            core.push(k, cmds[k])
+            ref.push(k, cmds[k])
+        sp = core.take(k)
+        want, event = ref.take(k)
+        assert sp.event == event and np.array_equal(_back(core, sp), want.position_counts)
+        assert sp.path_id == want.path_id and sp.next_path_id == want.next_path_id
+        got[k] = (_back(core, sp), event, sp)
+    assert [got[k][1] for k in sorted(missed)] == [EXTRAPOLATED] * gap
+    through = np.array([got[k][0] for k in sorted(missed)])
+    wanted = np.array([cmds[k].position_counts for k in sorted(missed)])
+    if next_path:
+        np.testing.assert_array_equal(through, wanted)
+        assert core.queue.counters.refused == 0 and core.queue.counters.quick_stops == 0
+    else:          # a's end, 6 ticks long, while the commands move on along b
+        np.testing.assert_array_equal(through[3:], np.broadcast_to(a.position_counts[-1], (gap - 3, M)))
+        assert np.abs(through[-1] - wanted[-1]).max() > 100
+    # the set-point of an applied command names its next path (for the PLC's queue: ST_Setpoint.nNextPathId)
+    assert got[first_missed - 1][2].next_path_id == (b.path_id if next_path else 0)

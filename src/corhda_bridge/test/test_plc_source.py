@@ -113,3 +113,24 @@ def test_the_parser_refuses_broken_structured_text(tmp_path):
     bad.write_text(text)
     r = _parse(bad)
     assert r.returncode != 0 and "MAIN" in (r.stdout + r.stderr)
+
+
+#: ST_Setpoint fields the PLC program does not take from its ring slot, and why
+NOT_READ_FROM_THE_SLOT = {"aTorqueOffset": "0x60B2 is 0 today (FB_Ax8000Axis.M_Command nTorque := 0)"}
+
+
+def test_every_field_of_a_ring_slot_reaches_the_plcs_queue_in_st_and_in_its_mirror():
+    """A field added to ST_Setpoint (the layout) is read by MAIN.st and by its mirror PlcProgram.cycle,
+    as nNextPathId (plans back to back) is: a slot field one of them drops is a PLC that ignores it."""
+    from corhda_bridge import plc_layout as pl
+    from corhda_bridge.plc_emulator import PlcProgram
+
+    main = re.sub(r"\(\*.*?\*\)", "", (PLC / "MAIN.st").read_text(), flags=re.S)
+    mirror = inspect.getsource(PlcProgram.cycle)
+    for field in pl.setpoint_dtype().names:
+        if field in NOT_READ_FROM_THE_SLOT:
+            continue
+        assert re.search(rf"\bstSlot\.{field}\b", main), f"MAIN.st does not read stSlot.{field}"
+        assert f'slot["{field}"]' in mirror, f"PlcProgram.cycle does not read slot[{field!r}]"
+    queue = (PLC / "FB_SetpointQueue.st").read_text()
+    assert re.search(r"\bnNextPathId\s*:\s*UDINT;", queue), "ST_QueueCommand has no nNextPathId"
