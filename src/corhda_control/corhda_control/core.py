@@ -306,8 +306,10 @@ class ControllerCore:
         that a drive side extrapolating past the end of this plan carries on along the next one as
         the executor does; bridge rule 4)."""
         b = self.executor.active
-        if b is None or self.offset is None:
-            self._next_path = None
+        if self.offset is None:
+            return 0, 0.0, 0.0, 0
+        if b is None:          # holding: the next plan's path goes out ahead too, not in its start tick
+            self._issue_next_path()
             return 0, 0.0, 0.0, 0
         if b is not self._path_bound:
             self._path_bound = b
@@ -320,18 +322,21 @@ class ControllerCore:
                 self._active_path_id = path.path_id
             self._next_path = None
         sample, rate = self.executor.path_position()
-        nxt = 0
-        if not self.executor.stopping:
-            queued = self.executor.next_prepared()
-            if queued is not None:
-                pid, fp, terms = queued
-                ahead = self._next_path
-                if ahead is None or ahead[0] != pid or not np.array_equal(ahead[1], self.offset):
-                    path = self._drive_path(terms, fp.tensions_n)
-                    self._new_paths.append(path)
-                    self._next_path = ahead = (pid, self.offset.copy(), path)
-                nxt = ahead[2].path_id
+        nxt = 0 if self.executor.stopping else self._issue_next_path()
         return self._active_path_id, sample, rate, nxt
+
+    def _issue_next_path(self) -> int:
+        """The drive path of the plan queued next, issued once it is prepared (0: none yet)."""
+        queued = self.executor.next_prepared()
+        if queued is None:
+            return 0
+        pid, fp, terms = queued
+        ahead = self._next_path
+        if ahead is None or ahead[0] != pid or not np.array_equal(ahead[1], self.offset):
+            path = self._drive_path(terms, fp.tensions_n)
+            self._new_paths.append(path)
+            self._next_path = ahead = (pid, self.offset.copy(), path)
+        return ahead[2].path_id
 
     # ------------------------------------------------------------------ enable / disable
     def enable(self) -> None:
