@@ -833,6 +833,11 @@ def write_report(summary: Mapping[str, Any], cfg: Mapping[str, Any], plots: Sequ
           + (f" {', '.join(f'`{n}`' for n in streams)} come from their own random stream per plant, so that "
              "every other draw of a plant is the one it had before they were added." if streams else ""), ""]
     corner = summary.get("corner")
+    if not corner and (cfg.get("hard_corner") or {}).get("parameters"):
+        L += [f"Its hard corner (the worst {_pct(float(cfg['hard_corner'].get('share', 0.1)))} by a composite score "
+              f"of {', '.join(f'`{n}`' for n in cfg['hard_corner']['parameters'])}, weighted by this sweep's rank "
+              "correlations) is `corhda robustness --hard-corner`, reported in the same format "
+              "(docs/robustness/hard_corner*.md).", ""]
     if corner:
         L += ["### The hard corner", "",
               f"These {summary['plants']} plants are the population's hard corner: of the first {corner['pool']} "
