@@ -11,7 +11,10 @@ uploaded). The set-points come from the bridge core's SetpointQueue:
   command is taken without one (the queue's extrapolation and stop along the path) and written;
   the PLC's own queue covers a bridge that is later still;
 * deterministic (the PLC waits for its set-point, as hw_sim's lockstep): only commanded ticks,
-  and the ticks the PLC ran without (it stops waiting after its ``wait_s``) are taken as starved.
+  and the ticks the PLC ran without (it stops waiting after its ``wait_s``) are taken as starved;
+  with nothing to write (no command: the controller stopped, its drives disabled) the heartbeat
+  alone is written every ``keepalive_s``, so that a PLC that ran on after its wait does not take a
+  live bridge for a dead one (its queue still starves without set-points: the stop along the path).
 
 Faults (each latches, names itself in :attr:`fault`, and stops the writing, so the PLC's queue
 runs dry and stops along the drive path it holds): the link lost, a wrong AMS address, the PLC in
@@ -74,7 +77,7 @@ class BridgeLoop:
     def __init__(self, core: BridgeCore, link, *, mode: str = "realtime", period_s: float = 0.001,
                  lead_ticks: int = 2, plc_timeout_s: float = 0.05, deterministic_timeout_s: float = 2.0,
                  stall_ticks: int = 20, state_check_s: float = 0.1, feedback_batch: int = 4,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+                 keepalive_s: float = 0.01, clock: Callable[[], float] = time.monotonic) -> None:
         if mode not in ("realtime", "deterministic"):
             raise ValueError(f"mode {mode!r}: expected 'realtime' or 'deterministic'")
         self.core, self.link, self.mode = core, link, mode
@@ -85,6 +88,7 @@ class BridgeLoop:
         self.stall_ticks = int(stall_ticks)
         self.state_check_s = float(state_check_s)
         self.batch = int(feedback_batch)
+        self.keepalive_s = float(keepalive_s)
         self.clock = clock
         self.fault = ""
         self.fault_kind = ""
@@ -107,6 +111,7 @@ class BridgeLoop:
         self._published: OrderedDict[int, float] = OrderedDict()     # tick -> when its state was published
         self._arrival: dict[int, tuple[float, int]] = {}            # tick -> (arrival, round trip us)
         self._hb_at_start = -1
+        self._written = 0.0                # when the last write went out
 
     # -- faults -------------------------------------------------------------------------------------
     def _latch(self, kind: str, message: str) -> None:
@@ -325,7 +330,8 @@ class BridgeLoop:
                                         f"and its {pl.RING_SLOTS} slots are full (commands queued to tick "
                                         f"{q.tick + q.lead_ticks()})")
             return 0
-        if not setpoints and self.mode == "deterministic" and not self._uploads:
+        if (not setpoints and self.mode == "deterministic" and not self._uploads
+                and now - self._written < self.keepalive_s):
             return 0
         extra = []
         if self._uploads:
@@ -336,6 +342,7 @@ class BridgeLoop:
         except AdsLinkError as exc:
             self._latch(exc.kind, str(exc))
             return 0
+        self._written = now
         return len(setpoints)
 
     def summary(self) -> str:

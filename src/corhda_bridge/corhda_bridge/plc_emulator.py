@@ -684,26 +684,50 @@ class PlcProgram:
 # command line
 
 
-def bind_free_address(make: Callable[[str], PlcEmulator], tries: int = 40) -> PlcEmulator:
-    """An emulator on a free loopback address 127.0.0.x (the ADS port is fixed: parallel tests each
-    take their own address); x from CORHDA_ADS_HOSTS ("40-59": the hosts a session keeps to) if set."""
-    lo, hi = 2, 254
+def ads_hosts() -> range:
+    """The hosts x of the loopback addresses 127.0.0.x an emulator may take: CORHDA_ADS_HOSTS ("40-59": the
+    hosts a session keeps to) if set, else 2..254."""
     hosts = os.environ.get("CORHDA_ADS_HOSTS", "")
-    if hosts:
-        try:
-            lo, hi = (int(v) for v in hosts.split("-", 1))
-        except ValueError:
-            lo = hi = -1
-        if not 1 <= lo <= hi <= 254:
-            raise EmulatorError(f"CORHDA_ADS_HOSTS={hosts!r}: expected a range of hosts like 40-59")
-    candidates = random.sample(range(lo, hi + 1), min(tries, hi + 1 - lo))
+    if not hosts:
+        return range(2, 255)
+    try:
+        lo, hi = (int(v) for v in hosts.split("-", 1))
+    except ValueError:
+        lo = hi = -1
+    if not 1 <= lo <= hi <= 254:
+        raise EmulatorError(f"CORHDA_ADS_HOSTS={hosts!r}: expected a range of hosts like 40-59")
+    return range(lo, hi + 1)
+
+
+def bind_free_address(make: Callable[[str], PlcEmulator], tries: int = 40) -> PlcEmulator:
+    """An emulator on a free loopback address 127.0.0.x of :func:`ads_hosts` (the ADS port is fixed:
+    parallel tests each take their own address)."""
+    hosts = ads_hosts()
     last = None
-    for x in candidates:
+    for x in random.sample(hosts, min(tries, len(hosts))):
         try:
             return make(f"127.0.0.{x}")
         except OSError as exc:
             last = exc
     raise EmulatorError(f"no free loopback address for the ADS port {ADS_PORT}: {last}")
+
+
+def free_address(tries: int = 40) -> str:
+    """A loopback address of :func:`ads_hosts` whose ADS port nobody serves now: for a launcher that
+    hands the same address to the emulator and to the bridge before either runs (the emulator binds it
+    moments later, with the same SO_REUSEADDR as pyads' test server)."""
+    hosts = ads_hosts()
+    for x in random.sample(hosts, min(tries, len(hosts))):
+        address = f"127.0.0.{x}"
+        with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+            s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+            try:
+                s.bind((address, ADS_PORT))
+            except OSError:
+                continue
+        return address
+    raise EmulatorError(f"no free loopback address for the ADS port {ADS_PORT} among 127.0.0.{hosts.start}-"
+                        f"{hosts.stop - 1}")
 
 
 _PARAMS = {"address": str, "ams_net_id": str, "profile": str, "ee": str, "axes": str, "mode": str, "wait_s": float,

@@ -362,3 +362,25 @@ def test_a_9_tick_gap_at_the_seam_the_plcs_queue_carries_on_along_the_next_path(
     else:
         np.testing.assert_array_equal(through[3:], np.broadcast_to(through[3], (gap - 3, M)))
         assert np.abs(through[-1] - missed[-1]).max() > 50
+
+
+@pytest.mark.parametrize("keepalive_s", [0.01, 1e6], ids=["keepalive", "without"])
+def test_a_deterministic_bridge_without_commands_keeps_its_heartbeat(plc, mapping, keepalive_s):
+    """The controller stopped commanding (its drives disabled, the end of a demo): the deterministic PLC
+    stops waiting and runs on, and the bridge, alive, writes its heartbeat alone every keepalive_s: the
+    PLC does not name a live bridge's silence. Without the keepalive it does (PLC fault 1)."""
+    loop = _loop(plc, mapping, keepalive_s=keepalive_s)
+    hold = _hold_of(loop)
+    _drive(loop, 50, lambda t: DriveCommand.make(hold, None, False, M))
+    assert not loop.fault, loop.fault
+    last = loop.next_write
+    deadline = time.monotonic() + 30.0
+    while time.monotonic() < deadline and not loop.fault and plc.tick < last + 300:
+        loop.poll()
+        loop.pump()
+        time.sleep(0.001)
+    if keepalive_s < 1.0:
+        assert plc.tick >= last + 300 and not loop.fault, loop.fault       # 300 cycles on its own, no fault
+        assert int(plc.header["nFaultCode"]) == pl.PLC_FAULT_NONE and plc.queue.counters.starved == 0
+    else:
+        assert loop.fault_kind == "plc_fault" and "bridge heartbeat lost" in loop.fault, loop.fault

@@ -8,6 +8,11 @@ is closed), write the report. Every process it starts dies with it (launcher.py)
 
 Realtime mode (`--mode realtime`): hw_sim paced by the wall clock like a servo bridge, every node
 on the wall clock (use_sim_time false, no /clock), the controller's liveness on wall time.
+
+`--bridge ads`: the drive side over ADS (docs/bridge.md): hw_sim replaced by the PLC emulator
+(hw_sim's plant and CiA 402 drive models behind pyads' ADS test server, on a free loopback address)
+and ads_bridge, both deterministic (the emulated PLC waits for each set-point as hw_sim's lockstep
+waits for its command), as src/corhda_bridge/scenarios/ads_demo.yaml.
 """
 
 from __future__ import annotations
@@ -146,6 +151,63 @@ def configure(sc: Scenario, picks: int | None = None, rate_per_min: float | None
     if cycle_time_s is not None:
         sc = _set_params(sc, "trajectory_node", cycle_time_s=float(cycle_time_s))
     return sc
+
+
+#: the drive side of the graph: hw_sim, or ads_bridge over ADS to the emulated PLC (with_ads_bridge)
+BRIDGES = ("hw_sim", "ads")
+#: hw_sim's parameters the ADS drive side takes over: the emulated PLC's plant, and the bridge's queue and clock
+_EMULATOR_OF_HW_SIM = ("profile", "ee")
+_BRIDGE_OF_HW_SIM = ("robot", "extrapolate_ticks", "hold_ticks", "queue_capacity_ticks", "lockstep_resend_s",
+                     "start_time_s", "publish_clock", "clock_every_ticks")
+ADS_NOT_REALTIME = ("--bridge ads with --mode realtime: not yet; over the emulator the bridge's cycle costs about "
+                    "810 us CPU per 1 ms tick on this machine, it falls behind and the PLC's queue stops the drives "
+                    "(docs/bridge.md, Measured); use the default lockstep mode")
+ADS_NOT_COMPOSED = ("--bridge ads: the PLC emulator is an ADS server in a process of its own; the graph cannot be "
+                    "composed (--composed)")
+#: hw_sim's parameters the emulator has no counterpart for (a scenario setting one is refused)
+_NOT_EMULATED = ("initial_pose", "initial_tensions_n", "max_ticks", "truth_batch_ticks")
+
+
+def with_ads_bridge(sc: Scenario, address: str | None = None) -> Scenario:
+    """The scenario with its drive side over ADS: hw_sim replaced by the PLC emulator (listed first:
+    stopped last) and ads_bridge on ``address`` (None: a free loopback address, CORHDA_ADS_HOSTS), both
+    deterministic; the recorder takes drive/path in place of hw_sim's drive/record. Apply after
+    configure(): hw_sim's lockstep becomes the emulator's deterministic mode; realtime is refused (why:
+    docs/bridge.md, Measured)."""
+    hw = next((n for n in sc.nodes if n.name == "hw_sim"), None)
+    if hw is None:
+        raise ScenarioError(f"--bridge ads: scenario {sc.name} has no hw_sim node to put behind the emulated PLC")
+    p = hw.parameters
+    if p.get("mode", "lockstep") != "lockstep":
+        raise ScenarioError(ADS_NOT_REALTIME)
+    odd = [k for k in _NOT_EMULATED if k in p]
+    if odd:
+        raise ScenarioError(f"--bridge ads: hw_sim's {', '.join(odd)} has no counterpart in the PLC emulator")
+    if address is None:
+        try:
+            from corhda_bridge.plc_emulator import EmulatorError, free_address
+        except ImportError as exc:
+            raise ScenarioError(f"--bridge ads: the corhda_bridge package is not importable ({exc})") from None
+        try:
+            address = free_address()
+        except EmulatorError as exc:
+            raise ScenarioError(f"--bridge ads: {exc}") from None
+    robot = str(p.get("robot", "corhda"))
+    emulator = NodeSpec(name="plc_emulator", package="corhda_bridge", executable="plc_emulator",
+                        parameters={"address": address, "mode": "deterministic", "axes": robot,
+                                    **{k: p[k] for k in _EMULATOR_OF_HW_SIM if k in p}})
+    bridge = NodeSpec(name="ads_bridge", package="corhda_bridge", executable="ads_bridge",
+                      parameters={"plc_address": address, "mode": "deterministic", "axes": robot,
+                                  "publish_clock": True,        # hw_sim's default: the graph's /clock
+                                  "use_sim_time": False, **{k: p[k] for k in _BRIDGE_OF_HW_SIM if k in p}},
+                      wait_for=hw.wait_for)
+    rest = tuple(n for n in sc.nodes if n.name not in ("hw_sim", "plc_emulator", "ads_bridge"))
+    topics = [t for t in sc.record.get("topics") or [] if t != "drive/record"]
+    if topics and "drive/path" not in topics:
+        topics.insert(topics.index("drive/command") + 1 if "drive/command" in topics else 0, "drive/path")
+    record = {**sc.record, "topics": topics} if sc.record else sc.record
+    return replace(sc, nodes=(emulator, bridge, *rest), record=record,
+                   description=f"{sc.description} (drives behind the emulated PLC over ADS)".strip())
 
 
 def _picks_of(sc: Scenario) -> int:
@@ -434,8 +496,14 @@ def cmd_demo(args: argparse.Namespace) -> int:
             busy = _port_free(args.foxglove)
             if busy:
                 raise ScenarioError(f"--foxglove {args.foxglove}: {busy}")
+        if args.bridge == "ads" and args.mode == "realtime":
+            raise ScenarioError(ADS_NOT_REALTIME)
+        if args.bridge == "ads" and (args.composed or sc.composed):
+            raise ScenarioError(ADS_NOT_COMPOSED)
         sc = configure(sc, args.picks, args.rate, args.mode, args.controller, args.seed, args.cycle_time,
                        args.picks_file, sched_priority=args.sched_priority, start_delay_s=args.start_delay)
+        if args.bridge == "ads":
+            sc = with_ads_bridge(sc)
     except ScenarioError as exc:
         print(f"corhda demo: {exc}", file=sys.stderr)
         return 2
@@ -482,6 +550,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, help="seed of the sampled pick poses")
     p.add_argument("--start-delay", type=float, metavar="S",
                    help="sim seconds from the graph being ready to the first pick (default: the scenario's, 3)")
+    p.add_argument("--bridge", choices=BRIDGES, default="hw_sim",
+                   help="the drive side: hw_sim (default) or ads (ads_bridge over ADS to the emulated PLC, "
+                        "deterministic; lockstep mode only: docs/bridge.md)")
     p.add_argument("--composed", action="store_true", help="all nodes in one process")
     p.add_argument("--domain", type=int, metavar="ID",
                    help="ROS_DOMAIN_ID of the graph (default: a free one; give one to watch it with ros2 tools)")
