@@ -556,7 +556,7 @@ def save_runs(runs: list[Run], directory: Path) -> Path:
                                                     num_cables=n,
                                                     position_counts=np.rint(r.cmd_pos[k]).astype(np.int64),
                                                     velocity_ff_counts_per_s=r.cmd_ff[k].astype(np.float64),
-                                                    path_id=0, path_sample=0.0, path_rate=0.0)
+                                                    path_id=0, path_sample=0.0, path_rate=0.0, next_path_id=0)
                 st = T[rc.DRIVE_STATE.type_name](header=hdr, epoch=1, tick=tick, num_cables=n,
                                                  position_counts=np.rint(r.pos[k]).astype(np.int64),
                                                  following_error_counts=np.rint(r.fe[k]).astype(np.int32),

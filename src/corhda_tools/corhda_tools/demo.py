@@ -18,6 +18,7 @@ waits for its command), as src/corhda_bridge/scenarios/ads_demo.yaml.
 from __future__ import annotations
 
 import argparse
+import importlib
 import math
 import os
 import sys
@@ -184,13 +185,15 @@ def with_ads_bridge(sc: Scenario, address: str | None = None) -> Scenario:
     if odd:
         raise ScenarioError(f"--bridge ads: hw_sim's {', '.join(odd)} has no counterpart in the PLC emulator")
     if address is None:
+        # corhda_bridge is an optional run-time part of the demo, like the executables it launches from
+        # it; package.xml cannot declare it (corhda_bridge's tests depend on corhda_tools: a cycle)
         try:
-            from corhda_bridge.plc_emulator import EmulatorError, free_address
+            emu = importlib.import_module("corhda_bridge.plc_emulator")
         except ImportError as exc:
             raise ScenarioError(f"--bridge ads: the corhda_bridge package is not importable ({exc})") from None
         try:
-            address = free_address()
-        except EmulatorError as exc:
+            address = emu.free_address()
+        except emu.EmulatorError as exc:
             raise ScenarioError(f"--bridge ads: {exc}") from None
     robot = str(p.get("robot", "corhda"))
     emulator = NodeSpec(name="plc_emulator", package="corhda_bridge", executable="plc_emulator",
@@ -399,6 +402,11 @@ def run_demo(sc: Scenario, out: Path, composed: bool | None = None, timeout_s: f
                     t_end = time.monotonic() + 0.5
                     while time.monotonic() < t_end:
                         ex.spin_once(timeout_sec=0.05)
+                    if res.aborted and fault["since"] is not None:
+                        # picks aborted by a fault: name it (the run ended because every pick is accounted
+                        # for, not on the fault's time-out)
+                        res.controller_fault = "; ".join(fault["reasons"]) or "controller fault"
+                        say(f"[demo] the controller stopped the robot: {res.controller_fault}")
                     break
                 if stop["signal"]:
                     res.interrupted = signal.Signals(stop["signal"]).name
