@@ -21,6 +21,7 @@ parameters:
   watchdog_ticks: 10
   stop_time_s: 0.1
   correction_fade_ticks: 10                # the drive side's stop: the last command's FC correction fades out
+  start_notice_ticks: 11                   # a plan from hold: announced this far ahead (> hw_sim's extrapolate_ticks)
   stuck_encoder_ticks: 20
   stuck_encoder_travel_counts: 200.0
   tension_ramp_s: 1.0

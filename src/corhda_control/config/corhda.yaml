@@ -31,6 +31,7 @@ parameters:
   watchdog_ticks: 10                      # drive states missing -> fault + hold
   stop_time_s: 0.1                        # controlled stop: deceleration time along the path
   correction_fade_ticks: 10                # the drive side's stop: the last command's FC correction fades out
+  start_notice_ticks: 11                   # a plan from hold: announced this far ahead (> hw_sim's extrapolate_ticks)
   stuck_encoder_ticks: 20                 # docs/safety.md "Stuck encoder"
   stuck_encoder_travel_counts: 200.0
   # start-up tensioning (control.md 7.2 "Initial tensioning")

@@ -130,7 +130,8 @@ class ControllerCore:
         self.feedback = self.law.feedback
         self.fe_scale = 1.0 if self.feedback is None else float(self.feedback.fe_equivalent(robot))
         self.executor = PlanExecutor(self.ff, params.period_s, params.start_tolerance_m,
-                                     params.force_plan_timeout_s, params.stop_time_s, hold_fd=hold_fd)
+                                     params.force_plan_timeout_s, params.stop_time_s, hold_fd=hold_fd,
+                                     start_notice_ticks=params.start_notice_ticks)
         self.executor.ee = ee
         self.watchdog = Watchdog(params.watchdog_ticks)
         #: the least missing states that fault (set_watchdog_floor): realtime judges state age instead
@@ -234,7 +235,7 @@ class ControllerCore:
             self.feedback = self.law.feedback
             self.fe_scale = 1.0 if self.feedback is None else float(self.feedback.fe_equivalent(self.robot))
             self.executor = PlanExecutor(self.ff, new.period_s, new.start_tolerance_m, new.force_plan_timeout_s,
-                                         new.stop_time_s, hold_fd=hold_fd)
+                                         new.stop_time_s, hold_fd=hold_fd, start_notice_ticks=new.start_notice_ticks)
             self.executor.external_prepare = external_prepare
             self.executor.ee = ee
             self.executor.events.extend(events)

@@ -8,7 +8,11 @@ the force-distribution node). Rules:
 - plans start in arrival order, each one right after the previous (back to back);
 - sample 0 of a plan is its initial state: it must equal the held reference (within
   ``start_tolerance_m`` on every cable length) and is not replayed; the tick that starts a
-  plan from hold outputs its sample 1. A plan queued behind another starts on the tick that
+  plan from hold outputs its sample 1 after an announcement: for ``start_notice_ticks`` ticks the
+  executor outputs the held pose at rest (the plan's sample 0) while :meth:`PlanExecutor.path_position`
+  counts up from -start_notice_ticks to 0 on the plan's path, so a drive side whose stream ends
+  during the notice starts the plan on the very tick the executor does or, starved longer than its
+  extrapolation, has latched its stop by then. A plan queued behind another starts on the tick that
   outputs the other's last sample (the same pose: its sample 0, :meth:`PlanExecutor.path_position`
   (0, 1)) and outputs its sample 1 on the next, so no tick between two plans is off a plan (the
   drive side, extrapolating there, carries on along the plans' drive paths, not along a hold);
@@ -234,8 +238,9 @@ class PlanExecutor:
 
     def __init__(self, feedforward: ModelFeedforward, period_s: float, start_tolerance_m: float,
                  force_plan_timeout_s: float, stop_time_s: float, hold_fd: HoldFd | None = None,
-                 max_queue: int = 16, max_events: int = 1024) -> None:
+                 max_queue: int = 16, max_events: int = 1024, start_notice_ticks: int = 0) -> None:
         self.ff = feedforward
+        self.start_notice_ticks = int(start_notice_ticks)
         self.m = feedforward.m
         self.period = float(period_s)
         self.start_tolerance = float(start_tolerance_m)
@@ -477,6 +482,11 @@ class PlanExecutor:
     def stop(self, reason: str) -> None:
         """Controlled stop along the path (see module docstring); aborts queued plans."""
         self.cancel_queued(f"controller stop: {reason}")
+        if self._active is not None and not self._stopping and self._k <= 0:
+            pid = self._active.traj.plan_id     # announced, not moving yet: nothing to brake, back to hold
+            self._active = None
+            self._event(pid, "stopped", reason)
+            return
         if self._active is not None and not self._stopping:
             self._stopping = True
             self._phase = float(self._k)
@@ -524,6 +534,8 @@ class PlanExecutor:
         self.tick_count += 1
         if self._active is None and allow_start and self.queue:
             self._try_start()
+            if self._active is not None:
+                self._k = -self.start_notice_ticks    # from hold: announced ahead (path samples < 0)
         b = self._active
         if b is None:
             self._current = self._hold
@@ -532,6 +544,9 @@ class PlanExecutor:
             self._current = self._stop_row()
             return self._current
         self._k += 1
+        if self._k <= 0:        # announced, not yet moving: the held pose (the plan's sample 0) at rest
+            self._current = b.row(0, False)
+            return self._current
         if self._k >= b.n - 1:
             self._k = b.n - 1
             ref = b.row(self._k, True)

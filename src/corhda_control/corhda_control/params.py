@@ -133,7 +133,8 @@ BASELINE_KINDS = ("hcf", "hctau")
 CONFIG_PARAMETERS = (
     "blend_delta_rad", "k_i_ramp_s", "integrator_limit_counts", "torque_filter_s",
     "fe_error_limit_counts", "tension_stop_min_n", "tension_stop_max_n", "limit_debounce_ticks",
-    "slack_debounce_ticks", "watchdog_ticks", "stop_time_s", "correction_fade_ticks", "stuck_encoder_ticks",
+    "slack_debounce_ticks", "watchdog_ticks", "stop_time_s", "correction_fade_ticks", "start_notice_ticks",
+    "stuck_encoder_ticks",
     "stuck_encoder_travel_counts",
     "tension_ramp_s", "tension_tolerance_counts", "tension_settle_ticks", "tension_timeout_s",
     "start_tolerance_m", "force_plan_timeout_s",
@@ -238,6 +239,7 @@ class ControllerParams:
     watchdog_ticks: int                   # drive states missing this many ticks -> fault + hold
     stop_time_s: float                    # controlled stop: deceleration time along the path
     correction_fade_ticks: int            # drive side's stop: the last command's FC correction fades over these
+    start_notice_ticks: int               # a plan from hold starts this many ticks after it is announced
     status_fault_mask: int                # drive status-word bits that mean "drive fault"
     stuck_encoder_ticks: int              # identical encoder readings in motion -> stuck-encoder stop
     stuck_encoder_travel_counts: float    # ... while the set-point travelled more than this [counts]
@@ -305,6 +307,11 @@ PARAMETER_SPECS: dict[str, tuple[str, float | None, float | None]] = {
     "stop_time_s": ("controlled-stop deceleration time along the path [s]", 1e-3, 1.0),
     "correction_fade_ticks": ("the drive side's stop along the path: ticks over which the last command's closed-loop "
                               "correction fades out (DrivePath.correction_fade_ticks; 0: kept)", 0, 1000),
+    # lo 0: no notice (a starved first command can then meet the drives at rest); it must exceed the
+    # drive side's extrapolate_ticks (hw_sim 10) for the announcement to cover every starvation
+    "start_notice_ticks": ("a plan that starts from hold is announced on the drive path this many ticks ahead "
+                           "(negative path samples; the drive side either starts it at the same tick or has "
+                           "latched its stop by then): more than the drive side's extrapolate_ticks", 0, 1000),
     "status_fault_mask": ("drive status-word bits meaning drive fault (DriveState: 0x0042, fault and the drive "
                           "side's own stop)", 0, 0xFFFF),
     "stuck_encoder_ticks": ("stuck encoder: consecutive moving ticks with a bit-identical encoder reading "

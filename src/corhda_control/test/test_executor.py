@@ -78,6 +78,33 @@ def test_a_plan_queued_behind_another_is_on_its_path_from_the_others_last_sample
     assert ev[-3:] == [("a", "finished"), ("b", "started"), ("b", "finished")]
 
 
+def test_a_plan_from_hold_is_announced_on_its_path_before_it_moves(robot, params):
+    """From hold a plan starts ``start_notice_ticks`` after it is announced: the executor holds the
+    pose at rest (sample 0) while its path position counts up to 0; a stop in the notice goes back
+    to hold without braking (the EE never moved)."""
+    e = PlanExecutor(ModelFeedforward(robot, params), 1e-3, 1e-3, 0.05, 0.05, start_notice_ticks=4)
+    e.set_hold(np.zeros(6), np.full(M, 1.0), np.full(M, 40.0), fc_mask_from_pairs([0], ((5, 6), (7, 8)), M)[0])
+    p1 = line_plan("a", 1.0, 0.1, 20)
+    e.submit_trajectory(p1)
+    e.submit_force_plan(force_plan("a", 20))
+    rows = []
+    for _ in range(6):
+        r = e.tick()
+        rows.append((r.plan_id, r.sample, r.moving, e.path_position()))
+    assert rows == [("a", 0, False, (-3.0, 1.0)), ("a", 0, False, (-2.0, 1.0)), ("a", 0, False, (-1.0, 1.0)),
+                    ("a", 0, False, (0.0, 1.0)), ("a", 1, True, (1.0, 1.0)), ("a", 2, True, (2.0, 1.0))]
+    np.testing.assert_allclose(e.tick().lengths_m, p1.lengths_m[3])
+    # a stop during the notice: back to hold at once
+    e2 = PlanExecutor(ModelFeedforward(robot, params), 1e-3, 1e-3, 0.05, 0.05, start_notice_ticks=4)
+    e2.set_hold(np.zeros(6), np.full(M, 1.0), np.full(M, 40.0), fc_mask_from_pairs([0], ((5, 6), (7, 8)), M)[0])
+    e2.submit_trajectory(p1)
+    e2.submit_force_plan(force_plan("a", 20))
+    e2.tick()
+    e2.stop("test")
+    assert not e2.moving and e2.tick().plan_id is None
+    assert [(x.plan_id, x.status) for x in e2.pop_events()][-1] == ("a", "stopped")
+
+
 def test_the_next_plan_is_prepared_ahead_and_given_with_its_terms(ex):
     p1 = line_plan("a", 1.0, 0.1, 50)
     p2 = line_plan("b", p1.lengths_m[-1], -0.05, 30)

@@ -10,7 +10,9 @@ CSP behaviour (src/corhda_msgs/README.md, docs/realtime.md):
    set-points follow that path at the command's path rate (the plan's own feed-forward, all
    axes consistent), and past its last sample along the path the command names next
    (``next_path_id``: the next plan, queued back to back, from its sample 0), as the controller
-   itself goes on; otherwise the last set-point is extrapolated with its velocity
+   itself goes on; a command at a sample < 0 announces a plan that starts from rest that many ticks
+   later, which the extrapolation starts on the same tick (a stop that latches before it leaves the
+   EE at rest at the plan's sample 0); otherwise the last set-point is extrapolated with its velocity
    feed-forward (position += v_ff T per cycle). A command arriving in time for a later cycle
    is applied again at once: nothing latches.
 2. then the stop, which latches. **Along the path** when there is one (a controlled stop, IEC
@@ -175,19 +177,23 @@ class _Branch:
 
     def advance(self, braking: bool) -> DriveCommandArrays:
         p = self.path
-        if braking:          # the executor's stop law: rate first, then the sample moves by it
-            self.rate = max(self.rate - self.period / p.stop_time_s, 0.0)
-        end = p.num_samples - 1.0
-        if not braking and self.next_path is not None and self.rate >= 1.0 and self.sample + self.rate > end:
-            # the controller's next plan starts where this one ends (its sample 0): carry on along it,
-            # as the controller does; a stop brakes along it from there
-            p, self.path, self.next_path = self.next_path, self.next_path, None
-            self.sample -= end
-            end = p.num_samples - 1.0
-        self.sample = min(self.sample + self.rate, end)
-        if braking and (self.rate <= 0.0 or self.sample >= p.num_samples - 1.0):
+        if braking and self.sample < 0.0:
+            # the plan was announced, not started: the EE is at rest at its sample 0 and stays there
             self.at_rest = True
-            self.rate = 0.0
+        else:
+            if braking:          # the executor's stop law: rate first, then the sample moves by it
+                self.rate = max(self.rate - self.period / p.stop_time_s, 0.0)
+            end = p.num_samples - 1.0
+            if not braking and self.next_path is not None and self.rate >= 1.0 and self.sample + self.rate > end:
+                # the controller's next plan starts where this one ends (its sample 0): carry on along
+                # it, as the controller does; a stop brakes along it from there
+                p, self.path, self.next_path = self.next_path, self.next_path, None
+                self.sample -= end
+                end = p.num_samples - 1.0
+            self.sample = min(self.sample + self.rate, end)
+            if braking and (self.rate <= 0.0 or self.sample >= p.num_samples - 1.0):
+                self.at_rest = True
+                self.rate = 0.0
         self.ticks += 1
         fade = p.correction_fade_ticks
         keep = max(1.0 - self.ticks / fade, 0.0) if fade > 0 else 1.0

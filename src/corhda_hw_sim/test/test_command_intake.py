@@ -60,7 +60,7 @@ def test_a_valid_command_gives_the_drive_arrays():
     ({"position_counts": list(range(M - 1)), "num_cables": M}, "position_counts"),
     ({"velocity_ff_counts_per_s": [float("nan")] * M}, "velocity_ff"),
     ({"path_rate": 1.5}, "path_rate"),
-    ({"path_sample": -1.0}, "path_sample"),
+    ({"path_sample": float("nan")}, "path_sample"),
 ])
 def test_a_command_breaking_the_contract_is_refused_and_counted(bad, why):
     d = _drive()

@@ -244,6 +244,24 @@ def test_extrapolation_past_a_paths_end_carries_on_along_the_next_path_and_brake
     assert q.counters.path_stops == 1 and q.counters.axis_stops == 0
 
 
+def test_an_announced_plan_starts_on_its_tick_and_a_stop_before_it_stays_at_rest():
+    """A command at sample -3 (a plan from hold, announced): starved, the drive starts the path 3
+    ticks later, as the controller does; with a budget that ends before the start, it stays at rest."""
+    a = _path(n=20)
+    for budget, moves in ((6, True), (2, False)):
+        q = make(extrapolate_ticks=budget, hold_ticks=5)
+        q.add_path(a)
+        q.push(0, DriveCommandArrays.make(a.position_counts[0], 0.0, True, m=M, path_id=a.path_id,
+                                          path_sample=-3.0, path_rate=1.0))
+        q.take()
+        pos = np.array([q.take()[0].position_counts for _ in range(8)])
+        np.testing.assert_array_equal(pos[:3], np.broadcast_to(a.position_counts[0], (3, M)))
+        if moves:
+            np.testing.assert_array_equal(pos[3:6], a.position_counts[1:4])
+        else:
+            np.testing.assert_array_equal(pos, np.broadcast_to(a.position_counts[0], (8, M)))
+
+
 def test_without_a_next_path_or_while_the_controller_stops_the_branch_ends_at_the_paths_end():
     a = _path(n=20)
     b = _shifted(a, 8, [0, 0, 0])

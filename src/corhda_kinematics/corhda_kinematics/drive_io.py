@@ -90,7 +90,9 @@ class DriveCommand:
 
     ``path_id`` / ``path_sample`` / ``path_rate`` say where on a :class:`DrivePath` the set-point
     lies (sample index, fractional, and samples per tick: 1 along the plan, < 1 while the
-    controller itself stops); ``path_id`` 0: on no path (the EE at rest: hold, tensioning).
+    controller itself stops; a sample < 0: the plan is announced, it starts moving that many ticks
+    later, the EE at rest at its sample 0 until then); ``path_id`` 0: on no path (the EE at rest:
+    hold, tensioning).
     ``next_path_id``: the path that follows ``path_id`` at its end (the next plan, queued back to
     back; 0: none), which the drive side's extrapolation carries on along.
     """
@@ -123,10 +125,9 @@ class DriveCommand:
             raise DriveCommandError(f"velocity_ff/enable: cannot broadcast to ({n},): {exc}") from None
         if not np.all(np.isfinite(vel)):
             raise DriveCommandError("velocity_ff_counts_per_s: not finite")
-        if path_id and not (math.isfinite(path_sample) and path_sample >= 0.0
-                            and math.isfinite(path_rate) and 0.0 <= path_rate <= 1.0):
-            raise DriveCommandError(f"path_sample {path_sample} / path_rate {path_rate}: expected a sample >= 0 "
-                                    "and a rate in [0, 1]")
+        if path_id and not (math.isfinite(path_sample) and math.isfinite(path_rate) and 0.0 <= path_rate <= 1.0):
+            raise DriveCommandError(f"path_sample {path_sample} / path_rate {path_rate}: expected a finite sample "
+                                    "(< 0: ticks before the plan starts) and a rate in [0, 1]")
         if next_path_id and (not path_id or int(next_path_id) == int(path_id)):
             raise DriveCommandError(f"next_path_id {next_path_id}: follows a path only (path_id {path_id}), "
                                     "and another one")

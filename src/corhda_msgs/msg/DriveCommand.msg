@@ -17,7 +17,8 @@ float64[] velocity_ff_counts_per_s  # velocity feed-forward [counts/s] (CSP velo
 # Where this set-point lies on the drive path the controller published on drive/path (DrivePath):
 # the drive side brakes along that path when the stream ends (msgs README, bridge rule 4).
 uint32 path_id                   # DrivePath.path_id; 0: on no path (the EE at rest: hold, tensioning)
-float64 path_sample              # the path sample of this set-point (fractional)
+float64 path_sample              # the path sample of this set-point (fractional; < 0: the plan is announced and
+                                 # starts moving that many ticks later, the EE at rest at its sample 0 until then)
 float64 path_rate                # path samples per tick: 1 along the plan, < 1 while the controller stops
 uint32 next_path_id              # the drive path that follows path_id at its end (plans back to back; 0: none):
                                  # the drive side, extrapolating past path_id's last sample, carries on along it

@@ -132,7 +132,7 @@ def run_case(task: Mapping[str, Any]) -> dict[str, Any]:
             k_cut = cut_sample(moment, traj, built.force.fc_mask)
             if k_cut is None:
                 return dict(row, status="no such moment", wall_s=time.perf_counter() - t0)
-            loop.step(k_cut)
+            loop.step(loop.core.executor.start_notice_ticks + k_cut)    # the plan moves after its notice
             plan_xyz = np.asarray(traj.poses[:, :3])
         cut_row = loop._row
         loop.link_up = False
@@ -173,7 +173,7 @@ def reference_extremes(task: Mapping[str, Any]) -> dict[str, Any]:
                     latency=LatencyModel.provisional(seed=int(plant["seed"])) if realtime else None)
     loop = LockstepLoop(spec, start_pose=traj.poses[0])
     loop.tension_up()
-    r0 = loop._row
+    r0 = loop._row + loop.core.executor.start_notice_ticks        # the plan's sample 0 (after its notice)
     built = loop.submit(traj, "ref")
     if traj_name == "benchmark_twice":
         loop.submit(traj, "ref_next")          # the seam's motion: the cycle twice, back to back

@@ -293,7 +293,7 @@ def test_status_rows_carry_the_reference_of_the_command_tick():
         loop.step()
         core = loop.core
         st = core.status()
-        if core.ref_command.plan_id == "move" and core.ref.plan_id == "move" and core.ref_command.moving:
+        if core.ref_command.plan_id == "move" and core.ref.plan_id == "move" and core.ref.moving:
             assert st.sample == core.ref_command.sample == core.ref.sample + d
             np.testing.assert_array_equal(st.tension_des_n, core.ref_command.tensions_n)
             np.testing.assert_array_equal(st.fe_set_counts, core.ref_command.fe_set_counts)

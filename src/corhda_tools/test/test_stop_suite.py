@@ -29,7 +29,7 @@ def _cut_at_peak_speed(cycle: Trajectory, profile: str = "thesis_like", **spec) 
                         start_pose=cycle.poses[0])
     loop.tension_up()
     loop.submit(cycle, "cut")
-    loop.step(ss.cut_sample("peak_speed", cycle, None))
+    loop.step(loop.core.executor.start_notice_ticks + ss.cut_sample("peak_speed", cycle, None))
     row = loop._row
     loop.link_up = False
     loop.step(400)
@@ -192,7 +192,7 @@ def test_a_starved_plan_seam_carries_on_along_the_next_plan_and_every_cable_stay
     loop.submit(cycle, "a")
     loop.submit(cycle, "b")
     n = cycle.num_samples
-    loop.step(n // 2)
+    loop.step(loop.core.executor.start_notice_ticks + n // 2)
     # the next plan's drive path went out ahead, and a's commands name it as their successor
     cmd = loop.core.last_command
     assert cmd.path_id and cmd.next_path_id and cmd.next_path_id in loop.queue._paths
@@ -213,3 +213,28 @@ def test_a_starved_plan_seam_carries_on_along_the_next_plan_and_every_cable_stay
     assert f.min() >= f_min and f.max() <= f_max, (f.min(), f.max())
     assert [loop._status_by_plan[p][0] for p in ("a", "b")] == ["finished", "finished"]
     assert not loop.core.faults
+
+
+def test_a_plan_from_hold_whose_first_commands_are_lost_starts_on_the_drive_side_too(cycle):
+    """The from-hold twin of the seam case: the stream misses the first 9 commands of a plan that
+    starts from hold. Announced on its path start_notice_ticks ahead, the plan is started by the
+    drive side on the same tick as by the controller; before that (plans started at once) the drives
+    rested while the commands moved on, and cable 7 went to 0 N here."""
+    loop = LockstepLoop(LoopSpec(kind="hce", ee="ee1", profile="thesis_like", slack_stop=False, truth_every_ticks=1),
+                        start_pose=cycle.poses[0])
+    assert loop.core.executor.start_notice_ticks > sq.DEFAULT_EXTRAPOLATE_TICKS
+    loop.tension_up()
+    loop.step(50)
+    loop.submit(cycle, "a")
+    notice = loop.core.executor.start_notice_ticks
+    loop.step(notice)                       # the announcement went out; the plan moves from the next tick
+    row = loop._row
+    loop.link_up = False
+    loop.step(9)
+    loop.link_up = True
+    loop.step(cycle.num_samples)
+    rec = loop.record()
+    f = rec.f_true[row:]
+    assert sq.EXTRAPOLATED in [DRIVE_EVENTS[e] for e in rec.drive_event[row:row + 12]]
+    assert f.min() >= loop.robot.tension.f_min_n and f.max() <= loop.robot.tension.f_max_n, (f.min(), f.max())
+    assert loop._status_by_plan["a"][0] == "finished" and not loop.core.faults
