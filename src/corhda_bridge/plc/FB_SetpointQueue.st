@@ -13,8 +13,10 @@
      FB_SetpointQueue.M_Apply       SetpointQueue._apply
      FB_SetpointQueue.M_NewBranch   SetpointQueue._new_branch (+ _Branch.__init__, with its next_path)
      FB_SetpointQueue.M_Advance     _Branch.advance (the extrapolation and the stop along the drive path;
-                                    past its last sample at rate 1, on along the next path: back to back)
-     FB_SetpointQueue.M_Setpoint    DrivePath.setpoint / DrivePath.velocity (+ DrivePath._where)
+                                    past its last sample at rate 1, on along the next path: back to back;
+                                    a sample < 0, a plan announced: braking there stays at rest)
+     FB_SetpointQueue.M_Setpoint    DrivePath.setpoint / DrivePath.velocity (+ DrivePath._where: the
+                                    sample clamped to [0, N-1], so an announced plan is at its sample 0)
      FB_SetpointQueue.M_Starve      SetpointQueue._starve (extrapolation, the stop, hold, brakes)
      FB_SetpointQueue.M_Out         SetpointQueue._out
      FB_SetpointQueue.M_StatusBits  SetpointQueue.with_status (+ _check_fe_window: the FE window)
@@ -330,7 +332,8 @@ nBrNext := -1;
 END_METHOD
 
 METHOD M_Advance   (* _Branch.advance: one tick along the path; braking: the rate falls to 0 in the stop time;
-                      extrapolating past its last sample at rate 1: on along the next path, from its sample 0 *)
+                      extrapolating past its last sample at rate 1: on along the next path, from its sample 0;
+                      at a sample < 0 (a plan from rest, announced): counting up to it, braking: at rest at once *)
 VAR_INPUT
     bBraking : BOOL;
 END_VAR
@@ -340,21 +343,28 @@ VAR
     fKeep : LREAL;
 END_VAR
 fLastSample := UDINT_TO_LREAL(aPathSamples[nBrPath]) - 1.0;
-IF bBraking THEN                (* the executor's stop law: rate first, then the sample moves by it *)
-    fBrRate := MAX(fBrRate - fPeriod / aPathStopTime[nBrPath], 0.0);
-END_IF
-IF NOT bBraking AND nBrNext >= 0 AND fBrRate >= 1.0 AND fBrSample + fBrRate > fLastSample THEN
-    (* the controller's next plan starts where this one ends (its sample 0): carry on along it, as the
-       controller does; a stop brakes along it from there *)
-    nBrPath := nBrNext;
-    nBrNext := -1;
-    fBrSample := fBrSample - fLastSample;
-    fLastSample := UDINT_TO_LREAL(aPathSamples[nBrPath]) - 1.0;
-END_IF
-fBrSample := MIN(fBrSample + fBrRate, fLastSample);
-IF bBraking AND (fBrRate <= 0.0 OR fBrSample >= fLastSample) THEN
+IF bBraking AND fBrSample < 0.0 THEN
+    (* the plan was announced, not started (a sample < 0): the EE is at rest at its sample 0 and stays
+       there; the sample and the rate as they are (M_Setpoint clamps the sample to 0) *)
     bBrAtRest := TRUE;
-    fBrRate := 0.0;
+ELSE
+    IF bBraking THEN            (* the executor's stop law: rate first, then the sample moves by it *)
+        fBrRate := MAX(fBrRate - fPeriod / aPathStopTime[nBrPath], 0.0);
+    END_IF
+    IF NOT bBraking AND nBrNext >= 0 AND fBrRate >= 1.0 AND fBrSample + fBrRate > fLastSample THEN
+        (* the controller's next plan starts where this one ends (its sample 0): carry on along it, as
+           the controller does; a stop brakes along it from there *)
+        nBrPath := nBrNext;
+        nBrNext := -1;
+        fBrSample := fBrSample - fLastSample;
+        fLastSample := UDINT_TO_LREAL(aPathSamples[nBrPath]) - 1.0;
+    END_IF
+    (* from a sample < 0 (announced) the extrapolation counts up to the plan's start, as the controller does *)
+    fBrSample := MIN(fBrSample + fBrRate, fLastSample);
+    IF bBraking AND (fBrRate <= 0.0 OR fBrSample >= fLastSample) THEN
+        bBrAtRest := TRUE;
+        fBrRate := 0.0;
+    END_IF
 END_IF
 nBrTicks := nBrTicks + 1;
 IF aPathFade[nBrPath] > 0 THEN

@@ -384,3 +384,110 @@ def test_a_deterministic_bridge_without_commands_keeps_its_heartbeat(plc, mappin
         assert int(plc.header["nFaultCode"]) == pl.PLC_FAULT_NONE and plc.queue.counters.starved == 0
     else:
         assert loop.fault_kind == "plc_fault" and "bridge heartbeat lost" in loop.fault, loop.fault
+
+
+class Announced:
+    """A plan from the drives' hold as corhda_control.executor gives it (6f1433c): the hold on no path, then
+    announced for ``notice`` ticks (its path at samples -notice+1 .. 0, the EE at rest at sample 0), then
+    along the path; ``sample0`` is the tick of its sample 0."""
+
+    def __init__(self, hold: np.ndarray, sample0: int, n: int = 300, notice: int = 11,
+                 amplitude: float = 4000.0) -> None:
+        s = np.arange(n)
+        shape = amplitude * (1.0 - np.cos(np.pi * s / (n - 1))) / 2.0
+        signs = np.where(np.arange(M) % 2, 1.0, -1.0)
+        pos = np.rint(hold[None, :] + shape[:, None] * signs[None, :]).astype(np.int64)
+        vel = np.gradient(shape)[:, None] * signs[None, :] * 1000.0
+        self.path = DrivePath.make(21, pos, pos, vel, 0.3, M)
+        self.hold, self.sample0, self.notice = hold, sample0, notice
+
+    def command(self, tick: int) -> DriveCommand:
+        s = tick - self.sample0
+        p = self.path
+        if s <= -self.notice:
+            return DriveCommand.make(self.hold, None, True, M)
+        if s <= 0:
+            return DriveCommand.make(p.position_counts[0], None, True, M, path_id=p.path_id, path_sample=float(s),
+                                     path_rate=1.0)
+        s = min(s, p.num_samples - 1)
+        return DriveCommand.make(p.position_counts[s], p.velocity_ff_counts_per_s[s], True, M, path_id=p.path_id,
+                                 path_sample=float(s), path_rate=1.0)
+
+
+@pytest.mark.parametrize("budget", [None, 2], ids=["starts", "stops_before"])
+def test_a_plan_announced_at_sample_minus_3_then_a_stalled_ring_starts_on_its_tick_in_the_plc(mapping, budget):
+    """The from-hold twin of the seam at the PLC: its ring stalls (deterministic, exactly 9 cycles) right
+    after the slot at path sample -3. The slots carry the negative fPathSample unchanged over ADS, and the
+    PLC's queue does what SetpointQueue does: at rest at sample 0 for 3 cycles, then along the path from
+    sample 1 on the 4th (the very slots missed), no stop. With an extrapolation budget (2 cycles) that ends
+    before the start, its stop latches at a negative sample: at rest at sample 0 at once, nothing moves."""
+    gap = 9
+    stall: dict[int, bool] = {}
+
+    def on_cycle(tick: int, plant) -> None:      # the PLC thread: its ring stalled for the cycles of the gap
+        if tick in stall:
+            plc.ring_stalled = stall[tick]
+
+    plc = _emulator(on_cycle=on_cycle, **({} if budget is None else {"extrapolate_ticks": budget}))
+    took: dict[int, tuple[np.ndarray, str]] = {}
+    pushed: dict[int, float] = {}
+    take, push = plc.queue.take, plc.queue.push
+
+    def recorded_take(tick=None):
+        cmd, event = take(tick)
+        took[plc.queue.tick - 1] = (np.asarray(cmd.position_counts).copy(), event)
+        return cmd, event
+
+    def recorded_push(tick, cmd):
+        pushed[int(tick)] = float(cmd.path_sample) if cmd.path_id else float("nan")
+        return push(tick, cmd)
+
+    plc.queue.take, plc.queue.push = recorded_take, recorded_push
+    try:
+        loop = _loop(plc, mapping)
+        sample0 = loop.next_write + 60
+        plan = Announced(_hold_of(loop), sample0)
+        first = sample0 - 2                  # the first slot missed: sample -2
+        stall.update({first: True, first + gap: False})
+        loop.add_path(plan.path)
+        seen = _drive(loop, 200, plan.command)
+        assert not loop.fault, loop.fault
+        assert 21 in plc.queue._paths, "the PLC never held the path"
+    finally:
+        plc.close()
+    # the announced slots reached the PLC's queue with their samples as the controller gave them
+    assert [pushed[k] for k in range(sample0 - 10, first)] == [float(s) for s in range(-10, -2)]
+    ticks = list(range(first, first + gap))
+    assert all(k not in pushed for k in ticks)
+    through = np.array([took[k][0] for k in ticks])
+    missed = np.array([mapping.target_position(plan.command(k).position_counts) for k in ticks])
+    # the reference: SetpointQueue (the class hw_sim runs) given the same slots in drive units
+    kw = {} if budget is None else {"extrapolate_ticks": budget}
+    ref = SetpointQueue(M, plc.period_s, **kw, **drive_limits(plc.plant.robot, plc.period_s))
+
+    def in_drive_units(c: DriveCommand) -> DriveCommand:
+        return DriveCommand.make(mapping.target_position(c.position_counts),
+                                 mapping.velocity_offset(c.velocity_ff_counts_per_s).astype(float), True, M,
+                                 path_id=c.path_id, path_sample=c.path_sample, path_rate=c.path_rate)
+
+    ref.reset(first - 5, in_drive_units(plan.command(first - 6)))
+    ref.add_path(mapping.drive_path(plan.path))
+    for k in range(first - 5, first + gap):
+        if k < first:
+            ref.push(k, in_drive_units(plan.command(k)))
+        want, event = ref.take(k)
+        if k >= first:
+            assert event == took[k][1] and np.array_equal(want.position_counts, took[k][0]), k
+    rest = mapping.target_position(plan.path.position_counts[0])
+    c = plc.queue.counters
+    if budget is None:
+        np.testing.assert_array_equal(through[:3], np.broadcast_to(rest, (3, M)))
+        np.testing.assert_array_equal(through, missed)
+        assert [took[k][1] for k in ticks] == ["extrapolated"] * gap
+        assert c.quick_stops == 0 and c.refused == 0 and c.starved == gap, c
+        assert len(seen) == 200 and np.all(seen[-1].state.status_word & 1)
+    else:
+        assert [took[k][1] for k in ticks[:4]] == ["extrapolated", "extrapolated", "stopping", "held"]
+        np.testing.assert_array_equal(through, np.broadcast_to(rest, (gap, M)))
+        assert c.path_stops == 1 and c.axis_stops == 0 and c.stopping == 1 and plc.queue.in_quick_stop, c
+        assert np.array_equal(took[max(took)][0], rest)        # the slots after the gap: ignored in the stop

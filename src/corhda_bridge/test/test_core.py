@@ -214,3 +214,64 @@ def test_a_9_tick_gap_at_the_seam_of_two_plans_carries_on_along_the_next_path(ne
         assert np.abs(through[-1] - wanted[-1]).max() > 100
     # the set-point of an applied command names its next path (for the PLC's queue: ST_Setpoint.nNextPathId)
     assert got[first_missed - 1][2].next_path_id == (b.path_id if next_path else 0)
+
+
+def _announced_commands(path: DrivePath, sample0: int, notice: int = 11) -> dict[int, DriveCommand]:
+    """A plan from hold as corhda_control.executor gives it: announced for ``notice`` ticks (its path at
+    samples -notice+1 .. 0, the EE at rest at sample 0), then along it; ``sample0`` is sample 0's tick.
+    Before the notice: the hold, enabled, on no path."""
+    out = {}
+    for k in range(sample0 - notice - 5, sample0 + path.num_samples):
+        s = k - sample0
+        if s <= -notice:
+            out[k] = DriveCommand.make(path.position_counts[0], None, True, M)
+        elif s <= 0:
+            out[k] = DriveCommand.make(path.position_counts[0], None, True, M, path_id=path.path_id,
+                                       path_sample=float(s), path_rate=1.0)
+        else:
+            out[k] = _cmd(path, s)
+    return out
+
+
+@pytest.mark.parametrize("budget", [10, 2], ids=["starts", "stops_before"])
+def test_a_plan_announced_at_sample_minus_3_then_starved_starts_on_its_tick_or_stays_at_rest(budget):
+    """The from-hold twin of the seam (6f1433c): the stream ends right after the command at sample -3.
+    The bridge's queue follows SetpointQueue tick by tick: the EE at rest at sample 0 for 3 ticks, then
+    along the path from sample 1 on the 4th (the very commands missed, as the controller goes on), and
+    the stream takes over again without a step. With an extrapolation budget (2) that ends before the
+    start, the stop latches at a negative sample: at rest at sample 0 at once, nothing moves."""
+    a = _back_to_back()[0]
+    sample0 = 30
+    cmds = _announced_commands(a, sample0)
+    missed = set(range(sample0 - 2, sample0 + 7))            # samples -2 .. 6: 9 ticks
+    core = BridgeCore(_mapping(), ROBOT, extrapolate_ticks=budget, hold_ticks=20)
+    ref = SetpointQueue(M, 0.001, extrapolate_ticks=budget, hold_ticks=20, **drive_limits(ROBOT, 0.001))
+    hold = DriveCommand.make(a.position_counts[0], None, False, M)
+    for q in (core.queue, ref):
+        q.reset(0, hold)
+    core.add_path(a)
+    ref.add_path(a)
+    got = {}
+    for k in range(min(cmds), sample0 + 40):
+        if k not in missed:
+            core.push(k, cmds[k])
+            ref.push(k, cmds[k])
+        sp = core.take(k)
+        want, event = ref.take(k)
+        assert sp.event == event, k
+        assert np.array_equal(_back(core, sp), want.position_counts), k
+        got[k] = (_back(core, sp), sp)
+    # the announced set-point carries its negative sample unchanged (the ring slot's fPathSample)
+    last = got[sample0 - 3][1]
+    assert last.event == "applied" and last.path_id == a.path_id and last.path_sample == -3.0
+    through = np.array([got[k][0] for k in sorted(missed)])
+    c = core.queue.counters
+    if budget == 10:
+        np.testing.assert_array_equal(through[:3], np.broadcast_to(a.position_counts[0], (3, M)))
+        np.testing.assert_array_equal(through, np.array([cmds[k].position_counts for k in sorted(missed)]))
+        assert c.quick_stops == 0 and c.refused == 0 and c.starved == len(missed), c
+    else:
+        assert [got[k][1].event for k in sorted(missed)[:4]] == [EXTRAPOLATED, EXTRAPOLATED, STOPPING, "held"]
+        np.testing.assert_array_equal(through, np.broadcast_to(a.position_counts[0], (len(missed), M)))
+        assert c.path_stops == 1 and c.axis_stops == 0 and c.stopping == 1 and core.queue.in_quick_stop, c
+        assert np.array_equal(got[sample0 + 39][0], a.position_counts[0])     # the commands after it: ignored

@@ -134,3 +134,26 @@ def test_every_field_of_a_ring_slot_reaches_the_plcs_queue_in_st_and_in_its_mirr
         assert f'slot["{field}"]' in mirror, f"PlcProgram.cycle does not read slot[{field!r}]"
     queue = (PLC / "FB_SetpointQueue.st").read_text()
     assert re.search(r"\bnNextPathId\s*:\s*UDINT;", queue), "ST_QueueCommand has no nNextPathId"
+
+
+def _method(text: str, name: str) -> str:
+    """The body of METHOD ``name`` without its comments."""
+    m = re.search(rf"^METHOD {name}\b.*?^END_METHOD", text, flags=re.S | re.M)
+    assert m, f"no METHOD {name}"
+    return re.sub(r"\(\*.*?\*\)", "", m.group(0), flags=re.S)
+
+
+def test_the_plcs_branch_keeps_an_announced_plan_at_rest_as_its_mirror_does():
+    """The rule of a sample < 0 (a plan from rest, announced: 6f1433c) in the ST the emulator does not run:
+    M_Advance, braking at a negative sample, is at rest at once without the stop law touching the rate or
+    the sample (_Branch.advance); M_Setpoint clamps the sample to [0, N-1] (DrivePath._where), so the
+    announced plan's set-point is its sample 0."""
+    queue = (PLC / "FB_SetpointQueue.st").read_text()
+    adv = _method(queue, "M_Advance")
+    guard = re.search(r"IF\s+bBraking\s+AND\s+fBrSample\s*<\s*0\.0\s+THEN\s+bBrAtRest\s*:=\s*TRUE;\s+ELSE\b", adv)
+    assert guard, "M_Advance: no 'braking at a sample < 0: at rest' branch first"
+    law = adv.index("fBrRate := MAX(fBrRate - fPeriod")
+    assert guard.end() < law, "M_Advance: the stop law is not in the ELSE of the negative-sample rule"
+    setpoint = _method(queue, "M_Setpoint")
+    assert re.search(r"fS\s*:=\s*MIN\(MAX\(fSample,\s*0\.0\),\s*INT_TO_LREAL\(nLast\)\);", setpoint), \
+        "M_Setpoint does not clamp the sample to [0, N-1] as DrivePath._where does"
