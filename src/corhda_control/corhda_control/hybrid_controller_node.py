@@ -94,6 +94,8 @@ from corhda_ros.ros_qos import (
     run_node,
 )
 
+#: the plan-preparing worker's niceness under normal scheduling (prepare_niceness -1)
+PREPARE_NICENESS_NORMAL = 10
 #: what the plan-preparing worker process imports before its first plan
 _PREPARE_MODULES = ("corhda_control.executor", "corhda_control.hce", "corhda_control.pretension",
                     "corhda_fd.force_distribution")
@@ -148,10 +150,13 @@ class HybridControllerNode(ManagedNode):
                         f"0 in lockstep (the plant waits); in realtime {DEFAULT_LOOKAHEAD_TICKS} under "
                         f"SCHED_FIFO, {NORMAL_SCHEDULING_LOOKAHEAD_TICKS} without (docs/realtime.md)",
             integer_range=[IntegerRange(from_value=-1, to_value=20)], read_only=True))
-        d("prepare_niceness", 10, ParameterDescriptor(
+        d("prepare_niceness", -1, ParameterDescriptor(
             description="realtime: how much lower (nice) the plan-preparing worker process runs than this "
-                        "one, so its bursts never take the CPU from the 1 kHz loops (0..19)",
-            integer_range=[IntegerRange(from_value=0, to_value=19)], read_only=True))
+                        "one (0..19), so its bursts never take the CPU from the 1 kHz loops under normal "
+                        "scheduling; -1: 10 under normal scheduling, 0 where the loops run SCHED_FIFO (no "
+                        "normal process preempts them; niced, the worker lost to every other normal process "
+                        "and plans were 'not prepared after 0.5 s' on a slow day)",
+            integer_range=[IntegerRange(from_value=-1, to_value=19)], read_only=True))
         d("state_timeout_s", 0.05, ParameterDescriptor(
             description="realtime: newest drive state older than this -> fault (liveness); at most stop_time_s "
                         "(a longer silence could not be told from a drive side that stopped)",
@@ -274,7 +279,11 @@ class HybridControllerNode(ManagedNode):
             # realtime: plans are prepared in a worker process (niced). A worker thread shares the
             # GIL: preempted while holding it (normal scheduling, a busy machine), it stalls the loop
             # for the time slices of whatever runs instead (measured 10-20 ms, the drives starved)
-            self._prep_pool = worker_process_pool(int(gp("prepare_niceness").value), _PREPARE_MODULES)
+            nice = int(gp("prepare_niceness").value)
+            if nice < 0:
+                prio = int(gp("sched_priority").value)
+                nice = 0 if prio > 0 and fifo_allowed(prio) else PREPARE_NICENESS_NORMAL
+            self._prep_pool = worker_process_pool(nice, _PREPARE_MODULES)
             # the first FD in a fresh process builds its caches (~0.5 s): not in the first plan's preparation
             # (a drive path's rest FD), which has force_plan_timeout_s
             self._prep_pool.submit(hold_tensions, self.robot, self._ee, self.home_pose).result()
