@@ -102,7 +102,7 @@ def test_realtime_graph_across_two_hosts(two_hosts, tmp_path):
     m = re.search(r"(\d+) picks done, (\d+) rejected, (\d+) aborted", out.stdout)
     assert m, log
     done = int(m.group(1))
-    fault = "" if out.returncode == 0 else next((ln for ln in out.stdout.splitlines()
+    fault = "" if out.returncode == 0 else next((ln for ln in (out.stdout + out.stderr).splitlines()
                                                  if "the controller stopped the robot" in ln), "")
     # every drive state and command crossed the veth pair: >= 1 kHz x ~150 B each way for seconds
     crossed = _veth_bytes(ns_a, dev_a) - before

@@ -30,3 +30,4 @@ parameters:
   tension_timeout_s: 10.0
   start_tolerance_m: 0.001
   force_plan_timeout_s: 0.5
+  prepare_timeout_s: 3.0                 # realtime: wait this long for a plan's preparation (beside the loop)

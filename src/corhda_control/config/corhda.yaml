@@ -42,6 +42,7 @@ parameters:
   # plans
   start_tolerance_m: 0.001                # a plan must start within this of the held lengths
   force_plan_timeout_s: 0.5               # wait this long for a missing force plan, then reject
+  prepare_timeout_s: 3.0                 # realtime: wait this long for a plan's preparation (beside the loop)
 assumptions:
   parameters.k_i_ramp_s: "the K_i transition law is not given (L844); sin^2 ramp over 100 ms (models.md 6 #11)"
   parameters.integrator_limit_counts: "anti-windup not described; clamp ~ 20 mm of cable (control.md 7.2)"

@@ -131,7 +131,8 @@ class ControllerCore:
         self.fe_scale = 1.0 if self.feedback is None else float(self.feedback.fe_equivalent(robot))
         self.executor = PlanExecutor(self.ff, params.period_s, params.start_tolerance_m,
                                      params.force_plan_timeout_s, params.stop_time_s, hold_fd=hold_fd,
-                                     start_notice_ticks=params.start_notice_ticks)
+                                     start_notice_ticks=params.start_notice_ticks,
+                                     prepare_timeout_s=params.prepare_timeout_s)
         self.executor.ee = ee
         self.watchdog = Watchdog(params.watchdog_ticks)
         #: the least missing states that fault (set_watchdog_floor): realtime judges state age instead
@@ -235,7 +236,8 @@ class ControllerCore:
             self.feedback = self.law.feedback
             self.fe_scale = 1.0 if self.feedback is None else float(self.feedback.fe_equivalent(self.robot))
             self.executor = PlanExecutor(self.ff, new.period_s, new.start_tolerance_m, new.force_plan_timeout_s,
-                                         new.stop_time_s, hold_fd=hold_fd, start_notice_ticks=new.start_notice_ticks)
+                                         new.stop_time_s, hold_fd=hold_fd, start_notice_ticks=new.start_notice_ticks,
+                                         prepare_timeout_s=new.prepare_timeout_s)
             self.executor.external_prepare = external_prepare
             self.executor.ee = ee
             self.executor.events.extend(events)
@@ -253,6 +255,8 @@ class ControllerCore:
             ex = self.executor
             ex.start_tolerance = new.start_tolerance_m
             ex.force_timeout_ticks = int(np.ceil(new.force_plan_timeout_s / new.period_s))
+            ex.prepare_timeout_ticks = int(np.ceil(new.prepare_timeout_s / new.period_s))
+            ex.start_notice_ticks = int(new.start_notice_ticks)
             ex.stop_time = new.stop_time_s
         self.watchdog.limit = max(new.watchdog_ticks, self.watchdog_floor_ticks)
         self.encoders.stuck_ticks = int(new.stuck_encoder_ticks)

@@ -137,7 +137,7 @@ CONFIG_PARAMETERS = (
     "stuck_encoder_ticks",
     "stuck_encoder_travel_counts",
     "tension_ramp_s", "tension_tolerance_counts", "tension_settle_ticks", "tension_timeout_s",
-    "start_tolerance_m", "force_plan_timeout_s",
+    "start_tolerance_m", "force_plan_timeout_s", "prepare_timeout_s",
 )
 GAIN_FIELDS = ("k_hl", "k_i_min", "k_i_max", "t_v_s", "t_d_s")
 
@@ -251,6 +251,7 @@ class ControllerParams:
     # --- plans ---
     start_tolerance_m: float              # a plan must start within this of the held lengths
     force_plan_timeout_s: float           # wait this long for a missing force plan, then reject
+    prepare_timeout_s: float              # realtime: wait this long for a plan's preparation, then reject
     # --- transport (issue R1): the command answering the state of tick k is for tick k + d ---
     lookahead_ticks: int                  # d
     delay_compensation: str               # DELAY_COMPENSATIONS: FE error corrected by the set-points in flight
@@ -324,6 +325,10 @@ PARAMETER_SPECS: dict[str, tuple[str, float | None, float | None]] = {
     "tension_timeout_s": ("tensioning time-out [s]", 0.01, 600.0),
     "start_tolerance_m": ("max |plan start - held lengths| to start a plan [m]", 0.0, 1.0),
     "force_plan_timeout_s": ("wait for a missing force plan before rejecting [s]", 0.0, 60.0),
+    # holding while a plan is prepared beside the loop is safe; the preparation's time is CPU the
+    # loops leave over (a 1.5 s plan on the slow day of 2026-12-24 took more than 0.5 s)
+    "prepare_timeout_s": ("realtime: wait for a plan's preparation (pretension, model terms; computed beside the "
+                          "loop) before rejecting it [s]", 0.0, 60.0),
     "stretch_smoothing_s": ("sigma of the zero-phase Gaussian smoothing of the planned elastic stretch [s]",
                             0.0, 0.1),
     "pretension_margin_n": ("pretension scheduling: floor raised by this at full dynamics [N] (0: off)",
