@@ -103,10 +103,14 @@ class ModelFeedforward:
         return following_error_counts(self.drive, motor_torque(self.winch, self.friction, f, z, z))
 
     def compute(self, ik_lengths_m: np.ndarray, rates_mps: np.ndarray, accels_mps2: np.ndarray,
-                tensions_n: np.ndarray, along_plan: bool = True) -> FeedforwardTerms:
+                tensions_n: np.ndarray, along_plan: bool = True,
+                lead_stretch_m: tuple[np.ndarray, np.ndarray] | None = None) -> FeedforwardTerms:
         """All terms for (N, m) (or (m,)) planned lengths, rates, accelerations and tensions.
         ``along_plan`` False treats (N, m) rows as independent poses at rest (no derivative or
-        smoothing along the rows), e.g. the steps of the tensioning ramp."""
+        smoothing along the rows), e.g. the steps of the tensioning ramp. ``lead_stretch_m``
+        (a plan queued back to back, :func:`executor.lead_stretch`): (raw stretch (K, m) of the
+        previous plan's last rows, its last row the join sample; the stretch it commands there (m,)):
+        the smoothing sees across the join and the stretch starts from the commanded one."""
         arrays = [np.asarray(a, dtype=float) for a in (ik_lengths_m, rates_mps, accels_mps2, tensions_n)]
         shape = arrays[0].shape
         names = ("ik_lengths_m", "rates_mps", "accels_mps2", "tensions_n")
@@ -130,7 +134,16 @@ class ModelFeedforward:
             if p.stretch_smoothing_s > 0.0:
                 # zero phase (the whole plan is known): the drum can wind a stretch whose rate
                 # changes within a few ms, not one whose rate jumps at every corner of the FD
-                stretch = gaussian_filter1d(stretch, p.stretch_smoothing_s / p.period_s, axis=0, mode="nearest")
+                sigma = p.stretch_smoothing_s / p.period_s
+                if lead_stretch_m is not None:
+                    raw_prev, end_prev = (np.asarray(a, dtype=float) for a in lead_stretch_m)
+                    joined = gaussian_filter1d(np.concatenate([raw_prev[:-1], stretch]), sigma, axis=0,
+                                               mode="nearest")[raw_prev.shape[0] - 1:]
+                    # the previous plan's end cannot change: start from it, fade to the joined smoothing
+                    fade = np.exp(-0.5 * (np.arange(joined.shape[0]) / (2.0 * sigma)) ** 2)[:, None]
+                    stretch = joined + (end_prev - joined[0]) * fade
+                else:
+                    stretch = gaussian_filter1d(stretch, sigma, axis=0, mode="nearest")
                 l0 = l_free - stretch
             stretch_rate, stretch_accel = sample_derivatives(stretch, p.period_s)
         theta = length_to_counts(self.winch, l0)

@@ -574,7 +574,8 @@ class HybridControllerNode(ManagedNode):
         # worker thread in lockstep, a worker process in realtime), installed between ticks when ready
         executor = self.core.executor
         try:
-            future = self._prep_pool.submit(prepare_plan, executor.ff, executor.period, tp, fp, executor.ee)
+            future = self._prep_pool.submit(prepare_plan, executor.ff, executor.period, tp, fp, executor.ee,
+                                            executor.lead_for(tp.plan_id))
         except RuntimeError as exc:          # e.g. the worker process was killed: the plan is refused
             executor.prepare_failed(tp.plan_id, f"{type(exc).__name__}: {exc}")
             for ev in self.core.pop_events():

@@ -5,7 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from corhda_control.executor import ForcePlan, PlanError, PlanExecutor, TrajectoryPlan, fc_mask_from_pairs
+from corhda_control.executor import (
+    ForcePlan,
+    PlanError,
+    PlanExecutor,
+    TrajectoryPlan,
+    fc_mask_from_pairs,
+    prepare_plan,
+)
 from corhda_control.hce import ModelFeedforward
 
 M = 8
@@ -271,3 +278,56 @@ def test_external_prepare_waits_for_the_prepared_plan_and_never_computes_it_in_a
     ev = ex.pop_events()
     assert ev[-1].status == "rejected" and ev[-1].reason == "plan preparation failed: ValueError: no pretension"
     assert not ex.queue
+
+
+def _ramp_force(pid, n, start, end):
+    f = np.linspace(start, end, n)[:, None] * np.ones(M)
+    return ForcePlan.build(pid, f, np.full(n, True), fc_mask_from_pairs(np.zeros(n, int), ((5, 6), (7, 8)), M))
+
+
+@pytest.mark.parametrize("n1", [50, 300])       # 300 > LEAD_ROWS: the lead is recomputed from the tail
+def test_a_plan_queued_back_to_back_starts_from_the_stretch_the_previous_one_commands(ex, n1):
+    ff = ex.ff
+    assert ff.params.stretch_smoothing_s > 0.0 and ff.params.elastic_correction
+    p1, f1 = line_plan("a", 1.0, 0.1, n1), _ramp_force("a", n1, 40.0, 120.0)    # ends stretched more
+    p2, f2 = line_plan("b", p1.lengths_m[-1], -0.05, 30), _ramp_force("b", 30, 40.0, 60.0)
+    _, t1 = prepare_plan(ff, 1e-3, p1, f1)
+    _, alone = prepare_plan(ff, 1e-3, p2, f2)
+    fp2, joined = prepare_plan(ff, 1e-3, p2, f2, lead=(p1, f1))
+    # the join sample is both plans' (b starts on a's last tick): one commanded angle there
+    np.testing.assert_allclose(joined.theta_counts[0], t1.theta_counts[-1], rtol=0, atol=1e-6)
+    assert np.max(np.abs(alone.theta_counts[0] - t1.theta_counts[-1])) > 1.0     # from rest: a step
+    np.testing.assert_allclose(joined.theta_counts[-1], alone.theta_counts[-1], atol=1e-3)   # faded out
+    np.testing.assert_array_equal(fp2.tensions_n, prepare_plan(ff, 1e-3, p2, f2)[0].tensions_n)
+    # the executor prepares b ahead behind the running a with a as its lead, and plays it so
+    assert ex.submit_trajectory(p1) and ex.submit_force_plan(f1)
+    ex.tick()
+    assert ex.submit_trajectory(p2) and ex.submit_force_plan(f2)
+    assert ex.lead_for("b")[0] is p1
+    _, _, terms = ex.next_prepared()
+    np.testing.assert_allclose(terms.theta_counts, joined.theta_counts)
+    out = [ex.tick() for _ in range(n1 + 2)]
+    th = np.array([r.theta_counts for r in out])
+    assert out[n1 - 2].plan_id == "b"
+    assert np.max(np.abs(np.diff(th[n1 - 6:n1 + 2], axis=0))) < 2.0 * np.max(np.abs(np.diff(th[:n1 - 6], axis=0)))
+
+
+def test_a_plan_from_hold_is_prepared_without_a_lead(ex):
+    p1, f1 = line_plan("a", 1.0, 0.1, 50), _ramp_force("a", 50, 40.0, 120.0)
+    p2, f2 = line_plan("b", p1.lengths_m[-1], -0.05, 30), _ramp_force("b", 30, 40.0, 60.0)
+    assert ex.submit_trajectory(p1) and ex.submit_force_plan(f1)
+    assert ex.lead_for("a") is None                             # nothing runs: from hold
+    _, _, terms = ex.next_prepared()
+    np.testing.assert_array_equal(terms.theta_counts, prepare_plan(ex.ff, 1e-3, p1, f1)[1].theta_counts)
+    assert ex.submit_trajectory(p2) and ex.submit_force_plan(f2)
+    assert ex.lead_for("b")[0] is p1                            # queued behind a
+    while ex.active_plan_id != "b":
+        ex.tick()
+    ex.stop("test")                                             # b stopped: a plan queued now is from hold
+    while ex.active_plan_id is not None:
+        ex.tick()
+    p3 = line_plan("c", ex.current.lengths_m, 0.02, 20)
+    assert ex.submit_trajectory(p3) and ex.submit_force_plan(force_plan("c", 20))
+    assert ex.lead_for("c") is None
+    np.testing.assert_array_equal(ex.next_prepared()[2].theta_counts,
+                                  prepare_plan(ex.ff, 1e-3, p3, force_plan("c", 20))[1].theta_counts)
