@@ -46,8 +46,9 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.ndimage import gaussian_filter1d
 
-from .hce import FeedforwardTerms, ModelFeedforward
+from .hce import FeedforwardTerms, ModelFeedforward, free_cable_length
 from .pretension import floor_lift, scheduled_tensions
 
 
@@ -96,18 +97,48 @@ def rest_terms(ff: ModelFeedforward, tr: TrajectoryPlan, tensions_n: np.ndarray,
     return t.theta_counts, t.fe_set_counts
 
 
-def prepare_plan(ff: ModelFeedforward, period_s: float, tr: TrajectoryPlan, fp: ForcePlan, ee: str | None = None
-                 ) -> tuple[ForcePlan, FeedforwardTerms]:
-    """The plan as it will run (:meth:`PlanExecutor.prepare`): a module-level function of picklable
-    arguments, so that it also runs in another process. ``ee`` is the end-effector of the rest FD
-    of the drive path (:func:`rest_terms`)."""
+#: rows of the previous plan a plan queued behind it sees (:func:`lead_stretch`): the pretension
+#: lift of its last rows needs ~5 pretension smoothing times (20 ms) of plan before them
+LEAD_ROWS = 128
+
+
+def _lifted(ff: ModelFeedforward, period_s: float, tr: TrajectoryPlan, tensions_n: np.ndarray) -> np.ndarray:
     p = ff.params
     if p.pretension_margin_n > 0.0 or p.pretension_floor_n > 0.0:
-        lifted = scheduled_tensions(ff.robot, tr.poses, tr.accels_mps2, fp.tensions_n, p.pretension_margin_n,
-                                    p.pretension_accel_ref_mps2, p.pretension_smoothing_s, period_s,
-                                    floor_n=p.pretension_floor_n)
-        fp = dataclasses.replace(fp, tensions_n=lifted)
-    terms = ff.compute(tr.lengths_m, tr.rates_mps, tr.accels_mps2, fp.tensions_n)
+        return scheduled_tensions(ff.robot, tr.poses, tr.accels_mps2, tensions_n, p.pretension_margin_n,
+                                  p.pretension_accel_ref_mps2, p.pretension_smoothing_s, period_s,
+                                  floor_n=p.pretension_floor_n)
+    return tensions_n
+
+
+def lead_stretch(ff: ModelFeedforward, period_s: float, prev: tuple[TrajectoryPlan, ForcePlan]
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """(raw elastic stretch (K, m) of the previous plan's last rows as it runs, the smoothed stretch it
+    commands on its last row (m,)): recomputed from its last :data:`LEAD_ROWS` rows as submitted (the
+    same lift and smoothing there as for the whole plan), a pure function of the previous plan."""
+    tr, fp = prev
+    k = min(tr.num_samples, LEAD_ROWS)
+    tail = dataclasses.replace(tr, poses=tr.poses[-k:], lengths_m=tr.lengths_m[-k:], rates_mps=tr.rates_mps[-k:],
+                               accels_mps2=tr.accels_mps2[-k:])
+    f = _lifted(ff, period_s, tail, fp.tensions_n[-k:])
+    raw = f * free_cable_length(ff.robot, tail.lengths_m) / ff.params.axial_stiffness_n
+    sigma = ff.params.stretch_smoothing_s / ff.params.period_s
+    end = gaussian_filter1d(raw, sigma, axis=0, mode="nearest")[-1] if sigma > 0.0 else raw[-1]
+    return raw, end
+
+
+def prepare_plan(ff: ModelFeedforward, period_s: float, tr: TrajectoryPlan, fp: ForcePlan, ee: str | None = None,
+                 lead: tuple[TrajectoryPlan, ForcePlan] | None = None) -> tuple[ForcePlan, FeedforwardTerms]:
+    """The plan as it will run (:meth:`PlanExecutor.prepare`): a module-level function of picklable
+    arguments, so that it also runs in another process. ``ee`` is the end-effector of the rest FD
+    of the drive path (:func:`rest_terms`). ``lead``: the plan (as submitted) this one is queued
+    behind, back to back (:meth:`PlanExecutor.lead_for`); the planned stretch then starts from the
+    one the previous plan commands at the join, its smoothing seeing across it (None: from hold)."""
+    fp = dataclasses.replace(fp, tensions_n=_lifted(ff, period_s, tr, fp.tensions_n))
+    lead_s = None
+    if lead is not None and ff.params.elastic_correction and ff.params.stretch_smoothing_s > 0.0:
+        lead_s = lead_stretch(ff, period_s, lead)
+    terms = ff.compute(tr.lengths_m, tr.rates_mps, tr.accels_mps2, fp.tensions_n, lead_stretch_m=lead_s)
     theta_rest, fe_rest = rest_terms(ff, tr, fp.tensions_n, ee)
     return fp, dataclasses.replace(terms, theta_rest_counts=theta_rest, fe_rest_counts=fe_rest)
 
@@ -260,6 +291,8 @@ class PlanExecutor:
         self.dropped_events = 0
         self.tick_count = 0
         self._active: _Bound | None = None
+        #: the active plan as submitted (the lead of a plan queued behind it, :meth:`lead_for`)
+        self._active_raw: tuple[TrajectoryPlan, ForcePlan] | None = None
         self._k = 0
         self._stopping = False
         self._phase = 0.0
@@ -430,17 +463,31 @@ class PlanExecutor:
             tr, fp = self.trajectories.get(pid), self.force_plans.get(pid)
             if tr is None or fp is None:
                 return None
-            pre = self.prepared[pid] = self.prepare(tr, fp)
+            pre = self.prepared[pid] = self.prepare(tr, fp, self.lead_for(pid))
         return None if pre is None else (pid, pre[0], pre[1])
 
-    def prepare(self, tr: TrajectoryPlan, fp: ForcePlan) -> tuple[ForcePlan, FeedforwardTerms]:
-        """The plan as it will run: the force plan with its scheduled pretension and the model terms,
-        batched. A pure function of the plan (no executor state is touched), so a caller may run it
-        ahead of time, in another thread, and hand the result in through :attr:`prepared`; otherwise
-        it runs when the plan starts."""
-        return prepare_plan(self.ff, self.period, tr, fp, self.ee)
+    def lead_for(self, pid: str) -> tuple[TrajectoryPlan, ForcePlan] | None:
+        """The plan (as submitted) that queued plan ``pid`` will start behind, back to back: the one
+        queued before it, or the running plan if ``pid`` is next (None: it starts from hold, or the
+        previous plan's force plan is not in yet). The ``lead`` of :func:`prepare_plan`."""
+        if pid not in self.queue:
+            return None
+        i = self.queue.index(pid)
+        if i > 0:
+            prev = self.queue[i - 1]
+            tr, fp = self.trajectories.get(prev), self.force_plans.get(prev)
+            return None if tr is None or fp is None else (tr, fp)
+        return self._active_raw if self._active is not None and not self._stopping else None
 
-    def _try_start(self) -> None:
+    def prepare(self, tr: TrajectoryPlan, fp: ForcePlan, lead: tuple[TrajectoryPlan, ForcePlan] | None = None
+                ) -> tuple[ForcePlan, FeedforwardTerms]:
+        """The plan as it will run: the force plan with its scheduled pretension and the model terms,
+        batched. A pure function of the plan and its ``lead`` (:meth:`lead_for`; no executor state is
+        touched), so a caller may run it ahead of time, in another thread, and hand the result in
+        through :attr:`prepared`; otherwise it runs when the plan starts."""
+        return prepare_plan(self.ff, self.period, tr, fp, self.ee, lead)
+
+    def _try_start(self, lead: tuple[TrajectoryPlan, ForcePlan] | None = None) -> None:
         pid = self.queue[0]
         tr = self.trajectories[pid]
         fp = self.force_plans.get(pid)
@@ -466,8 +513,10 @@ class PlanExecutor:
         del self.trajectories[pid]
         del self.force_plans[pid]
         pre = self.prepared.pop(pid, None)
-        fp, terms = pre if pre is not None else self.prepare(tr, fp)
+        raw = (tr, fp)
+        fp, terms = pre if pre is not None else self.prepare(tr, fp, lead)
         self._active = _Bound(tr, fp, terms)
+        self._active_raw = raw
         self._k = 0
         self._stopping = False
         self._event(pid, "started")
@@ -555,10 +604,11 @@ class PlanExecutor:
         if self._k >= b.n - 1:
             self._k = b.n - 1
             ref = b.row(self._k, True)
+            lead = self._active_raw
             self._finish("finished")
             self._current = ref
             if allow_start and self.queue:
-                self._try_start()             # back to back: the next plan starts here, at its sample 0
+                self._try_start(lead)         # back to back: the next plan starts here, at its sample 0
             return ref
         self._current = b.row(self._k, True)
         return self._current
