@@ -9,7 +9,7 @@ the force-distribution node). Rules:
 - sample 0 of a plan is its initial state: it must equal the held reference (within
   ``start_tolerance_m`` on every cable length) and is not replayed; the tick that starts a
   plan from hold outputs its sample 1 after an announcement: for ``start_notice_ticks`` ticks the
-  executor outputs the held pose at rest (the plan's sample 0) while :meth:`PlanExecutor.path_position`
+  executor still outputs the hold (the plan's sample 0 is its pose) while :meth:`PlanExecutor.path_position`
   counts up from -start_notice_ticks to 0 on the plan's path, so a drive side whose stream ends
   during the notice starts the plan on the very tick the executor does or, starved longer than its
   extrapolation, has latched its stop by then. A plan queued behind another starts on the tick that
@@ -598,8 +598,10 @@ class PlanExecutor:
             self._current = self._stop_row()
             return self._current
         self._k += 1
-        if self._k <= 0:        # announced, not yet moving: the held pose (the plan's sample 0) at rest
-            self._current = b.row(0, False)
+        if self._k <= 0:
+            # announced, not yet moving: still the hold (its FD, FC pair and gains: the plan takes over
+            # on its first moving tick, as without a notice); only the drive path label says what comes
+            self._current = self._hold
             return self._current
         if self._k >= b.n - 1:
             self._k = b.n - 1

@@ -98,8 +98,10 @@ def test_a_plan_from_hold_is_announced_on_its_path_before_it_moves(robot, params
     for _ in range(6):
         r = e.tick()
         rows.append((r.plan_id, r.sample, r.moving, e.path_position()))
-    assert rows == [("a", 0, False, (-3.0, 1.0)), ("a", 0, False, (-2.0, 1.0)), ("a", 0, False, (-1.0, 1.0)),
-                    ("a", 0, False, (0.0, 1.0)), ("a", 1, True, (1.0, 1.0)), ("a", 2, True, (2.0, 1.0))]
+    # the notice is still the hold (its reference), labelled with the plan's path at samples -3 .. 0
+    assert rows == [(None, 0, False, (-3.0, 1.0)), (None, 0, False, (-2.0, 1.0)), (None, 0, False, (-1.0, 1.0)),
+                    (None, 0, False, (0.0, 1.0)), ("a", 1, True, (1.0, 1.0)), ("a", 2, True, (2.0, 1.0))]
+    assert e.active_plan_id == "a"
     np.testing.assert_allclose(e.tick().lengths_m, p1.lengths_m[3])
     # a stop during the notice: back to hold at once
     e2 = PlanExecutor(ModelFeedforward(robot, params), 1e-3, 1e-3, 0.05, 0.05, start_notice_ticks=4)
