@@ -755,7 +755,7 @@ def test_a_controller_stopped_mid_pick_in_realtime_leaves_every_cable_taut(tmp_p
         if reached:
             break
         # a slow machine: the run stopped on its own before the first motion; it must have been safe
-        fault = "; ".join(str(r) for r in summary["cycles"]["reject_abort_reasons"]) or out[-500:]
+        fault = "; ".join(str(r) for r in summary.get("cycles", {}).get("reject_abort_reasons", [])) or out[-500:]
         assert not realtime_run_problems(summary, 3, 0, fault or "stopped"), out[-3000:]
     else:
         pytest.skip("every realtime run stopped on its own (safely) before its first motion: this machine was "

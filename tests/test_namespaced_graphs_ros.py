@@ -291,5 +291,9 @@ def test_two_namespaced_graphs_run_side_by_side(ros_domain, tmp_path):
     for ns, pick in PICKS.items():
         other = PICKS["robot_b" if ns == "robot_a" else "robot_a"]
         path = tf_pairs[(f"{ns}/{rc.FIXED_FRAME}", f"{ns}/{rc.EE_FRAME}")]     # O' (the picks are upright)
-        assert np.min(np.linalg.norm(path + offset - np.asarray(pick), axis=1)) < 0.02, ns   # its own EE
+        # its own EE: near its own pick (the truth above: within 2 cm), never near the other's. TF is a
+        # stream of samples a loaded machine may thin out around the pick's 0.1 s dwell (CI, slow day:
+        # the nearest sample 3.9 cm away), so "near" is a quarter of the distance between the two picks
+        near = 0.25 * float(np.linalg.norm(np.asarray(pick) - np.asarray(other)))
+        assert np.min(np.linalg.norm(path + offset - np.asarray(pick), axis=1)) < near, ns
         assert np.min(np.linalg.norm(path + offset - np.asarray(other), axis=1)) > 0.1, ns
