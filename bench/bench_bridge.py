@@ -33,6 +33,8 @@ from pathlib import Path
 
 import numpy as np
 
+REPO = Path(__file__).resolve().parents[1]
+
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_tick_budget import machine_state  # noqa: E402
 
@@ -151,13 +153,15 @@ def bench_bridge(ticks: int, log: Path) -> tuple[dict[str, float], dict[str, flo
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--ticks", type=int, default=2000, help="ticks per drive side (the first 10 %% not counted)")
-    ap.add_argument("--log", default="/tmp/bench_bridge_plc_emulator.log", help="the emulator's output")
+    ap.add_argument("--log", default=str(REPO / "log" / "bench" / "bench_bridge_plc_emulator.log"),
+                    help="the emulator's output (default: log/bench/ in the repository)")
     args = ap.parse_args(argv)
     if args.ticks < 100:
         ap.error("--ticks: at least 100")
     state = machine_state()
     ref0 = cpu_reference()
     hw = bench_hw_sim(args.ticks)
+    Path(args.log).parent.mkdir(parents=True, exist_ok=True)
     core, ads, address = bench_bridge(args.ticks, Path(args.log))
     ref1 = cpu_reference()
     ref = min(ref0.us, ref1.us)
