@@ -543,6 +543,11 @@ class PlcEmulator:
                 self.on_cycle(self.tick, self.plant)
 
 
+#: deterministic mode: the bridge's heartbeat is lost after this much wall time too (besides the
+#: cycles of BRIDGE_HEARTBEAT_TIMEOUT_TICKS): a CI machine stalled the bridge's thread for > 50 ms
+DETERMINISTIC_HEARTBEAT_S = 0.5
+
+
 class PlcProgram:
     """The PLC program's logic per cycle (the Structured Text's Python mirror: plc/MAIN.st; every unit
     and its mirror in corhda_bridge.plc_source.MIRRORS)."""
@@ -553,6 +558,7 @@ class PlcProgram:
         self.loaded = [0] * pl.MAX_PATHS
         self.hb_last = 0
         self.hb_age = 0
+        self.hb_wall = time.monotonic()   # when the heartbeat last changed (deterministic mode's judge)
         self.epoch = 0
         self.heartbeat_timeout = int(heartbeat_timeout_ticks)
         self.read_tick = 0
@@ -623,10 +629,15 @@ class PlcProgram:
                     plc.header["sFault"] = b""
                 hb = int(b["nHeartbeat"])
                 if hb != self.hb_last:
-                    self.hb_last, self.hb_age = hb, 0
+                    self.hb_last, self.hb_age, self.hb_wall = hb, 0, time.monotonic()
                 elif self.streaming:
                     self.hb_age += 1
-                    if self.hb_age == self.heartbeat_timeout:
+                    # deterministic mode (emulator only: the real task is realtime, MAIN.st counts cycles)
+                    # runs its cycles at the bridge's pace, then on at 1 kHz: a bridge descheduled on a
+                    # loaded machine is not a dead one, so its silence also takes DETERMINISTIC_HEARTBEAT_S
+                    late = (plc.mode != "deterministic"
+                            or time.monotonic() - self.hb_wall >= DETERMINISTIC_HEARTBEAT_S)
+                    if self.hb_age >= self.heartbeat_timeout and late:   # latched once (M_Fault)
                         self._fault(pl.PLC_FAULT_BRIDGE_HEARTBEAT,
                                     f"bridge heartbeat lost at tick {k} (unchanged for {self.hb_age} cycles)")
                 self._take_paths()

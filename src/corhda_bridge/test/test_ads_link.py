@@ -17,6 +17,7 @@ from corhda_bridge.ads_transport import AdsLink, AdsLinkError  # noqa: E402
 from corhda_bridge.bridge_loop import BridgeLoop, feedback_of  # noqa: E402
 from corhda_bridge.core import BridgeCore  # noqa: E402
 from corhda_bridge.plc_emulator import (  # noqa: E402
+    DETERMINISTIC_HEARTBEAT_S,
     INJECT_STALL_RING,
     EmulatorError,
     PlcEmulator,
@@ -374,13 +375,15 @@ def test_a_deterministic_bridge_without_commands_keeps_its_heartbeat(plc, mappin
     _drive(loop, 50, lambda t: DriveCommand.make(hold, None, False, M))
     assert not loop.fault, loop.fault
     last = loop.next_write
+    # 300 cycles on its own, and longer than deterministic mode's wall-clock patience with a silent bridge
+    run = 300 + int(DETERMINISTIC_HEARTBEAT_S / plc.period_s)
     deadline = time.monotonic() + 30.0
-    while time.monotonic() < deadline and not loop.fault and plc.tick < last + 300:
+    while time.monotonic() < deadline and not loop.fault and plc.tick < last + run:
         loop.poll()
         loop.pump()
         time.sleep(0.001)
     if keepalive_s < 1.0:
-        assert plc.tick >= last + 300 and not loop.fault, loop.fault       # 300 cycles on its own, no fault
+        assert plc.tick >= last + run and not loop.fault, loop.fault       # on its own, no fault
         assert int(plc.header["nFaultCode"]) == pl.PLC_FAULT_NONE and plc.queue.counters.starved == 0
     else:
         assert loop.fault_kind == "plc_fault" and "bridge heartbeat lost" in loop.fault, loop.fault
