@@ -147,11 +147,10 @@ def _speed(probe: GraphProbe, rows: int = 1) -> float:
     return float(np.max(np.linalg.norm(tw[:, :3], axis=1))) if len(tw) else 0.0
 
 
-@pytest.mark.parametrize("fault,kind", [("plc_stop", "plc_stop"), ("symbol_version", "symbol_version"),
-                                        ("ring_stall", "ring_")])
-def test_an_ads_fault_mid_pick_ends_in_the_stop_along_the_path_and_names_it(ros_domain, tmp_path, fault, kind):
-    from corhda_bridge.plc_emulator import INJECT_STALL_RING, INJECT_SYMBOL_VERSION
-
+@contextlib.contextmanager
+def _pick_under_way(ros_domain: int, tmp_path: Path, speed_mps: float):
+    """The demo's graph over ADS, holding, then a pick sent and moving faster than ``speed_mps``:
+    yields (address, emulator process, launcher, probe); stops the graph after."""
     with emulator(ros_domain, tmp_path) as (address, plc):
         g = GraphLauncher(parse_scenario(_scenario(address)), domain_id=ros_domain, log_dir=tmp_path, echo=False)
         try:
@@ -160,21 +159,30 @@ def test_an_ads_fault_mid_pick_ends_in_the_stop_along_the_path_and_names_it(ros_
             with GraphProbe(ros_domain) as probe:
                 assert probe.spin_until(lambda: probe.controller_state() == STATE_HOLD, 120), probe.controller_faults()
                 PickSender(probe).send(0.70, 0.95, 0.60)
-                assert probe.spin_until(lambda: _speed(probe) > 0.5, 180), "the pick never got under way"
-                cut = probe.truth_rows
-                {"plc_stop": lambda: _plc_stop(address),
-                 "symbol_version": lambda: _inject(address, INJECT_SYMBOL_VERSION),
-                 "ring_stall": lambda: _inject(address, INJECT_STALL_RING, 1)}[fault]()
-                assert probe.spin_until(lambda: probe.diag("ads_bridge").get("link_fault_kind", "").startswith(kind),
-                                        60), probe.diag("ads_bridge")
-                assert probe.spin_until(lambda: probe.controller_state() == STATE_FAULT, 60), probe.controller_faults()
-                # the emulated PLC's own queue brings the EE to rest along its path; nothing moves after
-                assert probe.spin_until(lambda: probe.truth_rows - cut > 2000 and _speed(probe, 300) < 1e-3, 120), \
-                    _speed(probe, 300)
-                tensions = np.asarray(probe.truth_tensions[cut:])
-                diag = probe.diag("ads_bridge")
+                assert probe.spin_until(lambda: _speed(probe) > speed_mps, 180), "the pick never got under way"
+                yield address, plc, g, probe
         finally:
             g.stop()
+
+
+@pytest.mark.parametrize("fault,kind", [("plc_stop", "plc_stop"), ("symbol_version", "symbol_version"),
+                                        ("ring_stall", "ring_")])
+def test_an_ads_fault_mid_pick_ends_in_the_stop_along_the_path_and_names_it(ros_domain, tmp_path, fault, kind):
+    from corhda_bridge.plc_emulator import INJECT_STALL_RING, INJECT_SYMBOL_VERSION
+
+    with _pick_under_way(ros_domain, tmp_path, 0.5) as (address, plc, g, probe):
+        cut = probe.truth_rows
+        {"plc_stop": lambda: _plc_stop(address),
+         "symbol_version": lambda: _inject(address, INJECT_SYMBOL_VERSION),
+         "ring_stall": lambda: _inject(address, INJECT_STALL_RING, 1)}[fault]()
+        assert probe.spin_until(lambda: probe.diag("ads_bridge").get("link_fault_kind", "").startswith(kind),
+                                60), probe.diag("ads_bridge")
+        assert probe.spin_until(lambda: probe.controller_state() == STATE_FAULT, 60), probe.controller_faults()
+        # the emulated PLC's own queue brings the EE to rest along its path; nothing moves after
+        assert probe.spin_until(lambda: probe.truth_rows - cut > 2000 and _speed(probe, 300) < 1e-3, 120), \
+            _speed(probe, 300)
+        tensions = np.asarray(probe.truth_tensions[cut:])
+        diag = probe.diag("ads_bridge")
         assert plc.poll() is None, "the emulator died"
     assert "path_stops=1 axis_stops=0" in (tmp_path / "plc_emulator.log").read_text()   # the PLC's own stop
     assert tensions.min() > 5.0, f"a cable went slack in the stop: {tensions.min():.1f} N"
@@ -182,47 +190,27 @@ def test_an_ads_fault_mid_pick_ends_in_the_stop_along_the_path_and_names_it(ros_
 
 
 def test_the_plc_killed_mid_pick_is_a_named_link_fault_and_a_controller_fault(ros_domain, tmp_path):
-    with emulator(ros_domain, tmp_path) as (address, plc):
-        g = GraphLauncher(parse_scenario(_scenario(address)), domain_id=ros_domain, log_dir=tmp_path, echo=False)
-        try:
-            g.start()
-            g.wait_ready(120.0)
-            with GraphProbe(ros_domain) as probe:
-                assert probe.spin_until(lambda: probe.controller_state() == STATE_HOLD, 120), probe.controller_faults()
-                PickSender(probe).send(0.70, 0.95, 0.60)
-                assert probe.spin_until(lambda: _speed(probe) > 0.5, 180), "the pick never got under way"
-                plc.kill()
-                plc.wait()
-                assert probe.spin_until(lambda: probe.diag("ads_bridge").get("link_fault_kind") == "connection", 60), \
-                    probe.diag("ads_bridge")
-                assert "lost" in probe.diag("ads_bridge")["message"]
-                assert probe.spin_until(lambda: probe.controller_state() == STATE_FAULT, 60), probe.controller_faults()
-        finally:
-            g.stop()
+    with _pick_under_way(ros_domain, tmp_path, 0.5) as (_, plc, _g, probe):
+        plc.kill()
+        plc.wait()
+        assert probe.spin_until(lambda: probe.diag("ads_bridge").get("link_fault_kind") == "connection", 60), \
+            probe.diag("ads_bridge")
+        assert "lost" in probe.diag("ads_bridge")["message"]
+        assert probe.spin_until(lambda: probe.controller_state() == STATE_FAULT, 60), probe.controller_faults()
 
 
 def test_signalled_with_the_controller_the_bridge_answers_its_controlled_stop_first(ros_domain, tmp_path):
     """docs/safety.md's stop order as ros2 launch's Ctrl-C gives it (SIGINT to every node at once): the
     bridge keeps answering the controller until its controlled stop has disabled the drives, so the
     PLC's own queue never has to stop them; nothing moves after."""
-    with emulator(ros_domain, tmp_path) as (address, plc):
-        g = GraphLauncher(parse_scenario(_scenario(address)), domain_id=ros_domain, log_dir=tmp_path, echo=False)
-        try:
-            g.start()
-            g.wait_ready(120.0)
-            with GraphProbe(ros_domain) as probe:
-                assert probe.spin_until(lambda: probe.controller_state() == STATE_HOLD, 120), probe.controller_faults()
-                PickSender(probe).send(0.70, 0.95, 0.60)
-                assert probe.spin_until(lambda: _speed(probe) > 0.3, 180), "the pick never got under way"
-                cut = probe.truth_rows
-                for name in ("hybrid_controller", "ads_bridge"):
-                    os.killpg(g.child(name).proc.pid, signal.SIGINT)
-                codes = {name: g.child(name).proc.wait(60) for name in ("hybrid_controller", "ads_bridge")}
-                assert probe.spin_until(lambda: probe.truth_rows - cut > 500 and _speed(probe, 300) < 1e-3, 120), \
-                    _speed(probe, 300)
-                tensions = np.asarray(probe.truth_tensions[cut:])
-        finally:
-            g.stop()
+    with _pick_under_way(ros_domain, tmp_path, 0.3) as (_, plc, g, probe):
+        cut = probe.truth_rows
+        for name in ("hybrid_controller", "ads_bridge"):
+            os.killpg(g.child(name).proc.pid, signal.SIGINT)
+        codes = {name: g.child(name).proc.wait(60) for name in ("hybrid_controller", "ads_bridge")}
+        assert probe.spin_until(lambda: probe.truth_rows - cut > 500 and _speed(probe, 300) < 1e-3, 120), \
+            _speed(probe, 300)
+        tensions = np.asarray(probe.truth_tensions[cut:])
         assert plc.poll() is None, "the emulator died"
     assert codes == {"hybrid_controller": 0, "ads_bridge": 0}, codes
     bridge = (tmp_path / "ads_bridge.log").read_text()

@@ -3,7 +3,6 @@ sweep on a 2-worker Dask LocalCluster, per-plant files and resume, the report.""
 
 from __future__ import annotations
 
-import copy
 import csv
 import json
 
@@ -14,13 +13,6 @@ pytest.importorskip("dask.distributed")
 
 from corhda_kinematics.robot import load_robot  # noqa: E402
 from corhda_tools import robustness as rb  # noqa: E402
-
-
-@pytest.fixture(scope="module")
-def cfg():
-    c = copy.deepcopy(rb.load_config())
-    c["scenarios"]["benchmark"]["cycles"] = 1          # keep CI short: one 0.6 s cycle per run
-    return c
 
 
 def test_population_is_reproducible_and_inside_the_documented_ranges(cfg):

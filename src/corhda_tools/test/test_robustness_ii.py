@@ -16,13 +16,6 @@ from corhda_tools import robustness as rb
 DIST = ("disturbance_force_n", "disturbance_moment_nm", "disturbance_correlation_s")
 
 
-@pytest.fixture(scope="module")
-def cfg():
-    c = copy.deepcopy(rb.load_config())
-    c["scenarios"]["benchmark"]["cycles"] = 1          # keep it short: one 0.6 s cycle per run
-    return c
-
-
 def test_disturbance_draws_are_in_their_ranges_and_reach_the_plant(cfg):
     pop = rb.sample_population(cfg, 200, 5)
     for name in DIST:
