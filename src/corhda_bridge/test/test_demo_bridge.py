@@ -54,7 +54,7 @@ def test_the_ads_demo_graph_is_the_demo_with_the_drive_side_over_ads():
 
 
 def test_what_the_ads_drive_side_cannot_do_is_refused_with_one_line():
-    with pytest.raises(ScenarioError, match=r"--mode realtime: not yet; .*810 us CPU per 1 ms tick"):
+    with pytest.raises(ScenarioError, match=r"--mode realtime: not yet; .*bench_bridge.py"):
         with_ads_bridge(configure(load_scenario(DEMO), mode="realtime", sched_priority=0), "127.0.0.45")
     bare = load_scenario(ADS_DEMO)
     with pytest.raises(ScenarioError, match="has no hw_sim node"):

@@ -160,9 +160,9 @@ BRIDGES = ("hw_sim", "ads")
 _EMULATOR_OF_HW_SIM = ("profile", "ee")
 _BRIDGE_OF_HW_SIM = ("robot", "extrapolate_ticks", "hold_ticks", "queue_capacity_ticks", "lockstep_resend_s",
                      "start_time_s", "publish_clock", "clock_every_ticks")
-ADS_NOT_REALTIME = ("--bridge ads with --mode realtime: not yet; over the emulator the bridge's cycle costs about "
-                    "810 us CPU per 1 ms tick on this machine, it falls behind and the PLC's queue stops the drives "
-                    "(docs/bridge.md, Measured); use the default lockstep mode")
+ADS_NOT_REALTIME = ("--bridge ads with --mode realtime: not yet; over the emulator the bridge's cycle costs most "
+                    "of the 1 ms period (bench/bench_bridge.py prints it), it falls behind and the PLC's queue "
+                    "stops the drives (docs/bridge.md); use the default lockstep mode")
 ADS_NOT_COMPOSED = ("--bridge ads: the PLC emulator is an ADS server in a process of its own; the graph cannot be "
                     "composed (--composed)")
 #: hw_sim's parameters the emulator has no counterpart for (a scenario setting one is refused)
@@ -174,7 +174,7 @@ def with_ads_bridge(sc: Scenario, address: str | None = None) -> Scenario:
     stopped last) and ads_bridge on ``address`` (None: a free loopback address, CORHDA_ADS_HOSTS), both
     deterministic; the recorder takes drive/path in place of hw_sim's drive/record. Apply after
     configure(): hw_sim's lockstep becomes the emulator's deterministic mode; realtime is refused (why:
-    docs/bridge.md, Measured)."""
+    docs/bridge.md, Lab log)."""
     hw = next((n for n in sc.nodes if n.name == "hw_sim"), None)
     if hw is None:
         raise ScenarioError(f"--bridge ads: scenario {sc.name} has no hw_sim node to put behind the emulated PLC")
