@@ -96,7 +96,10 @@ def test_realtime_graph_across_two_hosts(two_hosts, tmp_path):
                           "realtime", "--picks", "2", "--rate", "40", "--cycle-time", "1.5", "--out",
                           str(tmp_path / "bag"), "--timeout", "240"],
                          env=env, capture_output=True, text=True, timeout=600)
-    log = out.stdout[-4000:] + out.stderr[-4000:]
+    (tmp_path / "demo.log").write_text(out.stdout + out.stderr)
+    # the demo's own lines first (how the run ended), then the tails
+    said = "\n".join(ln for ln in (out.stdout + out.stderr).splitlines() if ln.startswith("[demo]"))
+    log = said[-3000:] + "\n--- tails ---\n" + out.stdout[-2000:] + out.stderr[-3000:]
     # the run ends by itself: every pick done (0), or stopped on a named fault (1); never a hang or crash
     assert out.returncode in (0, 1), log
     m = re.search(r"(\d+) picks done, (\d+) rejected, (\d+) aborted", out.stdout)

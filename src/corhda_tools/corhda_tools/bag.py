@@ -234,6 +234,10 @@ def _from_bag_qos(profiles: Sequence) -> Any:
                       q.durability == QosDurability.TRANSIENT_LOCAL, q.depth or 10)
 
 
+#: seconds of a 1 kHz topic the recorder's subscriptions hold for it (a few MB per topic)
+RECORDER_QUEUE_S = 10.0
+
+
 def _subscribe_qos(node, topic: str):
     """Contract QoS for contract topics; otherwise adapted to the publishers seen on the graph."""
     from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
@@ -241,9 +245,10 @@ def _subscribe_qos(node, topic: str):
     spec = rc.spec_for(topic)
     if spec is not None:
         # the contract's reliability/durability (as rosbag2 takes the offered QoS: a best-effort
-        # observer lost the samples sent before it matched the writer, measured); a deeper queue
-        # so bursts are not dropped
-        return _rclpy_qos(spec.reliable, spec.transient_local, max(spec.depth, 2000))
+        # observer lost the samples sent before it matched the writer, measured); a queue of
+        # RECORDER_QUEUE_S at 1 kHz, so a recorder that falls behind on a busy machine (seconds,
+        # measured across two hosts on a slow day) drops nothing; it catches up or drains at stop
+        return _rclpy_qos(spec.reliable, spec.transient_local, max(spec.depth, int(RECORDER_QUEUE_S * 1000)))
     infos = node.get_publishers_info_by_topic(topic)
     reliable = bool(infos) and all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
     latched = bool(infos) and all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
@@ -603,13 +608,16 @@ class RecordSummary:
     counts: dict[str, int] = field(default_factory=dict)
     types: dict[str, str] = field(default_factory=dict)
     duration_s: float = 0.0
+    drained: int = 0          # of those, taken from the recorder's queues after the stop request
+
     @property
     def total(self) -> int:
         return sum(self.counts.values())
 
     def as_dict(self) -> dict:
         return {"path": self.path, "storage": self.storage, "total": self.total,
-                "duration_s": self.duration_s, "counts": dict(self.counts), "types": dict(self.types)}
+                "duration_s": self.duration_s, "counts": dict(self.counts), "types": dict(self.types),
+                "drained": self.drained}
 
 
 #: written beside metadata.yaml by the recorder: what it received, per topic
@@ -861,6 +869,9 @@ class BagRecorder:
         self._last_ns: int | None = None
         self._error: BaseException | None = None
         self._summary: RecordSummary | None = None
+        self._drain_s, self._quiet_s = 0.0, 0.3
+        self._last_rx = time.monotonic()    # when the newest message reached a callback
+        self.drained = 0                    # messages taken after the stop request (stop(drain_s=...))
 
     # -- lifecycle
     def start(self) -> BagRecorder:
@@ -900,13 +911,21 @@ class BagRecorder:
         self._thread.start()
         return self
 
-    def stop(self) -> RecordSummary:
-        """Stop spinning, close the bag (writes metadata.yaml) and return what was recorded."""
+    def stop(self, drain_s: float = 0.0, quiet_s: float = 0.3) -> RecordSummary:
+        """Stop spinning, close the bag (writes metadata.yaml) and return what was recorded.
+
+        drain_s > 0: first take what already reached the recorder's queues (a recorder that fell
+        behind on a busy machine holds seconds of messages there), until no message came for quiet_s
+        or drain_s passed. For a recorder stopped after the publishers (the demo's), so nothing that
+        was published is left out; against a live graph it records up to drain_s longer."""
         if self._summary is not None:
             return self._summary
+        if drain_s < 0 or quiet_s <= 0:
+            raise BagError(f"drain_s must be >= 0 and quiet_s > 0, got {drain_s}, {quiet_s}")
+        self._drain_s, self._quiet_s = float(drain_s), float(quiet_s)
         self._running.clear()
         if self._thread is not None:
-            self._thread.join(timeout=10.0)
+            self._thread.join(timeout=10.0 + self._drain_s)
         self._teardown()
         if self._error is not None:
             raise BagError(f"bag '{self.path}': recording failed: {self._error}") from self._error
@@ -958,6 +977,9 @@ class BagRecorder:
         writer = self._writer
 
         def callback(data: bytes, topic=topic) -> None:
+            self._last_rx = time.monotonic()
+            if not self._running.is_set():
+                self.drained += 1
             ts = clock.now().nanoseconds if clock is not None else time.time_ns()
             if clock is not None and ts == 0:
                 return                   # rosbag2 --use-sim-time: nothing is written before the first /clock
@@ -1016,6 +1038,10 @@ class BagRecorder:
                 if now >= next_discovery:
                     next_discovery = now + self._discovery_s
                     self._discover()
+            deadline = time.monotonic() + self._drain_s
+            while self._drain_s and self._context_ok() and time.monotonic() < deadline \
+                    and time.monotonic() - self._last_rx < self._quiet_s:
+                self._executor.spin_once(timeout_sec=0.05)
         except Exception as exc:  # noqa: BLE001 - reported by stop()
             if self._context_ok():
                 self._error = exc
@@ -1044,7 +1070,7 @@ class BagRecorder:
         with self._lock:
             self._summary = RecordSummary(str(self.path), self.storage, dict(self._counts),
                                           dict(writer.msgtypes) if writer else {},
-                                          ((self._last_ns or 0) - (self._first_ns or 0)) / 1e9)
+                                          ((self._last_ns or 0) - (self._first_ns or 0)) / 1e9, self.drained)
         if writer is not None:
             try:
                 writer.close()   # drains the queue, writes metadata.yaml
@@ -1092,8 +1118,10 @@ def record(output: str | os.PathLike, topics: Sequence[str] | None = None, *, du
            stop_event: threading.Event | SignalFlag | None = None, all_topics: bool = False,
            types: Mapping[str, str] | None = None, storage: str = "mcap", context=None,
            use_sim_time: bool = False, on_progress: Callable[[BagRecorder], None] | None = None,
-           progress_period_s: float = 1.0, compression: Compression | None = None) -> RecordSummary:
-    """Record until `stop_event` is set or `duration_s` elapses (blocking); the bag is always closed."""
+           progress_period_s: float = 1.0, compression: Compression | None = None,
+           drain_s: float = 0.0) -> RecordSummary:
+    """Record until `stop_event` is set or `duration_s` elapses (blocking); the bag is always closed.
+    drain_s: see BagRecorder.stop."""
     if duration_s is not None and duration_s <= 0:
         raise BagError(f"duration must be > 0 s, got {duration_s}")
     stop_event = stop_event or threading.Event()
@@ -1113,7 +1141,7 @@ def record(output: str | os.PathLike, topics: Sequence[str] | None = None, *, du
                     on_progress(rec)
                 stop_event.wait(0.05 if t_end is None else max(0.0, min(0.05, t_end - now)))
         finally:
-            summary = rec.stop()
+            summary = rec.stop(drain_s=drain_s)
     return summary
 
 

@@ -323,6 +323,7 @@ def run_demo(sc: Scenario, out: Path, composed: bool | None = None, timeout_s: f
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
         status: dict[int, int] = {}
+        abort_reasons: dict[str, None] = {}     # each reason once, in order
         rejected_requests = [0]
         last_tick = [0, 0]      # first and newest command tick seen in the controller status
         # nobody clears a fault in a demo: once the controller has stayed in FAULT for fault_s (its
@@ -333,7 +334,12 @@ def run_demo(sc: Scenario, out: Path, composed: bool | None = None, timeout_s: f
             if msg.status == PlanStatus.REJECTED:
                 rejected_requests[0] += 1
             elif msg.status in (PlanStatus.DONE, PlanStatus.ABORTED) and msg.plan_id:
+                if msg.status == PlanStatus.ABORTED and status.get(int(msg.plan_id)) != PlanStatus.ABORTED:
+                    abort_reasons[msg.reason or "no reason given"] = None
+                    say(f"[demo] plan {msg.plan_id} aborted: {msg.reason or 'no reason given'}", sys.stdout)
                 status[int(msg.plan_id)] = msg.status
+            if msg.status == PlanStatus.REJECTED:
+                say(f"[demo] pick rejected: {msg.reason or 'no reason given'}", sys.stdout)
 
         def on_controller(msg: ControllerStatus) -> None:
             last_tick[1] = int(msg.first_tick) + int(msg.num_ticks)
@@ -402,10 +408,12 @@ def run_demo(sc: Scenario, out: Path, composed: bool | None = None, timeout_s: f
                     t_end = time.monotonic() + 0.5
                     while time.monotonic() < t_end:
                         ex.spin_once(timeout_sec=0.05)
-                    if res.aborted and fault["since"] is not None:
-                        # picks aborted by a fault: name it (the run ended because every pick is accounted
-                        # for, not on the fault's time-out)
-                        res.controller_fault = "; ".join(fault["reasons"]) or "controller fault"
+                    if res.aborted:
+                        # picks aborted: name why (the run ended because every pick is accounted for,
+                        # not on the fault's time-out); the controller's fault if its status has come,
+                        # else the plans' own abort reasons
+                        res.controller_fault = "; ".join(fault["reasons"] if fault["since"] is not None
+                                                         else abort_reasons) or "controller fault"
                         say(f"[demo] the controller stopped the robot: {res.controller_fault}")
                     break
                 if stop["signal"]:

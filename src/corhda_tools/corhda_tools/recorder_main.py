@@ -6,8 +6,10 @@ Prints one line `[recorder] matched` when every recorded topic has a publisher (
 the picks only then, so the bag sees the first one) and `[recorder] summary {json}` at the end.
 Compression as rosbag2 offers it: `--compression-mode file --compression-format zstd`, or MCAP
 chunk compression `--storage-preset-profile zstd_fast`.
-SIGINT, SIGTERM and SIGHUP close the bag (metadata.yaml written); a SIGKILLed recorder leaves an
-MCAP that `corhda bag reindex` recovers.
+SIGINT, SIGTERM and SIGHUP close the bag (metadata.yaml written), after taking what already reached
+the recorder (`--drain`: the demo stops it after the nodes, and a recorder that fell behind on a busy
+machine holds seconds of messages in its queues); a SIGKILLed recorder leaves an MCAP that
+`corhda bag reindex` recovers.
 """
 
 from __future__ import annotations
@@ -30,8 +32,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--matched-without", nargs="*", default=[], metavar="TOPIC",
                     help="announce `matched` without waiting for publishers of these topics (e.g. a replay "
                          "that starts after the announcement)")
+    ap.add_argument("--drain", type=float, default=60.0, metavar="S",
+                    help="after a stop signal, record what already reached the recorder until none came for "
+                         "0.3 s, at most S seconds (default 60; 0: stop at once)")
     add_compression_arguments(ap)
     args = ap.parse_args(argv)
+    if not 0.0 <= args.drain < 1e6:
+        ap.error(f"--drain must be >= 0 seconds, got {args.drain}")
     stop = SignalFlag()
     for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
         signal.signal(sig, stop.set)
@@ -46,7 +53,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         summary = record(args.output, list(args.topics) or None, stop_event=stop, storage=args.storage,
                          use_sim_time=args.use_sim_time, on_progress=progress, progress_period_s=0.05,
-                         compression=compression_from_args(args))
+                         compression=compression_from_args(args), drain_s=args.drain)
     except BagError as exc:
         print(f"[recorder] {exc}", file=sys.stderr, flush=True)
         return 1

@@ -299,3 +299,44 @@ def test_loop_play_into_an_all_topics_recorder(ros_context, tmp_path):
     assert summary.counts["/test/chatter"] == ps.published["/test/chatter"] >= 20
     strings = [m.data for _, _, m in cb.read_messages(tmp_path / "all", ["/test/chatter"])]
     assert strings[:20] == [f"m{k}" for k in range(10)] * 2
+
+
+def test_a_recorder_that_fell_behind_drains_its_queues_at_stop(ros_context, tmp_path):
+    """The demo stops the recorder after the nodes: what reached its queues while it lagged (seconds
+    on a busy machine) is still recorded, none of it dropped at the stop."""
+    import rclpy
+    from corhda_msgs.msg import DriveState
+
+    from corhda_ros.ros_qos import qos_for
+
+    ctx, _ = ros_context
+    node = rclpy.create_node("bag_drain_pub", context=ctx)
+    pub = node.create_publisher(DriveState, rc.DRIVE_STATE.name, qos_for(rc.DRIVE_STATE, writer=True))
+    rec = cb.BagRecorder(tmp_path / "lagging", [rc.DRIVE_STATE.name], context=ctx, node_name="rec_lag").start()
+    n = 400
+    try:
+        assert wait_until(lambda: rec.matched() and pub.get_subscription_count(), 10.0), "recorder never matched"
+        time.sleep(cb._SETTLE_S)
+        write = rec._writer.write
+
+        def slow_write(*a, **kw):          # a recorder starved of CPU: 5 ms per message
+            time.sleep(0.005)
+            write(*a, **kw)
+
+        rec._writer.write = slow_write
+        for k in range(n):
+            m = DriveState()
+            m.tick, m.num_cables = k, 8
+            pub.publish(m)
+        assert pub.wait_for_all_acked(rclpy.duration.Duration(seconds=10.0)), "the recorder never took the burst"
+        node.destroy_node()                 # the graph is gone before the recorder stops (the demo's order)
+        behind = rec.counts[rc.DRIVE_STATE.name]
+        assert behind < n, "the recorder kept up: the test would not show a drain"
+    finally:
+        summary = rec.stop(drain_s=30.0)
+    assert summary.counts[rc.DRIVE_STATE.name] == n, summary.counts
+    assert summary.drained >= n - behind > 0
+    ticks = [m.tick for _, _, m in cb.read_messages(tmp_path / "lagging", [rc.DRIVE_STATE.name])]
+    assert ticks == list(range(n))
+    with pytest.raises(cb.BagError, match="drain_s"):
+        cb.BagRecorder(tmp_path / "x", [rc.DRIVE_STATE.name], context=ctx).stop(drain_s=-1.0)
