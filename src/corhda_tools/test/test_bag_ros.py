@@ -319,8 +319,8 @@ def test_a_recorder_that_fell_behind_drains_its_queues_at_stop(ros_context, tmp_
         time.sleep(cb._SETTLE_S)
         write = rec._writer.write
 
-        def slow_write(*a, **kw):          # a recorder starved of CPU: 5 ms per message
-            time.sleep(0.005)
+        def slow_write(*a, **kw):          # a recorder starved of CPU: 10 ms per message
+            time.sleep(0.010)
             write(*a, **kw)
 
         rec._writer.write = slow_write
@@ -331,11 +331,11 @@ def test_a_recorder_that_fell_behind_drains_its_queues_at_stop(ros_context, tmp_
         assert pub.wait_for_all_acked(rclpy.duration.Duration(seconds=10.0)), "the recorder never took the burst"
         node.destroy_node()                 # the graph is gone before the recorder stops (the demo's order)
         behind = rec.counts[rc.DRIVE_STATE.name]
-        assert behind < n, "the recorder kept up: the test would not show a drain"
+        assert behind < n - 50, "the recorder kept up: the test would not show a drain"
     finally:
         summary = rec.stop(drain_s=30.0)
     assert summary.counts[rc.DRIVE_STATE.name] == n, summary.counts
-    assert summary.drained >= n - behind > 0
+    assert 0 < summary.drained <= n - behind      # the rest were taken while it still ran
     ticks = [m.tick for _, _, m in cb.read_messages(tmp_path / "lagging", [rc.DRIVE_STATE.name])]
     assert ticks == list(range(n))
     with pytest.raises(cb.BagError, match="drain_s"):
