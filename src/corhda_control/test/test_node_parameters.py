@@ -9,6 +9,8 @@ from rclpy.parameter import Parameter
 from corhda_control.hybrid_controller_node import HybridControllerNode
 from corhda_fd.force_distribution_node import ForceDistributionNode
 
+pytestmark = pytest.mark.ros      # every test constructs nodes on an rclpy context
+
 
 def _values(node, names):
     return {n: node.get_parameter(n).value for n in names}

@@ -174,6 +174,7 @@ def test_every_bounded_name_is_a_node_parameter():
     assert set(SAFETY_BOUNDED) <= set(PARAMETER_SPECS)
 
 
+@pytest.mark.ros
 def test_the_node_refuses_an_update_outside_and_keeps_its_parameters(ros_context):
     from corhda_control.hybrid_controller_node import HybridControllerNode
 
@@ -200,6 +201,7 @@ def test_the_node_refuses_an_update_outside_and_keeps_its_parameters(ros_context
         node.destroy_node()
 
 
+@pytest.mark.ros
 def test_the_node_refuses_a_start_up_override_outside(ros_context):
     from corhda_control.hybrid_controller_node import HybridControllerNode
 
@@ -208,6 +210,7 @@ def test_the_node_refuses_a_start_up_override_outside(ros_context):
         HybridControllerNode(context=ctx, parameter_overrides=[Parameter("tension_stop_max_n", value=99999.0)])
 
 
+@pytest.mark.ros
 def test_the_liveness_limit_may_not_outlast_the_stop(ros_context):
     from corhda_control.hybrid_controller_node import HybridControllerNode
 

@@ -120,6 +120,7 @@ def _run_loop(ros_context, stalls: dict[int, float], ticks: int):
         node.destroy_node()
 
 
+@pytest.mark.ros
 def test_a_preempted_plant_counts_its_late_cycles_and_a_far_behind_one_its_slip(ros_context):
     # 5.5 ms lost before the cycle of tick 20: it starts 5.5 ms late; the catch-up cycles run back to
     # back (0.2 ms each), 4.7, 3.9, 3.1, 2.3, 1.5 ms late, then 0.7 ms (not late): 6 late cycles.
@@ -137,6 +138,7 @@ def test_a_preempted_plant_counts_its_late_cycles_and_a_far_behind_one_its_slip(
     assert "late_cycles=7 " in summary and "max_lateness_us=80000 " in summary and "clock_slip_ms=80.0" in summary
 
 
+@pytest.mark.ros
 def test_a_plant_on_schedule_reports_no_lateness(ros_context):
     node, (level, message, values), summary = _run_loop(ros_context, {}, 50)
     assert node.cycle_monitor.late_cycles == 0 and node.cycle_monitor.cycles >= 50

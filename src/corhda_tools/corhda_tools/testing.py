@@ -22,7 +22,12 @@ _PORT_BASE = 32768  # same reservation scheme as ament's domain_coordinator, on 
 
 @contextlib.contextmanager
 def reserved_domain_id(low: int = 1, high: int = 100) -> Iterator[int]:
-    """A ROS_DOMAIN_ID no other cooperating process on this machine holds, for the with-block."""
+    """A ROS_DOMAIN_ID no other cooperating process on this machine holds, for the with-block.
+
+    Refused where CORHDA_NO_DDS is set (its value says why: the root conftest sets it in tests not
+    marked `ros`, so their children start no DDS participant either)."""
+    if os.environ.get("CORHDA_NO_DDS"):
+        raise RuntimeError(f"no ROS domain here (CORHDA_NO_DDS): {os.environ['CORHDA_NO_DDS']}")
     ids = list(range(low, high + 1))
     random.shuffle(ids)
     for dom in ids:

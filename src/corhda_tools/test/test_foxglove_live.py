@@ -209,6 +209,7 @@ def _serving_port(proc: subprocess.Popen, timeout_s: float = 60.0) -> int:
     raise AssertionError("the live view printed no URL")
 
 
+@pytest.mark.ros
 @pytest.mark.parametrize("args, why", [
     (["-p", "port:=70000"], "Parameter port out of range"),
     (["-p", "topics:=[bogus]"], "topic 'bogus': not a CORHDA topic"),
@@ -238,6 +239,7 @@ def _ws_answers(port: int) -> bool:
         return False
 
 
+@pytest.mark.ros
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP], ids=lambda s: s.name)
 def test_every_signal_stops_the_server(ros_domain, sig):
     proc = _start_node(ros_domain, "-p", "port:=0")
@@ -387,6 +389,7 @@ def _viewer_qos(domain: int) -> dict[str, list[str]]:
         rclpy.shutdown(context=ctx)
 
 
+@pytest.mark.ros
 @pytest.mark.slow
 def test_live_view_messages_are_the_bags(live_demo):
     s: FoxgloveSession = live_demo["session"]
@@ -430,6 +433,7 @@ def test_live_view_messages_are_the_bags(live_demo):
         assert {store.deserialize_cdr(d, "std_msgs/msg/String").data for _, d in s.messages[topic]} == {text}
 
 
+@pytest.mark.ros
 @pytest.mark.slow
 def test_live_view_is_off_the_loops_budget_and_bound_to_loopback(live_demo):
     qos = live_demo["qos"]

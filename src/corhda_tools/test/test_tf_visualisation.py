@@ -64,6 +64,7 @@ def demo_bag(tmp_path_factory):
     return out
 
 
+@pytest.mark.ros
 @pytest.mark.slow
 def test_demo_bag_tf_is_the_ground_truth_in_an_upright_world(demo_bag):
     counts = {t.name: t.count for t in cb.info(demo_bag).topics}
@@ -98,6 +99,7 @@ def test_demo_bag_tf_is_the_ground_truth_in_an_upright_world(demo_bag):
     assert len(stamps) > 10 and np.min(np.diff(stamps)) >= 10_000_000          # <= 100 Hz of ROS time
 
 
+@pytest.mark.ros
 @pytest.mark.slow
 def test_bag_view_renders_the_demo_bag(demo_bag, tmp_path):
     from corhda_tools.bag_view import main, read_view
