@@ -9,23 +9,21 @@ import time
 import numpy as np
 import pytest
 
-pytest.importorskip("pyads")
-
-from corhda_bridge import cia402  # noqa: E402
-from corhda_bridge import plc_layout as pl  # noqa: E402
-from corhda_bridge.ads_transport import AdsLink, AdsLinkError  # noqa: E402
-from corhda_bridge.bridge_loop import BridgeLoop, feedback_of  # noqa: E402
-from corhda_bridge.core import BridgeCore  # noqa: E402
-from corhda_bridge.plc_emulator import (  # noqa: E402
+from corhda_bridge import cia402
+from corhda_bridge import plc_layout as pl
+from corhda_bridge.ads_transport import AdsLink, AdsLinkError
+from corhda_bridge.bridge_loop import BridgeLoop, feedback_of
+from corhda_bridge.core import BridgeCore
+from corhda_bridge.plc_emulator import (
     DETERMINISTIC_HEARTBEAT_S,
     INJECT_STALL_RING,
     EmulatorError,
     PlcEmulator,
     bind_free_address,
 )
-from corhda_hw_sim.setpoint_queue import SetpointQueue, drive_limits  # noqa: E402
-from corhda_kinematics.drive_io import DriveCommand, DrivePath  # noqa: E402
-from corhda_kinematics.robot import load_robot  # noqa: E402
+from corhda_hw_sim.setpoint_queue import SetpointQueue, drive_limits
+from corhda_kinematics.drive_io import DriveCommand, DrivePath
+from corhda_kinematics.robot import load_robot
 
 M = 8
 ROBOT = load_robot("corhda")

@@ -17,6 +17,7 @@ from corhda_fd.force_distribution import (
     plan_distribution,
 )
 from corhda_fd.qp import least_violation_lp, qp_distribution
+from corhda_kinematics import planner
 
 F_MIN, F_MAX = 30.0, 350.0
 
@@ -222,7 +223,6 @@ def test_hold_at_workspace_centre(corhda):
 
 
 def _cycle(robot, period_s=None, cycle_time_s=0.8):
-    planner = pytest.importorskip("corhda_kinematics.planner")
     if period_s is not None:
         robot = dataclasses.replace(robot, period_s=period_s)
     law, _, dwell = planner.benchmark_law()
@@ -248,7 +248,6 @@ def test_tensions_are_continuous_along_a_fast_cycle(corhda):
 
 
 def test_benchmark_cycle_verdicts_match_qp(corhda):
-    planner = pytest.importorskip("corhda_kinematics.planner")
     plan = planner.benchmark_cycle(corhda)
     from corhda_fd.dynamics import total_wrench
     from corhda_kinematics.ik import inverse_kinematics

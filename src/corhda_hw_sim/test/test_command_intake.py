@@ -8,13 +8,9 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from corhda_msgs.msg import DriveCommand
 
-pytest.importorskip("rclpy")
-pytest.importorskip("corhda_msgs.msg")
-
-from corhda_msgs.msg import DriveCommand  # noqa: E402
-
-from corhda_hw_sim.hw_sim_node import HwSimNode  # noqa: E402
+from corhda_hw_sim.hw_sim_node import HwSimNode
 
 M = 8
 EPOCH = 0x1234_5679

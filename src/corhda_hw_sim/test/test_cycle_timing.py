@@ -102,7 +102,6 @@ def _slow(clock: _FakeClock, work):
 
 
 def _run_loop(ros_context, stalls: dict[int, float], ticks: int):
-    pytest.importorskip("corhda_msgs.msg")
     from rclpy.parameter import Parameter
 
     from corhda_hw_sim.hw_sim_node import HwSimNode

@@ -9,7 +9,8 @@ from corhda_hw_sim.drive import DriveCommandArrays
 from corhda_hw_sim.openloop import static_tensions
 from corhda_hw_sim.plant import Plant
 
-pytest.importorskip("numba")
+# numba is optional: Plant(backend="auto") falls back to the numpy path without it
+pytest.importorskip("numba", reason="numba (optional: the plant's fast kernel) is not installed")
 
 
 def _hold(pl, pose):

@@ -7,14 +7,10 @@ from __future__ import annotations
 from types import SimpleNamespace
 
 import numpy as np
-import pytest
 
-pytest.importorskip("rclpy")
-pytest.importorskip("corhda_msgs.msg")
-
-from corhda_hw_sim.drive import DriveCommandArrays  # noqa: E402
-from corhda_hw_sim.hw_sim_node import HwSimNode  # noqa: E402
-from corhda_hw_sim.setpoint_queue import APPLIED, EXTRAPOLATED, SetpointQueue  # noqa: E402
+from corhda_hw_sim.drive import DriveCommandArrays
+from corhda_hw_sim.hw_sim_node import HwSimNode
+from corhda_hw_sim.setpoint_queue import APPLIED, EXTRAPOLATED, SetpointQueue
 
 M = 2
 

@@ -7,21 +7,18 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-pytest.importorskip("corhda_hw_sim.plant")
-pytest.importorskip("corhda_control.core")
-
-from corhda_control.plans import assemble_plan  # noqa: E402
-from corhda_control.pretension import floor_lift  # noqa: E402
-from corhda_fd.force_distribution import hold_distribution  # noqa: E402
-from corhda_fd.force_pairs import load_force_pairs  # noqa: E402
-from corhda_fd.pair_selection import PairSelector  # noqa: E402
-from corhda_hw_sim import setpoint_queue as sq  # noqa: E402
-from corhda_kinematics.drive_io import DriveCommand  # noqa: E402
-from corhda_kinematics.ik import inverse_kinematics  # noqa: E402
-from corhda_kinematics.motion_laws import DoubleS  # noqa: E402
-from corhda_kinematics.robot import load_robot  # noqa: E402
-from corhda_tools import metrics  # noqa: E402
-from corhda_tools.closed_loop import (  # noqa: E402
+from corhda_control.plans import assemble_plan
+from corhda_control.pretension import floor_lift
+from corhda_fd.force_distribution import hold_distribution
+from corhda_fd.force_pairs import load_force_pairs
+from corhda_fd.pair_selection import PairSelector
+from corhda_hw_sim import setpoint_queue as sq
+from corhda_kinematics.drive_io import DriveCommand
+from corhda_kinematics.ik import inverse_kinematics
+from corhda_kinematics.motion_laws import DoubleS
+from corhda_kinematics.robot import load_robot
+from corhda_tools import metrics
+from corhda_tools.closed_loop import (
     DRIVE_EVENTS,
     BenchLoop,
     LatencyModel,

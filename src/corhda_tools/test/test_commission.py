@@ -9,13 +9,11 @@ import numpy as np
 import pytest
 import yaml
 
-pytest.importorskip("corhda_hw_sim.plant")
-
-from corhda_hw_sim.drive import PlantFriction  # noqa: E402
-from corhda_kinematics.robot import RobotDescriptionError, load_robot  # noqa: E402
-from corhda_kinematics.winch import friction_torque  # noqa: E402
-from corhda_tools import commission as cm  # noqa: E402
-from corhda_tools.validation import derive_profile  # noqa: E402
+from corhda_hw_sim.drive import PlantFriction
+from corhda_kinematics.robot import RobotDescriptionError, load_robot
+from corhda_kinematics.winch import friction_torque
+from corhda_tools import commission as cm
+from corhda_tools.validation import derive_profile
 
 #: a plant far from the model: stiffer cables, a heavier drum, more friction, another drive gain,
 #: a heavier EE, the thesis_like noise

@@ -9,13 +9,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-pytest.importorskip("corhda_hw_sim.plant")
-
-from corhda_control.plans import hold_tensions  # noqa: E402
-from corhda_control.pretension import floor_lift  # noqa: E402
-from corhda_kinematics.motion_laws import Polynomial345  # noqa: E402
-from corhda_tools.closed_loop import LockstepLoop, LoopSpec, Trajectory  # noqa: E402
-from corhda_tools.metrics import pooled_id2 as id2  # noqa: E402
+from corhda_control.plans import hold_tensions
+from corhda_control.pretension import floor_lift
+from corhda_kinematics.motion_laws import Polynomial345
+from corhda_tools.closed_loop import LockstepLoop, LoopSpec, Trajectory
+from corhda_tools.metrics import pooled_id2 as id2
 
 EE = "ee2"
 A = np.array([0.50, 1.15, 0.90, 0.0, 0.0, 0.0])

@@ -9,10 +9,8 @@ import json
 import numpy as np
 import pytest
 
-pytest.importorskip("dask.distributed")
-
-from corhda_kinematics.robot import load_robot  # noqa: E402
-from corhda_tools import robustness as rb  # noqa: E402
+from corhda_kinematics.robot import load_robot
+from corhda_tools import robustness as rb
 
 
 def test_population_is_reproducible_and_inside_the_documented_ranges(cfg):

@@ -13,13 +13,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-pytest.importorskip("corhda_hw_sim.plant")
-pytest.importorskip("corhda_control.core")
-
-from corhda_fd.force_distribution import plan_distribution  # noqa: E402
-from corhda_kinematics.ik import check_poses  # noqa: E402
-from corhda_kinematics.robot import load_robot  # noqa: E402
-from corhda_tools import validation as V  # noqa: E402
+from corhda_fd.force_distribution import plan_distribution
+from corhda_kinematics.ik import check_poses
+from corhda_kinematics.robot import load_robot
+from corhda_tools import validation as V
 
 
 @pytest.fixture(scope="module")
