@@ -7,11 +7,12 @@ BUILD_STAMP := install/.corhda-build-stamp
 BUILD_INPUTS := $(shell find src \( -name package.xml -o -name CMakeLists.txt -o -name 'setup.py' \
 	-o -name setup.cfg -o -name '*.msg' -o -name '*.srv' -o -path '*/config/*' -o -path '*/resource/*' \) -type f)
 
-.PHONY: setup build test demo validate bench lint clean help
+.PHONY: setup build test test-fast demo validate bench lint clean help
 
 help:
 	@echo "make demo      full graph in simulation: pick poses in, MCAP bag + report out"
 	@echo "make test      all unit and integration tests (what CI runs)"
+	@echo "make test-fast the tests that start no DDS participant and are quick (-m 'not ros and not slow')"
 	@echo "make setup     venv with the pinned ROS 2 Jazzy wheels (idempotent)"
 	@echo "make build     colcon build (incremental)"
 	@echo "make validate  long validation suite against the thesis (docs/validation.md)"
@@ -29,6 +30,11 @@ $(BUILD_STAMP): $(SETUP_STAMP) $(BUILD_INPUTS)
 
 test: build
 	bash tools/run_tests.sh $(PYTEST_ARGS)
+
+# the edit-test loop: no DDS participant, nothing marked slow (pytest.ini; the root conftest.py
+# checks the `ros` marker); make test stays the full suite
+test-fast: build
+	bash -c '. tools/env.sh && python -m pytest -m "not ros and not slow" $(PYTEST_ARGS)'
 
 demo: build
 	bash tools/run_demo.sh $(DEMO_ARGS)

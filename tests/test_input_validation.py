@@ -86,6 +86,7 @@ def _check(cases, run, watched: list[Path]) -> None:
     assert not bad, "\n".join(bad)
 
 
+@pytest.mark.slow  # ~16 s: a CLI process per size
 def test_sizes_from_user_input_are_bounded_before_allocating(tmp_path):
     """Class 6.1: a huge cycle time, dwell or grid, tiny limits or steps: a clear error naming the
     argument and the limit, fast, with no allocation (memory-capped child) and no output file."""
@@ -310,6 +311,7 @@ def test_offline_cli_sweep(capsys, tmp_path):
     _check(cases, lambda argv: _run(argv, capsys), [tmp_path])
 
 
+@pytest.mark.slow  # a CLI process: ~2 s
 def test_a_closed_pipe_is_no_traceback(tmp_path):
     """`corhda workspace --json | head -1`: the reader leaves early; exit 141 (SIGPIPE's), stderr clean."""
     argv = ["workspace", "--grid", "20", "--quiet", "--json"]

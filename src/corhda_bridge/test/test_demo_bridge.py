@@ -72,6 +72,7 @@ def test_what_the_ads_drive_side_cannot_do_is_refused_with_one_line():
     (["--mode", "realtime"], "--bridge ads with --mode realtime: not yet"),
     (["--composed"], "--bridge ads: the PLC emulator is an ADS server in a process of its own"),
 ])
+@pytest.mark.slow  # a CLI process per case: ~2 s each
 def test_the_cli_refuses_combinations_that_make_no_sense(tmp_path, args, why):
     r = _corhda("demo", "--bridge", "ads", *args, "--out", str(tmp_path / "bag"))
     assert r.returncode == 2, r.stdout + r.stderr

@@ -100,12 +100,14 @@ def _parse(path: Path) -> subprocess.CompletedProcess:
     return subprocess.run([*cmd, "parse", str(path)], capture_output=True, text=True, timeout=300)
 
 
+@pytest.mark.slow  # a blark process per file: ~17 s in all
 @pytest.mark.parametrize("path", SOURCES, ids=lambda p: p.name)
 def test_the_structured_text_parses(path):
     r = _parse(path)
     assert r.returncode == 0, f"{path.name} does not parse:\n{(r.stdout + r.stderr)[-3000:]}"
 
 
+@pytest.mark.slow  # a blark process: ~2 s
 def test_the_parser_refuses_broken_structured_text(tmp_path):
     """The parse test can fail: MAIN with one statement broken does not parse."""
     text = (PLC / "MAIN.st").read_text().replace("nTick := nTick + 1;", "nTick := nTick + ;", 1)

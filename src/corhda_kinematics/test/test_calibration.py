@@ -53,6 +53,7 @@ def test_the_analytic_jacobian_matches_finite_differences():
     assert np.max(np.abs(jac - num) / scale) < 1e-5, np.unravel_index(np.argmax(np.abs(jac - num) / scale), jac.shape)
 
 
+@pytest.mark.slow  # ~2 s per case
 @pytest.mark.parametrize("with_homing", [False, True])
 def test_a_known_perturbed_geometry_is_recovered_from_noise_free_readings(with_homing):
     n = 45

@@ -244,6 +244,7 @@ def test_bad_inputs_raise(geo):
 # validator and interference
 
 
+@pytest.mark.slow  # ~3 s
 def test_segment_distances_against_sampling():
     rng = np.random.default_rng(10)
     p0, p1, q0, q1 = (rng.normal(size=(200, 3)) for _ in range(4))

@@ -127,6 +127,7 @@ def test_docs_calibration_proof_is_what_the_tool_renders_from_its_results():
     assert any(r["plant"] == "thesis_like" for r in data["results"])
 
 
+@pytest.mark.slow  # ~17 s: every pose set of the table
 def test_docs_calibration_observability_table_regenerates():
     doc = (ROOT / "docs" / "calibration.md").read_text()
     section = _section(doc, cb.OBS_BEGIN, cb.OBS_END)

@@ -33,6 +33,7 @@ def commissioned():
     return prof, result, runs
 
 
+@pytest.mark.slow  # commissioning a plant: ~9 s
 def test_commissioning_recovers_the_perturbed_parameters(commissioned):
     prof, res, _ = commissioned
     truth = {"drive.fe_per_torque_counts_per_nm": prof.drive.fe_per_torque_counts_per_nm,
@@ -59,6 +60,7 @@ def test_commissioning_recovers_the_perturbed_parameters(commissioned):
     assert err <= TOLERANCE["friction"], err
 
 
+@pytest.mark.slow  # commissioning a plant: ~9 s
 def test_uncertainties_are_reported_and_not_identified_parameters_named(commissioned):
     _, res, _ = commissioned
     for v in res.values:
@@ -67,6 +69,7 @@ def test_uncertainties_are_reported_and_not_identified_parameters_named(commissi
     assert set(res.not_identified) == {"cable.damping_time_s", "geometry.pulley_radius_m"}
 
 
+@pytest.mark.slow  # commissioning a plant: ~9 s
 def test_overlay_loads_as_a_robot_description(commissioned, tmp_path):
     _, res, _ = commissioned
     out = tmp_path / "calibrated.yaml"
@@ -86,6 +89,7 @@ def test_overlay_loads_as_a_robot_description(commissioned, tmp_path):
         load_robot(bad)
 
 
+@pytest.mark.slow  # commissioning a plant: ~9 s
 def test_recorded_runs_give_the_same_result(commissioned, tmp_path):
     """--bag: the same fits on the runs written as a bag (what real drives would record)."""
     _, res, runs = commissioned

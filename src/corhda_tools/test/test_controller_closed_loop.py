@@ -60,6 +60,7 @@ def plan_runs():
     return {k: run_slow(k) for k in ("hce", "hce_thesis", "ikc", "hce_nofriction")}
 
 
+@pytest.mark.slow  # plan_runs: five closed-loop runs, ~8 s
 def test_slow_trajectory_hce_tracks_fc_tensions_and_keeps_cables_taut(plan_runs):
     loop, true, des, fc = plan_runs["hce"]
     assert fc[0, 4] and fc[-1, 6]                  # the plan switched the pair 5,6 -> 7,8 on the way
@@ -70,6 +71,7 @@ def test_slow_trajectory_hce_tracks_fc_tensions_and_keeps_cables_taut(plan_runs)
     np.testing.assert_allclose(loop.core.law.h[4:6], 0.0)
 
 
+@pytest.mark.slow  # plan_runs: five closed-loop runs, ~8 s
 def test_thesis_scheme_tracks_slow_motions_too(plan_runs):
     """At slow speeds the scheme as written and the improved one are close (their differences are
     fast-cycle terms); both keep every cable taut."""
@@ -79,6 +81,7 @@ def test_thesis_scheme_tracks_slow_motions_too(plan_runs):
     assert true.min() >= loop.robot.tension.f_min_n
 
 
+@pytest.mark.slow  # plan_runs: five closed-loop runs, ~8 s
 def test_hce_beats_ikc_on_fc_tensions(plan_runs):
     _, t_h, d_h, fc = plan_runs["hce"]
     _, t_i, d_i, _ = plan_runs["ikc"]
@@ -86,12 +89,14 @@ def test_hce_beats_ikc_on_fc_tensions(plan_runs):
     assert e_ikc > 3.0 * e_hce, (e_hce, e_ikc)
 
 
+@pytest.mark.slow  # plan_runs: five closed-loop runs, ~8 s
 def test_friction_model_helps(plan_runs):
     _, t_h, d_h, fc = plan_runs["hce"]
     _, t_n, d_n, _ = plan_runs["hce_nofriction"]
     assert id2(t_n, d_n, fc) > id2(t_h, d_h, fc)
 
 
+@pytest.mark.slow  # plan_runs: five closed-loop runs, ~8 s
 @pytest.mark.parametrize("kind", ["hcf", "hctau"])
 def test_sensor_baselines_track_with_their_tuned_gains(plan_runs, kind):
     """HC-f (load cells) beats HC-e, as in thesis Tables 5.1-5.2; HC-tau is of the HC-e order."""

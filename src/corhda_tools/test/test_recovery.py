@@ -12,6 +12,8 @@ from corhda_control.safety import ControllerStateError, State
 from corhda_kinematics.motion_laws import Polynomial345
 from corhda_tools.closed_loop import LockstepLoop, LoopSpec, Trajectory
 
+pytestmark = pytest.mark.slow      # each test runs a fault and its way back in the harness: ~2-4 s
+
 A = np.array([0.50, 1.15, 0.90, 0.0, 0.0, 0.0])
 B = np.array([0.70, 1.20, 0.85, 0.0, 0.0, 0.0])
 

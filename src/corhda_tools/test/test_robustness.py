@@ -35,6 +35,7 @@ def test_population_is_reproducible_and_inside_the_documented_ranges(cfg):
     assert prof.ee.mass_kg == pytest.approx(vals["ee_mass_factor"] * model.ee(prof.ee.name).mass_kg)
 
 
+@pytest.mark.slow  # ~13 s: a Dask cluster
 def test_four_plant_sweep_on_a_two_worker_local_cluster_resumes_and_reports(cfg, tmp_path):
     out = tmp_path / "sweep"
     seen = []

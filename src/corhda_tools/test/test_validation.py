@@ -160,6 +160,7 @@ def test_hce_force_controlled_id2_below_10_percent_on_a_slow_path(slow_runs, the
     assert s.estimate_stop is None                             # the armed slack stop would not trip
 
 
+@pytest.mark.slow  # ~3-5 s of bench simulation
 def test_bench_constant_force_and_the_friction_asymmetry():
     cfg = V.load_yaml("bench")
     log = V.Log(verbose=False)
