@@ -170,7 +170,7 @@ class AdsBridgeNode(ManagedNode):
     # -- the stop order: drain, then end the stream -----------------------------------------------
     def _drives_enabled(self) -> bool:
         msg = self._last_state_msg if self._active else None
-        return msg is not None and any(int(w) & 1 for w in msg.status_word)
+        return msg is not None and any(int(w) & DriveState.STATUS_ENABLED for w in msg.status_word)
 
     def _start_drain(self, why: str) -> None:
         if self._drain_until:

@@ -52,6 +52,7 @@ from corhda_hw_sim.openloop import static_tensions
 from corhda_hw_sim.plant import Plant
 from corhda_hw_sim.setpoint_queue import (
     COMMAND_SOURCE,
+    STATUS_FAULT,
     STATUS_QUICK_STOP,
     STATUS_SETPOINT_EXTRAPOLATED,
     STATUS_SETPOINT_REFUSED,
@@ -76,7 +77,7 @@ ERR_SYMBOL = 1808
 #: emulator-only control symbols (fault injection from another process, over ADS)
 INJECT_NONE, INJECT_SYMBOL_VERSION, INJECT_STALL_RING, INJECT_DROP_CONNECTIONS = 0, 1, 2, 3
 INJECT_DRIVE_FAULT, INJECT_CLEAR_DRIVE_FAULTS = 4, 5
-QUEUE_BITS = 0x0002 | STATUS_SETPOINT_EXTRAPOLATED | STATUS_QUICK_STOP | STATUS_SETPOINT_REFUSED
+QUEUE_BITS = STATUS_FAULT | STATUS_SETPOINT_EXTRAPOLATED | STATUS_QUICK_STOP | STATUS_SETPOINT_REFUSED
 NO_TICK = np.iinfo(np.uint64).max     # a slot never written
 
 
