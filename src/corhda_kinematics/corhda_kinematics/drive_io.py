@@ -1,10 +1,12 @@
-"""The drive contract as arrays: ONE drive-state and ONE drive-command type for the whole stack.
+"""The drive contract as arrays: the drive-state and drive-command types of the drive side and the controller.
 
 A servo bridge, ``corhda_hw_sim`` (plant, rig, set-point queue) and the controller
 (``corhda_control``) exchange these once per 1 ms tick; the ROS messages DriveState and
-DriveCommand carry the same fields. Arrays are over the m drives (0-based). Counts are motor
-encoder counts; the motor angle increases as the cable pays out; FE = actual - commanded > 0
-under tension (Eq. 3.8). No rclpy, no message classes.
+DriveCommand carry the same fields. (Not the only such types yet: ``corhda_ros.msg_conv`` decodes
+the messages into its own ``DriveStateArrays``/``DriveCommandArrays``, which the nodes turn into
+these; ``corhda_hw_sim.drive``'s names of the same are aliases of these.) Arrays are over the m
+drives (0-based). Counts are motor encoder counts; the motor angle increases as the cable pays
+out; FE = actual - commanded > 0 under tension (Eq. 3.8). No rclpy, no message classes.
 """
 
 from __future__ import annotations
