@@ -78,7 +78,7 @@ class Motion:
 
 def _drive(loop: BridgeLoop, ticks: int, command, lookahead: int = 0, timeout_s: float = 60.0) -> list:
     """Answer each state k with the command for k + lookahead (as the controller does) for ``ticks``
-    states or until the loop faults; the states seen."""
+    states or until the loop faults; the states seen (a poll can bring several, so at least ``ticks``)."""
     seen: list = []
     deadline = time.monotonic() + timeout_s
     if lookahead:
@@ -142,7 +142,7 @@ def test_set_points_reach_the_drives_and_their_states_come_back(plc, mapping):
     loop.add_path(motion.path)                      # ~77 kB in pieces: far beyond one 4096-byte recv
     seen = _drive(loop, 480, motion.command)
     assert not loop.fault, loop.fault
-    assert [s.state.tick for s in seen] == list(range(len(seen))) and len(seen) == 480
+    assert [s.state.tick for s in seen] == list(range(len(seen))) and len(seen) >= 480
     assert plc.queue.counters.starved == 0 and plc.queue.counters.applied >= 470
     assert int(plc.header["aPathLoaded"][0]) == 11 and 11 in plc.queue._paths   # the PLC holds the path
     assert np.array_equal(plc.queue._paths[11].position_counts, mapping.drive_path(motion.path).position_counts)
@@ -262,7 +262,7 @@ def test_a_new_run_after_a_fault_reconnects_and_the_disabled_stream_acknowledges
     hold = _hold_of(loop)
     seen = _drive(loop, 300, lambda t: DriveCommand.make(hold, None, False, M))
     assert not loop.fault, loop.fault
-    assert len(seen) == 300 and not plc.queue.in_quick_stop       # acknowledged at rest, drives disabled
+    assert len(seen) >= 300 and not plc.queue.in_quick_stop       # acknowledged at rest, drives disabled
     assert np.all(seen[-1].state.status_word & 16) and not np.any(seen[-1].state.status_word & 0x40)
 
 
@@ -359,7 +359,7 @@ def test_a_9_tick_gap_at_the_seam_the_plcs_queue_carries_on_along_the_next_path(
     if next_path:
         np.testing.assert_array_equal(through, missed)
         assert c.quick_stops == 0 and c.refused == 0 and c.starved == gap, c
-        assert len(seen) == 2 * seam + 60 and np.all(seen[-1].state.status_word & 1)
+        assert len(seen) >= 2 * seam + 60 and np.all(seen[-1].state.status_word & 1)
     else:
         np.testing.assert_array_equal(through[3:], np.broadcast_to(through[3], (gap - 3, M)))
         assert np.abs(through[-1] - missed[-1]).max() > 50
@@ -488,7 +488,7 @@ def test_a_plan_announced_at_sample_minus_3_then_a_stalled_ring_starts_on_its_ti
         np.testing.assert_array_equal(through, missed)
         assert [took[k][1] for k in ticks] == ["extrapolated"] * gap
         assert c.quick_stops == 0 and c.refused == 0 and c.starved == gap, c
-        assert len(seen) == 200 and np.all(seen[-1].state.status_word & 1)
+        assert len(seen) >= 200 and np.all(seen[-1].state.status_word & 1)
     else:
         assert [took[k][1] for k in ticks[:4]] == ["extrapolated", "extrapolated", "stopping", "held"]
         np.testing.assert_array_equal(through, np.broadcast_to(rest, (gap, M)))
