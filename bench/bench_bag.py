@@ -58,7 +58,7 @@ def offline(n: int, tmp: Path) -> None:
     from rclpy.serialization import serialize_message
     from rosbags.rosbag2 import StoragePlugin, Writer
 
-    from corhda_tools import bag as cb
+    from corhda_bag import bag as cb
 
     store = cb.typestore()
     msgs = _rosbags_drive_states(n, store)
@@ -153,7 +153,7 @@ def live(seconds: float, tmp: Path, mode: str) -> None:
     import rclpy
     from rclpy.context import Context
 
-    from corhda_tools import bag as cb
+    from corhda_bag import bag as cb
     from corhda_tools.testing import reserved_domain_id, ros_env
 
     with reserved_domain_id() as dom:

@@ -159,7 +159,7 @@ def test_the_controller_refuses_to_enable_when_the_ee_is_not_at_home(graph):
 # -- class 2: plan authority -----------------------------------------------------------------
 
 def test_a_replayed_bag_moves_nothing(graph, ros_domain):
-    from corhda_tools import bag as cb
+    from corhda_bag import bag as cb
 
     g, probe = graph()
     _wait_active(probe)
@@ -564,7 +564,7 @@ def _demo_after_its_first_pick(args: list[str], env: dict[str, str]) -> tuple[su
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP, signal.SIGKILL])
 def test_a_signal_to_the_demo_stops_every_process_and_the_bag_is_readable(sig, tmp_path):
-    from corhda_tools.bag import info
+    from corhda_bag.bag import info
 
     bag = tmp_path / "bag"
     env = ros_env(0)
@@ -586,7 +586,7 @@ def test_a_signal_to_the_demo_stops_every_process_and_the_bag_is_readable(sig, t
         bi = info(bag)                                   # closed properly: metadata.yaml written
         assert sum(t.count for t in bi.topics if t.name == rc.DRIVE_STATE.name) > 100
     else:   # SIGKILL cannot be handled: the nodes die with the demo (PDEATHSIG); the bag is recoverable
-        from corhda_tools.bag_reindex import reindex
+        from corhda_bag.bag_reindex import reindex
 
         reindex(bag)
         assert sum(t.count for t in info(bag).topics if t.name == rc.DRIVE_STATE.name) > 100

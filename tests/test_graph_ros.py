@@ -149,7 +149,7 @@ def test_infeasible_pick_is_rejected_and_causes_no_motion(tmp_path):
     """A pick outside the bins is rejected with a reason before any motion; the next one runs."""
     import numpy as np
 
-    from corhda_tools.bag import read_messages
+    from corhda_bag.bag import read_messages
 
     picks = tmp_path / "picks.csv"
     picks.write_text("x,y,z\n0.05,1.0,0.1\n0.45,1.0,0.6\n")   # first: outside the task boxes

@@ -218,8 +218,8 @@ def _sample_bag(path: Path, n: int = 3000) -> Path:
     """A small closed MCAP bag of DriveStates (a topic `corhda report` reads)."""
     from rosbags.rosbag2 import StoragePlugin, Writer
 
+    from corhda_bag import bag as cb
     from corhda_ros import ros_contract as rc
-    from corhda_tools import bag as cb
     from corhda_tools.testing import bag_drive_state
 
     store = cb.typestore()

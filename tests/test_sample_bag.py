@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from corhda_tools.bag import info, read_messages
+from corhda_bag.bag import info, read_messages
 from corhda_tools.demo import configure, run_demo
 from corhda_tools.launcher import load_scenario
 from corhda_tools.report import write_report

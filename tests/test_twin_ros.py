@@ -24,8 +24,8 @@ DEMO = ROOT / "scenarios" / "demo.yaml"
 
 
 def _graph_run(tmp_path: Path):
+    from corhda_bag.bag import read_messages
     from corhda_ros import ros_contract as rc
-    from corhda_tools.bag import read_messages
 
     picks = tmp_path / "picks.csv"
     picks.write_text("x,y,z\n0.45,1.0,0.6\n")

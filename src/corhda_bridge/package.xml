@@ -23,6 +23,7 @@
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>corhda_tools</test_depend>
+  <test_depend>corhda_bag</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -3,13 +3,14 @@
 <package format="3">
   <name>corhda_tools</name>
   <version>0.1.0</version>
-  <description>CORHDA tools: corhda CLI, graph launcher, bag record/play/info on rosbags, vision stand-in, reports, RViz markers.</description>
+  <description>CORHDA tools: corhda CLI, launcher, ros2 fallback, vision stand-in, reports, RViz markers, bag view.</description>
   <maintainer email="corhda@example.com">CORHDA developers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>corhda_msgs</exec_depend>
   <exec_depend>corhda_kinematics</exec_depend>
   <exec_depend>corhda_ros</exec_depend>
+  <exec_depend>corhda_bag</exec_depend>
   <exec_depend>corhda_trajectory</exec_depend>
   <exec_depend>corhda_fd</exec_depend>
   <exec_depend>corhda_hw_sim</exec_depend>
@@ -19,7 +20,6 @@
   <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
-  <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>tf2_msgs</exec_depend>
@@ -30,13 +30,12 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
-  <exec_depend>python3-ruamel.yaml</exec_depend>
   <exec_depend>python3-psutil</exec_depend>
   <exec_depend>python3-distributed-pip</exec_depend>
-  <exec_depend>python3-backports-zstd-pip</exec_depend>
   <exec_depend>python3-foxglove-sdk-pip</exec_depend>
   <exec_depend>python3-websockets</exec_depend>
 
+  <test_depend>rosgraph_msgs</test_depend>
   <test_depend>urdfdom</test_depend>
   <test_depend>urdfdom_py</test_depend>
   <test_depend>python3-pytest</test_depend>

@@ -21,7 +21,7 @@ setup(
     zip_safe=True,
     maintainer='CORHDA developers',
     maintainer_email='corhda@example.com',
-    description='CORHDA tools: corhda CLI, graph launcher, bag record/play/info on rosbags, vision stand-in, reports, RViz markers.',
+    description='CORHDA tools: corhda CLI, launcher, ros2 fallback, vision stand-in, reports, RViz markers, bag view.',
     license='Apache-2.0',
     tests_require=['pytest'],
     entry_points={

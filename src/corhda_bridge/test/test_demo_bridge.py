@@ -96,8 +96,8 @@ def test_the_demo_over_ads_completes_its_picks_with_every_cable_taut(ros_domain,
     """Two picks at the demo's 100 picks/min (back to back: the first plan's commands name the second's
     drive path), the drives behind the emulated PLC over ADS; every cable at or above f_min in truth from
     the end of tensioning (the controller's first hold) to the end of the run."""
+    from corhda_bag.bag import read_messages
     from corhda_kinematics.robot import load_robot
-    from corhda_tools.bag import read_messages
     from corhda_tools.testing import ros_env
 
     out = tmp_path / "bag"

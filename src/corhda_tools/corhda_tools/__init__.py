@@ -1,1 +1,1 @@
-"""CORHDA tools: corhda CLI, graph launcher, bag record/play/info on rosbags, vision stand-in, reports, RViz markers."""
+"""CORHDA tools: corhda CLI, launcher, ros2 fallback, vision stand-in, reports, RViz markers, bag view."""

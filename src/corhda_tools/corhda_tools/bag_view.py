@@ -35,7 +35,7 @@ def read_view(bag: str | Path, at_s: float | None = None, namespace: str = rc.DE
               frame_prefix: str | None = None) -> dict:
     """The static transform (R, t), the EE path in the robot's corhda_frame and one MarkerArray
     (with its frame id "fixed") of the robot in `namespace` from the bag."""
-    from corhda_tools.bag import BagError, info, read_messages
+    from corhda_bag.bag import BagError, info, read_messages
 
     prefix = rc.default_frame_prefix(namespace) if frame_prefix is None else frame_prefix
     try:
@@ -125,7 +125,7 @@ def render(bag: str | Path, out_png: str | Path, at_s: float | None = None, name
 
 
 def main(argv: list[str] | None = None) -> int:
-    from corhda_tools.bag import BagError
+    from corhda_bag.bag import BagError
 
     ap = argparse.ArgumentParser(prog="python -m corhda_tools.bag_view", description=__doc__.splitlines()[0])
     ap.add_argument("bag")

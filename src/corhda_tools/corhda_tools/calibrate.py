@@ -206,9 +206,9 @@ def runs_from_bag(bag: Path, model: RobotDescription, min_hold_s: float = SETTLE
     recorded, for the evaluation): readings averaged over the last ``average_s`` of every hold
     at least ``min_hold_s`` long, the pose the controller held as the guess. No homing reading
     (a bag does not say where the EE was when the controller homed)."""
+    from corhda_bag.bag import BagError, info, read_messages
     from corhda_ros import msg_conv
     from corhda_ros import ros_contract as rc
-    from corhda_tools.bag import BagError, info, read_messages
 
     try:
         names = [t.name for t in info(bag).topics]

@@ -19,7 +19,8 @@ SUBCOMMAND_MODULES = (
     "corhda_fd.cli",           # fd, workspace
     "corhda_hw_sim.cli",       # identify
     "corhda_tools.tools_cli",  # info, demo, launch
-    "corhda_tools.bag_cli",    # bag, report
+    "corhda_bag.cli",          # bag
+    "corhda_tools.report_cli",  # report
     "corhda_tools.demo",       # demo
     "corhda_tools.validation_cli",  # validate
     "corhda_tools.commission",  # commission

@@ -529,8 +529,8 @@ def save_runs(runs: list[Run], directory: Path) -> Path:
     names them: what real drives would record."""
     from rosbags.rosbag2 import StoragePlugin, Writer
 
+    from corhda_bag.bag import typestore
     from corhda_ros import ros_contract as rc
-    from corhda_tools.bag import typestore
 
     store = typestore()
     T = store.types
@@ -574,8 +574,8 @@ def save_runs(runs: list[Run], directory: Path) -> Path:
 
 def load_runs(bag: Path) -> list[Run]:
     """Identification runs from a bag with its sidecar (see :func:`save_runs`)."""
+    from corhda_bag.bag import read_messages
     from corhda_ros import ros_contract as rc
-    from corhda_tools.bag import read_messages
 
     bag = Path(bag)
     side_path = bag / RUNS_FILE

@@ -291,7 +291,7 @@ def run_demo(sc: Scenario, out: Path, composed: bool | None = None, timeout_s: f
     from corhda_ros.ros_qos import qos_for
 
     if replay_picks is not None:
-        from corhda_tools.bag import info as bag_info
+        from corhda_bag.bag import info as bag_info
 
         sc = without_node(sc, "pick_pose_publisher")
         picks = sum(t.count for t in bag_info(replay_picks).topics if t.name == rc.PICK_POSES.name)
@@ -357,7 +357,7 @@ def run_demo(sc: Scenario, out: Path, composed: bool | None = None, timeout_s: f
         t_wall0 = time.monotonic()
         last_print = 0.0
         try:
-            rec_cmd = [sys.executable, "-m", "corhda_tools.recorder_main", str(out), *topics, "--storage", storage]
+            rec_cmd = [sys.executable, "-m", "corhda_bag.recorder_main", str(out), *topics, "--storage", storage]
             if replay_picks is not None:      # the replay's publisher appears after the announcement
                 rec_cmd += ["--matched-without", rc.PICK_POSES.name]
             recorder = launcher.spawn_aux("recorder", rec_cmd)
@@ -379,7 +379,7 @@ def run_demo(sc: Scenario, out: Path, composed: bool | None = None, timeout_s: f
             t_wall0 = time.monotonic()
             last_tick[0] = last_tick[1]
             if replay_picks is not None:
-                from corhda_tools.bag import play
+                from corhda_bag.bag import play
 
                 threading.Thread(target=play, args=(replay_picks,), daemon=True,
                                  kwargs={"topics": [rc.PICK_POSES.name], "context": ctx}).start()

@@ -198,8 +198,8 @@ def _node_class():
     from rclpy.node import Node
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+    from corhda_bag.bag import ros_message_class
     from corhda_ros.ros_qos import qos_for
-    from corhda_tools.bag import ros_message_class
 
     class _Listener(ServerListener):
         """Runs in the server's thread: only notes which channel got a new subscriber."""

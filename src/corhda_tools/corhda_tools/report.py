@@ -1,6 +1,6 @@
 """`corhda report BAG`: thesis indices and cycle metrics of a recorded run, with plots.
 
-Reads the bag once (corhda_tools.bag.read_messages), turns the topics into arrays
+Reads the bag once (corhda_bag.bag.read_messages), turns the topics into arrays
 (RunData), computes the metrics (corhda_tools.metrics) and writes summary.md, summary.json
 and PNG plots (corhda_tools.plots) into the output directory (default: <bag>_report next
 to the bag). A topic missing from the bag only disables the sections that need it; those
@@ -36,6 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
+from corhda_bag.bag import BagError, info, read_messages, recording_counts
 from corhda_kinematics.drive_io import COMMAND_APPLIED as DRIVE_COMMAND_APPLIED
 from corhda_kinematics.drive_io import COMMAND_HELD as DRIVE_COMMAND_HELD
 from corhda_kinematics.drive_io import COMMAND_STOPPING as DRIVE_COMMAND_STOPPING
@@ -49,7 +50,6 @@ from corhda_ros.msg_conv import (
 )
 
 from . import metrics as mt
-from .bag import BagError, info, read_messages, recording_counts
 
 PERIOD_S = 1e-3          # the drive cycle of the batched topics' rows (DriveState ticks)
 

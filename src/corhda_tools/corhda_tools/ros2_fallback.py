@@ -4,7 +4,7 @@ Each verb keeps the real ros2cli (Jazzy) flag names, meanings and output layout;
 fallback does not implement is refused by name ("<flag> is not supported by the CORHDA fallback",
 exit code 2), never ignored:
   ros2 run [--prefix PREFIX] <package> <executable> [args...] [--ros-args ...]
-  ros2 bag record|play|info|reindex ...        (corhda_tools.bag)
+  ros2 bag record|play|info|reindex ...        (corhda_bag.bag)
   ros2 topic list|echo|hz|info ...             ros2 node list
   ros2 param list|get|set ...                  (the nodes' rcl_interfaces parameter services)
   ros2 interface show <type>                   (the .msg/.srv text from share/<pkg>/)
@@ -33,8 +33,8 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
+from corhda_bag.bag import refuse_flags, run_parser, unsupported
 from corhda_ros.signal_flag import SignalFlag
-from corhda_tools.bag import refuse_flags, run_parser, unsupported
 
 USAGE = """usage: ros2 <verb> ...
   run [--prefix PREFIX] <package> <executable> [args...] [--ros-args ...]
@@ -263,7 +263,7 @@ def _fail(text: str) -> int:
 
 
 def _message_class(msgtype: str):
-    from corhda_tools.bag import BagError, ros_message_class
+    from corhda_bag.bag import BagError, ros_message_class
 
     try:
         return ros_message_class(msgtype)
@@ -683,9 +683,9 @@ RECORD_NOTHING = ("[ERROR] [ros2bag]: Need to specify at least one option out of
 
 
 def bag_parser() -> argparse.ArgumentParser:
-    """corhda_tools.bag's record|play|info|reindex parser with rosbag2's defaults where the CORHDA
+    """corhda_bag.bag's record|play|info|reindex parser with rosbag2's defaults where the CORHDA
     tools differ: record needs topics or --all, play starts at once (no --wait-for-subscribers)."""
-    from corhda_tools.bag import add_bag_verbs
+    from corhda_bag.bag import add_bag_verbs
 
     parser = argparse.ArgumentParser(prog="ros2 bag", description="rosbag2 verbs (CORHDA fallback on rosbags)")
     add_bag_verbs(parser)
@@ -711,7 +711,7 @@ def bag_parser() -> argparse.ArgumentParser:
 
 
 def cmd_bag(argv: list[str]) -> int:
-    from corhda_tools.bag import ros2_bag_main
+    from corhda_bag.bag import ros2_bag_main
 
     if argv and argv[0] in ("record", "play"):
         return run_parser(bag_parser(), argv)

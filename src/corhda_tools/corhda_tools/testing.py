@@ -14,6 +14,7 @@ import sys
 import time
 from collections.abc import Callable, Iterator
 
+from corhda_bag.testing import bag_drive_state  # noqa: F401  (moved to corhda_bag; tests import it here too)
 from corhda_ros.process import die_with_parent
 from corhda_ros.transport import with_transport_profile
 
@@ -92,35 +93,6 @@ def stop_process(proc, sig: int | None = None, timeout_s: float = 15.0) -> tuple
         out, _ = proc.communicate()
         raise ProcessDidNotExit(f"process did not exit on signal {sig}:\n{out}") from None
     return proc.returncode, out or ""
-
-
-def bag_drive_state(store, tick: int, *, num_cables: int = 8, stamp_ns: int | None = None, rng=None, **fields):
-    """A rosbags DriveState message with every contract field set (tests writing bags directly).
-
-    ``rng`` (numpy Generator) fills positions, FE, torques and velocities with random values
-    (else zeros); keyword arguments override any field.
-    """
-    import numpy as np
-
-    from corhda_ros import ros_contract as rc
-
-    T = store.types
-    ns = int(tick) * 1_000_000 if stamp_ns is None else int(stamp_ns)
-    m = num_cables
-    rand = rng is not None
-    values = dict(
-        header=T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](sec=ns // 1_000_000_000,
-                                                                              nanosec=ns % 1_000_000_000),
-                                        frame_id=""),
-        epoch=1, tick=int(tick), num_cables=m,
-        position_counts=rng.integers(-2**40, 2**40, m) if rand else np.zeros(m, np.int64),
-        following_error_counts=(rng.integers(-5000, 5000, m) if rand else np.zeros(m)).astype(np.int32),
-        torque_nm=rng.normal(size=m) if rand else np.zeros(m),
-        velocity_counts_per_s=rng.normal(size=m) * 1e6 if rand else np.zeros(m),
-        status_word=np.zeros(m, np.uint16), command_source=1, command_round_trip_us=0, command_margin_us=0,
-        queue_depth=0, starved_ticks=0, late_commands=0, rejected_commands=0)
-    values.update(fields)
-    return T[rc.DRIVE_STATE.type_name](**values)
 
 
 #: reader queue of the probe's per-tick topics: 100 s of 100 Hz batches (or 10 s of drive states)

@@ -25,8 +25,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from corhda_bag import bag as cb
 from corhda_ros import ros_contract as rc
-from corhda_tools import bag as cb
 from corhda_tools import foxglove_live as fl
 from corhda_tools.foxglove_layout import PACKAGED, layout, layout_json
 

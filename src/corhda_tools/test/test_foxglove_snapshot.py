@@ -173,7 +173,7 @@ def _tool(tmp: Path, domain: int, *args: str) -> subprocess.Popen:
 
 
 def _bag_snapshot(bag: Path, start_s: float, window_s: float) -> dict[str, np.ndarray]:
-    from corhda_tools import bag as cb
+    from corhda_bag import bag as cb
 
     snap = fs.Snapshot(url="bag", namespace="corhda", start_s=start_s, window_s=window_s)
     for topic, _ts, msg in cb.read_messages(bag, [rc.GROUND_TRUTH.name, rc.CONTROLLER_STATUS.name]):

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 from rosbags.rosbag2 import StoragePlugin, Writer
 
+from corhda_bag import bag as cb
 from corhda_kinematics.robot import load_robot
 from corhda_ros import ros_contract as rc
-from corhda_tools import bag as cb
 from corhda_tools import cli
 from corhda_tools.report import RunData, _clean, compute_summary, format_markdown, write_report
 
@@ -289,7 +289,7 @@ def test_starved_percentage_is_of_the_drive_ticks_not_of_the_recorded_states():
 def test_the_recording_section_names_where_missing_ticks_went(tmp_path):
     from types import SimpleNamespace
 
-    from corhda_tools.bag import RECORDING_FILE, recording_counts
+    from corhda_bag.bag import RECORDING_FILE, recording_counts
     from corhda_tools.report import TOPICS, recording_section
 
     run = SimpleNamespace(ds_state_tick=np.r_[0:50, 60:100], lc_tick=np.arange(100), st_tick=np.r_[0:30, 40:100],

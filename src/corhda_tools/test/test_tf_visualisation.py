@@ -13,11 +13,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from corhda_bag import bag as cb
 from corhda_kinematics.quaternion import matrix_from_quaternion
 from corhda_kinematics.rotation import rotation_matrix
 from corhda_ros import ros_contract as rc
 from corhda_ros.msg_conv import ground_truth_from_msg
-from corhda_tools import bag as cb
 
 # tf2_msgs/msg/TFMessage as ROS 2 Jazzy publishes it (the type hash in every Jazzy /tf endpoint,
 # e.g. rmw_zenoh's liveliness tokens "tf2_msgs::msg::dds_::TFMessage_/RIHS01_e369...")

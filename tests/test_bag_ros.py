@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 import yaml
 
+from corhda_bag import bag as cb
 from corhda_ros import ros_contract as rc
-from corhda_tools import bag as cb
 from corhda_tools.testing import bag_drive_state, ros_env, wait_until
 
 pytestmark = pytest.mark.ros

@@ -26,7 +26,7 @@ sqlite3 - every message: rosbags' sqlite3 writer commits once, at close.
 
 Nothing in the bag changes unless reindex succeeds: new files are written under temporary
 names inside the bag directory and swapped in at the end. Failures raise
-:class:`corhda_tools.bag.BagError` naming the bag and the file.
+:class:`corhda_bag.msg_types.BagError` (also `corhda_bag.bag.BagError`) naming the bag and the file.
 """
 
 from __future__ import annotations
@@ -42,7 +42,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .bag import BagError, ensure_type, typestore
+from .msg_types import BagError, ensure_type, typestore
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 #: rosbags' McapWriter closes a chunk once its records exceed this many bytes

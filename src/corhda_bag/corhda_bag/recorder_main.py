@@ -1,4 +1,4 @@
-"""The demo's recorder as its own process: `python -m corhda_tools.recorder_main OUT [topics...]`.
+"""The demo's recorder as its own process: `python -m corhda_bag.recorder_main OUT [topics...]`.
 
 Raw CDR subscriptions (no deserialisation) in a process of its own, so recording costs the 1 kHz
 drive loop no GIL time; only the drive pair is 1 kHz, the other topics are batched (<= 100 Hz).
@@ -19,12 +19,12 @@ import json
 import signal
 import sys
 
+from corhda_bag.bag import STORAGES, BagError, BagRecorder, add_compression_arguments, compression_from_args, record
 from corhda_ros.signal_flag import SignalFlag
-from corhda_tools.bag import STORAGES, BagError, BagRecorder, add_compression_arguments, compression_from_args, record
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m corhda_tools.recorder_main", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m corhda_bag.recorder_main", description=__doc__.splitlines()[0])
     ap.add_argument("output", help="bag directory to create")
     ap.add_argument("topics", nargs="*", help="topics (default: the /corhda/ contract topics)")
     ap.add_argument("-s", "--storage", choices=STORAGES, default="mcap")

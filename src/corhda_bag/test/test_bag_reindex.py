@@ -18,10 +18,10 @@ import yaml
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.rosbag2.storage_mcap import McapReader
 
+from corhda_bag import bag as cb
+from corhda_bag.bag_reindex import MCAP_CHUNK_BYTES, complete_messages, reindex
+from corhda_bag.testing import bag_drive_state
 from corhda_ros import ros_contract as rc
-from corhda_tools import bag as cb
-from corhda_tools.bag_reindex import MCAP_CHUNK_BYTES, complete_messages, reindex
-from corhda_tools.testing import bag_drive_state
 
 N_MSGS = 9000          # ~3 MB of DriveState: three chunks of 1 MiB and a short last one
 
@@ -267,15 +267,22 @@ def test_sqlite3_hot_journal_is_rolled_back(tmp_path):
 
 
 def test_reindex_verb_in_both_clis(intact, tmp_path, capsys):
-    from corhda_tools import cli, ros2_fallback
+    """`corhda bag reindex` (corhda_bag.cli's sub-command) and `ros2 bag reindex` (ros2_bag_main, what the
+    fallback ros2 runs for it); that both CLIs reach these is corhda_tools' test_bag_cli.py."""
+    import argparse
+
+    from corhda_bag import cli
 
     _, _, ends = intact
     bag = _damaged(intact, tmp_path, ends[3000] + 11)
-    assert cli.main(["bag", "reindex", str(bag)]) == 0
+    parser = argparse.ArgumentParser(prog="corhda")
+    cli.register(parser.add_subparsers(dest="command"))
+    args = parser.parse_args(["bag", "reindex", str(bag)])
+    assert args.handler(args) == 0
     out = capsys.readouterr().out
     assert "salvaged" in out and f"{rc.DRIVE_STATE.name}: 3001" in out and "b.mcap.orig" in out
-    assert ros2_fallback.main(["bag", "reindex", str(bag), "-s", "mcap"]) == 0
+    assert cb.ros2_bag_main(["reindex", str(bag), "-s", "mcap"]) == 0
     assert "intact" in capsys.readouterr().out
-    assert ros2_fallback.main(["bag", "reindex", str(bag), "-s", "sqlite3"]) == 1
+    assert cb.ros2_bag_main(["reindex", str(bag), "-s", "sqlite3"]) == 1
     assert "no storage file (.db3)" in capsys.readouterr().err
     assert MCAP_CHUNK_BYTES == 2**20 and complete_messages(bag / "b.mcap") == 3001

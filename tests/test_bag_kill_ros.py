@@ -14,9 +14,9 @@ import threading
 import pytest
 from rosbags.rosbag2 import Reader
 
+from corhda_bag import bag as cb
+from corhda_bag.bag_reindex import MCAP_CHUNK_BYTES, MCAP_MESSAGE_OVERHEAD, complete_messages, reindex
 from corhda_ros import ros_contract as rc
-from corhda_tools import bag as cb
-from corhda_tools.bag_reindex import MCAP_CHUNK_BYTES, MCAP_MESSAGE_OVERHEAD, complete_messages, reindex
 from corhda_tools.testing import ros_env, wait_until
 
 pytestmark = pytest.mark.ros

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import contextlib
 import json
 import os
@@ -14,9 +15,10 @@ import pytest
 import yaml
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 
+from corhda_bag import bag as cb
+from corhda_bag import cli, msg_types
+from corhda_bag.testing import bag_drive_state
 from corhda_ros import ros_contract as rc
-from corhda_tools import bag as cb
-from corhda_tools.testing import bag_drive_state
 
 MSG_TYPES = ("ControllerStatus", "DriveCommand", "DriveState", "ForcePlanChunk", "GroundTruth", "LoadCells",
              "PlanStatus", "TrajectoryChunk")
@@ -38,6 +40,14 @@ def utc():
         time.tzset()
 
 
+def _corhda_bag(argv: list[str]) -> int:
+    """`corhda bag ARGV...` as corhda_bag.cli registers it (the corhda CLI's wiring: corhda_tools' tests)."""
+    parser = argparse.ArgumentParser(prog="corhda")
+    cli.register(parser.add_subparsers(dest="command"))
+    args = parser.parse_args(["bag", *argv])
+    return int(args.handler(args) or 0)
+
+
 def _drive_states(n: int, store):
     rng = np.random.default_rng(5)
     return [bag_drive_state(store, k, stamp_ns=1_000_000_000 + k * 1000, rng=rng, epoch=3, late_commands=k)
@@ -57,7 +67,7 @@ def _write(path: Path, storage: StoragePlugin, n: int = 200) -> list:
 @pytest.mark.parametrize("name", MSG_TYPES)
 def test_registered_types_hash_like_rosidl(name):
     """The typestore's RIHS01 of every corhda_msgs type equals rosidl's generated type hash."""
-    share = cb._package_msg_dir("corhda_msgs")
+    share = msg_types._package_msg_dir("corhda_msgs")
     assert share is not None
     ref = share / f"{name}.json"
     if not ref.is_file():
@@ -144,10 +154,8 @@ def test_garbage_file_and_missing_paths(tmp_path, capsys):
     _write(tmp_path / "b", StoragePlugin.MCAP)
     (tmp_path / "b" / "metadata.yaml").write_text("rosbag2_bagfile_information: [unclosed\n")
     _assert_clear(capsys, tmp_path / "b", "metadata.yaml is not valid YAML")
-    # `corhda bag info` goes through the same handler
-    from corhda_tools import cli
-
-    assert cli.main(["bag", "info", str(junk)]) == 1
+    # `corhda bag info` (the sub-command corhda_bag.cli registers) goes through the same handler
+    assert _corhda_bag(["info", str(junk)]) == 1
     assert "Traceback" not in capsys.readouterr().err
 
 

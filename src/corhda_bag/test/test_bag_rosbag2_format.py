@@ -5,13 +5,14 @@ every MCAP channel record, the map {offered_qos_profiles: <YAML list>, topic_typ
 the offered QoS is what the graph reports for each publisher (history unknown, depth 0, infinite
 durations as sec 9223372036 / nsec 854775807); metadata says the ROS distro; compression_mode is
 FILE / MESSAGE. The raw MCAP records are parsed here by hand (the `mcap` library is not in the venv),
-the bag is read back with rosbags and with corhda_tools.bag.
+the bag is read back with rosbags and with corhda_bag.bag.
 """
 
 from __future__ import annotations
 
 import struct
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -19,9 +20,9 @@ import pytest
 import yaml
 from rosbags.rosbag2 import Reader
 
+from corhda_bag import bag as cb
+from corhda_bag.testing import bag_drive_state
 from corhda_ros import ros_contract as rc
-from corhda_tools import bag as cb
-from corhda_tools.testing import bag_drive_state, wait_until
 
 try:
     from compression import zstd
@@ -29,6 +30,14 @@ except ImportError:
     from backports import zstd
 
 INFINITE = {"sec": 9223372036, "nsec": 854775807}     # RMW_DURATION_INFINITE as rosbag2 stores it
+
+
+def _eventually(predicate: Callable[[], bool], timeout_s: float) -> bool:
+    """Poll until true or timeout (the recorder spins its own executor thread)."""
+    deadline = time.monotonic() + timeout_s
+    while not predicate() and time.monotonic() < deadline:
+        time.sleep(0.02)
+    return predicate()
 
 
 def _string(buf: bytes, o: int) -> tuple[str, int]:
@@ -157,14 +166,14 @@ def test_recorder_stores_the_publishers_offered_qos(ros_context, tmp_path):
     rec = cb.BagRecorder(tmp_path / "q", [rc.DRIVE_STATE.name, rc.PLAN_STATUS.name], context=ctx,
                          compression=cb.Compression("file", "zstd")).start()
     try:
-        assert wait_until(lambda: rec.matched([rc.DRIVE_STATE.name]) and all(p.get_subscription_count() for p in pubs)
+        assert _eventually(lambda: rec.matched([rc.DRIVE_STATE.name]) and all(p.get_subscription_count() for p in pubs)
                           and len(node.get_publishers_info_by_topic(rc.DRIVE_STATE.name)) == 2, 20.0)
         time.sleep(cb._SETTLE_S)
         for k in range(5):
             m = DriveState()
             m.tick = k
             pubs[k % 2].publish(m)
-        assert wait_until(lambda: rec.counts.get(rc.DRIVE_STATE.name, 0) >= 5, 10.0), rec.counts
+        assert _eventually(lambda: rec.counts.get(rc.DRIVE_STATE.name, 0) >= 5, 10.0), rec.counts
     finally:
         rec.stop()
         node.destroy_node()
