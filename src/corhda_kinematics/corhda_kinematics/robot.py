@@ -1,13 +1,13 @@
 """Robot description: YAML -> validated, immutable dataclasses.
 
 One loader for every package. Values are SI (m, kg, N, s, rad) except encoder
-counts. A bad file raises :class:`RobotDescriptionError` naming the offending key;
+counts. A bad file raises :class:`RobotDescriptionError` with one line naming the file, the
+key path and what was expected (:data:`ROBOT_SCHEMA`, a :mod:`corhda_kinematics.schema` spec);
 nothing is half-loaded.
 """
 
 from __future__ import annotations
 
-import copy
 import math
 import os
 from collections.abc import Mapping
@@ -17,6 +17,10 @@ from typing import Any
 
 import numpy as np
 import yaml
+
+from corhda_kinematics import schema
+from corhda_kinematics.schema import Array, Choice, Int, ListOf, Map, Num, Value, Where
+from corhda_kinematics.schema import has_key_path as has_key_path  # re-exported, as before
 
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "config"
 
@@ -157,115 +161,8 @@ class RobotDescription:
 
 
 # ----------------------------------------------------------------------------------------
-# validation helpers
+# validation: the file's schema (corhda_kinematics.schema), then the checks across fields
 
-
-def _get(d: Mapping[str, Any], key: str, path: str) -> Any:
-    if not isinstance(d, Mapping):
-        raise RobotDescriptionError(f"{path}: expected a mapping")
-    if key not in d:
-        raise RobotDescriptionError(f"{path + '.' if path else ''}{key}: missing")
-    return d[key]
-
-
-def _num(d: Mapping[str, Any], key: str, path: str, lo: float | None = None,
-         hi: float | None = None, lo_open: bool = False) -> float:
-    full = f"{path + '.' if path else ''}{key}"
-    v = _get(d, key, path)
-    if isinstance(v, str):  # PyYAML reads "1.0e5" (no exponent sign) as a string
-        try:
-            v = float(v)
-        except ValueError:
-            raise RobotDescriptionError(f"{full}: expected a number, got {v!r}") from None
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise RobotDescriptionError(f"{full}: expected a number, got {v!r}")
-    v = float(v)
-    if not math.isfinite(v):
-        raise RobotDescriptionError(f"{full}: not finite")
-    if lo is not None and (v < lo or (lo_open and v == lo)):
-        raise RobotDescriptionError(f"{full}: {v} below the allowed range ({'>' if lo_open else '>='} {lo})")
-    if hi is not None and v > hi:
-        raise RobotDescriptionError(f"{full}: {v} above the allowed range (<= {hi})")
-    return v
-
-
-def _arr(d: Mapping[str, Any], key: str, path: str, shape: tuple[int, ...]) -> np.ndarray:
-    full = f"{path + '.' if path else ''}{key}"
-    v = _get(d, key, path)
-    if isinstance(v, (str, bool)):
-        raise RobotDescriptionError(f"{full}: expected an array, got {v!r}")
-    try:
-        a = np.asarray(v, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise RobotDescriptionError(f"{full}: not a numeric array ({exc})") from exc
-    if a.shape != shape:
-        raise RobotDescriptionError(f"{full}: shape {a.shape}, expected {shape}")
-    if not np.all(np.isfinite(a)):
-        raise RobotDescriptionError(f"{full}: contains non-finite values")
-    a.setflags(write=False)
-    return a
-
-
-def _unit_rows(a: np.ndarray, full: str) -> np.ndarray:
-    n = np.linalg.norm(a, axis=-1)
-    if np.any(n < 1e-9):
-        raise RobotDescriptionError(f"{full}: zero-length direction")
-    out = a / n[..., None]
-    out.setflags(write=False)
-    return out
-
-
-def _box(d: Mapping[str, Any], path: str) -> Box:
-    lo = _arr(d, "min", path, (3,))
-    hi = _arr(d, "max", path, (3,))
-    if np.any(hi <= lo):
-        raise RobotDescriptionError(f"{path}: max must exceed min on every axis")
-    return Box(lo, hi)
-
-
-def check_assumptions(raw: Mapping[str, Any], error: type[ValueError] = RobotDescriptionError) -> dict[str, str]:
-    """The ``assumptions`` of a configuration file: each names an existing dotted key path and
-    gives a reason (raises ``error`` naming the first bad one)."""
-    assumptions = dict(raw.get("assumptions") or {})
-    for key, reason in assumptions.items():
-        if not has_key_path(raw, key):
-            raise error(f"assumptions.{key}: names a key that does not exist")
-        if not isinstance(reason, str) or not reason.strip():
-            raise error(f"assumptions.{key}: needs a reason")
-    return assumptions
-
-
-def has_key_path(raw: Mapping[str, Any], dotted: str) -> bool:
-    node: Any = raw
-    for part in dotted.split("."):
-        if not isinstance(node, Mapping) or part not in node:
-            return False
-        node = node[part]
-    return True
-
-
-#: the keys a robot description may have (None: a leaf; "*": any name, e.g. an end-effector;
-#: a list: a list of such mappings). A key outside it (a typo, a stale key) is rejected, never
-#: silently ignored; ``assumptions`` keys are dotted key paths, checked separately.
-ROBOT_SCHEMA: dict[str, Any] = {
-    "schema_version": None, "name": None, "num_cables": None, "dof": None, "gravity_mps2": None,
-    "geometry": {
-        "frame_anchors_m": None, "ee_anchors_m": None, "pulley_radius_m": None, "swivel_axis": None,
-        "pulley_reference_point_m": None, "cable_diameter_m": None, "drum_to_pulley_length_m": None,
-        "pick_offset_m": None, "frame_box_m": {"min": None, "max": None},
-    },
-    "end_effectors": {"default": None, "*": {"mass_kg": None, "com_m": None, "inertia_kgm2": None,
-                                             "payload_kg": None}},
-    "tension": {"f_min_n": None, "f_min_fd_n": None, "f_max_n": None},
-    "cable": {"axial_stiffness_n": None, "damping_time_s": None},
-    "winch": {"drum_radius_m": None, "inertia_kgm2": None, "encoder_counts_per_rev": None,
-              "torque_nominal_nm": None, "torque_max_nm": None, "speed_max_rpm": None},
-    "friction": {"v_low_mps": None, "v_high_mps": None, "positive": None, "negative": None},
-    "drive": {"fe_per_torque_counts_per_nm": None, "velocity_gain": None, "position_gain_per_s": None,
-              "period_s": None},
-    "task": {"home_pose": None, "bins": [{"min": None, "max": None}], "conveyor": [{"min": None, "max": None}]},
-    "assumptions": "*paths",
-}
 #: largest payload (kg) a description (or a tool's --payload) may give an end-effector
 MAX_PAYLOAD_KG = 50.0
 #: +y is up: gravity must point along -y, within this tilt (a levelled frame) ...
@@ -273,186 +170,177 @@ GRAVITY_MAX_TILT_DEG = 5.0
 #: ... with a magnitude of Earth's surface gravity (9.76-9.83 m/s^2; catches cm/s^2 or g units)
 GRAVITY_RANGE_MPS2 = (9.7, 9.9)
 
+_BOX = Map({"min": Array((3,)), "max": Array((3,))})
+_POSITIVE = dict(lo=0.0, lo_open=True)
+#: a robot description: every key, its type, shape and range. A key outside it (a typo, a stale key)
+#: is rejected, never silently ignored; end-effector names are free; ``assumptions`` keys are dotted
+#: key paths, checked by :func:`check_assumptions`. ``m`` is num_cables.
+ROBOT_SCHEMA = Map({
+    "schema_version": Choice((1,)),
+    "name": Value(),
+    "num_cables": Int(1, 16, dim="m"),
+    "dof": Choice((1, 6), default=6),
+    "gravity_mps2": Array((3,)),
+    "geometry": Map({
+        "frame_anchors_m": Array(("m", 3)),
+        "ee_anchors_m": Array(("m", 3)),
+        "pulley_radius_m": Array(("m",), lo=0.0, hi=0.5),
+        "swivel_axis": Array(("m", 3)),
+        "pulley_reference_point_m": Array((3,)),
+        "cable_diameter_m": Num(0.0, 0.05, lo_open=True),
+        "drum_to_pulley_length_m": Num(0.0, 20.0),
+        "pick_offset_m": Array((3,)),
+        "frame_box_m": _BOX,
+    }),
+    "end_effectors": Map({"default": Value()}, other=Map({
+        "mass_kg": Num(0.0, 100.0, lo_open=True),
+        "com_m": Array((3,)),
+        "inertia_kgm2": Array((3, 3)),
+        "payload_kg": Num(0.0, MAX_PAYLOAD_KG),
+    })),
+    "tension": Map({k: Num(**_POSITIVE) for k in ("f_min_n", "f_min_fd_n", "f_max_n")}),
+    "cable": Map({"axial_stiffness_n": Num(1e2, 1e8), "damping_time_s": Num(0.0, 1.0)}),
+    "winch": Map({
+        "drum_radius_m": Num(0.0, 1.0, lo_open=True),
+        "inertia_kgm2": Num(0.0, 1.0, lo_open=True),
+        "encoder_counts_per_rev": Int(1),
+        "torque_nominal_nm": Num(**_POSITIVE),
+        "torque_max_nm": Num(**_POSITIVE),
+        "speed_max_rpm": Num(**_POSITIVE),
+    }),
+    "friction": Map({"v_low_mps": Num(**_POSITIVE), "v_high_mps": Num(**_POSITIVE),
+                     "positive": Array((4,)), "negative": Array((4,))}),
+    "drive": Map({"fe_per_torque_counts_per_nm": Num(**_POSITIVE), "velocity_gain": Num(**_POSITIVE),
+                  "position_gain_per_s": Num(**_POSITIVE), "period_s": Num(1e-5, 0.1)}),
+    "task": Map({"home_pose": Array((6,)), "bins": ListOf(_BOX), "conveyor": ListOf(_BOX)}),
+    "assumptions": Map(other=Value(), default={}),
+})
 
-def check_keys(node: Any, schema: Any, path: str = "") -> None:
-    """Reject the first key of ``node`` that ``schema`` (:data:`ROBOT_SCHEMA`) does not allow."""
-    if schema is None or isinstance(schema, str) or not isinstance(node, (Mapping, list)):
-        return          # leaves, free sections and wrong types (reported by the value checks)
-    if isinstance(schema, list):
-        for i, item in enumerate(node if isinstance(node, list) else []):
-            check_keys(item, schema[0], f"{path}[{i}]")
-        return
-    if not isinstance(node, Mapping):
-        return
-    for key, value in node.items():
-        full = f"{path}.{key}" if path else str(key)
-        if key in schema:
-            check_keys(value, schema[key], full)
-        elif "*" in schema:
-            check_keys(value, schema["*"], full)
-        else:
-            raise RobotDescriptionError(f"{full}: unknown key; allowed here: {', '.join(sorted(schema))}")
+
+def check_assumptions(raw: Mapping[str, Any], error: type[ValueError] = RobotDescriptionError,
+                      source: str = "") -> dict[str, str]:
+    """The ``assumptions`` of a configuration file: each names an existing dotted key path and
+    gives a reason (raises ``error`` naming the first bad one)."""
+    return schema.check_assumptions(raw, Where(error, source))
 
 
-def _check_gravity(g: np.ndarray) -> None:
+def _unit_rows(a: np.ndarray, at: Where) -> np.ndarray:
+    n = np.linalg.norm(a, axis=-1)
+    if np.any(n < 1e-9):
+        at.fail("zero-length direction")
+    out = a / n[..., None]
+    out.setflags(write=False)
+    return out
+
+
+def _box(b: Mapping[str, np.ndarray], at: Where) -> Box:
+    if np.any(b["max"] <= b["min"]):
+        at.fail("max must exceed min on every axis")
+    return Box(b["min"], b["max"])
+
+
+def _check_gravity(g: np.ndarray, at: Where) -> None:
     norm = float(np.linalg.norm(g))
     lo, hi = GRAVITY_RANGE_MPS2
     if not lo <= norm <= hi:
-        raise RobotDescriptionError(f"gravity_mps2: |g| = {norm:g} m/s^2 outside [{lo}, {hi}] (units are m/s^2)")
+        at.fail(f"|g| = {norm:g} m/s^2 outside [{lo}, {hi}] (units are m/s^2)")
     tilt = math.degrees(math.acos(min(1.0, max(-1.0, -g[1] / norm))))
     if tilt > GRAVITY_MAX_TILT_DEG:
-        raise RobotDescriptionError(
-            f"gravity_mps2: {g.tolist()} must point along -y (+y is up); it is {tilt:.1f} deg off"
-            f" (at most {GRAVITY_MAX_TILT_DEG:g})"
-        )
+        at.fail(f"{g.tolist()} must point along -y (+y is up); it is {tilt:.1f} deg off"
+                f" (at most {GRAVITY_MAX_TILT_DEG:g})")
 
 
-def _check_distinct(points: np.ndarray, full: str, tol_m: float) -> None:
+def _check_distinct(points: np.ndarray, at: Where, tol_m: float) -> None:
     """Two cables on one anchor point (closer than ``tol_m``) are a duplicated table row."""
     d = np.linalg.norm(points[:, None, :] - points[None, :, :], axis=-1)
     d[np.diag_indices(len(points))] = np.inf
     if np.any(d < tol_m):
         i, j = sorted(np.unravel_index(int(np.argmin(d)), d.shape))
-        raise RobotDescriptionError(
-            f"{full}: cables {i + 1} and {j + 1} share an anchor point ({points[i].tolist()} and {points[j].tolist()}"
-            f" are {d[i, j] * 1e3:.2f} mm apart, less than the cable diameter {tol_m * 1e3:g} mm)"
-        )
+        at.fail(f"cables {i + 1} and {j + 1} share an anchor point ({points[i].tolist()} and {points[j].tolist()}"
+                f" are {d[i, j] * 1e3:.2f} mm apart, less than the cable diameter {tol_m * 1e3:g} mm)")
 
 
 def parse_robot(raw: Mapping[str, Any], source: str = "<dict>") -> RobotDescription:
-    """Validate a parsed YAML mapping and build the description."""
-    if not isinstance(raw, Mapping):
-        raise RobotDescriptionError(f"{source}: top level must be a mapping")
-    if raw.get("schema_version") != 1:
-        raise RobotDescriptionError(f"schema_version: expected 1, got {raw.get('schema_version')!r}")
-    check_keys(raw, ROBOT_SCHEMA)
-    name = str(_get(raw, "name", ""))
-    m = _get(raw, "num_cables", "")
-    if isinstance(m, bool) or not isinstance(m, int) or not 1 <= m <= 16:
-        raise RobotDescriptionError(f"num_cables: expected an integer in [1, 16], got {m!r}")
-    dof = raw.get("dof", 6)
-    if dof not in (1, 6):
-        raise RobotDescriptionError(f"dof: expected 1 or 6, got {dof!r}")
-    gravity = _arr(raw, "gravity_mps2", "", (3,))
-    _check_gravity(gravity)
+    """Validate a parsed YAML mapping and build the description (errors name ``source``, a file,
+    unless it is ``<dict>``)."""
+    top = Where(RobotDescriptionError, "" if source == "<dict>" else source)
+    if isinstance(raw, Mapping):      # the version first: a newer file's keys are not typos
+        ROBOT_SCHEMA.fields["schema_version"].check(raw.get("schema_version"), top.key("schema_version"))
+    v = ROBOT_SCHEMA.check(raw, top)
+    m = v["num_cables"]
+    gravity = v["gravity_mps2"]
+    _check_gravity(gravity, top.key("gravity_mps2"))
 
-    g = _get(raw, "geometry", "")
-    p = "geometry"
-    frame = _arr(g, "frame_anchors_m", p, (m, 3))
-    ee_pts = _arr(g, "ee_anchors_m", p, (m, 3))
-    radius = _arr(g, "pulley_radius_m", p, (m,))
-    if np.any(radius < 0.0) or np.any(radius > 0.5):
-        raise RobotDescriptionError(f"{p}.pulley_radius_m: values must lie in [0, 0.5] m")
-    swivel = _unit_rows(_arr(g, "swivel_axis", p, (m, 3)), f"{p}.swivel_axis")
-    ref = _arr(g, "pulley_reference_point_m", p, (3,))
-    towards = ref[None, :] - frame
+    g, at = v["geometry"], top.key("geometry")
+    frame, ee_pts = g["frame_anchors_m"], g["ee_anchors_m"]
+    swivel = _unit_rows(g["swivel_axis"], at.key("swivel_axis"))
+    towards = g["pulley_reference_point_m"][None, :] - frame
     towards = towards - np.sum(towards * swivel, axis=1, keepdims=True) * swivel
     if np.any(np.linalg.norm(towards, axis=1) < 1e-9):
-        raise RobotDescriptionError(f"{p}.pulley_reference_point_m: lies on a swivel axis")
-    i_fp = _unit_rows(towards, f"{p}.pulley_reference_point_m")
+        at.key("pulley_reference_point_m").fail("lies on a swivel axis")
+    i_fp = _unit_rows(towards, at.key("pulley_reference_point_m"))
     k_fp = np.cross(i_fp, swivel)
     k_fp.setflags(write=False)
-    frame_box = _box(_get(g, "frame_box_m", p), f"{p}.frame_box_m")
-    diameter = _num(g, "cable_diameter_m", p, 0.0, 0.05, lo_open=True)
-    _check_distinct(frame, f"{p}.frame_anchors_m", diameter)
-    _check_distinct(ee_pts, f"{p}.ee_anchors_m", diameter)
+    frame_box = _box(g["frame_box_m"], at.key("frame_box_m"))
+    diameter = g["cable_diameter_m"]
+    _check_distinct(frame, at.key("frame_anchors_m"), diameter)
+    _check_distinct(ee_pts, at.key("ee_anchors_m"), diameter)
     geometry = Geometry(
         frame_anchors_m=frame,
         ee_anchors_m=ee_pts,
-        pulley_radius_m=radius,
+        pulley_radius_m=g["pulley_radius_m"],
         swivel_axis=swivel,
         pulley_i_axis=i_fp,
         pulley_k_axis=k_fp,
         cable_diameter_m=diameter,
-        drum_to_pulley_length_m=_num(g, "drum_to_pulley_length_m", p, 0.0, 20.0),
-        pick_offset_m=_arr(g, "pick_offset_m", p, (3,)),
+        drum_to_pulley_length_m=g["drum_to_pulley_length_m"],
+        pick_offset_m=g["pick_offset_m"],
         frame_min_m=frame_box.min_m,
         frame_max_m=frame_box.max_m,
     )
 
-    ees_raw = _get(raw, "end_effectors", "")
-    default_ee = str(_get(ees_raw, "default", "end_effectors"))
+    ees_raw = dict(v["end_effectors"])
+    default_ee = str(ees_raw.pop("default"))
     ees: dict[str, EndEffector] = {}
     for key, e in ees_raw.items():
-        if key == "default":
-            continue
-        ep = f"end_effectors.{key}"
-        inertia = _arr(e, "inertia_kgm2", ep, (3, 3))
+        at = top.key("end_effectors").key(key).key("inertia_kgm2")
+        inertia = e["inertia_kgm2"]
         if not np.allclose(inertia, inertia.T, atol=1e-12):
-            raise RobotDescriptionError(f"{ep}.inertia_kgm2: not symmetric")
+            at.fail("not symmetric")
         if np.min(np.linalg.eigvalsh(inertia)) <= 0.0:
-            raise RobotDescriptionError(f"{ep}.inertia_kgm2: not positive definite")
-        ees[key] = EndEffector(
-            name=key,
-            mass_kg=_num(e, "mass_kg", ep, 0.0, 100.0, lo_open=True),
-            com_m=_arr(e, "com_m", ep, (3,)),
-            inertia_kgm2=inertia,
-            payload_kg=_num(e, "payload_kg", ep, 0.0, MAX_PAYLOAD_KG),
-        )
+            at.fail("not positive definite")
+        ees[key] = EndEffector(name=key, mass_kg=e["mass_kg"], com_m=e["com_m"], inertia_kgm2=inertia,
+                               payload_kg=e["payload_kg"])
     if default_ee not in ees:
-        raise RobotDescriptionError(f"end_effectors.default: {default_ee!r} is not defined")
+        top.key("end_effectors.default").fail(f"{default_ee!r} is not defined; have {sorted(map(str, ees))}")
 
-    t = _get(raw, "tension", "")
-    tension = TensionLimits(
-        f_min_n=_num(t, "f_min_n", "tension", 0.0, lo_open=True),
-        f_min_fd_n=_num(t, "f_min_fd_n", "tension", 0.0, lo_open=True),
-        f_max_n=_num(t, "f_max_n", "tension", 0.0, lo_open=True),
-    )
+    tension = TensionLimits(**v["tension"])
     if not tension.f_min_n <= tension.f_min_fd_n < tension.f_max_n:
-        raise RobotDescriptionError("tension: need f_min_n <= f_min_fd_n < f_max_n")
-
-    c = _get(raw, "cable", "")
-    cable = CableModel(
-        axial_stiffness_n=_num(c, "axial_stiffness_n", "cable", 1e2, 1e8),
-        damping_time_s=_num(c, "damping_time_s", "cable", 0.0, 1.0),
-    )
-
-    w = _get(raw, "winch", "")
-    cpr = _get(w, "encoder_counts_per_rev", "winch")
-    if isinstance(cpr, bool) or not isinstance(cpr, int) or cpr < 1:
-        raise RobotDescriptionError(f"winch.encoder_counts_per_rev: expected a positive integer, got {cpr!r}")
-    winch = Winch(
-        drum_radius_m=_num(w, "drum_radius_m", "winch", 0.0, 1.0, lo_open=True),
-        inertia_kgm2=_num(w, "inertia_kgm2", "winch", 0.0, 1.0, lo_open=True),
-        encoder_counts_per_rev=cpr,
-        torque_nominal_nm=_num(w, "torque_nominal_nm", "winch", 0.0, lo_open=True),
-        torque_max_nm=_num(w, "torque_max_nm", "winch", 0.0, lo_open=True),
-        speed_max_rpm=_num(w, "speed_max_rpm", "winch", 0.0, lo_open=True),
-    )
+        top.key("tension").fail("need f_min_n <= f_min_fd_n < f_max_n")
+    cable = CableModel(**v["cable"])
+    winch = Winch(**v["winch"])
     if winch.torque_max_nm < winch.torque_nominal_nm:
-        raise RobotDescriptionError("winch.torque_max_nm: below torque_nominal_nm")
-
-    f = _get(raw, "friction", "")
-    friction = FrictionModel(
-        v_low_mps=_num(f, "v_low_mps", "friction", 0.0, lo_open=True),
-        v_high_mps=_num(f, "v_high_mps", "friction", 0.0, lo_open=True),
-        positive=_arr(f, "positive", "friction", (4,)),
-        negative=_arr(f, "negative", "friction", (4,)),
-    )
+        top.key("winch.torque_max_nm").fail("below torque_nominal_nm")
+    friction = FrictionModel(**v["friction"])
     if friction.v_high_mps <= friction.v_low_mps:
-        raise RobotDescriptionError("friction.v_high_mps: must exceed v_low_mps")
+        top.key("friction.v_high_mps").fail("must exceed v_low_mps")
+    d = dict(v["drive"])
+    period_s = d.pop("period_s")
+    drive = DriveModel(**d)
 
-    d = _get(raw, "drive", "")
-    drive = DriveModel(
-        fe_per_torque_counts_per_nm=_num(d, "fe_per_torque_counts_per_nm", "drive", 0.0, lo_open=True),
-        velocity_gain=_num(d, "velocity_gain", "drive", 0.0, lo_open=True),
-        position_gain_per_s=_num(d, "position_gain_per_s", "drive", 0.0, lo_open=True),
-    )
-    period_s = _num(d, "period_s", "drive", 1e-5, 0.1)
-
-    task = _get(raw, "task", "")
-    bins = tuple(_box(b, f"task.bins[{i}]") for i, b in enumerate(_get(task, "bins", "task") or []))
-    conv = tuple(_box(b, f"task.conveyor[{i}]") for i, b in enumerate(_get(task, "conveyor", "task") or []))
-    home = _arr(task, "home_pose", "task", (6,))
+    task, at = v["task"], top.key("task")
+    bins = tuple(_box(b, at.key("bins").index(i)) for i, b in enumerate(task["bins"]))
+    conv = tuple(_box(b, at.key("conveyor").index(i)) for i, b in enumerate(task["conveyor"]))
+    home = task["home_pose"]
     if np.any(home[:3] < frame_box.min_m) or np.any(home[:3] > frame_box.max_m):
-        raise RobotDescriptionError("task.home_pose: position outside geometry.frame_box_m")
+        at.key("home_pose").fail("position outside geometry.frame_box_m")
 
-    assumptions = check_assumptions(raw)
+    assumptions = schema.check_assumptions(raw, top)
 
     return RobotDescription(
-        name=name,
+        name=str(v["name"]),
         num_cables=m,
-        dof=int(dof),
+        dof=int(v["dof"]),
         gravity_mps2=gravity,
         geometry=geometry,
         end_effectors=ees,
@@ -481,17 +369,8 @@ def resolve_robot_path(name_or_path: str | os.PathLike[str]) -> Path:
 
 
 def read_yaml(path: Path, what: str, error: type[ValueError] = RobotDescriptionError) -> Any:
-    """A YAML file's content; ``error`` names the file and what is wrong with it."""
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise error(f"cannot read {what} {path}: {exc}") from exc
-    except UnicodeDecodeError as exc:
-        raise error(f"{path}: not a text (YAML) file: {exc}") from exc
-    try:
-        return yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise error(f"{path}: invalid YAML: {exc}") from exc
+    """A YAML file's content; ``error`` names the file and what is wrong with it (one line)."""
+    return schema.read_yaml(path, what, error)
 
 
 def load_robot(name_or_path: str | os.PathLike[str] = "corhda") -> RobotDescription:
@@ -504,7 +383,17 @@ def load_robot(name_or_path: str | os.PathLike[str] = "corhda") -> RobotDescript
     return parse_robot(raw, source=str(path))
 
 
-OVERLAY_KEYS = {"schema_version", "overlay_of", "overrides", "uncertainty", "identification", "description"}
+#: a robot-description overlay: the base and the overrides; ``uncertainty``, ``identification``
+#: and ``description`` are documentation for the reader
+OVERLAY_SCHEMA = Map({
+    "schema_version": Choice((1,)),
+    "overlay_of": Value(),
+    "overrides": Map(other=Value(), default={}),
+    "uncertainty": Value(default=None),
+    "identification": Value(default=None),
+    "description": Value(default=None),
+})
+OVERLAY_KEYS = set(OVERLAY_SCHEMA.fields)
 
 
 def apply_overlay(overlay: Mapping[str, Any], path: Path) -> dict[str, Any]:
@@ -512,35 +401,17 @@ def apply_overlay(overlay: Mapping[str, Any], path: Path) -> dict[str, Any]:
     description named by ``overlay_of`` (packaged name, or a path relative to the overlay) with
     ``overrides`` deep-merged into it; every overridden key must exist in the base (same keys and
     units). ``uncertainty`` and ``identification`` are documentation for the reader."""
-    unknown = set(overlay) - OVERLAY_KEYS
-    if unknown:
-        raise RobotDescriptionError(f"{path}: {sorted(unknown)[0]}: unknown overlay key; "
-                                    f"allowed: {sorted(OVERLAY_KEYS)}")
-    if overlay.get("schema_version") != 1:
-        raise RobotDescriptionError(f"{path}: schema_version: expected 1, got {overlay.get('schema_version')!r}")
-    base_name = str(overlay["overlay_of"])
+    top = Where(RobotDescriptionError, str(path))
+    v = OVERLAY_SCHEMA.check(overlay, top)
+    base_name = str(v["overlay_of"])
     base_path = resolve_robot_path(base_name)
     if base_path != config_dir() / f"{base_name}.yaml" and not base_path.is_absolute():
         base_path = path.parent / base_path
     try:
         base = yaml.safe_load(base_path.read_text())
-    except (OSError, yaml.YAMLError) as exc:
-        raise RobotDescriptionError(f"{path}: overlay_of {base_name!r}: cannot load {base_path}: {exc}") from exc
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
+        top.key("overlay_of").fail(f"{base_name!r}: cannot load {base_path}: {exc}")
     if isinstance(base, Mapping) and "overlay_of" in base:
-        raise RobotDescriptionError(f"{path}: overlay_of {base_name!r} is itself an overlay")
-    merged = copy.deepcopy(dict(base))
-
-    def merge(into: dict, over: Any, where: str) -> None:
-        if not isinstance(over, Mapping):
-            raise RobotDescriptionError(f"{path}: {where}: expected a mapping")
-        for key, value in over.items():
-            full = f"{where}.{key}"
-            if not isinstance(into, dict) or key not in into:
-                raise RobotDescriptionError(f"{path}: {full}: not a key of the robot description {base_name!r}")
-            if isinstance(value, Mapping):
-                merge(into[key], value, full)
-            else:
-                into[key] = copy.deepcopy(value)
-
-    merge(merged, overlay.get("overrides") or {}, "overrides")
-    return merged
+        top.key("overlay_of").fail(f"{base_name!r} is itself an overlay")
+    return schema.merge_overrides(base, overlay.get("overrides"), top.key("overrides"),
+                                  f"the robot description {base_name!r}")

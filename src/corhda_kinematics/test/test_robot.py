@@ -165,3 +165,23 @@ def test_bad_files(tmp_path):
     scalar.write_text("42\n")
     with pytest.raises(RobotDescriptionError, match="mapping"):
         load_robot(scalar)
+
+
+def test_a_bad_file_is_refused_on_one_line_naming_file_and_key_path(raw, tmp_path):
+    """The schema helper's error style: file, key path, what was expected; the file is untouched."""
+    for edit, needle in (
+        (lambda d: d["winch"].update(drum_radius_m="twenty"), "winch.drum_radius_m: expected a number in (0, 1], "
+                                                              "got 'twenty'"),
+        (lambda d: d["end_effectors"]["ee2"].pop("payload_kg"), "end_effectors.ee2.payload_kg: missing; expected "
+                                                                "a number in [0, 50]"),
+        (lambda d: d["task"]["bins"][0].update(mid=[0, 0, 0]), "task.bins[0].mid: unknown key; allowed here: min, max"),
+    ):
+        bad = copy.deepcopy(raw)
+        edit(bad)
+        path = tmp_path / "bad.yaml"
+        path.write_text(yaml.safe_dump(bad))
+        before = path.read_bytes()
+        with pytest.raises(RobotDescriptionError) as exc:
+            load_robot(path)
+        assert str(exc.value) == f"{path}: {needle}"
+        assert path.read_bytes() == before
