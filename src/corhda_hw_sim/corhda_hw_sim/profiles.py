@@ -14,13 +14,12 @@ model, e.g. ``corhda``) and declares how the plant differs from it:
 The result is a :class:`PlantProfile` whose ``robot`` is a full
 :class:`~corhda_kinematics.robot.RobotDescription` of the TRUTH (validated like any robot
 description), so the plant uses the same loader and the same formulas as the controller,
-with different numbers. A bad file raises :class:`PlantProfileError` naming the key.
+with different numbers. A bad file raises :class:`PlantProfileError` with one line naming the file,
+the key path and what was expected (:data:`PROFILE_SCHEMA`, a :mod:`corhda_kinematics.schema` spec).
 """
 
 from __future__ import annotations
 
-import copy
-import math
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -28,23 +27,31 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
+from corhda_kinematics import schema
 from corhda_kinematics.robot import (
     EndEffector,
     RobotDescription,
     RobotDescriptionError,
-    check_assumptions,
     parse_robot,
     resolve_robot_path,
 )
+from corhda_kinematics.schema import (
+    Array,
+    Bool,
+    Choice,
+    Int,
+    Map,
+    Num,
+    Str,
+    Value,
+    Where,
+    merge_overrides,
+    read_yaml,
+    show,
+)
 
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "config"
-
-_TOP_KEYS = {
-    "schema_version", "name", "description", "robot", "end_effector", "robot_overrides",
-    "geometry_offsets_m", "friction", "drive", "noise", "disturbance", "encoder", "sim", "assumptions",
-}
 
 
 class PlantProfileError(ValueError):
@@ -175,75 +182,64 @@ def available_profiles() -> list[str]:
     return sorted(p.stem[len("plant_"):] for p in config_dir().glob("plant_*.yaml"))
 
 
-def _section(raw: Mapping[str, Any], key: str, allowed: set[str]) -> Mapping[str, Any]:
-    sec = raw.get(key) or {}
-    if not isinstance(sec, Mapping):
-        raise PlantProfileError(f"{key}: expected a mapping")
-    unknown = set(sec) - allowed
-    if unknown:
-        raise PlantProfileError(f"{key}.{sorted(unknown)[0]}: unknown key; allowed: {sorted(allowed)}")
-    return sec
 
 
-def _num(sec: Mapping[str, Any], key: str, path: str, default: float, lo: float | None = None,
-         hi: float | None = None, lo_open: bool = False) -> float:
-    full = f"{path}.{key}"
-    v = sec.get(key, default)
-    if isinstance(v, str):
-        try:
-            v = float(v)
-        except ValueError:
-            raise PlantProfileError(f"{full}: expected a number, got {v!r}") from None
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise PlantProfileError(f"{full}: expected a number, got {v!r}")
-    v = float(v)
-    if not math.isfinite(v):
-        raise PlantProfileError(f"{full}: not finite")
-    if lo is not None and (v < lo or (lo_open and v == lo)):
-        raise PlantProfileError(f"{full}: {v} below the allowed range ({'>' if lo_open else '>='} {lo})")
-    if hi is not None and v > hi:
-        raise PlantProfileError(f"{full}: {v} above the allowed range (<= {hi})")
-    return v
+# ----------------------------------------------------------------------------------------
+# the file's schema (corhda_kinematics.schema); ``m`` is the truth robot's num_cables
+
+#: a plant profile: every key, its type, shape, range and default. Arrays may be given as the word
+#: ``zeros``; ``robot_overrides`` is checked key by key against the robot description it names.
+PROFILE_SCHEMA = Map({
+    "schema_version": Choice((1,)),
+    "name": Value(),
+    "description": Value(default=""),
+    "robot": Str(nonempty=True, expected="a robot description name or path"),
+    "end_effector": Value(default=None),                  # absent: the robot's default end-effector
+    "robot_overrides": Map(other=Value(), default={}),
+    "geometry_offsets_m": Map({k: Array(("m", 3), zeros=True, default="zeros")
+                               for k in ("frame_anchors", "ee_anchors")}, default={}),
+    "friction": Map({
+        "scale": Num(0.0, 10.0, default=1.0),
+        "stiction_nm": Num(0.0, 2.0, default=0.0),
+        "stiction_velocity_mps": Num(1e-4, 1.0, default=0.005),
+    }, default={}),
+    "drive": Map({
+        "loop_rate_hz": Num(1000.0, 100000.0, default=4000.0),
+        "current_time_constant_s": Num(0.0, 0.01, default=2.0e-4),
+        "brake_on_disable": Bool(default=True),
+        # derived: K_pos = cpr / (c'_f K_v), the model's c'_f exactly (Eq. 3.8)
+        "position_gain_per_s": Num(0.0, 1e4, lo_open=True, words=("derived",), default="derived"),
+    }, default={}),
+    "noise": Map({
+        "seed": Int(0, default=1),
+        "torque_nm": Num(0.0, 2.0, default=0.0),
+        "fe_counts": Num(0.0, 1e4, default=0.0),
+        "load_cell_n": Num(0.0, 100.0, default=0.0),
+    }, default={}),
+    "disturbance": Map({
+        "force_n": Array((3,), zeros=True, default=[0.0, 0.0, 0.0]),
+        "moment_nm": Array((3,), zeros=True, default=[0.0, 0.0, 0.0]),
+        "random_force_n": Num(0.0, 1000.0, default=0.0),
+        "random_moment_nm": Num(0.0, 100.0, default=0.0),
+        "correlation_time_s": Num(1e-3, 100.0, default=0.05),
+    }, default={}),
+    "encoder": Map({
+        "home_pose": Array((6,), zeros=True, default=None),   # absent: the robot's home pose
+        "offset_counts": Value(default=0),                    # a scalar or m integers (checked below)
+    }, default={}),
+    "sim": Map({
+        "substeps_per_drive_update": Int(1, 64, default=1),
+        "geometry_refresh_m": Num(0.0, 0.1, default=1e-3),
+        "geometry_refresh_every_tick": Bool(default=True),
+    }, default={}),
+    "assumptions": Map(other=Value(), default={}),
+})
 
 
-def _bool(sec: Mapping[str, Any], key: str, path: str, default: bool) -> bool:
-    v = sec.get(key, default)
-    if not isinstance(v, bool):
-        raise PlantProfileError(f"{path}.{key}: expected true or false, got {v!r}")
-    return v
-
-
-def _vec(sec: Mapping[str, Any], key: str, path: str, shape: tuple[int, ...], default: Any) -> np.ndarray:
-    full = f"{path}.{key}"
-    v = sec.get(key, default)
-    if isinstance(v, str) and v == "zeros":
-        v = np.zeros(shape)
-    if isinstance(v, (str, bool)):
-        raise PlantProfileError(f"{full}: expected an array, got {v!r}")
-    try:
-        a = np.array(v, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise PlantProfileError(f"{full}: not a numeric array ({exc})") from exc
-    if a.shape != shape:
-        raise PlantProfileError(f"{full}: shape {a.shape}, expected {shape}")
-    if not np.all(np.isfinite(a)):
-        raise PlantProfileError(f"{full}: contains non-finite values")
-    a.setflags(write=False)
-    return a
-
-
-def _merge_overrides(base: dict[str, Any], over: Mapping[str, Any], path: str) -> None:
-    """Deep-merge ``over`` into ``base`` in place; every key must already exist in ``base``."""
-    for key, value in over.items():
-        full = f"{path}.{key}"
-        if not isinstance(base, dict) or key not in base:
-            raise PlantProfileError(f"{full}: not a key of the robot description")
-        if isinstance(value, Mapping):
-            if not isinstance(base[key], dict):
-                raise PlantProfileError(f"{full}: the robot description has a value here, not a mapping")
-            _merge_overrides(base[key], value, full)
-        else:
-            base[key] = copy.deepcopy(value)
+def _read_only(a: np.ndarray) -> np.ndarray:
+    out = np.array(a, dtype=float)
+    out.setflags(write=False)
+    return out
 
 
 # ----------------------------------------------------------------------------------------
@@ -251,151 +247,104 @@ def _merge_overrides(base: dict[str, Any], over: Mapping[str, Any], path: str) -
 
 
 def parse_profile(raw: Mapping[str, Any], source: str = "<dict>") -> PlantProfile:
-    """Validate a parsed plant-profile mapping and build the truth description."""
+    """Validate a parsed plant-profile mapping and build the truth description (errors name
+    ``source``, a file, unless it is ``<dict>``)."""
+    top = Where(PlantProfileError, "" if source == "<dict>" else source)
     if not isinstance(raw, Mapping):
-        raise PlantProfileError(f"{source}: top level must be a mapping")
-    unknown = set(raw) - _TOP_KEYS
-    if unknown:
-        raise PlantProfileError(f"{sorted(unknown)[0]}: unknown top-level key; allowed: {sorted(_TOP_KEYS)}")
-    if raw.get("schema_version") != 1:
-        raise PlantProfileError(f"schema_version: expected 1, got {raw.get('schema_version')!r}")
-    if "name" not in raw:
-        raise PlantProfileError("name: missing")
-    name = str(raw["name"])
-    robot_name = raw.get("robot")
-    if not isinstance(robot_name, str) or not robot_name:
-        raise PlantProfileError(f"robot: expected a robot description name or path, got {robot_name!r}")
-
-    # --- truth robot: robot YAML + overrides + anchor offsets, validated by parse_robot
+        top.fail(f"expected a mapping, got {show(raw)}")
+    # --- truth robot first (its num_cables sizes the offsets): robot YAML + overrides + anchor
+    # offsets, validated by parse_robot
+    robot_name = PROFILE_SCHEMA.fields["robot"].check(raw.get("robot"), top.key("robot"))
     rpath = resolve_robot_path(robot_name)
     if not rpath.is_absolute() and not rpath.exists() and source not in ("<dict>",):
         alt = Path(source).parent / rpath
         if alt.exists():
             rpath = alt
     try:
-        robot_raw = yaml.safe_load(Path(rpath).read_text())
-    except OSError as exc:
-        raise PlantProfileError(f"robot: cannot read robot description {rpath}: {exc}") from exc
-    except yaml.YAMLError as exc:
-        raise PlantProfileError(f"robot: invalid YAML in {rpath}: {exc}") from exc
+        robot_raw = read_yaml(rpath, "robot description", PlantProfileError)
+    except PlantProfileError as exc:
+        top.key("robot").fail(str(exc))
     if not isinstance(robot_raw, dict):
-        raise PlantProfileError(f"robot: {rpath} is not a robot description mapping")
-    truth_raw = copy.deepcopy(robot_raw)
-    over = raw.get("robot_overrides") or {}
-    if not isinstance(over, Mapping):
-        raise PlantProfileError("robot_overrides: expected a mapping")
-    _merge_overrides(truth_raw, over, "robot_overrides")
-
+        top.key("robot").fail(f"{rpath} is not a robot description mapping")
+    truth_raw = merge_overrides(robot_raw, raw.get("robot_overrides") or {}, top.key("robot_overrides"),
+                                "the robot description")
     try:
         m = int(truth_raw["num_cables"])
-    except (KeyError, TypeError, ValueError) as exc:
-        raise PlantProfileError(f"robot: {rpath} has no valid num_cables") from exc
-    offs = _section(raw, "geometry_offsets_m", {"frame_anchors", "ee_anchors"})
+    except (KeyError, TypeError, ValueError):
+        top.key("robot").fail(f"{rpath} has no valid num_cables")
     geo_raw = truth_raw.get("geometry")
     if not isinstance(geo_raw, dict):
-        raise PlantProfileError(f"robot: {rpath} has no geometry mapping")
+        top.key("robot").fail(f"{rpath} has no geometry mapping")
+
+    v = PROFILE_SCHEMA.check(raw, top.with_dims(m=m))
+    name = str(v["name"])
     for key, rkey in (("frame_anchors", "frame_anchors_m"), ("ee_anchors", "ee_anchors_m")):
-        delta = _vec(offs, key, "geometry_offsets_m", (m, 3), "zeros")
+        delta = v["geometry_offsets_m"][key]
         if np.any(np.abs(delta) > 0.05):
-            raise PlantProfileError(f"geometry_offsets_m.{key}: offsets above 50 mm are not survey errors")
+            top.key(f"geometry_offsets_m.{key}").fail("offsets above 50 mm are not survey errors")
         try:
             base = np.asarray(geo_raw[rkey], dtype=float)
-        except (KeyError, TypeError, ValueError) as exc:
-            raise PlantProfileError(f"robot: geometry.{rkey} unreadable in {rpath}") from exc
+        except (KeyError, TypeError, ValueError):
+            top.key("robot").fail(f"geometry.{rkey} unreadable in {rpath}")
         geo_raw[rkey] = (base + delta).tolist() if base.shape == delta.shape else geo_raw[rkey]
     try:
         robot = parse_robot(truth_raw, source=f"{rpath} + plant profile {name!r}")
     except RobotDescriptionError as exc:
-        raise PlantProfileError(f"robot_overrides (truth robot invalid): {exc}") from exc
+        top.key("robot_overrides").fail(f"truth robot invalid: {exc}")
     ee_name = raw.get("end_effector", robot.default_ee)
     if ee_name not in robot.end_effectors:
-        raise PlantProfileError(f"end_effector: {ee_name!r} is not one of {sorted(robot.end_effectors)}")
+        top.key("end_effector").fail(f"{ee_name!r} is not one of {sorted(robot.end_effectors)}")
     ee = robot.ee(ee_name)
 
-    fr = _section(raw, "friction", {"scale", "stiction_nm", "stiction_velocity_mps"})
-    friction = FrictionTruth(
-        scale=_num(fr, "scale", "friction", 1.0, 0.0, 10.0),
-        stiction_nm=_num(fr, "stiction_nm", "friction", 0.0, 0.0, 2.0),
-        stiction_velocity_mps=_num(fr, "stiction_velocity_mps", "friction", 0.005, 1e-4, 1.0),
-    )
+    friction = FrictionTruth(**v["friction"])
 
-    dr = _section(raw, "drive", {"loop_rate_hz", "current_time_constant_s", "brake_on_disable",
-                                 "position_gain_per_s"})
+    dr = v["drive"]
     cpr = robot.winch.counts_per_rad
     kv = robot.drive.velocity_gain
     cf_model = robot.drive.fe_per_torque_counts_per_nm
-    kpos_raw = dr.get("position_gain_per_s", "derived")
-    if kpos_raw == "derived":
+    if dr["position_gain_per_s"] == "derived":
         kpos = cpr / (cf_model * kv)          # reproduces Eq. 3.8 exactly
         cf = cf_model
     else:
-        kpos = _num(dr, "position_gain_per_s", "drive", 0.0, 0.0, 1e4, lo_open=True)
+        kpos = dr["position_gain_per_s"]
         cf = cpr / (kv * kpos)
-    loop = _num(dr, "loop_rate_hz", "drive", 4000.0, 1000.0, 100000.0)
+    loop = dr["loop_rate_hz"]
     per_period = loop * robot.period_s
     if abs(per_period - round(per_period)) > 1e-9 or round(per_period) < 1:
-        raise PlantProfileError(f"drive.loop_rate_hz: {loop} Hz is not an integer multiple of the "
-                                f"{1.0 / robot.period_s:g} Hz I/O rate")
+        top.key("drive.loop_rate_hz").fail(f"{loop} Hz is not an integer multiple of the "
+                                           f"{1.0 / robot.period_s:g} Hz I/O rate")
     drive = DriveTruth(
         fe_per_torque_counts_per_nm=cf,
         velocity_gain=kv,
         position_gain_per_s=kpos,
         loop_rate_hz=loop,
-        current_time_constant_s=_num(dr, "current_time_constant_s", "drive", 2.0e-4, 0.0, 0.01),
-        brake_on_disable=_bool(dr, "brake_on_disable", "drive", True),
+        current_time_constant_s=dr["current_time_constant_s"],
+        brake_on_disable=dr["brake_on_disable"],
     )
 
-    nz = _section(raw, "noise", {"seed", "torque_nm", "fe_counts", "load_cell_n"})
-    seed = nz.get("seed", 1)
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise PlantProfileError(f"noise.seed: expected a non-negative integer, got {seed!r}")
-    noise = NoiseTruth(
-        seed=seed,
-        torque_nm=_num(nz, "torque_nm", "noise", 0.0, 0.0, 2.0),
-        fe_counts=_num(nz, "fe_counts", "noise", 0.0, 0.0, 1e4),
-        load_cell_n=_num(nz, "load_cell_n", "noise", 0.0, 0.0, 100.0),
-    )
+    noise = NoiseTruth(**v["noise"])
+    disturbance = DisturbanceTruth(**v["disturbance"])
 
-    ds = _section(raw, "disturbance", {"force_n", "moment_nm", "random_force_n", "random_moment_nm",
-                                       "correlation_time_s"})
-    disturbance = DisturbanceTruth(
-        force_n=_vec(ds, "force_n", "disturbance", (3,), [0.0, 0.0, 0.0]),
-        moment_nm=_vec(ds, "moment_nm", "disturbance", (3,), [0.0, 0.0, 0.0]),
-        random_force_n=_num(ds, "random_force_n", "disturbance", 0.0, 0.0, 1000.0),
-        random_moment_nm=_num(ds, "random_moment_nm", "disturbance", 0.0, 0.0, 100.0),
-        correlation_time_s=_num(ds, "correlation_time_s", "disturbance", 0.05, 1e-3, 100.0),
-    )
-
-    en = _section(raw, "encoder", {"home_pose", "offset_counts"})
-    default_home = getattr(robot, "home_pose", None)
-    home = _vec(en, "home_pose", "encoder", (6,),
-                [0.6, 1.1, 0.9, 0.0, 0.0, 0.0] if default_home is None else np.asarray(default_home).tolist())
-    off_raw = en.get("offset_counts", 0)
+    en = v["encoder"]
+    home = en["home_pose"] if en["home_pose"] is not None else _read_only(robot.home_pose)
+    off_raw = en["offset_counts"]
     try:
         off = np.broadcast_to(np.asarray(off_raw), (m,))
     except ValueError:
-        raise PlantProfileError(f"encoder.offset_counts: expected a scalar or {m} integers") from None
+        top.key("encoder.offset_counts").fail(f"expected a scalar or {m} integers, got {show(off_raw)}")
     if off.dtype.kind not in "iu":
-        raise PlantProfileError(f"encoder.offset_counts: expected integers, got {off_raw!r}")
+        top.key("encoder.offset_counts").fail(f"expected integers, got {show(off_raw)}")
     off = off.astype(np.int64).copy()
     off.setflags(write=False)
     encoder = EncoderTruth(home_pose=home, offset_counts=off)
 
-    sm = _section(raw, "sim", {"substeps_per_drive_update", "geometry_refresh_m", "geometry_refresh_every_tick"})
-    nsub = sm.get("substeps_per_drive_update", 1)
-    if isinstance(nsub, bool) or not isinstance(nsub, int) or not 1 <= nsub <= 64:
-        raise PlantProfileError(f"sim.substeps_per_drive_update: expected an integer in [1, 64], got {nsub!r}")
-    sim = SimNumerics(
-        substeps_per_drive_update=nsub,
-        geometry_refresh_m=_num(sm, "geometry_refresh_m", "sim", 1e-3, 0.0, 0.1),
-        geometry_refresh_every_tick=_bool(sm, "geometry_refresh_every_tick", "sim", True),
-    )
+    sim = SimNumerics(**v["sim"])
 
-    assumptions = check_assumptions(raw, PlantProfileError)
+    assumptions = schema.check_assumptions(raw, top)
 
     return PlantProfile(
         name=name,
-        description=str(raw.get("description", "")),
+        description=str(v["description"]),
         robot=robot,
         model_robot_name=robot_name,
         ee=ee,
@@ -425,13 +374,5 @@ def load_profile(name_or_path: str | os.PathLike[str] | PlantProfile = "nominal"
     if isinstance(name_or_path, PlantProfile):
         return name_or_path
     path = resolve_profile_path(name_or_path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        have = ", ".join(available_profiles())
-        raise PlantProfileError(f"cannot read plant profile {path}: {exc} (packaged: {have})") from exc
-    try:
-        raw = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise PlantProfileError(f"{path}: invalid YAML: {exc}") from exc
-    return parse_profile(raw, source=str(path))
+    hint = "" if path.is_file() else f" (packaged: {', '.join(available_profiles())})"
+    return parse_profile(read_yaml(path, "plant profile", PlantProfileError, hint), source=str(path))

@@ -68,3 +68,24 @@ def test_missing_profile_lists_packaged():
 
     with pytest.raises(PlantProfileError, match="nominal"):
         load_profile("no_such_profile")
+
+
+def test_a_bad_file_is_refused_on_one_line_naming_file_and_key_path(tmp_path):
+    """The schema helper's error style: file, key path, what was expected; the file is untouched."""
+    from corhda_hw_sim.profiles import load_profile
+
+    for edit, needle in (
+        (lambda r: r["noise"].update(fe_counts="lots"), "noise.fe_counts: expected a number in [0, 10000], got 'lots'"),
+        (lambda r: r["drive"].update(brake_on_disable="yes"), "drive.brake_on_disable: expected true or false, "
+                                                              "got 'yes'"),
+        (lambda r: r["disturbance"].update(force_n=[1.0, 2.0]), "disturbance.force_n: shape (2,), expected (3,)"),
+    ):
+        raw = copy.deepcopy(_raw())
+        edit(raw)
+        path = tmp_path / "plant_bad.yaml"
+        path.write_text(yaml.safe_dump(raw))
+        before = path.read_bytes()
+        with pytest.raises(PlantProfileError) as exc:
+            load_profile(path)
+        assert str(exc.value) == f"{path}: {needle}"
+        assert path.read_bytes() == before
