@@ -58,7 +58,9 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
-from corhda_kinematics.robot import RobotDescription, check_assumptions, package_config_dir, read_yaml
+from corhda_kinematics import schema
+from corhda_kinematics.robot import RobotDescription, package_config_dir, read_yaml
+from corhda_kinematics.schema import Choice, Int, Map, Num, Spec, Value, Where
 
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "config"
 
@@ -436,22 +438,19 @@ def controller_config_path(robot_name: str) -> Path:
     return package_config_dir("corhda_control", CONFIG_DIR) / f"{robot_name}.yaml"
 
 
-def _number(v: Any, where: str) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        raise ControllerParamsError(f"{where}: expected a finite number, got {v!r}")
-    return v
-
-
-def _in_range(name: str, v: Any, where: str = "") -> float:
-    """``v`` if it is a finite number in the PARAMETER_SPECS range of ``name`` (the error names
-    ``where`` + ``name``)."""
+def _range(name: str) -> Num:
+    """The PARAMETER_SPECS range of ``name`` as a spec: a finite number (never a string or a bool)."""
     _, lo, hi = PARAMETER_SPECS[name]
-    _number(v, f"{where}{name}")
-    if lo is not None and v < lo:
-        raise ControllerParamsError(f"{where}{name}: {v} below the allowed range (>= {lo})")
-    if hi is not None and v > hi:
-        raise ControllerParamsError(f"{where}{name}: {v} above the allowed range (<= {hi})")
-    return v
+    return Num(lo, hi, strings=False, noun="a finite number")
+
+
+def _field_spec(name: str) -> Spec:
+    """A configuration file's spec of the ``ControllerParams`` field ``name``: its range, and an
+    integer (``25.0`` too) for an int field, a float otherwise."""
+    if _FIELD_TYPES[name] == "int":
+        _, lo, hi = PARAMETER_SPECS[name]
+        return Int(lo, hi, integral=True)
+    return _range(name)
 
 
 def check_safety_bounds(values: Mapping[str, Any], physics: PhysicalLimits, where: str = "") -> None:
@@ -470,50 +469,34 @@ def check_safety_bounds(values: Mapping[str, Any], physics: PhysicalLimits, wher
             raise ControllerParamsError(f"{where}{name}: {v} above its physical bound {hi:.6g} {why_hi}")
 
 
+#: a controller configuration (``config/<robot>.yaml``): every key, type and range (the ranges of
+#: PARAMETER_SPECS); end-effector names under ``gains`` are free
+CONFIG_SCHEMA = Map({
+    "schema_version": Choice((1,)),
+    "robot": Value(default=""),
+    "gains": Map(other=Map({k: _field_spec(k) for k in GAIN_FIELDS}, exact=True), nonempty=True,
+                 expected="a mapping end-effector -> gains"),
+    "baseline_gains": Map({k: Num(strings=False, noun="a finite number") for k in BASELINE_KINDS}, exact=True),
+    "parameters": Map({k: _field_spec(k) for k in CONFIG_PARAMETERS},
+                      unknown="not a configurable controller parameter"),
+    "assumptions": Map(other=Value(), default={}),
+})
+
+
 def parse_controller_config(raw: Any, source: str = "<dict>") -> ControllerConfig:
-    """Validate a parsed controller configuration (raises naming the first bad key)."""
-    if not isinstance(raw, Mapping):
-        raise ControllerParamsError(f"{source}: top level must be a mapping")
-    keys = {"schema_version", "robot", "gains", "baseline_gains", "parameters", "assumptions"}
-    if set(raw) - keys:
-        raise ControllerParamsError(f"{source}: {sorted(set(raw) - keys)[0]}: unknown key; allowed: {sorted(keys)}")
-    if raw.get("schema_version") != 1:
-        raise ControllerParamsError(f"{source}: schema_version: expected 1, got {raw.get('schema_version')!r}")
-    gains_raw = raw.get("gains")
-    if not isinstance(gains_raw, Mapping) or not gains_raw:
-        raise ControllerParamsError(f"{source}: gains: expected a mapping end-effector -> gains")
+    """Validate a parsed controller configuration (raises naming ``source``, the first bad key and
+    what was expected)."""
+    top = Where(ControllerParamsError, source)
+    v = CONFIG_SCHEMA.check(raw, top)
     gains = {}
-    for ee, g in gains_raw.items():
-        if not isinstance(g, Mapping) or set(g) != set(GAIN_FIELDS):
-            raise ControllerParamsError(f"{source}: gains.{ee}: expected exactly {list(GAIN_FIELDS)}")
-        gains[str(ee)] = ControllerGains(**{k: float(_in_range(k, g[k], f"{source}: gains.{ee}."))
-                                            for k in GAIN_FIELDS})
+    for ee, g in v["gains"].items():
+        gains[str(ee)] = ControllerGains(**g)
         if gains[str(ee)].k_i_max < gains[str(ee)].k_i_min:
-            raise ControllerParamsError(f"{source}: gains.{ee}.k_i_max: below k_i_min")
-    base = raw.get("baseline_gains")
-    if not isinstance(base, Mapping) or set(base) != set(BASELINE_KINDS):
-        raise ControllerParamsError(f"{source}: baseline_gains: expected exactly {list(BASELINE_KINDS)}")
-    baseline = {k: float(_number(base[k], f"{source}: baseline_gains.{k}")) for k in BASELINE_KINDS}
-    params = raw.get("parameters")
-    if not isinstance(params, Mapping):
-        raise ControllerParamsError(f"{source}: parameters: expected a mapping")
-    for key in params:
-        if key not in CONFIG_PARAMETERS:
-            raise ControllerParamsError(f"{source}: parameters.{key}: not a configurable controller parameter; "
-                                        f"allowed: {', '.join(CONFIG_PARAMETERS)}")
-    values = {}
-    for key in CONFIG_PARAMETERS:
-        if key not in params:
-            raise ControllerParamsError(f"{source}: parameters.{key}: missing")
-        v = _in_range(key, params[key], f"{source}: parameters.")
-        if _FIELD_TYPES[key] == "int":
-            if int(v) != v:
-                raise ControllerParamsError(f"{source}: parameters.{key}: expected an integer, got {v!r}")
-            v = int(v)
-        values[key] = float(v) if _FIELD_TYPES[key] == "float" else v
-    assumptions = check_assumptions(raw, ControllerParamsError)
-    return ControllerConfig(robot=str(raw.get("robot", "")), gains=MappingProxyType(gains),
-                            baseline_gains=MappingProxyType(baseline), parameters=MappingProxyType(values),
+            top.key("gains").key(ee).key("k_i_max").fail("below k_i_min")
+    assumptions = schema.check_assumptions(raw, top)
+    return ControllerConfig(robot=str(v["robot"]), gains=MappingProxyType(gains),
+                            baseline_gains=MappingProxyType(v["baseline_gains"]),
+                            parameters=MappingProxyType(v["parameters"]),
                             assumptions=MappingProxyType(assumptions), source=source)
 
 
@@ -613,7 +596,7 @@ def validate_params(p: ControllerParams) -> None:
         if not isinstance(getattr(p, name), bool):
             raise ControllerParamsError(f"{name}: expected true or false, got {getattr(p, name)!r}")
     for name in PARAMETER_SPECS:
-        _in_range(name, getattr(p, name))
+        _range(name).check(getattr(p, name), Where(ControllerParamsError, path=name))
     for name in ("limit_debounce_ticks", "slack_debounce_ticks", "watchdog_ticks", "tension_settle_ticks",
                  "status_fault_mask", "stuck_encoder_ticks"):
         if int(getattr(p, name)) != getattr(p, name):

@@ -90,3 +90,24 @@ def test_an_explicit_configuration_replaces_the_packaged_one(raw, tmp_path):
     other = dataclasses.replace(robot, name="corhda_mk2")
     with pytest.raises(ControllerParamsError, match="robot 'corhda_mk2': no controller configuration"):
         controller_params(other, "hce")
+
+
+def test_a_bad_file_is_refused_on_one_line_naming_file_and_key_path(raw, tmp_path):
+    """The schema helper's error style: file, key path, what was expected; the file is untouched."""
+    robot = load_robot("corhda")
+    for edit, needle in (
+        (lambda r: r["gains"]["ee2"].update(t_v_s=2.0), "gains.ee2.t_v_s: 2.0 above the allowed range (<= 1)"),
+        (lambda r: r["parameters"].update(watchdog_ticks="ten"), "parameters.watchdog_ticks: expected an integer in "
+                                                                 "[1, 100000], got 'ten'"),
+        (lambda r: r["parameters"].pop("stop_time_s"), "parameters.stop_time_s: missing; expected a finite number "
+                                                       "in [0.001, 1]"),
+    ):
+        bad = copy.deepcopy(raw)
+        edit(bad)
+        path = tmp_path / "bad.yaml"
+        path.write_text(yaml.safe_dump(bad))
+        before = path.read_bytes()
+        with pytest.raises(ControllerParamsError) as exc:
+            load_controller_config(robot, path)
+        assert str(exc.value) == f"{path}: {needle}"
+        assert path.read_bytes() == before
