@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from corhda_control.params import DEFAULT_LOOKAHEAD_TICKS, NORMAL_SCHEDULING_LOOKAHEAD_TICKS
+from corhda_control.params import FIFO_LOOKAHEAD_TICKS, NORMAL_SCHEDULING_LOOKAHEAD_TICKS
 from corhda_tools.closed_loop import BenchLoop, ClosedLoopError, LatencyModel, LockstepLoop, LoopSpec
 from corhda_tools.metrics import masked_id2
 
@@ -222,8 +222,8 @@ def main() -> None:
              f"ticks under each distribution: {'; '.join(recs)}. The harness draws each command's latency "
              "independently, so a heavy tail starves more ticks here than in the graph, where long delays come "
              "in runs (bench/bench_realtime.py measures the graph itself). The controller's realtime defaults: "
-             f"d = {DEFAULT_LOOKAHEAD_TICKS} under SCHED_FIFO (margin over the measured distribution for slower "
-             f"days), d = {NORMAL_SCHEDULING_LOOKAHEAD_TICKS} without it (docs/realtime.md, Status)."]
+             f"d = {FIFO_LOOKAHEAD_TICKS} under SCHED_FIFO and d = {NORMAL_SCHEDULING_LOOKAHEAD_TICKS} without it "
+             "(margin over the measured distributions for slow days; docs/realtime.md, Status)."]
     load = os.getloadavg()
     cmd = "python bench/bench_lookahead.py" + (" --quick" if args.quick else "") + (
         " --measure" if args.measure else "")

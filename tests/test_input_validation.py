@@ -387,7 +387,7 @@ def test_a_node_niceness_outside_0_to_19_is_refused_by_name():
 
 def test_docs_realtime_states_the_scheduling_settings_the_code_uses():
     """docs/realtime.md names the unprivileged settings and the lookaheads by value: checked here."""
-    from corhda_control.params import DEFAULT_LOOKAHEAD_TICKS, NORMAL_SCHEDULING_LOOKAHEAD_TICKS
+    from corhda_control.params import DEFAULT_LOOKAHEAD_TICKS, FIFO_LOOKAHEAD_TICKS, NORMAL_SCHEDULING_LOOKAHEAD_TICKS
     from corhda_ros.ros_qos import DEFAULT_REALTIME_PRIORITY
     from corhda_tools.demo import BACKGROUND_NICENESS, REALTIME_SLICE_US
 
@@ -395,6 +395,8 @@ def test_docs_realtime_states_the_scheduling_settings_the_code_uses():
     for phrase in (f"a {REALTIME_SLICE_US} us time slice", f"every other node (FD, trajectory, vision, markers, TF) "
                    f"at nice +{BACKGROUND_NICENESS}",
                    f"the lookahead is {NORMAL_SCHEDULING_LOOKAHEAD_TICKS} ticks instead of {DEFAULT_LOOKAHEAD_TICKS}",
-                   f"{DEFAULT_LOOKAHEAD_TICKS}, under SCHED_FIFO and {NORMAL_SCHEDULING_LOOKAHEAD_TICKS} without it",
+                   f"default is {FIFO_LOOKAHEAD_TICKS} under SCHED_FIFO and "
+                   f"{NORMAL_SCHEDULING_LOOKAHEAD_TICKS} without it",
+                   f"Under SCHED_FIFO the lookahead is {FIFO_LOOKAHEAD_TICKS} ticks too",
                    f"(priority {DEFAULT_REALTIME_PRIORITY} where the OS allows it"):
         assert phrase in text, phrase

@@ -54,7 +54,7 @@ from corhda_control.executor import prepare_plan
 from corhda_control.homing import check_homing, reference_offsets
 from corhda_control.interfaces import DriveState as CoreDriveState
 from corhda_control.params import (
-    DEFAULT_LOOKAHEAD_TICKS,
+    FIFO_LOOKAHEAD_TICKS,
     NORMAL_SCHEDULING_LOOKAHEAD_TICKS,
     PARAMETER_SPECS,
     ControllerParamsError,
@@ -147,7 +147,7 @@ class HybridControllerNode(ManagedNode):
             integer_range=[IntegerRange(from_value=1, to_value=1000)], read_only=True))
         d("lookahead_ticks", -1, ParameterDescriptor(
             description=f"d: the command computed from the drive state of tick k is for tick k + d; -1: "
-                        f"0 in lockstep (the plant waits); in realtime {DEFAULT_LOOKAHEAD_TICKS} under "
+                        f"0 in lockstep (the plant waits); in realtime {FIFO_LOOKAHEAD_TICKS} under "
                         f"SCHED_FIFO, {NORMAL_SCHEDULING_LOOKAHEAD_TICKS} without (docs/realtime.md)",
             integer_range=[IntegerRange(from_value=-1, to_value=20)], read_only=True))
         d("prepare_niceness", -1, ParameterDescriptor(

@@ -108,18 +108,22 @@ _PRESETS: dict[str, dict[str, Any]] = {
 }
 #: the kinds whose slack stop is disarmed in comparisons (their slack cables are the point)
 POSITION_ONLY_KINDS = ("ikc", "ikc_rigid")
-#: lookahead the controller runs with unless told otherwise (bench/bench_lookahead.py, docs/controller.md);
-#: in realtime mode under SCHED_FIFO
+#: lookahead of the in-process harness unless told otherwise (ControllerParams; bench/bench_lookahead.py,
+#: docs/controller.md)
 DEFAULT_LOOKAHEAD_TICKS = 5
 #: realtime mode without SCHED_FIFO: another process can hold the CPU for 10-20 ms, so more set-points
 #: are kept in flight (bench/bench_realtime.py; force tracking is unchanged in lockstep, docs/realtime.md)
 NORMAL_SCHEDULING_LOOKAHEAD_TICKS = 10
+#: realtime mode under SCHED_FIFO: on a slow day the state -> command round trip of the two 1 kHz processes
+#: (each ~half a core busy) reaches the 5 ms a lookahead of 5 allowed, in bursts, and the drive side
+#: stopped along its path; 10 ticks absorb them at a small cost in force tracking (docs/controller.md)
+FIFO_LOOKAHEAD_TICKS = 10
 
 
 def realtime_lookahead_ticks(fifo: bool) -> int:
-    """The realtime lookahead's default: DEFAULT_LOOKAHEAD_TICKS with SCHED_FIFO, else
+    """The realtime lookahead's default: FIFO_LOOKAHEAD_TICKS with SCHED_FIFO, else
     NORMAL_SCHEDULING_LOOKAHEAD_TICKS."""
-    return DEFAULT_LOOKAHEAD_TICKS if fifo else NORMAL_SCHEDULING_LOOKAHEAD_TICKS
+    return FIFO_LOOKAHEAD_TICKS if fifo else NORMAL_SCHEDULING_LOOKAHEAD_TICKS
 
 # HC-f / HC-tau integral gains (controller configuration ``baseline_gains``), tuned in simulation
 # on CORHDA (NOT thesis Table 3.7, which is for the IPAnema). Units: HC-f counts/(N s), HC-tau
