@@ -13,8 +13,8 @@ import argparse
 import re
 import time
 
+from corhda_tools.launch_env import reserved_domain_id
 from corhda_tools.launcher import GraphLauncher, parse_scenario
-from corhda_tools.testing import reserved_domain_id
 
 
 def scenario(mode: str) -> dict:

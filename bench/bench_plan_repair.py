@@ -91,7 +91,7 @@ def main() -> int:
 
     from corhda_ros import ros_contract as rc
     from corhda_ros.process import die_with_parent
-    from corhda_tools.testing import reserved_domain_id, ros_env
+    from corhda_tools.launch_env import reserved_domain_id, ros_env
 
     def interrupted(signum, _frame) -> None:
         raise KeyboardInterrupt(signal.Signals(signum).name)

@@ -453,9 +453,9 @@ def main() -> int:
     from corhda_control.params import realtime_lookahead_ticks
     from corhda_ros.ros_qos import fifo_allowed
     from corhda_tools.demo import configure, default_scenario_path, run_demo
+    from corhda_tools.launch_env import reserved_domain_id
     from corhda_tools.launcher import GraphLauncher, Scenario, load_scenario
     from corhda_tools.slow_day import cpu_reference
-    from corhda_tools.testing import reserved_domain_id
 
     for sg in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
         signal.signal(sg, _on_signal)

@@ -27,8 +27,8 @@ import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+from corhda_tools.launch_env import reserved_domain_id
 from corhda_tools.launcher import GraphError, GraphLauncher, NodeSpec, Scenario, ScenarioError, load_scenario, say
-from corhda_tools.testing import reserved_domain_id
 
 
 @dataclass

@@ -42,7 +42,7 @@ import yaml
 
 from corhda_ros import ros_contract as rc
 from corhda_ros.process import die_with_parent
-from corhda_tools.testing import ros_env
+from corhda_tools.launch_env import ros_env, wait_until
 
 _OUTPUT_LOCK = threading.Lock()
 
@@ -392,8 +392,6 @@ class GraphLauncher:
         self._start_node(spec, self.env())
         if name in self.managed_nodes():
             def run(probe, ex) -> None:
-                from corhda_tools.testing import wait_until
-
                 wait_until(lambda: (name, rc.node_namespace(self.namespace)) in
                            set(probe.get_node_names_and_namespaces()), 60.0, lambda: ex.spin_once(timeout_sec=0.05))
                 change_state(probe, ex, self.qualified(name), "configure")
