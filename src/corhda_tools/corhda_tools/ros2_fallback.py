@@ -35,6 +35,7 @@ from typing import Any
 
 from corhda_bag.bag import refuse_flags, run_parser, unsupported
 from corhda_ros.signal_flag import SignalFlag
+from corhda_tools.ament_lookup import PackageLookupError, package_prefix, resolve_executable  # shared with the launcher
 
 USAGE = """usage: ros2 <verb> ...
   run [--prefix PREFIX] <package> <executable> [args...] [--ros-args ...]
@@ -66,35 +67,11 @@ RTPS_PORT_BASE, RTPS_DOMAIN_GAIN, RTPS_PARTICIPANT_GAIN, RTPS_META_UNICAST = 740
 
 
 class Ros2FallbackError(RuntimeError):
-    pass
+    """A verb's own failure (a bad interface name). A package or executable not found is
+    ament_lookup.PackageLookupError (package_prefix, resolve_executable are imported from there)."""
 
 
 # --------------------------------------------------------------------------- run / pkg
-
-def package_prefix(package: str) -> Path:
-    """Install prefix of a package through the ament index (AMENT_PREFIX_PATH)."""
-    from ament_index_python.packages import PackageNotFoundError, get_package_prefix
-
-    try:
-        return Path(get_package_prefix(package))
-    except (PackageNotFoundError, ValueError, LookupError) as exc:
-        raise Ros2FallbackError(
-            f"package '{package}' not found in the ament index (AMENT_PREFIX_PATH="
-            f"{os.environ.get('AMENT_PREFIX_PATH', '')!r}); did you build and source the workspace?"
-        ) from exc
-
-
-def resolve_executable(package: str, executable: str) -> Path:
-    prefix = package_prefix(package)
-    libdir = prefix / "lib" / package
-    exe = libdir / executable
-    if not (exe.is_file() and os.access(exe, os.X_OK)):
-        have = sorted(p.name for p in libdir.iterdir() if os.access(p, os.X_OK)) if libdir.is_dir() else []
-        raise Ros2FallbackError(
-            f"no executable '{executable}' in package '{package}' ({libdir}); available: {', '.join(have) or 'none'}"
-        )
-    return exe
-
 
 def cmd_run(argv: list[str]) -> int:
     prefix_cmd: list[str] = []
@@ -112,7 +89,7 @@ def cmd_run(argv: list[str]) -> int:
     package, executable, rest = argv[0], argv[1], argv[2:]
     try:
         exe = resolve_executable(package, executable)
-    except Ros2FallbackError as exc:
+    except PackageLookupError as exc:
         print(f"ros2 run: {exc}", file=sys.stderr)
         return 1
     cmd = [*prefix_cmd, str(exe), *rest]
@@ -823,7 +800,7 @@ def cmd_launch(args: argparse.Namespace) -> int:
     if args.launch_file_name:
         try:
             path = package_prefix(args.package_name) / "share" / args.package_name / args.launch_file_name
-        except Ros2FallbackError as exc:
+        except PackageLookupError as exc:
             return _fail(f"ros2 launch: {exc}")
         if not path.is_file():
             matches = sorted((path.parent).rglob(args.launch_file_name)) if path.parent.is_dir() else []
@@ -1016,7 +993,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if verb == "pkg" and len(rest) == 2 and rest[0] == "prefix":
         try:
             print(package_prefix(rest[1]))
-        except Ros2FallbackError as exc:
+        except PackageLookupError as exc:
             print(f"ros2 pkg: {exc}", file=sys.stderr)
             return 1
         return 0
