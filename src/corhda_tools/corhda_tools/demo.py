@@ -331,15 +331,15 @@ def run_demo(sc: Scenario, out: Path, composed: bool | None = None, timeout_s: f
         fault = {"since": None, "reasons": ()}
 
         def on_status(msg: PlanStatus) -> None:
+            reason = msg.reason or "no reason given"
             if msg.status == PlanStatus.REJECTED:
                 rejected_requests[0] += 1
+                say(f"[demo] pick rejected: {reason}", sys.stdout)
             elif msg.status in (PlanStatus.DONE, PlanStatus.ABORTED) and msg.plan_id:
                 if msg.status == PlanStatus.ABORTED and status.get(int(msg.plan_id)) != PlanStatus.ABORTED:
-                    abort_reasons[msg.reason or "no reason given"] = None
-                    say(f"[demo] plan {msg.plan_id} aborted: {msg.reason or 'no reason given'}", sys.stdout)
+                    abort_reasons[reason] = None
+                    say(f"[demo] plan {msg.plan_id} aborted: {reason}", sys.stdout)
                 status[int(msg.plan_id)] = msg.status
-            if msg.status == PlanStatus.REJECTED:
-                say(f"[demo] pick rejected: {msg.reason or 'no reason given'}", sys.stdout)
 
         def on_controller(msg: ControllerStatus) -> None:
             last_tick[1] = int(msg.first_tick) + int(msg.num_ticks)
