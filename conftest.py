@@ -79,9 +79,20 @@ def ros_domain():
     CORHDA_TEST_DOMAINS=LOW-HIGH narrows the range (default 1-100)."""
     from corhda_tools.launch_env import reserved_domain_id
 
-    low, _, high = os.environ.get("CORHDA_TEST_DOMAINS", "1-100").partition("-")
-    with reserved_domain_id(int(low), int(high)) as dom:
+    with reserved_domain_id(*domain_range_from_env(os.environ.get("CORHDA_TEST_DOMAINS", "1-100"))) as dom:
         yield dom
+
+
+def domain_range_from_env(text: str) -> tuple[int, int]:
+    """CORHDA_TEST_DOMAINS' LOW-HIGH (0 <= LOW <= HIGH <= 232, Fast DDS's domain ids on one host)."""
+    low, sep, high = text.partition("-")
+    try:
+        lo, hi = int(low), int(high)
+    except ValueError:
+        lo = hi = -1
+    if not sep or not 0 <= lo <= hi <= 232:
+        pytest.exit(f"CORHDA_TEST_DOMAINS={text!r}: expected LOW-HIGH, 0 <= LOW <= HIGH <= 232", returncode=4)
+    return lo, hi
 
 
 @pytest.fixture
