@@ -50,9 +50,9 @@ def _stats(cpu_ns: list[int], wall_ns: list[int]) -> dict[str, float]:
 
 
 def bench_hw_sim(ticks: int) -> dict[str, float]:
+    from corhda_drive.setpoint_queue import SetpointQueue, drive_limits
     from corhda_hw_sim.openloop import static_tensions
     from corhda_hw_sim.plant import Plant
-    from corhda_hw_sim.setpoint_queue import SetpointQueue, drive_limits
 
     plant = Plant("thesis_like", ee="ee1")
     pose = np.asarray(plant.profile.encoder.home_pose, dtype=float)

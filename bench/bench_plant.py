@@ -19,7 +19,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from corhda_hw_sim.drive import DriveCommandArrays
+from corhda_drive.drive_io import DriveCommand
 from corhda_hw_sim.openloop import open_loop_commands, point_to_point, static_tensions
 from corhda_hw_sim.plant import Plant
 from corhda_hw_sim.profiles import load_profile
@@ -56,7 +56,7 @@ def run(plant, cmds, ticks=None, record=False):
     t0 = time.perf_counter()
     for k in range(k_end):
         k2 = min(k, cmds.position_counts.shape[0] - 1)
-        plant.step(DriveCommandArrays(cmds.position_counts[k2], cmds.velocity_ff_counts_per_s[k2], en))
+        plant.step(DriveCommand(cmds.position_counts[k2], cmds.velocity_ff_counts_per_s[k2], en))
         if record:
             out.append(np.concatenate([plant.tensions_n, plant.ground_truth().pose]))
     return time.perf_counter() - t0, (np.array(out) if record else None)

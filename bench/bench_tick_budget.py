@@ -9,7 +9,7 @@ drive tick against the 1 ms period:
                      the loop thread's CPU and of the cycle's busy wall time (its diagnostics)
   hybrid_controller  /proc only (its diagnostics publish no per-tick cost), per hw_sim tick;
                      its plan-preparation worker process beside it
-  bridge stand-in    corhda_hw_sim.setpoint_queue.SetpointQueue behind a DDS node, no physics: it
+  bridge stand-in    corhda_drive.setpoint_queue.SetpointQueue behind a DDS node, no physics: it
                      subscribes the graph's real drive commands and paths, runs its own 1 ms cycle
                      (take the arrived commands, apply the one of the tick, publish a DriveState on
                      drive_standin/state, read by this process) and reports the same diagnostics as
@@ -167,9 +167,9 @@ def standin_main(namespace: str, lookahead: int) -> int:
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
     from rclpy.executors import ExternalShutdownException
 
+    from corhda_drive import drive_io
+    from corhda_drive.setpoint_queue import SetpointQueue, plausibility_limits
     from corhda_hw_sim.hw_sim_node import CycleMonitor
-    from corhda_hw_sim.setpoint_queue import SetpointQueue, plausibility_limits
-    from corhda_kinematics.drive_io import DriveCommand as DriveCommandArrays
     from corhda_kinematics.robot import load_robot
     from corhda_ros import ros_contract as rc
     from corhda_ros.msg_conv import MessageError, drive_path_from_msg, fill_drive_state_msg
@@ -203,7 +203,7 @@ def standin_main(namespace: str, lookahead: int) -> int:
         try:                                          # as hw_sim takes it (HwSimNode._to_arrays)
             if int(cmd_msg.num_cables) != m:
                 return
-            cmd = DriveCommandArrays.make(np.asarray(cmd_msg.position_counts), cmd_msg.velocity_ff_counts_per_s,
+            cmd = drive_io.DriveCommand.make(np.asarray(cmd_msg.position_counts), cmd_msg.velocity_ff_counts_per_s,
                                           bool(cmd_msg.enable), m=m, path_id=int(cmd_msg.path_id),
                                           path_sample=float(cmd_msg.path_sample), path_rate=float(cmd_msg.path_rate))
         except ValueError:
@@ -259,7 +259,7 @@ def standin_main(namespace: str, lookahead: int) -> int:
                 st["resyncs"] += st["k"] >= 0
                 st["k"] = st["k0"] = tick - lookahead
                 st["t0"], st["epoch"] = time.monotonic(), epoch
-                q.reset(st["k"], DriveCommandArrays.make(cmd.position_counts, 0.0, cmd.enable, m=m))
+                q.reset(st["k"], drive_io.DriveCommand.make(cmd.position_counts, 0.0, cmd.enable, m=m))
                 q.push(tick, cmd)
             if st["k"] < 0:                              # no command yet: nothing to cycle
                 ex.spin_once(timeout_sec=0.05)

@@ -21,8 +21,7 @@ import time
 
 import numpy as np
 
-from corhda_hw_sim.drive import DriveCommandArrays
-from corhda_kinematics.drive_io import DriveState
+from corhda_drive.drive_io import DriveCommand, DriveState
 from corhda_tools.closed_loop import LockstepLoop, LoopSpec
 from corhda_tools.validation import SECTIONS, Log, SuiteOptions, run_suite
 
@@ -36,7 +35,7 @@ def bare_tick_rtf(ticks: int = 3000) -> tuple[float, float, float]:
     t0 = time.perf_counter()
     for _ in range(ticks):
         cmd = core.tick(state)
-        s = plant.step(DriveCommandArrays(np.rint(cmd.position_counts).astype(np.int64),
+        s = plant.step(DriveCommand(np.rint(cmd.position_counts).astype(np.int64),
                                           np.asarray(cmd.velocity_ff_counts_per_s, float), np.full(m, True)))
         state = DriveState.of(s)           # what the loop hands HC-e (no load cells)
     both = (time.perf_counter() - t0) / ticks

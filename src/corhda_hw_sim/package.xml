@@ -9,6 +9,7 @@
 
   <exec_depend>corhda_msgs</exec_depend>
   <exec_depend>corhda_kinematics</exec_depend>
+  <exec_depend>corhda_drive</exec_depend>
   <exec_depend>corhda_ros</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>

@@ -11,7 +11,7 @@
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>corhda_kinematics</exec_depend>
+  <exec_depend>corhda_drive</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

@@ -1,7 +1,7 @@
 # CORHDA's eight winch drives behind the PLC (corhda_bridge.cia402.load_axis_mapping): one entry per
 # cable, Table 4.1 order. axis: the PLC axis (AX8000 channel, 1-based) winding that cable;
 # direction: +1 when the drive's positive direction pays the cable out; encoder_reference_counts:
-# the contract's count (corhda_kinematics.drive_io) at which the drive reports 0 (0x6064);
+# the contract's count (corhda_drive.drive_io) at which the drive reports 0 (0x6064);
 # rated_torque_nm: the motor's rated torque (0x6076, 1000 per mille of 0x6077 / 0x60B2).
 # Sign conventions and the commissioning check at standstill: docs/bridge.md.
 robot: corhda

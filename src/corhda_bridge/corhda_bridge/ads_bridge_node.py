@@ -2,7 +2,7 @@
 
 A thin adapter: subscribes drive/command and drive/path, publishes drive/state (one per PLC cycle,
 in tick order), /diagnostics (1 Hz) and, in deterministic mode on a sim-time graph, /clock. The
-rules are elsewhere: the queue (corhda_hw_sim.setpoint_queue via corhda_bridge.core), the cycle
+rules are elsewhere: the queue (corhda_drive.setpoint_queue via corhda_bridge.core), the cycle
 over the PLC link (corhda_bridge.bridge_loop), the protocol (corhda_bridge.ads_transport), CiA 402
 and the axis mapping (corhda_bridge.cia402). Managed node like hw_sim: configure connects to the
 PLC and checks its symbols (a wrong AMS address, an unreachable PLC or another layout fail it with
@@ -36,8 +36,8 @@ from corhda_bridge import cia402
 from corhda_bridge.ads_transport import AdsLink, AdsLinkError
 from corhda_bridge.bridge_loop import BridgeLoop
 from corhda_bridge.core import BridgeCore, BridgeError
-from corhda_hw_sim.drive import DriveCommandArrays, DriveCommandError
-from corhda_hw_sim.setpoint_queue import DEFAULT_EXTRAPOLATE_TICKS, DEFAULT_HOLD_TICKS
+from corhda_drive import drive_io
+from corhda_drive.setpoint_queue import DEFAULT_EXTRAPOLATE_TICKS, DEFAULT_HOLD_TICKS
 from corhda_kinematics.robot import load_robot
 from corhda_ros import ros_contract as rc
 from corhda_ros.lifecycle import ManagedNode
@@ -297,10 +297,10 @@ class AdsBridgeNode(ManagedNode):
             c = drive_command_from_msg(msg, self.m)
             if c.epoch != self.epoch:
                 raise MessageError(f"epoch {c.epoch:#x} is not this drive run's ({self.epoch:#x})")
-            cmd = DriveCommandArrays.make(c.position_counts, c.velocity_ff_counts_per_s, c.enable, m=self.m,
+            cmd = drive_io.DriveCommand.make(c.position_counts, c.velocity_ff_counts_per_s, c.enable, m=self.m,
                                           path_id=c.path_id, path_sample=c.path_sample, path_rate=c.path_rate,
                                           next_path_id=c.next_path_id)
-        except (MessageError, DriveCommandError) as exc:
+        except (MessageError, drive_io.DriveCommandError) as exc:
             self.loop.rejected += 1
             self.get_logger().error(f"drive command for tick {msg.tick} refused: {exc}", throttle_duration_sec=1.0)
             return

@@ -33,8 +33,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from corhda_hw_sim.setpoint_queue import QUEUED
-from corhda_kinematics.drive_io import DriveCommand, DrivePath, DriveState
+from corhda_drive.drive_io import DriveCommand, DrivePath, DriveState
+from corhda_drive.setpoint_queue import QUEUED
 
 from . import plc_layout as pl
 from .ads_transport import AdsLinkError

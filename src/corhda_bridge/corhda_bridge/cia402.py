@@ -8,7 +8,7 @@ What is here:
   master side (:class:`Cia402Master`: the controlword that brings a drive to the requested state,
   the enable sequence);
 * the objects of cyclic synchronous position (CSP, mode 8) process data, with their types;
-* unit conversions between the drive contract (corhda_kinematics.drive_io: cable order, counts
+* unit conversions between the drive contract (corhda_drive.drive_io: cable order, counts
   with the cable paying out as the angle grows, torque positive in the tensioning sense) and the
   drives (PLC axis order, 32-bit counts from each drive's encoder reference, torque in per mille of
   the motor's rated torque), per axis from a YAML (:func:`load_axis_mapping`).
@@ -31,9 +31,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from corhda_hw_sim.drive import STATUS_BRAKE_ENGAGED, STATUS_ENABLED, STATUS_FAULT, STATUS_TORQUE_LIMIT
-from corhda_hw_sim.setpoint_queue import STATUS_QUICK_STOP
-from corhda_kinematics.drive_io import DrivePath
+from corhda_drive.drive_io import STATUS_BRAKE_ENGAGED, STATUS_ENABLED, STATUS_FAULT, STATUS_TORQUE_LIMIT, DrivePath
+from corhda_drive.setpoint_queue import STATUS_QUICK_STOP
 
 
 class Cia402Error(ValueError):

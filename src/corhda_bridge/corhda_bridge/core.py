@@ -1,7 +1,7 @@
 """The bridge core (pure): the drive contract in, CSP set-points per axis out, drive feedback back.
 
-DriveCommand / DrivePath (corhda_kinematics.drive_io arrays, cable order) go into the drive side's
-set-point queue, :class:`corhda_hw_sim.setpoint_queue.SetpointQueue` (the class hw_sim and the
+DriveCommand / DrivePath (corhda_drive.drive_io arrays, cable order) go into the drive side's
+set-point queue, :class:`corhda_drive.setpoint_queue.SetpointQueue` (the class hw_sim and the
 harness run, with ``drive_limits(robot, period)``): one command per tick, extrapolation, the stop
 along the drive path, plausibility, the following-error window, the acknowledgment at rest. Each
 tick the queue gives is turned into the CSP process data of every axis (0x607A target position,
@@ -21,7 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from corhda_hw_sim.setpoint_queue import (
+from corhda_drive.drive_io import DriveCommand, DrivePath, DriveState
+from corhda_drive.setpoint_queue import (
     APPLIED,
     COMMAND_SOURCE,
     DEFAULT_EXTRAPOLATE_TICKS,
@@ -30,7 +31,6 @@ from corhda_hw_sim.setpoint_queue import (
     SetpointQueue,
     drive_limits,
 )
-from corhda_kinematics.drive_io import DriveCommand, DrivePath, DriveState
 
 from . import cia402
 from .cia402 import AxisMapping, Cia402Error

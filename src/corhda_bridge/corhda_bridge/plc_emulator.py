@@ -47,10 +47,8 @@ from pyads.testserver import AdsTestServer, AdvancedHandler, PLCVariable
 from pyads.testserver.handler import AmsPacket, AmsResponseData
 from pyads.testserver.testserver import ADS_PORT, AdsClientConnection
 
-from corhda_hw_sim.drive import STATUS_SPEED_LIMIT, STATUS_TORQUE_LIMIT
-from corhda_hw_sim.openloop import static_tensions
-from corhda_hw_sim.plant import Plant
-from corhda_hw_sim.setpoint_queue import (
+from corhda_drive.drive_io import STATUS_SPEED_LIMIT, STATUS_TORQUE_LIMIT, DriveCommand, DrivePath, DriveState
+from corhda_drive.setpoint_queue import (
     COMMAND_SOURCE,
     STATUS_FAULT,
     STATUS_QUICK_STOP,
@@ -59,7 +57,8 @@ from corhda_hw_sim.setpoint_queue import (
     SetpointQueue,
     drive_limits,
 )
-from corhda_kinematics.drive_io import DriveCommand, DrivePath, DriveState
+from corhda_hw_sim.openloop import static_tensions
+from corhda_hw_sim.plant import Plant
 
 from . import cia402
 from . import plc_layout as pl

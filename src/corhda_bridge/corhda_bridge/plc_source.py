@@ -2,7 +2,7 @@
 
 * :func:`generated`: the ST files made from Python (a test checks them equal to the files):
   the ADS interface (:func:`corhda_bridge.plc_layout.structured_text`) and ``GVL_DriveSide.st``,
-  the drive side's rules as numbers: :func:`corhda_hw_sim.setpoint_queue.drive_limits` of the
+  the drive side's rules as numbers: :func:`corhda_drive.setpoint_queue.drive_limits` of the
   nominal robot (as the bridge's own queue uses them), the queue's tick counts, the heartbeat
   timeout, the DriveState bits and command sources the PLC reports;
 * :data:`MIRRORS`: every program organisation unit and method of the hand-written ST and the
@@ -19,8 +19,8 @@ import importlib
 import re
 from pathlib import Path
 
-from corhda_hw_sim import setpoint_queue as sq
-from corhda_kinematics import drive_io
+from corhda_drive import drive_io
+from corhda_drive import setpoint_queue as sq
 
 from . import plc_layout as pl
 
@@ -31,18 +31,18 @@ MIRRORS: dict[str, str] = {
     # FB_SetpointQueue.st
     "F_Rint": "numpy.rint",
     "F_AnyEnabled": "numpy.any",
-    "FB_SetpointQueue": "corhda_hw_sim.setpoint_queue.SetpointQueue",
-    "FB_SetpointQueue.M_Reset": "corhda_hw_sim.setpoint_queue.SetpointQueue.reset",
-    "FB_SetpointQueue.M_AddPath": "corhda_hw_sim.setpoint_queue.SetpointQueue.add_path",
-    "FB_SetpointQueue.M_Take": "corhda_hw_sim.setpoint_queue.SetpointQueue.take",
-    "FB_SetpointQueue.M_Implausible": "corhda_hw_sim.setpoint_queue.SetpointQueue._implausible",
-    "FB_SetpointQueue.M_Apply": "corhda_hw_sim.setpoint_queue.SetpointQueue._apply",
-    "FB_SetpointQueue.M_NewBranch": "corhda_hw_sim.setpoint_queue.SetpointQueue._new_branch",
-    "FB_SetpointQueue.M_Advance": "corhda_hw_sim.setpoint_queue._Branch.advance",
-    "FB_SetpointQueue.M_Setpoint": "corhda_kinematics.drive_io.DrivePath.setpoint",
-    "FB_SetpointQueue.M_Starve": "corhda_hw_sim.setpoint_queue.SetpointQueue._starve",
-    "FB_SetpointQueue.M_Out": "corhda_hw_sim.setpoint_queue.SetpointQueue._out",
-    "FB_SetpointQueue.M_StatusBits": "corhda_hw_sim.setpoint_queue.SetpointQueue.with_status",
+    "FB_SetpointQueue": "corhda_drive.setpoint_queue.SetpointQueue",
+    "FB_SetpointQueue.M_Reset": "corhda_drive.setpoint_queue.SetpointQueue.reset",
+    "FB_SetpointQueue.M_AddPath": "corhda_drive.setpoint_queue.SetpointQueue.add_path",
+    "FB_SetpointQueue.M_Take": "corhda_drive.setpoint_queue.SetpointQueue.take",
+    "FB_SetpointQueue.M_Implausible": "corhda_drive.setpoint_queue.SetpointQueue._implausible",
+    "FB_SetpointQueue.M_Apply": "corhda_drive.setpoint_queue.SetpointQueue._apply",
+    "FB_SetpointQueue.M_NewBranch": "corhda_drive.setpoint_queue.SetpointQueue._new_branch",
+    "FB_SetpointQueue.M_Advance": "corhda_drive.setpoint_queue._Branch.advance",
+    "FB_SetpointQueue.M_Setpoint": "corhda_drive.drive_io.DrivePath.setpoint",
+    "FB_SetpointQueue.M_Starve": "corhda_drive.setpoint_queue.SetpointQueue._starve",
+    "FB_SetpointQueue.M_Out": "corhda_drive.setpoint_queue.SetpointQueue._out",
+    "FB_SetpointQueue.M_StatusBits": "corhda_drive.setpoint_queue.SetpointQueue.with_status",
     # FB_Cia402Master.st
     "F_Cia402State": "corhda_bridge.cia402.decode_state",
     "FB_Cia402Master": "corhda_bridge.cia402.Cia402Master.controlword",
@@ -58,7 +58,7 @@ MIRRORS: dict[str, str] = {
     "FB_PlcProgram.M_Fault": "corhda_bridge.plc_emulator.PlcProgram._fault",
     "FB_PlcProgram.M_TakePaths": "corhda_bridge.plc_emulator.PlcProgram._take_paths",
     "FB_PlcProgram.M_Publish": "corhda_bridge.plc_emulator.PlcProgram.publish",
-    "F_CommandSource": "corhda_hw_sim.setpoint_queue.COMMAND_SOURCE",
+    "F_CommandSource": "corhda_drive.setpoint_queue.COMMAND_SOURCE",
 }
 
 #: ST units with no Python counterpart, and why

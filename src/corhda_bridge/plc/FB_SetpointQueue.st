@@ -1,5 +1,5 @@
 (* The PLC's own drive-side set-point queue, in drive units and PLC axis order: the rules of
-   corhda_hw_sim.setpoint_queue.SetpointQueue, which the emulator's Python mirror runs
+   corhda_drive.setpoint_queue.SetpointQueue, which the emulator's Python mirror runs
    (corhda_bridge.plc_emulator.PlcEmulator.queue, docs/bridge.md "The cycle").
 
    Python mirror, POU by POU (checked by test_plc_source.py; corhda_bridge.plc_source.MIRRORS):
@@ -37,7 +37,7 @@ TYPE E_QueueEvent :
 ) USINT;
 END_TYPE
 
-TYPE ST_QueueCommand :     (* corhda_hw_sim.drive.DriveCommandArrays in drive units, axis order *)
+TYPE ST_QueueCommand :     (* corhda_drive.drive_io.DriveCommand in drive units, axis order *)
     STRUCT
         aPosition : ARRAY [1..8] OF LINT;       (* 0x607A [counts] *)
         aVelocity : ARRAY [1..8] OF LREAL;      (* 0x60B1 [counts/s] *)

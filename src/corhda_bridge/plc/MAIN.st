@@ -12,7 +12,7 @@
      FB_PlcProgram.M_Fault         corhda_bridge.plc_emulator.PlcProgram._fault
      FB_PlcProgram.M_TakePaths     corhda_bridge.plc_emulator.PlcProgram._take_paths
      FB_PlcProgram.M_Publish       corhda_bridge.plc_emulator.PlcProgram.publish
-     F_CommandSource               corhda_hw_sim.setpoint_queue.COMMAND_SOURCE
+     F_CommandSource               corhda_drive.setpoint_queue.COMMAND_SOURCE
 
    The order within a cycle differs from the emulator's by where the cycle starts, not in what it
    does: the emulator takes tick k, steps its plant and publishes the state of tick k + 1 in the

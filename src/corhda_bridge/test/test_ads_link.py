@@ -21,8 +21,8 @@ from corhda_bridge.plc_emulator import (
     PlcEmulator,
     bind_free_address,
 )
-from corhda_hw_sim.setpoint_queue import SetpointQueue, drive_limits
-from corhda_kinematics.drive_io import DriveCommand, DrivePath
+from corhda_drive.drive_io import DriveCommand, DrivePath
+from corhda_drive.setpoint_queue import SetpointQueue, drive_limits
 from corhda_kinematics.robot import load_robot
 
 pytestmark = pytest.mark.slow      # real ADS over loopback to an emulated PLC, paced cycles: ~1-3 s a test

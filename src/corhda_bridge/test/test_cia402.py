@@ -259,8 +259,8 @@ def test_the_packaged_corhda_mapping_and_file_errors(tmp_path):
 
 
 def test_statuswords_map_to_the_drive_state_bits():
-    from corhda_hw_sim.drive import STATUS_BRAKE_ENGAGED, STATUS_ENABLED, STATUS_FAULT, STATUS_TORQUE_LIMIT
-    from corhda_hw_sim.setpoint_queue import STATUS_QUICK_STOP
+    from corhda_drive.drive_io import STATUS_BRAKE_ENGAGED, STATUS_ENABLED, STATUS_FAULT, STATUS_TORQUE_LIMIT
+    from corhda_drive.setpoint_queue import STATUS_QUICK_STOP
 
     words = [c.statusword_of(State.OPERATION_ENABLED, c.SW_INTERNAL_LIMIT), c.statusword_of(State.SWITCHED_ON),
              c.statusword_of(State.FAULT), c.statusword_of(State.QUICK_STOP_ACTIVE)]

@@ -10,7 +10,8 @@ import pytest
 
 from corhda_bridge import cia402 as c
 from corhda_bridge.core import BridgeCore, BridgeError, Feedback
-from corhda_hw_sim.setpoint_queue import (
+from corhda_drive.drive_io import DriveCommand, DrivePath
+from corhda_drive.setpoint_queue import (
     COMMAND_SOURCE,
     EXTRAPOLATED,
     STATUS_QUICK_STOP,
@@ -19,7 +20,6 @@ from corhda_hw_sim.setpoint_queue import (
     SetpointQueue,
     drive_limits,
 )
-from corhda_kinematics.drive_io import DriveCommand, DrivePath
 from corhda_kinematics.robot import load_robot
 
 M = 8

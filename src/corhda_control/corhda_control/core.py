@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from corhda_kinematics.drive_io import STATUS_BRAKE_ENGAGED, STATUS_QUICK_STOP, DrivePath
+from corhda_drive.drive_io import STATUS_BRAKE_ENGAGED, STATUS_QUICK_STOP, DrivePath
 from corhda_kinematics.robot import RobotDescription
 
 from .baselines import make_controller

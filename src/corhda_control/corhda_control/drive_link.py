@@ -3,7 +3,7 @@
 Pure (no rclpy): the hybrid_controller node and the in-process harness (corhda_tools.closed_loop)
 both run it, so validation and robustness measure the sequencing the robot runs. The caller
 hands in each drive state as it arrives (:meth:`DriveLink.on_state`) and publishes, in order,
-what :meth:`DriveLink.pop_outbox` returns: :class:`corhda_kinematics.drive_io.DrivePath` objects
+what :meth:`DriveLink.pop_outbox` returns: :class:`corhda_drive.drive_io.DrivePath` objects
 (each before the first command that lies on it) and :class:`LinkCommand` objects.
 
 The rules (docs/realtime.md, docs/safety.md):

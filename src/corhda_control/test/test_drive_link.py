@@ -12,7 +12,7 @@ import numpy as np
 from corhda_control.drive_link import IMPLAUSIBLE_FAULT_RUN, LIVENESS_ARM_TICKS, MAX_TICK_JUMP, DriveLink, LinkCommand
 from corhda_control.interfaces import DriveState
 from corhda_control.safety import ControllerStateError, State
-from corhda_kinematics.drive_io import DriveCommand
+from corhda_drive.drive_io import DriveCommand
 
 M = 2
 

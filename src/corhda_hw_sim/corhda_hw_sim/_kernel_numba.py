@@ -14,8 +14,8 @@ import math
 import numpy as np
 from numba import njit
 
-from corhda_kinematics.drive_io import STATUS_SPEED_LIMIT as _SPEED_LIMIT
-from corhda_kinematics.drive_io import STATUS_TORQUE_LIMIT as _TORQUE_LIMIT
+from corhda_drive.drive_io import STATUS_SPEED_LIMIT as _SPEED_LIMIT
+from corhda_drive.drive_io import STATUS_TORQUE_LIMIT as _TORQUE_LIMIT
 
 
 @njit(cache=True, fastmath=False, inline="always")

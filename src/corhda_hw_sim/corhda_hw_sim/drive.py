@@ -31,7 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from corhda_kinematics.drive_io import (  # noqa: F401 (re-exported)  # the one status-bit table, named here for the plant
+from corhda_drive.drive_io import (  # the one status-bit table, named here for the plant
     STATUS_BRAKE_ENGAGED,
     STATUS_ENABLED,
     STATUS_FAULT,
@@ -41,7 +41,6 @@ from corhda_kinematics.drive_io import (  # noqa: F401 (re-exported)  # the one 
     STATUS_SPEED_LIMIT,
     STATUS_TORQUE_LIMIT,
     DriveCommand,
-    DriveCommandError,
     DriveState,
 )
 from corhda_kinematics.robot import FrictionModel, Winch
@@ -68,11 +67,6 @@ STATUS_BITS = {
 def decode_status(word: int) -> list[str]:
     """Names of the bits set in one status word."""
     return [name for name, bit in STATUS_BITS.items() if int(word) & bit]
-
-
-# The one drive-contract family (corhda_kinematics.drive_io); the names the plant used before.
-DriveCommandArrays = DriveCommand
-DriveStateArrays = DriveState
 
 
 # ----------------------------------------------------------------------------------------
@@ -219,7 +213,7 @@ class DriveBank:
 
     # --- one period ----------------------------------------------------------------------
 
-    def begin_period(self, cmd: DriveCommandArrays) -> None:
+    def begin_period(self, cmd: DriveCommand) -> None:
         c = self.c
         self.theta_c = (cmd.position_counts - self.offset_counts) / c.counts_per_rad
         self.omega_ff = cmd.velocity_ff_counts_per_s / c.counts_per_rad
@@ -253,7 +247,7 @@ class DriveBank:
         self.theta += c.dt_s * self.omega
         self.tau += c.lag_alpha * (self.tau_cmd - self.tau)
 
-    def end_period(self, tick: int, dropped: bool = False, t_ref: float | None = None) -> DriveStateArrays:
+    def end_period(self, tick: int, dropped: bool = False, t_ref: float | None = None) -> DriveState:
         """Sample the feedback; FE against the set-point interpolated to ``t_ref`` (default: T)."""
         c = self.c
         n = c.num
@@ -278,7 +272,7 @@ class DriveBank:
         status |= np.where(self.stuck, STATUS_SIM_ENCODER_STUCK, 0)
         if dropped:
             status |= STATUS_SIM_STATE_DROPPED
-        return DriveStateArrays(
+        return DriveState(
             tick=tick,
             position_counts=pos,
             following_error_counts=np.rint(fe_f).astype(np.int64),
@@ -304,7 +298,7 @@ class DriveBank:
             self.stuck_counts[i] = int(np.rint(self.theta[i] * self.c.counts_per_rad)) + self.offset_counts[i]
         self.stuck[i] = active
 
-    def hold_command(self) -> DriveCommandArrays:
+    def hold_command(self) -> DriveCommand:
         """A command that keeps the present torque with the drums at rest (enable as now)."""
         pos = np.rint(self.hold_theta_c() * self.c.counts_per_rad).astype(np.int64) + self.offset_counts
-        return DriveCommandArrays(pos, np.zeros(self.c.num), self.enable.copy())
+        return DriveCommand(pos, np.zeros(self.c.num), self.enable.copy())

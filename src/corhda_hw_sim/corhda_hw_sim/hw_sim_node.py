@@ -1,7 +1,7 @@
 """hw_sim: the plant behind the same topics a real servo bridge serves.
 
 Per 1 ms tick it publishes DriveState (the only 1 kHz flow up) and applies, from its set-point
-queue (corhda_hw_sim.setpoint_queue), the DriveCommand stamped for that tick (the only 1 kHz
+queue (corhda_drive.setpoint_queue), the DriveCommand stamped for that tick (the only 1 kHz
 flow down); commands arrive `lookahead` ticks early. Everything else is batched: LoadCells and
 GroundTruth carry `truth_batch_ticks` ticks per message (every 1 ms sample is kept), /clock is
 published every `clock_every_ticks` ticks, /diagnostics once per second. Modes:
@@ -38,10 +38,8 @@ from rclpy.lifecycle import TransitionCallbackReturn
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
 
-from corhda_hw_sim.drive import DriveCommandArrays, DriveCommandError
-from corhda_hw_sim.openloop import static_tensions
-from corhda_hw_sim.plant import Plant, PlantError
-from corhda_hw_sim.setpoint_queue import (
+from corhda_drive import drive_io
+from corhda_drive.setpoint_queue import (
     COMMAND_SOURCE,
     DEFAULT_EXTRAPOLATE_TICKS,
     DEFAULT_HOLD_TICKS,
@@ -49,6 +47,8 @@ from corhda_hw_sim.setpoint_queue import (
     SetpointQueue,
     drive_limits,
 )
+from corhda_hw_sim.openloop import static_tensions
+from corhda_hw_sim.plant import Plant, PlantError
 from corhda_ros import ros_contract as rc
 from corhda_ros.lifecycle import ManagedNode
 from corhda_ros.msg_conv import (
@@ -494,8 +494,8 @@ class HwSimNode(ManagedNode):
         self._applied = applied
         self._publish_state()
 
-    def _to_arrays(self, msg: DriveCommand) -> DriveCommandArrays | None:
-        """The command's arrays, checked once by the drive's own rules (DriveCommandArrays.make: shapes,
+    def _to_arrays(self, msg: DriveCommand) -> drive_io.DriveCommand | None:
+        """The command's arrays, checked once by the drive's own rules (drive_io.DriveCommand.make: shapes,
         integer counts, finite feed-forward, path fields); the cable count and the epoch here. (Not
         through msg_conv.drive_command_from_msg first: the same checks twice, ~5 us per tick.)"""
         try:
@@ -503,11 +503,11 @@ class HwSimNode(ManagedNode):
                 raise MessageError(f"num_cables = {msg.num_cables}, this robot has {self.m}")
             if int(msg.epoch) != self.epoch:
                 raise MessageError(f"epoch {int(msg.epoch):#x} is not this drive run's ({self.epoch:#x})")
-            return DriveCommandArrays.make(np.asarray(msg.position_counts), msg.velocity_ff_counts_per_s,
+            return drive_io.DriveCommand.make(np.asarray(msg.position_counts), msg.velocity_ff_counts_per_s,
                                            bool(msg.enable), m=self.m, path_id=int(msg.path_id),
                                            path_sample=float(msg.path_sample), path_rate=float(msg.path_rate),
                                            next_path_id=int(msg.next_path_id))
-        except (MessageError, DriveCommandError) as exc:
+        except (MessageError, drive_io.DriveCommandError) as exc:
             self.rejected_commands += 1
             self.get_logger().error(f"drive command for tick {msg.tick} refused: {exc}", throttle_duration_sec=1.0)
             return None

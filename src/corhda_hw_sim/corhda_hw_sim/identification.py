@@ -20,10 +20,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import least_squares
 
+from corhda_drive.drive_io import DriveCommand
 from corhda_kinematics.robot import FrictionModel
 from corhda_kinematics.winch import friction_torque
 
-from .drive import DriveCommandArrays
 from .profiles import PlantProfile, load_profile
 from .rig import WinchRig
 
@@ -152,7 +152,7 @@ def constant_speed_torques(profile: str | PlantProfile, masses_kg, speeds_mps, *
     cnt = np.zeros(rig.n)
     for k in range(n_ticks):
         # command for period k -> k+1: the set-point at its start, ff = speed at its start
-        st = rig.step(DriveCommandArrays(pos[k], vel[k], enable))
+        st = rig.step(DriveCommand(pos[k], vel[k], enable))
         inwin = (t[k] > w_lo) & (t[k] <= w_hi)
         acc += np.where(inwin, st.torque_nm, 0.0)
         acc_fe += np.where(inwin, st.following_error_counts, 0.0)

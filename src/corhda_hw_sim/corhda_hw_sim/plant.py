@@ -33,18 +33,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from corhda_drive.drive_io import STATUS_SIM_CABLE_BROKEN, DriveCommand, DriveCommandError, DriveState
 from corhda_kinematics.ik import inverse_kinematics, inverse_kinematics_rot
 
 from .cable import cable_tension, elastic_energy, unstretched_for_tension
-from .drive import (
-    STATUS_SIM_CABLE_BROKEN,
-    DriveBank,
-    DriveCommandArrays,
-    DriveCommandError,
-    DriveConstants,
-    DriveStateArrays,
-    PlantFriction,
-)
+from .drive import DriveBank, DriveConstants, PlantFriction
 from .ee_body import (
     BodyParams,
     com_from_pose,
@@ -154,7 +147,7 @@ class Plant:
         self.drives.rng, self._rng_cells, self._rng_dist = (np.random.default_rng(s) for s in ss.spawn(3))
 
     def reset(self, pose, tensions_n=None, *, twist=None, slack_m: float = 0.0,
-              enable: bool | np.ndarray = True) -> DriveStateArrays:
+              enable: bool | np.ndarray = True) -> DriveState:
         """EE at ``pose`` (O' pose vector), cables at ``tensions_n`` [N] or slack.
 
         tensions_n: (m,) or scalar pretension, solved exactly for the unstretched lengths
@@ -258,11 +251,11 @@ class Plant:
     # ------------------------------------------------------------------------------------
     # stepping
 
-    def step(self, command: DriveCommandArrays) -> DriveStateArrays:
+    def step(self, command: DriveCommand) -> DriveState:
         """Advance one I/O period under ``command``; returns the drive state at its end."""
         m = self.m
-        if not isinstance(command, DriveCommandArrays):
-            raise DriveCommandError(f"command: expected DriveCommandArrays, got {type(command).__name__}")
+        if not isinstance(command, DriveCommand):
+            raise DriveCommandError(f"command: expected DriveCommand, got {type(command).__name__}")
         if command.position_counts.shape != (m,) or command.velocity_ff_counts_per_s.shape != (m,) \
                 or np.shape(command.enable) != (m,):
             raise DriveCommandError(f"command: arrays must have shape ({m},)")
@@ -350,7 +343,7 @@ class Plant:
     # ------------------------------------------------------------------------------------
     # commands and sensors
 
-    def hold_command(self) -> DriveCommandArrays:
+    def hold_command(self) -> DriveCommand:
         """The command that makes the drives hold their present torque at rest."""
         return self.drives.hold_command()
 

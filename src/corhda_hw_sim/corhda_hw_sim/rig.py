@@ -16,8 +16,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from corhda_drive.drive_io import DriveCommand, DriveCommandError, DriveState
+
 from .cable import cable_tension, unstretched_for_tension
-from .drive import DriveBank, DriveCommandArrays, DriveCommandError, DriveConstants, DriveStateArrays, PlantFriction
+from .drive import DriveBank, DriveConstants, PlantFriction
 from .profiles import PlantProfile, load_profile
 
 
@@ -51,7 +53,7 @@ class WinchRig:
         self.tick = 0
         self.reset(0.5)
 
-    def reset(self, z_m, enable: bool = True) -> DriveStateArrays:
+    def reset(self, z_m, enable: bool = True) -> DriveState:
         """Masses at rest at depth ``z_m`` below the pulley (scalar or (N,)), in static
         equilibrium (f = m g); the drives hold them. theta = 0 at the start position."""
         z = np.broadcast_to(np.asarray(z_m, dtype=float), (self.n,)).copy()
@@ -77,12 +79,12 @@ class WinchRig:
         return cable_tension(self.z + self.span_m - l0, self.zdot - rd * d.omega, self._k / l0,
                              self.damping_time_s)
 
-    def hold_command(self) -> DriveCommandArrays:
+    def hold_command(self) -> DriveCommand:
         return self.drives.hold_command()
 
-    def step(self, command: DriveCommandArrays) -> DriveStateArrays:
-        if not isinstance(command, DriveCommandArrays) or command.position_counts.shape != (self.n,):
-            raise DriveCommandError(f"command: expected DriveCommandArrays of {self.n} channels")
+    def step(self, command: DriveCommand) -> DriveState:
+        if not isinstance(command, DriveCommand) or command.position_counts.shape != (self.n,):
+            raise DriveCommandError(f"command: expected DriveCommand of {self.n} channels")
         d = self.drives
         c = self.dconst
         d.begin_period(command)

@@ -1,5 +1,5 @@
 """hw_sim takes a DriveCommand message into the drive's arrays checking it once, by the drive's own
-rules (DriveCommandArrays.make), plus the cable count and the drive run's epoch: what is refused is
+rules (DriveCommand.make), plus the cable count and the drive run's epoch: what is refused is
 counted and nothing reaches the queue."""
 
 from __future__ import annotations

@@ -7,18 +7,17 @@ import math
 import numpy as np
 import pytest
 
-from corhda_hw_sim.drive import (
+from corhda_drive.drive_io import (
     STATUS_BRAKE_ENGAGED,
     STATUS_ENABLED,
     STATUS_FAULT,
     STATUS_SIM_ENCODER_STUCK,
     STATUS_SPEED_LIMIT,
     STATUS_TORQUE_LIMIT,
-    DriveCommandArrays,
+    DriveCommand,
     DriveCommandError,
-    PlantFriction,
-    decode_status,
 )
+from corhda_hw_sim.drive import PlantFriction, decode_status
 from corhda_hw_sim.identification import TABLE_3_5_SPEEDS_MPS, constant_speed_torques
 from corhda_hw_sim.rig import WinchRig
 from corhda_kinematics.winch import friction_torque, motor_torque
@@ -99,7 +98,7 @@ def test_torque_and_speed_limits(nominal):
     rig = _free_rig(nominal, 2)
     st = rig.reset(0.5)
     big = st.position_counts + np.array([2_000_000, 0])
-    st = rig.step(DriveCommandArrays(big, np.zeros(2), np.ones(2, bool)))
+    st = rig.step(DriveCommand(big, np.zeros(2), np.ones(2, bool)))
     assert st.status_word[0] & STATUS_TORQUE_LIMIT and not st.status_word[1] & STATUS_TORQUE_LIMIT
     assert np.all(np.abs(rig.drives.tau) <= 9.1 + 1e-12)
     w_max = 9000 * 2 * math.pi / 60
@@ -107,7 +106,7 @@ def test_torque_and_speed_limits(nominal):
     pos = st.position_counts.copy()
     for _ in range(400):
         pos = pos + np.rint(ff * 1e-3).astype(np.int64)
-        st = rig.step(DriveCommandArrays(pos, ff, np.ones(2, bool)))
+        st = rig.step(DriveCommand(pos, ff, np.ones(2, bool)))
     assert st.status_word[0] & STATUS_SPEED_LIMIT
     assert rig.drives.omega[0] == pytest.approx(w_max, rel=0.02)
     assert "speed_limit" in decode_status(st.status_word[0])
@@ -122,7 +121,7 @@ def test_drive_fault_brake_and_stuck_encoder(nominal):
     pos0 = rig.step(cmd).position_counts.copy()
     moving = cmd.position_counts + np.array([0, 5000, 5000])
     for _ in range(200):
-        st = rig.step(DriveCommandArrays(moving, np.zeros(3), np.ones(3, bool)))
+        st = rig.step(DriveCommand(moving, np.zeros(3), np.ones(3, bool)))
     assert st.status_word[0] & STATUS_FAULT and st.status_word[0] & STATUS_BRAKE_ENGAGED
     assert not st.status_word[0] & STATUS_ENABLED and st.torque_nm[0] == 0.0
     assert rig.drives.omega[0] == 0.0 and st.position_counts[0] == pos0[0]   # brake held the drum
@@ -139,12 +138,12 @@ def test_drive_fault_brake_and_stuck_encoder(nominal):
 def test_command_validation(nominal):
     rig = _free_rig(nominal, 2)
     with pytest.raises(DriveCommandError, match="integer"):
-        DriveCommandArrays.make(np.array([1.5, 2.0]))
+        DriveCommand.make(np.array([1.5, 2.0]))
     with pytest.raises(DriveCommandError, match="shape"):
-        DriveCommandArrays.make(np.array([1, 2, 3]), m=2)
+        DriveCommand.make(np.array([1, 2, 3]), m=2)
     with pytest.raises(DriveCommandError, match="finite"):
-        DriveCommandArrays.make(np.array([1, 2]), [np.nan, 0.0])
+        DriveCommand.make(np.array([1, 2]), [np.nan, 0.0])
     with pytest.raises(DriveCommandError):
-        rig.step(DriveCommandArrays.make(np.array([1, 2, 3])))
-    cmd = DriveCommandArrays.make(np.array([1, 2]), 0.0, True, m=2)
+        rig.step(DriveCommand.make(np.array([1, 2, 3])))
+    cmd = DriveCommand.make(np.array([1, 2]), 0.0, True, m=2)
     assert cmd.enable.tolist() == [True, True]

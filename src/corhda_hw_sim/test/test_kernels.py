@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from corhda_hw_sim.drive import DriveCommandArrays
+from corhda_drive.drive_io import DriveCommand
 from corhda_hw_sim.openloop import static_tensions
 from corhda_hw_sim.plant import Plant
 
@@ -26,7 +26,7 @@ def test_numba_equals_numpy(thesis_like, cycle):
         en = np.ones(8, bool)
         rec = []
         for k in range(0, 600):
-            st = pl.step(DriveCommandArrays(cycle.position_counts[k], cycle.velocity_ff_counts_per_s[k], en))
+            st = pl.step(DriveCommand(cycle.position_counts[k], cycle.velocity_ff_counts_per_s[k], en))
             if k == 300:
                 pl.inject_fault("cable_break", 6)
             rec.append(np.concatenate([pl.tensions_n, pl.ground_truth().pose, st.torque_nm]))
@@ -40,7 +40,7 @@ def test_numba_saturation_flags(nominal):
         pl = Plant(nominal, backend=backend)
         pl.reset(pl.profile.encoder.home_pose, _hold(pl, pl.profile.encoder.home_pose))
         cmd = pl.hold_command()
-        big = DriveCommandArrays(cmd.position_counts + 400000, np.zeros(8), cmd.enable)
+        big = DriveCommand(cmd.position_counts + 400000, np.zeros(8), cmd.enable)
         out[backend] = [pl.step(big).status_word for _ in range(3)]
     np.testing.assert_array_equal(np.array(out["numba"]), np.array(out["numpy"]))
 
@@ -52,7 +52,7 @@ def test_compiled_truth_equals_the_reference_cable_state(thesis_like, cycle):
     pl.reset(cycle.trajectory.poses[0], cycle.tensions_n[0])
     en = np.ones(8, bool)
     for k in range(0, 400):
-        pl.step(DriveCommandArrays(cycle.position_counts[k], cycle.velocity_ff_counts_per_s[k], en))
+        pl.step(DriveCommand(cycle.position_counts[k], cycle.velocity_ff_counts_per_s[k], en))
         if k == 200:
             assert pl.tensions_n[2] > 0.0                  # this tick's truth taken, then ...
             pl.inject_fault("cable_break", 3)          # ... the tensions change without a step

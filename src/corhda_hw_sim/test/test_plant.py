@@ -7,13 +7,13 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from corhda_hw_sim.drive import (
+from corhda_drive.drive_io import (
     STATUS_BRAKE_ENGAGED,
     STATUS_FAULT,
     STATUS_SIM_CABLE_BROKEN,
     STATUS_SIM_ENCODER_STUCK,
     STATUS_SIM_STATE_DROPPED,
-    DriveCommandArrays,
+    DriveCommand,
 )
 from corhda_hw_sim.openloop import static_tensions
 from corhda_hw_sim.plant import Plant
@@ -75,7 +75,7 @@ def test_energy_decays_with_damping_and_is_kept_without(nominal):
         pl = Plant(prof)
         f = _hold(pl, POSE)
         pl.reset(POSE, f, twist=[0.05, -0.03, 0.02, 0.5, -0.3, 0.4], enable=False)
-        cmd = DriveCommandArrays(pl.hold_command().position_counts, np.zeros(8), np.zeros(8, bool))
+        cmd = DriveCommand(pl.hold_command().position_counts, np.zeros(8), np.zeros(8, bool))
         e = [pl.mechanical_energy()]
         for _ in range(300):
             st = pl.step(cmd)
@@ -146,7 +146,7 @@ def test_halving_the_step_changes_tensions_by_less_than_1_percent(nominal, cycle
         en = np.ones(8, bool)
         f = np.empty_like(cycle.tensions_n)
         for k in range(cycle.tensions_n.shape[0]):
-            pl.step(DriveCommandArrays(cycle.position_counts[k], cycle.velocity_ff_counts_per_s[k], en))
+            pl.step(DriveCommand(cycle.position_counts[k], cycle.velocity_ff_counts_per_s[k], en))
             f[k] = pl.tensions_n
         out.append(f)
     assert np.max(np.abs(out[0] - out[1])) < 0.01 * nominal.robot.tension.f_max_n
@@ -164,7 +164,7 @@ def test_faults_stuck_encoder_drive_fault_dropped(nominal):
     pl.inject_fault("drive_fault", 3)
     pl.inject_fault("drop_states", count=2)
     frozen = pl.step(cmd).position_counts[1]
-    moved = DriveCommandArrays(cmd.position_counts - 3000, np.zeros(8), cmd.enable)
+    moved = DriveCommand(cmd.position_counts - 3000, np.zeros(8), cmd.enable)
     states = [pl.step(moved) for _ in range(50)]
     st = states[-1]
     assert st.position_counts[1] == frozen and st.status_word[1] & STATUS_SIM_ENCODER_STUCK
@@ -251,7 +251,7 @@ def test_a_reattached_cable_comes_back_slack_and_takes_up_as_its_winch_winds(nom
     for k in range(1, 501):
         target = pos.copy()
         target[4] -= wind * k / 500
-        pl.step(DriveCommandArrays(np.rint(target).astype(np.int64), np.zeros(8), cmd.enable))
+        pl.step(DriveCommand(np.rint(target).astype(np.int64), np.zeros(8), cmd.enable))
         gt = pl.ground_truth()
         speeds.append(np.linalg.norm(gt.twist[:3]))
         f5.append(gt.tensions_n[4])

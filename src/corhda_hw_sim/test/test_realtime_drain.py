@@ -8,15 +8,15 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from corhda_hw_sim.drive import DriveCommandArrays
+from corhda_drive.drive_io import DriveCommand
+from corhda_drive.setpoint_queue import APPLIED, EXTRAPOLATED, SetpointQueue
 from corhda_hw_sim.hw_sim_node import HwSimNode
-from corhda_hw_sim.setpoint_queue import APPLIED, EXTRAPOLATED, SetpointQueue
 
 M = 2
 
 
-def _cmd(pos: int) -> DriveCommandArrays:
-    return DriveCommandArrays.make(np.full(M, pos, dtype=np.int64), 0.0, True, m=M)
+def _cmd(pos: int) -> DriveCommand:
+    return DriveCommand.make(np.full(M, pos, dtype=np.int64), 0.0, True, m=M)
 
 
 class _Mailbox:

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from corhda_kinematics.drive_io import DrivePath, DrivePathError
+from corhda_drive.drive_io import DrivePath, DrivePathError
 
 
 class MessageError(ValueError):

@@ -5,7 +5,7 @@ benches use it). One tick is what ``hw_sim`` + ``hybrid_controller`` do per 1 ms
 controller answers the plant's drive state of tick k with a command stamped for tick k + d
 (lookahead ``d``), the command reaches the drive side after a round-trip latency drawn from a
 :class:`LatencyModel` (none by default), the drive side applies, each tick, the command
-stamped for that tick through :class:`corhda_hw_sim.setpoint_queue.SetpointQueue` (a late
+stamped for that tick through :class:`corhda_drive.setpoint_queue.SetpointQueue` (a late
 command is extrapolated / held / quick-stopped exactly as hw_sim does), the plant advances
 one period and returns the next drive state. With d = 0 and no latency this is the classic
 lockstep (the command answering state k drives the period k -> k + 1). Nothing here is
@@ -82,14 +82,14 @@ from corhda_control.plans import (
     hold_tensions,
 )
 from corhda_control.safety import State, debounced_low_row
+from corhda_drive import setpoint_queue as sq
+from corhda_drive.drive_io import DriveCommand, DriveState
 from corhda_fd.pair_selection import PairSelector
-from corhda_hw_sim import setpoint_queue as sq
 from corhda_hw_sim.cable import unstretched_for_tension
 from corhda_hw_sim.openloop import point_to_point, static_tensions
 from corhda_hw_sim.plant import Plant
 from corhda_hw_sim.profiles import PlantProfile, load_profile
 from corhda_hw_sim.rig import WinchRig
-from corhda_kinematics.drive_io import DriveCommand, DriveState
 from corhda_kinematics.ik import inverse_kinematics
 from corhda_kinematics.motion_laws import MotionLaw
 from corhda_kinematics.robot import RobotDescription, load_robot
@@ -100,7 +100,7 @@ PHASE_TENSIONING, PHASE_HOLD, PHASE_PLAN = 0, 1, 2
 #: controller states as integer codes (index into this tuple)
 STATE_CODES = tuple(s.value for s in State)
 HOMING_MODES = ("zero", "pretensioned")
-#: per-row drive-side events (index into this tuple), corhda_hw_sim.setpoint_queue
+#: per-row drive-side events (index into this tuple), corhda_drive.setpoint_queue
 DRIVE_EVENTS = (sq.APPLIED, sq.IDLE, sq.EXTRAPOLATED, sq.HELD, sq.QUICK_STOP, sq.STOPPING)
 
 
@@ -339,7 +339,7 @@ class LoopRecord:
     ``truth_every_ticks``: ``truth_index`` (row of the per-tick arrays), ``pose_true``,
     ``motor_speed_radps``, ``motor_torque_nm`` (noise-free). ``drive_event`` what the drive
     side did in the period the row's command starts (index into :data:`DRIVE_EVENTS`);
-    ``transport`` its counters (:class:`corhda_hw_sim.setpoint_queue.QueueCounters`), the
+    ``transport`` its counters (:class:`corhda_drive.setpoint_queue.QueueCounters`), the
     lookahead and the latency source. ``stop_threshold_n``/``stop_debounce_ticks`` are the
     slack-stop rule of the run's controller parameters.
     """

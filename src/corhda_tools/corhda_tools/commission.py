@@ -49,10 +49,10 @@ from typing import Any
 import numpy as np
 import yaml
 
+from corhda_drive.drive_io import DriveCommand, DriveState
 from corhda_hw_sim.identification import _ramp_position, fit_friction
 from corhda_hw_sim.profiles import PlantProfile, load_profile
 from corhda_hw_sim.rig import WinchRig
-from corhda_kinematics.drive_io import DriveCommand, DriveState
 from corhda_kinematics.ik import inverse_kinematics
 from corhda_kinematics.robot import RobotDescription, load_robot
 from corhda_kinematics.winch import friction_torque

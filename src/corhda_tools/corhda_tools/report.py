@@ -37,10 +37,10 @@ from pathlib import Path
 import numpy as np
 
 from corhda_bag.bag import BagError, info, read_messages, recording_counts
-from corhda_kinematics.drive_io import COMMAND_APPLIED as DRIVE_COMMAND_APPLIED
-from corhda_kinematics.drive_io import COMMAND_HELD as DRIVE_COMMAND_HELD
-from corhda_kinematics.drive_io import COMMAND_STOPPING as DRIVE_COMMAND_STOPPING
-from corhda_kinematics.drive_io import STATUS_QUICK_STOP as DRIVE_STATUS_QUICK_STOP
+from corhda_drive.drive_io import COMMAND_APPLIED as DRIVE_COMMAND_APPLIED
+from corhda_drive.drive_io import COMMAND_HELD as DRIVE_COMMAND_HELD
+from corhda_drive.drive_io import COMMAND_STOPPING as DRIVE_COMMAND_STOPPING
+from corhda_drive.drive_io import STATUS_QUICK_STOP as DRIVE_STATUS_QUICK_STOP
 from corhda_ros import ros_contract as rc
 from corhda_ros.msg_conv import (
     MessageError,

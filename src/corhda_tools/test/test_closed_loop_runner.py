@@ -9,11 +9,11 @@ import pytest
 
 from corhda_control.plans import assemble_plan
 from corhda_control.pretension import floor_lift
+from corhda_drive import setpoint_queue as sq
+from corhda_drive.drive_io import DriveCommand
 from corhda_fd.force_distribution import hold_distribution
 from corhda_fd.force_pairs import load_force_pairs
 from corhda_fd.pair_selection import PairSelector
-from corhda_hw_sim import setpoint_queue as sq
-from corhda_kinematics.drive_io import DriveCommand
 from corhda_kinematics.ik import inverse_kinematics
 from corhda_kinematics.motion_laws import DoubleS
 from corhda_kinematics.robot import load_robot

@@ -1,4 +1,4 @@
-"""The one status-bit / command-source table (corhda_kinematics.drive_io) is DriveState.msg's, both ways,
+"""The one status-bit / command-source table (corhda_drive.drive_io) is DriveState.msg's, both ways,
 and the modules that name the bits take them from it."""
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ from pathlib import Path
 
 from corhda_msgs.msg import DriveState
 
-from corhda_kinematics import drive_io
+from corhda_drive import drive_io
 
 
 def _constants(obj, prefixes=("STATUS_", "COMMAND_")) -> dict[str, int]:
@@ -22,8 +22,8 @@ def test_the_table_is_the_messages_both_ways():
 
 def test_the_drive_side_the_controller_and_the_report_name_the_same_bits():
     from corhda_control.core import ControllerCore
+    from corhda_drive import setpoint_queue as sq
     from corhda_hw_sim import drive
-    from corhda_hw_sim import setpoint_queue as sq
     from corhda_tools import report
 
     for name, bit in _constants(drive, ("STATUS_",)).items():
@@ -47,8 +47,8 @@ def test_every_copy_of_the_bits_is_the_msg_files():
     DriveState.msg's value (the msg file read as text, so its generated class is checked too)."""
     from corhda_control.core import ControllerCore
     from corhda_control.params import controller_params
+    from corhda_drive import setpoint_queue as sq
     from corhda_hw_sim import drive
-    from corhda_hw_sim import setpoint_queue as sq
     from corhda_kinematics.robot import load_robot
     from corhda_tools import report
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from corhda_control.safety import State
-from corhda_hw_sim import setpoint_queue as sq
+from corhda_drive import setpoint_queue as sq
 from corhda_kinematics.robot import load_robot
 from corhda_tools import stop_suite as ss
 from corhda_tools.closed_loop import DRIVE_EVENTS, LockstepLoop, LoopSpec, Trajectory

@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from corhda_hw_sim.drive import DriveCommandArrays
-from corhda_hw_sim.setpoint_queue import (
+from corhda_drive.drive_io import DriveCommand
+from corhda_drive.setpoint_queue import (
     APPLIED,
     CONFLICT,
     DUPLICATE,
@@ -26,8 +26,8 @@ M = 3
 T = 1e-3
 
 
-def cmd(pos, vel=0.0, enable=True) -> DriveCommandArrays:
-    return DriveCommandArrays.make(np.full(M, pos, dtype=np.int64), vel, enable, m=M)
+def cmd(pos, vel=0.0, enable=True) -> DriveCommand:
+    return DriveCommand.make(np.full(M, pos, dtype=np.int64), vel, enable, m=M)
 
 
 def make(**kw) -> SetpointQueue:
@@ -151,7 +151,7 @@ def test_a_resent_copy_of_the_applied_command_is_a_duplicate_not_late():
 
 def _path(n: int = 200, step: float = 300.0, dyn: float = 40.0, stop_time_s: float = 0.02, fade: int = 0):
     """A path moving every axis at ``step`` counts per sample; the dynamic FE part is ``dyn``."""
-    from corhda_kinematics.drive_io import DrivePath
+    from corhda_drive.drive_io import DrivePath
 
     shape = np.array([1.0, -0.5, 2.0])[None, :M]
     static = np.rint(np.arange(n, dtype=float)[:, None] * step * shape).astype(np.int64)
@@ -159,13 +159,13 @@ def _path(n: int = 200, step: float = 300.0, dyn: float = 40.0, stop_time_s: flo
     return DrivePath.make(7, full, static, np.full((n, M), step / T), stop_time_s, m=M, correction_fade_ticks=fade)
 
 
-def _on_path(path, k: int, delta: int = 0) -> DriveCommandArrays:
-    return DriveCommandArrays.make(path.position_counts[k] + delta, path.velocity_ff_counts_per_s[k], True, m=M,
+def _on_path(path, k: int, delta: int = 0) -> DriveCommand:
+    return DriveCommand.make(path.position_counts[k] + delta, path.velocity_ff_counts_per_s[k], True, m=M,
                                    path_id=path.path_id, path_sample=float(k), path_rate=1.0)
 
 
 def test_starved_on_a_path_follows_it_then_brakes_along_it_to_rest_and_holds():
-    from corhda_hw_sim.setpoint_queue import STOPPING
+    from corhda_drive.setpoint_queue import STOPPING
 
     path = _path()
     q = make(extrapolate_ticks=3, hold_ticks=5)
@@ -211,7 +211,7 @@ def test_the_closed_loop_correction_fades_out_over_the_paths_fade_ticks():
 
 def _shifted(path, path_id: int, offset):
     """A path that starts where ``path`` ends (the next plan, back to back)."""
-    from corhda_kinematics.drive_io import DrivePath
+    from corhda_drive.drive_io import DrivePath
 
     shift = path.position_counts[-1] - path.position_counts[0] + np.asarray(offset, dtype=np.int64)
     return DrivePath.make(path_id, path.position_counts + shift, path.static_position_counts + shift,
@@ -220,7 +220,7 @@ def _shifted(path, path_id: int, offset):
 
 
 def test_extrapolation_past_a_paths_end_carries_on_along_the_next_path_and_brakes_there():
-    from corhda_hw_sim.setpoint_queue import STOPPING
+    from corhda_drive.setpoint_queue import STOPPING
 
     a = _path(n=20)
     b = _shifted(a, 8, [0, 0, 0])
@@ -229,7 +229,7 @@ def test_extrapolation_past_a_paths_end_carries_on_along_the_next_path_and_brake
     q.add_path(b)
     for k in range(17):                         # the last applied command: sample 16 of 19, next path b
         c = _on_path(a, k, delta=11)
-        q.push(k, DriveCommandArrays.make(c.position_counts, c.velocity_ff_counts_per_s, True, m=M,
+        q.push(k, DriveCommand.make(c.position_counts, c.velocity_ff_counts_per_s, True, m=M,
                                           path_id=a.path_id, path_sample=float(k), path_rate=1.0,
                                           next_path_id=b.path_id))
         q.take()
@@ -251,7 +251,7 @@ def test_an_announced_plan_starts_on_its_tick_and_a_stop_before_it_stays_at_rest
     for budget, moves in ((6, True), (2, False)):
         q = make(extrapolate_ticks=budget, hold_ticks=5)
         q.add_path(a)
-        q.push(0, DriveCommandArrays.make(a.position_counts[0], 0.0, True, m=M, path_id=a.path_id,
+        q.push(0, DriveCommand.make(a.position_counts[0], 0.0, True, m=M, path_id=a.path_id,
                                           path_sample=-3.0, path_rate=1.0))
         q.take()
         pos = np.array([q.take()[0].position_counts for _ in range(8)])
@@ -269,7 +269,7 @@ def test_without_a_next_path_or_while_the_controller_stops_the_branch_ends_at_th
         q = make(extrapolate_ticks=6, hold_ticks=5)
         q.add_path(a)
         q.add_path(b)
-        q.push(0, DriveCommandArrays.make(a.position_counts[17], a.velocity_ff_counts_per_s[17], True, m=M,
+        q.push(0, DriveCommand.make(a.position_counts[17], a.velocity_ff_counts_per_s[17], True, m=M,
                                           path_id=a.path_id, path_sample=17.0, path_rate=rate,
                                           next_path_id=next_id))
         q.take()
@@ -291,7 +291,7 @@ def test_a_path_that_never_arrived_stops_per_axis_and_says_so():
 
 
 def test_a_set_point_beyond_the_axis_speed_is_refused_and_stops_along_the_path():
-    from corhda_hw_sim.setpoint_queue import STOPPING
+    from corhda_drive.setpoint_queue import STOPPING
 
     path = _path()
     q = make(extrapolate_ticks=5, hold_ticks=3, max_step_counts=2000.0, max_step_change_counts=1000.0,
@@ -300,7 +300,7 @@ def test_a_set_point_beyond_the_axis_speed_is_refused_and_stops_along_the_path()
     for k in range(5):
         q.push(k, _on_path(path, k))
         assert q.take()[1] == APPLIED
-    forged = DriveCommandArrays.make(path.position_counts[5] + np.array([40000, 0, 0]), 0.0, True, m=M)
+    forged = DriveCommand.make(path.position_counts[5] + np.array([40000, 0, 0]), 0.0, True, m=M)
     q.push(5, forged)
     c, ev = q.take()
     assert ev == STOPPING                      # no extrapolation: the stream is not trusted
@@ -326,7 +326,7 @@ def test_a_first_command_far_from_the_held_set_point_is_refused_and_nothing_move
 
 
 def test_plausibility_limits_follow_the_winch():
-    from corhda_hw_sim.setpoint_queue import plausibility_limits
+    from corhda_drive.setpoint_queue import plausibility_limits
     from corhda_kinematics.robot import load_robot
 
     r = load_robot("corhda")
@@ -338,7 +338,7 @@ def test_plausibility_limits_follow_the_winch():
 
 
 def test_the_acknowledgment_is_taken_only_once_the_drives_held_at_rest():
-    from corhda_hw_sim.setpoint_queue import ACK_AT_REST_TICKS
+    from corhda_drive.setpoint_queue import ACK_AT_REST_TICKS
 
     q = make(extrapolate_ticks=0, hold_ticks=500)
     q.push(0, cmd(0, vel=1.0e5))                # moving, no drive path: the stop is per axis
@@ -353,17 +353,17 @@ def test_the_acknowledgment_is_taken_only_once_the_drives_held_at_rest():
 
 
 def _fe_state(tick: int, fe) -> object:
-    from corhda_hw_sim.drive import DriveStateArrays
+    from corhda_drive.drive_io import DriveState
 
     fe = np.broadcast_to(np.asarray(fe, dtype=np.int64), (M,))
-    return DriveStateArrays(tick=tick, position_counts=np.zeros(M, np.int64), following_error_counts=fe.copy(),
+    return DriveState(tick=tick, position_counts=np.zeros(M, np.int64), following_error_counts=fe.copy(),
                             torque_nm=np.zeros(M), velocity_counts_per_s=np.zeros(M),
                             status_word=np.zeros(M, np.int64))
 
 
 def test_an_axis_beyond_the_following_error_window_faults_and_stops_along_the_path():
-    from corhda_hw_sim.drive import STATUS_FAULT
-    from corhda_hw_sim.setpoint_queue import STOPPING
+    from corhda_drive.drive_io import STATUS_FAULT
+    from corhda_drive.setpoint_queue import STOPPING
 
     path = _path()
     q = make(extrapolate_ticks=5, hold_ticks=3, fe_window_counts=1000.0, fe_window_ticks=4)
@@ -409,7 +409,7 @@ def test_a_following_error_below_the_window_or_on_a_disabled_drive_never_faults(
 
 
 def test_the_following_error_window_is_above_what_force_control_commands():
-    from corhda_hw_sim.setpoint_queue import drive_limits, fe_window_counts
+    from corhda_drive.setpoint_queue import drive_limits, fe_window_counts
     from corhda_kinematics.robot import load_robot
 
     r = load_robot("corhda")

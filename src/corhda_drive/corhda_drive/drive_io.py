@@ -1,10 +1,10 @@
 """The drive contract as arrays: the drive-state and drive-command types of the drive side and the controller.
 
-A servo bridge, ``corhda_hw_sim`` (plant, rig, set-point queue) and the controller
-(``corhda_control``) exchange these once per 1 ms tick; the ROS messages DriveState and
-DriveCommand carry the same fields. (Not the only such types yet: ``corhda_ros.msg_conv`` decodes
-the messages into its own ``DriveStateArrays``/``DriveCommandArrays``, which the nodes turn into
-these; ``corhda_hw_sim.drive``'s names of the same are aliases of these.) Arrays are over the m
+A servo bridge, ``corhda_hw_sim`` (plant, rig), the drive-side set-point queue
+(``corhda_drive.setpoint_queue``) and the controller (``corhda_control``) exchange these once per
+1 ms tick; the ROS messages DriveState and DriveCommand carry the same fields. (Not the only such
+types yet: ``corhda_ros.msg_conv`` decodes the messages into its own
+``DriveStateArrays``/``DriveCommandArrays``, which the nodes turn into these.) Arrays are over the m
 drives (0-based). Counts are motor encoder counts; the motor angle increases as the cable pays
 out; FE = actual - commanded > 0 under tension (Eq. 3.8). No rclpy, no message classes.
 """
@@ -17,8 +17,8 @@ from dataclasses import dataclass
 import numpy as np
 
 # -- DriveState.msg's status bits and command sources: the one table (hw_sim's drives and set-point
-# queue, the controller, the report and a bridge import these; test_drive_io checks them against the
-# message). Bits >= 8 are simulator diagnostics a real drive does not have (a bridge leaves them 0).
+# queue, the controller, the report and a bridge import these; test_drive_status_table checks them against
+# the message). Bits >= 8 are simulator diagnostics a real drive does not have (a bridge leaves them 0).
 STATUS_ENABLED = 1 << 0                #: operation enabled, torque on
 STATUS_FAULT = 1 << 1                  #: drive fault latched, torque off
 STATUS_TORQUE_LIMIT = 1 << 2           #: torque saturated at tau_max during the cycle

@@ -6,7 +6,7 @@ stamped for that cycle. When none is there the drive is *starved* and follows th
 CSP behaviour (src/corhda_msgs/README.md, docs/realtime.md):
 
 1. ``extrapolate_ticks`` cycles: continue the motion. When the last applied command lies on a
-   :class:`~corhda_kinematics.drive_io.DrivePath` the controller sent (its ``path_id``), the
+   :class:`~corhda_drive.drive_io.DrivePath` the controller sent (its ``path_id``), the
    set-points follow that path at the command's path rate (the plan's own feed-forward, all
    axes consistent), and past its last sample along the path the command names next
    (``next_path_id``: the next plan, queued back to back, from its sample 0), as the controller
@@ -70,7 +70,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from corhda_kinematics.drive_io import (
+from .drive_io import (
     COMMAND_APPLIED,
     COMMAND_EXTRAPOLATED,
     COMMAND_HELD,
@@ -81,10 +81,9 @@ from corhda_kinematics.drive_io import (
     STATUS_QUICK_STOP,
     STATUS_SETPOINT_EXTRAPOLATED,
     STATUS_SETPOINT_REFUSED,
+    DriveCommand,
     DrivePath,
 )
-
-from .drive import DriveCommandArrays
 
 # What push() did with a command.
 QUEUED = "queued"
@@ -165,7 +164,7 @@ class _Branch:
 
     __slots__ = ("path", "sample", "rate", "delta", "enable", "at_rest", "period", "ticks", "next_path")
 
-    def __init__(self, path: DrivePath, cmd: DriveCommandArrays, period_s: float,
+    def __init__(self, path: DrivePath, cmd: DriveCommand, period_s: float,
                  next_path: DrivePath | None = None) -> None:
         self.path, self.period, self.next_path = path, float(period_s), next_path
         self.sample, self.rate = float(cmd.path_sample), float(cmd.path_rate)
@@ -175,7 +174,7 @@ class _Branch:
         self.at_rest = False
         self.ticks = 0
 
-    def advance(self, braking: bool) -> DriveCommandArrays:
+    def advance(self, braking: bool) -> DriveCommand:
         p = self.path
         if braking and self.sample < 0.0:
             # the plan was announced, not started: the EE is at rest at its sample 0 and stays there
@@ -198,10 +197,10 @@ class _Branch:
         fade = p.correction_fade_ticks
         keep = max(1.0 - self.ticks / fade, 0.0) if fade > 0 else 1.0
         pos = np.rint(p.setpoint(self.sample, self.rate) + keep * self.delta).astype(np.int64)
-        return DriveCommandArrays(pos, p.velocity(self.sample, self.rate), self.enable)
+        return DriveCommand(pos, p.velocity(self.sample, self.rate), self.enable)
 
 
-def _same(a: DriveCommandArrays, b: DriveCommandArrays) -> bool:
+def _same(a: DriveCommand, b: DriveCommand) -> bool:
     return (np.array_equal(a.position_counts, b.position_counts)
             and np.array_equal(a.velocity_ff_counts_per_s, b.velocity_ff_counts_per_s)
             and np.array_equal(a.enable, b.enable))
@@ -269,10 +268,10 @@ class SetpointQueue:
             if v is not None and not (v > 0.0):
                 raise SetpointQueueError(f"{name} must be > 0 or None, got {v}")
         self._paths: dict[int, DrivePath] = {}
-        self._pending: dict[int, DriveCommandArrays] = {}
-        self._last: DriveCommandArrays | None = None
+        self._pending: dict[int, DriveCommand] = {}
+        self._last: DriveCommand | None = None
         self._last_tick = -1
-        self._applied: tuple[int, DriveCommandArrays] | None = None
+        self._applied: tuple[int, DriveCommand] | None = None
         self._starved_run = 0
         self._stopped = False
         self._stop_run = 0
@@ -288,12 +287,12 @@ class SetpointQueue:
         self.last_event = IDLE
 
     # ------------------------------------------------------------------ set-up
-    def reset(self, tick: int, hold: DriveCommandArrays) -> None:
+    def reset(self, tick: int, hold: DriveCommand) -> None:
         """Start (or restart) at ``tick``; ``hold`` is what the drives do before any command."""
         self._pending.clear()
         self._last = hold
         self._last_tick = int(tick) - 1
-        self._applied: tuple[int, DriveCommandArrays] | None = None    # the last applied (tick, command)
+        self._applied: tuple[int, DriveCommand] | None = None    # the last applied (tick, command)
         self._starved_run = 0
         self._stopped = False
         self._stop_run = 0
@@ -381,7 +380,7 @@ class SetpointQueue:
         return (max(self._pending) - self.tick) if self._pending else -1
 
     # ------------------------------------------------------------------ input
-    def push(self, tick: int, cmd: DriveCommandArrays) -> str:
+    def push(self, tick: int, cmd: DriveCommand) -> str:
         """Queue the command for ``tick``; returns what was done with it (QUEUED, LATE, ...)."""
         tick = int(tick)
         c = self.counters
@@ -405,7 +404,7 @@ class SetpointQueue:
         return QUEUED
 
     # ------------------------------------------------------------------ output
-    def take(self, tick: int | None = None) -> tuple[DriveCommandArrays, str]:
+    def take(self, tick: int | None = None) -> tuple[DriveCommand, str]:
         """The command to apply during ``tick`` (default: the queue's current tick), then advance.
 
         Returns (command, event) with event one of APPLIED, IDLE, EXTRAPOLATED, HELD, QUICK_STOP.
@@ -451,7 +450,7 @@ class SetpointQueue:
             return self._out((self._last, IDLE))
         return self._out(self._starve(tick))
 
-    def _out(self, result: tuple[DriveCommandArrays, str]) -> tuple[DriveCommandArrays, str]:
+    def _out(self, result: tuple[DriveCommand, str]) -> tuple[DriveCommand, str]:
         """Track the set-point the drive follows (the plausibility check's reference)."""
         cmd, _ = result
         pos = np.asarray(cmd.position_counts, dtype=np.int64)
@@ -462,7 +461,7 @@ class SetpointQueue:
         self._out_pos = pos
         return result
 
-    def _implausible(self, cmd: DriveCommandArrays) -> str:
+    def _implausible(self, cmd: DriveCommand) -> str:
         """Why an enabling command is beyond what the axes can follow ("" if it is not)."""
         if self._out_pos is None or not np.any(cmd.enable):
             return ""
@@ -485,7 +484,7 @@ class SetpointQueue:
                         f"acceleration and torque ({limit:.0f} counts per cycle)")
         return ""
 
-    def _apply(self, tick: int, cmd: DriveCommandArrays) -> tuple[DriveCommandArrays, str]:
+    def _apply(self, tick: int, cmd: DriveCommand) -> tuple[DriveCommand, str]:
         self._last, self._last_tick = cmd, tick
         self._applied = (tick, cmd)
         self._starved_run = 0
@@ -504,7 +503,7 @@ class SetpointQueue:
         nxt = self._paths.get(int(last.next_path_id)) if last.next_path_id else None
         return None if path is None else _Branch(path, last, self.period_s, nxt)
 
-    def _starve(self, tick: int) -> tuple[DriveCommandArrays, str]:
+    def _starve(self, tick: int) -> tuple[DriveCommand, str]:
         c = self.counters
         c.starved += 1
         self._starved_run += 1
@@ -521,7 +520,7 @@ class SetpointQueue:
             steps = tick - self._last_tick
             pos = last.position_counts + np.rint(last.velocity_ff_counts_per_s * self.period_s * steps
                                                  ).astype(np.int64)
-            return DriveCommandArrays(pos, last.velocity_ff_counts_per_s, last.enable), EXTRAPOLATED
+            return DriveCommand(pos, last.velocity_ff_counts_per_s, last.enable), EXTRAPOLATED
         if not self._stopped:
             self._stopped = True          # the stop latches here
             self._stop_run = 0
@@ -534,14 +533,14 @@ class SetpointQueue:
                 steps = min(tick - self._last_tick - 1, n_ex) if not self._stop_now else 0
                 pos = last.position_counts + np.rint(last.velocity_ff_counts_per_s * self.period_s * steps
                                                      ).astype(np.int64)
-                self._last = DriveCommandArrays(pos, np.zeros(self.num_cables), last.enable)
+                self._last = DriveCommand(pos, np.zeros(self.num_cables), last.enable)
                 self._last_tick = tick
             self._stop_now = False
         if br is not None and not br.at_rest:
             cmd = br.advance(braking=True)
             c.stopping += 1
             if br.at_rest:                # the EE is at rest on its path: hold there
-                self._last = DriveCommandArrays(cmd.position_counts, np.zeros(self.num_cables), last.enable)
+                self._last = DriveCommand(cmd.position_counts, np.zeros(self.num_cables), last.enable)
                 self._last_tick = tick
             self.last_event = STOPPING
             return cmd, STOPPING
@@ -551,7 +550,7 @@ class SetpointQueue:
             self.last_event = HELD
             return self._last, HELD
         c.quick_stop_ticks += 1
-        off = DriveCommandArrays(self._last.position_counts, np.zeros(self.num_cables),
+        off = DriveCommand(self._last.position_counts, np.zeros(self.num_cables),
                                  np.zeros(self.num_cables, dtype=bool))
         self.last_event = QUICK_STOP
         return off, QUICK_STOP
