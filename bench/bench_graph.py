@@ -14,7 +14,8 @@ import re
 import time
 
 from corhda_tools.launch_env import reserved_domain_id
-from corhda_tools.launcher import GraphLauncher, parse_scenario
+from corhda_tools.launcher import GraphLauncher
+from corhda_tools.scenario import parse_scenario
 
 
 def scenario(mode: str) -> dict:

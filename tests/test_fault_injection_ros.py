@@ -17,7 +17,8 @@ import numpy as np
 import pytest
 
 from corhda_ros import ros_contract as rc
-from corhda_tools.launcher import GraphLauncher, parse_scenario
+from corhda_tools.launcher import GraphLauncher
+from corhda_tools.scenario import parse_scenario
 from corhda_tools.testing import GraphProbe, PickSender, ros_env, wait_until
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]

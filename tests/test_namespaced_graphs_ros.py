@@ -16,7 +16,8 @@ import pytest
 
 from corhda_kinematics.robot import load_robot
 from corhda_ros import ros_contract as rc
-from corhda_tools.launcher import GraphLauncher, parse_scenario
+from corhda_tools.launcher import GraphLauncher
+from corhda_tools.scenario import parse_scenario
 from corhda_tools.testing import GraphProbe, PickSender
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]

@@ -9,8 +9,8 @@ import pytest
 
 from corhda_bag.bag import info, read_messages
 from corhda_tools.demo import configure, run_demo
-from corhda_tools.launcher import load_scenario
 from corhda_tools.report import write_report
+from corhda_tools.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLE = ROOT / "bags" / "sample_cycle"

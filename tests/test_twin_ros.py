@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from corhda_tools.demo import configure, run_demo
-from corhda_tools.launcher import load_scenario
+from corhda_tools.scenario import load_scenario
 
 pytestmark = pytest.mark.ros
 ROOT = Path(__file__).resolve().parents[1]

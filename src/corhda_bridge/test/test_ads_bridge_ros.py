@@ -16,7 +16,8 @@ import numpy as np
 import pytest
 
 from corhda_ros.process import die_with_parent
-from corhda_tools.launcher import GraphLauncher, parse_scenario
+from corhda_tools.launcher import GraphLauncher
+from corhda_tools.scenario import parse_scenario
 from corhda_tools.testing import GraphProbe, PickSender, ros_env
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]

@@ -15,7 +15,7 @@ import pytest
 
 from corhda_bridge.plc_emulator import EmulatorError, free_address
 from corhda_tools.demo import configure, with_ads_bridge
-from corhda_tools.launcher import ScenarioError, load_scenario
+from corhda_tools.scenario import ScenarioError, load_scenario
 
 ROOT = Path(__file__).resolve().parents[3]
 DEMO = ROOT / "scenarios" / "demo.yaml"

@@ -9,7 +9,7 @@ import pytest
 import yaml
 
 from corhda_bridge.plc_emulator import EmulatorError, _ros_parameters
-from corhda_tools.launcher import load_scenario
+from corhda_tools.scenario import load_scenario
 
 SCENARIO = Path(__file__).resolve().parents[1] / "scenarios" / "ads_demo.yaml"
 

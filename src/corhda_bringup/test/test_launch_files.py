@@ -269,7 +269,7 @@ def test_every_parameter_is_declared_by_its_node(load_launch, ros_context):
 
 
 def test_the_launcher_reads_the_same_params_files(load_launch):
-    from corhda_tools.launcher import load_scenario
+    from corhda_tools.scenario import load_scenario
 
     sc = load_scenario(ROOT / "scenarios" / "demo.yaml")
     launched = _nodes(load_launch("demo.launch.py"))
@@ -327,7 +327,8 @@ NAMESPACES = ("corhda", "/corhda", "robot_b", "/robot_a", "lab/robot_c")
 
 def _launcher_clock(namespace: str, tmp_path: Path) -> str:
     """The topic the project's launcher gives a graph's /clock in ``namespace``."""
-    from corhda_tools.launcher import GraphLauncher, load_scenario
+    from corhda_tools.launcher import GraphLauncher
+    from corhda_tools.scenario import load_scenario
 
     sc = load_scenario(ROOT / "scenarios" / "demo.yaml")
     rule = GraphLauncher(sc, domain_id=0, log_dir=tmp_path, echo=False, namespace=namespace).clock_remap()

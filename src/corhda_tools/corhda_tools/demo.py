@@ -28,7 +28,8 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from corhda_tools.launch_env import reserved_domain_id
-from corhda_tools.launcher import GraphError, GraphLauncher, NodeSpec, Scenario, ScenarioError, load_scenario, say
+from corhda_tools.launcher import GraphError, GraphLauncher, say
+from corhda_tools.scenario import NodeSpec, Scenario, ScenarioError, load_scenario
 
 
 @dataclass

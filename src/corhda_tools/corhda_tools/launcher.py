@@ -23,7 +23,7 @@
 
 Also the fixture of the integration tests (each on its own ROS_DOMAIN_ID).
 
-The scenario model (YAML, params files) is corhda_tools.scenario, re-exported here; executables
+The scenario model (YAML, params files) is corhda_tools.scenario; executables
 are found by corhda_tools.ament_lookup (shared with the ros2 fallback, which this does not import);
 the children's environment is corhda_tools.launch_env.
 """
@@ -47,17 +47,7 @@ from corhda_ros import ros_contract as rc
 from corhda_ros.process import die_with_parent
 from corhda_tools.ament_lookup import PackageLookupError, resolve_executable
 from corhda_tools.launch_env import ros_env, wait_until
-
-# the scenario model, importable from here as before it moved to corhda_tools.scenario
-from corhda_tools.scenario import (  # noqa: F401
-    NodeSpec,
-    Scenario,
-    ScenarioError,
-    load_scenario,
-    parse_scenario,
-    read_params_file,
-    resolve_params_file,
-)
+from corhda_tools.scenario import NodeSpec, Scenario, ScenarioError
 
 _OUTPUT_LOCK = threading.Lock()
 

@@ -39,7 +39,8 @@ def _info(args: argparse.Namespace) -> int:
 
 
 def _launch(args: argparse.Namespace) -> int:
-    from corhda_tools.launcher import ScenarioError, load_scenario, run_scenario
+    from corhda_tools.launcher import run_scenario
+    from corhda_tools.scenario import ScenarioError, load_scenario
 
     try:
         sc = load_scenario(args.scenario)

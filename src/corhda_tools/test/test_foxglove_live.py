@@ -161,7 +161,7 @@ def test_layout_file_is_the_generators_and_reads_only_what_the_view_serves():
 def test_demo_adds_the_view_as_a_niced_process_and_refuses_bad_ports(capsys):
     from corhda_tools.cli import main
     from corhda_tools.demo import BACKGROUND_NICENESS, FOXGLOVE_NODE, configure, with_foxglove
-    from corhda_tools.launcher import ScenarioError, load_scenario
+    from corhda_tools.scenario import ScenarioError, load_scenario
 
     sc = with_foxglove(load_scenario(ROOT / "scenarios" / "demo.yaml"), 0)
     (node,) = [n for n in sc.nodes if n.name == FOXGLOVE_NODE]

@@ -400,7 +400,8 @@ def test_discovery_finds_every_node_of_a_graph_every_time_on_a_busy_machine(ros_
     every node 20 times out of 20, `ros2 param list` finds each node, `ros2 topic list` has every
     topic, and stderr stays empty (no InvalidHandle traceback). Each call is a fresh process, as
     from a shell: no daemon that knows the graph already."""
-    from corhda_tools.launcher import GraphLauncher, parse_scenario
+    from corhda_tools.launcher import GraphLauncher
+    from corhda_tools.scenario import parse_scenario
     from corhda_tools.testing import busy_loops
 
     names = ["tf_publisher", "marker_publisher", "pick_pose_publisher", "trajectory_node", "force_distribution_node"]
