@@ -59,7 +59,7 @@ from types import MappingProxyType
 from typing import Any
 
 from corhda_kinematics import schema
-from corhda_kinematics.robot import RobotDescription, package_config_dir, read_yaml
+from corhda_kinematics.robot import RobotDescription, package_config_dir
 from corhda_kinematics.schema import Choice, Int, Map, Num, Spec, Value, Where
 
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "config"
@@ -506,7 +506,7 @@ def parse_controller_config(raw: Any, source: str = "<dict>") -> ControllerConfi
 
 @functools.lru_cache(maxsize=16)
 def _load_config(path: Path) -> ControllerConfig:
-    return parse_controller_config(read_yaml(path, "controller configuration", ControllerParamsError), str(path))
+    return parse_controller_config(schema.read_yaml(path, "controller configuration", ControllerParamsError), str(path))
 
 
 def load_controller_config(robot: RobotDescription | str, path: str | Path | None = None) -> ControllerConfig:

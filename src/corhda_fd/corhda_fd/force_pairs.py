@@ -16,7 +16,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from corhda_kinematics.robot import check_assumptions, package_config_dir, read_yaml
+from corhda_kinematics import schema
+from corhda_kinematics.robot import package_config_dir
 
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "config"
 AXES = "xyz"
@@ -75,7 +76,7 @@ def parse_force_pairs(raw: Any, num_cables: int, source: str = "<dict>") -> Forc
     keys = ("pairs", "split_axis", "split_m", "hysteresis_m", "low_side_pair")
     if not isinstance(fp, Mapping) or set(fp) != set(keys):
         raise ForcePairsError(f"{source}: force_pairs: expected exactly the keys {list(keys)}")
-    check_assumptions(raw, ForcePairsError)
+    schema.check_assumptions(raw, schema.Where(ForcePairsError))
     return make_force_pairs(*(fp[k] for k in keys), num_cables=num_cables)
 
 
@@ -85,7 +86,7 @@ def force_pairs_path(robot_name: str) -> Path:
 
 @functools.lru_cache(maxsize=16)
 def _load(path: Path, num_cables: int) -> ForcePairs:
-    return parse_force_pairs(read_yaml(path, "force-pair file", ForcePairsError), num_cables, str(path))
+    return parse_force_pairs(schema.read_yaml(path, "force-pair file", ForcePairsError), num_cables, str(path))
 
 
 def load_force_pairs(robot: Any, path: str | Path | None = None) -> ForcePairs:

@@ -20,7 +20,6 @@ import yaml
 
 from corhda_kinematics import schema
 from corhda_kinematics.schema import Array, Choice, Int, ListOf, Map, Num, Value, Where
-from corhda_kinematics.schema import has_key_path as has_key_path  # re-exported, as before
 
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "config"
 
@@ -174,7 +173,7 @@ _BOX = Map({"min": Array((3,)), "max": Array((3,))})
 _POSITIVE = dict(lo=0.0, lo_open=True)
 #: a robot description: every key, its type, shape and range. A key outside it (a typo, a stale key)
 #: is rejected, never silently ignored; end-effector names are free; ``assumptions`` keys are dotted
-#: key paths, checked by :func:`check_assumptions`. ``m`` is num_cables.
+#: key paths, checked by :func:`corhda_kinematics.schema.check_assumptions`. ``m`` is num_cables.
 ROBOT_SCHEMA = Map({
     "schema_version": Choice((1,)),
     "name": Value(),
@@ -215,13 +214,6 @@ ROBOT_SCHEMA = Map({
     "task": Map({"home_pose": Array((6,)), "bins": ListOf(_BOX), "conveyor": ListOf(_BOX)}),
     "assumptions": Map(other=Value(), default={}),
 })
-
-
-def check_assumptions(raw: Mapping[str, Any], error: type[ValueError] = RobotDescriptionError,
-                      source: str = "") -> dict[str, str]:
-    """The ``assumptions`` of a configuration file: each names an existing dotted key path and
-    gives a reason (raises ``error`` naming the first bad one)."""
-    return schema.check_assumptions(raw, Where(error, source))
 
 
 def _unit_rows(a: np.ndarray, at: Where) -> np.ndarray:
@@ -368,16 +360,11 @@ def resolve_robot_path(name_or_path: str | os.PathLike[str]) -> Path:
     return config_dir() / f"{s}.yaml"
 
 
-def read_yaml(path: Path, what: str, error: type[ValueError] = RobotDescriptionError) -> Any:
-    """A YAML file's content; ``error`` names the file and what is wrong with it (one line)."""
-    return schema.read_yaml(path, what, error)
-
-
 def load_robot(name_or_path: str | os.PathLike[str] = "corhda") -> RobotDescription:
     """Load and validate a robot description (packaged name or file path), or an overlay of one
     (a file with ``overlay_of``: see :func:`apply_overlay`)."""
     path = resolve_robot_path(name_or_path)
-    raw = read_yaml(path, "robot description")
+    raw = schema.read_yaml(path, "robot description", RobotDescriptionError)
     if isinstance(raw, Mapping) and "overlay_of" in raw:
         raw = apply_overlay(raw, path)
     return parse_robot(raw, source=str(path))
@@ -393,7 +380,6 @@ OVERLAY_SCHEMA = Map({
     "identification": Value(default=None),
     "description": Value(default=None),
 })
-OVERLAY_KEYS = set(OVERLAY_SCHEMA.fields)
 
 
 def apply_overlay(overlay: Mapping[str, Any], path: Path) -> dict[str, Any]:
