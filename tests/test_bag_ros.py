@@ -17,8 +17,9 @@ import pytest
 import yaml
 
 from corhda_bag import bag as cb
+from corhda_bag.testing import bag_drive_state
 from corhda_ros import ros_contract as rc
-from corhda_tools.testing import bag_drive_state, ros_env, wait_until
+from corhda_tools.launch_env import ros_env, wait_until
 
 pytestmark = pytest.mark.ros
 

@@ -17,9 +17,10 @@ import numpy as np
 import pytest
 
 from corhda_ros import ros_contract as rc
+from corhda_tools.launch_env import ros_env, wait_until
 from corhda_tools.launcher import GraphLauncher
 from corhda_tools.scenario import parse_scenario
-from corhda_tools.testing import GraphProbe, PickSender, ros_env, wait_until
+from corhda_tools.testing import GraphProbe, PickSender
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 ROOT = Path(__file__).resolve().parents[1]
@@ -624,7 +625,7 @@ def test_the_demo_ends_with_the_reason_when_the_controller_stops_the_robot(tmp_p
     for picks the faulted controller will never run."""
     from corhda_msgs.srv import InjectFault
 
-    from corhda_tools.testing import reserved_domain_id
+    from corhda_tools.launch_env import reserved_domain_id
 
     with reserved_domain_id() as dom:
         env = ros_env(dom)

@@ -219,8 +219,8 @@ def _sample_bag(path: Path, n: int = 3000) -> Path:
     from rosbags.rosbag2 import StoragePlugin, Writer
 
     from corhda_bag import bag as cb
+    from corhda_bag.testing import bag_drive_state
     from corhda_ros import ros_contract as rc
-    from corhda_tools.testing import bag_drive_state
 
     store = cb.typestore()
     with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as w:

@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 
 from corhda_ros import ros_contract as rc
-from corhda_tools.testing import ros_env, stop_process, wait_until
+from corhda_tools.launch_env import ros_env, wait_until
+from corhda_tools.testing import stop_process
 
 pytestmark = pytest.mark.ros
 HERE = Path(__file__).resolve().parent

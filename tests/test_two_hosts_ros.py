@@ -23,7 +23,8 @@ import yaml
 
 from corhda_ros.ros_qos import fifo_allowed
 from corhda_ros.transport import PROFILES_ENV, profile_xml
-from corhda_tools.testing import realtime_run_problems, ros_env
+from corhda_tools.launch_env import ros_env
+from corhda_tools.testing import realtime_run_problems
 
 pytestmark = [
     pytest.mark.ros, pytest.mark.slow,

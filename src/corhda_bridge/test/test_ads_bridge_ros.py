@@ -16,9 +16,10 @@ import numpy as np
 import pytest
 
 from corhda_ros.process import die_with_parent
+from corhda_tools.launch_env import ros_env
 from corhda_tools.launcher import GraphLauncher
 from corhda_tools.scenario import parse_scenario
-from corhda_tools.testing import GraphProbe, PickSender, ros_env
+from corhda_tools.testing import GraphProbe, PickSender
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 STATE_HOLD, STATE_FAULT = 2, 5

@@ -98,7 +98,7 @@ def test_the_demo_over_ads_completes_its_picks_with_every_cable_taut(ros_domain,
     the end of tensioning (the controller's first hold) to the end of the run."""
     from corhda_bag.bag import read_messages
     from corhda_kinematics.robot import load_robot
-    from corhda_tools.testing import ros_env
+    from corhda_tools.launch_env import ros_env
 
     out = tmp_path / "bag"
     env = ros_env(ros_domain)

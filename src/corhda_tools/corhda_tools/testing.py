@@ -1,8 +1,7 @@
 """Test helpers for running real ROS graphs: probes, pick senders, stopping processes, load.
 
 Only tests (and benchmarks) import this; production code must not (tests/test_import_graph.py).
-The domain reservation, child environment and wait_until are production code in
-corhda_tools.launch_env, re-exported here for the tests that import them from this module.
+The domain reservation, child environment and wait_until are production code: corhda_tools.launch_env.
 No rclpy import at module level, so pure-library tests can import it cheaply.
 """
 
@@ -13,9 +12,8 @@ import subprocess
 import sys
 from collections.abc import Callable, Iterator
 
-from corhda_bag.testing import bag_drive_state  # noqa: F401  (moved to corhda_bag; tests import it here too)
 from corhda_ros.process import die_with_parent
-from corhda_tools.launch_env import reserved_domain_id, ros_env, wait_until  # noqa: F401  (tests import them here)
+from corhda_tools.launch_env import wait_until
 
 
 class ProcessDidNotExit(RuntimeError):

@@ -187,7 +187,7 @@ def test_demo_adds_the_view_as_a_niced_process_and_refuses_bad_ports(capsys):
 
 def _start_node(domain: int, *ros_args: str) -> subprocess.Popen:
     from corhda_ros.process import die_with_parent
-    from corhda_tools.testing import ros_env
+    from corhda_tools.launch_env import ros_env
 
     return subprocess.Popen([sys.executable, "-m", "corhda_tools.foxglove_live", "--ros-args", *ros_args],
                             env=ros_env(domain), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
@@ -369,7 +369,7 @@ def _viewer_qos(domain: int) -> dict[str, list[str]]:
     import rclpy
     from rclpy.context import Context
 
-    from corhda_tools.testing import wait_until
+    from corhda_tools.launch_env import wait_until
 
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain)

@@ -13,7 +13,7 @@ from corhda_tools import launcher
 
 
 def test_own_lines_and_forwarded_child_lines_never_interleave(monkeypatch, tmp_path) -> None:
-    # stderr as the nodes' environment makes it (PYTHONUNBUFFERED, testing.ros_env) on a pipe:
+    # stderr as the nodes' environment makes it (PYTHONUNBUFFERED, launch_env.ros_env) on a pipe:
     # every write is a system call that releases the GIL
     rfd, wfd = os.pipe()
     stderr = io.TextIOWrapper(open(wfd, "wb", buffering=0), encoding="utf-8", write_through=True)

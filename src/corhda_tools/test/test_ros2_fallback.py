@@ -14,9 +14,11 @@ import pytest
 import yaml
 
 from corhda_bag import bag as cb
+from corhda_bag.testing import bag_drive_state
 from corhda_ros import ros_contract as rc
 from corhda_tools import ros2_fallback as r2
-from corhda_tools.testing import bag_drive_state, ros_env, stop_process, wait_until
+from corhda_tools.launch_env import ros_env, wait_until
+from corhda_tools.testing import stop_process
 
 ROS2 = [sys.executable, "-m", "corhda_tools.ros2_fallback"]
 
