@@ -27,7 +27,7 @@ F_MIN_N = 20.0
 
 
 def _exe(name: str) -> str:
-    from corhda_tools.ros2_fallback import resolve_executable
+    from corhda_tools.ament_lookup import resolve_executable
 
     return str(resolve_executable("corhda_bridge", name))
 

@@ -15,7 +15,7 @@ SCENARIO = Path(__file__).resolve().parents[1] / "scenarios" / "ads_demo.yaml"
 
 
 def test_the_ads_demo_scenario_loads_and_its_executables_resolve():
-    from corhda_tools.ros2_fallback import resolve_executable
+    from corhda_tools.ament_lookup import resolve_executable
 
     sc = load_scenario(SCENARIO)
     names = [n.name for n in sc.nodes]
