@@ -98,6 +98,39 @@ def test_pick_and_place_through_ros_in_lockstep(tmp_path):
     assert s["ee"]["position_error_mm"]["max"] < 10.0
     assert s["drive"]["late_commands"]["total"] == 0
     assert (res.report_dir / "tensions.png").stat().st_size > 10_000
+    _assert_drive_record_is_the_drive_stream(tmp_path / "bag")
+
+
+def _assert_drive_record_is_the_drive_stream(bag: Path) -> None:
+    """drive/record (100 Hz batches) holds per cycle what drive/state said and the set-point the
+    drive applied: the command for the cycle's tick wherever one was applied."""
+    import numpy as np
+
+    from corhda_bag.bag import read_messages
+
+    states, cmds, rec = {}, {}, {}
+    for topic, _ns, m in read_messages(bag, ["/corhda/drive/state", "/corhda/drive/command", "/corhda/drive/record"]):
+        if topic.endswith("state"):
+            states[int(m.tick)] = m
+        elif topic.endswith("command"):
+            cmds.setdefault(int(m.tick), m)
+        else:
+            n, c = int(m.num_ticks), int(m.num_cables)
+            for i in range(n):
+                rec[int(m.first_tick) + i] = {f: np.asarray(getattr(m, f)).reshape(n, c)[i] for f in
+                                              ("position_counts", "following_error_counts", "status_word",
+                                               "setpoint_counts")} | {"source": int(m.command_source[i])}
+    assert states and set(states) <= set(rec), sorted(set(states) - set(rec))[:5]
+    applied = 0
+    for k, st in states.items():
+        r = rec[k]
+        assert np.array_equal(r["position_counts"], st.position_counts), k
+        assert np.array_equal(r["following_error_counts"], st.following_error_counts), k
+        assert np.array_equal(r["status_word"], st.status_word) and r["source"] == st.command_source, k
+        if st.command_source == 1 and k - 1 in cmds:        # DriveState.COMMAND_APPLIED: tick k-1's command
+            assert np.array_equal(r["setpoint_counts"], cmds[k - 1].position_counts), k
+            applied += 1
+    assert applied > 0.9 * len(states), (applied, len(states))
 
 
 @pytest.mark.slow
@@ -113,6 +146,8 @@ def test_realtime_demo_is_safe_whatever_the_machine_speed(tmp_path):
     sc = configure(load_scenario(DEMO), picks=5, mode="realtime")
     res = run_demo(sc, tmp_path / "bag", timeout_s=240, progress=False)
     assert res.dead_node is None and not res.timed_out, res
+    topics = res.summary["topics"]        # the drive stream as drive/record, not the 1 kHz pair
+    assert topics.get("/corhda/drive/record", 0) > 0 and "/corhda/drive/state" not in topics, topics
     assert res.rejected == 0, res
     problems = realtime_run_problems(res.summary, 5, res.done, res.controller_fault)
     assert not problems, (problems, res.controller_fault, res.summary["drive"])

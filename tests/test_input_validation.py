@@ -18,6 +18,7 @@ import resource
 import shutil
 import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -375,13 +376,27 @@ def test_realtime_without_fifo_gives_the_drive_pair_short_slices_and_lowers_the_
     assert all(n.niceness == 0 and "sched_slice_us" not in n.parameters for n in lockstep)
 
 
+def test_a_realtime_recording_takes_the_drive_record_in_place_of_the_1khz_drive_pair():
+    from corhda_tools.demo import REALTIME_UNRECORDED, configure
+    from corhda_tools.scenario import load_scenario
+
+    sc = load_scenario(ROOT / "scenarios" / "demo.yaml")
+    assert set(REALTIME_UNRECORDED) <= set(sc.record["topics"]) and "drive/record" in sc.record["topics"]
+    rt = configure(sc, mode="realtime", sched_priority=0).record["topics"]
+    assert rt == [t for t in sc.record["topics"] if t not in REALTIME_UNRECORDED]
+    assert configure(sc, mode="lockstep").record["topics"] == sc.record["topics"]
+    no_record = replace(sc, record={**sc.record, "topics": [t for t in sc.record["topics"] if t != "drive/record"]})
+    assert configure(no_record, mode="realtime", sched_priority=0).record == no_record.record
+
+
 def test_a_node_niceness_outside_0_to_19_is_refused_by_name():
     from corhda_tools.scenario import ScenarioError, parse_scenario
 
     node = {"name": "hw_sim", "package": "corhda_hw_sim", "executable": "hw_sim"}
     assert parse_scenario({"name": "ok", "nodes": [{**node, "niceness": 7}]}).nodes[0].niceness == 7
     for bad in (-1, 20, True, "5", 2.5):
-        with pytest.raises(ScenarioError, match=r"niceness must be an integer 0..19"):
+        with pytest.raises(ScenarioError, match=r"^<dict>: nodes\[0\]\.niceness: (expected an integer in \[0, 19\], "
+                           r"got|-?\d+ (below|above) the allowed range)"):
             parse_scenario({"name": "bad", "nodes": [{**node, "niceness": bad}]})
 
 

@@ -341,7 +341,8 @@ class HwSimNode(ManagedNode):
         self._latency = SampleWindow(2048)   # round trips [us] of the applied commands
         self._pub_wall = np.zeros(_RING)          # monotonic publish time of each state tick (ring)
         self._arrival: dict[int, tuple[float, int]] = {}   # tick -> (arrival, round trip us)
-        self._applied = (0, 0, 0)                 # (source, round trip us, margin us) of the last cycle
+        # (source, round trip us, margin us, position set-point) of the last cycle
+        self._applied = (0, 0, 0, np.asarray(self.state.position_counts, np.int64))
         self._t0_wall = time.monotonic()
         self._k0 = self.state.tick
         if self.mode == "lockstep":
@@ -399,7 +400,7 @@ class HwSimNode(ManagedNode):
         st = self.state
         q = self.queue
         c = q.counters
-        source, rtt_us, margin_us = self._applied
+        source, rtt_us, margin_us, setpoint = self._applied
         msg = fill_drive_state_msg(self._state_msg, st, epoch=self.epoch, late_commands=c.late,
                                    command_source=source, command_round_trip_us=rtt_us,
                                    command_margin_us=margin_us, queue_depth=q.depth, starved_ticks=c.starved,
@@ -411,7 +412,7 @@ class HwSimNode(ManagedNode):
         rec = self._drive_rec
         if not rec.follows(st.tick):
             self._flush_drive_record()
-        if rec.append(st.tick, **drive_record_row(msg)):
+        if rec.append(st.tick, **drive_record_row(msg, setpoint)):
             self._flush_drive_record()
         if self._publish_clock and st.tick % self._clock_every == 0:
             self._clock_pub.publish(ClockMsg(clock=msg.header.stamp))
@@ -480,7 +481,7 @@ class HwSimNode(ManagedNode):
                                         + ("along the drive path" if self.queue.stopping_along_path else "per axis"))
         self.state = state
         self._record_truth()
-        return state, (COMMAND_SOURCE[event], arrival[1] if arrival else 0, margin_us)
+        return state, (COMMAND_SOURCE[event], arrival[1] if arrival else 0, margin_us, cmd.position_counts)
 
     def _step(self) -> None:
         """Lockstep: simulate one cycle and publish its state; a dropped state (fault injection) is

@@ -2,7 +2,9 @@
 # ground truth (100 Hz: 10 cycles per message): what the drives measured and where each cycle's
 # command came from. DriveState carries the same per cycle for the controller (1 kHz, newest
 # first); this is for recorders and reports: a recorder that can take 100 messages a second loses
-# none of it (writer history 1000 messages: 10 s of a stalled recorder).
+# none of it (writer history 1000 messages: 10 s of a stalled recorder). With setpoint_counts it is the
+# whole drive stream: a realtime recording takes it in place of the 1 kHz drive/state and drive/command
+# (one reader fewer on each: docs/realtime.md).
 std_msgs/Header header           # stamp: time of first_tick
 uint64 epoch                     # the drive run (DriveState.epoch)
 uint64 first_tick
@@ -18,3 +20,6 @@ uint32[] command_round_trip_us   # N
 int32[] command_margin_us        # N
 uint32[] late_commands           # N, running counts as in DriveState
 uint32[] starved_ticks           # N
+int64[] setpoint_counts          # N*m, the position set-point the drive followed in the cycle that ended
+                                 # with this state (the command's, the drive path's, extrapolated or held);
+                                 # last, so a bag of the older definition fails to read instead of misreading

@@ -250,7 +250,8 @@ def fill_drive_state_msg(msg: object, state: object, *, epoch: int = 0, late_com
 
 
 #: the rows of a DriveRecord (per cycle: per-cable arrays, then scalars), for the drive side's batch
-DRIVE_RECORD_CABLE_FIELDS: dict[str, type] = {"position_counts": np.int64, "following_error_counts": np.int32,
+DRIVE_RECORD_CABLE_FIELDS: dict[str, type] = {"position_counts": np.int64, "setpoint_counts": np.int64,
+                                              "following_error_counts": np.int32,
                                               "torque_nm": np.float64, "velocity_counts_per_s": np.float64,
                                               "status_word": np.uint16}
 DRIVE_RECORD_ROW_FIELDS: dict[str, type] = {"command_source": np.uint8, "command_round_trip_us": np.uint32,
@@ -264,9 +265,11 @@ def drive_record_rows(m: int, capacity: int) -> TickBatch:
                                 **{f: ((), dt) for f, dt in DRIVE_RECORD_ROW_FIELDS.items()}})
 
 
-def drive_record_row(msg: object) -> dict[str, object]:
-    """One DriveState message (filled) as a DriveRecord row."""
-    return {f: getattr(msg, f) for f in (*DRIVE_RECORD_CABLE_FIELDS, *DRIVE_RECORD_ROW_FIELDS)}
+def drive_record_row(msg: object, setpoint_counts: np.ndarray) -> dict[str, object]:
+    """One DriveState message (filled) as a DriveRecord row, with the set-point its cycle followed."""
+    row = {f: getattr(msg, f) for f in (*DRIVE_RECORD_CABLE_FIELDS, *DRIVE_RECORD_ROW_FIELDS) if f != "setpoint_counts"}
+    row["setpoint_counts"] = setpoint_counts
+    return row
 
 
 def fill_drive_record_msg(msg: object, rows: TickBatch, epoch: int, num_cables: int) -> object:

@@ -203,7 +203,7 @@ def collect_profile(profile, model: RobotDescription, ee: str, poses: np.ndarray
 
 def runs_from_bag(bag: Path, model: RobotDescription, min_hold_s: float = SETTLE_S + AVERAGE_S,
                   average_s: float = AVERAGE_S) -> Runs:
-    """The HOLD segments of a recorded run (drive/state + controller/status; sim/ground_truth, if
+    """The HOLD segments of a recorded run (drive/record or drive/state, and controller/status; sim/ground_truth, if
     recorded, for the evaluation): readings averaged over the last ``average_s`` of every hold
     at least ``min_hold_s`` long, the pose the controller held as the guess. No homing reading
     (a bag does not say where the EE was when the controller homed)."""
@@ -220,19 +220,30 @@ def runs_from_bag(bag: Path, model: RobotDescription, min_hold_s: float = SETTLE
         hits = [n for n in names if n == rel or n.endswith("/" + rel)]
         return hits[0] if hits else None
 
-    t_state, t_status = topic(rc.DRIVE_STATE.name), topic(rc.CONTROLLER_STATUS.name)
-    t_truth = topic(rc.GROUND_TRUTH.name)
-    if t_state is None or t_status is None:
-        raise CalibrateError(f"--bag {bag}: needs {rc.DRIVE_STATE.name} and {rc.CONTROLLER_STATUS.name} (has {names})")
+    # the drive side's batched record (every cycle; what a realtime recording has) or its 1 kHz states
+    t_record, t_state = topic(rc.DRIVE_RECORD.name), topic(rc.DRIVE_STATE.name)
+    t_status, t_truth = topic(rc.CONTROLLER_STATUS.name), topic(rc.GROUND_TRUTH.name)
+    t_drive = t_record or t_state
+    if t_drive is None or t_status is None:
+        raise CalibrateError(f"--bag {bag}: needs {rc.DRIVE_RECORD.name} or {rc.DRIVE_STATE.name}, and "
+                             f"{rc.CONTROLLER_STATUS.name} (has {names})")
     m = model.num_cables
     pos: dict[int, np.ndarray] = {}
     fe: dict[int, np.ndarray] = {}
     state: dict[int, int] = {}
     ref: dict[int, np.ndarray] = {}
     truth: dict[int, np.ndarray] = {}
-    wanted = [t for t in (t_state, t_status, t_truth) if t]
+    wanted = [t for t in (t_drive, t_status, t_truth) if t]
     for tp, _, msg in read_messages(bag, wanted):
-        if tp == t_state:
+        if tp == t_record:
+            n = int(msg.num_ticks)
+            if int(msg.num_cables) != m or len(msg.position_counts) != n * m:
+                continue
+            p_rows = np.asarray(msg.position_counts, float).reshape(n, m)
+            fe_rows = np.asarray(msg.following_error_counts, float).reshape(n, m)
+            for i in range(n):
+                pos[int(msg.first_tick) + i], fe[int(msg.first_tick) + i] = p_rows[i], fe_rows[i]
+        elif tp == t_state:
             pos[int(msg.tick)] = np.asarray(msg.position_counts, float)
             fe[int(msg.tick)] = np.asarray(msg.following_error_counts, float)
         elif tp == t_status:

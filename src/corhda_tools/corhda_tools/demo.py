@@ -146,6 +146,8 @@ def configure(sc: Scenario, picks: int | None = None, rate_per_min: float | None
             sc = _set_params(sc, "hybrid_controller", sched_priority=int(sched_priority), cpu_affinity=[cpus[0]])
         elif realtime:
             sc = normal_scheduling_for_realtime(sc)
+        if realtime:
+            sc = without_realtime_unrecorded(sc)
         sc = replace(sc, nodes=tuple(replace(n, parameters={**n.parameters, "use_sim_time": False})
                                      if realtime or n.name == "hw_sim" else n for n in sc.nodes))
     if controller is not None:
@@ -153,6 +155,21 @@ def configure(sc: Scenario, picks: int | None = None, rate_per_min: float | None
     if cycle_time_s is not None:
         sc = _set_params(sc, "trajectory_node", cycle_time_s=float(cycle_time_s))
     return sc
+
+
+#: the 1 kHz drive pair a realtime recording leaves out: drive/record carries every cycle of it (state,
+#: set-point, command source) at 100 Hz, and each of its two loops publishes to one reader fewer (the
+#: reader's send is most of a loop's tick: docs/realtime.md)
+REALTIME_UNRECORDED = ("drive/command", "drive/state")
+
+
+def without_realtime_unrecorded(sc: Scenario) -> Scenario:
+    """The scenario recording drive/record in place of the 1 kHz drive pair (REALTIME_UNRECORDED);
+    unchanged where it does not record drive/record."""
+    topics = list(sc.record.get("topics") or []) if sc.record else []
+    if "drive/record" not in topics:
+        return sc
+    return replace(sc, record={**sc.record, "topics": [t for t in topics if t not in REALTIME_UNRECORDED]})
 
 
 #: the drive side of the graph: hw_sim, or ads_bridge over ADS to the emulated PLC (with_ads_bridge)
