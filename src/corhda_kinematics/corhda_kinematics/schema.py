@@ -1,6 +1,7 @@
 """One schema helper for every CORHDA configuration file (robot descriptions and their overlays,
-plant profiles, controller configurations): keys, types, shapes, ranges, required and optional
-fields, stated once per file as a tree of specs.
+plant profiles, controller configurations, force pairs, the launcher's scenarios and params files,
+axis mappings, pick-pose files): keys, types, shapes, ranges, required and optional fields, stated
+once per file as a tree of specs.
 
 A spec checks a parsed YAML value and returns it converted (floats, read-only numpy arrays,
 dicts with the defaults of absent optional keys filled in). A bad value raises the caller's error
@@ -17,9 +18,11 @@ Rules every spec follows:
 * a field without a default is required (``missing; expected ...``); an absent optional field
   takes its default, checked like a given value (a default of ``None`` is left to the caller);
 * an optional :class:`Map` (one with a default) given as null (``friction:`` with nothing after it)
-  is empty, and so is a :class:`ListOf` given as null;
-* numbers are finite; a bool is never a number; shapes may name a dimension (``("m", 3)``) set
-  by an earlier sibling field (``Int(..., dim="m")``) or by :meth:`Where.with_dims`.
+  is empty, and so is a :class:`ListOf` given as null (unless it must be non-empty);
+* numbers are finite; a bool is never a number (nor one of a :class:`Choice` of numbers); shapes
+  may name a dimension (``("m", 3)``) set by an earlier sibling field (``Int(..., dim="m")``) or
+  by :meth:`Where.with_dims`;
+* a value of two forms (a string or a list of strings) is an :class:`AnyOf` of both.
 """
 
 from __future__ import annotations
@@ -160,7 +163,24 @@ class Choice(Spec):
         return names[0] if len(names) == 1 else " or ".join(names) if len(names) == 2 else f"one of {', '.join(names)}"
 
     def check(self, value: Any, at: Where) -> Any:
-        if not any(value == v for v in self.values):
+        if not any(value == v and isinstance(value, bool) == isinstance(v, bool) for v in self.values):
+            self.wrong(value, at)
+        return value
+
+
+class Instance(Spec):
+    """A value of one of a few Python types, returned as it is (no conversion, no range): a ROS
+    parameter's scalar, an environment variable's value. ``expected`` words the message."""
+
+    def __init__(self, *types: type, **kw: Any):
+        super().__init__(**kw)
+        self.types = types
+
+    def _describe(self, at: Where) -> str:
+        return " or ".join(f"{'an' if t.__name__[0] in 'aeiou' else 'a'} {t.__name__}" for t in self.types)
+
+    def check(self, value: Any, at: Where) -> Any:
+        if not isinstance(value, self.types):
             self.wrong(value, at)
         return value
 
@@ -279,21 +299,66 @@ class Array(Spec):
 
 
 class ListOf(Spec):
-    """A list (null: empty) whose items each match ``item``; the message names ``path[i]``."""
+    """A list (null: empty) whose items each match ``item``; the message names ``path[i]``.
+    ``nonempty``: at least one item (null then is refused too)."""
 
-    def __init__(self, item: Spec, **kw: Any):
+    def __init__(self, item: Spec, *, nonempty: bool = False, **kw: Any):
         super().__init__(**kw)
-        self.item = item
+        self.item, self.nonempty = item, nonempty
 
     def _describe(self, at: Where) -> str:
-        return "a list"
+        return "a non-empty list" if self.nonempty else "a list"
 
     def check(self, value: Any, at: Where) -> list[Any]:
-        if value is None:
+        if value is None and not self.nonempty:
             return []
-        if not isinstance(value, (list, tuple)):
+        if not isinstance(value, (list, tuple)) or (self.nonempty and not value):
             self.wrong(value, at)
         return [self.item.check(v, at.index(i)) for i, v in enumerate(value)]
+
+
+class _Miss(ValueError):
+    """An alternative of :class:`AnyOf` that does not match (``path``: where it failed)."""
+
+    def __init__(self, message: str, path: str):
+        super().__init__(message)
+        self.path = path
+
+
+@dataclass(frozen=True)
+class _Probe(Where):
+    """A :class:`Where` whose failures are :class:`_Miss` (trying an alternative)."""
+
+    def fail(self, what: str) -> NoReturn:
+        raise _Miss(self.message(what), self.path)
+
+
+class AnyOf(Spec):
+    """The first of ``specs`` the value matches (its conversion). When none does, an alternative
+    that failed inside the value (a list item, a mapping's key: its container matched) is the
+    message; else ``expected <each alternative> or ..., got <value>``."""
+
+    def __init__(self, *specs: Spec, **kw: Any):
+        super().__init__(**kw)
+        self.specs = specs
+
+    def _describe(self, at: Where) -> str:
+        return " or ".join(s.describe(at) for s in self.specs)
+
+    def check(self, value: Any, at: Where) -> Any:
+        probe = _Probe(at.error, at.source, at.path, at.dims)
+        inner: list[_Miss] = []
+        for spec in self.specs:
+            try:
+                return spec.check(value, probe)
+            except _Miss as miss:
+                if len(miss.path) > len(at.path):
+                    inner.append(miss)
+        if inner:
+            if isinstance(at, _Probe):
+                raise inner[0]
+            raise at.error(str(inner[0]))
+        self.wrong(value, at)
 
 
 class Map(Spec):

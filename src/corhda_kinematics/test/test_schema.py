@@ -10,9 +10,11 @@ import numpy as np
 import pytest
 
 from corhda_kinematics.schema import (
+    AnyOf,
     Array,
     Bool,
     Choice,
+    Instance,
     Int,
     ListOf,
     Map,
@@ -169,6 +171,44 @@ def test_options_of_the_specs():
     long = Where(FileError, "f.yaml", "k").message("line one\n   line two")
     assert long == "f.yaml: k: line one line two"
     assert len(re.sub(r".*got ", "", _refused(_edit("gain", list(range(500)))))) <= 80   # a long value is cut
+
+
+def test_choice_instance_and_a_non_empty_list():
+    at = Where(FileError, "f.yaml", "k")
+    assert Choice((1, -1)).check(-1, at) == -1
+    with pytest.raises(FileError, match=r"^f.yaml: k: expected 1 or -1, got True$"):   # a bool is not a number
+        Choice((1, -1)).check(True, at)
+    assert Choice((True, "auto")).check(True, at) is True
+    assert Instance(str, int).check(3, at) == 3 and Instance(str, int).check("x", at) == "x"
+    with pytest.raises(FileError, match=r"^f.yaml: k: expected a str or an int, got 2.5$"):
+        Instance(str, int).check(2.5, at)
+    with pytest.raises(FileError, match=r"^f.yaml: k: expected a scalar, got \[1\]$"):
+        Instance(str, expected="a scalar").check([1], at)
+    assert ListOf(Int(), nonempty=True).check([1], at) == [1]
+    for empty in ([], None):
+        with pytest.raises(FileError, match=r"^f.yaml: k: expected a non-empty list, got "):
+            ListOf(Int(), nonempty=True).check(empty, at)
+
+
+def test_any_of_takes_the_first_form_that_matches_and_names_the_inner_key_path():
+    words = AnyOf(Str(), ListOf(Str()))
+    at = Where(FileError, "f.yaml", "prefix")
+    assert words.check("ip netns", at) == "ip netns" and words.check(["a", "b"], at) == ["a", "b"]
+    with pytest.raises(FileError, match=r"^f.yaml: prefix: expected a string or a list, got 5$"):
+        words.check(5, at)
+    # a list whose item is wrong: the item's own message, not "expected a string or a list"
+    with pytest.raises(FileError, match=r"^f.yaml: prefix\[1\]: expected a string, got 3$"):
+        words.check(["a", 3], at)
+    picks = AnyOf(ListOf(Map({"p": Num()})), Map({"picks": ListOf(Map({"p": Num()}))}))
+    assert picks.check({"picks": [{"p": 1}]}, at) == {"picks": [{"p": 1.0}]}
+    with pytest.raises(FileError, match=r"^f.yaml: prefix.pics: unknown key; allowed here: picks$"):
+        picks.check({"pics": []}, at)
+    with pytest.raises(FileError, match=r"^f.yaml: prefix\[0\].p: expected a number, got 'x'$"):
+        picks.check([{"p": "x"}], at)
+    nested = Map({"x": AnyOf(Int(), AnyOf(Str(), ListOf(Str())))})          # an AnyOf inside another
+    with pytest.raises(FileError, match=r"^f.yaml: prefix.x\[0\]: expected a string, got 1.5$"):
+        nested.check({"x": [1.5]}, at)
+    assert nested.check({"x": 4}, at) == {"x": 4}
 
 
 def test_merge_overrides_keeps_to_the_base_keys():
