@@ -1,8 +1,11 @@
 """Scenario YAML -> a Scenario: nodes, their parameters (params file, common, own), prefix, env,
 niceness, namespace. Reads files only; starts nothing (the launcher runs a Scenario).
 
-No rclpy, and no import of the launcher or the ros2 fallback (corhda_tools.launcher re-exports
-these names).
+Both files (the scenario and the params files its nodes name) are checked by a schema tree
+(:mod:`corhda_kinematics.schema`): a bad one raises a one-line ScenarioError naming the file,
+the key path and what was expected.
+
+No rclpy, and no import of the launcher or the ros2 fallback (they import this module).
 """
 
 from __future__ import annotations
@@ -13,8 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
+from corhda_kinematics import schema
 from corhda_ros import ros_contract as rc
 
 
@@ -49,69 +51,64 @@ class Scenario:
     raw: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
 
 
-def _scalar_ok(v: Any) -> bool:
-    if isinstance(v, (bool, int, float, str)):
-        return True
-    if isinstance(v, list):
-        return all(isinstance(x, (bool, int, float, str)) for x in v)
-    return False
+#: a ROS parameter's value: a scalar or a list of scalars (as the params files and ``-p`` take them)
+_SCALAR = schema.Instance(bool, int, float, str, expected="a scalar (bool, number or string)")
+PARAMETER = schema.AnyOf(_SCALAR, schema.ListOf(_SCALAR, expected="a list of scalars"))
+PARAMETERS = schema.Map(other=PARAMETER, default={})
+
+NODE = schema.Map({
+    "name": schema.Str(nonempty=True, default=None),        # default: the executable's name
+    "package": schema.Str(nonempty=True),
+    "executable": schema.Str(nonempty=True),
+    "params_file": schema.Str(default="", expected="a string (package/path)"),
+    "parameters": PARAMETERS,
+    "wait_for": schema.ListOf(schema.Str(nonempty=True), default=[]),
+    "required": schema.Bool(default=True),
+    "prefix": schema.AnyOf(schema.Str(), schema.ListOf(schema.Str()), default=[]),
+    "env": schema.Map(other=schema.Instance(str, int, float, expected="a string or a number"), default={}),
+    "niceness": schema.Int(0, 19, default=0),
+})
+
+#: a scenario file (``record`` and ``stop`` are the launcher's and ``corhda demo``'s, checked there)
+SCENARIO = schema.Map({
+    "name": schema.Str(nonempty=True),
+    "description": schema.Str(default=""),
+    "composed": schema.Bool(default=False),
+    "namespace": schema.Str(default=rc.DEFAULT_NAMESPACE),
+    "common_parameters": PARAMETERS,
+    "nodes": schema.ListOf(NODE, nonempty=True),
+    "record": schema.Map(other=schema.Value(), default={}),
+    "stop": schema.Map(other=schema.Value(), default={}),
+})
+
+#: a one-node params file: ``/**`` (or the node's name) -> ``ros__parameters``
+PARAMS_FILE = schema.Map(other=schema.Map({"ros__parameters": schema.Map(other=PARAMETER)}))
 
 
 def parse_scenario(raw: dict[str, Any], source: str = "<dict>") -> Scenario:
-    if not isinstance(raw, dict):
-        raise ScenarioError(f"{source}: a scenario must be a mapping")
-    name = raw.get("name")
-    if not isinstance(name, str) or not name:
-        raise ScenarioError(f"{source}: 'name' missing")
-    common = raw.get("common_parameters") or {}
-    if not isinstance(common, dict):
-        raise ScenarioError(f"{source}: common_parameters must be a mapping")
-    nodes_raw = raw.get("nodes")
-    if not isinstance(nodes_raw, list) or not nodes_raw:
-        raise ScenarioError(f"{source}: 'nodes' must be a non-empty list")
+    """A Scenario from a parsed scenario file; a bad one raises a one-line ScenarioError naming the
+    file and the key path. The nodes' parameters are their params file's, then ``common_parameters``,
+    then their own."""
+    sc = schema.check(SCENARIO, raw, ScenarioError, source)
+    at = schema.Where(ScenarioError, source)
     nodes, seen = [], set()
-    for i, n in enumerate(nodes_raw):
-        where = f"{source}: nodes[{i}]"
-        if not isinstance(n, dict):
-            raise ScenarioError(f"{where}: must be a mapping")
-        for key in ("package", "executable"):
-            if not isinstance(n.get(key), str):
-                raise ScenarioError(f"{where}: '{key}' missing")
-        nname = n.get("name", n["executable"])
+    for i, n in enumerate(sc["nodes"]):
+        where = at.key("nodes").index(i)
+        nname = n["name"] or n["executable"]
         if nname in seen:
-            raise ScenarioError(f"{where}: duplicate node name {nname!r}")
+            where.key("name").fail(f"duplicate node name {nname!r}")
         seen.add(nname)
-        params_file = n.get("params_file") or ""
-        if not isinstance(params_file, str):
-            raise ScenarioError(f"{where}: params_file must be a string (package/path)")
-        params = dict(read_params_file(params_file, where)) if params_file else {}
-        params.update(common)
-        params.update(n.get("parameters") or {})
-        for k, v in params.items():
-            if not _scalar_ok(v):
-                raise ScenarioError(f"{where}: parameter {k!r} must be a scalar or a list of scalars")
-        prefix = n.get("prefix") or ()
-        if isinstance(prefix, str):
-            prefix = shlex.split(prefix)
-        if not isinstance(prefix, (list, tuple)) or not all(isinstance(x, str) for x in prefix):
-            raise ScenarioError(f"{where}: prefix must be a string or a list of strings")
-        env = n.get("env") or {}
-        if not isinstance(env, dict) or not all(isinstance(k, str) and isinstance(v, (str, int, float))
-                                                for k, v in env.items()):
-            raise ScenarioError(f"{where}: env must map names to strings")
-        niceness = n.get("niceness", 0)
-        if isinstance(niceness, bool) or not isinstance(niceness, int) or not 0 <= niceness <= 19:
-            raise ScenarioError(f"{where}: niceness must be an integer 0..19, got {niceness!r}")
+        params_file = n["params_file"]
+        params = dict(read_params_file(params_file, f"{source}: nodes[{i}].params_file")) if params_file else {}
+        params.update(sc["common_parameters"])
+        params.update(n["parameters"])
+        prefix = shlex.split(n["prefix"]) if isinstance(n["prefix"], str) else n["prefix"]
         nodes.append(NodeSpec(name=nname, package=n["package"], executable=n["executable"], parameters=params,
-                              wait_for=tuple(n.get("wait_for") or ()), required=bool(n.get("required", True)),
-                              prefix=tuple(prefix), env={k: str(v) for k, v in env.items()},
-                              params_file=params_file, niceness=niceness))
-    namespace = raw.get("namespace", rc.DEFAULT_NAMESPACE)
-    if not isinstance(namespace, str):
-        raise ScenarioError(f"{source}: namespace must be a string")
-    return Scenario(name=name, nodes=tuple(nodes), composed=bool(raw.get("composed", False)), namespace=namespace,
-                    record=dict(raw.get("record") or {}), stop=dict(raw.get("stop") or {}),
-                    description=str(raw.get("description", "")), source=source, raw=raw)
+                              wait_for=tuple(n["wait_for"]), required=n["required"], prefix=tuple(prefix),
+                              env={str(k): str(v) for k, v in n["env"].items()}, params_file=params_file,
+                              niceness=n["niceness"]))
+    return Scenario(name=sc["name"], nodes=tuple(nodes), composed=sc["composed"], namespace=sc["namespace"],
+                    record=sc["record"], stop=sc["stop"], description=sc["description"], source=source, raw=raw)
 
 
 def resolve_params_file(ref: str) -> Path:
@@ -133,29 +130,23 @@ def resolve_params_file(ref: str) -> Path:
                             "and sourced?)") from None
 
 
-def _read_yaml(path: Path, unreadable: str, where: str) -> Any:
-    """YAML of ``path``; a one-line ScenarioError (``unreadable: ...`` / ``where: invalid YAML: ...``)."""
-    try:
-        return yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise ScenarioError(f"{unreadable}: {exc}") from exc
-    except yaml.YAMLError as exc:
-        raise ScenarioError(f"{where}: invalid YAML: {exc}") from exc
-
-
 def read_params_file(ref: str, where: str = "") -> dict[str, Any]:
-    """The ``ros__parameters`` of a one-node params file (key ``/**`` or the node's name)."""
+    """The ``ros__parameters`` of a one-node params file (key ``/**`` or the node's name);
+    ``where`` (the scenario key that names the file) prefixes its errors."""
     path = resolve_params_file(ref)
-    raw = _read_yaml(path, f"{where}: cannot read params file {path}", f"{where}: params file {path}")
+    prefix = f"{where}: " if where else ""
+    try:
+        raw = schema.read_yaml(path, "params file", ScenarioError)
+    except ScenarioError as exc:
+        raise ScenarioError(f"{prefix}{exc}") from None
+    source = f"{prefix}{path}"
     if not isinstance(raw, dict) or len(raw) != 1:
-        raise ScenarioError(f"{where}: params file {path}: expected one node key (/**) with ros__parameters")
-    (body,) = raw.values()
-    params = body.get("ros__parameters") if isinstance(body, dict) else None
-    if not isinstance(params, dict):
-        raise ScenarioError(f"{where}: params file {path}: no ros__parameters mapping")
-    return params
+        schema.Where(ScenarioError, source).fail(
+            f"expected one node key (/**) with ros__parameters, got {schema.show(raw)}")
+    (body,) = schema.check(PARAMS_FILE, raw, ScenarioError, source).values()
+    return body["ros__parameters"]
 
 
 def load_scenario(path: str | os.PathLike[str]) -> Scenario:
     p = Path(path)
-    return parse_scenario(_read_yaml(p, f"cannot read scenario {p}", str(p)), str(p))
+    return parse_scenario(schema.read_yaml(p, "scenario", ScenarioError), str(p))
