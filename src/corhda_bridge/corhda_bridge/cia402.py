@@ -23,16 +23,15 @@ position demand (the drive manual's sign; ``fe_sign`` -1 flips it), FE = fe_sign
 from __future__ import annotations
 
 import enum
-import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from corhda_drive.drive_io import STATUS_BRAKE_ENGAGED, STATUS_ENABLED, STATUS_FAULT, STATUS_TORQUE_LIMIT, DrivePath
 from corhda_drive.setpoint_queue import STATUS_QUICK_STOP
+from corhda_kinematics import schema
 
 
 class Cia402Error(ValueError):
@@ -409,8 +408,22 @@ class Axis:
     rated_torque_nm: float           # 0x6076: 1000 per mille
 
 
-_AXIS_KEYS = {"cable", "axis", "direction", "encoder_reference_counts", "rated_torque_nm"}
-_TOP_KEYS = {"robot", "fe_sign", "brake", "axes", "assumptions"}
+#: one axis of the mapping file (encoder references well inside the 64-bit counts)
+AXIS = schema.Map({
+    "cable": schema.Int(),
+    "axis": schema.Int(),
+    "direction": schema.Choice((1, -1)),
+    "encoder_reference_counts": schema.Int(-2**62, 2**62, lo_open=True, hi_open=True, default=0),
+    "rated_torque_nm": schema.Num(0.0, lo_open=True, strings=False, noun="a torque in N m"),
+})
+#: the per-axis mapping file (config/<robot>_axes.yaml); ``assumptions`` is free text per key
+AXIS_MAPPING = schema.Map({
+    "robot": schema.Str(default=""),
+    "fe_sign": schema.Choice((1, -1), default=1),
+    "brake": schema.Bool(default=True),
+    "axes": schema.ListOf(AXIS, nonempty=True, expected="a non-empty list, one entry per cable"),
+    "assumptions": schema.Map(other=schema.Str(), default={}),
+})
 
 
 @dataclass(frozen=True)
@@ -521,59 +534,22 @@ class AxisMapping:
         return self._to_axes(np.asarray(per_cable).copy())
 
 
-def _axis_from(raw, i: int, where: str) -> Axis:
-    w = f"{where}: axes[{i}]"
-    if not isinstance(raw, dict):
-        raise AxisMappingError(f"{w}: expected a mapping, got {type(raw).__name__}")
-    unknown = set(raw) - _AXIS_KEYS
-    if unknown:
-        raise AxisMappingError(f"{w}: unknown key(s) {sorted(unknown)} (expected {sorted(_AXIS_KEYS)})")
-    missing = _AXIS_KEYS - set(raw) - {"encoder_reference_counts"}
-    if missing:
-        raise AxisMappingError(f"{w}: missing {sorted(missing)}")
-    for key in ("cable", "axis", "direction", "encoder_reference_counts"):
-        v = raw.get(key, 0)
-        if isinstance(v, bool) or not isinstance(v, int):
-            raise AxisMappingError(f"{w}.{key}: expected an integer, got {v!r}")
-    if raw["direction"] not in (1, -1):
-        raise AxisMappingError(f"{w}.direction: expected 1 or -1, got {raw['direction']!r}")
-    tq = raw["rated_torque_nm"]
-    if isinstance(tq, bool) or not isinstance(tq, int | float) or not math.isfinite(tq) or tq <= 0:
-        raise AxisMappingError(f"{w}.rated_torque_nm: expected a torque > 0 N m, got {tq!r}")
-    return Axis(int(raw["cable"]), int(raw["axis"]), int(raw["direction"]),
-                int(raw.get("encoder_reference_counts", 0)), float(tq))
-
-
 def parse_axis_mapping(raw, source: str = "<dict>", num_cables: int | None = None) -> AxisMapping:
-    """An AxisMapping from parsed YAML; AxisMappingError (one line) naming the first problem."""
-    if not isinstance(raw, dict):
-        raise AxisMappingError(f"{source}: expected a mapping with 'axes', got {type(raw).__name__}")
-    unknown = set(raw) - _TOP_KEYS
-    if unknown:
-        raise AxisMappingError(f"{source}: unknown key(s) {sorted(unknown)} (expected {sorted(_TOP_KEYS)})")
-    axes_raw = raw.get("axes")
-    if not isinstance(axes_raw, list) or not axes_raw:
-        raise AxisMappingError(f"{source}: 'axes' must be a non-empty list, one entry per cable")
-    axes = [_axis_from(a, i, source) for i, a in enumerate(axes_raw)]
+    """An AxisMapping from parsed YAML; AxisMappingError (one line: file, key path) naming the first problem."""
+    mp = schema.check(AXIS_MAPPING, raw, AxisMappingError, source)
+    axes = [Axis(a["cable"], a["axis"], int(a["direction"]), a["encoder_reference_counts"], a["rated_torque_nm"])
+            for a in mp["axes"]]
     m = len(axes)
+    at = schema.Where(AxisMappingError, source, "axes")
     if num_cables is not None and m != num_cables:
-        raise AxisMappingError(f"{source}: {m} axes, the robot has {num_cables} cables")
+        at.fail(f"{m} axes, the robot has {num_cables} cables")
     for key in ("cable", "axis"):
         got = sorted(getattr(a, key) for a in axes)
         if got != list(range(1, m + 1)):
             dup = sorted({v for v in got if got.count(v) > 1})
-            raise AxisMappingError(f"{source}: {key} numbers must be 1..{m}, each once "
-                                   + (f"({key} {dup[0]} twice)" if dup else f"(got {got})"))
-    fe_sign = raw.get("fe_sign", 1)
-    if fe_sign not in (1, -1) or isinstance(fe_sign, bool):
-        raise AxisMappingError(f"{source}: fe_sign: expected 1 or -1, got {fe_sign!r}")
-    brake = raw.get("brake", True)
-    if not isinstance(brake, bool):
-        raise AxisMappingError(f"{source}: brake: expected true or false, got {brake!r}")
-    for a in axes:
-        if not -2**62 < a.encoder_reference_counts < 2**62:
-            raise AxisMappingError(f"{source}: cable {a.cable}: encoder_reference_counts out of range")
-    return AxisMapping(str(raw.get("robot", "")), tuple(sorted(axes, key=lambda a: a.cable)), int(fe_sign), brake,
+            at.fail(f"{key} numbers must be 1..{m}, each once "
+                    + (f"({key} {dup[0]} twice)" if dup else f"(got {got})"))
+    return AxisMapping(mp["robot"], tuple(sorted(axes, key=lambda a: a.cable)), int(mp["fe_sign"]), mp["brake"],
                        source)
 
 
@@ -595,13 +571,7 @@ def load_axis_mapping(path_or_robot: str | os.PathLike[str], num_cables: int | N
     p = Path(path_or_robot)
     if not p.suffix:
         p = default_mapping_path(str(path_or_robot))
-    try:
-        raw = yaml.safe_load(p.read_text())
-    except OSError as exc:
-        raise AxisMappingError(f"axis mapping {p}: cannot read it ({exc.strerror or exc})") from None
-    except yaml.YAMLError as exc:
-        raise AxisMappingError(f"axis mapping {p}: not YAML ({str(exc).splitlines()[0]})") from None
-    return parse_axis_mapping(raw, str(p), num_cables)
+    return parse_axis_mapping(schema.read_yaml(p, "axis mapping", AxisMappingError), str(p), num_cables)
 
 
 def status_bits(statusword, brake: bool = True) -> np.ndarray:

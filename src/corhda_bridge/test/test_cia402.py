@@ -226,35 +226,46 @@ def test_a_set_point_beyond_the_drives_32_bits_is_refused_naming_the_cable():
 
 @pytest.mark.parametrize("change,message", [
     (lambda r: r["axes"][0].update(direction=0), r"axes\[0\]\.direction: expected 1 or -1"),
-    (lambda r: r["axes"][1].update(axis=3), "axis numbers must be 1..3, each once"),
-    (lambda r: r["axes"][1].update(cable=1), "cable numbers must be 1..3"),
-    (lambda r: r["axes"][2].update(rated_torque_nm=0), "rated_torque_nm: expected a torque > 0"),
-    (lambda r: r["axes"][2].update(gear=2), r"unknown key\(s\) \['gear'\]"),
-    (lambda r: r["axes"][2].pop("axis"), r"missing \['axis'\]"),
-    (lambda r: r["axes"][0].update(encoder_reference_counts=1.5), "expected an integer"),
-    (lambda r: r.update(fe_sign=2), "fe_sign: expected 1 or -1"),
-    (lambda r: r.update(brake="yes"), "brake: expected true or false"),
-    (lambda r: r.update(axes=[]), "non-empty list"),
-    (lambda r: r.update(speed=1), "unknown key"),
+    (lambda r: r["axes"][0].update(direction=True), r"axes\[0\]\.direction: expected 1 or -1, got True"),
+    (lambda r: r["axes"][1].update(axis=3), r"axes: axis numbers must be 1..3, each once \(axis 3 twice\)"),
+    (lambda r: r["axes"][1].update(cable=1), "axes: cable numbers must be 1..3"),
+    (lambda r: r["axes"][2].update(rated_torque_nm=0),
+     r"axes\[2\]\.rated_torque_nm: 0 below the allowed range \(> 0\)"),
+    (lambda r: r["axes"][2].update(rated_torque_nm="2"), r"axes\[2\]\.rated_torque_nm: expected a torque in N m > 0"),
+    (lambda r: r["axes"][2].update(gear=2), r"axes\[2\]\.gear: unknown key; allowed here: cable, axis, direction"),
+    (lambda r: r["axes"][2].pop("axis"), r"axes\[2\]\.axis: missing; expected an integer"),
+    (lambda r: r["axes"][0].update(encoder_reference_counts=1.5),
+     r"axes\[0\]\.encoder_reference_counts: expected an integer in \(-4.61169e\+18, 4.61169e\+18\), got 1.5"),
+    (lambda r: r["axes"][0].update(encoder_reference_counts=2**62), r"axes\[0\]\.encoder_reference_counts: \d+ above"),
+    (lambda r: r.update(fe_sign=2), "fe_sign: expected 1 or -1, got 2"),
+    (lambda r: r.update(brake="yes"), "brake: expected true or false, got 'yes'"),
+    (lambda r: r.update(axes=[]), r"axes: expected a non-empty list, one entry per cable, got \[\]"),
+    (lambda r: r.update(speed=1), "speed: unknown key; allowed here: robot, fe_sign, brake, axes, assumptions"),
+    (lambda r: r["axes"].__setitem__(1, 5), r"axes\[1\]: expected a mapping, got 5"),
 ])
 def test_bad_mappings_give_one_line_errors(change, message):
     raw = {"axes": [{"cable": i + 1, "axis": i + 1, "direction": 1, "rated_torque_nm": 1.0} for i in range(3)]}
     change(raw)
-    with pytest.raises(c.AxisMappingError, match=message) as e:
+    with pytest.raises(c.AxisMappingError, match=f"^bad.yaml: {message}") as e:
         c.parse_axis_mapping(raw, "bad.yaml")
-    assert "\n" not in str(e.value) and str(e.value).startswith("bad.yaml")
+    assert "\n" not in str(e.value)
 
 
 def test_the_packaged_corhda_mapping_and_file_errors(tmp_path):
     mp = c.load_axis_mapping("corhda", num_cables=8)
     assert mp.num_axes == 8 and mp.robot == "corhda" and mp.brake
-    with pytest.raises(c.AxisMappingError, match="6 cables"):
+    assert [a.cable for a in mp.axes] == list(range(1, 9)) and all(a.rated_torque_nm == 2.1 for a in mp.axes)
+    with pytest.raises(c.AxisMappingError, match=r"corhda_axes.yaml: axes: 8 axes, the robot has 6 cables$"):
         c.load_axis_mapping("corhda", num_cables=6)
-    with pytest.raises(c.AxisMappingError, match="cannot read it"):
+    with pytest.raises(c.AxisMappingError, match="cannot read axis mapping .*none.yaml"):
         c.load_axis_mapping(tmp_path / "none.yaml")
     bad = tmp_path / "bad.yaml"
     bad.write_text("axes: [\n")
-    with pytest.raises(c.AxisMappingError, match="not YAML"):
+    with pytest.raises(c.AxisMappingError, match="bad.yaml: invalid YAML") as e:
+        c.load_axis_mapping(bad)
+    assert "\n" not in str(e.value)
+    bad.write_text("robot: corhda\naxes:\n  - {cable: 1, axis: 1, direction: -2, rated_torque_nm: 2.1}\n")
+    with pytest.raises(c.AxisMappingError, match=rf"^{bad}: axes\[0\]\.direction: expected 1 or -1, got -2$"):
         c.load_axis_mapping(bad)
 
 
