@@ -11,7 +11,7 @@ value raises :class:`ForcePairsError` naming the key; nothing is half-loaded.
 from __future__ import annotations
 
 import functools
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -63,21 +63,22 @@ def make_force_pairs(pairs: Sequence[Sequence[int]], split_axis: str, split_m: f
     return ForcePairs(prs, AXES.index(split_axis), values["split_m"], values["hysteresis_m"], low)
 
 
+#: a force-pair file; the values are :func:`make_force_pairs`'s to check (the ROS parameters' rules too)
+FILE = schema.Map({
+    "schema_version": schema.Choice((1,)),
+    "robot": schema.Str(default=""),
+    "force_pairs": schema.Map({k: schema.Value() for k in ("pairs", "split_axis", "split_m", "hysteresis_m",
+                                                           "low_side_pair")}, exact=True),
+    "assumptions": schema.Value(default=None),
+})
+
+
 def parse_force_pairs(raw: Any, num_cables: int, source: str = "<dict>") -> ForcePairs:
-    """A parsed force-pair file (schema_version 1, ``force_pairs``, ``assumptions``)."""
-    if not isinstance(raw, Mapping):
-        raise ForcePairsError(f"{source}: top level must be a mapping")
-    unknown = set(raw) - {"schema_version", "robot", "force_pairs", "assumptions"}
-    if unknown:
-        raise ForcePairsError(f"{source}: {sorted(unknown)[0]}: unknown key")
-    if raw.get("schema_version") != 1:
-        raise ForcePairsError(f"{source}: schema_version: expected 1, got {raw.get('schema_version')!r}")
-    fp = raw.get("force_pairs")
-    keys = ("pairs", "split_axis", "split_m", "hysteresis_m", "low_side_pair")
-    if not isinstance(fp, Mapping) or set(fp) != set(keys):
-        raise ForcePairsError(f"{source}: force_pairs: expected exactly the keys {list(keys)}")
-    schema.check_assumptions(raw, schema.Where(ForcePairsError))
-    return make_force_pairs(*(fp[k] for k in keys), num_cables=num_cables)
+    """A parsed force-pair file (schema_version 1, ``force_pairs``, ``assumptions``); a bad one
+    raises a one-line ForcePairsError naming the file and the key path."""
+    fp = schema.check(FILE, raw, ForcePairsError, source)["force_pairs"]
+    schema.check_assumptions(raw, schema.Where(ForcePairsError, source))
+    return make_force_pairs(**fp, num_cables=num_cables, where=f"{source}: force_pairs")
 
 
 def force_pairs_path(robot_name: str) -> Path:

@@ -37,19 +37,35 @@ def test_packaged_pairs_are_the_thesis_pairs():
 def test_bad_values_name_the_key(raw, key, value, needle):
     bad = copy.deepcopy(raw)
     bad["force_pairs"][key] = value
-    with pytest.raises(ForcePairsError, match=needle):
-        parse_force_pairs(bad, num_cables=8)
+    with pytest.raises(ForcePairsError, match=f"^corhda.yaml: {needle}") as e:
+        parse_force_pairs(bad, num_cables=8, source="corhda.yaml")
+    assert "\n" not in str(e.value)
+
+
+def test_every_packaged_pair_file_loads():
+    files = sorted(force_pairs_path("corhda").parent.glob("*.yaml"))
+    assert {p.stem for p in files} >= {"corhda", "bench2"}
+    for p in files:
+        robot = load_robot(p.stem)
+        fp = load_force_pairs(robot, p)
+        assert all(1 <= c <= robot.num_cables for pr in fp.pairs for c in pr) and fp.low_side_pair in fp.pairs
 
 
 def test_bad_files_name_the_key(raw, tmp_path):
-    for mutate, needle in ((lambda r: r.update(extra=1), "extra: unknown key"),
-                           (lambda r: r["force_pairs"].pop("split_m"), "force_pairs: expected exactly"),
-                           (lambda r: r.update(schema_version=2), "schema_version"),
-                           (lambda r: r["assumptions"].update({"force_pairs.nope": "x"}), "force_pairs.nope")):
+    for mutate, needle in ((lambda r: r.update(extra=1), "extra: unknown key; allowed here: schema_version, "),
+                           (lambda r: r["force_pairs"].pop("split_m"),
+                            r"force_pairs: expected exactly \['pairs', .*\] \(missing split_m\)"),
+                           (lambda r: r.update(schema_version=2), "schema_version: expected 1, got 2"),
+                           (lambda r: r.update(schema_version=True), "schema_version: expected 1, got True"),
+                           (lambda r: r.update(robot=3), "robot: expected a string, got 3"),
+                           (lambda r: r.update(force_pairs=[1]), r"force_pairs: expected a mapping of exactly"),
+                           (lambda r: r["assumptions"].update({"force_pairs.nope": "x"}),
+                            "assumptions.force_pairs.nope: names a key that does not exist")):
         bad = copy.deepcopy(raw)
         mutate(bad)
-        with pytest.raises(ForcePairsError, match=needle):
-            parse_force_pairs(bad, num_cables=8)
+        with pytest.raises(ForcePairsError, match=f"^f.yaml: {needle}") as e:
+            parse_force_pairs(bad, num_cables=8, source="f.yaml")
+        assert "\n" not in str(e.value)
     robot = load_robot("corhda")
     path = tmp_path / "pairs.yaml"
     path.write_text("force_pairs: [")
