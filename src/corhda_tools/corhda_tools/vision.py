@@ -13,14 +13,20 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import yaml
 
+from corhda_kinematics import schema
 from corhda_kinematics.quaternion import quaternion_from_axis_angle
 from corhda_kinematics.robot import RobotDescription
 
 
 class PickSourceError(ValueError):
     pass
+
+
+#: one pick of a YAML pick-pose file: position [m], orientation [x, y, z, w] (default: none)
+PICK = schema.Map({"position": schema.Array((3,)), "orientation": schema.Array((4,), default=[0.0, 0.0, 0.0, 1.0])})
+#: a YAML pick-pose file: a list of picks, or a mapping with ``picks``
+PICK_FILE = schema.AnyOf(schema.ListOf(PICK), schema.Map({"picks": schema.ListOf(PICK)}))
 
 
 @dataclass(frozen=True)
@@ -76,24 +82,15 @@ def _poses_from_rows(rows: list[list[float]], where: str) -> PickPoses:
 
 
 def read_pick_file(path: str | Path) -> PickPoses:
-    """CSV (x,y,z[,qx,qy,qz,qw] per row, optional header) or YAML (list of {position, orientation})."""
+    """CSV (x,y,z[,qx,qy,qz,qw] per row, optional header) or YAML (:data:`PICK_FILE`: a list of
+    {position, orientation}, or a mapping with ``picks``; one-line errors naming the key path)."""
     p = Path(path)
     if not p.is_file():
         raise PickSourceError(f"pick pose file not found: {p}")
     if p.suffix in (".yaml", ".yml"):
-        try:
-            data = yaml.safe_load(p.read_text())
-        except yaml.YAMLError as exc:
-            raise PickSourceError(f"{p}: invalid YAML: {exc}") from exc
-        items = data.get("picks") if isinstance(data, dict) else data
-        if not isinstance(items, list):
-            raise PickSourceError(f"{p}: expected a list of picks (or a mapping with 'picks')")
-        rows = []
-        for k, it in enumerate(items):
-            if not isinstance(it, dict) or "position" not in it:
-                raise PickSourceError(f"{p}: pick {k + 1} needs a 'position' [x, y, z]")
-            rows.append(list(it["position"]) + list(it.get("orientation", [0.0, 0.0, 0.0, 1.0])))
-        return _poses_from_rows(rows, str(p))
+        data = schema.check(PICK_FILE, schema.read_yaml(p, "pick pose file", PickSourceError), PickSourceError, str(p))
+        picks = data["picks"] if isinstance(data, dict) else data
+        return _poses_from_rows([[*pk["position"], *pk["orientation"]] for pk in picks], str(p))
     rows = []
     with p.open(newline="") as fh:
         for k, rec in enumerate(csv.reader(fh)):
