@@ -37,6 +37,7 @@ import numpy as np
 import yaml
 
 from corhda_hw_sim.profiles import PlantProfile, parse_profile, resolve_profile_path
+from corhda_kinematics import schema
 from corhda_kinematics.motion_laws import BENCH_LAW, DoubleS, Polynomial345
 from corhda_kinematics.planner import (
     BENCHMARK_PLACE_P,
@@ -89,14 +90,10 @@ class ValidationError(ValueError):
 
 
 def load_yaml(name: str, directory: Path | None = None) -> dict[str, Any]:
+    """A validation scenario file (a mapping; its sections are read by key where they are used)."""
     path = (directory or default_scenario_dir()) / f"{name}.yaml"
-    try:
-        data = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise ValidationError(f"cannot read scenario file {path}: {exc}") from exc
-    if not isinstance(data, dict):
-        raise ValidationError(f"{path}: top level must be a mapping")
-    return data
+    data = schema.read_yaml(path, "scenario file", ValidationError)
+    return schema.check(schema.Map(other=schema.Value()), data, ValidationError, str(path))
 
 
 # ----------------------------------------------------------------------------------------

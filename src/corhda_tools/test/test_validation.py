@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import yaml
 
 from corhda_fd.force_distribution import plan_distribution
 from corhda_kinematics.ik import check_poses
@@ -27,6 +28,20 @@ def thesis():
 @pytest.fixture(scope="module")
 def paths():
     return V.load_yaml("paths")
+
+
+def test_every_validation_scenario_file_loads_and_a_bad_one_is_one_line(tmp_path):
+    for path in sorted(V.default_scenario_dir().glob("*.yaml")):
+        assert V.load_yaml(path.stem) == yaml.safe_load(path.read_text()), path
+    (tmp_path / "list.yaml").write_text("- 1\n")
+    with pytest.raises(V.ValidationError, match=r"list.yaml: top level: expected a mapping, got \[1\]$"):
+        V.load_yaml("list", tmp_path)
+    (tmp_path / "bad.yaml").write_text("paths: [\n")
+    with pytest.raises(V.ValidationError, match=r"bad.yaml: invalid YAML: ") as e:
+        V.load_yaml("bad", tmp_path)
+    assert "\n" not in str(e.value)
+    with pytest.raises(V.ValidationError, match=r"^cannot read scenario file .*none.yaml"):
+        V.load_yaml("none", tmp_path)
 
 
 def test_thesis_tables_are_complete_and_match_table_5_16(thesis, paths):
