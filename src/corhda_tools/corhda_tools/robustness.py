@@ -43,6 +43,8 @@ from typing import Any
 import numpy as np
 import yaml
 
+from corhda_kinematics import schema
+
 SCENARIOS = ("benchmark", "paths", "max_dynamics")
 KINDS = ("hce_calibrated", "hce_commissioned", "hce_commissioned_floor0", "hce", "hce_thesis", "ikc")
 CONTROLLER_KIND = {"hce_calibrated": "hce", "hce_commissioned": "hce", "hce_commissioned_floor0": "hce", "hce": "hce",
@@ -76,14 +78,16 @@ def config_path() -> Path:
     return default_scenario_dir() / "robustness.yaml"
 
 
+#: the population file: a non-empty ``population`` (the other sections are read by key where used)
+POPULATION_FILE = schema.Map({"population": schema.Map(other=schema.Value(), nonempty=True)}, other=schema.Value())
+
+
 def load_config(path: Path | None = None) -> dict[str, Any]:
+    """The population file as read (a mapping with a non-empty ``population``; its entries are read
+    where they are used); one-line RobustnessErrors naming the file."""
     p = path or config_path()
-    try:
-        cfg = yaml.safe_load(Path(p).read_text())
-    except (OSError, yaml.YAMLError) as exc:
-        raise RobustnessError(f"cannot read the population file {p}: {exc}") from exc
-    if not isinstance(cfg, dict) or "population" not in cfg:
-        raise RobustnessError(f"{p}: no population")
+    cfg = schema.read_yaml(Path(p), "the population file", RobustnessError)
+    schema.check(POPULATION_FILE, cfg, RobustnessError, str(p))
     return cfg
 
 

@@ -13,6 +13,24 @@ from corhda_kinematics.robot import load_robot
 from corhda_tools import robustness as rb
 
 
+def test_the_population_file_loads_and_a_bad_one_is_refused_on_one_line(tmp_path):
+    import yaml
+
+    shipped = rb.config_path()
+    assert rb.load_config() == yaml.safe_load(shipped.read_text())          # as read: nothing converted
+    bad = tmp_path / "pop.yaml"
+    for text, message in (("section: robustness\n", r"population: missing; expected a non-empty mapping"),
+                          ("population: {}\n", r"population: expected a non-empty mapping, got \{\}"),
+                          ("- population\n", r"top level: expected a mapping, got \['population'\]"),
+                          ("population: [\n", r"invalid YAML: ")):
+        bad.write_text(text)
+        with pytest.raises(rb.RobustnessError, match=f"^{bad}: {message}") as e:
+            rb.load_config(bad)
+        assert "\n" not in str(e.value)
+    with pytest.raises(rb.RobustnessError, match="^cannot read the population file .*none.yaml"):
+        rb.load_config(tmp_path / "none.yaml")
+
+
 def test_population_is_reproducible_and_inside_the_documented_ranges(cfg):
     a = rb.sample_population(cfg, 50, 3)
     b = rb.sample_population(cfg, 50, 3)
