@@ -397,7 +397,7 @@ def cycle_section(run: RunData) -> dict:
 
 def drive_section(run: RunData) -> dict:
     if run.ds_late is None:
-        return {"unavailable": "late ticks " + _missing("drive_state")}
+        return {"unavailable": f"late ticks needs {TOPICS['drive_record']} or {TOPICS['drive_state']} (not in the bag)"}
     out = {"source": run.ds_topic or TOPICS["drive_state"], "n_samples": int(len(run.ds_tick)),
            "late_commands": mt.late_ticks(run.ds_late), "ticks_missing_in_bag": mt.missing_ticks(run.ds_tick)}
     if run.ds_starved is not None:
