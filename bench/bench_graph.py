@@ -25,7 +25,7 @@ def scenario(mode: str) -> dict:
          "parameters": {"use_sim_time": False, "profile": "thesis_like", "mode": mode},
          "wait_for": ["/corhda/drive/state"]},
         {"name": "hybrid_controller", "package": "corhda_control", "executable": "hybrid_controller",
-         "parameters": {"lockstep": mode == "lockstep"}, "wait_for": ["/corhda/drive/command"]},
+         "parameters": {"mode": mode}, "wait_for": ["/corhda/drive/command"]},
     ]}
 
 

@@ -258,7 +258,7 @@ def test_a_dead_plant_is_a_liveness_fault_in_lockstep(graph):
     _wait_active(probe)
     g.kill("hw_sim")
     assert probe.spin_until(lambda: "liveness" in probe.diag("hybrid_controller").get("message", ""), 30), \
-        probe.diagnostics.get("hybrid_controller: hc_e")
+        probe.diagnostics.get("hybrid_controller: hce")
 
 
 # -- class 5: recovery -----------------------------------------------------------------------
@@ -671,7 +671,7 @@ def test_the_trajectory_node_plans_only_for_a_holding_controller_and_reports_a_l
 
             def publish_status() -> None:
                 msg = ControllerStatus()
-                msg.controller = "hc_e"
+                msg.controller = "hce"
                 msg.state = state["now"]
                 msg.reference_pose = [0.6, 1.1, 0.9, 0.0, 0.0, 0.0]
                 status_pub.publish(msg)

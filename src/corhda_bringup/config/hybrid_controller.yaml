@@ -7,5 +7,5 @@
   ros__parameters:
     robot: corhda
     ee: ee1
-    controller: hc_e
+    controller: hce
     use_sim_time: true

@@ -25,7 +25,7 @@ def _graph(context, *args, **kwargs):
     if bridge not in BRIDGES:
         raise ValueError(f"bridge:={bridge}: expected one of {', '.join(BRIDGES)}")
     names = ["hybrid_controller", "force_distribution_node", "trajectory_node", "tf_publisher", "marker_publisher"]
-    overrides = {"hybrid_controller": {**WALL_CLOCK, "lockstep": False},
+    overrides = {"hybrid_controller": {**WALL_CLOCK, "mode": "realtime"},
                  "force_distribution_node": WALL_CLOCK, "trajectory_node": WALL_CLOCK,
                  "tf_publisher": {**WALL_CLOCK, "source": "controller"}, "marker_publisher": WALL_CLOCK}
     if bridge == "ads":

@@ -209,6 +209,7 @@ def test_hardware_launch_with_the_ads_bridge(load_launch):
     assert params["autostart"] is False and params["mode"] == "realtime" and params["use_sim_time"] is False
     assert params["plc_address"] == "127.0.0.41" and params["ams_net_id"] == ""
     assert params["drain_timeout_s"] < 5.0          # its drain ends before ros2 launch's SIGTERM
+    assert _parameters(nodes["hybrid_controller"])["mode"] == "realtime"     # as the bridge's: wall clock
     default = _parameters(_nodes(load_launch("hardware.launch.py", bridge="ads"))["ads_bridge"])
     assert default["plc_address"] == "127.0.0.1"      # no plc_address:=: the params file's
     with pytest.raises(ValueError, match="bridge:=sim"):

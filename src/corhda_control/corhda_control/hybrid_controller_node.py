@@ -1,6 +1,6 @@
 """hybrid_controller: the HC-e controller (or a baseline) between the plans and the drives.
 
-`ros2 run corhda_control hybrid_controller --ros-args -p controller:=hc_e`
+`ros2 run corhda_control hybrid_controller --ros-args -p controller:=hce`
 
 Executed once per DriveState (1 kHz, event-driven like a PLC cycle): converts the state,
 runs ControllerCore.tick (pure library) and publishes the DriveCommand for tick k + d
@@ -17,8 +17,9 @@ the last pose is held with the hold FD when idle. Start-up: homing from the firs
 state at the home pose, then the tensioning phase. Publishes ControllerStatus (every tick,
 batched `status_batch_ticks` rows per message), PlanStatus EXECUTING/DONE/ABORTED and
 /diagnostics; offers an enable service (SetBool).
-Same node and topics for every controller kind: hc_e, hc_e_thesis, hc_e_no_friction, ikc, ikc_rigid, hc_f,
-hc_tau.
+Same node and topics for every controller kind (`controller`, corhda_control.params.KINDS): hce,
+hce_thesis, hce_nofriction, ikc, ikc_rigid, hcf, hctau. `mode` (lockstep | realtime) says how the
+drive side is paced, as hw_sim's `mode` does.
 """
 
 from __future__ import annotations
@@ -55,6 +56,7 @@ from corhda_control.homing import check_homing, reference_offsets
 from corhda_control.interfaces import DriveState as CoreDriveState
 from corhda_control.params import (
     FIFO_LOOKAHEAD_TICKS,
+    KINDS,
     NORMAL_SCHEDULING_LOOKAHEAD_TICKS,
     PARAMETER_SPECS,
     ControllerParamsError,
@@ -100,9 +102,12 @@ PREPARE_NICENESS_NORMAL = 10
 _PREPARE_MODULES = ("corhda_control.executor", "corhda_control.hce", "corhda_control.pretension",
                     "corhda_fd.force_distribution")
 
-# ROS parameter value of `controller` -> ControllerParams.kind
-KINDS = {"hc_e": "hce", "hc_e_thesis": "hce_thesis", "hc_e_no_friction": "hce_nofriction", "ikc": "ikc",
-         "ikc_rigid": "ikc_rigid", "hc_f": "hcf", "hc_tau": "hctau"}
+#: the `controller` values of old (the node took its own names until [U6]) -> the kind that replaced them
+RENAMED_KINDS = {"hc_e": "hce", "hc_e_thesis": "hce_thesis", "hc_e_no_friction": "hce_nofriction",
+                 "hc_f": "hcf", "hc_tau": "hctau"}
+MODES = ("lockstep", "realtime")
+#: parameters the node no longer has -> what replaced them (a launch file still setting one is refused)
+REMOVED_PARAMETERS = {"lockstep": "mode (lockstep | realtime)"}
 _MODE = {"PC": ControllerStatus.MODE_POSITION, "FC": ControllerStatus.MODE_FORCE}
 _STATE = {"disabled": ControllerStatus.STATE_DISABLED, "tensioning": ControllerStatus.STATE_TENSIONING,
           "active": ControllerStatus.STATE_HOLD, "disabling": ControllerStatus.STATE_STOPPING,
@@ -115,12 +120,15 @@ _EVENTS = {"started": PlanStatus.EXECUTING, "finished": PlanStatus.DONE, "reject
 class HybridControllerNode(ManagedNode):
     def __init__(self, **kwargs) -> None:
         super().__init__(kwargs.pop("node_name", "hybrid_controller"), **kwargs)
+        for old, new in REMOVED_PARAMETERS.items():
+            if old in self._parameter_overrides:       # rclpy: launch arguments, parameter files, overrides
+                raise ValueError(f"parameter '{old}' was removed: set {new} instead")
         d = self.declare_parameter
         declare_process_parameters(self)
         d("robot", "corhda", ParameterDescriptor(description="robot description (name or YAML path)",
                                                  read_only=True))
         d("ee", "", ParameterDescriptor(description="end-effector (gains of Table 3.8 follow it)", read_only=True))
-        d("controller", "hc_e", ParameterDescriptor(
+        d("controller", "hce", ParameterDescriptor(
             description="controller kind: " + ", ".join(KINDS), read_only=True))
         d("home_pose", Parameter.Type.DOUBLE_ARRAY, ParameterDescriptor(
             description="O' pose held at start-up (unset: the description's task.home_pose)", read_only=True))
@@ -140,8 +148,9 @@ class HybridControllerNode(ManagedNode):
         d("homing_tolerance_m", 0.01, ParameterDescriptor(
             description="largest cable-length disagreement between homing and the encoder reference [m]",
             floating_point_range=[FloatingPointRange(from_value=1e-4, to_value=1.0)], read_only=True))
-        d("lockstep", True, ParameterDescriptor(
-            description="the plant advances on our commands (no wall-clock watchdog ticks)"))
+        d("mode", "lockstep", ParameterDescriptor(
+            description="lockstep | realtime (lockstep: the plant advances on our commands, no wall-clock "
+                        "watchdog ticks)", read_only=True))
         d("status_batch_ticks", 10, ParameterDescriptor(
             description="ControllerStatus rows (one per tick) per message; flushed early on state changes",
             integer_range=[IntegerRange(from_value=1, to_value=1000)], read_only=True))
@@ -169,22 +178,27 @@ class HybridControllerNode(ManagedNode):
                         "corhda_control/config/<robot name>.yaml); the parameters below default to it",
             read_only=True))
         gp = self.get_parameter
+        kind_name = str(gp("controller").value)
+        if kind_name in RENAMED_KINDS:
+            raise ValueError(f"controller {kind_name!r} is now {RENAMED_KINDS[kind_name]!r}")
+        if kind_name not in KINDS:
+            raise ValueError(f"controller must be one of {', '.join(KINDS)}, got {kind_name!r}")
+        self.kind_name = kind_name
+        self.mode = str(gp("mode").value)
+        if self.mode not in MODES:
+            raise ValueError(f"mode must be 'lockstep' or 'realtime', got {self.mode!r}")
         self.robot = load_robot(gp("robot").value)
         force_pairs = declare_force_pair_parameters(self, self.robot)
         config = load_controller_config(self.robot, gp("controller_config").value or None)
         self._ee = gp("ee").value or None
-        kind_name = str(gp("controller").value)
-        if kind_name not in KINDS:
-            raise ValueError(f"controller must be one of {sorted(KINDS)}, got {kind_name!r}")
-        self.kind_name = kind_name
         # the core runs its reference lookahead_ticks ahead: the same d as the stamps of _send
         lookahead = int(gp("lookahead_ticks").value)
-        if lookahead < 0 and bool(gp("lockstep").value):
+        if lookahead < 0 and self.mode == "lockstep":
             lookahead = 0
         elif lookahead < 0:
             prio = int(gp("sched_priority").value)
             lookahead = realtime_lookahead_ticks(prio > 0 and fifo_allowed(prio))
-        base = controller_params(self.robot, KINDS[kind_name], ee=self._ee, config=config,
+        base = controller_params(self.robot, kind_name, ee=self._ee, config=config,
                                  status_fault_mask=int(DriveState.STATUS_FAULT | DriveState.STATUS_QUICK_STOP),
                                  lookahead_ticks=lookahead)
         for name, (desc, lo, hi) in PARAMETER_SPECS.items():
@@ -226,7 +240,7 @@ class HybridControllerNode(ManagedNode):
         self._reference_offsets = reference_offsets(self.robot, self.params, ref_pose, ref_counts)
         self._homing_tol = float(gp("homing_tolerance_m").value)
         self._auto_enable = bool(gp("auto_enable").value)
-        self._lockstep = bool(gp("lockstep").value)
+        self._lockstep = self.mode == "lockstep"
         # realtime: a plan is prepared beside the loop (worker thread, tens of ms) and starts once it
         # is, never inside a tick; lockstep may compute it inline (the plant waits, the timing stays
         # independent of the machine's load)

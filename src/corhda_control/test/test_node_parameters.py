@@ -51,3 +51,47 @@ def test_bad_force_pairs_are_refused_by_name(ros_context):
                                                                           value=[1, 2])])
     with pytest.raises(ValueError, match="force_pairs.cables: 3 cables are not groups of 2"):
         ForceDistributionNode(context=ctx, parameter_overrides=[Parameter("force_pairs.cables", value=[5, 6, 7])])
+
+
+def test_the_controller_takes_the_library_kind_names_and_refuses_the_old_ones(ros_context):
+    """One vocabulary ([U6]): `controller` takes corhda_control.params.KINDS; an old node name is
+    refused in one line naming its new name, before anything is built."""
+    from corhda_control.hybrid_controller_node import RENAMED_KINDS
+    from corhda_control.params import KINDS
+
+    ctx, _ = ros_context
+    node = HybridControllerNode(context=ctx)
+    try:
+        assert node.get_parameter("controller").value == "hce" and node.kind_name == node.params.kind == "hce"
+        assert node.get_parameter("mode").value == "lockstep" and node.lookahead == 0
+        assert not node.has_parameter("lockstep")
+    finally:
+        node.destroy_node()
+    node = HybridControllerNode(context=ctx, parameter_overrides=[Parameter("controller", value="hcf")])
+    try:
+        assert node.params.kind == "hcf"
+    finally:
+        node.destroy_node()
+    assert set(RENAMED_KINDS.values()) <= set(KINDS) and not set(RENAMED_KINDS) & set(KINDS)
+    for old, new in RENAMED_KINDS.items():
+        with pytest.raises(ValueError, match=rf"^controller '{old}' is now '{new}'$"):
+            HybridControllerNode(context=ctx, parameter_overrides=[Parameter("controller", value=old)])
+    with pytest.raises(ValueError, match=r"^controller must be one of hce, hce_thesis, .*, got 'pid'$"):
+        HybridControllerNode(context=ctx, parameter_overrides=[Parameter("controller", value="pid")])
+
+
+def test_the_controller_takes_mode_as_hw_sim_does_and_refuses_the_old_lockstep_flag(ros_context):
+    ctx, _ = ros_context
+    node = HybridControllerNode(context=ctx, parameter_overrides=[Parameter("mode", value="realtime"),
+                                                                   Parameter("sched_priority", value=0)])
+    try:
+        assert node.mode == "realtime" and not node.link.lockstep and node.lookahead > 0
+        assert node.core.executor.external_prepare
+    finally:
+        node.destroy_node()
+    with pytest.raises(ValueError, match=r"^mode must be 'lockstep' or 'realtime', got 'Lockstep'$"):
+        HybridControllerNode(context=ctx, parameter_overrides=[Parameter("mode", value="Lockstep")])
+    for old in (True, False):
+        with pytest.raises(ValueError, match=r"^parameter 'lockstep' was removed: set mode \(lockstep \| "
+                                             r"realtime\) instead$"):
+            HybridControllerNode(context=ctx, parameter_overrides=[Parameter("lockstep", value=old)])

@@ -130,7 +130,7 @@ def configure(sc: Scenario, picks: int | None = None, rate_per_min: float | None
             raise ScenarioError(f"mode must be lockstep or realtime, got {mode!r}")
         realtime = mode == "realtime"
         sc = _set_params(sc, "hw_sim", mode=mode, publish_clock=not realtime)
-        sc = _set_params(sc, "hybrid_controller", lockstep=not realtime)
+        sc = _set_params(sc, "hybrid_controller", mode=mode)
         if realtime and sched_priority is None:
             from corhda_ros.ros_qos import DEFAULT_REALTIME_PRIORITY, fifo_allowed
 
@@ -580,7 +580,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--rate", type=float, help="pick poses per minute (default 100)")
     p.add_argument("--cycle-time", type=float, help="planned cycle time [s] (default 0.6)")
     p.add_argument("--mode", choices=("lockstep", "realtime"), help="plant timing (default lockstep)")
-    p.add_argument("--controller", help="hc_e (default), hc_e_no_friction, ikc, ikc_rigid, hc_f, hc_tau")
+    p.add_argument("--controller", help="controller kind: hce (default), hce_thesis, hce_nofriction, ikc, ikc_rigid, "
+                                        "hcf, hctau")
     p.add_argument("--seed", type=int, help="seed of the sampled pick poses")
     p.add_argument("--start-delay", type=float, metavar="S",
                    help="sim seconds from the graph being ready to the first pick (default: the scenario's, 3)")
