@@ -74,7 +74,7 @@ def _messages(rng):
     for k in range(4):
         s = ControllerStatus()
         s.first_tick, s.num_ticks, s.lookahead_ticks = 10 * k, 2, 2
-        s.controller, s.state, s.active_plan_id, s.num_cables = "hc_e", 3, 42, 8
+        s.controller, s.state, s.active_plan_id, s.num_cables = "hce", 3, 42, 8
         s.row_state = [3, 3]
         s.queued_plans, s.reference_pose = 1, [0.6, 1.1, 0.9, 0.0, 0.0, 0.01 * k]
         s.plan_id = [42, 2**64 - 1]

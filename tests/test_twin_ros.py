@@ -69,7 +69,7 @@ def test_the_harness_and_the_lockstep_graph_send_the_same_command_stream(tmp_pat
     missing = sorted(set(range(end)) - set(commands))
     assert not missing, f"the bag lost the commands of ticks {missing[:20]} ({len(missing)})"
 
-    # the node's configuration: bringup's hybrid_controller.yaml (hc_e, ee1, the robot's controller
+    # the node's configuration: bringup's hybrid_controller.yaml (hce, ee1, the robot's controller
     # config) and hw_sim.yaml (thesis_like, pretensioned at home); homing with the hold FD
     loop = LockstepLoop(LoopSpec(kind="hce", ee="ee1", profile="thesis_like", homing="pretensioned",
                                  lookahead_ticks=0, tension_ramp_s=1.0))

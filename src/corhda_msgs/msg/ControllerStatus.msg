@@ -17,7 +17,8 @@ uint8 MODE_FORCE = 1             # force-controlled through the following error 
 uint8 MODE_BLENDING = 2          # 0 < h < 1
 
 std_msgs/Header header           # stamp: time of the drive state of the first row
-string controller                # hc_e, hc_e_no_friction, ikc, ikc_rigid, hc_f, hc_tau
+string controller                # kind (corhda_control.params.KINDS): hce, hce_thesis, hce_nofriction,
+                                 # ikc, ikc_rigid, hcf, hctau
 uint64 first_tick                # command tick of row 0
 uint32 num_ticks                 # N rows
 uint32 lookahead_ticks           # d: command tick - measured drive tick

@@ -44,7 +44,7 @@ def _gt(t: float, n: int, first_tick: int) -> SimpleNamespace:
 def _cs(t: float, n: int, first_tick: int, state: int) -> SimpleNamespace:
     msg = _stamp(t)
     k = first_tick + np.arange(n)
-    msg.__dict__.update(controller="hc_e", first_tick=first_tick, num_ticks=n, lookahead_ticks=2, num_cables=M,
+    msg.__dict__.update(controller="hce", first_tick=first_tick, num_ticks=n, lookahead_ticks=2, num_cables=M,
                         state=state, active_plan_id=1, queued_plans=0, reference_pose=np.full(6, 0.1),
                         faults=[], row_state=np.full(n, state, np.uint8), plan_id=np.ones(n, np.uint64),
                         plan_sample=np.arange(n, dtype=np.uint32), integral_gain=np.zeros(n),

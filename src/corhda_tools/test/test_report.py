@@ -111,7 +111,7 @@ def _write_bag(path, store, topics=("lc", "st", "gt", "plan", "fp", "ps", "ds"))
                 samples.append(k - EXEC[0] if executing else 0)
             mode = np.concatenate(modes)
             add(rc.CONTROLLER_STATUS, ns, T[rc.CONTROLLER_STATUS.type_name](
-                header=hdr(ns), controller="hc_e", first_tick=k0, num_ticks=BATCH, lookahead_ticks=0, num_cables=M,
+                header=hdr(ns), controller="hce", first_tick=k0, num_ticks=BATCH, lookahead_ticks=0, num_cables=M,
                 state=states[-1], active_plan_id=plan_ids[-1], queued_plans=0, reference_pose=np.zeros(6),
                 faults=[], row_state=np.array(states, np.uint8),
                 plan_id=np.array(plan_ids, np.uint64), plan_sample=np.array(samples, np.uint32),
@@ -333,7 +333,7 @@ def _cycles_bag(path, store, executing: bool = True):
             ns = T0_NS + k0 * 1_000_000
             msg = T[rc.CONTROLLER_STATUS.type_name](
                 header=Header(stamp=Time(sec=ns // 10**9, nanosec=ns % 10**9), frame_id=rc.FIXED_FRAME),
-                controller="hc_e", first_tick=k0, num_ticks=BATCH, lookahead_ticks=0, num_cables=M,
+                controller="hce", first_tick=k0, num_ticks=BATCH, lookahead_ticks=0, num_cables=M,
                 state=int(state[k0]), active_plan_id=int(pid[k0]), queued_plans=0, reference_pose=np.zeros(6),
                 faults=[], row_state=state[ks].astype(np.uint8), plan_id=pid[ks].astype(np.uint64),
                 plan_sample=np.zeros(BATCH, np.uint32), integral_gain=np.zeros(BATCH), mode=mode[ks].ravel(),
