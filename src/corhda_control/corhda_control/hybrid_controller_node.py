@@ -461,6 +461,10 @@ class HybridControllerNode(ManagedNode):
         """Liveness: the newest drive state is too old (realtime), or the plant went silent (lockstep)."""
         if self.authority.waiting:
             self._expire_unauthorised()
+        elif self.authority.session is None:
+            # ask before the first plan, so its ACCEPTED needs no round trip (in realtime the first
+            # plan's wait for the session was ~1 s: picks queued up behind it)
+            self._ask_session()
         limit = self._liveness_s if self._lockstep else self._state_timeout_s
         reason = self.link.check_liveness(time.monotonic(), limit)
         if reason:
