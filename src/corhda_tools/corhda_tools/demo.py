@@ -27,6 +27,7 @@ import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+from corhda_control.params import KINDS as CONTROLLER_KINDS
 from corhda_tools.launch_env import reserved_domain_id
 from corhda_tools.launcher import GraphError, GraphLauncher, say
 from corhda_tools.scenario import NodeSpec, Scenario, ScenarioError, load_scenario
@@ -151,6 +152,8 @@ def configure(sc: Scenario, picks: int | None = None, rate_per_min: float | None
         sc = replace(sc, nodes=tuple(replace(n, parameters={**n.parameters, "use_sim_time": False})
                                      if realtime or n.name == "hw_sim" else n for n in sc.nodes))
     if controller is not None:
+        if controller not in CONTROLLER_KINDS:
+            raise ScenarioError(f"controller must be one of {', '.join(CONTROLLER_KINDS)}, got {controller!r}")
         sc = _set_params(sc, "hybrid_controller", controller=controller)
     if cycle_time_s is not None:
         sc = _set_params(sc, "trajectory_node", cycle_time_s=float(cycle_time_s))
@@ -580,8 +583,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--rate", type=float, help="pick poses per minute (default 100)")
     p.add_argument("--cycle-time", type=float, help="planned cycle time [s] (default 0.6)")
     p.add_argument("--mode", choices=("lockstep", "realtime"), help="plant timing (default lockstep)")
-    p.add_argument("--controller", help="controller kind: hce (default), hce_thesis, hce_nofriction, ikc, ikc_rigid, "
-                                        "hcf, hctau")
+    p.add_argument("--controller", metavar="KIND",
+                   help=f"controller kind: {', '.join(CONTROLLER_KINDS)} (default hce; another is refused)")
     p.add_argument("--seed", type=int, help="seed of the sampled pick poses")
     p.add_argument("--start-delay", type=float, metavar="S",
                    help="sim seconds from the graph being ready to the first pick (default: the scenario's, 3)")
