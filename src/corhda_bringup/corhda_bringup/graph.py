@@ -1,5 +1,8 @@
 """The CORHDA node graph as launch_ros actions, shared by the launch files of corhda_bringup.
 
+Each node's package, executable and lifecycle (managed or not) are the graph table's (this package's
+``config/graph.yaml``, read through corhda_tools.scenario.graph_table: the same table the project's
+launcher and its scenarios read).
 Each node loads its params file from this package's ``config/`` (the same files the project's
 launcher reads for `corhda launch` and `make demo`), in the namespace given by the launch argument
 ``namespace`` (default ``corhda``: topics /corhda/...). The managed nodes (hw_sim,
@@ -30,20 +33,17 @@ from lifecycle_msgs.msg import Transition
 
 from corhda_ros import ros_contract as rc
 from corhda_ros.transport import PROFILES_ENV, default_profile_path
+from corhda_tools.scenario import GRAPH_TABLE, GraphNode, graph_table
 
 DEFAULT_NAMESPACE = "corhda"
 
-# node name -> (package, executable, managed)
-NODES = {
-    "hw_sim": ("corhda_hw_sim", "hw_sim", True),
-    "ads_bridge": ("corhda_bridge", "ads_bridge", True),
-    "hybrid_controller": ("corhda_control", "hybrid_controller", True),
-    "force_distribution_node": ("corhda_fd", "force_distribution_node", False),
-    "trajectory_node": ("corhda_trajectory", "trajectory_node", False),
-    "pick_pose_publisher": ("corhda_tools", "pick_pose_publisher", False),
-    "tf_publisher": ("corhda_tools", "tf_publisher", False),
-    "marker_publisher": ("corhda_tools", "marker_publisher", False),
-}
+
+def table_node(name: str) -> GraphNode:
+    """The graph table's node ``name`` (package, executable, managed); ValueError naming the table."""
+    table = graph_table()
+    if name not in table:
+        raise ValueError(f"node {name!r} is not in the graph table ({GRAPH_TABLE}): {', '.join(table)}")
+    return table[name]
 
 
 class ClockTopic(Substitution):
@@ -65,15 +65,15 @@ def params_file(node_name: str) -> str:
 
 
 def _node(name: str, namespace, overrides: dict):
-    package, executable, managed = NODES[name]
+    entry = table_node(name)
     parameters = [params_file(name)]
-    if managed:
+    if entry.managed:
         overrides = {**overrides, "autostart": False}      # driven by the transitions below
     if overrides:
         parameters.append(overrides)
-    cls = LifecycleNode if managed else Node
-    return cls(package=package, executable=executable, name=name, namespace=namespace, parameters=parameters,
-               remappings=[(rc.CLOCK.topic, ClockTopic(namespace))], output="screen")
+    cls = LifecycleNode if entry.managed else Node
+    return cls(package=entry.package, executable=entry.executable, name=name, namespace=namespace,
+               parameters=parameters, remappings=[(rc.CLOCK.topic, ClockTopic(namespace))], output="screen")
 
 
 def _transition(node, transition_id: int):
@@ -96,10 +96,10 @@ def _lifecycle_sequence(managed: list) -> list:
 
 
 def graph(names: list[str], overrides: dict[str, dict] | None = None) -> LaunchDescription:
-    """A launch description of ``names`` (keys of NODES, in start order: the drive side first)."""
+    """A launch description of ``names`` (nodes of the graph table, in start order: the drive side first)."""
     namespace = LaunchConfiguration("namespace")
     nodes = [_node(n, namespace, (overrides or {}).get(n, {})) for n in names]
-    managed = [node for n, node in zip(names, nodes, strict=True) if NODES[n][2]]
+    managed = [node for n, node in zip(names, nodes, strict=True) if table_node(n).managed]
     # user data over UDPv4, never through Fast DDS's shared-memory ports (corhda_ros/transport.py),
     # unless the environment names a Fast DDS profile file of its own
     profile = ([SetEnvironmentVariable(PROFILES_ENV, str(default_profile_path()))]

@@ -4,10 +4,11 @@ Each launch file runs against small stand-ins of launch/launch_ros that record t
 builds; the test then checks the node set, that each executable is a console script of its
 package, that every params file exists and each of its parameters is declared by that node (the
 real node class, constructed with those values: names and types), the namespace argument, the
-lifecycle sequence of the managed nodes and each node's /clock remap rule. And that the project's
-launcher reads the same files and puts /clock where they do. Where the real launch and launch_ros
-import (a stock Jazzy install, or their sources on PYTHONPATH), the remap rules are also checked
-as launch_ros expands them into each node's command line.
+lifecycle sequence of the managed nodes and each node's /clock remap rule; that every node is the
+graph table's (config/graph.yaml: package, executable, managed), as the launcher's and the demo
+scenario's. And that the project's launcher reads the same files and puts /clock where they do.
+Where the real launch and launch_ros import (a stock Jazzy install, or their sources on PYTHONPATH),
+the remap rules are also checked as launch_ros expands them into each node's command line.
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ SIM = {"hw_sim", "hybrid_controller", "force_distribution_node", "trajectory_nod
        "marker_publisher"}
 EXPECTED = {"demo.launch.py": SIM | {"pick_pose_publisher"}, "sim.launch.py": SIM,
             "hardware.launch.py": SIM - {"hw_sim"}}
-MANAGED = {"hw_sim", "hybrid_controller"}
+MANAGED = {"hw_sim", "hybrid_controller"}          # of the launch files' nodes (ads_bridge too: its own test)
 
 
 class Recorded:
@@ -235,9 +236,9 @@ def test_the_ads_bridges_parameters_are_declared_by_it(load_launch, ros_context)
 
 
 def _node_class(package: str, executable: str):
-    from corhda_tools.launcher import COMPOSABLE
+    from corhda_tools.scenario import table_entry
 
-    module, cls = COMPOSABLE[(package, executable)].split(":")
+    module, cls = table_entry(package, executable).composable.split(":")
     return getattr(importlib.import_module(module), cls)
 
 
@@ -284,6 +285,29 @@ def test_the_launcher_reads_the_same_params_files(load_launch):
     assert sc.namespace == "corhda"
 
 
+def test_the_launch_files_the_launcher_and_the_demo_agree_with_the_graph_table(load_launch):
+    """One table: each node a launch file starts is the graph table's (package, executable, LifecycleNode
+    where managed), the launcher manages the same nodes, and the demo scenario's nodes are the table's."""
+    from corhda_tools.launcher import managed
+    from corhda_tools.scenario import graph_table, load_scenario, parse_graph_table
+
+    table = graph_table()
+    assert dict(table) == dict(parse_graph_table(yaml.safe_load((PKG / "config" / "graph.yaml").read_text())))
+    launched = {}
+    for f, kw in [(f, {}) for f in sorted(EXPECTED)] + [("hardware.launch.py", {"bridge": "ads"})]:
+        launched.update(_nodes(load_launch(f, **kw)))
+    assert set(launched) <= set(table)
+    for name, node in launched.items():
+        e = table[name]
+        assert (node.kwargs["package"], node.kwargs["executable"]) == (e.package, e.executable), name
+        assert node.kind == ("LifecycleNode" if e.managed else "Node"), name
+    assert {n for n in launched if table[n].managed} == MANAGED | {"ads_bridge"}
+    sc = load_scenario(ROOT / "scenarios" / "demo.yaml")
+    for spec in sc.nodes:
+        e = table[spec.name]
+        assert (spec.package, spec.executable, managed(spec)) == (e.package, e.executable, e.managed), spec.name
+
+
 def test_config_and_scenarios_are_installed():
     setup = (PKG / "setup.py").read_text()
     for d in ("launch/*.launch.py", "config/*.yaml", "scenarios/*.yaml", "scenarios/validation/*.yaml"):
@@ -291,7 +315,7 @@ def test_config_and_scenarios_are_installed():
     assert (ROOT / "scenarios").resolve() == (PKG / "scenarios").resolve()
     share = ROOT / "install" / "corhda_bringup" / "share" / "corhda_bringup"
     if share.is_dir():        # the workspace is built: the files are where launch looks
-        for sub in ("launch/demo.launch.py", "config/hw_sim.yaml", "scenarios/demo.yaml"):
+        for sub in ("launch/demo.launch.py", "config/hw_sim.yaml", "config/graph.yaml", "scenarios/demo.yaml"):
             assert (share / sub).exists(), sub
 
 

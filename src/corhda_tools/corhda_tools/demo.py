@@ -30,7 +30,7 @@ from pathlib import Path
 from corhda_control.params import KINDS as CONTROLLER_KINDS
 from corhda_tools.launch_env import reserved_domain_id
 from corhda_tools.launcher import GraphError, GraphLauncher, say
-from corhda_tools.scenario import NodeSpec, Scenario, ScenarioError, load_scenario
+from corhda_tools.scenario import Scenario, ScenarioError, load_scenario, table_node
 
 
 @dataclass
@@ -217,14 +217,13 @@ def with_ads_bridge(sc: Scenario, address: str | None = None) -> Scenario:
         except emu.EmulatorError as exc:
             raise ScenarioError(f"--bridge ads: {exc}") from None
     robot = str(p.get("robot", "corhda"))
-    emulator = NodeSpec(name="plc_emulator", package="corhda_bridge", executable="plc_emulator",
-                        parameters={"address": address, "mode": "deterministic", "axes": robot,
-                                    **{k: p[k] for k in _EMULATOR_OF_HW_SIM if k in p}})
-    bridge = NodeSpec(name="ads_bridge", package="corhda_bridge", executable="ads_bridge",
-                      parameters={"plc_address": address, "mode": "deterministic", "axes": robot,
-                                  "publish_clock": True,        # hw_sim's default: the graph's /clock
-                                  "use_sim_time": False, **{k: p[k] for k in _BRIDGE_OF_HW_SIM if k in p}},
-                      wait_for=hw.wait_for)
+    emulator = table_node("plc_emulator", parameters={"address": address, "mode": "deterministic", "axes": robot,
+                                                      **{k: p[k] for k in _EMULATOR_OF_HW_SIM if k in p}})
+    bridge = table_node("ads_bridge",
+                        parameters={"plc_address": address, "mode": "deterministic", "axes": robot,
+                                    "publish_clock": True,        # hw_sim's default: the graph's /clock
+                                    "use_sim_time": False, **{k: p[k] for k in _BRIDGE_OF_HW_SIM if k in p}},
+                        wait_for=hw.wait_for)
     rest = tuple(n for n in sc.nodes if n.name not in ("hw_sim", "plc_emulator", "ads_bridge"))
     topics = [t for t in sc.record.get("topics") or [] if t != "drive/record"]
     if topics and "drive/path" not in topics:
@@ -260,8 +259,8 @@ def with_foxglove(sc: Scenario, port: int) -> Scenario:
     except ValueError as exc:
         raise ScenarioError(f"--foxglove: {exc}") from None
     sim = next((n.parameters.get("use_sim_time", True) for n in sc.nodes if n.name == "tf_publisher"), True)
-    spec = NodeSpec(name=FOXGLOVE_NODE, package="corhda_tools", executable="foxglove_live",
-                    parameters={"port": int(port), "use_sim_time": bool(sim)}, niceness=BACKGROUND_NICENESS)
+    spec = table_node(FOXGLOVE_NODE, parameters={"port": int(port), "use_sim_time": bool(sim)},
+                      niceness=BACKGROUND_NICENESS)
     return replace(sc, nodes=(*without_node(sc, FOXGLOVE_NODE).nodes, spec))
 
 

@@ -23,7 +23,9 @@
 
 Also the fixture of the integration tests (each on its own ROS_DOMAIN_ID).
 
-The scenario model (YAML, params files) is corhda_tools.scenario; executables
+Which nodes are managed and which class composes each executable is the graph table's
+(corhda_bringup/config/graph.yaml, read by corhda_tools.scenario.graph_table). The scenario model
+(YAML, params files) is corhda_tools.scenario; executables
 are found by corhda_tools.ament_lookup (shared with the ros2 fallback, which this does not import);
 the children's environment is corhda_tools.launch_env.
 """
@@ -47,7 +49,7 @@ from corhda_ros import ros_contract as rc
 from corhda_ros.process import die_with_parent
 from corhda_tools.ament_lookup import PackageLookupError, resolve_executable
 from corhda_tools.launch_env import ros_env, wait_until
-from corhda_tools.scenario import NodeSpec, Scenario, ScenarioError
+from corhda_tools.scenario import GRAPH_TABLE, NodeSpec, Scenario, ScenarioError, table_entry
 
 _OUTPUT_LOCK = threading.Lock()
 
@@ -65,20 +67,11 @@ class GraphError(RuntimeError):
     pass
 
 
-# executable -> composable node class (for composed mode)
-COMPOSABLE = {
-    ("corhda_hw_sim", "hw_sim"): "corhda_hw_sim.hw_sim_node:HwSimNode",
-    ("corhda_control", "hybrid_controller"): "corhda_control.hybrid_controller_node:HybridControllerNode",
-    ("corhda_trajectory", "trajectory_node"): "corhda_trajectory.trajectory_node:TrajectoryNode",
-    ("corhda_fd", "force_distribution_node"): "corhda_fd.force_distribution_node:ForceDistributionNode",
-    ("corhda_tools", "pick_pose_publisher"): "corhda_tools.pick_pose_publisher:PickPosePublisher",
-    ("corhda_tools", "marker_publisher"): "corhda_tools.marker_publisher:MarkerPublisher",
-    ("corhda_tools", "tf_publisher"): "corhda_tools.tf_publisher:TfPublisher",
-}
-
-
-# managed (lifecycle) executables: started with autostart false, driven by the launcher
-MANAGED = {("corhda_hw_sim", "hw_sim"), ("corhda_bridge", "ads_bridge"), ("corhda_control", "hybrid_controller")}
+def managed(spec: NodeSpec) -> bool:
+    """A managed (lifecycle) node, by the graph table's entry of its executable: started with autostart
+    false and driven by the launcher (whatever the scenario calls the node)."""
+    entry = table_entry(spec.package, spec.executable)
+    return entry is not None and entry.managed
 
 
 def _params_file(spec: NodeSpec, directory: Path) -> Path:
@@ -179,7 +172,7 @@ class GraphLauncher:
 
     def _start_node(self, n: NodeSpec, env: dict[str, str]) -> None:
         exe = resolve_executable(n.package, n.executable)
-        if (n.package, n.executable) in MANAGED:
+        if managed(n):
             n = replace(n, parameters={**n.parameters, "autostart": False})   # we drive its lifecycle
         cmd = [*n.prefix, str(exe), "--ros-args", "-r", f"__node:={n.name}",
                "-r", f"__ns:={rc.node_namespace(self.namespace)}",
@@ -194,10 +187,12 @@ class GraphLauncher:
 
     @staticmethod
     def _class_of(n: NodeSpec) -> str:
-        key = (n.package, n.executable)
-        if key not in COMPOSABLE:
-            raise GraphError(f"node {n.name}: {n.package}/{n.executable} cannot be composed")
-        return COMPOSABLE[key]
+        """The composable class of the node's executable (the graph table's ``composable``)."""
+        entry = table_entry(n.package, n.executable)
+        if entry is None or not entry.composable:
+            raise GraphError(f"node {n.name}: {n.package}/{n.executable} cannot be composed (no composable class "
+                             f"in the graph table, {GRAPH_TABLE})")
+        return entry.composable
 
     def _spawn(self, name: str, cmd: list[str], env: dict[str, str], niceness: int = 0) -> None:
         # own process group (the launcher signals each group), and SIGTERM from the kernel if the
@@ -265,7 +260,7 @@ class GraphLauncher:
         """Managed nodes the launcher drives (separate processes; composed nodes start themselves)."""
         if self.composed:
             return []
-        return [n.name for n in self.nodes if (n.package, n.executable) in MANAGED]
+        return [n.name for n in self.nodes if managed(n)]
 
     def _with_probe(self, fn):
         import rclpy
