@@ -252,6 +252,7 @@ def test_two_namespaced_graphs_run_side_by_side(ros_domain, tmp_path):
             truth_rows = {ns: p.truth_rows for ns, p in probes.items()}
             epochs = {ns: {e for e, _t in p.drive_states} for ns, p in probes.items()}
             paths = {ns: _pick_point_path(p.truth_pose()) for ns, p in probes.items()}
+            truth_origin = {ns: p.truth_pose()[:, :3] for ns, p in probes.items()}        # O' of its truth
             gaps = {ns: int(np.count_nonzero(np.diff(np.asarray(p.truth_ticks)) != 1)) for ns, p in probes.items()}
             stray = [s.name for s in PER_GRAPH_TOPICS if node.count_publishers(s.name)]
             tf_pairs = {pair: np.asarray(rows) for pair, rows in tfp.tf.items()}
@@ -288,13 +289,15 @@ def test_two_namespaced_graphs_run_side_by_side(ros_domain, tmp_path):
     assert tfp.static == {(rc.WORLD_FRAME, f"{ns}/{rc.FIXED_FRAME}") for ns in PICKS}, tfp.static
     assert set(tf_pairs) == {(f"{ns}/{rc.FIXED_FRAME}", f"{ns}/{rc.EE_FRAME}") for ns in PICKS}, set(tf_pairs)
     assert tfp.marker_frames == {ns: {f"{ns}/{rc.FIXED_FRAME}"} for ns in PICKS}, tfp.marker_frames
+    from scipy.spatial import cKDTree
+
     offset = np.asarray(load_robot("corhda").geometry.pick_offset_m, dtype=float)
-    for ns, pick in PICKS.items():
+    for ns in PICKS:
         other = PICKS["robot_b" if ns == "robot_a" else "robot_a"]
         path = tf_pairs[(f"{ns}/{rc.FIXED_FRAME}", f"{ns}/{rc.EE_FRAME}")]     # O' (the picks are upright)
-        # its own EE: near its own pick (the truth above: within 2 cm), never near the other's. TF is a
-        # stream of samples a loaded machine may thin out around the pick's 0.1 s dwell (CI, slow day:
-        # the nearest sample 3.9 cm away), so "near" is a quarter of the distance between the two picks
-        near = 0.25 * float(np.linalg.norm(np.asarray(pick) - np.asarray(other)))
-        assert np.min(np.linalg.norm(path + offset - np.asarray(pick), axis=1)) < near, ns
+        # its own EE: every TF sample is a pose of its own plant's truth (which went to its own pick,
+        # above), and none is near the other's pick. Not "a TF sample near its own pick": TF is a stream
+        # a loaded machine may thin out around the pick's 0.1 s dwell (nearest samples 3.9-9.2 cm away)
+        off_truth, _ = cKDTree(truth_origin[ns]).query(path)
+        assert float(np.max(off_truth)) < 1e-3, (ns, float(np.max(off_truth)), len(path))
         assert np.min(np.linalg.norm(path + offset - np.asarray(other), axis=1)) > 0.1, ns
