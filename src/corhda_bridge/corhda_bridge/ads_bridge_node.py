@@ -229,13 +229,7 @@ class AdsBridgeNode(ManagedNode):
         return TransitionCallbackReturn.SUCCESS
 
     def _teardown(self) -> None:
-        for e in self._entities:
-            try:
-                self.destroy_publisher(e) if hasattr(e, "publish") else (
-                    self.destroy_subscription(e) if hasattr(e, "topic_name") else self.destroy_timer(e))
-            except Exception:  # noqa: BLE001 - best effort on the way down
-                pass
-        self._entities = []
+        self.destroy_entities(self._entities)
         if self.loop is not None:
             self.loop.link.close()
 

@@ -364,15 +364,7 @@ class HybridControllerNode(ManagedNode):
         return TransitionCallbackReturn.SUCCESS
 
     def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
-        for e in self._entities:
-            for destroy in (self.destroy_publisher, self.destroy_subscription, self.destroy_service,
-                            self.destroy_client, self.destroy_timer):
-                try:
-                    if destroy(e):
-                        break
-                except Exception:  # noqa: BLE001 - wrong kind of entity: try the next
-                    continue
-        self._entities = []
+        self.destroy_entities(self._entities)
         self.link.forget()                                             # the next run re-homes
         return TransitionCallbackReturn.SUCCESS
 

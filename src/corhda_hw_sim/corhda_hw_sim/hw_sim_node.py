@@ -290,14 +290,7 @@ class HwSimNode(ManagedNode):
         return TransitionCallbackReturn.SUCCESS
 
     def _destroy_entities(self) -> None:
-        for e in self._entities:
-            try:
-                self.destroy_publisher(e) if hasattr(e, "publish") else (
-                    self.destroy_subscription(e) if hasattr(e, "topic_name") else (
-                        self.destroy_timer(e) if hasattr(e, "timer_period_ns") else self.destroy_service(e)))
-            except Exception:  # noqa: BLE001 - best effort on the way down
-                pass
-        self._entities = []
+        self.destroy_entities(self._entities)
 
     def _configure(self) -> None:
         gp = self.get_parameter

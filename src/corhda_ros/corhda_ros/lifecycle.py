@@ -35,3 +35,16 @@ class ManagedNode(LifecycleNode):
         if self._state_machine.current_state[0] == STATE_FINALIZED:
             self.finalized = True
         return result
+
+    def destroy_entities(self, entities: list) -> None:
+        """Destroy what a transition made (publishers, subscriptions, services, clients, timers: each
+        by the destroyer that knows it), best effort on the way down, and empty ``entities``."""
+        for e in entities:
+            for destroy in (self.destroy_publisher, self.destroy_subscription, self.destroy_service,
+                            self.destroy_client, self.destroy_timer):
+                try:
+                    if destroy(e):
+                        break
+                except Exception:  # noqa: BLE001 - not this kind of entity, or the context is gone
+                    continue
+        entities.clear()
