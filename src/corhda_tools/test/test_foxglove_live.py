@@ -83,6 +83,10 @@ def test_host_and_port_checks(monkeypatch):
             fl.check_port(bad)
 
 
+#: how much a loaded machine may bunch the client's arrivals of the live view [s]
+BUNCHING_S = 0.25
+
+
 def test_decimator_keeps_the_rate_on_a_jittery_flow():
     rng = np.random.default_rng(1)
     d = fl.Decimator(1 / 50)
@@ -413,9 +417,12 @@ def test_live_view_messages_are_the_bags(live_demo):
     ticks = [int(m.first_tick) for m in gt]
     assert np.all(np.diff(ticks) > 0)
     assert all(m.num_ticks >= 1 and len(m.true_tension_n) == 8 * m.num_ticks for m in gt)
-    for topic in (rc.GROUND_TRUTH.name, rc.CONTROLLER_STATUS.name):        # decimated to <= 50 per wall second
+    # decimated to <= 50 per wall second of the server's arrivals (the rule: test_decimator_keeps_the_rate_on_a_
+    # jittery_flow). Seen here at the client, whose arrivals a loaded machine bunches: the WebSocket frames
+    # of a short session came in bursts (CI, slow day: 31 in 0.55 s), hence an allowance of BUNCHING_S
+    for topic in (rc.GROUND_TRUTH.name, rc.CONTROLLER_STATUS.name):
         t = s.arrivals[topic]
-        assert len(t) <= fl.DEFAULT_RATE_HZ * (t[-1] - t[0]) + 3, (topic, len(t), t[-1] - t[0])
+        assert len(t) <= fl.DEFAULT_RATE_HZ * (t[-1] - t[0] + BUNCHING_S) + 1, (topic, len(t), t[-1] - t[0])
     # log times are the ROS (sim) time at arrival, within the run's sim time
     stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in gt]
     logs = [t for t, _ in s.messages[rc.GROUND_TRUTH.name]]
