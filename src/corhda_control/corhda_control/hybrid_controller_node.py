@@ -105,7 +105,6 @@ _PREPARE_MODULES = ("corhda_control.executor", "corhda_control.hce", "corhda_con
 #: the `controller` values of old (the node took its own names until [U6]) -> the kind that replaced them
 RENAMED_KINDS = {"hc_e": "hce", "hc_e_thesis": "hce_thesis", "hc_e_no_friction": "hce_nofriction",
                  "hc_f": "hcf", "hc_tau": "hctau"}
-MODES = ("lockstep", "realtime")
 #: parameters the node no longer has -> what replaced them (a launch file still setting one is refused)
 REMOVED_PARAMETERS = {"lockstep": "mode (lockstep | realtime)"}
 _MODE = {"PC": ControllerStatus.MODE_POSITION, "FC": ControllerStatus.MODE_FORCE}
@@ -185,7 +184,7 @@ class HybridControllerNode(ManagedNode):
             raise ValueError(f"controller must be one of {', '.join(KINDS)}, got {kind_name!r}")
         self.kind_name = kind_name
         self.mode = str(gp("mode").value)
-        if self.mode not in MODES:
+        if self.mode not in rc.DRIVE_MODES:
             raise ValueError(f"mode must be 'lockstep' or 'realtime', got {self.mode!r}")
         self.robot = load_robot(gp("robot").value)
         force_pairs = declare_force_pair_parameters(self, self.robot)

@@ -294,7 +294,7 @@ class HwSimNode(ManagedNode):
 
     def _configure(self) -> None:
         gp = self.get_parameter
-        if self.mode not in ("lockstep", "realtime"):
+        if self.mode not in rc.DRIVE_MODES:
             raise ValueError(f"mode must be 'lockstep' or 'realtime', got {self.mode!r}")
         self.plant = Plant(gp("profile").value, ee=gp("ee").value or None)
         self.m = self.plant.m

@@ -25,6 +25,8 @@ EE_FRAME = "ee"
 
 
 DEFAULT_NAMESPACE = "corhda"
+#: how a drive side is paced: the `mode` parameter of hw_sim, a servo bridge and the controller
+DRIVE_MODES = ("lockstep", "realtime")
 
 
 def resolve(name: str, namespace: str = DEFAULT_NAMESPACE) -> str:

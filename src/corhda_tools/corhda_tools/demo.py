@@ -28,6 +28,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from corhda_control.params import KINDS as CONTROLLER_KINDS
+from corhda_ros import ros_contract as rc
 from corhda_tools.launch_env import reserved_domain_id
 from corhda_tools.launcher import GraphError, GraphLauncher, say
 from corhda_tools.scenario import Scenario, ScenarioError, load_scenario, table_node
@@ -127,7 +128,7 @@ def configure(sc: Scenario, picks: int | None = None, rate_per_min: float | None
             p["seed"] = int(seed)
         sc = _set_params(sc, "pick_pose_publisher", **p)
     if mode is not None:
-        if mode not in ("lockstep", "realtime"):
+        if mode not in rc.DRIVE_MODES:
             raise ScenarioError(f"mode must be lockstep or realtime, got {mode!r}")
         realtime = mode == "realtime"
         sc = _set_params(sc, "hw_sim", mode=mode, publish_clock=not realtime)
@@ -307,7 +308,6 @@ def run_demo(sc: Scenario, out: Path, composed: bool | None = None, timeout_s: f
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
 
-    from corhda_ros import ros_contract as rc
     from corhda_ros.ros_qos import qos_for
 
     if replay_picks is not None:
@@ -581,7 +581,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--picks-file", help="CSV (x,y,z[,qx,qy,qz,qw]) or YAML of pick poses instead of sampling")
     p.add_argument("--rate", type=float, help="pick poses per minute (default 100)")
     p.add_argument("--cycle-time", type=float, help="planned cycle time [s] (default 0.6)")
-    p.add_argument("--mode", choices=("lockstep", "realtime"), help="plant timing (default lockstep)")
+    p.add_argument("--mode", choices=rc.DRIVE_MODES, help="plant timing (default lockstep)")
     p.add_argument("--controller", metavar="KIND",
                    help=f"controller kind: {', '.join(CONTROLLER_KINDS)} (default hce; another is refused)")
     p.add_argument("--seed", type=int, help="seed of the sampled pick poses")
