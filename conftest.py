@@ -5,7 +5,7 @@ The `ros` marker is kept true (pytest.ini): a test that starts a DDS participant
 - at collection, a test using the `ros_domain`/`ros_context` fixtures without the marker is an error;
 - at run time, a test without the marker may not initialise an rclpy context in this process, and its
   child processes get ROS_DOMAIN_ID set to a non-number (rcl refuses to initialise) and CORHDA_NO_DDS
-  (corhda_tools.launch_env.reserved_domain_id refuses, e.g. in a `corhda demo` child).
+  (corhda_launch.launch_env.reserved_domain_id refuses, e.g. in a `corhda demo` child).
 """
 
 from __future__ import annotations
@@ -77,7 +77,7 @@ def pytest_runtest_teardown(item: pytest.Item):
 def ros_domain():
     """A free ROS_DOMAIN_ID for this test (localhost-only discovery is enforced by the env);
     CORHDA_TEST_DOMAINS=LOW-HIGH narrows the range (default 1-100)."""
-    from corhda_tools.launch_env import reserved_domain_id
+    from corhda_launch.launch_env import reserved_domain_id
 
     with reserved_domain_id(*domain_range_from_env(os.environ.get("CORHDA_TEST_DOMAINS", "1-100"))) as dom:
         yield dom

@@ -154,7 +154,7 @@ def live(seconds: float, tmp: Path, mode: str) -> None:
     from rclpy.context import Context
 
     from corhda_bag import bag as cb
-    from corhda_tools.launch_env import reserved_domain_id, ros_env
+    from corhda_launch.launch_env import reserved_domain_id, ros_env
 
     with reserved_domain_id() as dom:
         ctx = Context()

@@ -72,9 +72,9 @@ def drive(reliable: bool, depth: int, executor: str, seconds: float, domain: int
     from rclpy.context import Context
     from rclpy.experimental import EventsExecutor
 
+    from corhda_launch.launch_env import ros_env, wait_until
     from corhda_ros import ros_contract as rc
     from corhda_ros.msg_conv import fill_drive_state_msg
-    from corhda_tools.launch_env import ros_env, wait_until
 
     env = ros_env(domain)
     peer = subprocess.Popen([sys.executable, __file__, "--echo", str(int(reliable)), str(depth), executor],
@@ -145,7 +145,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=8.0)
     a = ap.parse_args()
-    from corhda_tools.launch_env import reserved_domain_id
+    from corhda_launch.launch_env import reserved_domain_id
 
     rows = []
     for executor in ("events", "single"):

@@ -122,9 +122,9 @@ VARIANTS = {"reliable, UDP": (False, None), "best effort, UDP": (True, None),
 
 
 def run(domain: int, best_effort: bool, profile: str | None) -> np.ndarray:
+    from corhda_launch.launch_env import ros_env
     from corhda_ros.process import die_with_parent
     from corhda_ros.transport import PROFILES_ENV
-    from corhda_tools.launch_env import ros_env
 
     env = ros_env(domain)                           # names the project's profile
     if profile is not None:
@@ -151,7 +151,7 @@ def main() -> None:
         sys.exit(drive())
     if a.rounds < 1 or not 0 <= a.busy <= 8:
         sys.exit("bench_drive_transport: --rounds >= 1 and --busy 0..8")
-    from corhda_tools.launch_env import reserved_domain_id
+    from corhda_launch.launch_env import reserved_domain_id
     from corhda_tools.testing import busy_loops
 
     joins = sum(1 for _, act in SCHEDULE if act == "start")

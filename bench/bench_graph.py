@@ -13,9 +13,9 @@ import argparse
 import re
 import time
 
-from corhda_tools.launch_env import reserved_domain_id
-from corhda_tools.launcher import GraphLauncher
-from corhda_tools.scenario import parse_scenario
+from corhda_launch.launch_env import reserved_domain_id
+from corhda_launch.launcher import GraphLauncher
+from corhda_launch.scenario import parse_scenario
 
 
 def scenario(mode: str) -> dict:

@@ -89,9 +89,9 @@ def main() -> int:
     from corhda_msgs.msg import TrajectoryChunk
     from rclpy.serialization import serialize_message
 
+    from corhda_launch.launch_env import reserved_domain_id, ros_env
     from corhda_ros import ros_contract as rc
     from corhda_ros.process import die_with_parent
-    from corhda_tools.launch_env import reserved_domain_id, ros_env
 
     def interrupted(signum, _frame) -> None:
         raise KeyboardInterrupt(signal.Signals(signum).name)

@@ -29,8 +29,8 @@ from pathlib import Path
 import numpy as np
 
 from corhda_control.params import realtime_lookahead_ticks
+from corhda_launch.scenario import load_scenario
 from corhda_tools.demo import configure, default_scenario_path, run_demo
-from corhda_tools.scenario import load_scenario
 from corhda_tools.testing import busy_loops
 
 

@@ -451,11 +451,11 @@ def main() -> int:
     import rclpy.executors  # noqa: F401
 
     from corhda_control.params import realtime_lookahead_ticks
+    from corhda_launch.launch_env import reserved_domain_id
+    from corhda_launch.launcher import GraphLauncher
+    from corhda_launch.scenario import Scenario, load_scenario
     from corhda_ros.ros_qos import fifo_allowed
     from corhda_tools.demo import configure, default_scenario_path, run_demo
-    from corhda_tools.launch_env import reserved_domain_id
-    from corhda_tools.launcher import GraphLauncher
-    from corhda_tools.scenario import Scenario, load_scenario
     from corhda_tools.slow_day import cpu_reference
 
     for sg in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):

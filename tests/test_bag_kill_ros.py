@@ -16,8 +16,8 @@ from rosbags.rosbag2 import Reader
 
 from corhda_bag import bag as cb
 from corhda_bag.bag_reindex import MCAP_CHUNK_BYTES, MCAP_MESSAGE_OVERHEAD, complete_messages, reindex
+from corhda_launch.launch_env import ros_env, wait_until
 from corhda_ros import ros_contract as rc
-from corhda_tools.launch_env import ros_env, wait_until
 
 pytestmark = pytest.mark.ros
 

@@ -18,8 +18,8 @@ import yaml
 
 from corhda_bag import bag as cb
 from corhda_bag.testing import bag_drive_state
+from corhda_launch.launch_env import ros_env, wait_until
 from corhda_ros import ros_contract as rc
-from corhda_tools.launch_env import ros_env, wait_until
 
 pytestmark = pytest.mark.ros
 

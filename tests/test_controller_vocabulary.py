@@ -34,8 +34,8 @@ def test_the_bringup_config_and_the_demo_give_the_controller_its_kind_and_mode()
     import yaml
 
     from corhda_control.params import KINDS
+    from corhda_launch.scenario import load_scenario
     from corhda_tools.demo import configure
-    from corhda_tools.scenario import load_scenario
 
     cfg = yaml.safe_load((ROOT / "src" / "corhda_bringup" / "config" / "hybrid_controller.yaml").read_text())
     assert cfg["/**"]["ros__parameters"]["controller"] in KINDS

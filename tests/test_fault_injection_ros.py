@@ -16,10 +16,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from corhda_launch.launch_env import ros_env, wait_until
+from corhda_launch.launcher import GraphLauncher
+from corhda_launch.scenario import parse_scenario
 from corhda_ros import ros_contract as rc
-from corhda_tools.launch_env import ros_env, wait_until
-from corhda_tools.launcher import GraphLauncher
-from corhda_tools.scenario import parse_scenario
 from corhda_tools.testing import GraphProbe, PickSender
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
@@ -462,7 +462,7 @@ def _managed_pair(ros_domain: int, tmp_path: Path):
 
 
 def test_lifecycle_drives_enable_only_while_the_controller_is_active(ros_domain, tmp_path):
-    from corhda_tools.lifecycle import change_state, get_state
+    from corhda_launch.lifecycle import change_state, get_state
 
     with _managed_pair(ros_domain, tmp_path) as (g, probe, ex):
         for name in ("hw_sim", "hybrid_controller"):
@@ -487,7 +487,7 @@ def test_an_invalid_lifecycle_transition_is_refused_and_a_finalized_node_exits(r
     """cleanup to the active controller, activate to an active hw_sim, deactivate to an unconfigured
     node: refused (success false, a logged reason), nothing changes, no process dies. shutdown
     finalizes the node and its process exits; the launcher notices it."""
-    from corhda_tools.lifecycle import LifecycleError, change_state, get_state
+    from corhda_launch.lifecycle import LifecycleError, change_state, get_state
 
     with _managed_pair(ros_domain, tmp_path) as (g, probe, ex):
         with pytest.raises(LifecycleError, match="deactivate failed"):
@@ -625,7 +625,7 @@ def test_the_demo_ends_with_the_reason_when_the_controller_stops_the_robot(tmp_p
     for picks the faulted controller will never run."""
     from corhda_msgs.srv import InjectFault
 
-    from corhda_tools.launch_env import reserved_domain_id
+    from corhda_launch.launch_env import reserved_domain_id
 
     with reserved_domain_id() as dom:
         env = ros_env(dom)

@@ -13,9 +13,9 @@ from pathlib import Path
 
 import pytest
 
+from corhda_launch.launcher import GraphError, GraphLauncher
+from corhda_launch.scenario import load_scenario, parse_scenario
 from corhda_tools.demo import configure, run_demo
-from corhda_tools.launcher import GraphError, GraphLauncher
-from corhda_tools.scenario import load_scenario, parse_scenario
 
 pytestmark = pytest.mark.ros
 ROOT = Path(__file__).resolve().parents[1]

@@ -83,8 +83,17 @@ def helper_imports(src: Path = SRC) -> list[str]:
 
 def import_graph(pkg_dir: Path, src: Path = SRC) -> dict[str, set[str]]:
     """Module -> the modules of the same package it imports (the package's __init__ left out)."""
-    files = {module_name(p, src): p for p in sorted(pkg_dir.rglob("*.py"))
-             if not TEST_DIRS & set(p.relative_to(pkg_dir).parts)}
+    return _graph({module_name(p, src): p for p in sorted(pkg_dir.rglob("*.py"))
+                   if not TEST_DIRS & set(p.relative_to(pkg_dir).parts)}, src)
+
+
+def workspace_graph(src: Path = SRC) -> dict[str, set[str]]:
+    """Module -> the first-party modules it imports, of any package (each package's __init__ left out)."""
+    return _graph({module_name(p, src): p for d in python_packages(src).values() for p in sorted(d.rglob("*.py"))
+                   if not TEST_DIRS & set(p.relative_to(d).parts)}, src)
+
+
+def _graph(files: dict[str | None, Path], src: Path) -> dict[str, set[str]]:
     mods = {m for m in files if m and "." in m}
     graph: dict[str, set[str]] = {}
     for mod in mods:
@@ -142,7 +151,7 @@ def describe(graph: dict[str, set[str]], comp: frozenset[str]) -> str:
 def test_production_code_imports_no_test_helper() -> None:
     bad = helper_imports()
     assert not bad, ("production code imports a test helper (move what it needs into a production module, "
-                     "e.g. corhda_tools.launch_env):\n" + "\n".join(bad))
+                     "e.g. corhda_launch.launch_env):\n" + "\n".join(bad))
 
 
 @pytest.mark.parametrize("pkg", sorted(python_packages()))
@@ -154,11 +163,24 @@ def test_no_import_cycle_inside_a_package(pkg: str) -> None:
 
 def test_launcher_and_ros2_fallback_import_neither_way() -> None:
     """The launcher and the ros2 fallback share ament_lookup / scenario; neither imports the other."""
-    graph = import_graph(python_packages()["corhda_tools"])
-    assert "corhda_tools.ros2_fallback" not in graph["corhda_tools.launcher"]
-    assert "corhda_tools.launcher" not in graph["corhda_tools.ros2_fallback"]
-    for shared in ("corhda_tools.ament_lookup", "corhda_tools.scenario", "corhda_tools.launch_env"):
-        assert not graph[shared] & {"corhda_tools.launcher", "corhda_tools.ros2_fallback", "corhda_tools.testing"}
+    graph = workspace_graph()
+    assert "corhda_tools.ros2_fallback" not in graph["corhda_launch.launcher"]
+    assert "corhda_launch.launcher" not in graph["corhda_tools.ros2_fallback"]
+    for shared in ("corhda_launch.ament_lookup", "corhda_launch.scenario", "corhda_launch.launch_env"):
+        assert not graph[shared] & {"corhda_launch.launcher", "corhda_tools.ros2_fallback", "corhda_tools.testing"}
+
+
+def test_no_import_cycle_between_packages() -> None:
+    """The packages import each other along a DAG: no package reaches itself through another's modules
+    (package.xml declares each import, and colcon refuses a circle there; this names the modules)."""
+    graph = workspace_graph()
+    pkg_graph: dict[str, set[str]] = {}
+    for mod, deps in graph.items():
+        pkg_graph.setdefault(mod.split(".")[0], set()).update(d.split(".")[0] for d in deps)
+    for pkg, deps in pkg_graph.items():
+        deps.discard(pkg)
+    found = cycles(pkg_graph)
+    assert not found, "package import circle(s): " + "; ".join(describe(pkg_graph, c) for c in found)
 
 
 def test_known_cycles_are_still_there() -> None:

@@ -349,8 +349,8 @@ def test_demo_options_are_checked_before_any_node_starts(tmp_path, capsys):
 
 
 def test_the_demo_lookahead_option_is_bounded_and_reaches_the_controller():
+    from corhda_launch.scenario import ScenarioError, load_scenario
     from corhda_tools.demo import configure
-    from corhda_tools.scenario import ScenarioError, load_scenario
 
     sc = load_scenario(ROOT / "scenarios" / "demo.yaml")
     ctl = next(n for n in configure(sc, lookahead_ticks=3).nodes if n.name == "hybrid_controller")
@@ -361,8 +361,8 @@ def test_the_demo_lookahead_option_is_bounded_and_reaches_the_controller():
 
 
 def test_realtime_without_fifo_gives_the_drive_pair_short_slices_and_lowers_the_other_nodes():
+    from corhda_launch.scenario import load_scenario
     from corhda_tools.demo import BACKGROUND_NICENESS, ONE_KHZ_NODES, REALTIME_SLICE_US, configure
-    from corhda_tools.scenario import load_scenario
 
     sc = load_scenario(ROOT / "scenarios" / "demo.yaml")
     normal = {n.name: n for n in configure(sc, mode="realtime", sched_priority=0).nodes}
@@ -380,8 +380,8 @@ def test_realtime_without_fifo_gives_the_drive_pair_short_slices_and_lowers_the_
 
 
 def test_a_realtime_recording_takes_the_drive_record_in_place_of_the_1khz_drive_pair():
+    from corhda_launch.scenario import load_scenario
     from corhda_tools.demo import REALTIME_UNRECORDED, configure
-    from corhda_tools.scenario import load_scenario
 
     sc = load_scenario(ROOT / "scenarios" / "demo.yaml")
     assert set(REALTIME_UNRECORDED) <= set(sc.record["topics"]) and "drive/record" in sc.record["topics"]
@@ -393,7 +393,7 @@ def test_a_realtime_recording_takes_the_drive_record_in_place_of_the_1khz_drive_
 
 
 def test_a_node_niceness_outside_0_to_19_is_refused_by_name():
-    from corhda_tools.scenario import ScenarioError, parse_scenario
+    from corhda_launch.scenario import ScenarioError, parse_scenario
 
     node = {"name": "hw_sim", "package": "corhda_hw_sim", "executable": "hw_sim"}
     assert parse_scenario({"name": "ok", "nodes": [{**node, "niceness": 7}]}).nodes[0].niceness == 7

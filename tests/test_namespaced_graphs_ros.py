@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 
 from corhda_kinematics.robot import load_robot
+from corhda_launch.launcher import GraphLauncher
+from corhda_launch.scenario import parse_scenario
 from corhda_ros import ros_contract as rc
-from corhda_tools.launcher import GraphLauncher
-from corhda_tools.scenario import parse_scenario
 from corhda_tools.testing import GraphProbe, PickSender
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
@@ -103,7 +103,7 @@ def test_composed_graph_takes_its_namespace_clock(ros_domain, tmp_path):
         shared = node.create_publisher(Clock, rc.CLOCK.topic, qos_for(rc.CLOCK))
         node.create_subscription(MarkerArray, rc.MARKERS.in_namespace("robot_a"), lambda m: stamps.extend(
             _seconds(mk.header.stamp) for mk in m.markers), qos_for(rc.MARKERS))
-        from corhda_tools.launch_env import wait_until
+        from corhda_launch.launch_env import wait_until
 
         with GraphLauncher(sc, domain_id=ros_domain, log_dir=tmp_path, echo=False) as g:
             g.wait_ready(120.0)

@@ -12,8 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from corhda_launch.launch_env import ros_env, wait_until
 from corhda_ros import ros_contract as rc
-from corhda_tools.launch_env import ros_env, wait_until
 from corhda_tools.testing import stop_process
 
 pytestmark = pytest.mark.ros

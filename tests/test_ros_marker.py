@@ -37,7 +37,7 @@ def test_a_test_without_the_marker_initialises_no_rclpy_context_here_or_in_a_chi
     import rclpy
     from rclpy.context import Context
 
-    from corhda_tools.launch_env import reserved_domain_id
+    from corhda_launch.launch_env import reserved_domain_id
 
     with pytest.raises(RuntimeError, match=r"test_ros_marker\.py::.* is not marked @pytest.mark.ros"):
         rclpy.init(context=Context())

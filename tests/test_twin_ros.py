@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from corhda_launch.scenario import load_scenario
 from corhda_tools.demo import configure, run_demo
-from corhda_tools.scenario import load_scenario
 
 pytestmark = pytest.mark.ros
 ROOT = Path(__file__).resolve().parents[1]

@@ -24,6 +24,7 @@
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>corhda_tools</test_depend>
+  <test_depend>corhda_launch</test_depend>
   <test_depend>corhda_bag</test_depend>
 
   <export>

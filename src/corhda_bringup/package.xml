@@ -16,6 +16,7 @@
   <exec_depend>corhda_control</exec_depend>
   <exec_depend>corhda_fd</exec_depend>
   <exec_depend>corhda_trajectory</exec_depend>
+  <exec_depend>corhda_launch</exec_depend>
   <exec_depend>corhda_tools</exec_depend>
 
   <test_depend>corhda_bridge</test_depend>

@@ -12,13 +12,13 @@
   <exec_depend>corhda_drive</exec_depend>
   <exec_depend>corhda_ros</exec_depend>
   <exec_depend>corhda_bag</exec_depend>
+  <exec_depend>corhda_launch</exec_depend>
   <exec_depend>corhda_trajectory</exec_depend>
   <exec_depend>corhda_fd</exec_depend>
   <exec_depend>corhda_hw_sim</exec_depend>
   <exec_depend>corhda_control</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
-  <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>

@@ -15,10 +15,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from corhda_launch.launch_env import ros_env
+from corhda_launch.launcher import GraphLauncher
+from corhda_launch.scenario import parse_scenario
 from corhda_ros.process import die_with_parent
-from corhda_tools.launch_env import ros_env
-from corhda_tools.launcher import GraphLauncher
-from corhda_tools.scenario import parse_scenario
 from corhda_tools.testing import GraphProbe, PickSender
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
@@ -27,7 +27,7 @@ F_MIN_N = 20.0
 
 
 def _exe(name: str) -> str:
-    from corhda_tools.ament_lookup import resolve_executable
+    from corhda_launch.ament_lookup import resolve_executable
 
     return str(resolve_executable("corhda_bridge", name))
 

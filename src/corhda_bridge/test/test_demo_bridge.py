@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 from corhda_bridge.plc_emulator import EmulatorError, free_address
+from corhda_launch.scenario import ScenarioError, load_scenario
 from corhda_tools.demo import configure, with_ads_bridge
-from corhda_tools.scenario import ScenarioError, load_scenario
 
 ROOT = Path(__file__).resolve().parents[3]
 DEMO = ROOT / "scenarios" / "demo.yaml"
@@ -98,7 +98,7 @@ def test_the_demo_over_ads_completes_its_picks_with_every_cable_taut(ros_domain,
     the end of tensioning (the controller's first hold) to the end of the run."""
     from corhda_bag.bag import read_messages
     from corhda_kinematics.robot import load_robot
-    from corhda_tools.launch_env import ros_env
+    from corhda_launch.launch_env import ros_env
 
     out = tmp_path / "bag"
     env = ros_env(ros_domain)

@@ -9,13 +9,13 @@ import pytest
 import yaml
 
 from corhda_bridge.plc_emulator import EmulatorError, _ros_parameters
-from corhda_tools.scenario import load_scenario
+from corhda_launch.scenario import load_scenario
 
 SCENARIO = Path(__file__).resolve().parents[1] / "scenarios" / "ads_demo.yaml"
 
 
 def test_the_ads_demo_scenario_loads_and_its_executables_resolve():
-    from corhda_tools.ament_lookup import resolve_executable
+    from corhda_launch.ament_lookup import resolve_executable
 
     sc = load_scenario(SCENARIO)
     names = [n.name for n in sc.nodes]

@@ -2,11 +2,11 @@
 # package, executable and lifecycle:
 # - the launch files (corhda_bringup.graph) start these names with these packages and executables,
 #   a managed node as a LifecycleNode driven through configure and activate;
-# - the project's launcher (`corhda launch`, `corhda demo`: corhda_tools.launcher) starts a managed
+# - the project's launcher (`corhda launch`, `corhda demo`: corhda_launch.launcher) starts a managed
 #   node with autostart false and drives it the same way, and composes a node by its `composable` class;
 # - a scenario's node of one of these names may leave out package and executable (they are taken
-#   from here); a scenario stating them otherwise is refused (corhda_tools.scenario).
-# Read through corhda_tools.scenario.graph_table (installed to share/corhda_bringup/config/).
+#   from here); a scenario stating them otherwise is refused (corhda_launch.scenario).
+# Read through corhda_launch.scenario.graph_table (installed to share/corhda_bringup/config/).
 #
 # managed: a lifecycle node (started with autostart false, configured and activated by its launcher,
 #   the drive side first). composable: module:Class of the node for composed mode (`composed: true`);

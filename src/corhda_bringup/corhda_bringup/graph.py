@@ -1,7 +1,7 @@
 """The CORHDA node graph as launch_ros actions, shared by the launch files of corhda_bringup.
 
 Each node's package, executable and lifecycle (managed or not) are the graph table's (this package's
-``config/graph.yaml``, read through corhda_tools.scenario.graph_table: the same table the project's
+``config/graph.yaml``, read through corhda_launch.scenario.graph_table: the same table the project's
 launcher and its scenarios read).
 Each node loads its params file from this package's ``config/`` (the same files the project's
 launcher reads for `corhda launch` and `make demo`), in the namespace given by the launch argument
@@ -31,9 +31,9 @@ from launch_ros.event_handlers import OnStateTransition
 from launch_ros.events.lifecycle import ChangeState
 from lifecycle_msgs.msg import Transition
 
+from corhda_launch.scenario import GRAPH_TABLE, GraphNode, graph_table
 from corhda_ros import ros_contract as rc
 from corhda_ros.transport import PROFILES_ENV, default_profile_path
-from corhda_tools.scenario import GRAPH_TABLE, GraphNode, graph_table
 
 DEFAULT_NAMESPACE = "corhda"
 

@@ -189,7 +189,7 @@ def _sequence(entities: list[Recorded]) -> list[tuple[str, str]]:
 
 
 def test_lifecycle_sequence_is_the_launchers(load_launch):
-    # configure both, then activate the drive side first (corhda_tools.launcher.wait_ready)
+    # configure both, then activate the drive side first (corhda_launch.launcher.wait_ready)
     for f in ("demo.launch.py", "sim.launch.py"):
         assert _sequence(load_launch(f)) == [("hw_sim", "configure"), ("hybrid_controller", "configure"),
                                              ("hw_sim", "activate"), ("hybrid_controller", "activate")]
@@ -236,7 +236,7 @@ def test_the_ads_bridges_parameters_are_declared_by_it(load_launch, ros_context)
 
 
 def _node_class(package: str, executable: str):
-    from corhda_tools.scenario import table_entry
+    from corhda_launch.scenario import table_entry
 
     module, cls = table_entry(package, executable).composable.split(":")
     return getattr(importlib.import_module(module), cls)
@@ -271,7 +271,7 @@ def test_every_parameter_is_declared_by_its_node(load_launch, ros_context):
 
 
 def test_the_launcher_reads_the_same_params_files(load_launch):
-    from corhda_tools.scenario import load_scenario
+    from corhda_launch.scenario import load_scenario
 
     sc = load_scenario(ROOT / "scenarios" / "demo.yaml")
     launched = _nodes(load_launch("demo.launch.py"))
@@ -288,8 +288,8 @@ def test_the_launcher_reads_the_same_params_files(load_launch):
 def test_the_launch_files_the_launcher_and_the_demo_agree_with_the_graph_table(load_launch):
     """One table: each node a launch file starts is the graph table's (package, executable, LifecycleNode
     where managed), the launcher manages the same nodes, and the demo scenario's nodes are the table's."""
-    from corhda_tools.launcher import managed
-    from corhda_tools.scenario import graph_table, load_scenario, parse_graph_table
+    from corhda_launch.launcher import managed
+    from corhda_launch.scenario import graph_table, load_scenario, parse_graph_table
 
     table = graph_table()
     assert dict(table) == dict(parse_graph_table(yaml.safe_load((PKG / "config" / "graph.yaml").read_text())))
@@ -352,8 +352,8 @@ NAMESPACES = ("corhda", "/corhda", "robot_b", "/robot_a", "lab/robot_c")
 
 def _launcher_clock(namespace: str, tmp_path: Path) -> str:
     """The topic the project's launcher gives a graph's /clock in ``namespace``."""
-    from corhda_tools.launcher import GraphLauncher
-    from corhda_tools.scenario import load_scenario
+    from corhda_launch.launcher import GraphLauncher
+    from corhda_launch.scenario import load_scenario
 
     sc = load_scenario(ROOT / "scenarios" / "demo.yaml")
     rule = GraphLauncher(sc, domain_id=0, log_dir=tmp_path, echo=False, namespace=namespace).clock_remap()

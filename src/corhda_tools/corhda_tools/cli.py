@@ -18,7 +18,8 @@ SUBCOMMAND_MODULES = (
     "corhda_kinematics.cli",   # ik, fk, plan
     "corhda_fd.cli",           # fd, workspace
     "corhda_hw_sim.cli",       # identify
-    "corhda_tools.tools_cli",  # info, demo, launch
+    "corhda_launch.cli",       # launch
+    "corhda_tools.tools_cli",  # info
     "corhda_bag.cli",          # bag
     "corhda_tools.report_cli",  # report
     "corhda_tools.demo",       # demo

@@ -28,10 +28,10 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from corhda_control.params import KINDS as CONTROLLER_KINDS
+from corhda_launch.launch_env import reserved_domain_id
+from corhda_launch.launcher import GraphError, GraphLauncher, say
+from corhda_launch.scenario import Scenario, ScenarioError, load_scenario, table_node
 from corhda_ros import ros_contract as rc
-from corhda_tools.launch_env import reserved_domain_id
-from corhda_tools.launcher import GraphError, GraphLauncher, say
-from corhda_tools.scenario import Scenario, ScenarioError, load_scenario, table_node
 
 
 @dataclass

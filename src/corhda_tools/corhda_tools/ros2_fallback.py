@@ -34,8 +34,12 @@ from pathlib import Path
 from typing import Any
 
 from corhda_bag.bag import refuse_flags, run_parser, unsupported
+from corhda_launch.ament_lookup import (  # shared with the launcher
+    PackageLookupError,
+    package_prefix,
+    resolve_executable,
+)
 from corhda_ros.signal_flag import SignalFlag
-from corhda_tools.ament_lookup import PackageLookupError, package_prefix, resolve_executable  # shared with the launcher
 
 USAGE = """usage: ros2 <verb> ...
   run [--prefix PREFIX] <package> <executable> [args...] [--ros-args ...]

@@ -224,8 +224,8 @@ def _raise_stop(signum: int, _frame: object) -> None:
 def lockstep_rtf(picks: int) -> float:
     """Real-time factor of a short lockstep demo (the whole graph, no report), run in this process
     (its nodes die with it; its own signal handling ends it cleanly)."""
+    from corhda_launch.scenario import load_scenario
     from corhda_tools.demo import configure, default_scenario_path, run_demo
-    from corhda_tools.scenario import load_scenario
 
     sc = configure(load_scenario(default_scenario_path()), picks=picks, mode="lockstep")
     with tempfile.TemporaryDirectory(prefix="slow_day_") as tmp:

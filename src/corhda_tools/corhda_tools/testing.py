@@ -1,7 +1,7 @@
 """Test helpers for running real ROS graphs: probes, pick senders, stopping processes, load.
 
 Only tests (and benchmarks) import this; production code must not (tests/test_import_graph.py).
-The domain reservation, child environment and wait_until are production code: corhda_tools.launch_env.
+The domain reservation, child environment and wait_until are production code: corhda_launch.launch_env.
 No rclpy import at module level, so pure-library tests can import it cheaply.
 """
 
@@ -12,8 +12,8 @@ import subprocess
 import sys
 from collections.abc import Callable, Iterator
 
+from corhda_launch.launch_env import wait_until
 from corhda_ros.process import die_with_parent
-from corhda_tools.launch_env import wait_until
 
 
 class ProcessDidNotExit(RuntimeError):

@@ -1,4 +1,4 @@
-"""`corhda` sub-commands provided by corhda_tools itself."""
+"""`corhda info`: the `corhda` sub-command corhda_tools adds besides its evaluation tools."""
 
 from __future__ import annotations
 
@@ -38,28 +38,7 @@ def _info(args: argparse.Namespace) -> int:
     return 0
 
 
-def _launch(args: argparse.Namespace) -> int:
-    from corhda_tools.launcher import run_scenario
-    from corhda_tools.scenario import ScenarioError, load_scenario
-
-    try:
-        sc = load_scenario(args.scenario)
-    except ScenarioError as exc:
-        print(f"corhda launch: {exc}", file=sys.stderr)
-        return 2
-    return run_scenario(sc, domain_id=args.domain, duration_s=args.duration,
-                        composed=True if args.composed else None, namespace=args.namespace)
-
-
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("launch", help="start a scenario's node graph and supervise it until Ctrl-C")
-    p.add_argument("scenario", help="scenario YAML (e.g. scenarios/demo.yaml)")
-    p.add_argument("--composed", action="store_true", help="all nodes in one process")
-    p.add_argument("--domain", type=int, help="ROS_DOMAIN_ID (default: the environment's)")
-    p.add_argument("--duration", type=float, help="stop after this many wall seconds")
-    p.add_argument("--namespace", help="namespace of every node and its topics (default: the scenario's, corhda)")
-    p.set_defaults(handler=_launch)
-
     p = sub.add_parser("info", help="validate and summarise a robot description")
     p.add_argument("--robot", default="corhda", help="packaged name or YAML path")
     p.add_argument("--json", action="store_true")

@@ -163,9 +163,9 @@ def test_layout_file_is_the_generators_and_reads_only_what_the_view_serves():
 # --------------------------------------------------------------------------- the demo's switch
 
 def test_demo_adds_the_view_as_a_niced_process_and_refuses_bad_ports(capsys):
+    from corhda_launch.scenario import ScenarioError, load_scenario
     from corhda_tools.cli import main
     from corhda_tools.demo import BACKGROUND_NICENESS, FOXGLOVE_NODE, configure, with_foxglove
-    from corhda_tools.scenario import ScenarioError, load_scenario
 
     sc = with_foxglove(load_scenario(ROOT / "scenarios" / "demo.yaml"), 0)
     (node,) = [n for n in sc.nodes if n.name == FOXGLOVE_NODE]
@@ -190,8 +190,8 @@ def test_demo_adds_the_view_as_a_niced_process_and_refuses_bad_ports(capsys):
 # --------------------------------------------------------------------------- the node as a process
 
 def _start_node(domain: int, *ros_args: str) -> subprocess.Popen:
+    from corhda_launch.launch_env import ros_env
     from corhda_ros.process import die_with_parent
-    from corhda_tools.launch_env import ros_env
 
     return subprocess.Popen([sys.executable, "-m", "corhda_tools.foxglove_live", "--ros-args", *ros_args],
                             env=ros_env(domain), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
@@ -373,7 +373,7 @@ def _viewer_qos(domain: int) -> dict[str, list[str]]:
     import rclpy
     from rclpy.context import Context
 
-    from corhda_tools.launch_env import wait_until
+    from corhda_launch.launch_env import wait_until
 
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain)

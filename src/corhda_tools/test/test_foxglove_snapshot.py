@@ -162,8 +162,8 @@ def _domain_range() -> tuple[int, int]:
 
 
 def _tool(tmp: Path, domain: int, *args: str) -> subprocess.Popen:
+    from corhda_launch.launch_env import ros_env
     from corhda_ros.process import die_with_parent
-    from corhda_tools.launch_env import ros_env
 
     env = {**ros_env(domain), "CORHDA_ROOT": str(tmp)}
     return subprocess.Popen([sys.executable, "-m", "corhda_tools.foxglove_snapshot", *args, "--", "--picks", "2",
@@ -184,7 +184,7 @@ def _bag_snapshot(bag: Path, start_s: float, window_s: float) -> dict[str, np.nd
 @pytest.mark.ros
 @pytest.mark.slow
 def test_the_snapshot_of_a_live_demo_is_the_bags_rows(tmp_path):
-    from corhda_tools.launch_env import reserved_domain_id
+    from corhda_launch.launch_env import reserved_domain_id
 
     with reserved_domain_id(*_domain_range()) as dom:
         proc = _tool(tmp_path, dom, "--out", str(tmp_path / "live.png"), "--data", str(tmp_path / "live.npz"),
@@ -227,7 +227,7 @@ def test_the_snapshot_of_a_live_demo_is_the_bags_rows(tmp_path):
 def test_a_signal_stops_the_demo_the_tool_started(tmp_path, sig):
     import psutil
 
-    from corhda_tools.launch_env import reserved_domain_id
+    from corhda_launch.launch_env import reserved_domain_id
 
     with reserved_domain_id(*_domain_range()) as dom:
         proc = _tool(tmp_path, dom, "--out", str(tmp_path / "live.png"), "--window", "60", "--timeout", "600")

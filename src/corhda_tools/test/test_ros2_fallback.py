@@ -15,9 +15,9 @@ import yaml
 
 from corhda_bag import bag as cb
 from corhda_bag.testing import bag_drive_state
+from corhda_launch.launch_env import ros_env, wait_until
 from corhda_ros import ros_contract as rc
 from corhda_tools import ros2_fallback as r2
-from corhda_tools.launch_env import ros_env, wait_until
 from corhda_tools.testing import stop_process
 
 ROS2 = [sys.executable, "-m", "corhda_tools.ros2_fallback"]
@@ -346,7 +346,7 @@ def test_launch_of_a_scenario_is_refused_naming_corhda_launch(capsys, tmp_path, 
     """Scenario YAML only under `corhda launch`: a real ros2cli would read it as launch_yaml. One line,
     exit 2, nothing started (with launch arguments too; a launch_yaml file or a .launch.py is a launch
     file the fallback cannot run)."""
-    import corhda_tools.launcher as launcher
+    import corhda_launch.launcher as launcher
 
     monkeypatch.setattr(launcher, "run_scenario", lambda *a, **k: pytest.fail("a scenario was started"))
     sc = tmp_path / "probe.yaml"
@@ -402,8 +402,8 @@ def test_discovery_finds_every_node_of_a_graph_every_time_on_a_busy_machine(ros_
     every node 20 times out of 20, `ros2 param list` finds each node, `ros2 topic list` has every
     topic, and stderr stays empty (no InvalidHandle traceback). Each call is a fresh process, as
     from a shell: no daemon that knows the graph already."""
-    from corhda_tools.launcher import GraphLauncher
-    from corhda_tools.scenario import parse_scenario
+    from corhda_launch.launcher import GraphLauncher
+    from corhda_launch.scenario import parse_scenario
     from corhda_tools.testing import busy_loops
 
     names = ["tf_publisher", "marker_publisher", "pick_pose_publisher", "trajectory_node", "force_distribution_node"]

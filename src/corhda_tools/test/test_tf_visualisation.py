@@ -53,8 +53,8 @@ def test_tf2_msgs_fallback_builds_nothing_where_tf2_msgs_is_installed(tmp_path):
 
 @pytest.fixture(scope="module")
 def demo_bag(tmp_path_factory):
+    from corhda_launch.scenario import load_scenario
     from corhda_tools.demo import configure, run_demo
-    from corhda_tools.scenario import load_scenario
 
     out = tmp_path_factory.mktemp("tfdemo") / "bag"
     demo = Path(__file__).resolve().parents[3] / "scenarios" / "demo.yaml"

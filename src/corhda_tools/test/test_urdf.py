@@ -116,8 +116,8 @@ def test_tf_publisher_latches_the_urdfs_and_prefixes_its_frames(ros_context):
     from rclpy.node import Node
     from std_msgs.msg import String
 
+    from corhda_launch.launch_env import wait_until
     from corhda_ros.ros_qos import qos_for
-    from corhda_tools.launch_env import wait_until
     from corhda_tools.tf_publisher import TfPublisher
     from tf2_msgs.msg import TFMessage
 

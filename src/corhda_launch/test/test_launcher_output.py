@@ -9,7 +9,7 @@ import subprocess
 import sys
 import threading
 
-from corhda_tools import launcher
+from corhda_launch import launcher
 
 
 def test_own_lines_and_forwarded_child_lines_never_interleave(monkeypatch, tmp_path) -> None:

@@ -1,4 +1,4 @@
-"""The launcher's scenario files (corhda_tools.scenario): every shipped scenario loads, and a bad
+"""The launcher's scenario files (corhda_launch.scenario): every shipped scenario loads, and a bad
 one is refused with one line naming the file and the key path (the schema of corhda_kinematics).
 And the graph table (corhda_bringup/config/graph.yaml): a scenario node takes its package and
 executable from it by name, one stating others is refused, and the shipped scenarios start the
@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from corhda_tools.scenario import (
+from corhda_launch.scenario import (
     GRAPH_TABLE,
     ScenarioError,
     graph_table,
@@ -140,7 +140,7 @@ BEFORE_THE_TABLE = {
 
 
 def test_the_shipped_scenarios_start_the_nodes_they_started_before_the_table():
-    from corhda_tools.launcher import managed
+    from corhda_launch.launcher import managed
 
     assert {p.name for p in SHIPPED} == set(BEFORE_THE_TABLE)
     table = graph_table()
@@ -158,7 +158,7 @@ def test_the_shipped_scenarios_start_the_nodes_they_started_before_the_table():
 def test_the_graph_table_is_the_launchers_and_each_executable_is_a_console_script():
     import ast
 
-    from corhda_tools.launcher import GraphLauncher, managed
+    from corhda_launch.launcher import GraphLauncher, managed
 
     table = graph_table()
     assert GRAPH_TABLE == "corhda_bringup/config/graph.yaml"

@@ -24,10 +24,10 @@
 Also the fixture of the integration tests (each on its own ROS_DOMAIN_ID).
 
 Which nodes are managed and which class composes each executable is the graph table's
-(corhda_bringup/config/graph.yaml, read by corhda_tools.scenario.graph_table). The scenario model
-(YAML, params files) is corhda_tools.scenario; executables
-are found by corhda_tools.ament_lookup (shared with the ros2 fallback, which this does not import);
-the children's environment is corhda_tools.launch_env.
+(corhda_bringup/config/graph.yaml, read by corhda_launch.scenario.graph_table). The scenario model
+(YAML, params files) is corhda_launch.scenario; executables
+are found by corhda_launch.ament_lookup (shared with the ros2 fallback, which this does not import);
+the children's environment is corhda_launch.launch_env.
 """
 
 from __future__ import annotations
@@ -45,11 +45,11 @@ from typing import Any
 
 import yaml
 
+from corhda_launch.ament_lookup import PackageLookupError, resolve_executable
+from corhda_launch.launch_env import ros_env, wait_until
+from corhda_launch.scenario import GRAPH_TABLE, NodeSpec, Scenario, ScenarioError, table_entry
 from corhda_ros import ros_contract as rc
 from corhda_ros.process import die_with_parent
-from corhda_tools.ament_lookup import PackageLookupError, resolve_executable
-from corhda_tools.launch_env import ros_env, wait_until
-from corhda_tools.scenario import GRAPH_TABLE, NodeSpec, Scenario, ScenarioError, table_entry
 
 _OUTPUT_LOCK = threading.Lock()
 
@@ -155,11 +155,11 @@ class GraphLauncher:
                      "namespace": rc.node_namespace(self.namespace)} for n in self.nodes]
             spec_path = self.log_dir / "composed.json"
             spec_path.write_text(json.dumps(spec, indent=1))
-            cmd = [sys.executable, "-m", "corhda_tools.composed", str(spec_path)]
+            cmd = [sys.executable, "-m", "corhda_launch.composed", str(spec_path)]
             if self.clock_remap():
                 # global remap rules of the process's context (rclpy.init reads sys.argv): every
                 # composed node's; composed.main itself takes only the spec
-                cmd = [sys.executable, "-c", "import sys; from corhda_tools.composed import main; "
+                cmd = [sys.executable, "-c", "import sys; from corhda_launch.composed import main; "
                        "sys.exit(main(sys.argv[1:2]))", str(spec_path), "--ros-args", *self.clock_remap()]
             self._spawn("composed", cmd, env)
             return
@@ -234,7 +234,7 @@ class GraphLauncher:
 
     def respawn(self, name: str) -> None:
         """Start an exited node again, as it was started (managed nodes come back configured and active)."""
-        from corhda_tools.lifecycle import change_state
+        from corhda_launch.lifecycle import change_state
 
         spec = next((n for n in self.nodes if n.name == name), None)
         old = self.child(name)
@@ -289,7 +289,7 @@ class GraphLauncher:
         ``before_activate()`` (optional; e.g. the demo's recorder has matched) returned: discovery
         of the endpoints configure created is then over before the 1 kHz cycle starts (Fast DDS
         held the controller's publish() for hundreds of ms while matching, measured)."""
-        from corhda_tools.lifecycle import LifecycleError, change_state
+        from corhda_launch.lifecycle import LifecycleError, change_state
 
         def run(probe, ex) -> None:
             deadline = time.monotonic() + timeout_s
@@ -337,7 +337,7 @@ class GraphLauncher:
 
     def deactivate_managed(self, timeout_s: float = 5.0) -> None:
         """Deactivate the managed nodes in reverse order (the controller first: its controlled stop)."""
-        from corhda_tools.lifecycle import LifecycleError, change_state, get_state
+        from corhda_launch.lifecycle import LifecycleError, change_state, get_state
 
         def run(probe, ex) -> None:
             for name in reversed(self.managed_nodes()):

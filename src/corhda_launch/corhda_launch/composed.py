@@ -1,6 +1,6 @@
 """Run several CORHDA nodes composed in one process on one low-overhead executor.
 
-Usage: python -m corhda_tools.composed SPEC.json, where SPEC is a list of
+Usage: python -m corhda_launch.composed SPEC.json, where SPEC is a list of
 {"name", "class": "module:Class", "parameters": {...}, "namespace": "/corhda"} (written by the
 launcher). Each class takes Node keyword arguments (node_name, namespace, parameter_overrides).
 """
@@ -35,7 +35,7 @@ def instantiate(entry: dict):
 def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else argv
     if len(args) != 1:
-        print("usage: python -m corhda_tools.composed SPEC.json", file=sys.stderr)
+        print("usage: python -m corhda_launch.composed SPEC.json", file=sys.stderr)
         return 2
     with open(args[0]) as fh:
         spec = json.load(fh)

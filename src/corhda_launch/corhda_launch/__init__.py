@@ -1,0 +1,1 @@
+"""CORHDA launcher: scenarios and the graph table, the launcher (processes or composed), lifecycle, env."""
