@@ -30,7 +30,7 @@ class _Recorder:
 
     def __init__(self, out, storage: str, domain: int) -> None:
         exe = shutil.which("ros2")
-        cmd = [exe] if exe else [sys.executable, "-m", "corhda_tools.ros2_fallback"]
+        cmd = [exe] if exe else [sys.executable, "-m", "corhda_ros2cli.ros2_fallback"]
         self.proc = subprocess.Popen([*cmd, "bag", "record", "-v", "-s", storage, "-o", str(out), rc.DRIVE_STATE.name],
                                      env=ros_env(domain), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         self.received = 0

@@ -125,7 +125,7 @@ def _spin_thread(ctx, node):
 
 def _ros2_cmd() -> list[str]:
     exe = shutil.which("ros2")
-    return [exe] if exe else [sys.executable, "-m", "corhda_tools.ros2_fallback"]
+    return [exe] if exe else [sys.executable, "-m", "corhda_ros2cli.ros2_fallback"]
 
 
 def _stop(proc: subprocess.Popen, sig=signal.SIGINT, timeout=15.0) -> tuple[int, str]:

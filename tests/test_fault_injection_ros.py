@@ -330,7 +330,7 @@ def test_a_pick_flood_gets_one_verdict_per_request_and_an_absurd_tick_latches_no
 
 def test_array_and_wrong_type_parameters(ros_domain):
     env = ros_env(ros_domain)
-    ros2 = [sys.executable, "-m", "corhda_tools.ros2_fallback"]
+    ros2 = [sys.executable, "-m", "corhda_ros2cli.ros2_fallback"]
     bad = subprocess.run([*ros2, "run", "corhda_control", "hybrid_controller", "--ros-args", "-p",
                           "status_batch_ticks:=abc"], env=env, capture_output=True, text=True, timeout=60)
     assert bad.returncode == 2

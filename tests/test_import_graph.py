@@ -164,10 +164,10 @@ def test_no_import_cycle_inside_a_package(pkg: str) -> None:
 def test_launcher_and_ros2_fallback_import_neither_way() -> None:
     """The launcher and the ros2 fallback share ament_lookup / scenario; neither imports the other."""
     graph = workspace_graph()
-    assert "corhda_tools.ros2_fallback" not in graph["corhda_launch.launcher"]
-    assert "corhda_launch.launcher" not in graph["corhda_tools.ros2_fallback"]
+    assert "corhda_ros2cli.ros2_fallback" not in graph["corhda_launch.launcher"]
+    assert "corhda_launch.launcher" not in graph["corhda_ros2cli.ros2_fallback"]
     for shared in ("corhda_launch.ament_lookup", "corhda_launch.scenario", "corhda_launch.launch_env"):
-        assert not graph[shared] & {"corhda_launch.launcher", "corhda_tools.ros2_fallback", "corhda_tools.testing"}
+        assert not graph[shared] & {"corhda_launch.launcher", "corhda_ros2cli.ros2_fallback", "corhda_tools.testing"}
 
 
 def test_no_import_cycle_between_packages() -> None:

@@ -73,7 +73,7 @@ if ! "$VENV/bin/python" -c 'import ros2cli' >/dev/null 2>&1; then
 # CORHDA fallback for ros2cli (run, bag); written by tools/setup.sh.
 ROOT="$(cd "$(dirname "$(readlink -f "${BASH_SOURCE[0]}")")/../.." && pwd)"
 . "$ROOT/tools/env.sh"
-exec python -m corhda_tools.ros2_fallback "$@"
+exec python -m corhda_ros2cli.ros2_fallback "$@"
 SH
   chmod +x "$VENV/bin/ros2"
 fi

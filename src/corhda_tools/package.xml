@@ -25,7 +25,6 @@
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>tf2_msgs</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
-  <exec_depend>rosidl_adapter</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
@@ -36,7 +35,6 @@
   <exec_depend>python3-foxglove-sdk-pip</exec_depend>
   <exec_depend>python3-websockets</exec_depend>
 
-  <test_depend>rosgraph_msgs</test_depend>
   <test_depend>urdfdom</test_depend>
   <test_depend>urdfdom_py</test_depend>
   <test_depend>python3-pytest</test_depend>

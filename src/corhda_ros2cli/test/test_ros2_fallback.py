@@ -17,10 +17,10 @@ from corhda_bag import bag as cb
 from corhda_bag.testing import bag_drive_state
 from corhda_launch.launch_env import ros_env, wait_until
 from corhda_ros import ros_contract as rc
-from corhda_tools import ros2_fallback as r2
+from corhda_ros2cli import ros2_fallback as r2
 from corhda_tools.testing import stop_process
 
-ROS2 = [sys.executable, "-m", "corhda_tools.ros2_fallback"]
+ROS2 = [sys.executable, "-m", "corhda_ros2cli.ros2_fallback"]
 
 
 def run(capsys, *argv: str) -> tuple[int, str, str]:
