@@ -652,10 +652,11 @@ def restricted_basis(gauge: np.ndarray, p_size: int) -> np.ndarray:
 
 
 def _weakest(vec: np.ndarray, names: list[str]) -> Direction:
-    """A direction by the (at most 4) parameters it moves most, those above 5 % of the largest."""
-    top = np.argsort(-np.abs(vec))[:4]
-    big = float(np.abs(vec[top]).max())
-    return Direction(tuple((names[j], float(vec[j] / big)) for j in top if abs(vec[j]) >= 0.05 * big), 0.0, False)
+    """A direction by the (at most 4) parameters it moves most, those above 5 % of the largest, scaled so
+    that the largest is +1 (an eigenvector's sign is arbitrary: it differs between BLAS runs)."""
+    top = np.argsort(-np.abs(vec), kind="stable")[:4]
+    big = float(vec[top[0]])
+    return Direction(tuple((names[j], float(vec[j] / big)) for j in top if abs(vec[j]) >= 0.05 * abs(big)), 0.0, False)
 
 
 def observability(model: Model, u: Unknowns, obs: Observations, null_tol: float = NULL_TOL,
