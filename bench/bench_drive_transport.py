@@ -152,7 +152,7 @@ def main() -> None:
     if a.rounds < 1 or not 0 <= a.busy <= 8:
         sys.exit("bench_drive_transport: --rounds >= 1 and --busy 0..8")
     from corhda_launch.launch_env import reserved_domain_id
-    from corhda_tools.testing import busy_loops
+    from corhda_testing.helpers import busy_loops
 
     joins = sum(1 for _, act in SCHEDULE if act == "start")
     leaves = sum(1 for _, act in SCHEDULE if act in ("kill", "stop"))

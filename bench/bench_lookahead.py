@@ -130,8 +130,8 @@ def measured_latencies(picks: int = 20) -> list[tuple[str, LatencyModel]]:
     from corhda_kinematics.robot import load_robot
     from corhda_launch.scenario import load_scenario
     from corhda_ros.ros_qos import DEFAULT_REALTIME_PRIORITY, fifo_allowed
+    from corhda_testing.helpers import busy_loops
     from corhda_tools.demo import configure, default_scenario_path, run_demo
-    from corhda_tools.testing import busy_loops
 
     m = load_robot("corhda").num_cables
     out = []

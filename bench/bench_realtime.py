@@ -30,8 +30,8 @@ import numpy as np
 
 from corhda_control.params import realtime_lookahead_ticks
 from corhda_launch.scenario import load_scenario
+from corhda_testing.helpers import busy_loops
 from corhda_tools.demo import configure, default_scenario_path, run_demo
-from corhda_tools.testing import busy_loops
 
 
 def fc_id2(summary: dict) -> float:

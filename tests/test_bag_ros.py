@@ -129,7 +129,7 @@ def _ros2_cmd() -> list[str]:
 
 
 def _stop(proc: subprocess.Popen, sig=signal.SIGINT, timeout=15.0) -> tuple[int, str]:
-    from corhda_tools.testing import stop_process
+    from corhda_testing.helpers import stop_process
 
     return stop_process(proc, sig, timeout)
 

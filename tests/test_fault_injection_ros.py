@@ -20,7 +20,7 @@ from corhda_launch.launch_env import ros_env, wait_until
 from corhda_launch.launcher import GraphLauncher
 from corhda_launch.scenario import parse_scenario
 from corhda_ros import ros_contract as rc
-from corhda_tools.testing import GraphProbe, PickSender
+from corhda_testing.helpers import GraphProbe, PickSender
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 ROOT = Path(__file__).resolve().parents[1]
@@ -712,7 +712,7 @@ def test_a_controller_stopped_mid_pick_in_realtime_leaves_every_cable_taut(tmp_p
     taut in truth; once resumed, the controller sees the stop, faults and the demo ends naming it."""
     import json
 
-    from corhda_tools.testing import realtime_run_problems
+    from corhda_testing.helpers import realtime_run_problems
 
     def attempt(k: int) -> tuple[bool, str, dict | None, int]:
         """One realtime demo, its controller SIGSTOPped once a pick executes: (reached the motion,

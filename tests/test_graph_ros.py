@@ -141,7 +141,7 @@ def test_realtime_demo_is_safe_whatever_the_machine_speed(tmp_path):
     link starves the drive side stops along the path), a pick not done ends on a named fault with
     its starvation counted, a round trip is measured for the applied commands. Every pick done and
     the starved share are bench/bench_realtime.py's targets (they depend on the machine's speed)."""
-    from corhda_tools.testing import realtime_run_problems
+    from corhda_testing.helpers import realtime_run_problems
 
     sc = configure(load_scenario(DEMO), picks=5, mode="realtime")
     res = run_demo(sc, tmp_path / "bag", timeout_s=240, progress=False)
@@ -171,7 +171,7 @@ def test_the_composed_realtime_demo_is_safe(tmp_path):
     then one 16 mm beyond the drum slackened every cable). Whatever the machine's speed: the run ends,
     every cable stays taut in truth, a pick not done is named (the drive side refuses an implausible
     set-point and stops along the path)."""
-    from corhda_tools.testing import realtime_run_problems
+    from corhda_testing.helpers import realtime_run_problems
 
     sc = configure(load_scenario(DEMO), picks=1, mode="realtime")
     res = run_demo(sc, tmp_path / "bag", composed=True, timeout_s=240, progress=False)

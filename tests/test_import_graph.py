@@ -1,7 +1,8 @@
 """Import hygiene of the first-party Python packages under src/, read with ast (nothing is imported):
 
 - production code imports no test helper: no module outside the test directories imports
-  corhda_tools.testing (or another package's ``testing`` module; the testing modules themselves may);
+  corhda_testing (the package of what tests share) or another package's ``testing`` module
+  (corhda_bag.testing); the test helpers themselves may;
 - inside each package the import graph has no cycle. Imports inside functions count: a lazy import
   only hides a circle (launcher.py <-> ros2_fallback.py was one, issue 26).
 """
@@ -16,6 +17,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 SRC = ROOT / "src"
 TEST_DIRS = {"test", "tests"}
+HELPER_PACKAGE = "corhda_testing"      # what tests share: a test_depend, never imported by production code
 
 # circles seen and left to their owners: (package, modules) -> why it is allowed for now. An entry
 # that is no longer a circle fails test_known_cycles_are_still_there: delete it then.
@@ -69,11 +71,13 @@ def production_files(src: Path = SRC) -> list[Path]:
 
 
 def helper_imports(src: Path = SRC) -> list[str]:
-    """'file: module' for each production file importing a package's testing module."""
-    helpers = {f"{pkg}.testing" for pkg in python_packages(src)}
+    """'file: module' for each production file importing a test helper: a package's testing module,
+    or any module of the test-helper package corhda_testing."""
+    helpers = {f"{pkg}.testing" for pkg in python_packages(src)} | {HELPER_PACKAGE}
     bad = []
     for path in production_files(src):
-        if path.stem == "testing" and module_name(path, src) in helpers:
+        mod = module_name(path, src) or ""
+        if mod in helpers or mod.startswith(HELPER_PACKAGE + "."):
             continue                                 # a test helper may build on another
         for name in sorted(imported_names(path, src)):
             if any(name == h or name.startswith(h + ".") for h in helpers):
@@ -167,7 +171,7 @@ def test_launcher_and_ros2_fallback_import_neither_way() -> None:
     assert "corhda_ros2cli.ros2_fallback" not in graph["corhda_launch.launcher"]
     assert "corhda_launch.launcher" not in graph["corhda_ros2cli.ros2_fallback"]
     for shared in ("corhda_launch.ament_lookup", "corhda_launch.scenario", "corhda_launch.launch_env"):
-        assert not graph[shared] & {"corhda_launch.launcher", "corhda_ros2cli.ros2_fallback", "corhda_tools.testing"}
+        assert not graph[shared] & {"corhda_launch.launcher", "corhda_ros2cli.ros2_fallback", "corhda_testing.helpers"}
 
 
 def test_no_import_cycle_between_packages() -> None:
@@ -205,15 +209,23 @@ def test_the_checks_see_a_circle_and_a_helper_import(tmp_path: Path) -> None:
         "pkg_x/testing.py": "from pkg_x.a import thing\n",               # a helper may import production code
         "test/test_a.py": "from pkg_x.testing import thing\n",          # tests may import helpers
         "launch/x.launch.py": "from pkg_x.testing import thing\n",
+        "pkg_x/e.py": "def f():\n    from corhda_testing.helpers import stop_process\n",
     }
     for rel, text in files.items():
         (src / "pkg_x" / rel).write_text(text)
+    helper_pkg = src / HELPER_PACKAGE / HELPER_PACKAGE                 # the helper package may import itself
+    helper_pkg.mkdir(parents=True)
+    (helper_pkg / "__init__.py").write_text("")
+    (helper_pkg / "helpers.py").write_text("def stop_process():\n    pass\n")
+    (helper_pkg / "more.py").write_text(f"from {HELPER_PACKAGE}.helpers import stop_process\n")
     assert module_name(pkg / "__init__.py", src) == "pkg_x" and module_name(pkg / "a.py", src) == "pkg_x.a"
     assert imported_names(pkg / "b.py", src) == {"pkg_x", "pkg_x.a"}
     assert helper_imports(src) == ["pkg_x/launch/x.launch.py: pkg_x.testing",
                                         "pkg_x/launch/x.launch.py: pkg_x.testing.thing",
                                         "pkg_x/pkg_x/c.py: pkg_x.testing",
-                                        "pkg_x/pkg_x/d.py: pkg_x.testing.sub"]
+                                        "pkg_x/pkg_x/d.py: pkg_x.testing.sub",
+                                        "pkg_x/pkg_x/e.py: corhda_testing.helpers",
+                                        "pkg_x/pkg_x/e.py: corhda_testing.helpers.stop_process"]
     graph = import_graph(pkg, src)
     assert graph["pkg_x.c"] == {"pkg_x.a", "pkg_x.testing"}
     assert cycles(graph) == [frozenset({"pkg_x.a", "pkg_x.b"})]

@@ -18,7 +18,7 @@ from corhda_kinematics.robot import load_robot
 from corhda_launch.launcher import GraphLauncher
 from corhda_launch.scenario import parse_scenario
 from corhda_ros import ros_contract as rc
-from corhda_tools.testing import GraphProbe, PickSender
+from corhda_testing.helpers import GraphProbe, PickSender
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 STATE_HOLD = 2

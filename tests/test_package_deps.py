@@ -52,6 +52,9 @@ RUNTIME_ONLY: dict[tuple[str, str], str] = {
     ("corhda_bringup", "corhda_trajectory"): "launch files start trajectory_node",
     ("corhda_bringup", "corhda_tools"): "launch files start the pick pose, TF and marker publishers",
     ("corhda_tools", "urdfdom"): "test_urdf.py runs urdfdom's check_urdf on the URDFs",
+    ("corhda_ros2cli", "corhda_tools"): "its discovery test starts the TF, marker and pick pose publishers",
+    ("corhda_ros2cli", "corhda_trajectory"): "its discovery test starts trajectory_node",
+    ("corhda_ros2cli", "corhda_fd"): "its discovery test starts force_distribution_node",
 }
 
 EXEC_TAGS = ("depend", "exec_depend")

@@ -14,7 +14,7 @@ import pytest
 
 from corhda_launch.launch_env import ros_env, wait_until
 from corhda_ros import ros_contract as rc
-from corhda_tools.testing import stop_process
+from corhda_testing.helpers import stop_process
 
 pytestmark = pytest.mark.ros
 HERE = Path(__file__).resolve().parent

@@ -24,7 +24,7 @@ import yaml
 from corhda_launch.launch_env import ros_env
 from corhda_ros.ros_qos import fifo_allowed
 from corhda_ros.transport import PROFILES_ENV, profile_xml
-from corhda_tools.testing import realtime_run_problems
+from corhda_testing.helpers import realtime_run_problems
 
 pytestmark = [
     pytest.mark.ros, pytest.mark.slow,

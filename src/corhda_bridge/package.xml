@@ -23,6 +23,7 @@
   <exec_depend>python3-pyads-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>corhda_testing</test_depend>
   <test_depend>corhda_tools</test_depend>
   <test_depend>corhda_launch</test_depend>
   <test_depend>corhda_bag</test_depend>

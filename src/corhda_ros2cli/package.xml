@@ -18,7 +18,10 @@
   <exec_depend>python3-yaml</exec_depend>
 
   <test_depend>corhda_msgs</test_depend>
+  <test_depend>corhda_testing</test_depend>
   <test_depend>corhda_tools</test_depend>
+  <test_depend>corhda_trajectory</test_depend>
+  <test_depend>corhda_fd</test_depend>
   <test_depend>std_msgs</test_depend>
   <test_depend>rosgraph_msgs</test_depend>
   <test_depend>python3-pytest</test_depend>

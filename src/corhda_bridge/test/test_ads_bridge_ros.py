@@ -19,7 +19,7 @@ from corhda_launch.launch_env import ros_env
 from corhda_launch.launcher import GraphLauncher
 from corhda_launch.scenario import parse_scenario
 from corhda_ros.process import die_with_parent
-from corhda_tools.testing import GraphProbe, PickSender
+from corhda_testing.helpers import GraphProbe, PickSender
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 STATE_HOLD, STATE_FAULT = 2, 5

@@ -1,8 +1,8 @@
 """The ROS environment of a graph's processes: a reserved domain id, the child's environment,
 polling until a condition holds. Production code (launcher, demo) uses it; tests import the same
-names through corhda_tools.testing.
+names through corhda_testing.helpers.
 
-No rclpy import, and no import of the launcher or of corhda_tools.testing.
+No rclpy import, and no import of the launcher or of corhda_testing.helpers.
 """
 
 from __future__ import annotations

@@ -18,7 +18,7 @@ from corhda_bag.testing import bag_drive_state
 from corhda_launch.launch_env import ros_env, wait_until
 from corhda_ros import ros_contract as rc
 from corhda_ros2cli import ros2_fallback as r2
-from corhda_tools.testing import stop_process
+from corhda_testing.helpers import stop_process
 
 ROS2 = [sys.executable, "-m", "corhda_ros2cli.ros2_fallback"]
 
@@ -404,7 +404,7 @@ def test_discovery_finds_every_node_of_a_graph_every_time_on_a_busy_machine(ros_
     from a shell: no daemon that knows the graph already."""
     from corhda_launch.launcher import GraphLauncher
     from corhda_launch.scenario import parse_scenario
-    from corhda_tools.testing import busy_loops
+    from corhda_testing.helpers import busy_loops
 
     names = ["tf_publisher", "marker_publisher", "pick_pose_publisher", "trajectory_node", "force_distribution_node"]
     pkgs = {"trajectory_node": "corhda_trajectory", "force_distribution_node": "corhda_fd"}

@@ -11,11 +11,11 @@ import time
 
 import pytest
 
-from corhda_tools.testing import busy_loops
+from corhda_testing.helpers import busy_loops
 
 CHILD = """
 import signal, sys, time
-from corhda_tools.testing import busy_loops
+from corhda_testing.helpers import busy_loops
 for sig in (signal.SIGTERM, signal.SIGHUP):    # their default action, even under nohup
     signal.signal(sig, signal.SIG_DFL)
 with busy_loops(2) as procs:

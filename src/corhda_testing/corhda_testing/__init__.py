@@ -1,0 +1,1 @@
+"""CORHDA test helpers, what the packages' tests share (corhda_testing.helpers); a test_depend only."""
