@@ -288,12 +288,9 @@ class AdsBridgeNode(ManagedNode):
         now = self._wall()
         self._last_command = now
         try:
-            c = drive_command_from_msg(msg, self.m)
-            if c.epoch != self.epoch:
-                raise MessageError(f"epoch {c.epoch:#x} is not this drive run's ({self.epoch:#x})")
-            cmd = drive_io.DriveCommand.make(c.position_counts, c.velocity_ff_counts_per_s, c.enable, m=self.m,
-                                          path_id=c.path_id, path_sample=c.path_sample, path_rate=c.path_rate,
-                                          next_path_id=c.next_path_id)
+            if int(msg.epoch) != self.epoch:
+                raise MessageError(f"epoch {int(msg.epoch):#x} is not this drive run's ({self.epoch:#x})")
+            cmd = drive_command_from_msg(msg, self.m)
         except (MessageError, drive_io.DriveCommandError) as exc:
             self.loop.rejected += 1
             self.get_logger().error(f"drive command for tick {msg.tick} refused: {exc}", throttle_duration_sec=1.0)

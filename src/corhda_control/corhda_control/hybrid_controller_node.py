@@ -380,13 +380,12 @@ class HybridControllerNode(ManagedNode):
         if not self._active and (not self.link.homed or self.core.state is State.DISABLED):
             return          # inactive and stopped: no command goes out (drive enable tied to activation)
         try:
-            s = drive_state_from_msg(msg, self.robot.num_cables)
+            s = drive_state_from_msg(msg, self.robot.num_cables, load_cells_n=self._load_cells)
         except MessageError as exc:
             self.get_logger().error(f"malformed drive state (tick {msg.tick}) dropped: {exc}",
                                     throttle_duration_sec=1.0)
             return
-        answered = self.link.on_state(CoreDriveState.of(s, load_cells_n=self._load_cells), s.epoch,
-                                      time.monotonic())
+        answered = self.link.on_state(s, int(msg.epoch), time.monotonic())
         self._publish_outbox(msg)
         if answered:
             self.ticks += 1

@@ -2,9 +2,9 @@
 
 A servo bridge, ``corhda_hw_sim`` (plant, rig), the drive-side set-point queue
 (``corhda_drive.setpoint_queue``) and the controller (``corhda_control``) exchange these once per
-1 ms tick; the ROS messages DriveState and DriveCommand carry the same fields. (Not the only such
-types yet: ``corhda_ros.msg_conv`` decodes the messages into its own
-``DriveStateArrays``/``DriveCommandArrays``, which the nodes turn into these.) Arrays are over the m
+1 ms tick; the ROS messages DriveState and DriveCommand carry the same fields, and
+``corhda_ros.msg_conv`` decodes them into these types (the link fields, epoch and the queue figures,
+stay on the message). Arrays are over the m
 drives (0-based). Counts are motor encoder counts; the motor angle increases as the cable pays
 out; FE = actual - commanded > 0 under tension (Eq. 3.8). No rclpy, no message classes.
 """

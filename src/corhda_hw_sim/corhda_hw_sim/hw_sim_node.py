@@ -54,6 +54,7 @@ from corhda_ros.lifecycle import ManagedNode
 from corhda_ros.msg_conv import (
     MessageError,
     TickBatch,
+    drive_command_from_msg,
     drive_path_from_msg,
     drive_record_row,
     drive_record_rows,
@@ -489,18 +490,12 @@ class HwSimNode(ManagedNode):
         self._publish_state()
 
     def _to_arrays(self, msg: DriveCommand) -> drive_io.DriveCommand | None:
-        """The command's arrays, checked once by the drive's own rules (drive_io.DriveCommand.make: shapes,
-        integer counts, finite feed-forward, path fields); the cable count and the epoch here. (Not
-        through msg_conv.drive_command_from_msg first: the same checks twice, ~5 us per tick.)"""
+        """The command's arrays, checked by the drive's own rules (msg_conv.drive_command_from_msg); the
+        epoch here."""
         try:
-            if int(msg.num_cables) != self.m:
-                raise MessageError(f"num_cables = {msg.num_cables}, this robot has {self.m}")
             if int(msg.epoch) != self.epoch:
                 raise MessageError(f"epoch {int(msg.epoch):#x} is not this drive run's ({self.epoch:#x})")
-            return drive_io.DriveCommand.make(np.asarray(msg.position_counts), msg.velocity_ff_counts_per_s,
-                                           bool(msg.enable), m=self.m, path_id=int(msg.path_id),
-                                           path_sample=float(msg.path_sample), path_rate=float(msg.path_rate),
-                                           next_path_id=int(msg.next_path_id))
+            return drive_command_from_msg(msg, self.m)
         except (MessageError, drive_io.DriveCommandError) as exc:
             self.rejected_commands += 1
             self.get_logger().error(f"drive command for tick {msg.tick} refused: {exc}", throttle_duration_sec=1.0)

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from corhda_drive import drive_io
 from corhda_drive.drive_io import DrivePath, DrivePathError
 
 
@@ -184,43 +185,22 @@ def fill_force_plan_msg(msg: object, plan_id: int, tensions_n: np.ndarray, sampl
 
 # -- drive command / state ---------------------------------------------------------------
 
-@dataclass(frozen=True)
-class DriveStateArrays:
-    tick: int
-    position_counts: np.ndarray        # (m,) int64
-    following_error_counts: np.ndarray  # (m,) int64
-    torque_nm: np.ndarray              # (m,)
-    velocity_counts_per_s: np.ndarray  # (m,)
-    status_word: np.ndarray            # (m,) uint16
-    late_commands: int = 0
-    epoch: int = 0
-    command_source: int = 0
-    command_round_trip_us: int = 0
-    command_margin_us: int = 0
-    queue_depth: int = 0
-    starved_ticks: int = 0
-    rejected_commands: int = 0
-
-
-def drive_state_from_msg(msg: object, num_cables: int) -> DriveStateArrays:
+def drive_state_from_msg(msg: object, num_cables: int, load_cells_n: np.ndarray | None = None) -> drive_io.DriveState:
+    """The drive state a DriveState message carries, as the drive contract's one type (shapes, integers and
+    finiteness checked: MessageError); the link fields (epoch, command source, queue figures) stay on the
+    message."""
     m = int(msg.num_cables)
     if m != num_cables:
         raise MessageError(f"num_cables = {m}, this robot has {num_cables}")
-    return DriveStateArrays(
+    return drive_io.DriveState(
         tick=int(msg.tick),
         position_counts=_arr(msg, "position_counts", np.int64, m),
         following_error_counts=_arr(msg, "following_error_counts", np.int64, m),
         torque_nm=_arr(msg, "torque_nm", np.float64, m),
         velocity_counts_per_s=_arr(msg, "velocity_counts_per_s", np.float64, m),
         status_word=_arr(msg, "status_word", np.uint16, m),
+        load_cells_n=load_cells_n,
         late_commands=int(msg.late_commands),
-        epoch=int(msg.epoch),
-        command_source=int(msg.command_source),
-        command_round_trip_us=int(msg.command_round_trip_us),
-        command_margin_us=int(msg.command_margin_us),
-        queue_depth=int(msg.queue_depth),
-        starved_ticks=int(msg.starved_ticks),
-        rejected_commands=int(msg.rejected_commands),
     )
 
 
@@ -282,32 +262,18 @@ def fill_drive_record_msg(msg: object, rows: TickBatch, epoch: int, num_cables: 
     return msg
 
 
-@dataclass(frozen=True)
-class DriveCommandArrays:
-    tick: int
-    enable: bool
-    position_counts: np.ndarray            # (m,) int64
-    velocity_ff_counts_per_s: np.ndarray   # (m,)
-    epoch: int = 0
-    source_tick: int = 0
-    path_id: int = 0
-    path_sample: float = 0.0
-    path_rate: float = 0.0
-    next_path_id: int = 0
-
-
-def drive_command_from_msg(msg: object, num_cables: int) -> DriveCommandArrays:
+def drive_command_from_msg(msg: object, num_cables: int) -> drive_io.DriveCommand:
+    """The command a DriveCommand message carries, as the drive contract's one type, checked by the
+    drive's own rules (:meth:`drive_io.DriveCommand.make`: shapes, integer counts, finite feed-forward, path
+    fields; DriveCommandError) and the cable count here (MessageError); tick, epoch and source tick stay on
+    the message."""
     m = int(msg.num_cables)
     if m != num_cables:
         raise MessageError(f"num_cables = {m}, this robot has {num_cables}")
-    return DriveCommandArrays(
-        tick=int(msg.tick), enable=bool(msg.enable),
-        position_counts=_arr(msg, "position_counts", np.int64, m),
-        velocity_ff_counts_per_s=_arr(msg, "velocity_ff_counts_per_s", np.float64, m),
-        epoch=int(msg.epoch), source_tick=int(msg.source_tick),
-        path_id=int(msg.path_id), path_sample=float(msg.path_sample), path_rate=float(msg.path_rate),
-        next_path_id=int(msg.next_path_id),
-    )
+    return drive_io.DriveCommand.make(
+        np.asarray(msg.position_counts), _arr(msg, "velocity_ff_counts_per_s", np.float64, m),
+        bool(msg.enable), m=m, tick=int(msg.tick), path_id=int(msg.path_id), path_sample=float(msg.path_sample),
+        path_rate=float(msg.path_rate), next_path_id=int(msg.next_path_id))
 
 
 def fill_drive_command_msg(msg: object, tick: int, enable: bool, position_counts: np.ndarray,
