@@ -316,6 +316,16 @@ class ControllerCore:
         if b is None:          # holding: the next plan's path goes out ahead too, not in its start tick
             self._issue_next_path()
             return 0, 0.0, 0.0, 0
+        ref, done, ahead = self.executor.current, self._path_bound, self._next_path
+        if (b is not done and done is not None and ref is not None and ref.plan_id == done.traj.plan_id
+                and ahead is not None and ahead[0] == b.traj.plan_id and np.array_equal(ahead[1], self.offset)):
+            # the seam of plans back to back: this tick's reference is the last sample of the plan that
+            # just finished (the next one moves from its sample 0 on the next tick), so the command is
+            # labelled on that plan's path, naming the next path. Labelled as the next plan's sample 0,
+            # the two plans' different dynamic set-points there (FE_set of the end's and of the start's
+            # planned acceleration) read as feedback, which a drive side starved from here carried
+            # into the next plan, fading over correction_fade_ticks (stop suite, plan_seam)
+            return self._active_path_id, float(ref.sample), 1.0, ahead[2].path_id
         if b is not self._path_bound:
             self._path_bound = b
             ahead = self._next_path

@@ -340,6 +340,32 @@ def run_metrics(rec, pass_cfg: Mapping[str, Any]) -> dict[str, Any]:
             "passed": bool(min_true >= float(pass_cfg["f_min_n"]) and fc_max <= float(pass_cfg["fc_id2_max_pct"]))}
 
 
+def commissioned_model(prof, model, ee: str, directory: Path | None = None, base: str = "corhda"
+                       ) -> tuple[Any, dict[str, Any]]:
+    """The controller's model of a plant as deployed: ``corhda commission`` on the simulated plant
+    ``prof`` (drive signals only) over ``model`` (the packaged description ``base``), its overlay
+    loaded back; written to ``directory/commissioned.yaml`` when given (for what builds on it: the
+    calibration), else to a temporary directory. Returns the commissioned RobotDescription and plain
+    data: the commissioning's wall time and each identified value's relative error against the
+    plant's truth (read after the fact; the commissioning sees only drive signals)."""
+    from corhda_kinematics.robot import load_robot
+    from corhda_tools.commission import commission_profile, overlay
+
+    t0 = time.perf_counter()
+    result, _ = commission_profile(prof, model, ee=ee)
+    wall = time.perf_counter() - t0
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(directory if directory is not None else tmp) / "commissioned.yaml"
+        path.write_text(yaml.safe_dump(overlay(result, base), sort_keys=False))
+        robot = load_robot(path)
+    truth = {"drive.fe_per_torque_counts_per_nm": prof.drive.fe_per_torque_counts_per_nm,
+             "drive.position_gain_per_s": prof.drive.position_gain_per_s,
+             "winch.inertia_kgm2": prof.robot.winch.inertia_kgm2,
+             "cable.axial_stiffness_n": prof.robot.cable.axial_stiffness_n,
+             f"end_effectors.{ee}.mass_kg": prof.robot.ee(ee).mass_kg}
+    return robot, {"wall_s": wall, "relative_error": {k: (result.get(k).value - v) / v for k, v in truth.items()}}
+
+
 def run_plant(task: Mapping[str, Any]) -> dict[str, Any]:
     """All scenarios x kinds of one plant (a Dask task: plain data in, plain data out)."""
     from corhda_kinematics.robot import load_robot
@@ -355,25 +381,12 @@ def run_plant(task: Mapping[str, Any]) -> dict[str, Any]:
     comm: dict[str, Any] = {}
     cal_info: dict[str, Any] = {}
     if any(KIND_MODEL.get(k) for k in kinds):
-        from corhda_tools.commission import commission_profile, overlay
-
-        t0 = time.perf_counter()
-        result, _ = commission_profile(prof, model, ee=cfg["scenarios"]["benchmark"]["ee"])
-        comm_wall = time.perf_counter() - t0
         with tempfile.TemporaryDirectory() as tmp:
-            path = Path(tmp) / "commissioned.yaml"
-            path.write_text(yaml.safe_dump(overlay(result, "corhda"), sort_keys=False))
-            models["commissioned"] = load_robot(path)
+            models["commissioned"], comm = commissioned_model(prof, model, cfg["scenarios"]["benchmark"]["ee"],
+                                                              Path(tmp))
             if any(KIND_MODEL.get(k) == "calibrated" for k in kinds):
-                cal_info = _calibrate(prof, models, path, task, f"population_{plant['index']:04d}")
-        truth = {"drive.fe_per_torque_counts_per_nm": prof.drive.fe_per_torque_counts_per_nm,
-                 "drive.position_gain_per_s": prof.drive.position_gain_per_s,
-                 "winch.inertia_kgm2": prof.robot.winch.inertia_kgm2,
-                 "cable.axial_stiffness_n": prof.robot.cable.axial_stiffness_n,
-                 f"end_effectors.{cfg['scenarios']['benchmark']['ee']}.mass_kg":
-                     prof.robot.ee(cfg["scenarios"]["benchmark"]["ee"]).mass_kg}
-        comm = {"wall_s": comm_wall,
-                "relative_error": {k: (result.get(k).value - v) / v for k, v in truth.items()}}
+                cal_info = _calibrate(prof, models, Path(tmp) / "commissioned.yaml", task,
+                                      f"population_{plant['index']:04d}")
     rows = []
     for scenario in task["scenarios"]:
         for label, trajs, ee in _scenario_runs(scenario, cfg):

@@ -3,8 +3,10 @@ robustness population, and the drive side stops on its own; every cable must sta
 
 Each case is one in-process run of the ONE closed-loop harness (:mod:`corhda_tools.closed_loop`:
 the hw_sim plant, the controller core, the drive side's :class:`SetpointQueue`, the drive paths the
-controller issues) on a plant of ``scenarios/validation/robustness.yaml`` the controller was not
-tuned on. At the moment named by the case the link to the drive side goes down
+controller issues) on a plant of ``scenarios/validation/robustness.yaml``, with the controller as
+deployed: its model commissioned on that plant first (kind ``hce_commissioned``, the robustness
+sweep's :func:`~corhda_tools.robustness.commissioned_model`; ``--kind hce`` runs the nominal model the
+plant was not tuned on, for comparison). At the moment named by the case the link to the drive side goes down
 (:attr:`LockstepLoop.link_up` False: nothing the controller sends arrives any more, what was in
 flight is lost), as when the controller dies, its process is stopped or the network drops. The
 drive side then follows its queue, the drive path and the stop along it, holds, and closes the
@@ -39,11 +41,15 @@ import numpy as np
 
 MOMENTS = ("peak_speed", "peak_accel", "max_speed", "pair_switch", "plan_seam", "tensioning", "first_command")
 MODES = ("lockstep", "realtime")
+#: the controller kinds the suite runs (corhda_tools.robustness.KINDS): the controller as deployed,
+#: its model commissioned on each plant first (``corhda commission``), or the nominal one for comparison
+KINDS = ("hce_commissioned", "hce")
+DEFAULT_KIND = "hce_commissioned"
 #: the bound of the issue: the EE at rest within this distance of its planned path
 PATH_BOUND_M = 0.010
 #: EE speed below which it counts as at rest at the end of a case
 REST_SPEED_MPS = 1e-3
-#: the window over which the EE's speed at the end is measured
+#: the window at the end of a case over which the EE's speed (:func:`rest_speed`) and its rest point are measured
 REST_WINDOW_S = 0.2
 #: ticks simulated after the cut: the stop (stop_time_s), the hold (hold_ticks) and the brakes
 AFTER_CUT_S = 0.6
@@ -65,6 +71,16 @@ def polyline_distance(points: np.ndarray, p: np.ndarray) -> float:
     if points.shape[0] == 1:
         return float(np.linalg.norm(points[0] - p))
     return float(np.sqrt(np.min(np.einsum("ij,ij->i", d, d))))
+
+
+def rest_speed(xyz: np.ndarray, period_s: float) -> float:
+    """The EE's mean speed over the samples ``xyz`` (N, 3), one per ``period_s``: the norm of the
+    least-squares slope of each axis. A held EE on a plant of the population vibrates about its rest
+    point (the disturbance wrench excites its lightly damped modes: up to 0.2 mm about it at the
+    lowest damping, measured), which the difference of the window's end points reads as up to
+    2 mm/s; the slope reads the drift."""
+    t = (np.arange(xyz.shape[0]) - 0.5 * (xyz.shape[0] - 1)) * period_s
+    return float(np.linalg.norm(t @ (xyz - xyz.mean(axis=0)) / (t @ t)))
 
 
 def _trajectory(moment: str):
@@ -94,22 +110,58 @@ def cut_sample(moment: str, traj, fc_mask: np.ndarray | None) -> int | None:
     raise StopSuiteError(f"moment {moment!r} has no plan sample")
 
 
+def check_kind(kind: str) -> str:
+    if kind not in KINDS:
+        raise StopSuiteError(f"kind {kind!r} is not one of {', '.join(KINDS)}")
+    return kind
+
+
+def plant_model(task: Mapping[str, Any]) -> dict[str, Any]:
+    """The model the controller of ``task["kind"]`` runs on ``task["plant"]`` (a Dask task): for
+    ``hce_commissioned`` the plant commissioned first, as the robustness sweep does
+    (:func:`corhda_tools.robustness.commissioned_model`, on the benchmark's EE), else the nominal one."""
+    from corhda_kinematics.robot import load_robot
+    from corhda_tools.robustness import KIND_MODEL, commissioned_model, load_config, plant_profile
+
+    plant, kind = task["plant"], check_kind(task.get("kind", DEFAULT_KIND))
+    model = load_robot("corhda")
+    out: dict[str, Any] = {"plant": plant["index"], "kind": kind, "robot": model, "commissioning": {}}
+    if KIND_MODEL.get(kind) == "commissioned":
+        cfg = load_config()
+        out["robot"], out["commissioning"] = commissioned_model(plant_profile(plant, cfg, model), model,
+                                                                cfg["scenarios"]["benchmark"]["ee"])
+    return out
+
+
+def _spec(task: Mapping[str, Any], ee: str, truth_every_ticks: int):
+    """The LoopSpec of a case or reference run: the task's kind on its plant's model, lockstep or realtime."""
+    from corhda_tools.closed_loop import LatencyModel, LoopSpec
+    from corhda_tools.robustness import CONTROLLER_KIND, KIND_OVERRIDES, load_config, plant_profile
+
+    plant, kind = task["plant"], check_kind(task.get("kind", DEFAULT_KIND))
+    robot = task["robot"] if task.get("robot") is not None else plant_model(task)["robot"]
+    realtime = task["mode"] == "realtime"
+    return LoopSpec(kind=CONTROLLER_KIND[kind], ee=ee, profile=plant_profile(plant, load_config()), robot=robot,
+                    controller_overrides=KIND_OVERRIDES.get(kind, {}), slack_stop=False,
+                    truth_every_ticks=truth_every_ticks,
+                    lookahead_ticks=None if not realtime else task.get("realtime_lookahead", 10),
+                    latency=LatencyModel.provisional(seed=int(plant["seed"])) if realtime else None)
+
+
 def run_case(task: Mapping[str, Any]) -> dict[str, Any]:
-    """One case (a Dask task: plain data in and out): plant, moment, mode -> the measured row."""
-    from corhda_tools.closed_loop import ClosedLoopError, LatencyModel, LockstepLoop, LoopSpec
-    from corhda_tools.robustness import load_config, plant_profile
+    """One case (a Dask task: plain data in and out): plant, moment, mode, kind (default
+    hce_commissioned) and the controller's model of the plant (``robot``: :func:`plant_model`'s,
+    made here when absent) -> the measured row."""
+    from corhda_tools.closed_loop import ClosedLoopError, LockstepLoop
 
     t0 = time.perf_counter()
-    cfg = load_config()
     plant, moment, mode = task["plant"], task["moment"], task["mode"]
     row: dict[str, Any] = {"plant": plant["index"], "moment": moment, "mode": mode,
+                           "kind": check_kind(task.get("kind", DEFAULT_KIND)),
                            "damping_s": float(plant["values"]["cable_damping_s"]),
                            "inertia_kgm2": float(plant["values"]["winch_inertia_kgm2"])}
     traj, ee = _trajectory(moment)
-    realtime = mode == "realtime"
-    spec = LoopSpec(kind="hce", ee=ee, profile=plant_profile(plant, cfg), slack_stop=False, truth_every_ticks=1,
-                    lookahead_ticks=None if not realtime else task.get("realtime_lookahead", 10),
-                    latency=LatencyModel.provisional(seed=int(plant["seed"])) if realtime else None)
+    spec = _spec(task, ee, truth_every_ticks=1)
     at_rest = moment in ("tensioning", "first_command")
     try:
         if at_rest:        # the graph's start: hw_sim pretensioned at home, the controller homed there
@@ -142,14 +194,14 @@ def run_case(task: Mapping[str, Any]) -> dict[str, Any]:
         return dict(row, status=f"error: {exc}"[:160], wall_s=time.perf_counter() - t0)
     f = rec.f_true[cut_row:]
     pose = np.asarray(rec.pose_true)
-    # at rest: the mean speed over the last REST_WINDOW_S (a disturbance wrench of the population keeps
-    # a held EE trembling by a few um from tick to tick; that is not motion)
-    w = int(round(REST_WINDOW_S / loop.period))
-    speed = np.linalg.norm(pose[-1, :3] - pose[-1 - w, :3]) / (w * loop.period)
+    # at rest: the mean speed and the mean position over the last REST_WINDOW_S (the disturbance
+    # wrench of the population keeps a held EE vibrating about its rest point; that is not motion)
+    end = pose[-int(round(REST_WINDOW_S / loop.period)):, :3]
+    speed = rest_speed(end, loop.period)
     c = loop.queue.counters
     row.update(status="ok", cut_sample=k_cut, min_true_n=float(f.min()), max_true_n=float(f.max()),
                min_cable=int(np.unravel_index(np.argmin(f), f.shape)[1]) + 1,
-               path_dev_mm=polyline_distance(plan_xyz, pose[-1, :3]) * 1e3, rest_speed_mps=float(speed),
+               path_dev_mm=polyline_distance(plan_xyz, end.mean(axis=0)) * 1e3, rest_speed_mps=float(speed),
                path_stops=int(c.path_stops), axis_stops=int(c.axis_stops),
                f_min_n=float(loop.robot.tension.f_min_n), f_max_n=float(f_max),
                wall_s=time.perf_counter() - t0)
@@ -159,19 +211,14 @@ def run_case(task: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def reference_extremes(task: Mapping[str, Any]) -> dict[str, Any]:
-    """The same plant and motion without a cut (a Dask task): per moment, the least and largest true
-    tension of normal operation over the rows the cut run measures (the controller's own excursions
-    on that plant, for comparison)."""
-    from corhda_tools.closed_loop import LatencyModel, LockstepLoop, LoopSpec
-    from corhda_tools.robustness import load_config, plant_profile
+    """The same plant and motion without a cut (a Dask task; the same kind and model as the cases):
+    per moment, the least and largest true tension of normal operation over the rows the cut run
+    measures (the controller's own excursions on that plant, for comparison)."""
+    from corhda_tools.closed_loop import LockstepLoop
 
     plant, traj_name, mode = task["plant"], task["trajectory"], task["mode"]
     traj, ee = _trajectory("max_speed" if traj_name == "max_dynamics" else "peak_speed")
-    realtime = mode == "realtime"
-    spec = LoopSpec(kind="hce", ee=ee, profile=plant_profile(plant, load_config()), slack_stop=False,
-                    truth_every_ticks=100, lookahead_ticks=None if not realtime else task.get("realtime_lookahead", 10),
-                    latency=LatencyModel.provisional(seed=int(plant["seed"])) if realtime else None)
-    loop = LockstepLoop(spec, start_pose=traj.poses[0])
+    loop = LockstepLoop(_spec(task, ee, truth_every_ticks=100), start_pose=traj.poses[0])
     loop.tension_up()
     r0 = loop._row + loop.core.executor.start_notice_ticks        # the plan's sample 0 (after its notice)
     built = loop.submit(traj, "ref")
@@ -209,9 +256,11 @@ def select_plants(n: int, seed: int) -> list[dict[str, Any]]:
 
 
 def run_suite(plants: int = 20, seed: int = 0, moments: Sequence[str] = MOMENTS, modes: Sequence[str] = MODES,
-              workers: int = 2, scheduler: str | None = None, stream=sys.stderr) -> list[dict[str, Any]]:
+              workers: int = 2, scheduler: str | None = None, stream=sys.stderr,
+              kind: str = DEFAULT_KIND) -> list[dict[str, Any]]:
     from corhda_tools.robustness import map_tasks, warm_kernels
 
+    check_kind(kind)
     for m in moments:
         if m not in MOMENTS:
             raise StopSuiteError(f"moment {m!r} is not one of {', '.join(MOMENTS)}")
@@ -219,14 +268,24 @@ def run_suite(plants: int = 20, seed: int = 0, moments: Sequence[str] = MOMENTS,
         if m not in MODES:
             raise StopSuiteError(f"mode {m!r} is not one of {', '.join(MODES)}")
     chosen = select_plants(plants, seed)
-    tasks = [{"plant": p, "moment": m, "mode": md} for p in chosen for m in moments for md in modes]
-    moving = sorted({_trajectory_name(m) for m in moments if m not in ("tensioning", "first_command")})
-    refs = [{"plant": p, "trajectory": t, "mode": md,
-             "moments": [m for m in moments if m not in ("tensioning", "first_command") and _trajectory_name(m) == t]}
-            for p in chosen for t in moving for md in modes]
     warm_kernels()
-    rows, ref = [], {}
     t0 = time.perf_counter()
+    # the controller's model of each plant first (commissioned once per plant), then every case on it
+    robots = {}
+    for m in map_tasks(plant_model, [{"plant": p, "kind": kind} for p in chosen], workers, scheduler):
+        robots[m["plant"]] = m["robot"]
+    if stream is not None:
+        stream.write(f"stop suite: {len(robots)} plant models ({kind}), {time.perf_counter() - t0:.0f} s\n")
+
+    def base(p: Mapping[str, Any]) -> dict[str, Any]:
+        return {"plant": p, "kind": kind, "robot": robots[p["index"]]}
+
+    tasks = [dict(base(p), moment=m, mode=md) for p in chosen for m in moments for md in modes]
+    moving = sorted({_trajectory_name(m) for m in moments if m not in ("tensioning", "first_command")})
+    refs = [dict(base(p), trajectory=t, mode=md,
+                 moments=[m for m in moments if m not in ("tensioning", "first_command") and _trajectory_name(m) == t])
+            for p in chosen for t in moving for md in modes]
+    rows, ref = [], {}
 
     def case(task: Mapping[str, Any]) -> dict[str, Any]:
         return run_case(task) if "moment" in task else reference_extremes(task)
@@ -287,10 +346,17 @@ def summarize(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
 
 def table(rows: Sequence[Mapping[str, Any]], command: str) -> str:
     """The markdown of docs/safety.md's generated section."""
+    kinds = sorted({r.get("kind", DEFAULT_KIND) for r in rows})
+    what = {"hce_commissioned": "HC-e as deployed: its model commissioned on each plant first (`corhda commission`, "
+                                "as `hce_commissioned` in docs/robustness.md)",
+            "hce": "HC-e on the nominal model (corhda.yaml), not commissioned on the plant"}
     lines = [BEGIN, "", f"Generated by `{command}` ({len({r['plant'] for r in rows})} plants of the robustness "
-             "population, the softest-damped and the heaviest-winch plant of the draw first). Per moment and "
+             "population, the softest-damped and the heaviest-winch plant of the draw first; controller kind "
+             + ", ".join(f"`{k}`: {what.get(k, k)}" for k in kinds) + "). Per moment and "
              "mode, over every plant: the least and the largest true cable tension from the cut on, the EE's "
-             "distance from its planned path where it came to rest, its largest speed at the end, and how the "
+             "distance from its planned path where it came to rest and its largest speed at the end (mean position "
+             f"and least-squares slope over the last {REST_WINDOW_S:g} s: a held EE vibrates about its rest point "
+             "under the plant's disturbance wrench), and how the "
              "drive side stopped (along the drive path or per axis: the EE at rest). A case passes when every "
              "true tension stays in [f_min, f_max], the EE rests within the bound of its path and is at rest; "
              "in brackets the cases that pass or, where normal operation on that plant leaves [f_min, f_max] "
@@ -340,11 +406,13 @@ def write_section(doc: Path, text: str) -> None:
 
 def _cmd(args: argparse.Namespace) -> int:
     try:
-        rows = run_suite(args.plants, args.seed, args.moments, args.modes, args.workers, args.scheduler)
+        rows = run_suite(args.plants, args.seed, args.moments, args.modes, args.workers, args.scheduler,
+                         kind=args.kind)
     except StopSuiteError as exc:
         print(f"corhda stop-suite: {exc}", file=sys.stderr)
         return 2
     command = (f"corhda stop-suite --plants {args.plants} --seed {args.seed}"
+               + (f" --kind {args.kind}" if args.kind != DEFAULT_KIND else "")
                + (f" --moments {' '.join(args.moments)}" if tuple(args.moments) != MOMENTS else "")
                + (f" --modes {' '.join(args.modes)}" if tuple(args.modes) != MODES else "")
                + (f" --write {args.write}" if args.write else ""))
@@ -363,6 +431,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--moments", nargs="+", default=list(MOMENTS), choices=MOMENTS)
     p.add_argument("--modes", nargs="+", default=list(MODES), choices=MODES)
+    p.add_argument("--kind", default=DEFAULT_KIND,
+                   help=f"controller kind: {' or '.join(KINDS)} (default {DEFAULT_KIND}: the controller as "
+                        "deployed, commissioned on each plant first; hce: the nominal model)")
     p.add_argument("--workers", type=int, default=2, help="Dask LocalCluster workers (0: in this process)")
     p.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler")
     p.add_argument("--write", default=None, help="replace the generated section of this markdown file")
