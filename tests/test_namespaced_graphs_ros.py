@@ -48,8 +48,8 @@ def _scenario(namespace: str) -> dict:
                 {"name": "force_distribution_node", "package": "corhda_fd", "executable": "force_distribution_node"},
                 {"name": "trajectory_node", "package": "corhda_trajectory", "executable": "trajectory_node",
                  "parameters": {"cycle_time_s": 1.5}, "wait_for": ["plan"]},
-                {"name": "tf_publisher", "package": "corhda_tools", "executable": "tf_publisher"},
-                {"name": "marker_publisher", "package": "corhda_tools", "executable": "marker_publisher",
+                {"name": "tf_publisher", "package": "corhda_viz", "executable": "tf_publisher"},
+                {"name": "marker_publisher", "package": "corhda_viz", "executable": "marker_publisher",
                  "parameters": {"rate_hz": 2.0}},
             ]}
 
@@ -90,7 +90,7 @@ def test_composed_graph_takes_its_namespace_clock(ros_domain, tmp_path):
 
     sc = parse_scenario({"name": "composed_clock", "namespace": "robot_a", "composed": True,
                          "common_parameters": {"robot": "corhda", "use_sim_time": True},
-                         "nodes": [{"name": "marker_publisher", "package": "corhda_tools",
+                         "nodes": [{"name": "marker_publisher", "package": "corhda_viz",
                                     "executable": "marker_publisher", "parameters": {"rate_hz": 20.0}}]})
     ctx = Context()
     rclpy.init(context=ctx, domain_id=ros_domain)

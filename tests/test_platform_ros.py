@@ -77,7 +77,7 @@ def test_drive_message_round_trip_between_processes(ros_context):
 
 
 def test_ros2_run_passes_parameters_and_exits_on_sigint(ros_context):
-    """`ros2 run corhda_tools pick_pose_publisher --ros-args -r __ns:=/corhda -p seed:=...` through the
+    """`ros2 run corhda_vision pick_pose_publisher --ros-args -r __ns:=/corhda -p seed:=...` through the
     fallback (the topics are relative: the namespace makes them /corhda/...)."""
     import shutil
 
@@ -87,7 +87,7 @@ def test_ros2_run_passes_parameters_and_exits_on_sigint(ros_context):
 
     from corhda_kinematics.robot import load_robot
     from corhda_ros.ros_qos import qos_for
-    from corhda_tools.vision import sample_pick_poses
+    from corhda_vision.vision import sample_pick_poses
 
     ros2 = shutil.which("ros2")
     assert ros2, "no ros2 command on PATH (tools/setup.sh writes the fallback)"
@@ -96,7 +96,7 @@ def test_ros2_run_passes_parameters_and_exits_on_sigint(ros_context):
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
     poses: list[PoseStamped] = []
-    proc = _spawn([ros2, "run", "corhda_tools", "pick_pose_publisher", "--ros-args", "-r", "__ns:=/corhda",
+    proc = _spawn([ros2, "run", "corhda_vision", "pick_pose_publisher", "--ros-args", "-r", "__ns:=/corhda",
                    "-p", "seed:=7", "-p", "count:=3", "-p", "rate_per_min:=1200.0",
                    "-p", "start_delay_s:=0.2", "-p", "frame_id:=test_frame"], domain)
     try:
@@ -127,7 +127,7 @@ def test_ros2_run_passes_parameters_and_exits_on_sigint(ros_context):
 def test_ros2_run_reports_unknown_executable(ros_domain):
     import shutil
 
-    out = subprocess.run([shutil.which("ros2"), "run", "corhda_tools", "no_such_exe"], env=ros_env(ros_domain),
+    out = subprocess.run([shutil.which("ros2"), "run", "corhda_vision", "no_such_exe"], env=ros_env(ros_domain),
                          capture_output=True, text=True, timeout=30)
     assert out.returncode != 0
     assert "no executable 'no_such_exe'" in out.stderr and "pick_pose_publisher" in out.stderr

@@ -28,12 +28,23 @@ import subprocess
 import sys
 import tempfile
 import venv
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 OSES = ("ubuntu:noble", "debian:bookworm")
 DISTRO = "jazzy"
 RAW = "https://raw.githubusercontent.com/ros/rosdistro/master/"
+
+
+def dependents(key: str) -> list[str]:
+    """The workspace packages whose package.xml declares ``key`` (any dependency tag)."""
+    out = []
+    for xml in sorted((ROOT / "src").glob("*/package.xml")):
+        root = ET.parse(xml).getroot()
+        if any((e.text or "").strip() == key for e in root if e.tag.endswith("depend")):
+            out.append(root.findtext("name"))
+    return out
 
 
 def default_commit() -> str:
@@ -179,7 +190,8 @@ def main(argv: list[str] | None = None) -> int:
         doc.append("## A stock install: src/tf2_msgs ignored\n")
         doc.append("README's recipe for a stock Jazzy install puts `COLCON_IGNORE` in `src/tf2_msgs`; "
                    "rosdep (catkin_pkg) then skips the fallback package, and `tf2_msgs`, a dependency of "
-                   "corhda_tools, becomes a key it installs (here on a copy of the package.xml files):\n")
+                   f"{' and '.join(dependents('tf2_msgs'))}, becomes a key it installs (here on a copy of the "
+                   "package.xml files):\n")
         stock = stock_src(work)
         code, keys2 = rd.run("keys", "--from-paths", str(stock), "--ignore-src")
         failures += code != 0

@@ -17,7 +17,8 @@
   <exec_depend>corhda_fd</exec_depend>
   <exec_depend>corhda_trajectory</exec_depend>
   <exec_depend>corhda_launch</exec_depend>
-  <exec_depend>corhda_tools</exec_depend>
+  <exec_depend>corhda_viz</exec_depend>
+  <exec_depend>corhda_vision</exec_depend>
 
   <test_depend>corhda_bridge</test_depend>
   <test_depend>rclpy</test_depend>

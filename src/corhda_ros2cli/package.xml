@@ -19,7 +19,8 @@
 
   <test_depend>corhda_msgs</test_depend>
   <test_depend>corhda_testing</test_depend>
-  <test_depend>corhda_tools</test_depend>
+  <test_depend>corhda_viz</test_depend>
+  <test_depend>corhda_vision</test_depend>
   <test_depend>corhda_trajectory</test_depend>
   <test_depend>corhda_fd</test_depend>
   <test_depend>std_msgs</test_depend>

@@ -3,7 +3,7 @@
 <package format="3">
   <name>corhda_tools</name>
   <version>0.1.0</version>
-  <description>CORHDA tools: corhda CLI, launcher, ros2 fallback, vision stand-in, reports, RViz markers, bag view.</description>
+  <description>CORHDA tools: the corhda CLI, the demo, and the offline evaluation (closed-loop harness, validation, robustness, commissioning, calibration, stop suite, reports, plots).</description>
   <maintainer email="corhda@example.com">CORHDA developers</maintainer>
   <license>Apache-2.0</license>
 
@@ -13,16 +13,13 @@
   <exec_depend>corhda_ros</exec_depend>
   <exec_depend>corhda_bag</exec_depend>
   <exec_depend>corhda_launch</exec_depend>
+  <exec_depend>corhda_viz</exec_depend>
+  <exec_depend>corhda_vision</exec_depend>
   <exec_depend>corhda_trajectory</exec_depend>
   <exec_depend>corhda_fd</exec_depend>
   <exec_depend>corhda_hw_sim</exec_depend>
   <exec_depend>corhda_control</exec_depend>
   <exec_depend>rclpy</exec_depend>
-  <exec_depend>rcl_interfaces</exec_depend>
-  <exec_depend>geometry_msgs</exec_depend>
-  <exec_depend>visualization_msgs</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
-  <exec_depend>tf2_msgs</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
@@ -31,11 +28,8 @@
   <exec_depend>python3-rosbags-pip</exec_depend>
   <exec_depend>python3-psutil</exec_depend>
   <exec_depend>python3-distributed-pip</exec_depend>
-  <exec_depend>python3-foxglove-sdk-pip</exec_depend>
   <exec_depend>python3-websockets</exec_depend>
 
-  <test_depend>urdfdom</test_depend>
-  <test_depend>urdfdom_py</test_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

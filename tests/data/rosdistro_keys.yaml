@@ -34,6 +34,6 @@ jazzy_packages:
   - std_msgs
   - std_srvs
   - tf2_msgs
-  - urdfdom             # check_urdf (corhda_tools' test_urdf.py); in the venv: PyPI cmeel-urdfdom
+  - urdfdom             # check_urdf (corhda_viz' test_urdf.py); in the venv: PyPI cmeel-urdfdom
   - urdfdom_py          # urdf_parser_py, released for jazzy from ros/urdf_parser_py
   - visualization_msgs

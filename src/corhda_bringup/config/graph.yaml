@@ -38,17 +38,17 @@ nodes:
     executable: trajectory_node
     composable: corhda_trajectory.trajectory_node:TrajectoryNode
   pick_pose_publisher:             # the vision stand-in
-    package: corhda_tools
+    package: corhda_vision
     executable: pick_pose_publisher
-    composable: corhda_tools.pick_pose_publisher:PickPosePublisher
+    composable: corhda_vision.pick_pose_publisher:PickPosePublisher
   tf_publisher:
-    package: corhda_tools
+    package: corhda_viz
     executable: tf_publisher
-    composable: corhda_tools.tf_publisher:TfPublisher
+    composable: corhda_viz.tf_publisher:TfPublisher
   marker_publisher:
-    package: corhda_tools
+    package: corhda_viz
     executable: marker_publisher
-    composable: corhda_tools.marker_publisher:MarkerPublisher
+    composable: corhda_viz.marker_publisher:MarkerPublisher
   foxglove_live:                   # the Foxglove live view (corhda demo --foxglove)
-    package: corhda_tools
+    package: corhda_viz
     executable: foxglove_live

@@ -1,4 +1,4 @@
-# marker_publisher (corhda_tools): RViz markers of frame, task boxes, cables, EE.
+# marker_publisher (corhda_viz): RViz markers of frame, task boxes, cables, EE.
 /**:
   ros__parameters:
     robot: corhda

@@ -1,4 +1,4 @@
-# pick_pose_publisher (corhda_tools): the vision stand-in of the demo.
+# pick_pose_publisher (corhda_vision): the vision stand-in of the demo.
 /**:
   ros__parameters:
     robot: corhda

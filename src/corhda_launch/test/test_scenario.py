@@ -66,7 +66,7 @@ def test_defaults_and_the_forms_of_prefix_and_env():
     (lambda r: r["nodes"][0].update(executable="hw_sim2"),
      r"nodes\[0\]\.executable: 'hw_sim2' is not the graph table's 'hw_sim' for node hw_sim "),
     (lambda r: r["nodes"][0].update(name="tf_publisher"),
-     r"nodes\[0\]\.package: 'corhda_hw_sim' is not the graph table's 'corhda_tools' for node tf_publisher "),
+     r"nodes\[0\]\.package: 'corhda_hw_sim' is not the graph table's 'corhda_viz' for node tf_publisher "),
     (lambda r: r.update(nodes=[{"params_file": "x/y.yaml"}]), r"nodes\[0\]\.name: missing; expected a node of the "
      r"graph table \(hw_sim, .*\) or a node's package and executable"),
     (lambda r: r["nodes"][0].update(executable=5), r"nodes\[0\]\.executable: expected a non-empty string, got 5"),
@@ -124,9 +124,9 @@ BEFORE_THE_TABLE = {
         ("hybrid_controller", "corhda_control", "hybrid_controller", True),
         ("force_distribution_node", "corhda_fd", "force_distribution_node", False),
         ("trajectory_node", "corhda_trajectory", "trajectory_node", False),
-        ("pick_pose_publisher", "corhda_tools", "pick_pose_publisher", False),
-        ("tf_publisher", "corhda_tools", "tf_publisher", False),
-        ("marker_publisher", "corhda_tools", "marker_publisher", False),
+        ("pick_pose_publisher", "corhda_vision", "pick_pose_publisher", False),
+        ("tf_publisher", "corhda_viz", "tf_publisher", False),
+        ("marker_publisher", "corhda_viz", "marker_publisher", False),
     ],
     "ads_demo.yaml": [
         ("plc_emulator", "corhda_bridge", "plc_emulator", False),
@@ -134,7 +134,7 @@ BEFORE_THE_TABLE = {
         ("hybrid_controller", "corhda_control", "hybrid_controller", True),
         ("force_distribution_node", "corhda_fd", "force_distribution_node", False),
         ("trajectory_node", "corhda_trajectory", "trajectory_node", False),
-        ("pick_pose_publisher", "corhda_tools", "pick_pose_publisher", False),
+        ("pick_pose_publisher", "corhda_vision", "pick_pose_publisher", False),
     ],
 }
 

@@ -126,7 +126,7 @@ TF_STATIC = TopicSpec("/tf_static", "tf2_msgs/msg/TFMessage", transient_local=Tr
 # ... read as tf2_ros's StaticListenerQoS does: every robot's tf_publisher latches its own message on
 # the one keyless topic, and a depth-1 reader keeps only the last writer's
 TF_STATIC_READER_DEPTH = 100
-# The URDFs of the frame and of the EE (corhda_tools.robot_urdf), latched like robot_state_publisher's
+# The URDFs of the frame and of the EE (corhda_viz.robot_urdf), latched like robot_state_publisher's
 # robot_description; RViz RobotModel displays read them (Description Source: Topic)
 FRAME_DESCRIPTION = TopicSpec("robot_description/frame", "std_msgs/msg/String", transient_local=True, depth=1)
 EE_DESCRIPTION = TopicSpec("robot_description/ee", "std_msgs/msg/String", transient_local=True, depth=1)

@@ -350,7 +350,7 @@ def test_launch_of_a_scenario_is_refused_naming_corhda_launch(capsys, tmp_path, 
 
     monkeypatch.setattr(launcher, "run_scenario", lambda *a, **k: pytest.fail("a scenario was started"))
     sc = tmp_path / "probe.yaml"
-    sc.write_text(yaml.safe_dump({"name": "probe", "nodes": [{"package": "corhda_tools",
+    sc.write_text(yaml.safe_dump({"name": "probe", "nodes": [{"package": "corhda_viz",
                                                               "executable": "marker_publisher"}]}))
     for argv in ([str(sc)], [str(sc), "robot:=bench2"]):
         code, out, err = run(capsys, "launch", *argv)
@@ -407,9 +407,10 @@ def test_discovery_finds_every_node_of_a_graph_every_time_on_a_busy_machine(ros_
     from corhda_testing.helpers import busy_loops
 
     names = ["tf_publisher", "marker_publisher", "pick_pose_publisher", "trajectory_node", "force_distribution_node"]
-    pkgs = {"trajectory_node": "corhda_trajectory", "force_distribution_node": "corhda_fd"}
+    pkgs = {"trajectory_node": "corhda_trajectory", "force_distribution_node": "corhda_fd",
+            "pick_pose_publisher": "corhda_vision"}
     sc = parse_scenario({"name": "discovery", "common_parameters": {"robot": "corhda", "use_sim_time": False},
-                         "nodes": [{"name": n, "package": pkgs.get(n, "corhda_tools"), "executable": n,
+                         "nodes": [{"name": n, "package": pkgs.get(n, "corhda_viz"), "executable": n,
                                     "wait_for": []} for n in names]})
     want = sorted(f"/{rc.DEFAULT_NAMESPACE}/{n}" for n in names)
     g = GraphLauncher(sc, domain_id=ros_domain, log_dir=tmp_path / "log", echo=False)

@@ -1,1 +1,1 @@
-"""CORHDA tools: corhda CLI, launcher, ros2 fallback, vision stand-in, reports, RViz markers, bag view."""
+"""CORHDA tools: the corhda CLI, the demo, the offline evaluation (harness, validation, robustness, reports)."""

@@ -245,7 +245,7 @@ def without_node(sc: Scenario, name: str) -> Scenario:
     return replace(sc, nodes=tuple(n for n in sc.nodes if n.name != name))
 
 
-#: the live view's node (corhda_tools.foxglove_live), added by --foxglove
+#: the live view's node (corhda_viz.foxglove_live), added by --foxglove
 FOXGLOVE_NODE = "foxglove_live"
 
 
@@ -253,7 +253,7 @@ def with_foxglove(sc: Scenario, port: int) -> Scenario:
     """The scenario with the Foxglove live view: a node of its own process, niced like the other
     non-loop nodes, on the scenario's clock (before configure(): realtime mode sets it to wall time),
     serving on 127.0.0.1:``port`` (0: a free one)."""
-    from corhda_tools.foxglove_live import check_port
+    from corhda_viz.foxglove_live import check_port
 
     try:
         check_port(port)
@@ -406,7 +406,7 @@ def run_demo(sc: Scenario, out: Path, composed: bool | None = None, timeout_s: f
             say(f"[demo] graph ready on ROS_DOMAIN_ID={dom} ({'composed' if launcher.composed else 'processes'}),"
                 f" {picks} picks requested; logs in {launcher.log_dir}", sys.stdout)
             if any(n.name == FOXGLOVE_NODE for n in sc.nodes):
-                from corhda_tools.foxglove_layout import installed_layout
+                from corhda_viz.foxglove_layout import installed_layout
 
                 url = _live_view_url(launcher)
                 say(f"[demo] live view: {url} (Foxglove: Open connection -> Foxglove WebSocket; layout "

@@ -1,6 +1,6 @@
 """foxglove_snapshot: a window of a live Foxglove view's messages, rendered to one PNG.
 
-An independent client of the live view (corhda_tools.foxglove_live, or any server speaking
+An independent client of the live view (corhda_viz.foxglove_live, or any server speaking
 foxglove-sdk's WebSocket subprotocol with ROS 2 channels): it connects with the ``websockets``
 package, subscribes to the graph's ground truth and controller status, decodes each message with
 rosbags from the ``ros2msg`` schema the server advertised (not from this workspace's .msg files),
@@ -44,8 +44,8 @@ import numpy as np
 
 from corhda_ros import ros_contract as rc
 from corhda_ros.msg_conv import controller_status_from_msg, ground_truth_from_msg
-from corhda_tools.foxglove_layout import COLOURS, XYZ_COLOURS
-from corhda_tools.foxglove_live import SUBPROTOCOL
+from corhda_viz.foxglove_layout import COLOURS, XYZ_COLOURS
+from corhda_viz.foxglove_live import SUBPROTOCOL
 
 ROW_S = 1e-3                  # one row per drive cycle in the batched topics
 OP_MESSAGE_DATA = 1           # server binary opcodes (foxglove WebSocket protocol)

@@ -52,7 +52,7 @@ from corhda_kinematics.robot import load_robot
 from corhda_kinematics.rotation import rotation_matrix, rotation_to_euler
 from corhda_kinematics.winch import tension_from_torque, torque_from_following_error
 from corhda_tools.closed_loop import BenchLoop, LockstepLoop, LoopRecord, LoopSpec, Trajectory
-from corhda_tools.vision import sample_pick_poses
+from corhda_vision.vision import sample_pick_poses
 
 #: the improved HC-e with one of its refinements switched back to the thesis's term
 REFINEMENTS_OFF = {"model_ff": {"velocity_feedforward": "cable_rate"}, "fc_ff": {"fc_fe_feedforward": False},

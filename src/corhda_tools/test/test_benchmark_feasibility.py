@@ -66,7 +66,7 @@ def test_benchmark_cycle_is_force_feasible_on_every_sample(corhda):
 
 
 def test_chained_random_bin_picks_are_force_feasible(corhda):
-    from corhda_tools import vision
+    from corhda_vision import vision
     picks = vision.sample_pick_poses(corhda, RANDOM_PICKS, seed=RANDOM_SEED).positions_m
     state = None                     # the held home pose, as the node starts
     verdicts = []

@@ -126,7 +126,7 @@ def test_render_draws_the_rows_and_breaks_lines_where_messages_were_dropped(tmp_
 
 
 def test_channels_must_be_cdr_with_a_ros2msg_schema():
-    from corhda_tools.foxglove_live import ros2msg_schema
+    from corhda_viz.foxglove_live import ros2msg_schema
 
     dec = fs.ChannelDecoder({"topic": "/corhda/controller/status", "encoding": "cdr", "schemaEncoding": "ros2msg",
                              "schemaName": fs.STATUS_TYPE, "schema": ros2msg_schema(fs.STATUS_TYPE)})

@@ -1,4 +1,4 @@
-"""The Foxglove layout of the live view (share/corhda_tools/foxglove/corhda_layout.json).
+"""The Foxglove layout of the live view (share/corhda_viz/foxglove/corhda_layout.json).
 
 Each panel's configuration is built with foxglove-sdk's own layout model (``foxglove.layouts``, the
 app's panel schemas: its key names), then put in the file format of Foxglove's "Import from file..."
@@ -14,7 +14,7 @@ app's panel schemas: its key names), then put in the file format of Foxglove's "
 A batched message has ``num_ticks`` rows; the plots take row 0 of each message the view forwards
 (entries 0..7 of a per-cable array: cable 1..8), enough for the eye at 50 Hz.
 
-``python -m corhda_tools.foxglove_layout --out FILE [--namespace NS]`` writes it; the packaged file
+``python -m corhda_viz.foxglove_layout --out FILE [--namespace NS]`` writes it; the packaged file
 is the default namespace's (test_foxglove_live.py checks it is this module's output).
 """
 
@@ -118,11 +118,11 @@ def layout_json(namespace: str = rc.DEFAULT_NAMESPACE) -> str:
 
 
 def installed_layout() -> Path:
-    """The packaged layout: share/corhda_tools/foxglove/ through the ament index, else the source tree's."""
+    """The packaged layout: share/corhda_viz/foxglove/ through the ament index, else the source tree's."""
     try:
         from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
 
-        path = Path(get_package_share_directory("corhda_tools")) / "foxglove" / PACKAGED.name
+        path = Path(get_package_share_directory("corhda_viz")) / "foxglove" / PACKAGED.name
         if path.is_file():
             return path
     except (ImportError, PackageNotFoundError):
@@ -131,7 +131,7 @@ def installed_layout() -> Path:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m corhda_tools.foxglove_layout", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(prog="python -m corhda_viz.foxglove_layout", description=__doc__.splitlines()[0])
     p.add_argument("--out", required=True, help="layout file to write ('-': stdout)")
     p.add_argument("--namespace", default=rc.DEFAULT_NAMESPACE, help="the graph's namespace (default corhda)")
     args = p.parse_args(argv)

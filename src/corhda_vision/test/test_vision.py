@@ -1,4 +1,4 @@
-"""The pick-pose files of the vision stand-in (corhda_tools.vision.read_pick_file): YAML checked by
+"""The pick-pose files of the vision stand-in (corhda_vision.vision.read_pick_file): YAML checked by
 the schema of corhda_kinematics (one line naming the file and the key path), CSV as before."""
 
 from __future__ import annotations
@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import yaml
 
-from corhda_tools.vision import PickSourceError, read_pick_file
+from corhda_vision.vision import PickSourceError, read_pick_file
 
 
 def _write(path, data):

@@ -20,7 +20,7 @@ from rclpy.node import Node
 from corhda_kinematics.robot import load_robot
 from corhda_ros import ros_contract as rc
 from corhda_ros.ros_qos import qos_for, run_node
-from corhda_tools.vision import PickPoses, read_pick_file, sample_pick_poses
+from corhda_vision.vision import PickPoses, read_pick_file, sample_pick_poses
 
 
 class PickPosePublisher(Node):

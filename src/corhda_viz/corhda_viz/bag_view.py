@@ -1,6 +1,6 @@
 """Render a bag's TF and RViz markers with matplotlib, in the world frame (z up, as RViz shows it).
 
-  python -m corhda_tools.bag_view BAG OUT.png [--time S] [--namespace NS] [--frame-prefix P]
+  python -m corhda_viz.bag_view BAG OUT.png [--time S] [--namespace NS] [--frame-prefix P]
 
 Reads /tf_static (world -> corhda_frame), /tf (corhda_frame -> ee: the EE path) and the
 /corhda/markers MarkerArray nearest to `--time` seconds after the bag start (default: the last):
@@ -127,7 +127,7 @@ def render(bag: str | Path, out_png: str | Path, at_s: float | None = None, name
 def main(argv: list[str] | None = None) -> int:
     from corhda_bag.bag import BagError
 
-    ap = argparse.ArgumentParser(prog="python -m corhda_tools.bag_view", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m corhda_viz.bag_view", description=__doc__.splitlines()[0])
     ap.add_argument("bag")
     ap.add_argument("out_png")
     ap.add_argument("--time", type=float, default=None, metavar="S", help="markers nearest S s after the start")

@@ -1,6 +1,6 @@
 """marker_publisher: RViz markers of the robot (frame, task boxes, cables, EE) from ground truth.
 
-For people who have RViz: add a MarkerArray display on /corhda/markers (share/corhda_tools/rviz/corhda.rviz
+For people who have RViz: add a MarkerArray display on /corhda/markers (share/corhda_viz/rviz/corhda.rviz
 has it). Markers are in `corhda_frame` under the parameter `frame_prefix` (default from the
 namespace: "" in /corhda, "robot_a/" in /robot_a). Cables are drawn from their pulley exit points
 A_i to B_i (swivel-pulley IK of the measured pose), red when slack; the EE box is the URDF's
@@ -24,7 +24,7 @@ from corhda_kinematics.robot import Box, load_robot
 from corhda_ros import ros_contract as rc
 from corhda_ros.msg_conv import MessageError, ground_truth_from_msg
 from corhda_ros.ros_qos import qos_for, run_node
-from corhda_tools.robot_urdf import ee_box
+from corhda_viz.robot_urdf import ee_box
 
 
 def box_edges(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:

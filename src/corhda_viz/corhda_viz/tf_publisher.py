@@ -11,7 +11,7 @@
   node's namespace: "" in /corhda, "robot_a/" in /robot_a; ros_contract.default_frame_prefix);
   `world` is shared, so two robots on one domain are two subtrees of one TF tree.
 - robot_description/frame and robot_description/ee (latched std_msgs/String): the URDFs of the frame
-  and of the EE (corhda_tools.robot_urdf) for RViz's RobotModel displays (their TF Prefix: the
+  and of the EE (corhda_viz.robot_urdf) for RViz's RobotModel displays (their TF Prefix: the
   frame prefix). Parameter `publish_description` (default true).
 
 Pure maths in `static_world_transform` / `ee_transform` (numpy, used by the tests and the bag
@@ -102,7 +102,7 @@ def _tf_node_class():
             if self.get_parameter("publish_description").value:
                 from std_msgs.msg import String
 
-                from corhda_tools.robot_urdf import ee_urdf, frame_urdf
+                from corhda_viz.robot_urdf import ee_urdf, frame_urdf
 
                 self._descriptions = []
                 for spec, text in ((rc.FRAME_DESCRIPTION, frame_urdf(robot)), (rc.EE_DESCRIPTION, ee_urdf(robot))):

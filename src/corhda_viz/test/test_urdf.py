@@ -13,7 +13,7 @@ import yaml
 
 from corhda_kinematics.robot import load_robot
 from corhda_ros import ros_contract as rc
-from corhda_tools import robot_urdf as ru
+from corhda_viz import robot_urdf as ru
 
 PKG = Path(__file__).resolve().parents[1]
 URDF_DIR = PKG / "urdf"
@@ -22,7 +22,7 @@ ROBOT = load_robot("corhda")
 
 def _check_urdf(path: Path) -> subprocess.CompletedProcess:
     exe = shutil.which("check_urdf")
-    assert exe, "check_urdf not on PATH (urdfdom: test_depend of corhda_tools; the venv has cmeel-urdfdom)"
+    assert exe, "check_urdf not on PATH (urdfdom: test_depend of corhda_viz; the venv has cmeel-urdfdom)"
     return subprocess.run([exe, str(path)], capture_output=True, text=True, timeout=60)
 
 
@@ -36,8 +36,8 @@ def _rpy_matrix(rpy) -> np.ndarray:
 
 def test_packaged_urdfs_are_the_descriptions_output():
     assert sorted(p.name for p in URDF_DIR.glob("*.urdf")) == ["corhda_ee.urdf", "corhda_frame.urdf"]
-    assert ru.stale_urdfs(ROBOT, URDF_DIR) == [], "regenerate: python -m corhda_tools.robot_urdf --out-dir " \
-        "src/corhda_tools/urdf"
+    assert ru.stale_urdfs(ROBOT, URDF_DIR) == [], "regenerate: python -m corhda_viz.robot_urdf --out-dir " \
+        "src/corhda_viz/urdf"
     assert ru.main(["--check", str(URDF_DIR)]) == 0
 
 
@@ -118,7 +118,7 @@ def test_tf_publisher_latches_the_urdfs_and_prefixes_its_frames(ros_context):
 
     from corhda_launch.launch_env import wait_until
     from corhda_ros.ros_qos import qos_for
-    from corhda_tools.tf_publisher import TfPublisher
+    from corhda_viz.tf_publisher import TfPublisher
     from tf2_msgs.msg import TFMessage
 
     ctx, _dom = ros_context

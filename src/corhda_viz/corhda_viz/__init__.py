@@ -1,0 +1,1 @@
+"""CORHDA visualisation: TF, RViz markers, URDFs, the Foxglove live view, bag_view."""
