@@ -571,8 +571,8 @@ def test_a_signal_to_the_demo_stops_every_process_and_the_bag_is_readable(sig, t
     bag = tmp_path / "bag"
     env = ros_env(0)
     env.pop("ROS_DOMAIN_ID")
-    proc, log_dir = _demo_after_its_first_pick(["--picks", "50", "--rate", "60", "--cycle-time", "1.0", "--out",
-                                                str(bag), "--no-report"], env)
+    proc, log_dir = _demo_after_its_first_pick(["--picks", "50", "--rate", "60", "--cycle-time", "1.0", "--start-delay",
+                                                "0.5", "--out", str(bag), "--no-report"], env)
     try:
         os.kill(proc.pid, sig)
         out, _ = proc.communicate(timeout=120)
