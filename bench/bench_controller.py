@@ -249,7 +249,7 @@ def main() -> None:
     # a per-plan computation shared by both: the per-tick law is what is compared)
     lifted = scheduled_tensions(robot, traj.poses, traj.accels_mps2, force.tensions_n, params.pretension_margin_n,
                                 params.pretension_accel_ref_mps2, params.pretension_smoothing_s, params.period_s,
-                                floor_n=params.pretension_floor_n)
+                                floor_n=params.pretension_floor_n, cap_margin_n=params.pretension_cap_margin_n)
     plan_rows = (traj.lengths_m.tolist(), lifted.tolist())
     out = np.zeros((len(states), m))
     est = np.zeros((len(states), m))

@@ -206,7 +206,7 @@ class ControllerCore:
     STRUCTURAL = ("kind", "num_cables", "period_s", "use_friction", "elastic_correction", "fe_compensation",
                   "feedback", "axial_stiffness_n", "torque_filter_s", "velocity_feedforward", "inertia_feedforward",
                   "fc_fe_feedforward", "stretch_smoothing_s", "pretension_margin_n", "pretension_floor_n",
-                  "pretension_accel_ref_mps2", "pretension_smoothing_s", "lookahead_ticks")
+                  "pretension_cap_margin_n", "pretension_accel_ref_mps2", "pretension_smoothing_s", "lookahead_ticks")
 
     def set_watchdog_floor(self, ticks: int) -> None:
         """Missing drive states fault only from max(watchdog_ticks, ``ticks``) in a row on, also after

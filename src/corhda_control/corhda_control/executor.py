@@ -90,7 +90,7 @@ def rest_terms(ff: ModelFeedforward, tr: TrajectoryPlan, tensions_n: np.ndarray,
         rest = np.where(ok[:, None], fd_rest, rest)
     p = ff.params
     if p.pretension_floor_n > 0.0:
-        rest = floor_lift(ff.robot, tr.poses[idx], rest, p.pretension_floor_n, p.pretension_margin_n)
+        rest = floor_lift(ff.robot, tr.poses[idx], rest, p.pretension_floor_n, p.pretension_cap_margin_n)
     f = np.stack([np.interp(np.arange(n), idx, rest[:, j]) for j in range(rest.shape[1])], axis=1)
     z = np.zeros_like(f)
     t = ff.compute(tr.lengths_m, z, z, f, along_plan=False)
@@ -107,7 +107,7 @@ def _lifted(ff: ModelFeedforward, period_s: float, tr: TrajectoryPlan, tensions_
     if p.pretension_margin_n > 0.0 or p.pretension_floor_n > 0.0:
         return scheduled_tensions(ff.robot, tr.poses, tr.accels_mps2, tensions_n, p.pretension_margin_n,
                                   p.pretension_accel_ref_mps2, p.pretension_smoothing_s, period_s,
-                                  floor_n=p.pretension_floor_n)
+                                  floor_n=p.pretension_floor_n, cap_margin_n=p.pretension_cap_margin_n)
     return tensions_n
 
 
@@ -319,7 +319,7 @@ class PlanExecutor:
         mask = _arr("fc_mask", fc_mask, (self.m,), bool)
         p = self.ff.params
         if p.pretension_floor_n > 0.0:
-            tensions = floor_lift(self.ff.robot, pose, tensions, p.pretension_floor_n, p.pretension_margin_n)
+            tensions = floor_lift(self.ff.robot, pose, tensions, p.pretension_floor_n, p.pretension_cap_margin_n)
         z = np.zeros(self.m)
         t = self.ff.compute(lengths, z, z, tensions)
         self._hold = Reference(t.theta_counts, t.fe_set_counts, t.ff_counts_per_s, t.torque_nm, t.est_offset_n,

@@ -85,6 +85,11 @@ PRETENSION_MARGIN_N = 15.0
 #: held at rest too: back-to-back plans ring across their seam, where the dynamic part is tapered
 #: off (docs/controller.md "Pretension scheduling"; pass rates with it in docs/robustness.md)
 PRETENSION_FLOOR_N = 15.0
+#: [ASSUMPTION, docs/controller.md "Pretension scheduling"] the pretension lift's cap: no planned tension is
+#: lifted above f_max - this (the thesis gives only f_max = 350 N). The dynamic error of a force-controlled
+#: cable at 228 m/s^2 reaches ~23 N on top of its planned tension (measured on the robustness population,
+#: the lift's cap 335 N -> 358 N true): 30 N covers it with ~7 N to spare
+PRETENSION_CAP_MARGIN_N = 30.0
 
 _IMPROVED = dict(velocity_feedforward="model_rate", fc_fe_feedforward=True, inertia_feedforward="drum",
                  stretch_smoothing_s=STRETCH_SMOOTHING_S)
@@ -187,6 +192,7 @@ class PhysicalLimits:
     period_s: float                       # the drive cycle: one tick [s]
     f_min_n: float                        # true slack limit of the description
     f_max_n: float                        # maximum admissible tension of the description
+    f_min_fd_n: float                     # f'_min of the description: the force distribution's lower bound
     fe_per_newton_counts: float           # c'_f r_D: FE per N of cable tension (Eq. 3.8, tau = f r_D)
     drive_fe_max_counts: float            # c'_f tau_max: the FE of the motor's peak torque
     drive_tension_max_n: float            # tau_max / r_D: the most tension the motor can hold
@@ -195,7 +201,8 @@ class PhysicalLimits:
     def of(cls, robot: RobotDescription) -> PhysicalLimits:
         cf, r, tau_max = robot.drive.fe_per_torque_counts_per_nm, robot.winch.drum_radius_m, robot.winch.torque_max_nm
         return cls(robot=robot.name, period_s=float(robot.period_s), f_min_n=float(robot.tension.f_min_n),
-                   f_max_n=float(robot.tension.f_max_n), fe_per_newton_counts=float(cf * r),
+                   f_max_n=float(robot.tension.f_max_n), f_min_fd_n=float(robot.tension.f_min_fd_n),
+                   fe_per_newton_counts=float(cf * r),
                    drive_fe_max_counts=float(cf * tau_max), drive_tension_max_n=float(tau_max / r))
 
 
@@ -217,6 +224,7 @@ class ControllerParams:
     stretch_smoothing_s: float            # zero-phase smoothing of the planned elastic stretch (0: none)
     pretension_margin_n: float            # pretension scheduling: extra floor at full dynamics (0: off)
     pretension_floor_n: float             # pretension scheduling: constant extra floor, also at rest (0: off)
+    pretension_cap_margin_n: float        # pretension scheduling: no planned tension lifted above f_max - this
     pretension_accel_ref_mps2: float      # planned cable acceleration at which the full margin applies
     pretension_smoothing_s: float         # time scale of the lift (hold + zero-phase smoothing)
     tension_estimate: str                 # TENSION_ESTIMATES (safety layer and status)
@@ -341,6 +349,10 @@ PARAMETER_SPECS: dict[str, tuple[str, float | None, float | None]] = {
                             0.0, 200.0),
     "pretension_floor_n": ("pretension scheduling: constant extra floor over f'_min, held at rest too [N] (0: off)",
                            0.0, 200.0),
+    "pretension_cap_margin_n": ("pretension scheduling: the lift's cap, no planned tension is lifted above f_max - "
+                                "this [N] ([ASSUMPTION] 30 N: the dynamic error on top of a planned tension reaches "
+                                "~23 N at 228 m/s^2; the thesis gives only f_max); below f_max - f'_min of the robot",
+                                0.0, 1e4),
     "pretension_accel_ref_mps2": ("planned cable acceleration of the full pretension margin [m/s^2]", 1.0, 1e4),
     "pretension_smoothing_s": ("time scale of the pretension lift (held and smoothed) [s]", 1e-3, 1.0),
     "delay_compensation_gain": ("Smith predictor: FE counts per count of FC correction still in flight", 0.0, 2.0),
@@ -553,6 +565,7 @@ def controller_params(robot: RobotDescription, kind: str = "hce", ee: str | None
                                           # side stopped on its own); the node and the harness alike
         pretension_margin_n=0.0,
         pretension_floor_n=0.0,
+        pretension_cap_margin_n=PRETENSION_CAP_MARGIN_N,
         pretension_accel_ref_mps2=100.0,
         pretension_smoothing_s=0.02,
         lookahead_ticks=DEFAULT_LOOKAHEAD_TICKS,
@@ -620,3 +633,15 @@ def validate_params(p: ControllerParams) -> None:
     if not isinstance(p.physics, PhysicalLimits):
         raise ControllerParamsError(f"physics: expected the robot's PhysicalLimits, got {p.physics!r}")
     check_safety_bounds({name: getattr(p, name) for name in (*SAFETY_BOUNDED, "stop_time_s")}, p.physics)
+    check_pretension_cap(p.pretension_cap_margin_n, p.physics)
+
+
+def check_pretension_cap(margin_n: float, physics: PhysicalLimits, where: str = "") -> None:
+    """pretension_cap_margin_n in [0, f_max - f'_min) of the robot (0: the PARAMETER_SPECS range): at or above
+    f_max - f'_min the cap f_max - margin leaves no room above the force distribution's floor f'_min, the lift
+    (floor, margin) would be gone. One line naming the value and the bound."""
+    hi = physics.f_max_n - physics.f_min_fd_n
+    if not margin_n < hi:
+        raise ControllerParamsError(f"{where}pretension_cap_margin_n: {margin_n} not below its physical bound {hi:.6g} "
+                                    f"N, f_max - f'_min of robot {physics.robot}: the cap f_max - margin must leave "
+                                    "room above the force distribution's floor f'_min")

@@ -14,8 +14,11 @@ the dynamic part of the lift smoothed in time (zero phase, the plan is known) an
 the plan ends to the constant part, i.e. the lift that brings every cable to f'_min + base.
 That constant part (``base``, `pretension_floor_n`) is held at rest too (:func:`floor_lift`
 on the hold FD), so a plan starts and ends on its hold and back-to-back plans keep their floor
-across the seam, where one motion's deceleration rings into the next one's start. Everything
-is capped so that no cable exceeds f_max - margin. Pure numpy; computed once per plan.
+across the seam, where one motion's deceleration rings into the next one's start. The lift is
+capped: it takes no cable above f_max - cap margin (`pretension_cap_margin_n`, its own margin: the
+dynamic error of a force-controlled cable comes on top of its planned tension, ~23 N at 228 m/s^2
+measured, docs/controller.md "Pretension scheduling"); a tension the force distribution itself
+plans higher is not lowered. Pure numpy; computed once per plan.
 """
 
 from __future__ import annotations
@@ -93,7 +96,8 @@ def _room(robot: RobotDescription, f: np.ndarray, direction: np.ndarray, cap_mar
 def floor_lift(robot: RobotDescription, poses: np.ndarray, tensions_n: np.ndarray, floor_n: float,
                cap_margin_n: float = 0.0) -> np.ndarray:
     """Tensions (N, m) (or (m,)) at rest lifted by an internal force until every cable is at least
-    f'_min + ``floor_n``: the constant part of the schedule, held with the hold FD."""
+    f'_min + ``floor_n``: the constant part of the schedule, held with the hold FD. No cable is lifted
+    above f_max - ``cap_margin_n``."""
     f = np.asarray(tensions_n, dtype=float)
     if floor_n <= 0.0:
         return f
@@ -108,8 +112,9 @@ def floor_lift(robot: RobotDescription, poses: np.ndarray, tensions_n: np.ndarra
 
 def scheduled_tensions(robot: RobotDescription, poses: np.ndarray, accels_mps2: np.ndarray,
                        tensions_n: np.ndarray, margin_n: float, accel_ref_mps2: float, smoothing_s: float,
-                       period_s: float, floor_n: float = 0.0) -> np.ndarray:
-    """The plan's tensions (N, m) lifted by the internal force of the module docstring."""
+                       period_s: float, floor_n: float = 0.0, cap_margin_n: float = 0.0) -> np.ndarray:
+    """The plan's tensions (N, m) lifted by the internal force of the module docstring; no cable is
+    lifted above f_max - ``cap_margin_n``."""
     f = np.asarray(tensions_n, dtype=float)
     n = f.shape[0]
     if (margin_n <= 0.0 and floor_n <= 0.0) or n < 3:
@@ -123,5 +128,5 @@ def scheduled_tensions(robot: RobotDescription, poses: np.ndarray, accels_mps2: 
     lift = gaussian_filter1d(maximum_filter1d(need, 2 * w + 1, mode="nearest"), w, mode="nearest")
     taper = np.minimum(1.0, np.minimum(np.arange(n), np.arange(n)[::-1]) / w)
     lift = np.maximum(lift * taper, need_base)
-    lift = np.minimum(lift, _room(robot, f, direction, max(margin_n, 0.0)))
+    lift = np.minimum(lift, _room(robot, f, direction, max(cap_margin_n, 0.0)))
     return f + lift[:, None] * direction

@@ -159,8 +159,8 @@ def test_the_band_may_be_narrowed_and_does_not_move_the_stops(params):
 
 
 def test_the_physics_cannot_be_overridden(params, robot):
-    weak = PhysicalLimits(robot="weak", period_s=1.0, f_min_n=0.0, f_max_n=1e4, fe_per_newton_counts=1.0,
-                          drive_fe_max_counts=1e7, drive_tension_max_n=1e5)
+    weak = PhysicalLimits(robot="weak", period_s=1.0, f_min_n=0.0, f_max_n=1e4, f_min_fd_n=0.0,
+                          fe_per_newton_counts=1.0, drive_fe_max_counts=1e7, drive_tension_max_n=1e5)
     with pytest.raises(ControllerParamsError, match="^physics: cannot be overridden"):
         controller_params(robot, "hce", physics=weak)
     with pytest.raises(ControllerParamsError, match="^physics: fixed by the robot description"):
@@ -217,3 +217,22 @@ def test_the_liveness_limit_may_not_outlast_the_stop(ros_context):
     ctx, _ = ros_context
     with pytest.raises(ValueError, match=r"state_timeout_s 0.5 s: at most stop_time_s \(0.1 s\)"):
         HybridControllerNode(context=ctx, parameter_overrides=[Parameter("state_timeout_s", value=0.5)])
+
+
+@pytest.mark.parametrize("value,needle", [
+    (320.0, r"^pretension_cap_margin_n: 320.0 not below its physical bound 320 N, f_max - f'_min of robot corhda"
+            r"[^\n]+$"),
+    (500.0, r"^pretension_cap_margin_n: 500.0 not below its physical bound 320 N[^\n]+$"),
+    (-1.0, r"^pretension_cap_margin_n: -1.0 below the allowed range[^\n]*$"),
+])
+def test_the_pretension_cap_margin_is_bounded_by_the_tension_band(params, robot, value, needle):
+    """pretension_cap_margin_n in [0, f_max - f'_min): at f_max - f'_min the cap leaves no room above the FD's
+    floor. Refused by override and by update with one line; nothing changes."""
+    with pytest.raises(ControllerParamsError, match=needle):
+        controller_params(robot, "hce", pretension_cap_margin_n=value)
+    before = copy.copy(params)
+    with pytest.raises(ControllerParamsError, match=needle):
+        replace_params(params, pretension_cap_margin_n=value)
+    assert params == before and params.pretension_cap_margin_n == 30.0
+    assert replace_params(params, pretension_cap_margin_n=0.0).pretension_cap_margin_n == 0.0
+    assert replace_params(params, pretension_cap_margin_n=319.0).pretension_cap_margin_n == 319.0

@@ -107,7 +107,7 @@ def test_record_windows_alignment_and_hold(short_run, robot):
     # pretension floor), FC pair on it, all cables taut
     hold = rec.window("hold") & (np.arange(rec.num_ticks) < np.flatnonzero(w)[0])
     f_hold = floor_lift(robot, A, hold_distribution(robot, "ee2", A).tensions_n[0], loop.params.pretension_floor_n,
-                        loop.params.pretension_margin_n)
+                        loop.params.pretension_cap_margin_n)
     np.testing.assert_allclose(rec.f_des[hold][-1], f_hold)
     fc = rec.fc[hold][-1]
     np.testing.assert_allclose(rec.f_true[hold][-100:, fc].mean(axis=0), f_hold[fc], atol=2.0)

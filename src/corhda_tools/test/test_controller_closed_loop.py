@@ -44,7 +44,7 @@ def test_static_hold_fc_tensions_converge_to_the_fd():
     hold = rec.window("hold")
     true, fc = rec.f_true[hold], rec.fc[hold]
     f_hold = floor_lift(loop.robot, A, hold_tensions(loop.robot, EE, A), loop.params.pretension_floor_n,
-                        loop.params.pretension_margin_n)             # the hold FD with the kind's floor
+                        loop.params.pretension_cap_margin_n)             # the hold FD with the kind's floor
     fc0 = fc[-1]
     np.testing.assert_allclose(true[-200:].mean(axis=0)[fc0], f_hold[fc0], atol=1.5)     # FC pair at the FD
     assert true.min() >= loop.robot.tension.f_min_n                                      # every cable taut
