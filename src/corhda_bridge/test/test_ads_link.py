@@ -224,7 +224,9 @@ def test_a_stalled_ring_overruns_and_the_drives_stop_along_the_path(plc, mapping
 def test_a_hung_plc_task_is_a_lost_plc_heartbeat(mapping):
     plc = _emulator(mode="realtime", heartbeat_timeout_ticks=10**6)   # this machine: the bridge side only
     try:
-        loop = _loop(plc, mapping, mode="realtime", plc_timeout_s=0.1)
+        # 0.5 s: a loaded machine (fresh-clone CI beside a sweep, load 5) stalled the emulated PLC's cycle
+        # thread for 124 ms while it still ran; the hung task below stays hung for the whole 5 s
+        loop = _loop(plc, mapping, mode="realtime", plc_timeout_s=0.5)
         hold = _hold_of(loop)
         _drive(loop, 100, lambda t: DriveCommand.make(hold, None, False, M), lookahead=5)
         assert not loop.fault, loop.fault
