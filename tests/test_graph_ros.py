@@ -20,6 +20,9 @@ from corhda_tools.demo import configure, run_demo
 pytestmark = pytest.mark.ros
 ROOT = Path(__file__).resolve().parents[1]
 DEMO = ROOT / "scenarios" / "demo.yaml"
+#: sim seconds to the first pick in the lockstep demos here (the scenario's 3 s is for a user watching; the
+#: trajectory node holds a pick until the controller holds, so a short delay changes nothing else)
+FIRST_PICK_AFTER_S = 0.5
 
 
 def _three_node_graph(extra_traj: dict | None = None) -> dict:
@@ -84,7 +87,7 @@ def _executing_tensions(summary: dict) -> list[dict]:
 def test_pick_and_place_through_ros_in_lockstep(tmp_path):
     """hybrid_controller against hw_sim (thesis-like mismatch), lockstep: two cycles end DONE, taut cables."""
     sc = configure(load_scenario(DEMO), picks=2, rate_per_min=40.0, cycle_time_s=1.5,
-                   picks_file=str(_picks_file(tmp_path)))
+                   picks_file=str(_picks_file(tmp_path)), start_delay_s=FIRST_PICK_AFTER_S)
     res = run_demo(sc, tmp_path / "bag", timeout_s=240, progress=False)
     assert res.dead_node is None and not res.timed_out
     assert (res.done, res.rejected, res.aborted) == (2, 0, 0)
@@ -159,7 +162,7 @@ def test_realtime_demo_is_safe_whatever_the_machine_speed(tmp_path):
 @pytest.mark.slow
 def test_composed_graph_completes_a_cycle(tmp_path):
     sc = configure(load_scenario(DEMO), picks=1, rate_per_min=40.0, cycle_time_s=1.5,
-                   picks_file=str(_picks_file(tmp_path)))
+                   picks_file=str(_picks_file(tmp_path)), start_delay_s=FIRST_PICK_AFTER_S)
     res = run_demo(sc, tmp_path / "bag", composed=True, timeout_s=240, progress=False, report=False)
     assert res.exit_codes == {"composed": 0, "recorder": 0}, res.exit_codes
     assert (res.done, res.rejected, res.aborted) == (1, 0, 0)
@@ -189,7 +192,8 @@ def test_infeasible_pick_is_rejected_and_causes_no_motion(tmp_path):
 
     picks = tmp_path / "picks.csv"
     picks.write_text("x,y,z\n0.05,1.0,0.1\n0.45,1.0,0.6\n")   # first: outside the task boxes
-    sc = configure(load_scenario(DEMO), picks=2, rate_per_min=40.0, cycle_time_s=1.5, picks_file=str(picks))
+    sc = configure(load_scenario(DEMO), picks=2, rate_per_min=40.0, cycle_time_s=1.5, picks_file=str(picks),
+                   start_delay_s=FIRST_PICK_AFTER_S)
     res = run_demo(sc, tmp_path / "bag", timeout_s=240, progress=False, report=False)
     assert (res.done, res.rejected, res.aborted) == (1, 1, 0)
     statuses = [m for _t, _ns, m in read_messages(tmp_path / "bag", ["/corhda/plan_status"])]

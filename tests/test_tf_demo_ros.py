@@ -22,7 +22,7 @@ def demo_bag(tmp_path_factory):
 
     out = tmp_path_factory.mktemp("tfdemo") / "bag"
     demo = Path(__file__).resolve().parents[1] / "scenarios" / "demo.yaml"
-    sc = configure(load_scenario(demo), picks=1, rate_per_min=40.0, cycle_time_s=1.0)
+    sc = configure(load_scenario(demo), picks=1, rate_per_min=40.0, cycle_time_s=1.0, start_delay_s=0.5)
     res = run_demo(sc, out, timeout_s=240, progress=False, report=False)
     assert res.dead_node is None and not res.timed_out and res.done == 1
     return out
