@@ -11,7 +11,21 @@ plant was not tuned on, for comparison). At the moment named by the case the lin
 flight is lost), as when the controller dies, its process is stopped or the network drops. The
 drive side then follows its queue, the drive path and the stop along it, holds, and closes the
 brakes. Measured from the cut to the end: the least and the largest true cable tension, how far
-the EE came to rest from its planned path (distance to the planned polyline) and its speed at the end.
+the EE came to rest from its planned path (distance to the planned polyline), whether the drive side
+is at rest at the end, and, as information, the EE's speed there.
+
+At rest is judged on the drive side (:func:`drives_at_rest`), the side the stop is about: over the
+last :data:`REST_WINDOW_S` every drive applies one constant set-point with zero velocity feed-forward
+(it commands no motion; a drive with its brake closed holds its drum) and every drum's mean winding
+speed (least-squares slope of its angle, at the drum surface) stays below :data:`DRUM_REST_SPEED_MPS`.
+The EE's own speed is not the criterion: the plant's disturbance wrench moves a held EE elastically
+(the drives' position loops and the cables are springs), whatever the drive side does. Measured on
+the 20 plants: with every drum locked by its brake the EE still moves at up to 0.9 mm/s, and where
+the first command was in flight at the cut (``first_command`` realtime: the drives hold the set-point
+they started with, never commanded) a held drum moves at up to 1.0 mm/s (0.1-0.3 mm over the window)
+and the EE at up to 2.0 mm/s; the EE's rest point stays within 0.3 mm of the held pose. A drive side
+that had not stopped moves at the speeds the stop brakes from (metres per second); a free drum
+under a taut cable accelerates at ~40 m/s^2 at its surface.
 
 Moments: ``peak_speed`` / ``peak_accel`` of the 100 picks/min benchmark cycle (8.6 m/s, 228 m/s^2),
 ``max_speed`` of the max-dynamics line (8.8 m/s), ``pair_switch`` (the sample where the
@@ -47,9 +61,13 @@ KINDS = ("hce_commissioned", "hce")
 DEFAULT_KIND = "hce_commissioned"
 #: the bound of the issue: the EE at rest within this distance of its planned path
 PATH_BOUND_M = 0.010
-#: EE speed below which it counts as at rest at the end of a case
-REST_SPEED_MPS = 1e-3
-#: the window at the end of a case over which the EE's speed (:func:`rest_speed`) and its rest point are measured
+#: the drive side at rest: every drum's mean winding speed over the final window (least-squares slope of its
+#: angle, at the drum surface) below this. Ten times what a held drum moves elastically under the population's
+#: disturbance wrench (up to 1.0 mm/s measured: first_command realtime, drives holding their start set-point),
+#: three orders below the speeds the stop brakes from (module docstring)
+DRUM_REST_SPEED_MPS = 1e-2
+#: the window at the end of a case over which the drive side's rest (:func:`drives_at_rest`), the EE's speed
+#: (:func:`rest_speed`, information) and its rest point are measured
 REST_WINDOW_S = 0.2
 #: ticks simulated after the cut: the stop (stop_time_s), the hold (hold_ticks) and the brakes
 AFTER_CUT_S = 0.6
@@ -73,14 +91,32 @@ def polyline_distance(points: np.ndarray, p: np.ndarray) -> float:
     return float(np.sqrt(np.min(np.einsum("ij,ij->i", d, d))))
 
 
+def _slopes(x: np.ndarray, period_s: float) -> np.ndarray:
+    """Least-squares slope of each column of ``x`` (N, k), one sample per ``period_s``."""
+    t = (np.arange(x.shape[0]) - 0.5 * (x.shape[0] - 1)) * period_s
+    return t @ (x - x.mean(axis=0)) / (t @ t)
+
+
 def rest_speed(xyz: np.ndarray, period_s: float) -> float:
     """The EE's mean speed over the samples ``xyz`` (N, 3), one per ``period_s``: the norm of the
     least-squares slope of each axis. A held EE on a plant of the population vibrates about its rest
     point (the disturbance wrench excites its lightly damped modes: up to 0.2 mm about it at the
     lowest damping, measured), which the difference of the window's end points reads as up to
     2 mm/s; the slope reads the drift."""
-    t = (np.arange(xyz.shape[0]) - 0.5 * (xyz.shape[0] - 1)) * period_s
-    return float(np.linalg.norm(t @ (xyz - xyz.mean(axis=0)) / (t @ t)))
+    return float(np.linalg.norm(_slopes(xyz, period_s)))
+
+
+def drives_at_rest(cmd_counts: np.ndarray, v_ff_counts_per_s: np.ndarray, motor_speed_radps: np.ndarray,
+                   drum_radius_m: float, period_s: float) -> tuple[bool, float]:
+    """(the drive side at rest, the largest drum mean speed [m/s]) over a window of rows (N, m): the
+    set-point each drive applied, its velocity feed-forward and the motor's true speed. At rest: every
+    set-point constant with zero feed-forward (no motion commanded) and every drum's mean winding
+    speed (least-squares slope of its angle, at the drum surface) below DRUM_REST_SPEED_MPS."""
+    angle = np.cumsum(np.asarray(motor_speed_radps, dtype=float), axis=0) * period_s
+    drum = float(np.max(np.abs(_slopes(angle * drum_radius_m, period_s))))
+    cmd = np.asarray(cmd_counts, dtype=float)
+    holding = bool(np.all(cmd.max(axis=0) == cmd.min(axis=0)) and not np.any(np.asarray(v_ff_counts_per_s) != 0.0))
+    return holding and drum < DRUM_REST_SPEED_MPS, drum
 
 
 def _trajectory(moment: str):
@@ -194,19 +230,24 @@ def run_case(task: Mapping[str, Any]) -> dict[str, Any]:
         return dict(row, status=f"error: {exc}"[:160], wall_s=time.perf_counter() - t0)
     f = rec.f_true[cut_row:]
     pose = np.asarray(rec.pose_true)
-    # at rest: the mean speed and the mean position over the last REST_WINDOW_S (the disturbance
-    # wrench of the population keeps a held EE vibrating about its rest point; that is not motion)
-    end = pose[-int(round(REST_WINDOW_S / loop.period)):, :3]
+    # at rest: the drive side over the last REST_WINDOW_S (drives_at_rest); the EE's mean position there
+    # (the disturbance wrench of the population keeps a held EE vibrating about its rest point; that is
+    # not motion) and its mean speed, information
+    n_rest = int(round(REST_WINDOW_S / loop.period))
+    end = pose[-n_rest:, :3]
     speed = rest_speed(end, loop.period)
+    at_rest_end, drum_speed = drives_at_rest(rec.cmd[-n_rest:], rec.v_ff[-n_rest:], rec.motor_speed_radps[-n_rest:],
+                                             loop.robot.winch.drum_radius_m, loop.period)
     c = loop.queue.counters
     row.update(status="ok", cut_sample=k_cut, min_true_n=float(f.min()), max_true_n=float(f.max()),
                min_cable=int(np.unravel_index(np.argmin(f), f.shape)[1]) + 1,
                path_dev_mm=polyline_distance(plan_xyz, end.mean(axis=0)) * 1e3, rest_speed_mps=float(speed),
+               drives_at_rest=bool(at_rest_end), drum_speed_mps=float(drum_speed),
                path_stops=int(c.path_stops), axis_stops=int(c.axis_stops),
                f_min_n=float(loop.robot.tension.f_min_n), f_max_n=float(f_max),
                wall_s=time.perf_counter() - t0)
     row["passed"] = bool(row["min_true_n"] >= row["f_min_n"] and row["max_true_n"] <= f_max
-                         and row["path_dev_mm"] <= PATH_BOUND_M * 1e3 and speed <= REST_SPEED_MPS)
+                         and row["path_dev_mm"] <= PATH_BOUND_M * 1e3 and at_rest_end)
     return row
 
 
@@ -311,7 +352,7 @@ def run_suite(plants: int = 20, seed: int = 0, moments: Sequence[str] = MOMENTS,
             hi = max(r["f_max_n"], r.get("ref_max_true_n", r["f_max_n"]))
             r["no_worse_than_uncut"] = bool(r["min_true_n"] >= lo and r["max_true_n"] <= hi
                                             and r["path_dev_mm"] <= PATH_BOUND_M * 1e3
-                                            and r["rest_speed_mps"] <= REST_SPEED_MPS)
+                                            and r["drives_at_rest"])
     return sorted(rows, key=lambda r: (MOMENTS.index(r["moment"]), MODES.index(r["mode"]), r["plant"]))
 
 
@@ -335,6 +376,8 @@ def summarize(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
                 line.update(min_true_n=lo["min_true_n"], min_plant=lo["plant"], max_true_n=hi["max_true_n"],
                             max_plant=hi["plant"], path_dev_mm=far["path_dev_mm"], far_plant=far["plant"],
                             rest_speed_mps=max(r["rest_speed_mps"] for r in ok),
+                            at_rest=sum(bool(r["drives_at_rest"]) for r in ok),
+                            drum_speed_mps=max(r["drum_speed_mps"] for r in ok),
                             path_stops=sum(r["path_stops"] for r in ok), axis_stops=sum(r["axis_stops"] for r in ok))
                 refs = [r for r in ok if "ref_min_true_n" in r]
                 if refs:
@@ -354,28 +397,36 @@ def table(rows: Sequence[Mapping[str, Any]], command: str) -> str:
              "population, the softest-damped and the heaviest-winch plant of the draw first; controller kind "
              + ", ".join(f"`{k}`: {what.get(k, k)}" for k in kinds) + "). Per moment and "
              "mode, over every plant: the least and the largest true cable tension from the cut on, the EE's "
-             "distance from its planned path where it came to rest and its largest speed at the end (mean position "
-             f"and least-squares slope over the last {REST_WINDOW_S:g} s: a held EE vibrates about its rest point "
-             "under the plant's disturbance wrench), and how the "
+             f"distance from its planned path where it came to rest (mean position over the last {REST_WINDOW_S:g} s: "
+             "a held EE vibrates about its rest point under the plant's disturbance wrench), the cases whose drive "
+             f"side is at rest at the end (over the last {REST_WINDOW_S:g} s every drive applies one constant "
+             "set-point with zero velocity feed-forward, or holds its brake, and every drum's mean winding speed, "
+             f"the least-squares slope of its angle at the drum surface, stays below {DRUM_REST_SPEED_MPS:g} m/s: "
+             "ten times what a held drum moves elastically under the disturbance wrench) with the largest drum "
+             "speed, the EE's largest mean speed there (information: the disturbance wrench moves a held EE "
+             "elastically, whatever the drive side does), and how the "
              "drive side stopped (along the drive path or per axis: the EE at rest). A case passes when every "
-             "true tension stays in [f_min, f_max], the EE rests within the bound of its path and is at rest; "
+             "true tension stays in [f_min, f_max], the EE rests within the bound of its path and the drive side "
+             "is at rest; "
              "in brackets the cases that pass or, where normal operation on that plant leaves [f_min, f_max] "
              "over the same rows, go no farther out than it.", "",
              "| moment | mode | cases passed (no worse than uncut) | min true tension [N] (plant) "
              "| max true tension [N] (plant) "
-             "| same plants uncut: min / max [N] | EE rest from path [mm] (plant) | EE speed at end [m/s] "
+             "| same plants uncut: min / max [N] | EE rest from path [mm] (plant) "
+             "| drive side at rest (largest drum speed [m/s]) | EE speed at end [m/s] "
              "| stops along path / per axis |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for s in summarize(rows):
         if not s["measured"]:
             lines.append(f"| {s['moment']} | {s['mode']} | 0 of {s['cases']} ({'; '.join(s['skipped'])[:80]}) "
-                         "| - | - | - | - | - | - |")
+                         "| - | - | - | - | - | - | - |")
             continue
         lines.append(f"| {s['moment']} | {s['mode']} | {s['passed']} of {s['measured']} ({s['no_worse']}) "
                      f"| {s['min_true_n']:.1f} ({s['min_plant']}) | {s['max_true_n']:.1f} ({s['max_plant']}) "
                      + (f"| {s['ref_min_true_n']:.1f} / {s['ref_max_true_n']:.1f} " if "ref_min_true_n" in s
                         else "| (at rest) ")
-                     + f"| {s['path_dev_mm']:.2f} ({s['far_plant']}) | {s['rest_speed_mps']:.1e} "
+                     + f"| {s['path_dev_mm']:.2f} ({s['far_plant']}) "
+                     f"| {s['at_rest']} of {s['measured']} ({s['drum_speed_mps']:.1e}) | {s['rest_speed_mps']:.1e} "
                      f"| {s['path_stops']} / {s['axis_stops']} |")
     ok = [r for r in rows if r.get("status") == "ok"]
     if ok:
@@ -383,10 +434,14 @@ def table(rows: Sequence[Mapping[str, Any]], command: str) -> str:
         worst_lo = min(r["min_true_n"] for r in ok)
         worst_hi = max(r["max_true_n"] for r in ok)
         worst_d = max(r["path_dev_mm"] for r in ok)
+        drum = max(r["drum_speed_mps"] for r in ok)
+        ee = max(r["rest_speed_mps"] for r in ok)
         lines += ["", f"Over all {len(ok)} measured cases: minimum true tension {worst_lo:.1f} N "
                   f"({'>=' if worst_lo >= f_min else '<'} f_min = {f_min:g} N), maximum {worst_hi:.1f} N "
                   f"({'<=' if worst_hi <= f_max else '>'} f_max = {f_max:g} N), EE at rest within "
-                  f"{worst_d:.2f} mm of its planned path (bound {PATH_BOUND_M * 1e3:g} mm); "
+                  f"{worst_d:.2f} mm of its planned path (bound {PATH_BOUND_M * 1e3:g} mm), the drive side at rest "
+                  f"at the end in {sum(bool(r['drives_at_rest']) for r in ok)} of {len(ok)} (largest drum speed "
+                  f"{drum:.1e} m/s, bound {DRUM_REST_SPEED_MPS:g} m/s; the EE's largest, information: {ee:.1e} m/s); "
                   f"{sum(bool(r['passed']) for r in ok)} of {len(ok)} cases pass all four; "
                   f"{sum(bool(r.get('no_worse_than_uncut')) for r in ok)} of {len(ok)} stay within [f_min, f_max] "
                   "or no farther out than normal operation on the same plant over the same rows."]

@@ -94,7 +94,30 @@ def test_a_suite_case_measures_the_cut_on_a_population_plant():
     assert row["kind"] == "hce_commissioned"
     assert row["status"] == "ok" and row["path_stops"] == 1 and row["axis_stops"] == 0
     assert row["path_dev_mm"] < 10.0 and row["rest_speed_mps"] < 1e-3
+    assert row["drives_at_rest"] and row["drum_speed_mps"] < ss.DRUM_REST_SPEED_MPS
     assert np.isfinite(row["min_true_n"]) and row["min_true_n"] > 0.0
+
+
+def test_at_rest_is_judged_on_the_drive_side():
+    """A drive holding one set-point whose drum the disturbance wrench moves elastically (1 mm/s mean,
+    a 15 mm/s vibration on top: first_command realtime, measured) is at rest; a set-point that still
+    moves, a velocity feed-forward or a drum running away is not."""
+    n, m, dt, r = 200, 8, 1e-3, 0.02
+    t = np.arange(n) * dt
+    cmd, vff = np.full((n, m), 1234.0), np.zeros((n, m))
+    # drum surface 1 mm/s drift + 15 mm/s peak vibration at 30 Hz, as motor speed [rad/s]
+    omega = np.tile(((1e-3 + 15e-3 * np.cos(2 * np.pi * 30 * t)) / r)[:, None], (1, m))
+    ok, drum = ss.drives_at_rest(cmd, vff, omega, r, dt)
+    assert ok and drum == pytest.approx(1e-3, rel=0.3)
+    moving = cmd + np.arange(n)[:, None]
+    assert not ss.drives_at_rest(moving, vff, omega, r, dt)[0]
+    fed = vff.copy()
+    fed[-1, 3] = 5.0
+    assert not ss.drives_at_rest(cmd, fed, omega, r, dt)[0]
+    runaway = omega.copy()
+    runaway[:, 2] += 2.0 * t / r          # a free drum accelerating at 2 m/s^2 at its surface
+    ok, drum = ss.drives_at_rest(cmd, vff, runaway, r, dt)
+    assert not ok and drum > ss.DRUM_REST_SPEED_MPS
 
 
 def test_the_suite_runs_a_known_kind_and_a_bad_one_is_a_one_line_error(capsys):
