@@ -262,7 +262,9 @@ def test_a_new_run_after_a_fault_reconnects_and_the_disabled_stream_acknowledges
     loop.start(epoch=0x5678)                    # what an activation does: the link opened again, version 2 taken
     assert not loop.fault and loop.link.symbol_version == 2
     hold = _hold_of(loop)
-    seen = _drive(loop, 300, lambda t: DriveCommand.make(hold, None, False, M))
+    # ahead of the PLC, as a controller is: the stopped PLC cycles on the wall clock until a set-point is
+    # in its ring for its present cycle; answering each state for its own tick never catches up on a slow day
+    seen = _drive(loop, 300, lambda t: DriveCommand.make(hold, None, False, M), lookahead=20)
     assert not loop.fault, loop.fault
     assert len(seen) >= 300 and not plc.queue.in_quick_stop       # acknowledged at rest, drives disabled
     assert np.all(seen[-1].state.status_word & 16) and not np.any(seen[-1].state.status_word & 0x40)
