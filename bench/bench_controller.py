@@ -11,7 +11,7 @@ checks that the two produce the same commands and tension estimates before it re
 Prints numbers; asserts nothing about speed.
 
 ``--tune`` instead runs the simulation sweep that chose the HC-f / HC-tau gains (the one
-closed-loop harness, corhda_tools.closed_loop; profile thesis_like, EE-2; docs/controller.md).
+closed-loop harness, corhda_eval.closed_loop; profile thesis_like, EE-2; docs/controller.md).
 
     . tools/env.sh && python bench/bench_controller.py [--tune]
 """
@@ -132,9 +132,9 @@ class NaiveWinch:
 
 def tune() -> None:
     """Closed-loop sweep of the constant K_i of HC-f and HC-tau (and HC-e/IKC for reference)."""
+    from corhda_eval.closed_loop import LockstepLoop, LoopSpec, Trajectory
+    from corhda_eval.metrics import pooled_id2
     from corhda_kinematics.motion_laws import Polynomial345
-    from corhda_tools.closed_loop import LockstepLoop, LoopSpec, Trajectory
-    from corhda_tools.metrics import pooled_id2
 
     a = np.array([0.50, 1.15, 0.90, 0.0, 0.0, 0.0])
     b = np.array([0.70, 1.20, 0.85, 0.0, 0.0, 0.0])

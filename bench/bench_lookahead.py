@@ -27,8 +27,8 @@ from pathlib import Path
 import numpy as np
 
 from corhda_control.params import FIFO_LOOKAHEAD_TICKS, NORMAL_SCHEDULING_LOOKAHEAD_TICKS
-from corhda_tools.closed_loop import BenchLoop, ClosedLoopError, LatencyModel, LockstepLoop, LoopSpec
-from corhda_tools.metrics import masked_id2
+from corhda_eval.closed_loop import BenchLoop, ClosedLoopError, LatencyModel, LockstepLoop, LoopSpec
+from corhda_eval.metrics import masked_id2
 
 #: 0..6, and 10: the realtime lookahead without SCHED_FIFO (corhda_control.params)
 DS = (*range(7), NORMAL_SCHEDULING_LOOKAHEAD_TICKS)
@@ -36,7 +36,7 @@ DS = (*range(7), NORMAL_SCHEDULING_LOOKAHEAD_TICKS)
 
 def bench_probe(k_i: float, d: int, comp: str, durations=(0.5, 1.0, 2.0)) -> dict:
     """FC (lower cable) id2 over the Up and Dw moves of each duration; diverged when a cable slackens."""
-    from corhda_tools.validation import bench_motion
+    from corhda_eval.validation import bench_motion
 
     out = {"id2": [], "min_n": np.inf}
     for T in durations:
@@ -75,8 +75,8 @@ def stable_factor(d: int, comp: str, base: float = 200.0, factors=MARGIN_FACTORS
 
 
 def robot_case(scenario: str, d: int, comp: str, latency: LatencyModel) -> dict:
+    from corhda_eval.validation import benchmark_trajectories, load_yaml, path_test_trajectory
     from corhda_kinematics.robot import load_robot
-    from corhda_tools.validation import benchmark_trajectories, load_yaml, path_test_trajectory
 
     if scenario == "benchmark":
         trajs, _ = benchmark_trajectories(load_robot("corhda"), 1.0, 2)

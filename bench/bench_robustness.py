@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Plant-population sweep throughput: plants per minute of `corhda robustness` on a 2-worker Dask
 LocalCluster against a serial loop in this process, the same plants, scenarios and kinds in the
-same run (both through corhda_tools.robustness.run_sweep; the results must be identical), and
+same run (both through corhda_eval.robustness.run_sweep; the results must be identical), and
 the peak resident memory of the sweep (client + workers). Prints numbers; asserts nothing about
 speed. ``--memory-of DIR`` also prints the peak memory a finished sweep recorded (e.g. the
 200-plant sweep of docs/robustness.md).
@@ -18,7 +18,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from corhda_tools import robustness as rb
+from corhda_eval import robustness as rb
 
 
 def _timed_plant(task: dict, barrier, results) -> None:

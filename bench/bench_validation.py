@@ -22,8 +22,8 @@ import time
 import numpy as np
 
 from corhda_drive.drive_io import DriveCommand, DriveState
-from corhda_tools.closed_loop import LockstepLoop, LoopSpec
-from corhda_tools.validation import SECTIONS, Log, SuiteOptions, run_suite
+from corhda_eval.closed_loop import LockstepLoop, LoopSpec
+from corhda_eval.validation import SECTIONS, Log, SuiteOptions, run_suite
 
 
 def bare_tick_rtf(ticks: int = 3000) -> tuple[float, float, float]:

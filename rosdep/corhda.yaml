@@ -26,7 +26,7 @@ python3-quadprog-pip:
   ubuntu:
     pip:
       packages: [quadprog]
-# dask.distributed (pulls dask): the LocalCluster of `corhda robustness` sweeps (corhda_tools)
+# dask.distributed (pulls dask): the LocalCluster of `corhda robustness` sweeps (corhda_eval)
 python3-distributed-pip:
   debian:
     pip:
@@ -48,7 +48,7 @@ python3-backports-zstd-pip:
   ubuntu:
     pip:
       packages: [backports.zstd]
-# foxglove-sdk (Python): the Foxglove WebSocket server of corhda_tools' live view (foxglove_live);
+# foxglove-sdk (Python): the Foxglove WebSocket server of corhda_viz' live view (foxglove_live);
 # ros/rosdistro has none (it releases the C++ foxglove_bridge and foxglove_msgs only)
 python3-foxglove-sdk-pip:
   debian:

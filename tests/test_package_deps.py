@@ -45,6 +45,8 @@ RUNTIME_ONLY: dict[tuple[str, str], str] = {
     ("corhda_fd", "python3-daqp-pip"): "qpsolvers backend, chosen by name (solver='daqp')",
     ("corhda_fd", "python3-quadprog-pip"): "qpsolvers backend, chosen by name (solver='quadprog')",
     ("corhda_tools", "corhda_trajectory"): "the demo starts its trajectory_node",
+    ("corhda_tools", "corhda_hw_sim"): "the demo starts its hw_sim",
+    ("corhda_tools", "corhda_vision"): "the demo starts its pick_pose_publisher",
     ("corhda_bag", "corhda_msgs"): "the typestore registers its .msg files (share/corhda_msgs/msg)",
     ("corhda_bringup", "corhda_hw_sim"): "launch files start hw_sim",
     ("corhda_bringup", "corhda_control"): "launch files start hybrid_controller",

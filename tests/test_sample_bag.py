@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from corhda_bag.bag import info, read_messages
+from corhda_eval.report import write_report
 from corhda_launch.scenario import load_scenario
 from corhda_tools.demo import configure, run_demo
-from corhda_tools.report import write_report
 
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLE = ROOT / "bags" / "sample_cycle"

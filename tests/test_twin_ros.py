@@ -1,4 +1,4 @@
-"""The twin test: the in-process harness (corhda_tools.closed_loop) and the lockstep DDS graph run
+"""The twin test: the in-process harness (corhda_eval.closed_loop) and the lockstep DDS graph run
 the same code (DriveLink, ControllerCore, SetpointQueue, Plant), so the same plan on the same plant
 profile gives the same command stream, tick by tick.
 
@@ -52,8 +52,8 @@ def test_the_harness_and_the_lockstep_graph_send_the_same_command_stream(tmp_pat
     from corhda_msgs.msg import ControllerStatus
 
     from corhda_control.plans import executable_plan
+    from corhda_eval.closed_loop import LockstepLoop, LoopSpec
     from corhda_ros.msg_conv import force_plan_from_msg, trajectory_from_msg
-    from corhda_tools.closed_loop import LockstepLoop, LoopSpec
 
     _, commands, plans, states = _graph_run(tmp_path)
     (plan_id, tmsg), = plans["traj"].items()

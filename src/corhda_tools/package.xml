@@ -3,13 +3,12 @@
 <package format="3">
   <name>corhda_tools</name>
   <version>0.1.0</version>
-  <description>CORHDA tools: the corhda CLI, the demo, and the offline evaluation (closed-loop harness, validation, robustness, commissioning, calibration, stop suite, reports, plots).</description>
+  <description>CORHDA tools: the corhda CLI (it assembles every package's sub-commands), the demo, the Foxglove snapshot of a running demo, slow_day (a slow machine on demand); the offline evaluation is corhda_eval's.</description>
   <maintainer email="corhda@example.com">CORHDA developers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>corhda_msgs</exec_depend>
   <exec_depend>corhda_kinematics</exec_depend>
-  <exec_depend>corhda_drive</exec_depend>
   <exec_depend>corhda_ros</exec_depend>
   <exec_depend>corhda_bag</exec_depend>
   <exec_depend>corhda_launch</exec_depend>
@@ -19,17 +18,15 @@
   <exec_depend>corhda_fd</exec_depend>
   <exec_depend>corhda_hw_sim</exec_depend>
   <exec_depend>corhda_control</exec_depend>
+  <exec_depend>corhda_eval</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-scipy</exec_depend>
-  <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
-  <exec_depend>python3-psutil</exec_depend>
-  <exec_depend>python3-distributed-pip</exec_depend>
   <exec_depend>python3-websockets</exec_depend>
 
+  <test_depend>python3-psutil</test_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

@@ -14,7 +14,7 @@ setup(
     zip_safe=True,
     maintainer='CORHDA developers',
     maintainer_email='corhda@example.com',
-    description='CORHDA tools: the corhda CLI, the demo, and the offline evaluation (closed-loop harness, validation, robustness, commissioning, calibration, stop suite, reports, plots).',
+    description="CORHDA tools: the corhda CLI (it assembles every package's sub-commands), the demo, the Foxglove snapshot of a running demo, slow_day (a slow machine on demand); the offline evaluation is corhda_eval's.",
     license='Apache-2.0',
     tests_require=['pytest'],
     entry_points={

@@ -1,6 +1,6 @@
 """The controller's side of the drive link: one command per drive tick, whatever the link does.
 
-Pure (no rclpy): the hybrid_controller node and the in-process harness (corhda_tools.closed_loop)
+Pure (no rclpy): the hybrid_controller node and the in-process harness (corhda_eval.closed_loop)
 both run it, so validation and robustness measure the sequencing the robot runs. The caller
 hands in each drive state as it arrives (:meth:`DriveLink.on_state`) and publishes, in order,
 what :meth:`DriveLink.pop_outbox` returns: :class:`corhda_drive.drive_io.DrivePath` objects

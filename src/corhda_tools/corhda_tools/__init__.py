@@ -1,1 +1,1 @@
-"""CORHDA tools: the corhda CLI, the demo, the offline evaluation (harness, validation, robustness, reports)."""
+"""CORHDA tools: the corhda CLI (every package's sub-commands), the demo, the Foxglove snapshot, slow_day."""

@@ -24,10 +24,10 @@ SUBCOMMAND_MODULES = (
     "corhda_tools.report_cli",  # report
     "corhda_tools.demo",       # demo
     "corhda_tools.validation_cli",  # validate
-    "corhda_tools.commission",  # commission
-    "corhda_tools.robustness",  # robustness
-    "corhda_tools.stop_suite",  # stop-suite
-    "corhda_tools.calibrate",  # calibrate
+    "corhda_eval.commission",  # commission
+    "corhda_eval.robustness",  # robustness
+    "corhda_eval.stop_suite",  # stop-suite
+    "corhda_eval.calibrate",  # calibrate
 )
 
 

@@ -477,7 +477,7 @@ def run_demo(sc: Scenario, out: Path, composed: bool | None = None, timeout_s: f
             res.dead_node = res.dead_node or ("recorder", res.exit_codes.get("recorder", 1))
             report = False
     if report:
-        from corhda_tools.report import write_report
+        from corhda_eval.report import write_report
 
         rep = write_report(out, robot=_robot_of(sc))
         res.report_dir = rep.out_dir

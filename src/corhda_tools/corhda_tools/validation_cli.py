@@ -1,4 +1,4 @@
-"""`corhda validate`: the thesis chapter-5 validation suite (corhda_tools.validation).
+"""`corhda validate`: the thesis chapter-5 validation suite (corhda_eval.validation).
 
     corhda validate [--quick] [--only SECTION ...] [--controllers hce,ikc,...]
                     [--out docs/validation.md] [--plots DIR] [--save-results FILE] [--from-results FILE]
@@ -24,7 +24,7 @@ def _controllers(text: str) -> tuple[str, ...]:
 
 
 def _validate(args: argparse.Namespace) -> int:
-    from corhda_tools.validation import (
+    from corhda_eval.validation import (
         DEFAULT_CONTROLLERS,
         SECTIONS,
         Log,
@@ -58,7 +58,7 @@ def _validate(args: argparse.Namespace) -> int:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from corhda_tools.validation import SECTIONS
+    from corhda_eval.validation import SECTIONS
 
     p = sub.add_parser("validate", help="run the thesis chapter-5 validation suite and write docs/validation.md")
     p.add_argument("--quick", action="store_true", help="a short subset (about a minute)")

@@ -1,6 +1,6 @@
 # Two-winch test bench of thesis section 5.2 (L1411-1535): two opposite vertical cables, the
 # lower one force-controlled by HC-e with a constant K_i = 200 (bench2.yaml), the upper one
-# position-controlled. Truth: corhda_tools.closed_loop.TwoWinchBench = two winch chains of the
+# position-controlled. Truth: corhda_eval.closed_loop.TwoWinchBench = two winch chains of the
 # plant profile (CORHDA winch, drive, friction, noise, cable EA) coupled by one EE point mass.
 section: bench
 robot: bench2

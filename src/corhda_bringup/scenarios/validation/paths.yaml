@@ -1,7 +1,7 @@
 # CORHDA force-tracking tests of thesis Table 5.16 (section 5.3.1, L1541-1579): HC-e vs IKC.
 # v_max / a_max per test come from thesis_tables.yaml (table_5_16), the thesis's own numbers
 # per cable from thesis_tables.yaml (corhda_tests, Tables 5.18-5.37).
-# Read by corhda_tools.validation (in-process lockstep runs, corhda_tools.closed_loop); these
+# Read by corhda_eval.validation (in-process lockstep runs, corhda_eval.closed_loop); these
 # are not launcher scenarios (the ROS graph of scenarios/*.yaml is another tool).
 #
 # The thesis gives the paths only as drawings (Figs. 5.19-5.57); the geometry here is an

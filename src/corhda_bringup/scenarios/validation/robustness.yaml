@@ -1,6 +1,6 @@
 # Plant population of `corhda robustness` (issue R3): truth plants the controller's model
 # (src/corhda_kinematics/config/corhda.yaml) does not know, sampled around it. Read by
-# corhda_tools.robustness; docs/robustness.md is generated from this file and the sweep's
+# corhda_eval.robustness; docs/robustness.md is generated from this file and the sweep's
 # results (no number in that document is typed into its generator).
 section: robustness
 base_profile: nominal            # every sampled plant starts from plant_nominal.yaml (truth = model) ...

@@ -1,4 +1,4 @@
-# Thesis numbers the validation compares against (corhda_tools.validation reads this file).
+# Thesis numbers the validation compares against (corhda_eval.validation reads this file).
 # Copied from the thesis digest ../shared/spec/control.md sections 4.2-4.3, which
 # reproduces the thesis tables (seed lines in control.md; thesis Lnnn in brackets):
 #   table_5_12 .. table_5_15  two-winch bench, HC-e on the lower cable (L1455-1524);

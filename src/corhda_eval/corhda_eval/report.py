@@ -1,8 +1,8 @@
 """`corhda report BAG`: thesis indices and cycle metrics of a recorded run, with plots.
 
 Reads the bag once (corhda_bag.bag.read_messages), turns the topics into arrays
-(RunData), computes the metrics (corhda_tools.metrics) and writes summary.md, summary.json
-and PNG plots (corhda_tools.plots) into the output directory (default: <bag>_report next
+(RunData), computes the metrics (corhda_eval.metrics) and writes summary.md, summary.json
+and PNG plots (corhda_eval.plots) into the output directory (default: <bag>_report next
 to the bag). A topic missing from the bag only disables the sections that need it; those
 sections say which topic is missing.
 

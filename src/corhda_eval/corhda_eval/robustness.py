@@ -3,7 +3,7 @@
 ``corhda robustness --plants N --seed S --scenarios benchmark,paths,max_dynamics [--commission]
 [--scheduler ADDRESS] --out DIR [--doc docs/robustness.md]`` samples N truth plants from the
 documented distribution of ``scenarios/validation/robustness.yaml``, runs every scenario per
-controller kind in the in-process lockstep harness (corhda_tools.closed_loop), and writes
+controller kind in the in-process lockstep harness (corhda_eval.closed_loop), and writes
 
 - ``DIR/plants/plant_NNNN.csv``: one row per plant x scenario x kind, written as each plant
   finishes (a rerun with the same options skips the plants already there: resume);
@@ -73,7 +73,7 @@ class RobustnessError(ValueError):
 
 
 def config_path() -> Path:
-    from corhda_tools.validation import default_scenario_dir
+    from corhda_eval.validation import default_scenario_dir
 
     return default_scenario_dir() / "robustness.yaml"
 
@@ -132,7 +132,7 @@ def sample_population(cfg: Mapping[str, Any], n: int, seed: int) -> list[dict[st
 
 
 def plant_changes(values: Mapping[str, Any], model) -> dict[str, Any]:
-    """The sampled values as changes of the base plant profile (corhda_tools.validation.derive_profile)."""
+    """The sampled values as changes of the base plant profile (corhda_eval.validation.derive_profile)."""
     ch: dict[str, Any] = {
         "robot_overrides.cable.axial_stiffness_n": float(values["cable_ea_factor"]) * model.cable.axial_stiffness_n,
         "robot_overrides.cable.damping_time_s": float(values["cable_damping_s"]),
@@ -165,8 +165,8 @@ def plant_changes(values: Mapping[str, Any], model) -> dict[str, Any]:
 
 
 def plant_profile(plant: Mapping[str, Any], cfg: Mapping[str, Any], model=None):
+    from corhda_eval.validation import derive_profile
     from corhda_kinematics.robot import load_robot
-    from corhda_tools.validation import derive_profile
 
     model = model or load_robot("corhda")
     ch = plant_changes(plant["values"], model)
@@ -251,7 +251,7 @@ def hard_corner_population(cfg: Mapping[str, Any], n: int, seed: int,
 
 
 def default_weights_path() -> Path:
-    from corhda_tools.validation import repo_root
+    from corhda_eval.validation import repo_root
 
     return repo_root() / "docs" / "robustness" / "summary.json"
 
@@ -275,13 +275,13 @@ def load_weights(cfg: Mapping[str, Any], path: Path | None = None) -> tuple[dict
 
 def _scenario_runs(name: str, cfg: Mapping[str, Any]):
     """(label, trajectories, ee) of a scenario."""
-    from corhda_kinematics.robot import load_robot
-    from corhda_tools.validation import (
+    from corhda_eval.validation import (
         benchmark_trajectories,
         line_trajectory,
         load_yaml,
         path_test_trajectory,
     )
+    from corhda_kinematics.robot import load_robot
 
     sc = cfg["scenarios"][name]
     if name == "benchmark":
@@ -319,7 +319,7 @@ def cost_metrics(torque_nm: np.ndarray, tension_n: np.ndarray) -> dict[str, floa
 def run_metrics(rec, pass_cfg: Mapping[str, Any]) -> dict[str, Any]:
     """Pass/fail, the indices and the cost of one run over its plan rows (the cost from the plant's
     noise-free motor torque at the record's truth rows, LoopRecord.motor_torque_nm)."""
-    from corhda_tools.metrics import masked_id2
+    from corhda_eval.metrics import masked_id2
 
     w = rec.window("plan")
     ft, fd, fc = rec.f_true[w], rec.f_des[w], rec.fc[w]
@@ -348,8 +348,8 @@ def commissioned_model(prof, model, ee: str, directory: Path | None = None, base
     calibration), else to a temporary directory. Returns the commissioned RobotDescription and plain
     data: the commissioning's wall time and each identified value's relative error against the
     plant's truth (read after the fact; the commissioning sees only drive signals)."""
+    from corhda_eval.commission import commission_profile, overlay
     from corhda_kinematics.robot import load_robot
-    from corhda_tools.commission import commission_profile, overlay
 
     t0 = time.perf_counter()
     result, _ = commission_profile(prof, model, ee=ee)
@@ -368,8 +368,8 @@ def commissioned_model(prof, model, ee: str, directory: Path | None = None, base
 
 def run_plant(task: Mapping[str, Any]) -> dict[str, Any]:
     """All scenarios x kinds of one plant (a Dask task: plain data in, plain data out)."""
+    from corhda_eval.closed_loop import ClosedLoopError, LockstepLoop, LoopSpec
     from corhda_kinematics.robot import load_robot
-    from corhda_tools.closed_loop import ClosedLoopError, LockstepLoop, LoopSpec
 
     t_plant = time.perf_counter()
     cfg = task["cfg"]
@@ -422,9 +422,9 @@ def run_plant(task: Mapping[str, Any]) -> dict[str, Any]:
 def _calibrate(prof, models: dict[str, Any], commissioned: Path, task: Mapping[str, Any], label: str
                ) -> dict[str, Any]:
     """``corhda calibrate`` on the plant over its commissioning (self-calibration: encoders at the held
-    poses + the homing pose, corhda_tools.calibrate); adds ``models["calibrated"]``. A failed calibration
+    poses + the homing pose, corhda_eval.calibrate); adds ``models["calibrated"]``. A failed calibration
     leaves the kind on the commissioned model and says so (``error``)."""
-    from corhda_tools import calibrate as calib
+    from corhda_eval import calibrate as calib
 
     t0 = time.perf_counter()
     ee = task["calibration"]["ee"]
@@ -607,8 +607,8 @@ def run_sweep(out: Path, plants: int, seed: int, scenarios: Sequence[str], kinds
     todo = [p for p in drawn if not _plant_file(out, p["index"]).exists()]
     base: dict[str, Any] = {"cfg": cfg, "scenarios": list(scenarios), "kinds": list(kinds)}
     if todo and any(KIND_MODEL.get(k) == "calibrated" for k in kinds):
+        from corhda_eval.calibrate import plan_poses
         from corhda_kinematics.robot import load_robot
-        from corhda_tools.calibrate import plan_poses
 
         cc = cfg.get("calibration") or {}
         ee = str(cc.get("ee", "ee1"))
@@ -824,7 +824,7 @@ def write_report(summary: Mapping[str, Any], cfg: Mapping[str, Any], plots: Sequ
     """docs/robustness.md: every number from the sweep's results or the population file."""
     rel = [os.path.relpath(p, path.parent) for p in plots]
     L = ["# Robustness: the controller on plants it does not know", "",
-         f"Generated by `{command or 'corhda robustness'}` (corhda_tools/robustness.py) from the sweep's "
+         f"Generated by `{command or 'corhda robustness'}` (corhda_eval/robustness.py) from the sweep's "
          "results; do not edit by hand. The population, the scenarios, the pass rule and the target are "
          "`scenarios/validation/robustness.yaml`.", ""]
     planned = summary.get("planned_plants", summary["plants"])

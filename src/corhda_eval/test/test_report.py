@@ -10,10 +10,9 @@ import pytest
 from rosbags.rosbag2 import StoragePlugin, Writer
 
 from corhda_bag import bag as cb
+from corhda_eval.report import RunData, _clean, compute_summary, format_markdown, write_report
 from corhda_kinematics.robot import load_robot
 from corhda_ros import ros_contract as rc
-from corhda_tools import cli
-from corhda_tools.report import RunData, _clean, compute_summary, format_markdown, write_report
 
 M = 8
 N_TICKS = 1000
@@ -228,9 +227,9 @@ def test_plots_and_markdown_written(full_report):
     assert "achieved 150.0 picks/min" in md
 
 
-def test_missing_topics_are_reported_not_fatal(tmp_path, capsys):
+def test_missing_topics_are_reported_not_fatal(tmp_path, capsys, corhda):
     bag = _write_bag(tmp_path / "lc_only", cb.typestore(), topics=("lc",))
-    assert cli.main(["report", str(bag), "--out", str(tmp_path / "o"), "--json"]) == 0
+    assert corhda(["report", str(bag), "--out", str(tmp_path / "o"), "--json"]) == 0
     s = json.loads(capsys.readouterr().out)
     assert "id1/id2 needs /corhda/controller/status" in s["tensions"]["desired"]
     assert s["tensions"]["windows"]["all"]["per_cable"][0]["id1_n"] is None
@@ -244,16 +243,16 @@ def test_missing_topics_are_reported_not_fatal(tmp_path, capsys):
     assert "fe_cycles.png: needs /corhda/controller/status (not in the bag)" in s["plots_skipped"], s["plots_skipped"]
 
 
-def test_report_of_a_bad_bag_is_a_clear_error(tmp_path, capsys):
+def test_report_of_a_bad_bag_is_a_clear_error(tmp_path, capsys, corhda):
     (tmp_path / "junk").mkdir()
-    assert cli.main(["report", str(tmp_path / "junk")]) == 1
+    assert corhda(["report", str(tmp_path / "junk")]) == 1
     err = capsys.readouterr().err
     assert "junk" in err and "metadata.yaml" in err and "Traceback" not in err
 
 
 def test_round_trips_of_a_bag_become_the_lookahead_harness_latency(full_report, tmp_path):
     """bench_lookahead --measure: the harness draws the round trips a realtime run measured."""
-    from corhda_tools.closed_loop import LatencyModel
+    from corhda_eval.closed_loop import LatencyModel
 
     _, d = full_report
     lat = LatencyModel.from_bag(d / "run", M)
@@ -290,7 +289,7 @@ def test_the_recording_section_names_where_missing_ticks_went(tmp_path):
     from types import SimpleNamespace
 
     from corhda_bag.bag import RECORDING_FILE, recording_counts
-    from corhda_tools.report import TOPICS, recording_section
+    from corhda_eval.report import TOPICS, recording_section
 
     run = SimpleNamespace(ds_state_tick=np.r_[0:50, 60:100], lc_tick=np.arange(100), st_tick=np.r_[0:30, 40:100],
                           gt_tick=None, ds_tick=np.arange(100), ds_topic=TOPICS["drive_record"])
@@ -346,8 +345,8 @@ def _cycles_bag(path, store, executing: bool = True):
 
 
 def test_fe_per_cycle_plot_overlays_the_cycles_from_their_executing_start(tmp_path, monkeypatch):
-    from corhda_tools import plots
-    from corhda_tools.report import STATE_EXECUTING, load_run
+    from corhda_eval import plots
+    from corhda_eval.report import STATE_EXECUTING, load_run
 
     bag = _cycles_bag(tmp_path / "cycles", cb.typestore())
     run = load_run(bag, M)

@@ -10,10 +10,10 @@ import pytest
 
 from corhda_control.safety import State
 from corhda_drive import setpoint_queue as sq
+from corhda_eval import stop_suite as ss
+from corhda_eval.closed_loop import DRIVE_EVENTS, LockstepLoop, LoopSpec, Trajectory
+from corhda_eval.validation import benchmark_trajectories
 from corhda_kinematics.robot import load_robot
-from corhda_tools import stop_suite as ss
-from corhda_tools.closed_loop import DRIVE_EVENTS, LockstepLoop, LoopSpec, Trajectory
-from corhda_tools.validation import benchmark_trajectories
 
 ROOT = Path(__file__).resolve().parents[3]
 

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from corhda_control.safety import ControllerStateError, State
+from corhda_eval.closed_loop import LockstepLoop, LoopSpec, Trajectory
 from corhda_kinematics.motion_laws import Polynomial345
-from corhda_tools.closed_loop import LockstepLoop, LoopSpec, Trajectory
 
 pytestmark = pytest.mark.slow      # each test runs a fault and its way back in the harness: ~2-4 s
 

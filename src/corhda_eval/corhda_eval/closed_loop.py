@@ -13,7 +13,7 @@ a model of its own: the truth is :class:`corhda_hw_sim.plant.Plant` (a declared 
 profile, never the controller's model), the controller is
 :class:`corhda_control.core.ControllerCore`, plans come from
 :func:`corhda_control.plans.assemble_plan` (the nodes' chain: cable profiles, FD, pair
-selection), the indices from :mod:`corhda_tools.metrics` (thesis Eqs. 5.1-5.5).
+selection), the indices from :mod:`corhda_eval.metrics` (thesis Eqs. 5.1-5.5).
 
     loop = LockstepLoop(LoopSpec(kind="hce", ee="ee2", profile="thesis_like"), start_pose=pose)
     loop.tension_up()                                  # start-up tensioning at the start pose
@@ -84,6 +84,7 @@ from corhda_control.plans import (
 from corhda_control.safety import State, debounced_low_row
 from corhda_drive import setpoint_queue as sq
 from corhda_drive.drive_io import DriveCommand, DriveState
+from corhda_eval import metrics
 from corhda_fd.pair_selection import PairSelector
 from corhda_hw_sim.cable import unstretched_for_tension
 from corhda_hw_sim.openloop import point_to_point, static_tensions
@@ -93,7 +94,6 @@ from corhda_hw_sim.rig import WinchRig
 from corhda_kinematics.ik import inverse_kinematics
 from corhda_kinematics.motion_laws import MotionLaw
 from corhda_kinematics.robot import RobotDescription, load_robot
-from corhda_tools import metrics
 
 #: per-tick phase labels of a :class:`LoopRecord`
 PHASE_TENSIONING, PHASE_HOLD, PHASE_PLAN = 0, 1, 2
@@ -248,7 +248,7 @@ class LatencyModel:
         tick whose command arrived (drive state published -> its command queued at the drive)."""
         from pathlib import Path
 
-        from corhda_tools.report import load_run
+        from corhda_eval.report import load_run
 
         run = load_run(bag, num_cables)
         rt = np.asarray(run.ds_round_trip_us if run.ds_round_trip_us is not None else [], dtype=float)

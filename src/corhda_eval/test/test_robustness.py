@@ -1,4 +1,4 @@
-"""The plant population sweep (corhda_tools.robustness): the sampled distribution, a 4-plant
+"""The plant population sweep (corhda_eval.robustness): the sampled distribution, a 4-plant
 sweep on a 2-worker Dask LocalCluster, per-plant files and resume, the report."""
 
 from __future__ import annotations
@@ -9,8 +9,8 @@ import json
 import numpy as np
 import pytest
 
+from corhda_eval import robustness as rb
 from corhda_kinematics.robot import load_robot
-from corhda_tools import robustness as rb
 
 
 def test_the_population_file_loads_and_a_bad_one_is_refused_on_one_line(tmp_path):
@@ -83,13 +83,12 @@ def test_four_plant_sweep_on_a_two_worker_local_cluster_resumes_and_reports(cfg,
     assert json.loads((out / "summary.json").read_text())["plants"] == 4
 
 
-def test_bad_options_are_named(cfg, tmp_path):
+def test_bad_options_are_named(cfg, tmp_path, corhda):
     with pytest.raises(rb.RobustnessError, match="scenarios"):
         rb.run_sweep(tmp_path / "a", 2, 1, ["nope"], ["hce"], workers=0, cfg=cfg, stream=None)
     with pytest.raises(rb.RobustnessError, match="kind"):
         rb.run_sweep(tmp_path / "b", 2, 1, ["benchmark"], ["hcx"], workers=0, cfg=cfg, stream=None)
-    from corhda_tools.cli import main
-    assert main(["robustness", "--kinds", "hce_commissioned", "--out", str(tmp_path / "c")]) == 2
+    assert corhda(["robustness", "--kinds", "hce_commissioned", "--out", str(tmp_path / "c")]) == 2
 
 
 def test_the_report_quotes_the_command_without_machine_paths(tmp_path, monkeypatch):

@@ -11,11 +11,10 @@ import numpy as np
 import pytest
 import yaml
 
+from corhda_eval import calibrate as cb
 from corhda_kinematics import calibration as cal
 from corhda_kinematics.robot import load_robot
 from corhda_kinematics.winch import following_error_counts, motor_torque
-from corhda_tools import calibrate as cb
-from corhda_tools.cli import main
 
 ROOT = Path(__file__).resolve().parents[3]
 ROBOT = load_robot("corhda")
@@ -107,9 +106,9 @@ def test_the_hold_segments_of_a_bag_are_read():
     (["--bag", str(ROOT / "bags" / "sample_cycle"), "--out", "c.yaml"], "no HOLD segment of at least"),
     (["--population", "-1"], "--population"),
 ])
-def test_bad_input_gives_a_one_line_error(argv, message, capsys, tmp_path, monkeypatch):
+def test_bad_input_gives_a_one_line_error(argv, message, capsys, tmp_path, monkeypatch, corhda):
     monkeypatch.chdir(tmp_path)
-    assert main(["calibrate", *argv]) == 2
+    assert corhda(["calibrate", *argv]) == 2
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1, err
     assert not (tmp_path / "c.yaml").exists()

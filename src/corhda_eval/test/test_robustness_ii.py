@@ -1,5 +1,5 @@
 """Robustness II (issue U4): the population's disturbance draws, its hard corner selected by the
-composite score, and the cost columns (corhda_tools.robustness)."""
+composite score, and the cost columns (corhda_eval.robustness)."""
 
 from __future__ import annotations
 
@@ -10,8 +10,8 @@ import math
 import numpy as np
 import pytest
 
+from corhda_eval import robustness as rb
 from corhda_kinematics.robot import load_robot
-from corhda_tools import robustness as rb
 
 DIST = ("disturbance_force_n", "disturbance_moment_nm", "disturbance_correlation_s")
 
@@ -146,14 +146,12 @@ def test_hard_corner_sweep_reports_its_selection_and_cost(cfg, tmp_path):
                      population="hard-corner")
 
 
-def test_cli_errors_are_one_line(tmp_path, capsys):
-    from corhda_tools.cli import main
-
-    assert main(["robustness", "--calibrate", "--out", str(tmp_path / "a")]) == 2
+def test_cli_errors_are_one_line(tmp_path, capsys, corhda):
+    assert corhda(["robustness", "--calibrate", "--out", str(tmp_path / "a")]) == 2
     assert "--commission" in capsys.readouterr().err
-    assert main(["robustness", "--kinds", "hce_commissioned_floor0", "--out", str(tmp_path / "b")]) == 2
+    assert corhda(["robustness", "--kinds", "hce_commissioned_floor0", "--out", str(tmp_path / "b")]) == 2
     assert "needs --commission" in capsys.readouterr().err
-    assert main(["robustness", "--hard-corner", "--corner-weights", str(tmp_path / "none.json"),
+    assert corhda(["robustness", "--hard-corner", "--corner-weights", str(tmp_path / "none.json"),
                  "--out", str(tmp_path / "c")]) == 2
     err = capsys.readouterr().err
     assert "cannot read a sweep summary" in err and len(err.strip().splitlines()) == 1

@@ -23,8 +23,8 @@ def test_the_table_is_the_messages_both_ways():
 def test_the_drive_side_the_controller_and_the_report_name_the_same_bits():
     from corhda_control.core import ControllerCore
     from corhda_drive import setpoint_queue as sq
+    from corhda_eval import report
     from corhda_hw_sim import drive
-    from corhda_tools import report
 
     for name, bit in _constants(drive, ("STATUS_",)).items():
         assert bit == getattr(drive_io, name), name
@@ -48,9 +48,9 @@ def test_every_copy_of_the_bits_is_the_msg_files():
     from corhda_control.core import ControllerCore
     from corhda_control.params import controller_params
     from corhda_drive import setpoint_queue as sq
+    from corhda_eval import report
     from corhda_hw_sim import drive
     from corhda_kinematics.robot import load_robot
-    from corhda_tools import report
 
     msg = _msg_file_constants()
     assert len(msg) == 17 and msg == _constants(DriveState) == _constants(drive_io)

@@ -173,8 +173,8 @@ def _speed_run(profile: PlantProfile, masses: np.ndarray, speeds: np.ndarray, wi
 
 def robot_runs(profile: PlantProfile, model: RobotDescription, ee: str) -> list[Run]:
     """The robot protocols: fast moves (controller moving) and frozen-command steps at home."""
+    from corhda_eval.closed_loop import LockstepLoop, LoopSpec, Trajectory
     from corhda_kinematics.motion_laws import DoubleS
-    from corhda_tools.closed_loop import LockstepLoop, LoopSpec, Trajectory
 
     home = np.asarray(model.home_pose, dtype=float)
     loop = LockstepLoop(LoopSpec(kind="hce", ee=ee, profile=profile, robot=model, truth_every_ticks=1000),

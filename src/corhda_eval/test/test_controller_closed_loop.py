@@ -1,4 +1,4 @@
-"""The controller in the one lockstep harness (corhda_tools.closed_loop, in process, no DDS),
+"""The controller in the one lockstep harness (corhda_eval.closed_loop, in process, no DDS),
 under the "thesis_like" mismatch profile (EA -20 %, pulley radius +1 mm, mm anchor errors,
 J_D +5 %, friction x1.15 + stiction, torque/FE noise): the controller's model is corhda.yaml,
 the plant's truth is not. Tensions are the plant's true tensions. EE-2, start pose A, a slow
@@ -11,9 +11,9 @@ import pytest
 
 from corhda_control.plans import hold_tensions
 from corhda_control.pretension import floor_lift
+from corhda_eval.closed_loop import LockstepLoop, LoopSpec, Trajectory
+from corhda_eval.metrics import pooled_id2 as id2
 from corhda_kinematics.motion_laws import Polynomial345
-from corhda_tools.closed_loop import LockstepLoop, LoopSpec, Trajectory
-from corhda_tools.metrics import pooled_id2 as id2
 
 EE = "ee2"
 A = np.array([0.50, 1.15, 0.90, 0.0, 0.0, 0.0])

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from corhda_tools import metrics as mt
+from corhda_eval import metrics as mt
 
 F_MIN, F_MAX = 20.0, 100.0
 

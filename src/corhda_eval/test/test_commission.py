@@ -1,5 +1,5 @@
 """Commissioning recovers the parameters of a plant it does not know, through the drive interface
-only (corhda_tools.commission), and its overlay loads as a robot description. The truth is read
+only (corhda_eval.commission), and its overlay loads as a robot description. The truth is read
 here, by the test, to judge the result; the commissioning code never sees it (it gets the
 profile only to run motions on the simulated plant's drives)."""
 
@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 import yaml
 
+from corhda_eval import commission as cm
+from corhda_eval.validation import derive_profile
 from corhda_hw_sim.drive import PlantFriction
 from corhda_kinematics.robot import RobotDescriptionError, load_robot
 from corhda_kinematics.winch import friction_torque
-from corhda_tools import commission as cm
-from corhda_tools.validation import derive_profile
 
 #: a plant far from the model: stiffer cables, a heavier drum, more friction, another drive gain,
 #: a heavier EE, the thesis_like noise
@@ -100,12 +100,11 @@ def test_recorded_runs_give_the_same_result(commissioned, tmp_path):
                                    rtol=2e-3, atol=1e-9, err_msg=v.key)
 
 
-def test_cli_rejects_bad_input(tmp_path, capsys):
-    from corhda_tools.cli import main
-    assert main(["commission", "--out", str(tmp_path / "x.yaml")]) == 2
+def test_cli_rejects_bad_input(tmp_path, capsys, corhda):
+    assert corhda(["commission", "--out", str(tmp_path / "x.yaml")]) == 2
     assert "exactly one of --profile" in capsys.readouterr().err
-    assert main(["commission", "--profile", "nominal", "--out", str(tmp_path / "x.txt")]) == 2
+    assert corhda(["commission", "--profile", "nominal", "--out", str(tmp_path / "x.txt")]) == 2
     assert "expected a .yaml" in capsys.readouterr().err
-    assert main(["commission", "--bag", str(tmp_path / "none"), "--out", str(tmp_path / "x.yaml")]) == 2
+    assert corhda(["commission", "--bag", str(tmp_path / "none"), "--out", str(tmp_path / "x.yaml")]) == 2
     assert "commissioning_runs.yaml" in capsys.readouterr().err
     assert not (tmp_path / "x.yaml").exists()

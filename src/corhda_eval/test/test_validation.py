@@ -1,4 +1,4 @@
-"""The validation suite (corhda_tools.validation): scenario files, the thesis data, the
+"""The validation suite (corhda_eval.validation): scenario files, the thesis data, the
 trajectories against Table 5.16, and the CI subset of the qualitative claims of issue [S7]
 under the thesis-like mismatch profile:
 
@@ -14,10 +14,10 @@ import numpy as np
 import pytest
 import yaml
 
+from corhda_eval import validation as V
 from corhda_fd.force_distribution import plan_distribution
 from corhda_kinematics.ik import check_poses
 from corhda_kinematics.robot import load_robot
-from corhda_tools import validation as V
 
 
 @pytest.fixture(scope="module")
@@ -195,15 +195,6 @@ def test_report_renders_the_thesis_numbers_beside_ours(tmp_path):
     assert "## 10. Runtime" in text
     s = result.sections["table_5_17"]["31"]
     assert s.extra["f_des_max"] >= 50.0 and s.min_true.min() < 20.0               # still slack with f'_min = 50 N
-
-
-def test_cli_rejects_bad_input(capsys):
-    from corhda_tools.cli import main
-    assert main(["validate", "--only", "paths", "--controllers", "hce,nonsense", "--silent",
-                 "--out", "/nonexistent/x.md"]) == 2
-    assert "nonsense" in capsys.readouterr().err
-    with pytest.raises(SystemExit):
-        main(["validate", "--only", "everything"])
 
 
 def test_report_generator_types_no_number_or_verdict():

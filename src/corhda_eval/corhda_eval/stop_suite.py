@@ -1,11 +1,11 @@
 """The stop suite (issue [U1]): the set-point stream ends at the worst moments, on plants of the
 robustness population, and the drive side stops on its own; every cable must stay taut.
 
-Each case is one in-process run of the ONE closed-loop harness (:mod:`corhda_tools.closed_loop`:
+Each case is one in-process run of the ONE closed-loop harness (:mod:`corhda_eval.closed_loop`:
 the hw_sim plant, the controller core, the drive side's :class:`SetpointQueue`, the drive paths the
 controller issues) on a plant of ``scenarios/validation/robustness.yaml``, with the controller as
 deployed: its model commissioned on that plant first (kind ``hce_commissioned``, the robustness
-sweep's :func:`~corhda_tools.robustness.commissioned_model`; ``--kind hce`` runs the nominal model the
+sweep's :func:`~corhda_eval.robustness.commissioned_model`; ``--kind hce`` runs the nominal model the
 plant was not tuned on, for comparison). At the moment named by the case the link to the drive side goes down
 (:attr:`LockstepLoop.link_up` False: nothing the controller sends arrives any more, what was in
 flight is lost), as when the controller dies, its process is stopped or the network drops. The
@@ -55,7 +55,7 @@ import numpy as np
 
 MOMENTS = ("peak_speed", "peak_accel", "max_speed", "pair_switch", "plan_seam", "tensioning", "first_command")
 MODES = ("lockstep", "realtime")
-#: the controller kinds the suite runs (corhda_tools.robustness.KINDS): the controller as deployed,
+#: the controller kinds the suite runs (corhda_eval.robustness.KINDS): the controller as deployed,
 #: its model commissioned on each plant first (``corhda commission``), or the nominal one for comparison
 KINDS = ("hce_commissioned", "hce")
 DEFAULT_KIND = "hce_commissioned"
@@ -121,9 +121,9 @@ def drives_at_rest(cmd_counts: np.ndarray, v_ff_counts_per_s: np.ndarray, motor_
 
 def _trajectory(moment: str):
     """(trajectory, EE) of a moment's motion."""
+    from corhda_eval.robustness import _scenario_runs, load_config
+    from corhda_eval.validation import benchmark_trajectories
     from corhda_kinematics.robot import load_robot
-    from corhda_tools.robustness import _scenario_runs, load_config
-    from corhda_tools.validation import benchmark_trajectories
 
     if moment == "max_speed":
         (_, trajs, ee), = _scenario_runs("max_dynamics", load_config())
@@ -155,9 +155,9 @@ def check_kind(kind: str) -> str:
 def plant_model(task: Mapping[str, Any]) -> dict[str, Any]:
     """The model the controller of ``task["kind"]`` runs on ``task["plant"]`` (a Dask task): for
     ``hce_commissioned`` the plant commissioned first, as the robustness sweep does
-    (:func:`corhda_tools.robustness.commissioned_model`, on the benchmark's EE), else the nominal one."""
+    (:func:`corhda_eval.robustness.commissioned_model`, on the benchmark's EE), else the nominal one."""
+    from corhda_eval.robustness import KIND_MODEL, commissioned_model, load_config, plant_profile
     from corhda_kinematics.robot import load_robot
-    from corhda_tools.robustness import KIND_MODEL, commissioned_model, load_config, plant_profile
 
     plant, kind = task["plant"], check_kind(task.get("kind", DEFAULT_KIND))
     model = load_robot("corhda")
@@ -171,8 +171,8 @@ def plant_model(task: Mapping[str, Any]) -> dict[str, Any]:
 
 def _spec(task: Mapping[str, Any], ee: str, truth_every_ticks: int):
     """The LoopSpec of a case or reference run: the task's kind on its plant's model, lockstep or realtime."""
-    from corhda_tools.closed_loop import LatencyModel, LoopSpec
-    from corhda_tools.robustness import CONTROLLER_KIND, KIND_OVERRIDES, load_config, plant_profile
+    from corhda_eval.closed_loop import LatencyModel, LoopSpec
+    from corhda_eval.robustness import CONTROLLER_KIND, KIND_OVERRIDES, load_config, plant_profile
 
     plant, kind = task["plant"], check_kind(task.get("kind", DEFAULT_KIND))
     robot = task["robot"] if task.get("robot") is not None else plant_model(task)["robot"]
@@ -188,7 +188,7 @@ def run_case(task: Mapping[str, Any]) -> dict[str, Any]:
     """One case (a Dask task: plain data in and out): plant, moment, mode, kind (default
     hce_commissioned) and the controller's model of the plant (``robot``: :func:`plant_model`'s,
     made here when absent) -> the measured row."""
-    from corhda_tools.closed_loop import ClosedLoopError, LockstepLoop
+    from corhda_eval.closed_loop import ClosedLoopError, LockstepLoop
 
     t0 = time.perf_counter()
     plant, moment, mode = task["plant"], task["moment"], task["mode"]
@@ -255,7 +255,7 @@ def reference_extremes(task: Mapping[str, Any]) -> dict[str, Any]:
     """The same plant and motion without a cut (a Dask task; the same kind and model as the cases):
     per moment, the least and largest true tension of normal operation over the rows the cut run
     measures (the controller's own excursions on that plant, for comparison)."""
-    from corhda_tools.closed_loop import LockstepLoop
+    from corhda_eval.closed_loop import LockstepLoop
 
     plant, traj_name, mode = task["plant"], task["trajectory"], task["mode"]
     traj, ee = _trajectory("max_speed" if traj_name == "max_dynamics" else "peak_speed")
@@ -284,7 +284,7 @@ def _trajectory_name(moment: str) -> str:
 def select_plants(n: int, seed: int) -> list[dict[str, Any]]:
     """``n`` plants of the robustness population: the hardest corner first (the lowest cable damping
     and the heaviest winches of a draw of 10 n, the corner docs/robustness.md ranks first), then the draw."""
-    from corhda_tools.robustness import load_config, sample_population
+    from corhda_eval.robustness import load_config, sample_population
 
     if n < 1:
         raise StopSuiteError(f"--plants must be >= 1, got {n}")
@@ -299,7 +299,7 @@ def select_plants(n: int, seed: int) -> list[dict[str, Any]]:
 def run_suite(plants: int = 20, seed: int = 0, moments: Sequence[str] = MOMENTS, modes: Sequence[str] = MODES,
               workers: int = 2, scheduler: str | None = None, stream=sys.stderr,
               kind: str = DEFAULT_KIND) -> list[dict[str, Any]]:
-    from corhda_tools.robustness import map_tasks, warm_kernels
+    from corhda_eval.robustness import map_tasks, warm_kernels
 
     check_kind(kind)
     for m in moments:

@@ -1,4 +1,4 @@
-"""Unit tests of the in-process lockstep runner (corhda_tools.closed_loop): trajectories, plan
+"""Unit tests of the in-process lockstep runner (corhda_eval.closed_loop): trajectories, plan
 assembly, record alignment and indices, the armed-stop replay, the IKC homing assumption, the
 two-winch bench truth, and the transport (lookahead, latency, the drive-side SetpointQueue)."""
 
@@ -11,14 +11,8 @@ from corhda_control.plans import assemble_plan
 from corhda_control.pretension import floor_lift
 from corhda_drive import setpoint_queue as sq
 from corhda_drive.drive_io import DriveCommand
-from corhda_fd.force_distribution import hold_distribution
-from corhda_fd.force_pairs import load_force_pairs
-from corhda_fd.pair_selection import PairSelector
-from corhda_kinematics.ik import inverse_kinematics
-from corhda_kinematics.motion_laws import DoubleS
-from corhda_kinematics.robot import load_robot
-from corhda_tools import metrics
-from corhda_tools.closed_loop import (
+from corhda_eval import metrics
+from corhda_eval.closed_loop import (
     DRIVE_EVENTS,
     BenchLoop,
     LatencyModel,
@@ -28,6 +22,12 @@ from corhda_tools.closed_loop import (
     Trajectory,
     TwoWinchBench,
 )
+from corhda_fd.force_distribution import hold_distribution
+from corhda_fd.force_pairs import load_force_pairs
+from corhda_fd.pair_selection import PairSelector
+from corhda_kinematics.ik import inverse_kinematics
+from corhda_kinematics.motion_laws import DoubleS
+from corhda_kinematics.robot import load_robot
 
 A = np.array([0.50, 1.15, 0.90, 0.0, 0.0, 0.0])
 B = np.array([0.70, 1.15, 0.90, 0.0, 0.0, 0.0])

@@ -1,0 +1,1 @@
+"""CORHDA offline evaluation: harness, metrics, reports, validation, robustness, commissioning, calibration."""
