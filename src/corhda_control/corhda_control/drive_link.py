@@ -211,6 +211,11 @@ class DriveLink:
             self._fault(f"drive restarted (epoch {self.epoch:#x} -> {epoch:#x}): reference discarded")
 
     # -- liveness ----------------------------------------------------------------------------
+    @property
+    def drive_silent(self) -> bool:
+        """True from a liveness fault until drive states come again: no drive side answers."""
+        return self._liveness_fault
+
     def check_liveness(self, now: float, limit_s: float) -> str | None:
         """The fault reason when the newest state is older than ``limit_s`` at two checks 5+ ms apart
         (a check that ran late because this process was busy does not count alone); else None."""

@@ -738,13 +738,15 @@ class HybridControllerNode(ManagedNode):
 
     def finish(self, executor, timeout_s: float | None = None) -> None:
         """On the way out (SIGINT/SIGTERM/SIGHUP): a controlled stop, answered state by state, until
-        the drives are disabled (or the drive side is gone: then its own quick stop takes over)."""
-        if not self.link.homed or self.core.state is State.DISABLED:
+        the drives are disabled (or the drive side is gone: then its own stop takes over, and there is
+        nothing to wait for: the launcher deactivates the drive side right after this node, and the full
+        wait cost every graph's stop ~2 s)."""
+        if not self.link.homed or self.core.state is State.DISABLED or self.link.drive_silent:
             return
         self._active = self.link.active = False
         self.core.disable()
         deadline = time.monotonic() + (timeout_s if timeout_s is not None else self.params.stop_time_s + 2.0)
-        while self.core.state is not State.DISABLED and time.monotonic() < deadline:
+        while self.core.state is not State.DISABLED and not self.link.drive_silent and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.01)
         self.get_logger().info(f"stopped: controller {self.core.state.value} at tick {self.link.last_tick}")
 

@@ -178,10 +178,12 @@ def test_liveness_needs_two_checks_apart_and_resumed_states_fault_again():
         lk.on_state(state(k), now=0.0)
     assert lk.check_liveness(0.2, 0.05) is None                      # the first late check alone
     assert lk.check_liveness(0.203, 0.05) is None                    # too close to it
+    assert not lk.drive_silent
     reason = lk.check_liveness(0.21, 0.05)
     assert reason and reason.startswith("liveness: no drive state for 210 ms") and core.faults == [reason]
+    assert lk.drive_silent                                           # the node's finish() has none to stop with
     lk.on_state(state(LIVENESS_ARM_TICKS), now=0.3)
-    assert core.faults[-1] == "drive states resumed after a liveness fault"
+    assert core.faults[-1] == "drive states resumed after a liveness fault" and not lk.drive_silent
 
 
 def test_paths_go_out_before_the_command_that_follows_them():

@@ -135,6 +135,10 @@ class GraphLauncher:
         self.exit_codes: dict[str, int] = {}
         self._stopping = False
         self._aux: set[str] = set()
+        # the launcher's own rclpy participant (lifecycle calls, readiness), kept from the first use to
+        # the end of stop(): a fresh one spent ~1 s discovering the graph again at each stop
+        self._probe: tuple[Any, Any, Any] | None = None      # (context, node, executor)
+        self._probe_lock = threading.Lock()
 
     # -- start ---------------------------------------------------------------------------
     def env(self) -> dict[str, str]:
@@ -249,7 +253,7 @@ class GraphLauncher:
                            set(probe.get_node_names_and_namespaces()), 60.0, lambda: ex.spin_once(timeout_sec=0.05))
                 change_state(probe, ex, self.qualified(name), "configure")
                 change_state(probe, ex, self.qualified(name), "activate")
-            self._with_probe(run)
+            self._with_probe(run, fresh=True)
 
     # -- readiness -----------------------------------------------------------------------
     def qualified(self, name: str) -> str:
@@ -262,7 +266,23 @@ class GraphLauncher:
             return []
         return [n.name for n in self.nodes if managed(n)]
 
-    def _with_probe(self, fn):
+    def _with_probe(self, fn, fresh: bool = False):
+        """``fn(node, executor)`` on the launcher's participant (opened on first use, closed by stop());
+        ``fresh``: on a participant of its own, closed after (a respawned node: the kept participant still
+        sees the exited process's node and services until their lease ends, and asked it, not the new one)."""
+        if fresh:
+            ctx, probe, ex = self._open_probe()
+            try:
+                return fn(probe, ex)
+            finally:
+                self._shutdown_probe(ctx, probe, ex)
+        with self._probe_lock:
+            if self._probe is None:
+                self._probe = self._open_probe()
+            _ctx, probe, ex = self._probe
+            return fn(probe, ex)
+
+    def _open_probe(self) -> tuple[Any, Any, Any]:
         import rclpy
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
@@ -273,11 +293,24 @@ class GraphLauncher:
             probe = rclpy.create_node("_corhda_launcher_probe", context=ctx, enable_rosout=False)
             ex = SingleThreadedExecutor(context=ctx)
             ex.add_node(probe)
-            try:
-                return fn(probe, ex)
-            finally:
-                ex.remove_node(probe)
-                probe.destroy_node()
+        except BaseException:
+            rclpy.shutdown(context=ctx)
+            raise
+        return ctx, probe, ex
+
+    def _close_probe(self) -> None:
+        with self._probe_lock:
+            if self._probe is not None:
+                probe, self._probe = self._probe, None
+                self._shutdown_probe(*probe)
+
+    @staticmethod
+    def _shutdown_probe(ctx, probe, ex) -> None:
+        import rclpy
+
+        try:
+            ex.remove_node(probe)
+            probe.destroy_node()
         finally:
             rclpy.shutdown(context=ctx)
 
@@ -388,7 +421,10 @@ class GraphLauncher:
         if self._stopping:
             return self.exit_codes
         self._stopping = True
-        self.deactivate_managed()
+        try:
+            self.deactivate_managed()
+        finally:
+            self._close_probe()
         nodes = [c for c in self.children if c.name not in self._aux]
         aux = [c for c in self.children if c.name in self._aux]
         # one at a time, in reverse start order: the controller finishes its controlled stop while
