@@ -36,8 +36,8 @@ def _entry_points(package_dir: Path) -> set[str]:
 
 
 def test_the_names_a_package_row_gives_exist():
-    """Each plain name in backticks in a package's row is one of its modules, an executable (of any
-    package: a row may name another's), a function of the package, or a launch file; `ros2` is the
+    """Each plain name in backticks in a package's row is one of its modules or subpackages, an executable
+    (of any package: a row may name another's), a function of the package, or a launch file; `ros2` is the
     fallback CLI's name."""
     rows = layout_rows((ROOT / "README.md").read_text())
     executables = set().union(*(_entry_points(p.parent) for p in (ROOT / "src").glob("*/package.xml")))
@@ -48,7 +48,7 @@ def test_the_names_a_package_row_gives_exist():
         if not path.startswith("src/") or not pkg.is_dir():
             continue
         sources = list(pkg.glob("*.py"))
-        modules = {p.stem for p in sources}
+        modules = {p.stem for p in sources} | {d.name for d in pkg.iterdir() if (d / "__init__.py").is_file()}
         functions = set().union(*(set(re.findall(r"^def ([a-z_0-9]+)\(", p.read_text(), re.M)) for p in sources))
         for name in re.findall(r"`([a-z_0-9]+)`", what):
             if not ({name} & (modules | executables | functions | launch_files | {"ros2"})):

@@ -567,7 +567,8 @@ def executing_errors(profile, robot: RobotDescription, ee: str, trajs) -> tuple[
 def test_poses(robot: RobotDescription, count: int = 15) -> np.ndarray:
     """Held evaluation poses: the thesis's accuracy grid (scenarios/validation/accuracy_grid.yaml, Table 5.38),
     P on three layers, R = I, every ``len // count``-th point."""
-    from corhda_eval.validation import grid_points, load_yaml
+    from corhda_eval.validation.scenarios import load_yaml
+    from corhda_eval.validation.trajectories import grid_points
 
     pts = grid_points(load_yaml("accuracy_grid"))
     pts = pts[:: max(len(pts) // int(count), 1)][: int(count)]
@@ -577,7 +578,8 @@ def test_poses(robot: RobotDescription, count: int = 15) -> np.ndarray:
 
 def demo_picks(robot: RobotDescription, picks: int = 5) -> list:
     """The demo's picks (scenarios/validation/pick_and_place.yaml, section demo), planned in the world frame."""
-    from corhda_eval.validation import demo_trajectories, load_yaml
+    from corhda_eval.validation.scenarios import load_yaml
+    from corhda_eval.validation.trajectories import demo_trajectories
 
     d = load_yaml("pick_and_place")["demo"]
     trajs, _ = demo_trajectories(robot, int(d["seed"]), int(picks), 0.6, float(d["dwell_s"]), float(d["lift_m"]),

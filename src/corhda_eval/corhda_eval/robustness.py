@@ -73,7 +73,7 @@ class RobustnessError(ValueError):
 
 
 def config_path() -> Path:
-    from corhda_eval.validation import default_scenario_dir
+    from corhda_eval.validation.scenarios import default_scenario_dir
 
     return default_scenario_dir() / "robustness.yaml"
 
@@ -132,7 +132,7 @@ def sample_population(cfg: Mapping[str, Any], n: int, seed: int) -> list[dict[st
 
 
 def plant_changes(values: Mapping[str, Any], model) -> dict[str, Any]:
-    """The sampled values as changes of the base plant profile (corhda_eval.validation.derive_profile)."""
+    """The sampled values as changes of the base plant profile (corhda_eval.validation.scenarios.derive_profile)."""
     ch: dict[str, Any] = {
         "robot_overrides.cable.axial_stiffness_n": float(values["cable_ea_factor"]) * model.cable.axial_stiffness_n,
         "robot_overrides.cable.damping_time_s": float(values["cable_damping_s"]),
@@ -165,7 +165,7 @@ def plant_changes(values: Mapping[str, Any], model) -> dict[str, Any]:
 
 
 def plant_profile(plant: Mapping[str, Any], cfg: Mapping[str, Any], model=None):
-    from corhda_eval.validation import derive_profile
+    from corhda_eval.validation.scenarios import derive_profile
     from corhda_kinematics.robot import load_robot
 
     model = model or load_robot("corhda")
@@ -251,7 +251,7 @@ def hard_corner_population(cfg: Mapping[str, Any], n: int, seed: int,
 
 
 def default_weights_path() -> Path:
-    from corhda_eval.validation import repo_root
+    from corhda_eval.validation.scenarios import repo_root
 
     return repo_root() / "docs" / "robustness" / "summary.json"
 
@@ -275,12 +275,8 @@ def load_weights(cfg: Mapping[str, Any], path: Path | None = None) -> tuple[dict
 
 def _scenario_runs(name: str, cfg: Mapping[str, Any]):
     """(label, trajectories, ee) of a scenario."""
-    from corhda_eval.validation import (
-        benchmark_trajectories,
-        line_trajectory,
-        load_yaml,
-        path_test_trajectory,
-    )
+    from corhda_eval.validation.scenarios import load_yaml
+    from corhda_eval.validation.trajectories import benchmark_trajectories, line_trajectory, path_test_trajectory
     from corhda_kinematics.robot import load_robot
 
     sc = cfg["scenarios"][name]

@@ -122,7 +122,7 @@ def drives_at_rest(cmd_counts: np.ndarray, v_ff_counts_per_s: np.ndarray, motor_
 def _trajectory(moment: str):
     """(trajectory, EE) of a moment's motion."""
     from corhda_eval.robustness import _scenario_runs, load_config
-    from corhda_eval.validation import benchmark_trajectories
+    from corhda_eval.validation.trajectories import benchmark_trajectories
     from corhda_kinematics.robot import load_robot
 
     if moment == "max_speed":

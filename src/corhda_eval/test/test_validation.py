@@ -1,4 +1,4 @@
-"""The validation suite (corhda_eval.validation): scenario files, the thesis data, the
+"""The validation suite (corhda_eval.validation, in parts): scenario files, the thesis data, the
 trajectories against Table 5.16, and the CI subset of the qualitative claims of issue [S7]
 under the thesis-like mismatch profile:
 
@@ -15,6 +15,7 @@ import pytest
 import yaml
 
 from corhda_eval import validation as V
+from corhda_eval.validation import markdown, scenarios, trajectories
 from corhda_fd.force_distribution import plan_distribution
 from corhda_kinematics.ik import check_poses
 from corhda_kinematics.robot import load_robot
@@ -31,7 +32,7 @@ def paths():
 
 
 def test_every_validation_scenario_file_loads_and_a_bad_one_is_one_line(tmp_path):
-    for path in sorted(V.default_scenario_dir().glob("*.yaml")):
+    for path in sorted(scenarios.default_scenario_dir().glob("*.yaml")):
         assert V.load_yaml(path.stem) == yaml.safe_load(path.read_text()), path
     (tmp_path / "list.yaml").write_text("- 1\n")
     with pytest.raises(V.ValidationError, match=r"list.yaml: top level: expected a mapping, got \[1\]$"):
@@ -107,7 +108,7 @@ def test_accuracy_grid_has_71_feasible_points():
     pts = V.grid_points(cfg)
     assert pts.shape == (71, 3)
     assert len(np.unique(pts[:, 1])) == 3
-    order = V._serpentine(pts)
+    order = trajectories.serpentine(pts)
     assert sorted(map(tuple, order)) == sorted(map(tuple, pts))
     robot = load_robot("corhda")
     poses = np.concatenate([pts - np.asarray(robot.geometry.pick_offset_m), np.zeros((71, 3))], axis=1)
@@ -168,7 +169,7 @@ def test_hce_keeps_every_cable_above_f_min_where_the_ikc_does_not(slow_runs):
 
 def test_hce_force_controlled_id2_below_10_percent_on_a_slow_path(slow_runs, thesis):
     s = slow_runs["hce"]
-    fc = V._thesis_fc_mask(thesis["corhda_tests"]["11"])
+    fc = markdown._thesis_fc_mask(thesis["corhda_tests"]["11"])
     np.testing.assert_array_equal(s.fc, fc)                    # the pair of Table 5.16 (7, 8)
     assert s.max_over(s.id2, fc) < 10.0
     assert s.max_over(s.id2, fc) < 0.25 * np.nanmax(slow_runs["ikc"].id2[fc])
@@ -209,7 +210,7 @@ def test_report_generator_types_no_number_or_verdict():
         r"Eqs?\. ?[\d.]+(-[\d.]+)?|Tables? [\d.]+(-[\d.]+)?|Figs?\. ?[\d.]+(-[\d.]+)?|\bL\d+(-\d+)?|"
         r"(thesis|sections?) \d+(\.\d+)*|^#+ \d+[a-z]?\.|\bid\d(\.\.id\d)?|EE-\d|\b\d+ picks/min|`[^`]*`|"
         r"chapter \d|\^\d|1/T\b|5b\b")
-    tree = ast.parse(inspect.getsource(V))
+    tree = ast.parse(inspect.getsource(markdown))
     writers = [f for f in ast.walk(tree) if isinstance(f, ast.FunctionDef)
                and (f.name.endswith("_section") or f.name in ("_summary", "write_report", "_cyc", "_cmp"))]
     assert len(writers) >= 12
@@ -224,5 +225,5 @@ def test_report_generator_types_no_number_or_verdict():
                     bad.append(f"{fn.name}:{node.lineno}: {text[:80]!r}")
     assert not bad, "\n".join(bad)
     # and the thesis values it prints come from thesis_tables.yaml
-    src = inspect.getsource(V._differences_section) + inspect.getsource(V._summary)
+    src = inspect.getsource(markdown._differences_section) + inspect.getsource(markdown._summary)
     assert "thesis_tables" not in src or "th[" in src
