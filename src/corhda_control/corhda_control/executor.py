@@ -46,10 +46,10 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.ndimage import gaussian_filter1d
 
 from .hce import FeedforwardTerms, ModelFeedforward, free_cable_length
 from .pretension import floor_lift, scheduled_tensions
+from .smoothing import gaussian_smooth
 
 
 class PlanError(ValueError):
@@ -123,7 +123,7 @@ def lead_stretch(ff: ModelFeedforward, period_s: float, prev: tuple[TrajectoryPl
     f = _lifted(ff, period_s, tail, fp.tensions_n[-k:])
     raw = f * free_cable_length(ff.robot, tail.lengths_m) / ff.params.axial_stiffness_n
     sigma = ff.params.stretch_smoothing_s / ff.params.period_s
-    end = gaussian_filter1d(raw, sigma, axis=0, mode="nearest")[-1] if sigma > 0.0 else raw[-1]
+    end = gaussian_smooth(raw, sigma, axis=0)[-1] if sigma > 0.0 else raw[-1]
     return raw, end
 
 

@@ -31,7 +31,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.ndimage import gaussian_filter1d
 
 from corhda_kinematics.robot import RobotDescription
 from corhda_kinematics.winch import (
@@ -44,6 +43,7 @@ from corhda_kinematics.winch import (
 
 from .blend import KiSchedule, Sin2Ramp
 from .params import ControllerParams
+from .smoothing import gaussian_smooth
 
 
 def free_cable_length(robot: RobotDescription, ik_lengths_m: np.ndarray) -> np.ndarray:
@@ -137,13 +137,13 @@ class ModelFeedforward:
                 sigma = p.stretch_smoothing_s / p.period_s
                 if lead_stretch_m is not None:
                     raw_prev, end_prev = (np.asarray(a, dtype=float) for a in lead_stretch_m)
-                    joined = gaussian_filter1d(np.concatenate([raw_prev[:-1], stretch]), sigma, axis=0,
-                                               mode="nearest")[raw_prev.shape[0] - 1:]
+                    joined = gaussian_smooth(np.concatenate([raw_prev[:-1], stretch]), sigma,
+                                             axis=0)[raw_prev.shape[0] - 1:]
                     # the previous plan's end cannot change: start from it, fade to the joined smoothing
                     fade = np.exp(-0.5 * (np.arange(joined.shape[0]) / (2.0 * sigma)) ** 2)[:, None]
                     stretch = joined + (end_prev - joined[0]) * fade
                 else:
-                    stretch = gaussian_filter1d(stretch, sigma, axis=0, mode="nearest")
+                    stretch = gaussian_smooth(stretch, sigma, axis=0)
                 l0 = l_free - stretch
             stretch_rate, stretch_accel = sample_derivatives(stretch, p.period_s)
         theta = length_to_counts(self.winch, l0)

@@ -24,10 +24,11 @@ plans higher is not lowered. Pure numpy; computed once per plan.
 from __future__ import annotations
 
 import numpy as np
-from scipy.ndimage import gaussian_filter1d, maximum_filter1d
 
 from corhda_kinematics.ik import inverse_kinematics
 from corhda_kinematics.robot import RobotDescription
+
+from .smoothing import gaussian_smooth, running_max
 
 _COARSE = np.arange(0, 360, 10)                               # degrees: search coarse, then to 1 deg
 _FINE = np.arange(-10, 11)
@@ -125,7 +126,7 @@ def scheduled_tensions(robot: RobotDescription, poses: np.ndarray, accels_mps2: 
     need_base = _lift_to(np.full(n, base), f, direction, worst)
     need = _lift_to(base + max(margin_n, 0.0) * np.clip(a / accel_ref_mps2, 0.0, 1.0), f, direction, worst)
     w = max(int(round(smoothing_s / period_s)), 1)
-    lift = gaussian_filter1d(maximum_filter1d(need, 2 * w + 1, mode="nearest"), w, mode="nearest")
+    lift = gaussian_smooth(running_max(need, 2 * w + 1), w)
     taper = np.minimum(1.0, np.minimum(np.arange(n), np.arange(n)[::-1]) / w)
     lift = np.maximum(lift * taper, need_base)
     lift = np.minimum(lift, _room(robot, f, direction, max(cap_margin_n, 0.0)))

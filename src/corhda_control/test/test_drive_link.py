@@ -1,6 +1,6 @@
 """DriveLink's sequencing rules, in milliseconds: a recording core double answers each tick with a
 command that names the tick it answered (the real core runs through the link in the harness tests,
-corhda_tools/test, and in the DDS graph tests)."""
+corhda_eval/test, and in the DDS graph tests)."""
 
 from __future__ import annotations
 
