@@ -167,15 +167,17 @@ def _pick_under_way(ros_domain: int, tmp_path: Path, speed_mps: float):
             g.stop()
 
 
-@pytest.mark.parametrize("fault,kind", [("plc_stop", "plc_stop"), ("symbol_version", "symbol_version"),
-                                        ("ring_stall", "ring_")])
+# Two faults through the graph: the PLC stopped from outside (TwinCAT's tools) and its cyclic task's ring
+# stalled. The changed symbol version, the link cut and the hung task end in the same stop and the same
+# named link fault, each tested at the link against this emulator (test_ads_link.py), whose fault kind
+# this node passes on as it is (a third graph here cost make test ~27 s)
+@pytest.mark.parametrize("fault,kind", [("plc_stop", "plc_stop"), ("ring_stall", "ring_")])
 def test_an_ads_fault_mid_pick_ends_in_the_stop_along_the_path_and_names_it(ros_domain, tmp_path, fault, kind):
-    from corhda_bridge.plc_emulator import INJECT_STALL_RING, INJECT_SYMBOL_VERSION
+    from corhda_bridge.plc_emulator import INJECT_STALL_RING
 
     with _pick_under_way(ros_domain, tmp_path, 0.5) as (address, plc, g, probe):
         cut = probe.truth_rows
         {"plc_stop": lambda: _plc_stop(address),
-         "symbol_version": lambda: _inject(address, INJECT_SYMBOL_VERSION),
          "ring_stall": lambda: _inject(address, INJECT_STALL_RING, 1)}[fault]()
         assert probe.spin_until(lambda: probe.diag("ads_bridge").get("link_fault_kind", "").startswith(kind),
                                 60), probe.diag("ads_bridge")

@@ -399,9 +399,12 @@ def test_bag_record_cli_stop_after_and_compression(probe, capsys, tmp_path):
 @pytest.mark.slow
 def test_discovery_finds_every_node_of_a_graph_every_time_on_a_busy_machine(ros_domain, tmp_path):
     """Five node processes and a spinning process on one of the two cores: `ros2 node list` names
-    every node 20 times out of 20, `ros2 param list` finds each node, `ros2 topic list` has every
+    every node 10 times out of 10, `ros2 param list` finds each node, `ros2 topic list` has every
     topic, and stderr stays empty (no InvalidHandle traceback). Each call is a fresh process, as
-    from a shell: no daemon that knows the graph already."""
+    from a shell: no daemon that knows the graph already. (10 lists, not 20: each fresh process costs
+    ~3-6 s here and the 20 made this one test 70-116 s of make test; the defect it guards, 1 list in 5
+    empty before settle_graph, shows in 10 with probability 0.89, and settle_graph's rules have their
+    own unit tests.)"""
     from corhda_launch.launcher import GraphLauncher
     from corhda_launch.scenario import parse_scenario
     from corhda_testing.helpers import busy_loops
@@ -423,13 +426,13 @@ def test_discovery_finds_every_node_of_a_graph_every_time_on_a_busy_machine(ros_
         g.start()
         g.wait_ready(180.0)
         with busy_loops(1):
-            lists = [ros2("node", "list") for _ in range(20)]
+            lists = [ros2("node", "list") for _ in range(10)]
             params = {n: ros2("param", "list", n) for n in want}
             topics = [ros2("topic", "list") for _ in range(5)]
     finally:
         codes = g.stop(timeout_s=60.0)
     found = [sorted(n for n in r.stdout.split() if n.startswith(f"/{rc.DEFAULT_NAMESPACE}/")) for r in lists]
-    assert sum(f == want for f in found) == 20, [f for f in found if f != want]
+    assert sum(f == want for f in found) == 10, [f for f in found if f != want]
     assert all(r.returncode == 0 and r.stderr == "" for r in lists), [r.stderr for r in lists if r.stderr][:1]
     for n, r in params.items():
         assert r.returncode == 0 and "  use_sim_time" in r.stdout.splitlines() and r.stderr == "", (n, r.stderr)
@@ -437,7 +440,7 @@ def test_discovery_finds_every_node_of_a_graph_every_time_on_a_busy_machine(ros_
             rc.FRAME_DESCRIPTION.name}
     # a topic list is complete once every writer is discovered: on a loaded machine (make test beside
     # three other graphs) one of five missed tf_publisher's two latched writers, found a moment later.
-    # The issue's bar is the node and param lists (above, 20 of 20); topic lists: 4 of 5, none wrong
+    # The issue's bar is the node and param lists (above, every one); topic lists: 4 of 5, none wrong
     missing = [sorted(need - set(r.stdout.split())) for r in topics]
     assert sum(not m for m in missing) >= 4 and all(r.returncode == 0 and r.stderr == "" for r in topics), missing
     assert all(c == 0 for c in codes.values()), codes
