@@ -22,8 +22,6 @@ HELPER_PACKAGE = "corhda_testing"      # what tests share: a test_depend, never 
 # circles seen and left to their owners: (package, modules) -> why it is allowed for now. An entry
 # that is no longer a circle fails test_known_cycles_are_still_there: delete it then.
 KNOWN_CYCLES: dict[tuple[str, frozenset[str]], str] = {
-    ("corhda_eval", frozenset({"corhda_eval.robustness", "corhda_eval.calibrate"})):
-        "robustness --calibrate runs calibrate; calibrate reads robustness' population (lazy imports both ways)",
 }
 
 

@@ -700,7 +700,7 @@ def _proof_plant(task: Mapping[str, Any]) -> dict[str, Any]:
     from corhda_eval.closed_loop import ClosedLoopError
     from corhda_eval.commission import commission_profile
     from corhda_eval.commission import overlay as comm_overlay
-    from corhda_eval.robustness import plant_profile
+    from corhda_eval.population import plant_profile
 
     t0 = time.perf_counter()
     ee = task["ee"]
@@ -760,7 +760,8 @@ def _proof_plant(task: Mapping[str, Any]) -> dict[str, Any]:
 def run_proof(plants: int, seed: int, workers: int = 2, scheduler: str | None = None, ee: str = "ee1",
               poses: int = DEFAULT_POSES, tests: int = 15, picks: int = 5, stream=sys.stderr) -> dict[str, Any]:
     """The thesis-like plant and the first ``plants`` of the robustness population (seed ``seed``)."""
-    from corhda_eval.robustness import load_config, map_tasks, sample_population, warm_kernels
+    from corhda_eval.parallel import map_tasks, warm_kernels
+    from corhda_eval.population import load_config, sample_population
 
     cfg = load_config()
     nominal = load_robot("corhda")

@@ -284,7 +284,7 @@ def _trajectory_name(moment: str) -> str:
 def select_plants(n: int, seed: int) -> list[dict[str, Any]]:
     """``n`` plants of the robustness population: the hardest corner first (the lowest cable damping
     and the heaviest winches of a draw of 10 n, the corner docs/robustness.md ranks first), then the draw."""
-    from corhda_eval.robustness import load_config, sample_population
+    from corhda_eval.population import load_config, sample_population
 
     if n < 1:
         raise StopSuiteError(f"--plants must be >= 1, got {n}")
@@ -299,7 +299,7 @@ def select_plants(n: int, seed: int) -> list[dict[str, Any]]:
 def run_suite(plants: int = 20, seed: int = 0, moments: Sequence[str] = MOMENTS, modes: Sequence[str] = MODES,
               workers: int = 2, scheduler: str | None = None, stream=sys.stderr,
               kind: str = DEFAULT_KIND) -> list[dict[str, Any]]:
-    from corhda_eval.robustness import map_tasks, warm_kernels
+    from corhda_eval.parallel import map_tasks, warm_kernels
 
     check_kind(kind)
     for m in moments:

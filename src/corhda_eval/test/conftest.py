@@ -11,9 +11,9 @@ import pytest
 @pytest.fixture(scope="module")
 def cfg():
     """The robustness configuration with a short benchmark (one 0.6 s cycle per run)."""
-    from corhda_eval import robustness as rb
+    from corhda_eval import population
 
-    c = copy.deepcopy(rb.load_config())
+    c = copy.deepcopy(population.load_config())
     c["scenarios"]["benchmark"]["cycles"] = 1
     return c
 

@@ -9,6 +9,7 @@ import json
 import numpy as np
 import pytest
 
+from corhda_eval import population
 from corhda_eval import robustness as rb
 from corhda_kinematics.robot import load_robot
 
@@ -16,8 +17,8 @@ from corhda_kinematics.robot import load_robot
 def test_the_population_file_loads_and_a_bad_one_is_refused_on_one_line(tmp_path):
     import yaml
 
-    shipped = rb.config_path()
-    assert rb.load_config() == yaml.safe_load(shipped.read_text())          # as read: nothing converted
+    shipped = population.config_path()
+    assert population.load_config() == yaml.safe_load(shipped.read_text())          # as read: nothing converted
     bad = tmp_path / "pop.yaml"
     for text, message in (("section: robustness\n", r"population: missing; expected a non-empty mapping"),
                           ("population: {}\n", r"population: expected a non-empty mapping, got \{\}"),
@@ -25,17 +26,17 @@ def test_the_population_file_loads_and_a_bad_one_is_refused_on_one_line(tmp_path
                           ("population: [\n", r"invalid YAML: ")):
         bad.write_text(text)
         with pytest.raises(rb.RobustnessError, match=f"^{bad}: {message}") as e:
-            rb.load_config(bad)
+            population.load_config(bad)
         assert "\n" not in str(e.value)
     with pytest.raises(rb.RobustnessError, match="^cannot read the population file .*none.yaml"):
-        rb.load_config(tmp_path / "none.yaml")
+        population.load_config(tmp_path / "none.yaml")
 
 
 def test_population_is_reproducible_and_inside_the_documented_ranges(cfg):
-    a = rb.sample_population(cfg, 50, 3)
-    b = rb.sample_population(cfg, 50, 3)
-    assert a == b and a[:10] == rb.sample_population(cfg, 10, 3)          # plant k depends on (seed, k) only
-    assert a != rb.sample_population(cfg, 50, 4)
+    a = population.sample_population(cfg, 50, 3)
+    b = population.sample_population(cfg, 50, 3)
+    assert a == b and a[:10] == population.sample_population(cfg, 10, 3)          # plant k depends on (seed, k) only
+    assert a != population.sample_population(cfg, 50, 4)
     for name, spec in cfg["population"].items():
         v = np.array([p["values"][name] for p in a], dtype=float)
         if spec["dist"] in ("uniform", "loguniform"):
@@ -44,7 +45,7 @@ def test_population_is_reproducible_and_inside_the_documented_ranges(cfg):
         else:
             assert abs(v.std() - spec["value"]) < 0.25 * spec["value"], name
     model = load_robot("corhda")
-    prof = rb.plant_profile(a[0], cfg, model)
+    prof = population.plant_profile(a[0], cfg, model)
     vals = a[0]["values"]
     assert prof.robot.cable.axial_stiffness_n == pytest.approx(vals["cable_ea_factor"] * model.cable.axial_stiffness_n)
     assert prof.robot.winch.inertia_kgm2 == pytest.approx(vals["winch_inertia_kgm2"])

@@ -10,6 +10,7 @@ import math
 import numpy as np
 import pytest
 
+from corhda_eval import population
 from corhda_eval import robustness as rb
 from corhda_kinematics.robot import load_robot
 
@@ -17,7 +18,7 @@ DIST = ("disturbance_force_n", "disturbance_moment_nm", "disturbance_correlation
 
 
 def test_disturbance_draws_are_in_their_ranges_and_reach_the_plant(cfg):
-    pop = rb.sample_population(cfg, 200, 5)
+    pop = population.sample_population(cfg, 200, 5)
     for name in DIST:
         spec = cfg["population"][name]
         v = np.array([p["values"][name] for p in pop])
@@ -30,7 +31,7 @@ def test_disturbance_draws_are_in_their_ranges_and_reach_the_plant(cfg):
     tc = np.log10([p["values"]["disturbance_correlation_s"] for p in pop])
     lo, hi = (math.log10(cfg["population"]["disturbance_correlation_s"][k]) for k in ("low", "high"))
     assert abs(np.median(tc) - 0.5 * (lo + hi)) < 0.15 * (hi - lo)
-    prof = rb.plant_profile(pop[3], cfg, load_robot("corhda"))
+    prof = population.plant_profile(pop[3], cfg, load_robot("corhda"))
     d = prof.disturbance
     vals = pop[3]["values"]
     assert (d.random_force_n, d.random_moment_nm, d.correlation_time_s) == pytest.approx(
@@ -42,40 +43,40 @@ def test_disturbance_stream_leaves_every_other_draw_as_it_was(cfg):
     without = copy.deepcopy(cfg)
     for name in DIST:
         del without["population"][name]
-    a, b = rb.sample_population(cfg, 20, 1), rb.sample_population(without, 20, 1)
+    a, b = population.sample_population(cfg, 20, 1), population.sample_population(without, 20, 1)
     for pa, pb in zip(a, b, strict=True):
         assert pa["seed"] == pb["seed"]
         assert {k: v for k, v in pa["values"].items() if k not in DIST} == pb["values"]
     bad = copy.deepcopy(cfg)
     bad["population"]["disturbance_force_n"]["stream"] = -1
     with pytest.raises(rb.RobustnessError, match="stream"):
-        rb.sample_population(bad, 1, 1)
+        population.sample_population(bad, 1, 1)
 
 
 def test_quantile_and_score_by_hand(cfg):
     spec_u = {"dist": "uniform", "low": 2.0, "high": 4.0}
     spec_l = {"dist": "loguniform", "low": 1e-3, "high": 1e-1}
-    assert rb.quantile(spec_u, 3.0) == pytest.approx(0.5)
-    assert rb.quantile(spec_l, 1e-2) == pytest.approx(0.5)
-    assert rb.quantile(spec_l, 1e-3) == 0.0 and rb.quantile(spec_u, 5.0) == 1.0
+    assert population.quantile(spec_u, 3.0) == pytest.approx(0.5)
+    assert population.quantile(spec_l, 1e-2) == pytest.approx(0.5)
+    assert population.quantile(spec_l, 1e-3) == 0.0 and population.quantile(spec_u, 5.0) == 1.0
     with pytest.raises(rb.RobustnessError, match="rank"):
-        rb.quantile({"dist": "normal_sigma", "value": 1.0}, 0.0)
+        population.quantile({"dist": "normal_sigma", "value": 1.0}, 0.0)
     pc = cfg["population"]
     plant = {"values": {"cable_damping_s": pc["cable_damping_s"]["low"],          # q = 0: least damped
                         "winch_inertia_kgm2": pc["winch_inertia_kgm2"]["high"],   # q = 1: heaviest
                         "friction_scale": 0.5 * (pc["friction_scale"]["low"] + pc["friction_scale"]["high"])}}
     w = {"cable_damping_s": 0.8, "winch_inertia_kgm2": -0.3, "friction_scale": -0.1}
     # -(0.8 (0 - 0.5) - 0.3 (1 - 0.5) - 0.1 (0.5 - 0.5)) = 0.4 + 0.15
-    assert rb.corner_score(plant, cfg, w) == pytest.approx(0.55)
+    assert population.corner_score(plant, cfg, w) == pytest.approx(0.55)
 
 
 def test_hard_corner_is_the_worst_share_of_the_pool_by_the_score(cfg):
     w = {"cable_damping_s": 0.8, "winch_inertia_kgm2": -0.3, "friction_scale": -0.05}
-    corner = rb.hard_corner_population(cfg, 30, 2, w)
-    pool = rb.sample_population(cfg, 300, 2)          # share 0.1: 30 of the first 300
+    corner = population.hard_corner_population(cfg, 30, 2, w)
+    pool = population.sample_population(cfg, 300, 2)          # share 0.1: 30 of the first 300
     assert len(corner) == 30 and [p["index"] for p in corner] == sorted(p["index"] for p in corner)
     chosen = {p["index"] for p in corner}
-    scores = {p["index"]: rb.corner_score(p, cfg, w) for p in pool}
+    scores = {p["index"]: population.corner_score(p, cfg, w) for p in pool}
     assert min(scores[i] for i in chosen) >= max(s for i, s in scores.items() if i not in chosen)
     for p in corner:                                  # a plant keeps its index and its draws
         assert p["values"] == pool[p["index"]]["values"] and p["corner_score"] == pytest.approx(scores[p["index"]])
@@ -85,25 +86,26 @@ def test_hard_corner_is_the_worst_share_of_the_pool_by_the_score(cfg):
     pi = np.array([p["values"]["winch_inertia_kgm2"] for p in pool])
     assert np.median(damp) < np.percentile(pd, 25) and np.median(inert) > np.median(pi)
     # the weights' signs decide the side: with damping's correlation reversed the corner is the most damped
-    rev = rb.hard_corner_population(cfg, 30, 2, dict(w, cable_damping_s=-0.8))
+    rev = population.hard_corner_population(cfg, 30, 2, dict(w, cable_damping_s=-0.8))
     assert np.median([p["values"]["cable_damping_s"] for p in rev]) > np.percentile(pd, 75)
 
 
 def test_corner_weights_come_from_a_normal_sweeps_summary(cfg, tmp_path):
     rc = {"cable_damping_s": 0.81, "winch_inertia_kgm2": -0.29, "friction_scale": 0.04, "stiction_nm": -0.02}
-    assert rb.corner_weights(cfg, {"rank_correlation_min_tension": rc}) == {
+    assert population.corner_weights(cfg, {"rank_correlation_min_tension": rc}) == {
         "cable_damping_s": 0.81, "winch_inertia_kgm2": -0.29, "friction_scale": 0.04}
     with pytest.raises(rb.RobustnessError, match="friction_scale"):
-        rb.corner_weights(cfg, {"rank_correlation_min_tension": {"cable_damping_s": 0.8, "winch_inertia_kgm2": 0.1}})
+        population.corner_weights(cfg, {"rank_correlation_min_tension": {"cable_damping_s": 0.8,
+                                                                          "winch_inertia_kgm2": 0.1}})
     p = tmp_path / "summary.json"
     p.write_text(json.dumps({"population": "normal", "rank_correlation_min_tension": rc}))
-    w, src = rb.load_weights(cfg, p)
+    w, src = population.load_weights(cfg, p)
     assert w["cable_damping_s"] == 0.81 and src == str(p)
     p.write_text(json.dumps({"population": "hard-corner", "rank_correlation_min_tension": rc}))
     with pytest.raises(rb.RobustnessError, match="hard-corner"):
-        rb.load_weights(cfg, p)
+        population.load_weights(cfg, p)
     with pytest.raises(rb.RobustnessError, match="cannot read"):
-        rb.load_weights(cfg, tmp_path / "nope.json")
+        population.load_weights(cfg, tmp_path / "nope.json")
 
 
 def test_cost_columns_by_hand():
@@ -124,7 +126,7 @@ def test_hard_corner_sweep_reports_its_selection_and_cost(cfg, tmp_path):
     rb.run_sweep(out, 1, 3, ["benchmark"], ["hce"], workers=0, cfg=cfg, stream=None, population="hard-corner",
                  weights=w)
     rows, _ = rb.read_results(out)
-    (want,) = rb.hard_corner_population(cfg, 1, 3, w)
+    (want,) = population.hard_corner_population(cfg, 1, 3, w)
     assert len(rows) == 1 and rows[0]["plant"] == want["index"]
     r = rows[0]
     assert r["corner_score"] == pytest.approx(want["corner_score"])
