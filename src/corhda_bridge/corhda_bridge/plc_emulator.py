@@ -535,8 +535,8 @@ class PlcEmulator:
                     self.late_cycles += 1
                     if now - due > 50 * self.period_s:
                         t0, k0 = now, k       # far behind: re-anchor
-                if self.mode == "deterministic" and self._slot_ready(k):
-                    free = False              # the stream is back: wait for it again
+                if self.mode == "deterministic" and (self._slot_ready(k) or not self.program.streaming):
+                    free = False              # the stream is back, or a new run began: wait for it again
             self.program.cycle(k)
             self.tick = k + 1
             if self.on_cycle is not None:
