@@ -286,11 +286,16 @@ class GraphLauncher:
         import rclpy
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
+        from rclpy.parameter import Parameter
 
         ctx = Context()
         rclpy.init(context=ctx, domain_id=self.domain_id)
         try:
-            probe = rclpy.create_node("_corhda_launcher_probe", context=ctx, enable_rosout=False)
+            # it lives as long as the graph but spins only during its own calls: no services of its
+            # own, which a `ros2 param` or type-description query would wait on in vain
+            probe = rclpy.create_node("_corhda_launcher_probe", context=ctx, enable_rosout=False,
+                                      start_parameter_services=False, parameter_overrides=[
+                                          Parameter("start_type_description_service", Parameter.Type.BOOL, False)])
             ex = SingleThreadedExecutor(context=ctx)
             ex.add_node(probe)
         except BaseException:
