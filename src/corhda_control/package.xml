@@ -13,6 +13,7 @@
   <exec_depend>corhda_ros</exec_depend>
   <exec_depend>corhda_fd</exec_depend>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>

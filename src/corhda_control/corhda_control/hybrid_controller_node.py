@@ -30,6 +30,7 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
+from builtin_interfaces.msg import Time
 from corhda_msgs.msg import (
     ControllerStatus,
     DriveCommand,
@@ -72,14 +73,13 @@ from corhda_fd.force_pair_parameters import declare_force_pair_parameters
 from corhda_fd.pair_selection import PairSelector
 from corhda_kinematics.robot import load_robot
 from corhda_ros import ros_contract as rc
+from corhda_ros.drive_wire import DriveCommandWriter, DriveStateReader, stamp_of
 from corhda_ros.lifecycle import ManagedNode
 from corhda_ros.msg_conv import (
     STATUS_CABLE_FIELDS,
     STATUS_ROW_FIELDS,
     MessageError,
     TickBatch,
-    drive_state_from_msg,
-    fill_drive_command_msg,
     fill_drive_path_msg,
     force_plan_from_msg,
     to_seq,
@@ -265,7 +265,8 @@ class HybridControllerNode(ManagedNode):
                                        **{f: ((m,), dt) for f, dt in STATUS_CABLE_FIELDS.items()}})
         self._status_stamp = None
         self._status_msg = ControllerStatus()
-        self._cmd_msg = DriveCommand()
+        self._state_wire = DriveStateReader(m)        # the 1 kHz pair as bytes (corhda_ros.drive_wire)
+        self._command_wire = DriveCommandWriter(m)
         self._path_msg = DrivePath()
         # sequencing, liveness and recovery of the command stream: the pure drive link the harness runs too
         self.link = DriveLink(self.core, lookahead, lockstep=self._lockstep, gap_limit=self._gap_limit,
@@ -325,7 +326,7 @@ class HybridControllerNode(ManagedNode):
             # not work through a backlog at the rate it arrives (every command late, for good): it
             # answers the newest state and fills the ticks in between cheaply (the gap fill)
             state_qos.depth = 1
-        keep(self.create_subscription(DriveState, rc.DRIVE_STATE.topic, self._on_state, state_qos))
+        keep(self.create_subscription(DriveState, rc.DRIVE_STATE.topic, self._on_state, state_qos, raw=True))
         keep(self.create_subscription(TrajectoryChunk, rc.PLAN.topic, self._on_trajectory, qos_for(rc.PLAN)))
         keep(self.create_subscription(ForcePlanChunk, rc.FORCE_PLAN.topic, self._on_force_plan,
                                       qos_for(rc.FORCE_PLAN)))
@@ -376,33 +377,37 @@ class HybridControllerNode(ManagedNode):
         return hold_tensions(self.robot, self._ee, pose)
 
     # -- the 1 kHz cycle -----------------------------------------------------------------
-    def _on_state(self, msg: DriveState) -> None:
+    def _on_state(self, data: bytes) -> None:
+        """One serialized DriveState (the subscription is raw: corhda_ros.drive_wire parses it, with the
+        checks of msg_conv.drive_state_from_msg, without a message object)."""
         if not self._active and (not self.link.homed or self.core.state is State.DISABLED):
             return          # inactive and stopped: no command goes out (drive enable tied to activation)
         try:
-            s = drive_state_from_msg(msg, self.robot.num_cables, load_cells_n=self._load_cells)
+            s, fields = self._state_wire.state(data, load_cells_n=self._load_cells)
         except MessageError as exc:
-            self.get_logger().error(f"malformed drive state (tick {msg.tick}) dropped: {exc}",
+            self.get_logger().error(f"malformed drive state (tick {self._state_wire.tick_of(data)}) dropped: {exc}",
                                     throttle_duration_sec=1.0)
             return
-        answered = self.link.on_state(s, int(msg.epoch), time.monotonic())
-        self._publish_outbox(msg)
+        answered = self.link.on_state(s, fields["epoch"], time.monotonic())
+        stamp = stamp_of(data)
+        self._publish_outbox(stamp)
         if answered:
             self.ticks += 1
-            self._after_tick(msg)
+            self._after_tick(s.tick, stamp)
 
-    def _publish_outbox(self, state_msg: DriveState) -> None:
-        """What the drive link sends, in order: each drive path before the first command on it."""
+    def _publish_outbox(self, stamp: tuple[int, int]) -> None:
+        """What the drive link sends, in order: each drive path before the first command on it; the
+        commands stamped with the state they answer (``stamp``: sec, nanosec)."""
         epoch = self.link.epoch or 0
+        wire = self._command_wire
         for item in self.link.pop_outbox():
             if isinstance(item, LinkCommand):
                 c = item.command
-                out = fill_drive_command_msg(self._cmd_msg, c.tick, bool(np.all(c.enable)), c.position_counts,
-                                             c.velocity_ff_counts_per_s, epoch=epoch, source_tick=item.source_tick,
-                                             path_id=c.path_id, path_sample=c.path_sample, path_rate=c.path_rate,
-                                             next_path_id=c.next_path_id)
-                out.header.stamp = state_msg.header.stamp
-                self._cmd_pub.publish(out)
+                wire.fill(c.tick, bool(np.all(c.enable)), c.position_counts, c.velocity_ff_counts_per_s, epoch=epoch,
+                          source_tick=item.source_tick, path_id=c.path_id, path_sample=c.path_sample,
+                          path_rate=c.path_rate, next_path_id=c.next_path_id)
+                wire.set_stamp(*stamp)
+                self._cmd_pub.publish(wire.payload())
             else:
                 self._path_pub.publish(fill_drive_path_msg(self._path_msg, item, epoch=epoch))
 
@@ -430,14 +435,14 @@ class HybridControllerNode(ManagedNode):
                                f"{np.round(offs).astype(int).tolist()}")
         return ""
 
-    def _after_tick(self, state_msg: DriveState) -> None:
+    def _after_tick(self, tick: int, stamp: tuple[int, int]) -> None:
         for ev in self.core.pop_events():
             self._publish_plan_event(ev)
         st = self.core.status()
         changed = st.state != self._last_state_name or st.faults != self._last_faults
         if changed and self._status_rows.n:
             self._flush_status()
-        self._add_status_row(st, int(state_msg.tick) + self.lookahead, state_msg)
+        self._add_status_row(st, int(tick) + self.lookahead, stamp)
         if changed:
             self.get_logger().info(f"state {self._last_state_name or '-'} -> {st.state}"
                                    + (f" ({'; '.join(st.faults)})" if st.faults else ""))
@@ -445,7 +450,7 @@ class HybridControllerNode(ManagedNode):
             self._last_faults = st.faults
             self._flush_status()
         if self.ticks % 1000 == 0:
-            self._publish_diagnostics(st, state_msg)
+            self._publish_diagnostics(st, stamp)
 
     def _wall_watchdog(self) -> None:
         """Liveness: the newest drive state is too old (realtime), or the plant went silent (lockstep)."""
@@ -631,13 +636,13 @@ class HybridControllerNode(ManagedNode):
             self.get_logger().info(f"plan {plan_id} executing")
 
     # -- status --------------------------------------------------------------------------
-    def _add_status_row(self, st, command_tick: int, state_msg: DriveState) -> None:
+    def _add_status_row(self, st, command_tick: int, stamp: tuple[int, int]) -> None:
         """One ControllerStatus row per tick; a full batch is published."""
         rows = self._status_rows
         if not rows.follows(command_tick):
             self._flush_status()
         if rows.n == 0:
-            self._status_stamp = state_msg.header.stamp
+            self._status_stamp = Time(sec=stamp[0], nanosec=stamp[1])
         state = _STATE.get(st.state, ControllerStatus.STATE_FAULT)
         if st.state == "active" and st.moving:
             state = ControllerStatus.STATE_EXECUTING
@@ -677,9 +682,10 @@ class HybridControllerNode(ManagedNode):
         self._status_pub.publish(msg)
         rows.clear()
 
-    def _publish_diagnostics(self, st, state_msg: DriveState | None) -> None:
+    def _publish_diagnostics(self, st, stamp: tuple[int, int] | None) -> None:
         arr = DiagnosticArray()
-        arr.header.stamp = state_msg.header.stamp if state_msg is not None else self.get_clock().now().to_msg()
+        arr.header.stamp = Time(sec=stamp[0], nanosec=stamp[1]) if stamp is not None \
+            else self.get_clock().now().to_msg()
         ds = DiagnosticStatus()
         ds.name = f"{self.get_name()}: {self.kind_name}"
         ds.hardware_id = self.robot.name

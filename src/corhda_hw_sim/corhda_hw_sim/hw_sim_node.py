@@ -50,16 +50,15 @@ from corhda_drive.setpoint_queue import (
 from corhda_hw_sim.openloop import static_tensions
 from corhda_hw_sim.plant import Plant, PlantError
 from corhda_ros import ros_contract as rc
+from corhda_ros.drive_wire import DriveCommandReader, DriveStateWriter
 from corhda_ros.lifecycle import ManagedNode
 from corhda_ros.msg_conv import (
     MessageError,
     TickBatch,
-    drive_command_from_msg,
     drive_path_from_msg,
     drive_record_row,
     drive_record_rows,
     fill_drive_record_msg,
-    fill_drive_state_msg,
     fill_ground_truth_msg,
     fill_load_cells_msg,
 )
@@ -243,6 +242,7 @@ class HwSimNode(ManagedNode):
         self.configure_error = ""
         self._active = False
         self._entities: list = []
+        self._command_sub = None
         self.plant: Plant | None = None
 
     # -- lifecycle ---------------------------------------------------------------------
@@ -291,7 +291,15 @@ class HwSimNode(ManagedNode):
         return TransitionCallbackReturn.SUCCESS
 
     def _destroy_entities(self) -> None:
+        self._command_sub = None
         self.destroy_entities(self._entities)
+
+    @property
+    def subscriptions(self):
+        """What an executor serves: in realtime not the drive command, which the drive loop takes
+        itself once per cycle (_take_arrived_commands)."""
+        direct = self._command_sub if self.mode == "realtime" else None
+        return (s for s in super().subscriptions if s is not direct)
 
     def _configure(self) -> None:
         gp = self.get_parameter
@@ -326,7 +334,6 @@ class HwSimNode(ManagedNode):
         self._publish_clock = bool(gp("publish_clock").value)
         self._clock_every = int(gp("clock_every_ticks").value)
         self.rejected_commands = 0
-        self._commands_received = 0          # every command message handled (the catch-up drain)
         self.dropped_states = 0
         self.resent_states = 0
         self.sim_overruns = 0
@@ -350,7 +357,8 @@ class HwSimNode(ManagedNode):
         self._truth = TickBatch(batch, {"p": ((3,), np.float64), "rot": ((3, 3), np.float64),
                                         "v": ((3,), np.float64), "wb": ((3,), np.float64),
                                         "true_tension_n": ((m,), np.float64)})
-        self._state_msg = DriveState()
+        self._state_wire = DriveStateWriter(m)          # the 1 kHz pair as bytes (corhda_ros.drive_wire)
+        self._command_wire = DriveCommandReader(m)
         self._drive_rec = drive_record_rows(m, batch)      # every published state, batched for recorders
         self._drive_rec_msg = DriveRecord()
         self._cells_msg = LoadCells()
@@ -370,8 +378,12 @@ class HwSimNode(ManagedNode):
         for e in (self._clock_pub, self._state_pub, self._cells_pub, self._truth_pub, self._record_pub,
                   self._diag_pub):
             keep(e)
-        keep(self.create_subscription(DriveCommand, rc.DRIVE_COMMAND.topic, self._on_command,
-                                      qos_for(rc.DRIVE_COMMAND)))
+        # raw: parsed by drive_wire, no message object per command. In realtime the drive loop takes the
+        # commands itself before each cycle (_take_arrived_commands), so the executor does not see this
+        # subscription (the `subscriptions` property below): no executor call per command
+        self._command_sub = self.create_subscription(DriveCommand, rc.DRIVE_COMMAND.topic, self._on_command,
+                                                     qos_for(rc.DRIVE_COMMAND), raw=True)
+        keep(self._command_sub)
         keep(self.create_subscription(DrivePath, rc.DRIVE_PATH.topic, self._on_path, qos_for(rc.DRIVE_PATH)))
         keep(self.create_service(InjectFault, rc.FAULT_SERVICE, self._on_fault))
         wall = Clock(clock_type=ClockType.STEADY_TIME)
@@ -395,21 +407,21 @@ class HwSimNode(ManagedNode):
         q = self.queue
         c = q.counters
         source, rtt_us, margin_us, setpoint = self._applied
-        msg = fill_drive_state_msg(self._state_msg, st, epoch=self.epoch, late_commands=c.late,
-                                   command_source=source, command_round_trip_us=rtt_us,
-                                   command_margin_us=margin_us, queue_depth=q.depth, starved_ticks=c.starved,
-                                   rejected_commands=self.rejected_commands + c.conflicts + c.too_early
-                                   + c.ignored_in_stop)
-        msg.header.stamp = self._stamp_of(st.tick)
+        wire = self._state_wire
+        wire.fill(st, epoch=self.epoch, late_commands=c.late, command_source=source, command_round_trip_us=rtt_us,
+                  command_margin_us=margin_us, queue_depth=q.depth, starved_ticks=c.starved,
+                  rejected_commands=self.rejected_commands + c.conflicts + c.too_early + c.ignored_in_stop)
+        ns = self._stamp0_ns + (st.tick - self._k0) * self._period_ns
+        wire.set_stamp(ns // 1_000_000_000, ns % 1_000_000_000)
         self._pub_wall[st.tick % _RING] = self._wall()
-        self._state_pub.publish(msg)
+        self._state_pub.publish(wire.payload())
         rec = self._drive_rec
         if not rec.follows(st.tick):
             self._flush_drive_record()
-        if rec.append(st.tick, **drive_record_row(msg, setpoint)):
+        if rec.append(st.tick, **drive_record_row(wire, setpoint)):
             self._flush_drive_record()
         if self._publish_clock and st.tick % self._clock_every == 0:
-            self._clock_pub.publish(ClockMsg(clock=msg.header.stamp))
+            self._clock_pub.publish(ClockMsg(clock=_stamp(ns)))
 
     def _record_truth(self) -> None:
         """Add this tick's truth to the batches; publish a batch when it is full."""
@@ -489,16 +501,19 @@ class HwSimNode(ManagedNode):
         self._applied = applied
         self._publish_state()
 
-    def _to_arrays(self, msg: DriveCommand) -> drive_io.DriveCommand | None:
-        """The command's arrays, checked by the drive's own rules (msg_conv.drive_command_from_msg); the
-        epoch here."""
+    def _to_arrays(self, data: bytes) -> tuple[drive_io.DriveCommand, dict] | None:
+        """A serialized command's arrays and scalars, checked by the drive's own rules (drive_wire, as
+        msg_conv.drive_command_from_msg); the epoch here."""
         try:
-            if int(msg.epoch) != self.epoch:
-                raise MessageError(f"epoch {int(msg.epoch):#x} is not this drive run's ({self.epoch:#x})")
-            return drive_command_from_msg(msg, self.m)
+            cmd, fields = self._command_wire.command(data)
+            if fields["epoch"] != self.epoch:
+                raise MessageError(f"epoch {fields['epoch']:#x} is not this drive run's ({self.epoch:#x})")
+            return cmd, fields
         except (MessageError, drive_io.DriveCommandError) as exc:
             self.rejected_commands += 1
-            self.get_logger().error(f"drive command for tick {msg.tick} refused: {exc}", throttle_duration_sec=1.0)
+            tick = self._command_wire.tick_of(data)
+            self.get_logger().error(f"drive command{'' if tick is None else f' for tick {tick}'} refused: {exc}",
+                                    throttle_duration_sec=1.0)
             return None
 
     def _on_path(self, msg: DrivePath) -> None:
@@ -513,17 +528,17 @@ class HwSimNode(ManagedNode):
             self.rejected_paths += 1
             self.get_logger().error(f"drive path {msg.path_id} refused: {exc}", throttle_duration_sec=1.0)
 
-    def _on_command(self, msg: DriveCommand) -> None:
-        self._commands_received += 1
+    def _on_command(self, data: bytes) -> None:
         if not self._active:
             return                     # no drive cycle: commands are not for us to apply
         now = self._wall()
-        cmd = self._to_arrays(msg)
-        if cmd is None:
+        parsed = self._to_arrays(data)
+        if parsed is None:
             return
-        tick = int(msg.tick)
+        cmd, fields = parsed
+        tick = fields["tick"]
         if self.queue.push(tick, cmd) == QUEUED:
-            src = int(msg.source_tick)
+            src = fields["source_tick"]
             rtt = (now - self._pub_wall[src % _RING]) * 1e6 if 0 <= tick - src < _RING else 0.0
             self._arrival[tick] = (now, int(max(rtt, 0.0)))
         if self.mode == "lockstep":
@@ -560,6 +575,7 @@ class HwSimNode(ManagedNode):
         sim_overruns) and logged: the sim clock then runs behind the wall clock by that much."""
         while not stop() and not self._active:          # the cycle starts with activation
             executor.spin_once(timeout_sec=0.05)
+            self._take_arrived_commands()
         if stop():
             return
         clock, cpu, mon = self._wall, self._thread_cpu, self.cycle_monitor     # built by configure
@@ -576,6 +592,7 @@ class HwSimNode(ManagedNode):
                 # deactivated: no cycle; on re-activation the cycle goes on from the pending state
                 mon.pause()
                 executor.spin_once(timeout_sec=0.05)
+                self._take_arrived_commands()
                 if self._active:        # re-anchor the wall clock (and the stamps) at the pending tick
                     self._t0_wall, self._k0 = clock(), int(pending.tick)
                     self._stamp0_ns = self.get_clock().now().nanoseconds
@@ -591,6 +608,7 @@ class HwSimNode(ManagedNode):
             if self._max_ticks and pending.tick >= self._max_ticks:
                 mon.pause()
                 executor.spin_once(timeout_sec=0.05)
+                self._take_arrived_commands()
                 continue
             mon.start(now - due, cpu())
             if now - due > limit:
@@ -606,7 +624,7 @@ class HwSimNode(ManagedNode):
                 self.dropped_states += 1
             else:
                 self._publish_state()
-            self._take_arrived_commands(executor)
+            self._take_arrived_commands()
             pending, self._applied = self._simulate_cycle()
             mon.done(clock() - now)
             if mon.late_cycles != self._late_logged[1] and now - self._late_logged[0] >= 5.0:
@@ -621,20 +639,21 @@ class HwSimNode(ManagedNode):
             f"{mon.max_lateness_s * 1e3:.1f} ms)")
         self._late_logged = (now, mon.late_cycles)
 
-    def _take_arrived_commands(self, executor) -> None:
-        """Before a cycle takes its command: handle the commands already received (a drive reads
-        its mailbox every cycle). Behind its schedule (preempted) the loop runs cycles back to back
-        without waiting, so without this the commands sitting in the reader never reach the queue
-        and the drive starves with its mailbox full. Stops once the cycle's command is queued or
-        a spin handled no command (an empty spin costs ~70 us, so none is repeated)."""
-        tick = int(self.state.tick)
-        for _ in range(self.queue.capacity_ticks):
-            if self.queue.has(tick):
+    def _take_arrived_commands(self) -> None:
+        """Before a cycle takes its command: take every command received since (a drive reads its
+        mailbox every cycle), straight from the subscription's reader. Behind its schedule (preempted)
+        the loop runs cycles back to back without waiting, and the commands sitting in the reader
+        reach the queue all the same. The reader is not the executor's in realtime: one take per
+        command (~1 us when empty) instead of an executor call per command."""
+        sub = self._command_sub
+        if sub is None:
+            return
+        take = sub.handle.take_message
+        for _ in range(2 * self.queue.capacity_ticks):      # bounded; the reader keeps fewer
+            got = take(DriveCommand, True)
+            if got is None:
                 return
-            before = self._commands_received
-            executor.spin_once(timeout_sec=0.0)
-            if self._commands_received == before:
-                return
+            self._on_command(got[0])
 
     # -- diagnostics ---------------------------------------------------------------------
     def _publish_diagnostics(self) -> None:

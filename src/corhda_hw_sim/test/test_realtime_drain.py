@@ -1,6 +1,6 @@
-"""hw_sim's realtime loop behind its schedule: before a cycle takes its command, the commands that
-have already arrived are handled (a drive reads its mailbox every cycle), and no empty spin is
-repeated (one costs ~70 us of the cycle)."""
+"""hw_sim's realtime loop: before a cycle takes its command, every command that has arrived is taken
+straight from the subscription's reader (a drive reads its mailbox every cycle), in whatever order
+they arrived, also when the loop runs behind its schedule; an empty reader costs one take."""
 
 from __future__ import annotations
 
@@ -19,58 +19,65 @@ def _cmd(pos: int) -> DriveCommand:
     return DriveCommand.make(np.full(M, pos, dtype=np.int64), 0.0, True, m=M)
 
 
-class _Mailbox:
-    """An executor whose ready events are the commands received and not yet handled; each
-    spin_once handles one (as rclpy's EventsExecutor does) or nothing when none is ready."""
+class _Reader:
+    """A subscription whose reader holds the commands received and not yet taken (raw: here the
+    tick stands for the serialized sample); take_message gives one or None, as rclpy's does."""
 
-    def __init__(self, drive, ticks) -> None:
-        self.drive, self.ready, self.spins = drive, list(ticks), 0
+    def __init__(self, ticks, endless: bool = False) -> None:
+        self.ready, self.takes, self.endless = list(ticks), 0, endless
+        self.handle = SimpleNamespace(take_message=self.take_message)
 
-    def spin_once(self, timeout_sec: float | None = None) -> None:
-        assert timeout_sec == 0.0                     # never waits: the cycle is already due
-        self.spins += 1
-        if self.ready:
-            tick = self.ready.pop(0)
-            self.drive._commands_received += 1
-            self.drive.queue.push(tick, _cmd(100 + tick))
+    def take_message(self, msg_type, raw: bool):
+        assert raw
+        self.takes += 1
+        if self.endless:
+            return (5, {})
+        return (self.ready.pop(0), {}) if self.ready else None
 
 
-def _drive(tick: int):
+def _drive(tick: int, reader: _Reader | None):
     q = SetpointQueue(M, 1e-3, extrapolate_ticks=4, hold_ticks=10, capacity_ticks=8)
     q.reset(tick - 1, _cmd(0))
     q.push(tick - 1, _cmd(99))                          # a drive run under way: tick - 1 applied
     q.take(tick - 1)
-    return SimpleNamespace(queue=q, state=SimpleNamespace(tick=tick), _commands_received=0)
+    drive = SimpleNamespace(queue=q, state=SimpleNamespace(tick=tick), _command_sub=reader, handled=[])
+
+    def on_command(data) -> None:
+        drive.handled.append(data)
+        q.push(data, _cmd(100 + data))
+    drive._on_command = on_command
+    return drive
 
 
-def test_commands_already_received_reach_the_queue_before_the_cycle_takes_one():
-    drive = _drive(5)
-    box = _Mailbox(drive, [5, 6, 7])
-    HwSimNode._take_arrived_commands(drive, box)
-    assert drive.queue.has(5) and box.spins == 1       # stops once the cycle's command is queued
+def test_every_command_received_reaches_the_queue_before_the_cycle_takes_one():
+    reader = _Reader([5, 6, 7])
+    drive = _drive(5, reader)
+    HwSimNode._take_arrived_commands(drive)
+    assert drive.handled == [5, 6, 7] and reader.takes == 4 and not reader.ready
     cmd, event = drive.queue.take(5)
     assert event == APPLIED and int(cmd.position_counts[0]) == 105
+    assert drive.queue.has(6) and drive.queue.has(7)
 
 
-def test_older_events_first_then_the_cycles_command():
-    drive = _drive(5)
-    box = _Mailbox(drive, [8, 9, 5])                    # later ticks arrived first
-    HwSimNode._take_arrived_commands(drive, box)
-    assert drive.queue.has(5) and box.spins == 3
+def test_later_ticks_that_arrived_first_are_queued_too():
+    reader = _Reader([8, 9, 5])
+    drive = _drive(5, reader)
+    HwSimNode._take_arrived_commands(drive)
+    assert drive.handled == [8, 9, 5] and all(drive.queue.has(k) for k in (5, 8, 9))
 
 
-def test_a_command_that_has_not_arrived_costs_one_empty_spin_then_the_drive_extrapolates():
-    drive = _drive(5)
-    box = _Mailbox(drive, [])
-    HwSimNode._take_arrived_commands(drive, box)
-    assert box.spins == 1
+def test_an_empty_reader_costs_one_take_then_the_drive_extrapolates():
+    reader = _Reader([])
+    drive = _drive(5, reader)
+    HwSimNode._take_arrived_commands(drive)
+    assert reader.takes == 1 and not drive.handled
     _, event = drive.queue.take(5)
     assert event == EXTRAPOLATED
 
 
-def test_nothing_is_spun_when_the_command_is_already_queued():
-    drive = _drive(5)
-    drive.queue.push(5, _cmd(105))
-    box = _Mailbox(drive, [6])
-    HwSimNode._take_arrived_commands(drive, box)
-    assert box.spins == 0 and box.ready == [6]
+def test_the_drain_is_bounded_and_an_unconfigured_node_takes_nothing():
+    reader = _Reader([], endless=True)
+    drive = _drive(5, reader)
+    HwSimNode._take_arrived_commands(drive)
+    assert reader.takes == 2 * drive.queue.capacity_ticks
+    HwSimNode._take_arrived_commands(_drive(5, None))     # no subscription (cleaned up): no error
