@@ -587,6 +587,7 @@ class HwSimNode(ManagedNode):
         self._publish_state()                 # tick k0, at t0
         pending, self._applied = self._simulate_cycle()
         mon.done(clock() - self._t0_wall)
+        waited = True
         while not stop():
             if not self._active:
                 # deactivated: no cycle; on re-activation the cycle goes on from the pending state
@@ -604,6 +605,7 @@ class HwSimNode(ManagedNode):
                 while now < due and self._active:
                     executor.spin_once(timeout_sec=due - now)
                     now = clock()
+                waited = True
                 continue
             if self._max_ticks and pending.tick >= self._max_ticks:
                 mon.pause()
@@ -624,6 +626,11 @@ class HwSimNode(ManagedNode):
                 self.dropped_states += 1
             else:
                 self._publish_state()
+            if not waited:
+                # a cycle run straight after the last one (behind schedule): the executor gets one turn
+                # anyway, for this node's paths and services and, composed, the other nodes (the controller)
+                executor.spin_once(timeout_sec=0.0)
+            waited = False
             self._take_arrived_commands()
             pending, self._applied = self._simulate_cycle()
             mon.done(clock() - now)

@@ -79,6 +79,7 @@ class _Executor:
 
     def __init__(self, clock: _FakeClock, node, stalls: dict[int, float]) -> None:
         self.clock, self.node, self.stalls = clock, node, dict(stalls)
+        self.zero_spins = 0                            # turns given without waiting (cycles behind schedule)
 
     def spin_once(self, timeout_sec: float | None = None) -> None:
         if self.clock.t > 1010.0:
@@ -92,6 +93,8 @@ class _Executor:
             self.clock.t += timeout_sec
             stall = self.stalls.pop(int(self.node.state.tick), 0.0)
             self.clock.t += stall
+        else:
+            self.zero_spins += 1
 
 
 def _slow(clock: _FakeClock, work):
@@ -113,7 +116,9 @@ def _run_loop(ros_context, stalls: dict[int, float], ticks: int):
         clock = _FakeClock()
         node._wall, node._thread_cpu = clock, clock.cpu
         # the plant's first tick is 0 (the profile's reset); the stalls and the stop count from there
-        node.spin_realtime(_Executor(clock, node, stalls), lambda: node._active and node.state.tick >= ticks)
+        ex = _Executor(clock, node, stalls)
+        node.spin_realtime(ex, lambda: node._active and node.state.tick >= ticks)
+        node.zero_spins = ex.zero_spins
         return node, node._diagnostic_status(), node.summary()
     finally:
         node.destroy_node()
@@ -135,11 +140,14 @@ def test_a_preempted_plant_counts_its_late_cycles_and_a_far_behind_one_its_slip(
     assert 250.0 <= float(values["tick_cpu_p50_us"]) <= 252.0
     assert float(values["tick_busy_p50_us"]) == pytest.approx(200.0, abs=1.0)
     assert "late_cycles=7 " in summary and "max_lateness_us=80000 " in summary and "clock_slip_ms=80.0" in summary
+    # the cycles run back to back after the first stall (21..26: 4.7 ms late down to 0.7 ms) each give the
+    # executor one turn without waiting (paths, services; composed: the controller answers the states)
+    assert node.zero_spins == 6
 
 
 @pytest.mark.ros
 def test_a_plant_on_schedule_reports_no_lateness(ros_context):
     node, (level, message, values), summary = _run_loop(ros_context, {}, 50)
-    assert node.cycle_monitor.late_cycles == 0 and node.cycle_monitor.cycles >= 50
+    assert node.cycle_monitor.late_cycles == 0 and node.cycle_monitor.cycles >= 50 and node.zero_spins == 0
     assert values["late_cycles"] == "0" and values["clock_slip_ms"] == "0.0" and "behind" not in message
     assert "late_cycles=0 " in summary
