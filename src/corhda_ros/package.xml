@@ -13,6 +13,7 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>corhda_drive</exec_depend>
   <test_depend>python3-pytest</test_depend>
+  <test_depend>corhda_msgs</test_depend>
 
   <export>
     <build_type>ament_python</build_type>
