@@ -23,6 +23,7 @@ import secrets
 import sys
 import time
 
+import numpy as np
 from builtin_interfaces.msg import Time
 from corhda_msgs.msg import DriveCommand, DrivePath, DriveState
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -40,8 +41,9 @@ from corhda_drive import drive_io
 from corhda_drive.setpoint_queue import DEFAULT_EXTRAPOLATE_TICKS, DEFAULT_HOLD_TICKS
 from corhda_kinematics.robot import load_robot
 from corhda_ros import ros_contract as rc
+from corhda_ros.drive_wire import DriveCommandReader, DriveStateWriter
 from corhda_ros.lifecycle import ManagedNode
-from corhda_ros.msg_conv import MessageError, drive_command_from_msg, drive_path_from_msg, fill_drive_state_msg
+from corhda_ros.msg_conv import MessageError, drive_path_from_msg
 from corhda_ros.ros_qos import declare_process_parameters, freeze_heap, qos_for, run_node
 from corhda_ros.sample_window import SampleWindow
 
@@ -153,6 +155,7 @@ class AdsBridgeNode(ManagedNode):
             else self.get_clock().now().nanoseconds
         self._fault_logged = ""
         self._last_state_msg = None
+        self._last_status = None
         self._last_progress = self._wall()
         self._active = True
         self.get_logger().info(f"active: drive run epoch {self.epoch:#x} on {self.link.target}, PLC at tick "
@@ -169,8 +172,8 @@ class AdsBridgeNode(ManagedNode):
 
     # -- the stop order: drain, then end the stream -----------------------------------------------
     def _drives_enabled(self) -> bool:
-        msg = self._last_state_msg if self._active else None
-        return msg is not None and any(int(w) & DriveState.STATUS_ENABLED for w in msg.status_word)
+        status = self._last_status if self._active and self._last_state_msg is not None else None
+        return status is not None and bool(np.any(status & DriveState.STATUS_ENABLED))
 
     def _start_drain(self, why: str) -> None:
         if self._drain_until:
@@ -266,7 +269,8 @@ class AdsBridgeNode(ManagedNode):
         self._cpu_ns = 0
         self._cycles = 0
         self._commands_received = 0
-        self._state_msg = DriveState()
+        self._state_wire = DriveStateWriter(self.m)      # the 1 kHz pair as bytes (corhda_ros.drive_wire)
+        self._command_wire = DriveCommandReader(self.m)
         keep = self._entities.append
         self._state_pub = self.create_publisher(DriveState, rc.DRIVE_STATE.topic, qos_for(rc.DRIVE_STATE, writer=True))
         self._clock_pub = self.create_publisher(ClockMsg, rc.CLOCK.topic, qos_for(rc.CLOCK))
@@ -274,28 +278,32 @@ class AdsBridgeNode(ManagedNode):
         for e in (self._state_pub, self._clock_pub, self._diag_pub):
             keep(e)
         keep(self.create_subscription(DriveCommand, rc.DRIVE_COMMAND.topic, self._on_command,
-                                      qos_for(rc.DRIVE_COMMAND)))
+                                      qos_for(rc.DRIVE_COMMAND), raw=True))
         keep(self.create_subscription(DrivePath, rc.DRIVE_PATH.topic, self._on_path, qos_for(rc.DRIVE_PATH)))
         keep(self.create_timer(1.0, self._publish_diagnostics, clock=Clock(clock_type=ClockType.STEADY_TIME)))
         self.get_logger().info(f"{self.mode} bridge to {self.link.target}: {self.m} axes ({mapping.source}), PLC "
                                f"symbol version {self.link.symbol_version}")
 
     # -- the contract in ---------------------------------------------------------------------------
-    def _on_command(self, msg: DriveCommand) -> None:
+    def _on_command(self, data: bytes) -> None:
+        """One serialized DriveCommand (raw subscription, parsed by corhda_ros.drive_wire with the drive's
+        own rules, as hw_sim does)."""
         self._commands_received += 1
         if not self._active:
             return
         now = self._wall()
         self._last_command = now
         try:
-            if int(msg.epoch) != self.epoch:
-                raise MessageError(f"epoch {int(msg.epoch):#x} is not this drive run's ({self.epoch:#x})")
-            cmd = drive_command_from_msg(msg, self.m)
+            cmd, fields = self._command_wire.command(data)
+            if fields["epoch"] != self.epoch:
+                raise MessageError(f"epoch {fields['epoch']:#x} is not this drive run's ({self.epoch:#x})")
         except (MessageError, drive_io.DriveCommandError) as exc:
             self.loop.rejected += 1
-            self.get_logger().error(f"drive command for tick {msg.tick} refused: {exc}", throttle_duration_sec=1.0)
+            tick = self._command_wire.tick_of(data)
+            self.get_logger().error(f"drive command{'' if tick is None else f' for tick {tick}'} refused: {exc}",
+                                    throttle_duration_sec=1.0)
             return
-        self.loop.push(int(msg.tick), cmd, int(msg.source_tick), now)
+        self.loop.push(fields["tick"], cmd, fields["source_tick"], now)
 
     def _on_path(self, msg: DrivePath) -> None:
         if not self._active:
@@ -313,20 +321,23 @@ class AdsBridgeNode(ManagedNode):
 
     # -- the cycle ---------------------------------------------------------------------------------
     def _publish(self, states) -> None:
+        wire = self._state_wire
         for s in states:
-            msg = fill_drive_state_msg(self._state_msg, s.state, epoch=self.epoch, late_commands=s.late_commands,
-                                       command_source=s.command_source, command_round_trip_us=s.command_round_trip_us,
-                                       command_margin_us=s.command_margin_us, queue_depth=s.queue_depth,
-                                       starved_ticks=s.starved_ticks, rejected_commands=s.rejected_commands)
+            wire.fill(s.state, epoch=self.epoch, late_commands=s.late_commands, command_source=s.command_source,
+                      command_round_trip_us=s.command_round_trip_us, command_margin_us=s.command_margin_us,
+                      queue_depth=s.queue_depth, starved_ticks=s.starved_ticks, rejected_commands=s.rejected_commands)
             tick = int(s.state.tick)
-            msg.header.stamp = _stamp(self._stamp0_ns + (tick - self._k0) * self._period_ns)
+            ns = self._stamp0_ns + (tick - self._k0) * self._period_ns
+            wire.set_stamp(ns // 1_000_000_000, ns % 1_000_000_000)
+            msg = wire.payload()
             self._state_pub.publish(msg)
             self.loop.note_published(tick, self._wall())
             if s.command_round_trip_us:
                 self._latency.add(s.command_round_trip_us)
             if self._publish_clock and tick % self._clock_every == 0:
-                self._clock_pub.publish(ClockMsg(clock=msg.header.stamp))
-            self._last_state_msg = msg
+                self._clock_pub.publish(ClockMsg(clock=_stamp(ns)))
+            self._last_state_msg = msg                  # the serialized sample (re-sent as it is)
+            self._last_status = wire.status_word.copy()
             self._last_progress = self._wall()
 
     def _take_arrived(self, executor) -> None:
