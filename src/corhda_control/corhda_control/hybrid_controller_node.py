@@ -449,7 +449,9 @@ class HybridControllerNode(ManagedNode):
             self._last_state_name = st.state
             self._last_faults = st.faults
             self._flush_status()
-        if self.ticks % 1000 == 0:
+        if changed or self.ticks % 1000 == 0:
+            # on every state change too, so a bag ends with the link's final counters (the report
+            # tells the ticks the controller filled, which have no status row, from recorder losses)
             self._publish_diagnostics(st, stamp)
 
     def _wall_watchdog(self) -> None:

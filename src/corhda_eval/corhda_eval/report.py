@@ -118,6 +118,9 @@ class RunData:
     ds_margin_us: np.ndarray | None = None
     ds_status: np.ndarray | None = None          # OR of the drives' status words per tick
     bad_rows: dict[str, int] = field(default_factory=dict)
+    # the controller's filled_ticks (its diagnostics, the largest in the bag): ticks it commanded
+    # without answering a drive state, for which it publishes no status row; None: not in the bag
+    ctrl_filled_ticks: int | None = None
 
 
 def _stamp_ns(msg) -> int:
@@ -148,6 +151,9 @@ def load_run(bag: str | Path, num_cables: int) -> RunData:
         for topic, ts, msg in read_messages(bag, wanted):
             raw[topic].append((ts, msg))
     run = RunData(num_cables, {t: len(v) for t, v in raw.items()})
+    if present.get(rc.DIAGNOSTICS.name, 0):
+        run.ctrl_filled_ticks = controller_filled_ticks(
+            msg for _topic, _ts, msg in read_messages(bag, [rc.DIAGNOSTICS.name]))
     stamped = [t for t in raw if raw[t] and hasattr(raw[t][0][1], "header")]
     header_ok = all(all(_stamp_ns(m) > 0 for _, m in raw[t]) for t in stamped)
     run.time_base = "header" if header_ok else "bag"
@@ -425,6 +431,22 @@ def _writer_depth(topic: str) -> int:
     return int(max(spec.depth, spec.writer_depth or 0)) if spec is not None else 0
 
 
+def controller_filled_ticks(diagnostics) -> int | None:
+    """The largest ``filled_ticks`` of the controller's status in DiagnosticArray messages (the
+    status that has ``filled_ticks`` and ``lookahead_ticks``); None when there is none."""
+    best = None
+    for arr in diagnostics:
+        for st in arr.status:
+            values = {kv.key: kv.value for kv in st.values}
+            if "filled_ticks" in values and "lookahead_ticks" in values:
+                try:
+                    n = int(values["filled_ticks"])
+                except ValueError:
+                    continue
+                best = n if best is None else max(best, n)
+    return best
+
+
 def recording_section(run: RunData, recorded: dict[str, int] | None) -> dict:
     """Per tick-indexed stream: ticks in the bag, ticks missing between its first and last, and where
     they went. ``recorded``: the recorder's record (bag.recording_counts; None: the bag has none)."""
@@ -437,8 +459,16 @@ def recording_section(run: RunData, recorded: dict[str, int] | None) -> dict:
             continue
         topic = TOPICS[key]
         missing = mt.missing_ticks(ticks)
+        filled = getattr(run, "ctrl_filled_ticks", None) if key == "status" else None
+        unpublished = min(missing, filled) if filled is not None else 0
         if missing == 0:
             where = "nothing lost"
+        elif key == "status" and filled is None:
+            where = ("unknown: the controller publishes no row for a tick it filled without answering a drive "
+                     "state, and its diagnostics (filled_ticks) are not in this bag")
+        elif unpublished == missing:
+            where = (f"not published: {unpublished} ticks the controller filled without answering a drive state "
+                     "(the gap fill publishes no status row; its diagnostics' filled_ticks)")
         elif recorded is None:
             where = "unknown: no recorder's record in the bag (corhda_recording.json)"
         else:
@@ -446,8 +476,13 @@ def recording_section(run: RunData, recorded: dict[str, int] | None) -> dict:
             # that drops a state on purpose (fault injection drop_states) counts it in its diagnostics
             where = ("recorder side: published (one per tick) but not recorded; the publishers keep "
                      f"{_writer_depth(topic)} messages for a stalled recorder")
+        if unpublished and unpublished < missing:
+            where = (f"{missing - unpublished} " + where + f"; {unpublished} not published (ticks the controller "
+                     "filled without answering a drive state: no status row)")
         out[key] = {"topic": topic, "ticks_in_bag": int(np.unique(ticks).size), "ticks_missing": missing,
                     "where": where}
+        if key == "status":
+            out[key]["not_published"] = int(unpublished)
     return out
 
 

@@ -300,8 +300,32 @@ def test_the_recording_section_names_where_missing_ticks_went(tmp_path):
     assert sec["drive_record"]["where"] == "nothing lost"
     assert sec["drive_state"]["ticks_missing"] == 10 and sec["drive_state"]["where"].startswith("recorder side")
     assert sec["load_cells"]["where"] == "nothing lost"
-    assert sec["status"]["where"].startswith("recorder side") and "1000 messages" in sec["status"]["where"]
-    assert recording_section(run, None)["status"]["where"].startswith("unknown")
+    # status rows: the controller publishes none for a tick it filled without answering a drive state,
+    # so its diagnostics' filled_ticks tell those from recorder losses (none in the bag: unknown)
+    assert sec["status"]["ticks_missing"] == 10 and sec["status"]["where"].startswith("unknown: the controller")
+    run.ctrl_filled_ticks = 10
+    sec = recording_section(run, recording_counts(tmp_path))["status"]
+    assert sec["where"].startswith("not published: 10 ticks the controller filled") and sec["not_published"] == 10
+    run.ctrl_filled_ticks = 4
+    sec = recording_section(run, recording_counts(tmp_path))["status"]
+    assert sec["where"].startswith("6 recorder side") and "1000 messages" in sec["where"]
+    assert sec["where"].endswith("4 not published (ticks the controller filled without answering a drive state: "
+                                 "no status row)") and sec["not_published"] == 4
+    assert recording_section(run, None)["status"]["where"].startswith("6 unknown")
+
+
+def test_the_controllers_filled_ticks_are_read_from_its_diagnostics():
+    from types import SimpleNamespace as NS
+
+    from corhda_eval.report import controller_filled_ticks
+
+    def arr(*statuses):
+        return NS(status=[NS(values=[NS(key=k, value=v) for k, v in st.items()]) for st in statuses])
+    hw_sim = {"starved_ticks": "3", "late_commands": "0"}
+    ctrl = {"tick": "10", "lookahead_ticks": "10", "filled_ticks": "7"}
+    assert controller_filled_ticks([]) is None and controller_filled_ticks([arr(hw_sim)]) is None
+    assert controller_filled_ticks([arr(hw_sim, ctrl), arr({**ctrl, "filled_ticks": "12"}),
+                                    arr({**ctrl, "filled_ticks": "junk"})]) == 12
 
 
 # --------------------------------------------------------------------------- the per-cycle FE plot
