@@ -14,6 +14,10 @@ picks (seed), then reads the bag's report:
   realtime + one busy core            the same with a load generator spinning on one core
   realtime + SCHED_FIFO (optional)    --fifo P: hw_sim and controller at SCHED_FIFO P, pinned apart
 
+Per case also what the bag lost: the ticks missing from the drive record (or the drive states),
+the ground truth, the load cells and the controller status (the report's recording section: the
+status ticks the controller never published, its filled ticks, are named apart, not as a loss).
+
 The machine state matters (2-3x day to day): the script prints the load average before each case.
 Usage: python bench/bench_realtime.py [--picks 20] [--rate 100] [--fifo 50] [--skip-composed]
 """
@@ -63,10 +67,24 @@ def run_case(name: str, out: Path, picks: int, rate: float, mode: str, composed:
     starved_pct = dr.get("starved_pct_during_recording")
     starved_pct = float("nan") if starved_pct is None else float(starved_pct)
     rt = dr.get("command_round_trip_us", {})
-    return {"name": name, "load": la, "done": res.done, "aborted": res.aborted, "picks": picks,
+    rec = s.get("recording") or {}
+    lost = {k: int(v["ticks_missing"]) - int(v.get("not_published", 0)) for k, v in rec.items()}
+    unpublished = int((rec.get("status") or {}).get("not_published", 0))
+    return {"lost": lost, "unpublished": unpublished,
+            "name": name, "load": la, "done": res.done, "aborted": res.aborted, "picks": picks,
             "wall": time.monotonic() - t0, "rtf": res.real_time_factor, "starved_pct": starved_pct,
             "rt_p50": rt.get("p50"), "rt_p99": rt.get("p99"), "rt_max": rt.get("max"),
             "true_min": true_min(s) if s else float("nan"), "fc_id2": fc_id2(s) if s else float("nan")}
+
+
+def _lost(r: dict) -> str:
+    """Ticks the bag lost per stream (drive record or states / truth / load cells / status), and the
+    status ticks the controller filled without a row (not a loss: never published)."""
+    lost = r["lost"]
+    drive = lost.get("drive_record", lost.get("drive_state"))
+    parts = [("-" if v is None else str(v)) for v in (drive, lost.get("ground_truth"), lost.get("load_cells"),
+                                                     lost.get("status"))]
+    return "/".join(parts) + (f" ({r['unpublished']} filled)" if r["unpublished"] else "")
 
 
 def main() -> None:
@@ -98,7 +116,7 @@ def main() -> None:
     print(f"\n{a.picks} picks at {a.rate:.0f}/min, full demo graph with the recorder; machine: "
           f"{os.cpu_count()} CPUs, load average before each case in the first column")
     print(f"{'case':34s} {'load':>5s} {'done':>6s} {'RTF':>5s} {'starved %':>9s} {'RT p50/p99/max us':>19s} "
-          f"{'min f N':>7s} {'vs lock':>7s} {'FC id2 %':>8s} {'vs lock':>7s}")
+          f"{'min f N':>7s} {'vs lock':>7s} {'FC id2 %':>8s} {'vs lock':>7s}  bag lost: drive/truth/cells/status ticks")
     def f(v, fmt):
         return "-" if v is None or (isinstance(v, float) and not np.isfinite(v)) else format(v, fmt)
 
@@ -113,7 +131,7 @@ def main() -> None:
         print(f"{r['name']:34s} {r['load']:5.2f} {r['done']:3d}/{r['picks']:<2d} {r['rtf']:5.2f} "
               f"{f(r['starved_pct'], '9.3f')} {rt:>19s} {f(r['true_min'], '7.1f')} "
               f"{f(ratio(r['true_min'], ref['true_min']), '7.2f')} {f(r['fc_id2'], '8.2f')} "
-              f"{f(ratio(r['fc_id2'], ref['fc_id2']), '7.2f')}")
+              f"{f(ratio(r['fc_id2'], ref['fc_id2']), '7.2f')}  {_lost(r)}")
 
     print(f"realtime against lockstep with the same lookahead ({d_normal} ticks with normal scheduling, "
           f"{d_fifo} with SCHED_FIFO): "
