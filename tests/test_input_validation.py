@@ -340,6 +340,7 @@ def test_demo_options_are_checked_before_any_node_starts(tmp_path, capsys):
         (["demo", "--start-delay", "-1", "--out", out], 2, r"start delay must be a number >= 0"),
         (["demo", "--mode", "realtime", "--sched-priority", "120", "--out", out], 2, r"sched priority must be 0..98"),
         (["demo", "--mode", "realtime", "--sched-priority", "-1", "--out", out], 2, r"sched priority must be 0..98"),
+        (["demo", "--lookahead", "21", "--out", out], 2, r"^corhda demo: lookahead must be 0..20 ticks, got 21$"),
         (["demo", "--controller", "pid", "--out", out], 2,
          r"^corhda demo: controller must be one of hce, hce_thesis, .*hctau, got 'pid'$"),
         (["demo", "--controller", "hc_e", "--out", out], 2, r"controller must be one of hce, .* got 'hc_e'"),

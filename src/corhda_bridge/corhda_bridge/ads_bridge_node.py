@@ -44,7 +44,7 @@ from corhda_ros import ros_contract as rc
 from corhda_ros.drive_wire import DriveCommandReader, DriveStateWriter
 from corhda_ros.lifecycle import ManagedNode
 from corhda_ros.msg_conv import MessageError, drive_path_from_msg
-from corhda_ros.ros_qos import declare_process_parameters, freeze_heap, qos_for, run_node
+from corhda_ros.ros_qos import declare_process_parameters, drive_reader_qos, freeze_heap, qos_for, run_node
 from corhda_ros.sample_window import SampleWindow
 
 
@@ -278,7 +278,7 @@ class AdsBridgeNode(ManagedNode):
         for e in (self._state_pub, self._clock_pub, self._diag_pub):
             keep(e)
         keep(self.create_subscription(DriveCommand, rc.DRIVE_COMMAND.topic, self._on_command,
-                                      qos_for(rc.DRIVE_COMMAND), raw=True))
+                                      drive_reader_qos(rc.DRIVE_COMMAND, self.mode == "deterministic"), raw=True))
         keep(self.create_subscription(DrivePath, rc.DRIVE_PATH.topic, self._on_path, qos_for(rc.DRIVE_PATH)))
         keep(self.create_timer(1.0, self._publish_diagnostics, clock=Clock(clock_type=ClockType.STEADY_TIME)))
         self.get_logger().info(f"{self.mode} bridge to {self.link.target}: {self.m} axes ({mapping.source}), PLC "

@@ -89,6 +89,7 @@ from corhda_ros.process import worker_process_pool
 from corhda_ros.ros_qos import (
     background_thread,
     declare_process_parameters,
+    drive_reader_qos,
     fifo_allowed,
     freeze_heap,
     optional_parameter,
@@ -320,7 +321,7 @@ class HybridControllerNode(ManagedNode):
         self._diag_pub = self.create_publisher(DiagnosticArray, rc.DIAGNOSTICS.topic, qos_for(rc.DIAGNOSTICS))
         for e in (self._cmd_pub, self._path_pub, self._status_pub, self._plan_status_pub, self._diag_pub):
             keep(e)
-        state_qos = qos_for(rc.DRIVE_STATE)
+        state_qos = drive_reader_qos(rc.DRIVE_STATE, self._lockstep)
         if not self._lockstep:
             # realtime: only the newest state is worth answering. After a hiccup the controller must
             # not work through a backlog at the rate it arrives (every command late, for good): it

@@ -64,6 +64,7 @@ from corhda_ros.msg_conv import (
 )
 from corhda_ros.ros_qos import (
     declare_process_parameters,
+    drive_reader_qos,
     freeze_heap,
     optional_parameter,
     qos_for,
@@ -382,7 +383,8 @@ class HwSimNode(ManagedNode):
         # commands itself before each cycle (_take_arrived_commands), so the executor does not see this
         # subscription (the `subscriptions` property below): no executor call per command
         self._command_sub = self.create_subscription(DriveCommand, rc.DRIVE_COMMAND.topic, self._on_command,
-                                                     qos_for(rc.DRIVE_COMMAND), raw=True)
+                                                     drive_reader_qos(rc.DRIVE_COMMAND, self.mode == "lockstep"),
+                                                     raw=True)
         keep(self._command_sub)
         keep(self.create_subscription(DrivePath, rc.DRIVE_PATH.topic, self._on_path, qos_for(rc.DRIVE_PATH)))
         keep(self.create_service(InjectFault, rc.FAULT_SERVICE, self._on_fault))

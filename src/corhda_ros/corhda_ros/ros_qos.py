@@ -20,6 +20,18 @@ def qos_for(spec: TopicSpec, writer: bool = False) -> QoSProfile:
     )
 
 
+def drive_reader_qos(spec: TopicSpec, lockstep: bool) -> QoSProfile:
+    """A reader of the 1 kHz pair (DRIVE_STATE, DRIVE_COMMAND). In lockstep as deep as its writer:
+    nothing may be dropped there (the plant waits for every command), and with a lookahead d the
+    plant runs d states ahead and a resent state is answered with up to 2 (d + 1) commands, more than
+    the contract's 10 (a reader that dropped them left the plant waiting for its resend, again and
+    again: lockstep at d = 10 ran at a fraction of d = 0's speed). In realtime the contract's depth."""
+    qos = qos_for(spec)
+    if lockstep:
+        qos.depth = max(spec.depth, spec.writer_depth or 0)
+    return qos
+
+
 def make_executor():
     """EventsExecutor where available (~110 us per 1 kHz callback vs ~350 us for the default)."""
     try:

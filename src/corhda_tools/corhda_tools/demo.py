@@ -537,7 +537,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
         if args.bridge == "ads" and (args.composed or sc.composed):
             raise ScenarioError(ADS_NOT_COMPOSED)
         sc = configure(sc, args.picks, args.rate, args.mode, args.controller, args.seed, args.cycle_time,
-                       args.picks_file, sched_priority=args.sched_priority, start_delay_s=args.start_delay)
+                       args.picks_file, sched_priority=args.sched_priority, start_delay_s=args.start_delay,
+                       lookahead_ticks=args.lookahead)
         if args.bridge == "ads":
             sc = with_ads_bridge(sc)
     except ScenarioError as exc:
@@ -591,6 +592,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="the drive side: hw_sim (default) or ads (ads_bridge over ADS to the emulated PLC, "
                         "deterministic; lockstep mode only: docs/bridge.md)")
     p.add_argument("--composed", action="store_true", help="all nodes in one process")
+    p.add_argument("--lookahead", type=int, metavar="D",
+                   help="set-point lookahead d in ticks, 0..20 (default: 0 in lockstep, 10 in realtime); in "
+                        "lockstep d > 0 lets the plant simulate d ticks ahead of the controller, which overlaps "
+                        "the round trip (faster; force tracking as the realtime lookahead: docs/realtime.md)")
     p.add_argument("--domain", type=int, metavar="ID",
                    help="ROS_DOMAIN_ID of the graph (default: a free one; give one to watch it with ros2 tools)")
     p.add_argument("--sched-priority", type=int, default=None, metavar="P",
