@@ -97,7 +97,7 @@ def main() -> None:
     d_normal, d_fifo = realtime_lookahead_ticks(False), realtime_lookahead_ticks(True)
     cases = [("lockstep, separate", "lockstep", False, 0, False, None),
              (f"lockstep, lookahead {d_normal}", "lockstep", False, 0, False, d_normal)]
-    if a.fifo:
+    if a.fifo and d_fifo != d_normal:       # the same case twice would write into the same bag directory
         cases.append((f"lockstep, lookahead {d_fifo}", "lockstep", False, 0, False, d_fifo))
     if not a.skip_composed:
         cases.append(("lockstep, composed", "lockstep", True, 0, False, None))
