@@ -36,20 +36,21 @@ def echo(reliable: bool, depth: int, executor: str) -> int:
     from corhda_msgs.msg import DriveCommand, DriveState
 
     from corhda_ros import ros_contract as rc
-    from corhda_ros.msg_conv import fill_drive_command_msg
+    from corhda_ros.drive_wire import DriveCommandWriter, DriveStateReader
     from corhda_ros.ros_qos import spin
 
     rclpy.init()
     node = rclpy.create_node("qos_echo")
-    out = DriveCommand()
+    out, reader = DriveCommandWriter(8), DriveStateReader(8)      # the wire form the graph's nodes use
     pub = node.create_publisher(DriveCommand, rc.DRIVE_COMMAND.name, qos(reliable, depth))
     zeros = np.zeros(8)
 
-    def on_state(msg: DriveState) -> None:
-        pub.publish(fill_drive_command_msg(out, int(msg.tick), True, np.asarray(msg.position_counts, float), zeros,
-                                           epoch=int(msg.epoch), source_tick=int(msg.tick)))
+    def on_state(data: bytes) -> None:
+        state, fields = reader.state(data)
+        out.fill(state.tick, True, state.position_counts, zeros, epoch=fields["epoch"], source_tick=state.tick)
+        pub.publish(out.payload())
 
-    node.create_subscription(DriveState, rc.DRIVE_STATE.name, on_state, qos(reliable, depth))
+    node.create_subscription(DriveState, rc.DRIVE_STATE.name, on_state, qos(reliable, depth), raw=True)
     if executor == "events":
         from rclpy.experimental import EventsExecutor
 
@@ -74,7 +75,7 @@ def drive(reliable: bool, depth: int, executor: str, seconds: float, domain: int
 
     from corhda_launch.launch_env import ros_env, wait_until
     from corhda_ros import ros_contract as rc
-    from corhda_ros.msg_conv import fill_drive_state_msg
+    from corhda_ros.drive_wire import DriveStateWriter
 
     env = ros_env(domain)
     peer = subprocess.Popen([sys.executable, __file__, "--echo", str(int(reliable)), str(depth), executor],
@@ -104,7 +105,7 @@ def drive(reliable: bool, depth: int, executor: str, seconds: float, domain: int
         status_word = np.ones(8, np.int64)
         tick = 0
 
-    s, msg = _S(), DriveState()
+    s, msg = _S(), DriveStateWriter(8)
     echo_out = ""
     try:
         assert wait_until(lambda: pub.get_subscription_count() > 0, 60, lambda: ex.spin_once(timeout_sec=0.02))
@@ -115,9 +116,9 @@ def drive(reliable: bool, depth: int, executor: str, seconds: float, domain: int
             while (now := time.monotonic()) < due:
                 ex.spin_once(timeout_sec=due - now)
             s.tick = k
-            fill_drive_state_msg(msg, s, epoch=1)
+            msg.fill(s, epoch=1)
             sent[k] = time.monotonic()
-            pub.publish(msg)
+            pub.publish(msg.payload())
         t_end = time.monotonic() + 0.5
         while time.monotonic() < t_end:
             ex.spin_once(timeout_sec=0.01)

@@ -172,7 +172,8 @@ def standin_main(namespace: str, lookahead: int) -> int:
     from corhda_hw_sim.hw_sim_node import CycleMonitor
     from corhda_kinematics.robot import load_robot
     from corhda_ros import ros_contract as rc
-    from corhda_ros.msg_conv import MessageError, drive_path_from_msg, fill_drive_state_msg
+    from corhda_ros.drive_wire import DriveCommandReader, DriveStateWriter
+    from corhda_ros.msg_conv import MessageError, drive_path_from_msg
     from corhda_ros.ros_qos import apply_scheduling, make_executor, qos_for, single_threaded_blas
 
     @dataclass
@@ -196,24 +197,20 @@ def standin_main(namespace: str, lookahead: int) -> int:
     st = {"k": -1, "resyncs": 0, "received": 0, "epoch": 0, "anchor": None}
     drive = IdealDrive(0, np.zeros(m, np.int64), np.zeros(m, np.int64), np.zeros(m), np.zeros(m),
                        np.zeros(m, np.int64))
-    msg = DriveState()
+    msg, reader = DriveStateWriter(m), DriveCommandReader(m)    # the wire form, as hw_sim and the bridge
 
-    def on_command(cmd_msg: DriveCommand) -> None:
+    def on_command(data: bytes) -> None:
         st["received"] += 1
         try:                                          # as hw_sim takes it (HwSimNode._to_arrays)
-            if int(cmd_msg.num_cables) != m:
-                return
-            cmd = drive_io.DriveCommand.make(np.asarray(cmd_msg.position_counts), cmd_msg.velocity_ff_counts_per_s,
-                                          bool(cmd_msg.enable), m=m, path_id=int(cmd_msg.path_id),
-                                          path_sample=float(cmd_msg.path_sample), path_rate=float(cmd_msg.path_rate))
+            cmd, fields = reader.command(data)
         except ValueError:
             return
-        tick = int(cmd_msg.tick)
+        tick = fields["tick"]
         if st["k"] < 0 or q.in_quick_stop:
             # (re)align with the graph's drive cycle at the next cycle start (not inside the cycle's
             # mailbox read): the commands come `lookahead` ticks early; a stop latched here is
             # nobody's to acknowledge (the controller talks to hw_sim)
-            st["anchor"] = (tick, cmd, int(cmd_msg.epoch))
+            st["anchor"] = (tick, cmd, fields["epoch"])
             return
         q.push(tick, cmd)
 
@@ -223,7 +220,7 @@ def standin_main(namespace: str, lookahead: int) -> int:
         except (MessageError, ValueError):
             pass
 
-    node.create_subscription(DriveCommand, rc.DRIVE_COMMAND.topic, on_command, qos_for(rc.DRIVE_COMMAND))
+    node.create_subscription(DriveCommand, rc.DRIVE_COMMAND.topic, on_command, qos_for(rc.DRIVE_COMMAND), raw=True)
     node.create_subscription(DrivePath, rc.DRIVE_PATH.topic, on_path, qos_for(rc.DRIVE_PATH))
     pub = node.create_publisher(DriveState, STANDIN_TOPIC, qos_for(rc.DRIVE_STATE))
     diag = node.create_publisher(DiagnosticArray, rc.DIAGNOSTICS.topic, qos_for(rc.DIAGNOSTICS))
@@ -278,9 +275,9 @@ def standin_main(namespace: str, lookahead: int) -> int:
                 st["t0"], st["k0"] = now, st["k"]
             k = st["k"]
             drive.tick = k
-            fill_drive_state_msg(msg, drive, epoch=st["epoch"], late_commands=q.counters.late,
-                                 queue_depth=q.depth, starved_ticks=q.counters.starved)
-            pub.publish(msg)
+            msg.fill(drive, epoch=st["epoch"], late_commands=q.counters.late, queue_depth=q.depth,
+                     starved_ticks=q.counters.starved)
+            pub.publish(msg.payload())
             for _ in range(q.capacity_ticks):               # the mailbox, as hw_sim reads it
                 if q.has(k):
                     break

@@ -118,13 +118,15 @@ def test_a_restarted_drive_side_is_never_driven_by_the_old_reference(graph, tmp_
     # a command of the old run (e.g. still in flight) is refused by the new drive run
     from corhda_msgs.msg import DriveCommand
 
-    from corhda_ros.msg_conv import fill_drive_command_msg
+    from corhda_ros.drive_wire import DriveCommandWriter
     from corhda_ros.ros_qos import qos_for
 
     old_epoch = next(iter(epochs))
     pub = probe.node.create_publisher(DriveCommand, rc.DRIVE_COMMAND.name, qos_for(rc.DRIVE_COMMAND))
     assert probe.spin_until(lambda: pub.get_subscription_count() >= 1, 30)
-    pub.publish(fill_drive_command_msg(DriveCommand(), 0, True, np.zeros(8), np.zeros(8), epoch=old_epoch))
+    old = DriveCommandWriter(8)
+    old.fill(0, True, np.zeros(8), np.zeros(8), epoch=old_epoch)
+    pub.publish(old.payload())
     assert probe.spin_until(lambda: int(probe.diag("hw_sim").get("rejected_commands", "0")) > 0 and
                             probe.diag("hw_sim").get("epoch") == f"{new_epoch:#x}", 30), probe.diag("hw_sim")
     probe.spin_for(1.0)
@@ -222,7 +224,7 @@ def test_a_forged_far_set_point_is_refused_and_nothing_moves(graph):
     from corhda_msgs.msg import DriveCommand, DriveState
 
     from corhda_kinematics.robot import load_robot
-    from corhda_ros.msg_conv import fill_drive_command_msg
+    from corhda_ros.drive_wire import DriveCommandWriter
     from corhda_ros.ros_qos import qos_for
 
     g, probe = graph()
@@ -235,12 +237,14 @@ def test_a_forged_far_set_point_is_refused_and_nothing_moves(graph):
     held = np.asarray(s.position_counts, float) - np.asarray(s.following_error_counts, float)
     far = held + 0.1 * load_robot("corhda").winch.counts_per_m
     n0 = probe.truth_rows
+    forged = DriveCommandWriter(8)
 
     def forge() -> bool:
         # a few ticks ahead of the newest state seen (the probe may see it late: a span of ticks)
         t = int(last[-1].tick)
         for k in range(3, 30):
-            pub.publish(fill_drive_command_msg(DriveCommand(), t + k, True, far, np.zeros(8), epoch=int(s.epoch)))
+            forged.fill(t + k, True, far, np.zeros(8), epoch=int(s.epoch))
+            pub.publish(forged.payload())
         return probe.spin_until(refused, 2.0)
 
     def refused() -> bool:        # DriveState bit 7: a set-point failed the plausibility check

@@ -172,8 +172,8 @@ class AdsBridgeNode(ManagedNode):
 
     # -- the stop order: drain, then end the stream -----------------------------------------------
     def _drives_enabled(self) -> bool:
-        status = self._last_status if self._active and self._last_state_msg is not None else None
-        return status is not None and bool(np.any(status & DriveState.STATUS_ENABLED))
+        return self._active and self._last_status is not None and \
+            bool(np.any(self._last_status & DriveState.STATUS_ENABLED))
 
     def _start_drain(self, why: str) -> None:
         if self._drain_until:

@@ -379,8 +379,8 @@ class HybridControllerNode(ManagedNode):
 
     # -- the 1 kHz cycle -----------------------------------------------------------------
     def _on_state(self, data: bytes) -> None:
-        """One serialized DriveState (the subscription is raw: corhda_ros.drive_wire parses it, with the
-        checks of msg_conv.drive_state_from_msg, without a message object)."""
+        """One serialized DriveState (the subscription is raw: corhda_ros.drive_wire parses it: the cable
+        count, the sequences and finiteness checked, without a message object)."""
         if not self._active and (not self.link.homed or self.core.state is State.DISABLED):
             return          # inactive and stopped: no command goes out (drive enable tied to activation)
         try:

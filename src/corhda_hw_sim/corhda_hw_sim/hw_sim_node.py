@@ -504,8 +504,8 @@ class HwSimNode(ManagedNode):
         self._publish_state()
 
     def _to_arrays(self, data: bytes) -> tuple[drive_io.DriveCommand, dict] | None:
-        """A serialized command's arrays and scalars, checked by the drive's own rules (drive_wire, as
-        msg_conv.drive_command_from_msg); the epoch here."""
+        """A serialized command's arrays and scalars, checked by the drive's own rules (drive_wire:
+        DriveCommand.make); the epoch here."""
         try:
             cmd, fields = self._command_wire.command(data)
             if fields["epoch"] != self.epoch:

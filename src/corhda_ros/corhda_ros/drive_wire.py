@@ -128,8 +128,8 @@ class WireWriter:
 
 
 class DriveStateWriter(WireWriter):
-    """The drive side's DriveState, filled like :func:`msg_conv.fill_drive_state_msg` (the same
-    clipping of the queue figures to their field types)."""
+    """The drive side's DriveState: the plant's or a bridge's arrays (FE clipped to int32, the status
+    word to 16 bits) and the drive-side queue figures, each clipped to its field type."""
 
     def __init__(self, m: int, frame_id: str = "") -> None:
         super().__init__(DRIVE_STATE_FIELDS, m, frame_id)
@@ -160,7 +160,7 @@ class DriveStateWriter(WireWriter):
 
 
 class DriveCommandWriter(WireWriter):
-    """The controller's DriveCommand, filled like :func:`msg_conv.fill_drive_command_msg`."""
+    """The controller's DriveCommand for drive cycle ``tick``; positions rounded to integer counts."""
 
     def __init__(self, m: int, frame_id: str = "") -> None:
         super().__init__(DRIVE_COMMAND_FIELDS, m, frame_id)
@@ -244,8 +244,8 @@ class DriveStateReader(WireReader):
         super().__init__(DRIVE_STATE_FIELDS, m)
 
     def state(self, data: bytes, load_cells_n: np.ndarray | None = None) -> tuple[drive_io.DriveState, dict]:
-        """The drive state of a serialized DriveState (as :func:`msg_conv.drive_state_from_msg`: the
-        same checks, non-finite values refused) and its scalars (epoch, the queue figures)."""
+        """The drive state of a serialized DriveState (the cable count and every sequence's length
+        checked, non-finite values refused: MessageError) and its scalars (epoch, the queue figures)."""
         s, a = self.parse(data)
         torque, velocity = a["torque_nm"], a["velocity_counts_per_s"]
         if not (np.isfinite(torque).all() and np.isfinite(velocity).all()):
@@ -264,7 +264,7 @@ class DriveCommandReader(WireReader):
 
     def command(self, data: bytes) -> tuple[drive_io.DriveCommand, dict]:
         """The command of a serialized DriveCommand, checked by the drive's own rules
-        (:meth:`drive_io.DriveCommand.make`, as :func:`msg_conv.drive_command_from_msg`), and its
+        (:meth:`drive_io.DriveCommand.make`: integer counts, finite feed-forward, path fields), and its
         scalars (epoch, tick, source_tick)."""
         s, a = self.parse(data)
         return drive_io.DriveCommand.make(

@@ -13,7 +13,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from corhda_drive import drive_io
 from corhda_drive.drive_io import DrivePath, DrivePathError
 
 
@@ -183,51 +182,7 @@ def fill_force_plan_msg(msg: object, plan_id: int, tensions_n: np.ndarray, sampl
     return msg
 
 
-# -- drive command / state ---------------------------------------------------------------
-
-def drive_state_from_msg(msg: object, num_cables: int, load_cells_n: np.ndarray | None = None) -> drive_io.DriveState:
-    """The drive state a DriveState message carries, as the drive contract's one type (shapes, integers and
-    finiteness checked: MessageError); the link fields (epoch, command source, queue figures) stay on the
-    message."""
-    m = int(msg.num_cables)
-    if m != num_cables:
-        raise MessageError(f"num_cables = {m}, this robot has {num_cables}")
-    return drive_io.DriveState(
-        tick=int(msg.tick),
-        position_counts=_arr(msg, "position_counts", np.int64, m),
-        following_error_counts=_arr(msg, "following_error_counts", np.int64, m),
-        torque_nm=_arr(msg, "torque_nm", np.float64, m),
-        velocity_counts_per_s=_arr(msg, "velocity_counts_per_s", np.float64, m),
-        status_word=_arr(msg, "status_word", np.uint16, m),
-        load_cells_n=load_cells_n,
-        late_commands=int(msg.late_commands),
-    )
-
-
-def fill_drive_state_msg(msg: object, state: object, *, epoch: int = 0, late_commands: int = 0,
-                         command_source: int = 0, command_round_trip_us: int = 0, command_margin_us: int = 0,
-                         queue_depth: int = 0, starved_ticks: int = 0, rejected_commands: int = 0) -> object:
-    """Fill a DriveState from any object with tick, position_counts, following_error_counts,
-    torque_nm, velocity_counts_per_s and status_word (the plant's or a bridge's arrays), plus the
-    drive-side queue figures (DriveState.msg)."""
-    m = np.shape(state.position_counts)[0]
-    msg.epoch = int(epoch)
-    msg.tick = int(state.tick)
-    msg.num_cables = int(m)
-    msg.position_counts = to_seq(state.position_counts, np.int64)
-    msg.following_error_counts = to_seq(np.clip(state.following_error_counts, -2**31, 2**31 - 1), np.int32)
-    msg.torque_nm = to_seq(state.torque_nm, np.float64)
-    msg.velocity_counts_per_s = to_seq(state.velocity_counts_per_s, np.float64)
-    msg.status_word = to_seq(np.asarray(state.status_word) & 0xFFFF, np.uint16)
-    msg.command_source = int(command_source)
-    msg.command_round_trip_us = int(min(max(command_round_trip_us, 0), 2**32 - 1))
-    msg.command_margin_us = int(min(max(command_margin_us, -2**31), 2**31 - 1))
-    msg.queue_depth = int(min(max(queue_depth, 0), 2**16 - 1))
-    msg.starved_ticks = int(min(starved_ticks, 2**32 - 1))
-    msg.late_commands = int(min(late_commands, 2**32 - 1))
-    msg.rejected_commands = int(min(rejected_commands, 2**32 - 1))
-    return msg
-
+# -- drive command / state: the 1 kHz pair itself is corhda_ros.drive_wire's (bytes, no message object) --
 
 #: the rows of a DriveRecord (per cycle: per-cable arrays, then scalars), for the drive side's batch
 DRIVE_RECORD_CABLE_FIELDS: dict[str, type] = {"position_counts": np.int64, "setpoint_counts": np.int64,
@@ -259,40 +214,6 @@ def fill_drive_record_msg(msg: object, rows: TickBatch, epoch: int, num_cables: 
     msg.num_cables = int(num_cables)
     for f, dt in {**DRIVE_RECORD_CABLE_FIELDS, **DRIVE_RECORD_ROW_FIELDS}.items():
         setattr(msg, f, to_seq(rows[f], dt))
-    return msg
-
-
-def drive_command_from_msg(msg: object, num_cables: int) -> drive_io.DriveCommand:
-    """The command a DriveCommand message carries, as the drive contract's one type, checked by the
-    drive's own rules (:meth:`drive_io.DriveCommand.make`: shapes, integer counts, finite feed-forward, path
-    fields; DriveCommandError) and the cable count here (MessageError); tick, epoch and source tick stay on
-    the message."""
-    m = int(msg.num_cables)
-    if m != num_cables:
-        raise MessageError(f"num_cables = {m}, this robot has {num_cables}")
-    return drive_io.DriveCommand.make(
-        np.asarray(msg.position_counts), _arr(msg, "velocity_ff_counts_per_s", np.float64, m),
-        bool(msg.enable), m=m, tick=int(msg.tick), path_id=int(msg.path_id), path_sample=float(msg.path_sample),
-        path_rate=float(msg.path_rate), next_path_id=int(msg.next_path_id))
-
-
-def fill_drive_command_msg(msg: object, tick: int, enable: bool, position_counts: np.ndarray,
-                           velocity_ff_counts_per_s: np.ndarray, *, epoch: int = 0,
-                           source_tick: int | None = None, path_id: int = 0, path_sample: float = 0.0,
-                           path_rate: float = 0.0, next_path_id: int = 0) -> object:
-    """Fill a DriveCommand for drive cycle ``tick``; positions are rounded to integer counts."""
-    m = np.shape(position_counts)[0]
-    msg.epoch = int(epoch)
-    msg.tick = int(tick)
-    msg.source_tick = int(tick if source_tick is None else source_tick)
-    msg.enable = bool(enable)
-    msg.num_cables = int(m)
-    msg.position_counts = to_seq(np.rint(position_counts), np.int64)
-    msg.velocity_ff_counts_per_s = to_seq(velocity_ff_counts_per_s, np.float64)
-    msg.path_id = int(path_id)
-    msg.path_sample = float(path_sample)
-    msg.path_rate = float(path_rate)
-    msg.next_path_id = int(next_path_id)
     return msg
 
 
